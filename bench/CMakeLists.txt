@@ -1,0 +1,10 @@
+# granular::bench: the benchmarks behind `granulard bench <name>` (Release build, JSON out).
+add_library(granular_bench
+  throughput.cpp
+  store.cpp
+  api.cpp
+  accuracy.cpp
+)
+add_library(granular::bench ALIAS granular_bench)
+target_include_directories(granular_bench PUBLIC .)
+target_link_libraries(granular_bench PUBLIC granular::api granular::scenes granular::storage granular::engine granular::options nlohmann_json::nlohmann_json)

@@ -1,0 +1,7 @@
+# granular::engine: the MD engine. Eigen and the standard library only.
+add_library(granular_engine
+  src/placeholder.cpp
+)
+add_library(granular::engine ALIAS granular_engine)
+target_include_directories(granular_engine PUBLIC include)
+target_link_libraries(granular_engine PUBLIC granular::options PRIVATE Eigen3::Eigen OpenMP::OpenMP_CXX)

@@ -1,0 +1,218 @@
+// Public API of the MD engine. Depends on the standard library only (Eigen may be
+// used inside the implementation). Contract shared by scenes/, storage/, api/, service/.
+//
+// Units: the engine is unit-agnostic but consistent: length L, mass M, time T (the
+// paper's "kg" and "s"). Every parameter below states its unit in those terms.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <optional>
+#include <span>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace granular::engine {
+
+struct Vec2 {
+  double x = 0.0;
+  double y = 0.0;
+};
+
+/// Integration scheme, chosen by name (see scheme_from_name / scheme_name).
+enum class Scheme { velocity_verlet, gear3, gear4, gear5, gear6 };
+
+/// First corrector coefficient of the 5- and 6-value Gear schemes:
+/// position_only = Allen & Tildesley's values for forces depending on position only
+/// (19/120, 3/20); velocity_dependent = the values recommended when forces depend on
+/// velocity, as damped contacts do (19/90, 3/16). Ignored by the other schemes.
+enum class Corrector { position_only, velocity_dependent };
+
+enum class FrictionModel { none, haff_werner, cundall_strack };
+
+/// Normal contact and tangential friction coefficients (one law for grain-grain,
+/// intra-grain sphere-sphere and grain-wall contacts).
+struct ContactLaw {
+  double Y = 1e4;           ///< normal stiffness Y (unit: M/T^2)
+  double gamma = 1.5e4;     ///< normal damping rate gamma, force gamma*m_eff*v_n (unit: 1/T)
+  bool clip_attractive = false;  ///< clip a net attractive normal force to zero
+  double gamma_s = 3e4;     ///< tangential damping rate gamma_s (unit: 1/T)
+  double mu = 0.5;          ///< Coulomb coefficient mu (dimensionless)
+  double k_t = 2.0 / 7.0 * 1e4;  ///< Cundall-Strack tangential stiffness (unit: M/T^2)
+};
+
+/// Intra-grain damped springs of composite grains.
+struct SpringLaw {
+  double alpha = 1e4;       ///< spring constant alpha (unit: M/T^2)
+  double gamma_sp = 3e4;    ///< spring damping rate gamma_sp, force gamma_sp*(m_i/2)*v_n (unit: 1/T)
+};
+
+/// The effects a scene asks for. Anything off is neither computed nor stored.
+struct Effects {
+  bool gravity = true;
+  bool springs = false;       ///< intra-grain springs (composite grains)
+  FrictionModel friction = FrictionModel::none;
+  bool rotation = false;      ///< angular degrees of freedom (needed by friction on spheres)
+  bool moving_walls = false;  ///< walls with prescribed rotation
+};
+
+struct IntegratorConfig {
+  Scheme scheme = Scheme::gear6;
+  Corrector corrector = Corrector::velocity_dependent;
+  double dt = 0.0;      ///< time step (unit: T); 0 = derived from the stability limit
+  double safety = 0.0;  ///< fraction of the stability limit used for auto dt; 0 = scheme default
+};
+
+struct HealthLimits {
+  double max_overlap_fraction = 0.5;  ///< overlap / smaller radius above which a run fails
+  /// Relative energy growth without a source (in units of the energy moved) that fails a run.
+  double max_energy_gain = 0.05;
+};
+
+struct SimulationConfig {
+  ContactLaw contact;
+  SpringLaw spring;
+  Vec2 gravity{0.0, -9.81};  ///< gravitational acceleration (unit: L/T^2)
+  Effects effects;
+  IntegratorConfig integrator;
+  HealthLimits health;
+  int threads = 1;
+};
+
+/// Prescribed motion of a set of wall spheres: rigid rotation about `centre`.
+struct WallMotion {
+  Vec2 centre;
+  double omega = 0.0;  ///< angular velocity (unit: 1/T), positive = counter-clockwise
+};
+
+struct EnergyLedger {   ///< all in M L^2/T^2
+  double kinetic = 0.0;
+  double rotational = 0.0;
+  double elastic_contact = 0.0;
+  double elastic_spring = 0.0;
+  double gravitational = 0.0;  ///< relative to y = 0
+  double dissipated = 0.0;     ///< cumulative, >= 0
+  double wall_work = 0.0;      ///< cumulative work done by moving walls on the grains
+  double inserted = 0.0;       ///< cumulative mechanical energy of grains added after start
+  double removed = 0.0;        ///< cumulative mechanical energy of grains removed
+  /// (E_now + dissipated + removed) - (E_start + wall_work + inserted)
+  double residual = 0.0;
+  /// Scale for relative residuals: the larger of |E| moved through the books.
+  double moved = 0.0;
+};
+
+struct StabilityInfo {
+  double omega_max = 0.0;     ///< largest sqrt(k/m) of any contact or spring (unit: 1/T)
+  double gamma_max = 0.0;     ///< largest damping rate (unit: 1/T)
+  double dt_limit = 0.0;      ///< measured stability limit of the scheme for these rates (unit: T)
+  double dt_default = 0.0;    ///< dt_limit * safety
+  double safety = 0.0;
+};
+
+struct GrainInfo {
+  std::int64_t id = 0;         ///< stable id, never reused in a run
+  bool composite = false;
+  std::uint32_t first_sphere = 0;  ///< spheres of a grain are contiguous
+  std::uint32_t sphere_count = 0;
+};
+
+/// Outcome of advance(): ok, or the reason the run ended.
+struct StepStatus {
+  bool ok = true;
+  std::string reason;  ///< set when !ok: names the check that failed and the values
+};
+
+class SimulationImpl;
+
+class Simulation {
+ public:
+  explicit Simulation(const SimulationConfig& config);
+  ~Simulation();
+  Simulation(Simulation&&) noexcept;
+  Simulation& operator=(Simulation&&) noexcept;
+  Simulation(const Simulation&) = delete;
+  Simulation& operator=(const Simulation&) = delete;
+
+  // ---- building (may also be called between advance() calls: insertion) ----
+  /// Round grain of radius R (unit: L), density rho (unit: M/L^2, mass rho*pi*R^2).
+  std::int64_t add_sphere_grain(Vec2 centre, Vec2 velocity, double R, double rho);
+  /// Composite grain: corners of a square of side L at `angle` (rad), corner radius r,
+  /// central radius L/sqrt(2) - r, eight springs. rho is per-sphere density.
+  std::int64_t add_composite_grain(Vec2 centre, Vec2 velocity, double L, double r,
+                                   double angle, double rho);
+  int add_wall_motion(const WallMotion& motion);
+  void set_wall_omega(int motion, double omega);
+  /// Wall sphere with prescribed motion `motion` (-1 = fixed). Infinite mass in contacts.
+  std::size_t add_wall_sphere(Vec2 position, double radius, int motion = -1);
+  void remove_grain(std::int64_t grain_id);
+
+  // ---- time step ----
+  StabilityInfo stability() const;
+  /// Validates the configured dt against the limit. Returns an error message naming the
+  /// limit when an explicit dt is above it. Must be called before advance().
+  std::optional<std::string> prepare();
+  double dt() const;
+
+  // ---- running ----
+  /// Advances up to `steps` steps; stops early and returns !ok on a health failure.
+  StepStatus advance(std::uint64_t steps);
+  double time() const;
+  std::uint64_t step_count() const;
+
+  // ---- state (structure of arrays, index = sphere) ----
+  std::size_t sphere_count() const;
+  std::span<const double> x() const;
+  std::span<const double> y() const;
+  std::span<const double> vx() const;
+  std::span<const double> vy() const;
+  std::span<const double> radius() const;
+  std::span<const double> mass() const;
+  std::span<const std::int64_t> grain_of() const;  ///< -1 for wall spheres
+  std::span<const GrainInfo> grains() const;
+  std::size_t wall_sphere_count() const;
+  std::span<const double> wall_x() const;
+  std::span<const double> wall_y() const;
+  std::span<const double> wall_radius() const;
+
+  // ---- diagnostics ----
+  EnergyLedger energy() const;
+  std::size_t contact_count() const;     ///< contacts between different grains or walls
+  double max_overlap_fraction() const;   ///< max overlap / smaller radius, last step
+  double mean_overlap_fraction() const;
+  std::vector<std::string> active_effects() const;
+  const SimulationConfig& config() const;
+
+  // ---- checkpoint: versioned, full state (Gear derivatives, friction history, counters) ----
+  std::vector<std::uint8_t> save() const;
+  /// Throws std::runtime_error on a wrong magic or unknown version.
+  static Simulation load(std::span<const std::uint8_t> blob);
+
+ private:
+  SimulationImpl* impl_;
+};
+
+// ---- registries (names are the JSON keywords of the API) ----
+std::optional<Scheme> scheme_from_name(std::string_view name);
+std::string_view scheme_name(Scheme scheme);
+std::optional<FrictionModel> friction_from_name(std::string_view name);
+std::string_view friction_name(FrictionModel model);
+/// Force laws the engine knows, by name, with a one-line description.
+struct ForceLawInfo {
+  std::string_view name;
+  std::string_view description;
+};
+std::span<const ForceLawInfo> force_law_registry();
+
+/// Measured stability limits of each scheme (see docs/stability.md).
+struct SchemeLimits {
+  double omega_dt = 0.0;  ///< limit on omega0*dt for an undamped oscillator
+  double gamma_dt = 0.0;  ///< limit on gamma*dt for a pure damper
+  double default_safety = 0.0;
+};
+SchemeLimits scheme_limits(Scheme scheme, Corrector corrector);
+
+/// Engine version string stored with every run.
+std::string_view engine_version();
+
+}  // namespace granular::engine

@@ -1,0 +1,58 @@
+// granulard: one binary, subcommands. Thin: parsing and dispatch only.
+#include <cstdio>
+#include <cstring>
+#include <string_view>
+
+#include "bench.hpp"
+#include "commands.hpp"
+
+namespace {
+
+struct Command {
+  std::string_view name;
+  int (*run)(int, char**);
+  std::string_view help;
+};
+
+constexpr Command kCommands[] = {
+    {"serve", granular::service::cmd_serve, "run the HTTP/JSON daemon"},
+    {"run", granular::service::cmd_run, "run a scene file offline and print its summary"},
+    {"rebuild", granular::service::cmd_rebuild, "rebuild the database projections from events"},
+    {"reproduce", granular::service::cmd_reproduce, "reproduce the paper's figures and table"},
+};
+
+constexpr Command kBenches[] = {
+    {"throughput", granular::bench::bench_throughput, "engine sphere-steps per second"},
+    {"store", granular::bench::bench_store, "event store append and read rates"},
+    {"api", granular::bench::bench_api, "HTTP latency with and without live streams"},
+    {"accuracy", granular::bench::bench_accuracy, "integrator error against cost"},
+};
+
+int usage(FILE* out) {
+  std::fprintf(out, "usage: granulard <command> [options]   (granulard <command> --help)\n\ncommands:\n");
+  for (const auto& c : kCommands) std::fprintf(out, "  %-10.*s %.*s\n", int(c.name.size()), c.name.data(), int(c.help.size()), c.help.data());
+  std::fprintf(out, "  %-10s %s\n\nbenchmarks (granulard bench <name> [--json]):\n", "bench", "benchmarks, see below");
+  for (const auto& c : kBenches) std::fprintf(out, "  %-10.*s %.*s\n", int(c.name.size()), c.name.data(), int(c.help.size()), c.help.data());
+  return out == stderr ? 2 : 0;
+}
+
+template <std::size_t N>
+int dispatch(const Command (&table)[N], int argc, char** argv) {
+  for (const auto& c : table)
+    if (c.name == argv[0]) return c.run(argc, argv);
+  std::fprintf(stderr, "granulard: unknown command '%s'\n", argv[0]);
+  return usage(stderr);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 2) return usage(stderr);
+  const std::string_view first = argv[1];
+  if (first == "--help" || first == "-h" || first == "help") return usage(stdout);
+  if (first == "bench") {
+    if (argc < 3) return usage(stderr);
+    return dispatch(kBenches, argc - 2, argv + 2);
+  }
+  return dispatch(kCommands, argc - 1, argv + 1);
+}

@@ -1,0 +1,145 @@
+// Event-sourced run store on SQLite. Events are the source of truth; projections
+// (runs, samples, avalanches) are updated in the same transaction and can be rebuilt.
+// Payloads are JSON text produced by api/; storage reads them with SQLite's JSON1.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace granular::storage {
+
+class StoreError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+/// Append refused: wrong expected version or an illegal status transition.
+class ConflictError : public StoreError {
+ public:
+  using StoreError::StoreError;
+};
+
+struct StoreOptions {
+  int busy_timeout_ms = 5000;
+  int checkpoints_kept = 3;
+};
+
+struct EventRecord {
+  std::int64_t seq = 0;        ///< global sequence number
+  std::string run_id;
+  std::int64_t version = 0;    ///< per-run version, 1 for "submitted"
+  std::string type;            ///< submitted, started, progress, samples, avalanche, warning,
+                               ///< checkpoint, cancel_requested, completed, failed, cancelled,
+                               ///< interrupted, resumed
+  std::string payload;         ///< JSON text
+  std::int64_t timestamp_ms = 0;
+};
+
+struct RunRow {
+  std::string id;
+  std::string scenario;
+  std::string status;          ///< queued, running, succeeded, failed, cancelled, interrupted
+  std::string grain_model;
+  std::string params;          ///< resolved parameters, JSON
+  std::string progress;        ///< latest progress, JSON ("{}" if none)
+  std::string summary;         ///< summary values, JSON ("{}" if none)
+  std::string failure_reason;
+  std::string param_hash;
+  std::int64_t version = 0;
+  std::int64_t last_seq = 0;
+  std::int64_t created_ms = 0;
+  std::int64_t updated_ms = 0;
+};
+
+struct RunFilter {
+  std::optional<std::string> scenario, status, grain_model;
+  /// Numeric ranges on resolved parameters or summary values: JSON path like
+  /// "$.drum.omega" (params) or "summary.theta_mean_deg", inclusive bounds.
+  struct Range {
+    std::string key;
+    std::optional<double> min, max;
+  };
+  std::vector<Range> ranges;
+  int page_size = 50;
+  std::string page_token;      ///< opaque; "" = first page
+};
+
+struct RunPage {
+  std::vector<RunRow> runs;
+  std::string next_page_token; ///< "" = no more
+};
+
+struct SamplePoint {
+  double t = 0.0;
+  double value = 0.0;
+};
+struct SampleRow {
+  std::string name;
+  double t = 0.0;
+  double value = 0.0;
+};
+struct Bucket {
+  double t_start = 0.0, t_end = 0.0;
+  double min = 0.0, max = 0.0, mean = 0.0, last = 0.0;
+  std::int64_t count = 0;
+};
+
+struct Checkpoint {
+  std::string run_id;
+  std::int64_t step = 0;
+  double sim_time = 0.0;
+  std::vector<std::uint8_t> blob;
+};
+
+class Store {
+ public:
+  /// Opens or creates the database, migrating older schemas. Throws StoreError for a
+  /// database newer than this binary (message names both versions).
+  static std::unique_ptr<Store> open(const std::string& path, const StoreOptions& options = {});
+  virtual ~Store() = default;
+
+  // ---- writes: serialised through the single writer thread; return after commit ----
+  /// Appends one event; `expected_version` is the run's current version (0 for a new run).
+  /// Returns the stored record. Throws ConflictError on a version mismatch or an illegal
+  /// transition. Lifecycle events are durable (synchronous=FULL) when this returns.
+  virtual EventRecord append(const std::string& run_id, std::int64_t expected_version,
+                             const std::string& type, const std::string& payload) = 0;
+  /// Appends a batch of observable samples as one "samples" event plus projection rows.
+  virtual EventRecord append_samples(const std::string& run_id, std::int64_t expected_version,
+                                     const std::vector<SampleRow>& samples) = 0;
+  /// Stores a checkpoint blob (and a "checkpoint" event); keeps the last K per run.
+  virtual EventRecord put_checkpoint(const std::string& run_id, std::int64_t expected_version,
+                                     const Checkpoint& checkpoint) = 0;
+
+  // ---- reads: each reader thread uses its own connection ----
+  virtual std::optional<RunRow> run(const std::string& run_id) = 0;
+  virtual RunPage list_runs(const RunFilter& filter) = 0;
+  virtual std::vector<EventRecord> events(const std::string& run_id, std::int64_t after_seq,
+                                          int limit) = 0;
+  virtual std::vector<std::string> observable_names(const std::string& run_id) = 0;
+  virtual std::vector<SamplePoint> series(const std::string& run_id, const std::string& name,
+                                          std::optional<double> from,
+                                          std::optional<double> to) = 0;
+  virtual std::vector<Bucket> series_buckets(const std::string& run_id, const std::string& name,
+                                             std::optional<double> from,
+                                             std::optional<double> to, int buckets) = 0;
+  virtual std::optional<Checkpoint> latest_checkpoint(const std::string& run_id) = 0;
+  virtual std::optional<Checkpoint> checkpoint_nearest(const std::string& run_id,
+                                                       double sim_time) = 0;
+  virtual std::optional<std::string> find_by_hash(const std::string& param_hash) = 0;
+  virtual std::vector<std::string> runs_with_status(const std::string& status) = 0;
+  /// Idempotency keys: returns the run id stored for the key and its body hash.
+  virtual std::optional<std::pair<std::string, std::string>> idempotency(const std::string& key) = 0;
+  virtual void put_idempotency(const std::string& key, const std::string& body_hash,
+                               const std::string& run_id) = 0;
+
+  // ---- maintenance ----
+  /// Drops and rebuilds every projection from the events alone.
+  virtual void rebuild_projections() = 0;
+  virtual int schema_version() = 0;
+};
+
+}  // namespace granular::storage

@@ -1,0 +1,1 @@
+# tests for api (owner fills in)

@@ -1,0 +1,1 @@
+# tests for scenes (owner fills in)

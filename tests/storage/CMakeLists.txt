@@ -1,0 +1,1 @@
+# tests for storage (owner fills in)
