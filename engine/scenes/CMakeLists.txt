@@ -1,6 +1,7 @@
 # granular::scenes: drum and heap scenes, observables, analysis, SVG. No JSON/HTTP/SQLite.
 add_library(granular_scenes
-  src/placeholder.cpp
+  src/params.cpp
+  src/analysis.cpp
 )
 add_library(granular::scenes ALIAS granular_scenes)
 target_include_directories(granular_scenes PUBLIC include)

@@ -121,6 +121,9 @@ std::vector<std::string> preset_names();
 /// Defaults overridden by the named preset; nullopt for an unknown name.
 std::optional<ScenarioParams> preset(Scenario scenario, std::string_view name);
 std::string preset_description(std::string_view name);
+/// Sets grains.model and the paper's size distribution for it (composite: L ~ N(3,1) on
+/// [1,5]; sphere: R ~ N(1,1) on [0.5,2] with haff_werner friction).
+void use_model(ScenarioParams& params, GrainModel model);
 
 // ---- observables ----
 struct ObservableInfo {
