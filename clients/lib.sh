@@ -1,0 +1,284 @@
+# shellcheck shell=bash
+# clients/lib.sh: the code every client script shares. Sourced, never run.
+#
+# Environment:
+#   GRANULARD_URL      the daemon's address (default http://127.0.0.1:8080)
+#   GRANULARD_TOKEN    sent as "Authorization: Bearer <token>" when set
+#   GRANULARD_TIMEOUT  seconds allowed for one ordinary request (default 30)
+#
+# Exit codes, the same for every script:
+readonly GD_EXIT_OK=0           # success (a watched run succeeded)
+readonly GD_EXIT_FAILED=1       # the run failed
+readonly GD_EXIT_USAGE=2        # bad command line
+readonly GD_EXIT_ANSWER=3       # the daemon answered with an error (4xx/5xx problem+json)
+readonly GD_EXIT_UNREACHABLE=4  # no answer: connection refused, timeout, dropped connection
+readonly GD_EXIT_CANCELLED=5    # the run was cancelled
+readonly GD_EXIT_INTERRUPTED=6  # the run was interrupted (daemon stopped; resumes on its next start)
+readonly GD_EXIT_TIMEOUT=7      # gave up waiting (--timeout) while the run was still going
+
+readonly GD_EXITS_HELP='Environment: GRANULARD_URL (default http://127.0.0.1:8080), GRANULARD_TOKEN (sent as a
+Bearer token), GRANULARD_TIMEOUT (seconds per request, default 30).
+Exit codes: 0 success, 1 run failed, 2 bad command line, 3 the daemon answered an error,
+4 daemon unreachable, 5 run cancelled, 6 run interrupted, 7 gave up waiting (--timeout).'
+
+GRANULARD_URL=${GRANULARD_URL:-http://127.0.0.1:8080}
+GRANULARD_URL=${GRANULARD_URL%/}
+GD_TIMEOUT=${GRANULARD_TIMEOUT:-30}
+gd_prog=${0##*/}
+
+for gd_cmd in curl jq; do
+  command -v "$gd_cmd" >/dev/null 2>&1 || {
+    printf '%s: %s is required (Debian: apt-get install %s)\n' "$gd_prog" "$gd_cmd" "$gd_cmd" >&2
+    exit "$GD_EXIT_USAGE"
+  }
+done
+
+# Scratch space, private to this process, removed on exit. The token goes into a file here
+# (mode 600) and reaches curl as "-H @file", so it never shows up in the process list.
+gd_tmp=$(mktemp -d "${TMPDIR:-/tmp}/granulard-client.XXXXXX") || exit "$GD_EXIT_USAGE"
+trap 'rm -rf "$gd_tmp"' EXIT
+gd_auth=()
+if [ -n "${GRANULARD_TOKEN:-}" ]; then
+  (umask 077; printf 'Authorization: Bearer %s\n' "$GRANULARD_TOKEN" >"$gd_tmp/auth")
+  gd_auth=(-H "@$gd_tmp/auth")
+fi
+
+# ---- messages and command line ----
+
+gd_die() {  # gd_die CODE MESSAGE...: one line on stderr, then exit CODE
+  local code=$1; shift
+  printf '%s: %s\n' "$gd_prog" "$*" >&2
+  exit "$code"
+}
+gd_warn() { printf '%s: %s\n' "$gd_prog" "$*" >&2; }
+gd_usage_error() { gd_die "$GD_EXIT_USAGE" "$* (see $gd_prog --help)"; }
+
+# The script's leading comment block (after the shebang) is its --help; a line "@flags" in
+# it stands for the request flags submit and sweep share, "@exits" for the exit codes.
+gd_help() {
+  local l
+  sed -n '2,/^[^#]/{/^#/!q;s/^# \{0,1\}//;p}' "$0" | while IFS= read -r l; do
+    case $l in
+      @flags) printf '%s\n' "$GD_FLAGS_HELP" ;;
+      @exits) printf '%s\n' "$GD_EXITS_HELP" ;;
+      *) printf '%s\n' "$l" ;;
+    esac
+  done
+  exit "$GD_EXIT_OK"
+}
+
+# gd_split_args ARGS...: sets GD_ARGS, with "--name=value" split into "--name" "value".
+gd_split_args() {
+  GD_ARGS=()
+  local a rest=0
+  for a in "$@"; do
+    if [ "$rest" = 1 ]; then GD_ARGS+=("$a"); continue; fi
+    case $a in
+      --) rest=1; GD_ARGS+=("$a") ;;
+      --*=*) GD_ARGS+=("${a%%=*}" "${a#*=}") ;;
+      *) GD_ARGS+=("$a") ;;
+    esac
+  done
+}
+
+# gd_need_value OPTION COUNT: an option's value must be there ($# of the caller after the option).
+gd_need_value() { [ "$2" -ge 2 ] || gd_usage_error "$1 needs a value"; }
+
+gd_is_number() { [[ $1 =~ ^-?([0-9]+\.?[0-9]*|\.[0-9]+)([eE][-+]?[0-9]+)?$ ]]; }
+
+# ---- HTTP ----
+
+# gd_problem_line BODY_FILE STATUS: the daemon's error as one line. For problem+json it
+# quotes "detail" (or "title") and names the offending fields' JSON pointers.
+gd_problem_line() {
+  local body=$1 status=$2 line=""
+  if [ -s "$body" ]; then
+    line=$(jq -r '
+      def oneline: tostring | gsub("[\r\n\t]+"; " ");
+      if type == "object" then
+        ((.detail // .title // "") | oneline) as $d
+        | ([.errors[]? | .pointer? // empty] + [(.pointer? // empty)] | unique | join(", ")) as $p
+        | (if $d == "" then "" else "\"" + $d + "\"" end)
+          + (if $p == "" then "" else " (at " + $p + ")" end)
+      else empty end' "$body" 2>/dev/null) || line=""
+    if [ -z "$line" ]; then  # not JSON: the first line of the body, shortened
+      line=$(head -c 200 "$body" | head -n 1 | tr -d '\r')
+      [ -z "$line" ] || line="\"$line\""
+    fi
+  fi
+  printf 'daemon answered %s%s' "$status" "${line:+: $line}"
+}
+
+# gd_http METHOD PATH OUTFILE [curl args...]: one request. Sets GD_STATUS (HTTP status) and
+# GD_HEADERS (file with the response headers). Returns 0 when an answer came (any status),
+# 1 when the daemon could not be reached (GD_CURL_ERROR says why).
+gd_http() {
+  local method=$1 path=$2 out=$3; shift 3
+  GD_HEADERS="$gd_tmp/headers"
+  GD_STATUS=000
+  GD_CURL_ERROR=""
+  local rc=0
+  GD_STATUS=$(curl -sS -X "$method" --connect-timeout 5 --max-time "$GD_TIMEOUT" \
+      -H 'Accept: application/json, application/problem+json;q=0.9, */*;q=0.5' \
+      "${gd_auth[@]}" -D "$GD_HEADERS" -o "$out" -w '%{http_code}' "$@" \
+      "$GRANULARD_URL$path" 2>"$gd_tmp/curl.err") || rc=$?
+  if [ "$rc" != 0 ] || [ "$GD_STATUS" = 000 ]; then
+    GD_CURL_ERROR=$(tr -d '\r' <"$gd_tmp/curl.err" | head -n 1 | sed 's/^curl: ([0-9]*) //')
+    [ -n "$GD_CURL_ERROR" ] || GD_CURL_ERROR="curl exit code $rc"
+    return 1
+  fi
+  return 0
+}
+
+gd_unreachable() { gd_die "$GD_EXIT_UNREACHABLE" "cannot reach granulard at $GRANULARD_URL: ${GD_CURL_ERROR}"; }
+
+# gd_api METHOD PATH OUTFILE [curl args...]: like gd_http, but exits with a one-line message
+# when the daemon is unreachable (4) or answers an error (3). 304 counts as success.
+gd_api() {
+  gd_http "$@" || gd_unreachable
+  case $GD_STATUS in
+    2??|304) return 0 ;;
+    *) gd_die "$GD_EXIT_ANSWER" "$(gd_problem_line "$3" "$GD_STATUS")" ;;
+  esac
+}
+
+# gd_header NAME: a header of the last answer (from GD_HEADERS), empty if absent.
+gd_header() {
+  tr -d '\r' <"$GD_HEADERS" | awk -v n="$1" 'BEGIN{n=tolower(n)":"} tolower($1)==n {sub(/^[^:]*:[ \t]*/, ""); v=$0} END{print v}'
+}
+
+gd_urlpath() {  # percent-encodes one path segment (run ids and names are plain, but be safe)
+  jq -rn --arg s "$1" '$s | @uri'
+}
+
+gd_new_key() {  # a fresh Idempotency-Key
+  if [ -r /proc/sys/kernel/random/uuid ]; then cat /proc/sys/kernel/random/uuid
+  else printf '%s-%s-%s\n' "$(date +%s)" "$$" "$RANDOM"; fi
+}
+
+# ---- runs ----
+
+# gd_exit_for_status STATUS: the exit code a run's status means.
+gd_exit_for_status() {
+  case $1 in
+    succeeded) echo "$GD_EXIT_OK" ;;
+    failed) echo "$GD_EXIT_FAILED" ;;
+    cancelled) echo "$GD_EXIT_CANCELLED" ;;
+    interrupted) echo "$GD_EXIT_INTERRUPTED" ;;
+    *) echo "$GD_EXIT_TIMEOUT" ;;
+  esac
+}
+gd_is_terminal() { case $1 in succeeded|failed|cancelled) return 0 ;; *) return 1 ;; esac; }
+
+# gd_run_status ID: GETs the run into "$gd_tmp/run.json", prints its status.
+gd_run_status() {
+  gd_api GET "/runs/$(gd_urlpath "$1")" "$gd_tmp/run.json"
+  jq -r '.status // "unknown"' "$gd_tmp/run.json"
+}
+
+# A run (JSON) as one human line: id, status, scenario, model, then progress while it runs,
+# summary values once it is done, and the failure reason. Only picks fields: every value
+# shown is the daemon's.
+readonly GD_JQ_RUN_LINE='
+  def num: if type == "number" then (. * 1000 | round / 1000 | tostring) else tostring end;
+  [ .id, .status, (.scenario // .params.scenario // "-"),
+    (.grain_model // .params.grains.model // "-") ]
+  + (if (.status == "running" or .status == "queued") and (.progress.fraction? != null)
+     then ["\((.progress.fraction * 100 | floor))%"] else [] end)
+  + [ (.summary // {}) | to_entries[] | "\(.key)=\(.value | num)" ]
+  + (if (.failure_reason // .failure // "") != ""
+     then ["reason: \(.failure_reason // .failure | tostring | gsub("[\r\n]+"; " "))"] else [] end)
+  | join("  ")'
+gd_run_line() { jq -r "$GD_JQ_RUN_LINE" "$1"; }
+
+# gd_wait_run ID TIMEOUT: polls the run once a second until it is finished; prints its status.
+# TIMEOUT 0 waits for ever. Exits 4 if the daemon stays unreachable for 60 s.
+gd_wait_run() {
+  local id=$1 timeout=$2 start=$SECONDS down_since="" st
+  while :; do
+    if gd_http GET "/runs/$(gd_urlpath "$id")" "$gd_tmp/run.json"; then
+      down_since=""
+      case $GD_STATUS in
+        2??) st=$(jq -r '.status // "unknown"' "$gd_tmp/run.json")
+             if gd_is_terminal "$st"; then echo "$st"; return 0; fi ;;
+        *) gd_die "$GD_EXIT_ANSWER" "$(gd_problem_line "$gd_tmp/run.json" "$GD_STATUS")" ;;
+      esac
+    else
+      [ -n "$down_since" ] || down_since=$SECONDS
+      [ $((SECONDS - down_since)) -lt 60 ] || gd_unreachable
+    fi
+    if [ "$timeout" != 0 ] && [ $((SECONDS - start)) -ge "$timeout" ]; then
+      echo "${st:-unknown}"; return 0
+    fi
+    sleep 1
+  done
+}
+
+# ---- run requests (submit, sweep) ----
+
+# gd_flag_field FLAG: the request field a shorthand flag of submit/sweep sets (dotted path).
+gd_flag_field() {
+  case $1 in
+    --scenario) echo scenario ;;
+    --seed) echo seed ;;
+    --preset) echo preset ;;
+    --model) echo grains.model ;;
+    --count) echo grains.count ;;
+    --diameter) echo drum.diameter ;;
+    --omega) echo drum.omega ;;
+    --platform-length) echo heap.platform_length ;;
+    --sim-time) echo duration.sim_time ;;
+    --revolutions) echo duration.revolutions ;;
+    *) return 1 ;;
+  esac
+}
+readonly GD_FLAGS_HELP='  --scenario NAME         drum or heap
+  --seed N                random seed
+  --preset NAME           preset the unset fields come from (e.g. quick, paper)
+  --model NAME            grains.model: composite or sphere
+  --count N               grains.count
+  --diameter D            drum.diameter (L)
+  --omega W               drum.omega (1/T)
+  --platform-length P     heap.platform_length (L)
+  --sim-time T            duration.sim_time (T)
+  --revolutions R         duration.revolutions
+  --set PATH=VALUE        any field, by dotted path (e.g. --set material.mu=0.3); VALUE is
+                          read as JSON when it parses (numbers, true, false), else as a string'
+
+# gd_build_body FILE OUT [PATH=VALUE...]: the request body: FILE ("" for none, - for stdin)
+# with each PATH=VALUE set. Without settings the file is sent byte for byte.
+gd_build_body() {
+  local file=$1 out=$2; shift 2
+  if [ "$file" = - ]; then cat >"$gd_tmp/stdin.json"; file="$gd_tmp/stdin.json"; fi
+  if [ -n "$file" ] && [ ! -r "$file" ]; then gd_usage_error "cannot read $file"; fi
+  if [ $# = 0 ] && [ -n "$file" ]; then cp "$file" "$out"; return; fi
+  local base='{}' kv
+  if [ -n "$file" ]; then
+    base=$(jq -c . "$file" 2>/dev/null) || gd_usage_error "$file is not valid JSON"
+  fi
+  printf '%s\n' "$base" >"$out"
+  for kv in "$@"; do
+    case $kv in *=*) ;; *) gd_usage_error "--set needs PATH=VALUE, got '$kv'" ;; esac
+    jq -c --arg p "${kv%%=*}" --arg v "${kv#*=}" \
+      'setpath($p | split("."); ($v | try fromjson catch $v))' "$out" >"$out.new" \
+      || gd_usage_error "cannot set '${kv%%=*}' in the request"
+    mv "$out.new" "$out"
+  done
+}
+
+# gd_post_run BODY KEY [QUERY]: POST /runs with an Idempotency-Key, retrying a dropped
+# request (the key makes that safe); the answer lands in "$gd_tmp/submitted.json".
+gd_post_run() {
+  local body=$1 key=$2 query=${3:-} try
+  for try in 1 2 3; do
+    if gd_http POST "/runs$query" "$gd_tmp/submitted.json" -H 'Content-Type: application/json' \
+         -H "Idempotency-Key: $key" --data-binary "@$body"; then
+      case $GD_STATUS in
+        2??) return 0 ;;
+        *) gd_die "$GD_EXIT_ANSWER" "$(gd_problem_line "$gd_tmp/submitted.json" "$GD_STATUS")" ;;
+      esac
+    fi
+    [ "$try" = 3 ] || sleep 1
+  done
+  gd_unreachable
+}
