@@ -1,0 +1,241 @@
+// Minimal SVG writer: every document is built from escaped text and finite numbers only,
+// so the output is always well-formed XML whatever the input (NaN points are skipped).
+#include "granular/scenes/svg.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <sstream>
+
+namespace granular::scenes {
+namespace {
+
+std::string esc(std::string_view s) {
+  std::string o;
+  o.reserve(s.size());
+  for (char c : s) {
+    switch (c) {
+      case '&': o += "&amp;"; break;
+      case '<': o += "&lt;"; break;
+      case '>': o += "&gt;"; break;
+      case '"': o += "&quot;"; break;
+      case '\'': o += "&apos;"; break;
+      default:
+        // Control characters other than tab/newline are not allowed in XML 1.0.
+        if (static_cast<unsigned char>(c) < 0x20 && c != '\t' && c != '\n') o += ' ';
+        else o += c;
+    }
+  }
+  return o;
+}
+
+std::string num(double v) {
+  if (!std::isfinite(v)) v = 0.0;
+  char b[32];
+  std::snprintf(b, sizeof b, "%.2f", v);
+  return b;
+}
+
+std::string tick_label(double v) {
+  char b[32];
+  if (v != 0.0 && (std::fabs(v) >= 1e5 || std::fabs(v) < 1e-3)) std::snprintf(b, sizeof b, "%.0e", v);
+  else std::snprintf(b, sizeof b, "%.6g", v);
+  return b;
+}
+
+constexpr const char* kColours[] = {"#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd",
+                                    "#8c564b", "#e377c2", "#7f7f7f", "#bcbd22", "#17becf"};
+
+struct Axis {
+  bool log = false;
+  double lo = 0, hi = 1;
+  double to(double v) const { return log ? std::log10(v) : v; }
+  bool valid(double v) const { return std::isfinite(v) && (!log || v > 0); }
+};
+
+void fit_range(Axis& a, double lo, double hi) {
+  if (!(lo <= hi)) lo = a.log ? 1 : 0, hi = a.log ? 10 : 1;
+  if (a.log) {
+    lo = std::floor(std::log10(lo));
+    hi = std::ceil(std::log10(hi));
+    if (hi <= lo) hi = lo + 1;
+  } else {
+    if (hi == lo) {
+      const double d = lo == 0 ? 1.0 : std::fabs(lo) * 0.1;
+      lo -= d, hi += d;
+    }
+    const double pad = 0.05 * (hi - lo);
+    lo -= pad, hi += pad;
+  }
+  a.lo = lo, a.hi = hi;
+}
+
+std::vector<double> ticks(const Axis& a) {
+  std::vector<double> t;
+  if (a.log) {
+    for (double e = std::ceil(a.lo); e <= a.hi + 1e-9; e += 1.0) t.push_back(e);
+    return t;
+  }
+  const double raw = (a.hi - a.lo) / 6.0;
+  const double mag = std::pow(10.0, std::floor(std::log10(raw)));
+  double step = mag;
+  for (double f : {1.0, 2.0, 2.5, 5.0, 10.0})
+    if (f * mag >= raw) {
+      step = f * mag;
+      break;
+    }
+  for (double v = std::ceil(a.lo / step) * step; v <= a.hi + 1e-9 * step; v += step)
+    t.push_back(std::fabs(v) < 1e-12 * step ? 0.0 : v);
+  return t;
+}
+
+}  // namespace
+
+std::string render_plot(const PlotSpec& spec) {
+  const double W = std::max(200, spec.width), H = std::max(150, spec.height);
+  const double ml = 78, mr = 20, mt = 40, mb = 56;
+  Axis ax{spec.log_x}, ay{spec.log_y};
+  double xlo = std::numeric_limits<double>::infinity(), xhi = -xlo, ylo = xlo, yhi = -xlo;
+  for (const auto& s : spec.series)
+    for (std::size_t i = 0; i < std::min(s.x.size(), s.y.size()); ++i) {
+      if (!ax.valid(s.x[i]) || !ay.valid(s.y[i])) continue;
+      const double e = i < s.y_err.size() && std::isfinite(s.y_err[i]) ? std::fabs(s.y_err[i]) : 0.0;
+      xlo = std::min(xlo, s.x[i]), xhi = std::max(xhi, s.x[i]);
+      const double y0 = ay.valid(s.y[i] - e) ? s.y[i] - e : s.y[i];
+      ylo = std::min(ylo, y0), yhi = std::max(yhi, s.y[i] + e);
+    }
+  fit_range(ax, xlo, xhi);
+  fit_range(ay, ylo, yhi);
+  const double pw = W - ml - mr, ph = H - mt - mb;
+  auto px = [&](double v) { return ml + (ax.to(v) - ax.lo) / (ax.hi - ax.lo) * pw; };
+  auto py = [&](double v) { return mt + ph - (ay.to(v) - ay.lo) / (ay.hi - ay.lo) * ph; };
+
+  std::ostringstream o;
+  o << "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n"
+    << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << num(W) << "\" height=\"" << num(H)
+    << "\" viewBox=\"0 0 " << num(W) << ' ' << num(H) << "\" font-family=\"sans-serif\" font-size=\"12\">\n"
+    << "<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n"
+    << "<text x=\"" << num(W / 2) << "\" y=\"24\" text-anchor=\"middle\" font-size=\"15\">" << esc(spec.title)
+    << "</text>\n";
+  o << "<rect x=\"" << num(ml) << "\" y=\"" << num(mt) << "\" width=\"" << num(pw) << "\" height=\"" << num(ph)
+    << "\" fill=\"none\" stroke=\"black\"/>\n";
+  // Ticks, grid and tick labels; log axes label 10^k.
+  for (double t : ticks(ax)) {
+    const double v = ax.log ? std::pow(10.0, t) : t;
+    const double X = px(v);
+    o << "<line x1=\"" << num(X) << "\" y1=\"" << num(mt) << "\" x2=\"" << num(X) << "\" y2=\"" << num(mt + ph)
+      << "\" stroke=\"#e0e0e0\"/>\n<line x1=\"" << num(X) << "\" y1=\"" << num(mt + ph) << "\" x2=\"" << num(X)
+      << "\" y2=\"" << num(mt + ph + 5) << "\" stroke=\"black\"/>\n<text x=\"" << num(X) << "\" y=\""
+      << num(mt + ph + 18) << "\" text-anchor=\"middle\">" << esc(tick_label(v)) << "</text>\n";
+  }
+  for (double t : ticks(ay)) {
+    const double v = ay.log ? std::pow(10.0, t) : t;
+    const double Y = py(v);
+    o << "<line x1=\"" << num(ml) << "\" y1=\"" << num(Y) << "\" x2=\"" << num(ml + pw) << "\" y2=\"" << num(Y)
+      << "\" stroke=\"#e0e0e0\"/>\n<line x1=\"" << num(ml - 5) << "\" y1=\"" << num(Y) << "\" x2=\"" << num(ml)
+      << "\" y2=\"" << num(Y) << "\" stroke=\"black\"/>\n<text x=\"" << num(ml - 8) << "\" y=\"" << num(Y + 4)
+      << "\" text-anchor=\"end\">" << esc(tick_label(v)) << "</text>\n";
+  }
+  o << "<text x=\"" << num(ml + pw / 2) << "\" y=\"" << num(H - 14) << "\" text-anchor=\"middle\">"
+    << esc(spec.x_label) << "</text>\n";
+  o << "<text transform=\"translate(18," << num(mt + ph / 2) << ") rotate(-90)\" text-anchor=\"middle\">"
+    << esc(spec.y_label) << "</text>\n";
+  o << "<svg x=\"" << num(ml) << "\" y=\"" << num(mt) << "\" width=\"" << num(pw) << "\" height=\"" << num(ph)
+    << "\" viewBox=\"" << num(ml) << ' ' << num(mt) << ' ' << num(pw) << ' ' << num(ph) << "\" overflow=\"hidden\">\n";
+  for (std::size_t k = 0; k < spec.series.size(); ++k) {
+    const auto& s = spec.series[k];
+    const char* colour = kColours[k % std::size(kColours)];
+    const std::size_t n = std::min(s.x.size(), s.y.size());
+    if (!s.markers) {
+      std::string pts;
+      auto flush = [&] {
+        if (!pts.empty())
+          o << "<polyline fill=\"none\" stroke=\"" << colour << "\" stroke-width=\"1.5\" points=\"" << pts << "\"/>\n";
+        pts.clear();
+      };
+      for (std::size_t i = 0; i < n; ++i) {
+        if (!ax.valid(s.x[i]) || !ay.valid(s.y[i])) {
+          flush();
+          continue;
+        }
+        pts += num(px(s.x[i])) + "," + num(py(s.y[i])) + " ";
+      }
+      flush();
+    }
+    for (std::size_t i = 0; i < n; ++i) {
+      if (!ax.valid(s.x[i]) || !ay.valid(s.y[i])) continue;
+      const double X = px(s.x[i]), Y = py(s.y[i]);
+      if (i < s.y_err.size() && std::isfinite(s.y_err[i]) && s.y_err[i] != 0.0) {
+        const double e = std::fabs(s.y_err[i]);
+        const double lo = ay.valid(s.y[i] - e) ? py(s.y[i] - e) : mt + ph;
+        const double hi = py(s.y[i] + e);
+        o << "<line x1=\"" << num(X) << "\" y1=\"" << num(lo) << "\" x2=\"" << num(X) << "\" y2=\"" << num(hi)
+          << "\" stroke=\"" << colour << "\"/>\n<line x1=\"" << num(X - 3) << "\" y1=\"" << num(lo) << "\" x2=\""
+          << num(X + 3) << "\" y2=\"" << num(lo) << "\" stroke=\"" << colour << "\"/>\n<line x1=\"" << num(X - 3)
+          << "\" y1=\"" << num(hi) << "\" x2=\"" << num(X + 3) << "\" y2=\"" << num(hi) << "\" stroke=\"" << colour
+          << "\"/>\n";
+      }
+      if (s.markers)
+        o << "<circle cx=\"" << num(X) << "\" cy=\"" << num(Y) << "\" r=\"3.5\" fill=\"none\" stroke=\"" << colour
+          << "\" stroke-width=\"1.5\"/>\n";
+    }
+  }
+  o << "</svg>\n";
+  // Legend, top right inside the plot area.
+  double ly = mt + 14;
+  for (std::size_t k = 0; k < spec.series.size(); ++k) {
+    if (spec.series[k].label.empty()) continue;
+    const char* colour = kColours[k % std::size(kColours)];
+    const double lx = ml + pw - 190;
+    if (spec.series[k].markers)
+      o << "<circle cx=\"" << num(lx + 10) << "\" cy=\"" << num(ly - 4) << "\" r=\"3.5\" fill=\"none\" stroke=\""
+        << colour << "\" stroke-width=\"1.5\"/>\n";
+    else
+      o << "<line x1=\"" << num(lx) << "\" y1=\"" << num(ly - 4) << "\" x2=\"" << num(lx + 20) << "\" y2=\""
+        << num(ly - 4) << "\" stroke=\"" << colour << "\" stroke-width=\"2\"/>\n";
+    o << "<text x=\"" << num(lx + 26) << "\" y=\"" << num(ly) << "\">" << esc(spec.series[k].label) << "</text>\n";
+    ly += 16;
+  }
+  o << "</svg>\n";
+  return o.str();
+}
+
+std::string render_snapshot(const Frame& f, const std::string& title) {
+  const std::size_t n = std::min({f.x.size(), f.y.size(), f.radius.size()});
+  double xlo = std::numeric_limits<double>::infinity(), xhi = -xlo, ylo = xlo, yhi = -xlo;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!std::isfinite(f.x[i]) || !std::isfinite(f.y[i]) || !std::isfinite(f.radius[i])) continue;
+    xlo = std::min(xlo, f.x[i] - f.radius[i]), xhi = std::max(xhi, f.x[i] + f.radius[i]);
+    ylo = std::min(ylo, f.y[i] - f.radius[i]), yhi = std::max(yhi, f.y[i] + f.radius[i]);
+  }
+  if (!(xlo < xhi)) xlo = -1, xhi = 1;
+  if (!(ylo < yhi)) ylo = -1, yhi = 1;
+  const double W = 720, top = 32;
+  const double scale = (W - 20) / std::max(xhi - xlo, (yhi - ylo) * 0.5);
+  const double H = std::min(2000.0, (yhi - ylo) * scale + top + 10);
+  std::ostringstream o;
+  o << "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n"
+    << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << num(W) << "\" height=\"" << num(H) << "\" viewBox=\"0 0 "
+    << num(W) << ' ' << num(H) << "\" font-family=\"sans-serif\" font-size=\"13\">\n"
+    << "<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n"
+    << "<text x=\"10\" y=\"20\">" << esc(title) << " (t = " << esc(tick_label(f.t)) << " T)</text>\n";
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!std::isfinite(f.x[i]) || !std::isfinite(f.y[i]) || !std::isfinite(f.radius[i])) continue;
+    const std::int64_t g = i < f.grain.size() ? f.grain[i] : -1;
+    std::string fill = "#9a9a9a";
+    if (g >= 0) {
+      // Golden-angle hues keep neighbouring grain ids apart; all five disks of a composite
+      // grain share their grain's colour.
+      const double hue = std::fmod(static_cast<double>(g) * 137.508, 360.0);
+      fill = "hsl(" + num(hue) + ",60%,55%)";
+    }
+    o << "<circle cx=\"" << num(10 + (f.x[i] - xlo) * scale) << "\" cy=\"" << num(top + (yhi - f.y[i]) * scale)
+      << "\" r=\"" << num(std::max(0.3, f.radius[i] * scale)) << "\" fill=\"" << fill
+      << "\" stroke=\"black\" stroke-width=\"0.3\"/>\n";
+  }
+  o << "</svg>\n";
+  return o.str();
+}
+
+}  // namespace granular::scenes
