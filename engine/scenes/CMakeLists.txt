@@ -3,6 +3,7 @@ add_library(granular_scenes
   src/params.cpp
   src/analysis.cpp
   src/svg.cpp
+  src/run.cpp
 )
 add_library(granular::scenes ALIAS granular_scenes)
 target_include_directories(granular_scenes PUBLIC include)

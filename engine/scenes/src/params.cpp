@@ -231,6 +231,10 @@ std::vector<Entry> make_entries() {
   t.push_back(num("/heap/max_wait", "T", 1e-6, 1e6,
                   "drop the next grain anyway after this long since the last drop", kHeap,
                   [](ScenarioParams& p) -> double& { return p.heap.max_wait; }));
+  t.push_back(num("/heap/wall_size_sd", "", 0.0, 0.45,
+                  "relative standard deviation of the radii of the plane's fixed spheres (their mean is "
+                  "the mean grain size, truncated at +-2 sd)", kHeap,
+                  [](ScenarioParams& p) -> double& { return p.heap.wall_size_sd; }));
   // ---- duration ----
   t.push_back(num("/duration/sim_time", "T", 0.0, 1e9,
                   "drum: rotation time after settling; heap: cap on the simulated time (0 = until "

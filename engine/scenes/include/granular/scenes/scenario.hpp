@@ -45,7 +45,7 @@ struct MaterialSpec {
 struct DrumSpec {
   double diameter = 260.0;        ///< inner diameter D (unit: L)
   double omega = 0.002;           ///< angular velocity, clockwise (unit: 1/T)
-  double wall_size_sd = 0.3;      ///< relative sd of wall sphere radii (mean = grain size mean / 2... see docs)
+  double wall_size_sd = 0.3;      ///< relative sd of wall sphere radii (mean = grains.size_mean, as the paper says)
   double settle_max_time = 20.0;  ///< settling phase cap (unit: T)
   double settle_ke_per_grain = 1e-4;  ///< settled when kinetic energy per grain below (unit: M L^2/T^2)
 };
@@ -55,6 +55,7 @@ struct HeapSpec {
   double v_max = 0.05;            ///< next grain drops when max grain speed below (unit: L/T)
   double drop_height = 10.0;      ///< drop height above the heap top (unit: L)
   double max_wait = 10.0;         ///< drop anyway after this long (unit: T)
+  double wall_size_sd = 0.3;      ///< relative sd of the plane's sphere radii (mean = grain size mean)
 };
 
 struct DurationSpec {

@@ -1,0 +1,821 @@
+// Builders of the drum and heap scenes and ScenarioRun, which drives the engine through the
+// scene's phases while sampling the paper's observables. See docs/scenes.md for every
+// choice the paper leaves open (wall radii, settling criterion, surface layer, avalanches).
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <numbers>
+#include <sstream>
+#include <stdexcept>
+
+#include "granular/scenes/analysis.hpp"
+#include "granular/scenes/scenario.hpp"
+
+namespace granular::scenes {
+namespace {
+
+using engine::Vec2;
+
+// ---- deterministic random numbers (own transforms: std distributions are implementation-defined) ----
+struct Rng {
+  std::uint64_t s[4]{};  // xoshiro256** state
+  explicit Rng(std::uint64_t seed = 1) {
+    std::uint64_t z = seed;
+    for (auto& v : s) {  // splitmix64 seeding
+      z += 0x9e3779b97f4a7c15ULL;
+      std::uint64_t x = z;
+      x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
+      x = (x ^ (x >> 27)) * 0x94d049bb133111ebULL;
+      v = x ^ (x >> 31);
+    }
+  }
+  static std::uint64_t rotl(std::uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
+  std::uint64_t next() {
+    const std::uint64_t r = rotl(s[1] * 5, 7) * 9, t = s[1] << 17;
+    s[2] ^= s[0], s[3] ^= s[1], s[1] ^= s[2], s[0] ^= s[3], s[2] ^= t, s[3] = rotl(s[3], 45);
+    return r;
+  }
+  double uniform() { return static_cast<double>(next() >> 11) * 0x1.0p-53; }  // [0, 1)
+  double normal() {  // Box-Muller, one value per call (no cached state)
+    const double u1 = 1.0 - uniform(), u2 = uniform();
+    return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * std::numbers::pi * u2);
+  }
+  /// Normal(mean, sd) truncated to [lo, hi] by redrawing.
+  double truncated(double mean, double sd, double lo, double hi) {
+    if (!(sd > 0.0)) return std::clamp(mean, lo, hi);
+    for (int i = 0; i < 100000; ++i) {
+      const double v = mean + sd * normal();
+      if (v >= lo && v <= hi) return v;
+    }
+    return std::clamp(mean, lo, hi);  // unreachable for validated windows
+  }
+};
+
+// ---- binary checkpoint helpers ----
+struct Writer {
+  std::vector<std::uint8_t> out;
+  template <class T>
+  void pod(const T& v) {
+    const auto* p = reinterpret_cast<const std::uint8_t*>(&v);
+    out.insert(out.end(), p, p + sizeof(T));
+  }
+  void str(const std::string& s) {
+    pod<std::uint64_t>(s.size());
+    out.insert(out.end(), s.begin(), s.end());
+  }
+  template <class T>
+  void vec(const std::vector<T>& v) {
+    pod<std::uint64_t>(v.size());
+    for (const auto& x : v) pod(x);
+  }
+};
+struct Reader {
+  std::span<const std::uint8_t> in;
+  std::size_t pos = 0;
+  template <class T>
+  T pod() {
+    if (pos + sizeof(T) > in.size()) throw std::runtime_error("scenes checkpoint: truncated");
+    T v;
+    std::memcpy(&v, in.data() + pos, sizeof(T));
+    pos += sizeof(T);
+    return v;
+  }
+  std::string str() {
+    const auto n = pod<std::uint64_t>();
+    if (pos + n > in.size()) throw std::runtime_error("scenes checkpoint: truncated");
+    std::string s(reinterpret_cast<const char*>(in.data() + pos), n);
+    pos += n;
+    return s;
+  }
+  template <class T>
+  std::vector<T> vec() {
+    const auto n = pod<std::uint64_t>();
+    if (n > in.size()) throw std::runtime_error("scenes checkpoint: bad length");
+    std::vector<T> v(n);
+    for (auto& x : v) x = pod<T>();
+    return v;
+  }
+};
+
+constexpr std::uint32_t kMagic = 0x4e435347;  // "GSCN"
+constexpr std::uint32_t kVersion = 1;
+
+enum class Phase : std::uint8_t { settling, rotating, dropping, done };
+
+std::string_view phase_name(Phase p) {
+  switch (p) {
+    case Phase::settling: return "settling";
+    case Phase::rotating: return "rotating";
+    case Phase::dropping: return "dropping";
+    case Phase::done: return "done";
+  }
+  return "done";
+}
+
+engine::SimulationConfig make_config(const ScenarioParams& p) {
+  engine::SimulationConfig c;
+  c.contact.Y = p.material.Y;
+  c.contact.gamma = p.material.gamma;
+  c.contact.clip_attractive = p.material.clip_attractive;
+  c.contact.gamma_s = p.material.gamma_s;
+  c.contact.mu = p.material.mu;
+  c.contact.k_t = p.material.k_t;
+  c.spring.alpha = p.material.alpha;
+  c.spring.gamma_sp = p.material.gamma_sp;
+  c.gravity = {0.0, -p.material.g};
+  c.effects.gravity = p.material.g > 0.0;
+  c.effects.springs = p.grains.model == GrainModel::composite;
+  c.effects.friction = p.grains.model == GrainModel::sphere ? p.grains.friction : engine::FrictionModel::none;
+  c.effects.rotation = c.effects.friction != engine::FrictionModel::none;
+  c.effects.moving_walls = p.scenario == Scenario::drum;
+  c.integrator.scheme = p.integrator.scheme;
+  c.integrator.corrector = p.integrator.corrector;
+  c.integrator.dt = p.integrator.dt;
+  c.integrator.safety = p.integrator.safety;
+  c.threads = p.threads;
+  return c;
+}
+
+/// L/r actually used by composite grains (from S when S is given).
+double ratio_of(const GrainSpec& g) { return g.shape > 0.0 ? ratio_from_shape(g.shape, g.shape_branch_above) : g.L_over_r; }
+
+/// Radius of the disk around a grain's centre that contains all of it (unit: L).
+double bound_radius(const GrainSpec& g, double size) {
+  return g.model == GrainModel::composite ? size / std::numbers::sqrt2 + size / ratio_of(g) : size;
+}
+
+double draw_size(Rng& rng, const GrainSpec& g) {
+  return rng.truncated(g.size_mean, g.size_sd, g.size_min, g.size_max);
+}
+
+std::int64_t add_grain(engine::Simulation& sim, const GrainSpec& g, Vec2 at, double size, double angle) {
+  if (g.model == GrainModel::sphere) return sim.add_sphere_grain(at, {0, 0}, size, g.density);
+  const double x = ratio_of(g);
+  const double rho = g.density * (g.fixed_mass ? fixed_mass_density_factor(x) : 1.0);
+  return sim.add_composite_grain(at, {0, 0}, size, size / x, angle, rho);
+}
+
+double unbounded_plane_length(const ScenarioParams& p) {
+  // Long enough that a heap spread down to a 5 degree slope still fits (docs/scenes.md).
+  const auto& g = p.grains;
+  const double ext = 2.0 * bound_radius(g, g.size_mean);
+  const double area = static_cast<double>(g.count) * ext * ext * 0.8;
+  return std::max(200.0 * g.size_mean, 2.0 * std::sqrt(area / std::tan(5.0 * std::numbers::pi / 180.0)));
+}
+
+/// Ring of touching wall spheres whose innermost points lie on the circle of diameter D.
+void build_ring(engine::Simulation& sim, Rng& rng, double D, double mean, double rel_sd, int motion) {
+  const double sd = rel_sd * mean, lo = mean - 2 * sd, hi = mean + 2 * sd;
+  std::vector<double> radii, angles;
+  double a = 0;
+  double prev = rng.truncated(mean, sd, lo, hi);
+  radii.push_back(prev);
+  angles.push_back(0);
+  while (true) {
+    const double r = rng.truncated(mean, sd, lo, hi);
+    // Angle between neighbouring centres at distances D/2 + r_i from the centre that puts
+    // the two disks in contact (law of cosines).
+    const double ri = D / 2 + prev, rj = D / 2 + r, d = prev + r;
+    const double c = std::clamp((ri * ri + rj * rj - d * d) / (2 * ri * rj), -1.0, 1.0);
+    const double da = std::acos(c);
+    if (a + da > 2 * std::numbers::pi - 0.5 * da) break;
+    a += da;
+    radii.push_back(r);
+    angles.push_back(a);
+    prev = r;
+  }
+  // Close the ring: spread the last gap evenly (neighbours then touch or overlap slightly).
+  const double ri = D / 2 + radii.back(), rj = D / 2 + radii.front(), d = radii.back() + radii.front();
+  const double close = std::acos(std::clamp((ri * ri + rj * rj - d * d) / (2 * ri * rj), -1.0, 1.0));
+  const double stretch = 2 * std::numbers::pi / (angles.back() + close);
+  for (std::size_t i = 0; i < radii.size(); ++i) {
+    const double ang = angles[i] * stretch, rc = D / 2 + radii[i];
+    sim.add_wall_sphere({rc * std::cos(ang), rc * std::sin(ang)}, radii[i], motion);
+  }
+}
+
+}  // namespace
+
+struct ScenarioRun::State {
+  ScenarioParams params;
+  engine::Simulation sim;
+  Rng rng;
+  Phase phase = Phase::settling;
+  std::string failure;
+
+  // cadence (in steps, so a checkpointed run continues on the same schedule)
+  std::uint64_t check_every = 1, sample_every = 1;
+
+  // drum
+  int wall_motion = -1;
+  double settle_min_time = 0, rotate_start = -1, rotate_end = 0;
+  // heap
+  double plane_lo = 0, plane_hi = 0, base_y = 0, remove_below = 0;
+  std::int64_t dropped = 0, removed = 0;
+  double removed_mass = 0, last_drop = 0, min_fall_time = 0;
+  std::int64_t av_grains = 0;
+  double av_mass = 0, av_start = 0;
+  std::vector<double> avalanche_sizes, avalanche_masses, avalanche_times;
+  std::vector<double> phi_n, phi_deg, phi_err;  // Phi against grains on the platform, at rest
+  double next_phi_time = 0;
+
+  // accumulators
+  std::vector<double> theta_t, theta_v, vbar_v;
+  double max_overlap = 0;
+  double wall_seconds = 0;
+  std::uint64_t steps_run = 0;
+  std::vector<Sample> samples;
+  std::vector<DomainEvent> events;
+
+  State(const ScenarioParams& p, engine::Simulation s) : params(p), sim(std::move(s)), rng(p.seed) {}
+
+  std::uint64_t steps_for(double t) const {
+    return std::max<std::uint64_t>(1, static_cast<std::uint64_t>(std::llround(t / sim.dt())));
+  }
+
+  // Per-grain centre of mass and velocity.
+  struct GrainState {
+    std::vector<double> x, y, vx, vy, m;
+  };
+  GrainState grain_state() const {
+    GrainState gs;
+    const auto X = sim.x(), Y = sim.y(), VX = sim.vx(), VY = sim.vy(), M = sim.mass();
+    for (const auto& g : sim.grains()) {
+      double m = 0, x = 0, y = 0, vx = 0, vy = 0;
+      for (std::uint32_t k = g.first_sphere; k < g.first_sphere + g.sphere_count; ++k) {
+        m += M[k], x += M[k] * X[k], y += M[k] * Y[k], vx += M[k] * VX[k], vy += M[k] * VY[k];
+      }
+      if (!(m > 0)) continue;
+      gs.x.push_back(x / m), gs.y.push_back(y / m), gs.vx.push_back(vx / m), gs.vy.push_back(vy / m);
+      gs.m.push_back(m);
+    }
+    return gs;
+  }
+
+  double max_grain_speed() const {
+    const auto VX = sim.vx(), VY = sim.vy();
+    const auto G = sim.grain_of();
+    double v2 = 0;
+    for (std::size_t i = 0; i < VX.size(); ++i)
+      if (i >= G.size() || G[i] >= 0) v2 = std::max(v2, VX[i] * VX[i] + VY[i] * VY[i]);
+    return std::sqrt(v2);
+  }
+
+  double kinetic() const {
+    const auto e = sim.energy();
+    return e.kinetic + e.rotational;
+  }
+
+  void push(std::string name, double v) { samples.push_back({std::move(name), sim.time(), v}); }
+
+  void sample_drum() {
+    const auto gs = grain_state();
+    double M = 0, cx = 0, cy = 0;
+    for (std::size_t i = 0; i < gs.m.size(); ++i) M += gs.m[i], cx += gs.m[i] * gs.x[i], cy += gs.m[i] * gs.y[i];
+    if (!(M > 0)) return;
+    const double theta = drum_theta(cx / M, cy / M, 0.0, 0.0);
+    // Surface layer: columns two mean sizes wide, grains within one mean size of the top.
+    const double s = params.grains.size_mean * (params.grains.model == GrainModel::composite ? 1.0 : 2.0);
+    const auto layer = surface_layer(gs.x, gs.y, 0.0, 0.0, theta, 2.0 * s, s);
+    double vbar = 0;
+    for (auto i : layer) vbar += std::hypot(gs.vx[i], gs.vy[i]);
+    if (!layer.empty()) vbar /= static_cast<double>(layer.size());
+    const double deg = theta * 180.0 / std::numbers::pi;
+    push("theta", deg);
+    push("v_bar", vbar);
+    push("kinetic_energy", kinetic());
+    push("contacts", static_cast<double>(sim.contact_count()));
+    if (phase == Phase::rotating) {
+      theta_t.push_back(sim.time());
+      theta_v.push_back(deg);
+      vbar_v.push_back(vbar);
+    }
+  }
+
+  void heap_counts(double& mass, std::int64_t& n) const {
+    const auto gs = grain_state();
+    mass = 0, n = 0;
+    for (std::size_t i = 0; i < gs.m.size(); ++i)
+      if (gs.x[i] >= plane_lo && gs.x[i] <= plane_hi && gs.y[i] > base_y - params.grains.size_max) {
+        mass += gs.m[i];
+        ++n;
+      }
+  }
+
+  void sample_heap() {
+    double mass = 0;
+    std::int64_t n = 0;
+    heap_counts(mass, n);
+    push("heap_mass", mass);
+    push("grains_on_platform", static_cast<double>(n));
+    push("kinetic_energy", kinetic());
+    push("contacts", static_cast<double>(sim.contact_count()));
+  }
+
+  SlopeFit current_slope() const {
+    const auto G = sim.grain_of();
+    const auto X = sim.x(), Y = sim.y(), R = sim.radius();
+    std::vector<double> x, y, r;
+    for (std::size_t i = 0; i < X.size(); ++i)
+      if (i >= G.size() || G[i] >= 0) x.push_back(X[i]), y.push_back(Y[i]), r.push_back(R[i]);
+    const double w = params.grains.size_mean * (params.grains.model == GrainModel::composite ? 1.0 : 2.0);
+    return heap_slope(heap_profile(x, y, r, plane_lo, plane_hi, w, base_y));
+  }
+
+  void close_avalanche() {
+    if (av_grains > 0) {
+      events.push_back({"avalanche", av_start,
+                        {{"size_grains", static_cast<double>(av_grains)}, {"mass", av_mass},
+                         {"end_time", sim.time()}}});
+      avalanche_sizes.push_back(static_cast<double>(av_grains));
+      avalanche_masses.push_back(av_mass);
+      avalanche_times.push_back(av_start);
+    }
+    av_grains = 0;
+    av_mass = 0;
+  }
+
+  void drop_grain() {
+    const auto& g = params.grains;
+    const auto Y = sim.y(), R = sim.radius();
+    const auto G = sim.grain_of();
+    double top = base_y;
+    for (std::size_t i = 0; i < Y.size(); ++i)
+      if (i >= G.size() || G[i] >= 0) top = std::max(top, Y[i] + R[i]);
+    const double size = draw_size(rng, g);
+    const double jitter = (rng.uniform() - 0.5) * g.size_mean;
+    const double angle = rng.uniform() * 0.5 * std::numbers::pi;
+    const double at_y = top + params.heap.drop_height + bound_radius(g, size);
+    add_grain(sim, g, {jitter, at_y}, size, angle);
+    ++dropped;
+    last_drop = sim.time();
+  }
+
+  void remove_lost() {
+    // Grains whose centre fell below the plane, or far beyond its ends, left the platform.
+    const auto gs_list = sim.grains();
+    std::vector<std::int64_t> lost;
+    std::vector<double> lost_mass;
+    const auto X = sim.x(), Y = sim.y(), M = sim.mass();
+    for (const auto& g : gs_list) {
+      double m = 0, x = 0, y = 0;
+      for (std::uint32_t k = g.first_sphere; k < g.first_sphere + g.sphere_count; ++k)
+        m += M[k], x += M[k] * X[k], y += M[k] * Y[k];
+      x /= m, y /= m;
+      if (y < remove_below || x < plane_lo - 4 * params.grains.size_max || x > plane_hi + 4 * params.grains.size_max) {
+        lost.push_back(g.id);
+        lost_mass.push_back(m);
+      }
+    }
+    for (std::size_t i = 0; i < lost.size(); ++i) {
+      sim.remove_grain(lost[i]);
+      if (av_grains == 0) av_start = sim.time();
+      ++av_grains;
+      av_mass += lost_mass[i];
+      ++removed;
+      removed_mass += lost_mass[i];
+    }
+  }
+
+  void record_phi() {
+    double mass = 0;
+    std::int64_t n = 0;
+    heap_counts(mass, n);
+    const SlopeFit f = current_slope();
+    if (!f.ok) return;
+    phi_n.push_back(static_cast<double>(n));
+    phi_deg.push_back(f.phi_deg);
+    phi_err.push_back(f.phi_err_deg);
+    push("phi", f.phi_deg);
+  }
+
+  void check() {
+    max_overlap = std::max(max_overlap, sim.max_overlap_fraction());
+    const double t = sim.time();
+    const auto& P = params;
+    if (P.scenario == Scenario::drum) {
+      if (phase == Phase::settling) {
+        const double n = static_cast<double>(std::max<std::size_t>(1, sim.grains().size()));
+        const bool calm = P.drum.settle_ke_per_grain > 0 && t >= settle_min_time &&
+                          kinetic() / n < P.drum.settle_ke_per_grain;
+        if (calm || t >= P.drum.settle_max_time - 0.5 * sim.dt()) {
+          phase = Phase::rotating;
+          rotate_start = t;
+          const double duration = P.duration.sim_time > 0 ? P.duration.sim_time
+                                                          : P.duration.revolutions * 2.0 * std::numbers::pi / P.drum.omega;
+          rotate_end = t + duration;
+          sim.set_wall_omega(wall_motion, -P.drum.omega);  // engine: negative = clockwise
+          events.push_back({"rotation_started", t, {{"omega", P.drum.omega}}});
+        }
+      } else if (phase == Phase::rotating && t >= rotate_end - 0.5 * sim.dt()) {
+        phase = Phase::done;
+      }
+      return;
+    }
+    // heap
+    remove_lost();
+    const double since = t - last_drop;
+    const bool landed = dropped == 0 || since >= min_fall_time;
+    const bool at_rest = landed && max_grain_speed() < P.heap.v_max;
+    const bool timed_out = since >= P.heap.max_wait;
+    if (P.duration.sim_time > 0 && t >= P.duration.sim_time - 0.5 * sim.dt()) {
+      close_avalanche();
+      record_phi();
+      phase = Phase::done;
+      return;
+    }
+    if (at_rest || timed_out) {
+      // An avalanche is every grain lost between two drops made at rest; a drop forced by
+      // max_wait does not close it, since the heap never came to rest.
+      if (at_rest) {
+        close_avalanche();
+        if (t >= next_phi_time || dropped >= P.grains.count) {
+          record_phi();
+          next_phi_time = t + P.sampling.interval;
+        }
+      }
+      if (dropped >= P.grains.count) {
+        close_avalanche();
+        if (!at_rest) record_phi();
+        phase = Phase::done;
+        return;
+      }
+      drop_grain();
+    }
+  }
+
+  std::optional<BuildError> build_drum();
+  std::optional<BuildError> build_heap();
+
+  void sample() {
+    if (params.scenario == Scenario::drum) sample_drum();
+    else sample_heap();
+  }
+
+  void save(Writer& w) const {
+    for (auto v : rng.s) w.pod(v);
+    w.pod(phase);
+    w.str(failure);
+    w.pod(check_every), w.pod(sample_every);
+    w.pod(wall_motion), w.pod(settle_min_time), w.pod(rotate_start), w.pod(rotate_end);
+    w.pod(plane_lo), w.pod(plane_hi), w.pod(base_y), w.pod(remove_below);
+    w.pod(dropped), w.pod(removed), w.pod(removed_mass), w.pod(last_drop), w.pod(min_fall_time);
+    w.pod(av_grains), w.pod(av_mass), w.pod(av_start);
+    w.vec(avalanche_sizes), w.vec(avalanche_masses), w.vec(avalanche_times);
+    w.vec(phi_n), w.vec(phi_deg), w.vec(phi_err), w.pod(next_phi_time);
+    w.vec(theta_t), w.vec(theta_v), w.vec(vbar_v);
+    w.pod(max_overlap), w.pod(wall_seconds), w.pod(steps_run);
+    w.pod<std::uint64_t>(samples.size());
+    for (const auto& s : samples) w.str(s.name), w.pod(s.t), w.pod(s.value);
+    w.pod<std::uint64_t>(events.size());
+    for (const auto& e : events) {
+      w.str(e.type), w.pod(e.t);
+      w.pod<std::uint64_t>(e.fields.size());
+      for (const auto& [k, v] : e.fields) w.str(k), w.pod(v);
+    }
+  }
+  void load(Reader& r) {
+    for (auto& v : rng.s) v = r.pod<std::uint64_t>();
+    phase = r.pod<Phase>();
+    failure = r.str();
+    check_every = r.pod<std::uint64_t>(), sample_every = r.pod<std::uint64_t>();
+    wall_motion = r.pod<int>(), settle_min_time = r.pod<double>(), rotate_start = r.pod<double>();
+    rotate_end = r.pod<double>();
+    plane_lo = r.pod<double>(), plane_hi = r.pod<double>(), base_y = r.pod<double>(), remove_below = r.pod<double>();
+    dropped = r.pod<std::int64_t>(), removed = r.pod<std::int64_t>(), removed_mass = r.pod<double>();
+    last_drop = r.pod<double>(), min_fall_time = r.pod<double>();
+    av_grains = r.pod<std::int64_t>(), av_mass = r.pod<double>(), av_start = r.pod<double>();
+    avalanche_sizes = r.vec<double>(), avalanche_masses = r.vec<double>(), avalanche_times = r.vec<double>();
+    phi_n = r.vec<double>(), phi_deg = r.vec<double>(), phi_err = r.vec<double>(), next_phi_time = r.pod<double>();
+    theta_t = r.vec<double>(), theta_v = r.vec<double>(), vbar_v = r.vec<double>();
+    max_overlap = r.pod<double>(), wall_seconds = r.pod<double>(), steps_run = r.pod<std::uint64_t>();
+    samples.resize(r.pod<std::uint64_t>());
+    for (auto& s : samples) s.name = r.str(), s.t = r.pod<double>(), s.value = r.pod<double>();
+    events.resize(r.pod<std::uint64_t>());
+    for (auto& e : events) {
+      e.type = r.str(), e.t = r.pod<double>();
+      e.fields.resize(r.pod<std::uint64_t>());
+      for (auto& [k, v] : e.fields) k = r.str(), v = r.pod<double>();
+    }
+  }
+};
+
+
+std::optional<BuildError> ScenarioRun::State::build_drum() {
+  auto& s = *this;
+  const auto& P = s.params;
+  const auto& g = P.grains;
+  s.wall_motion = s.sim.add_wall_motion({{0.0, 0.0}, 0.0});  // at rest while settling
+  build_ring(s.sim, s.rng, P.drum.diameter, g.size_mean, P.drum.wall_size_sd, s.wall_motion);
+  // Grains on a square grid inside the drum, bottom rows first, with a gap so no pair
+  // overlaps whatever the drawn sizes and orientations.
+  std::vector<double> sizes(static_cast<std::size_t>(g.count));
+  for (auto& v : sizes) v = draw_size(s.rng, g);
+  const double rb = bound_radius(g, g.size_max);
+  const double cell = 2 * rb * 1.02;
+  const double R_in = P.drum.diameter / 2 - 0.05 * g.size_mean;
+  std::vector<Vec2> cells;
+  const int k = static_cast<int>(std::floor(R_in / cell)) + 1;
+  for (int j = -k; j <= k; ++j)
+    for (int i = -k; i <= k; ++i) {
+      const Vec2 c{i * cell + (j % 2 ? 0.5 * cell : 0.0), j * cell};
+      if (std::hypot(c.x, c.y) + rb <= R_in) cells.push_back(c);
+    }
+  std::stable_sort(cells.begin(), cells.end(), [](const Vec2& a, const Vec2& b) { return a.y < b.y; });
+  if (cells.size() < sizes.size())
+    return BuildError{"/grains/count", "is " + std::to_string(g.count) + "; at most " + std::to_string(cells.size()) +
+                                           " grains of size_max fit in a drum of diameter " +
+                                           std::to_string(P.drum.diameter) + " when placed without overlap"};
+  for (std::size_t i = 0; i < sizes.size(); ++i) {
+    const double angle = s.rng.uniform() * 0.5 * std::numbers::pi;
+    add_grain(s.sim, g, cells[i], sizes[i], angle);
+  }
+  s.phase = Phase::settling;
+  s.settle_min_time = P.material.g > 0 ? std::min(P.drum.settle_max_time, std::sqrt(2 * P.drum.diameter / P.material.g))
+                                       : 0.0;
+  return std::nullopt;
+}
+
+std::optional<BuildError> ScenarioRun::State::build_heap() {
+  auto& s = *this;
+  const auto& P = s.params;
+  const auto& g = P.grains;
+  const double length = P.heap.platform_length > 0 ? P.heap.platform_length : unbounded_plane_length(P);
+  const double mean = g.size_mean, sd = P.heap.wall_size_sd * mean;
+  // Chain of touching fixed spheres resting on y = 0 (centres at y = r): neighbours at
+  // horizontal distance 2 sqrt(r_i r_j).
+  double x = -length / 2;
+  double r_prev = s.rng.truncated(mean, sd, mean - 2 * sd, mean + 2 * sd);
+  double top_sum = 0;
+  int n = 0;
+  s.sim.add_wall_sphere({x, r_prev}, r_prev, -1);
+  top_sum += 2 * r_prev, ++n;
+  while (x < length / 2) {
+    const double r = s.rng.truncated(mean, sd, mean - 2 * sd, mean + 2 * sd);
+    x += 2 * std::sqrt(r * r_prev);
+    if (x > length / 2 + r) break;
+    s.sim.add_wall_sphere({x, r}, r, -1);
+    top_sum += 2 * r, ++n;
+    r_prev = r;
+  }
+  s.plane_lo = -length / 2;
+  s.plane_hi = length / 2;
+  s.base_y = top_sum / n;  // mean top of the plane spheres
+  s.remove_below = -2.0 * g.size_max;
+  s.phase = Phase::dropping;
+  s.min_fall_time = P.material.g > 0 ? std::sqrt(2 * (P.heap.drop_height + g.size_mean) / P.material.g) : 0.0;
+  return std::nullopt;
+}
+
+
+ScenarioRun::ScenarioRun(State* state) : state_(state) {}
+ScenarioRun::ScenarioRun(ScenarioRun&& o) noexcept : state_(o.state_) { o.state_ = nullptr; }
+ScenarioRun& ScenarioRun::operator=(ScenarioRun&& o) noexcept {
+  if (this != &o) {
+    delete state_;
+    state_ = o.state_;
+    o.state_ = nullptr;
+  }
+  return *this;
+}
+ScenarioRun::~ScenarioRun() { delete state_; }
+
+std::variant<ScenarioRun, BuildError> ScenarioRun::build(const ScenarioParams& params) {
+  const auto errors = validate(params);
+  if (!errors.empty()) return BuildError{errors.front().pointer, errors.front().message};
+  auto* st = new State(params, engine::Simulation(make_config(params)));
+  ScenarioRun run(st);
+  const auto err = params.scenario == Scenario::drum ? st->build_drum() : st->build_heap();
+  if (err) return *err;
+  if (params.scenario == Scenario::heap) st->drop_grain();
+  if (auto msg = st->sim.prepare()) return BuildError{"/integrator/dt", *msg};
+  st->check_every = st->steps_for(std::min(0.02, params.sampling.interval));
+  st->sample_every = st->steps_for(params.sampling.interval);
+  st->sample_every = std::max<std::uint64_t>(1, st->sample_every / st->check_every) * st->check_every;
+  st->sample();
+  return run;
+}
+
+ScenarioRun ScenarioRun::restore(const ScenarioParams& params, std::span<const std::uint8_t> blob) {
+  Reader r{blob};
+  if (r.pod<std::uint32_t>() != kMagic) throw std::runtime_error("scenes checkpoint: wrong magic");
+  if (const auto v = r.pod<std::uint32_t>(); v != kVersion)
+    throw std::runtime_error("scenes checkpoint: unknown version " + std::to_string(v));
+  const auto n = r.pod<std::uint64_t>();
+  if (r.pos + n > blob.size()) throw std::runtime_error("scenes checkpoint: truncated engine state");
+  auto sim = engine::Simulation::load(blob.subspan(r.pos, n));
+  r.pos += n;
+  auto* st = new State(params, std::move(sim));
+  ScenarioRun run(st);
+  st->load(r);
+  return run;
+}
+
+std::vector<std::uint8_t> ScenarioRun::checkpoint() const {
+  Writer w;
+  w.pod(kMagic);
+  w.pod(kVersion);
+  const auto blob = state_->sim.save();
+  w.pod<std::uint64_t>(blob.size());
+  w.out.insert(w.out.end(), blob.begin(), blob.end());
+  state_->save(w);
+  return std::move(w.out);
+}
+
+engine::StepStatus ScenarioRun::advance(std::uint64_t max_steps) {
+  auto& s = *state_;
+  engine::StepStatus status;
+  if (s.phase == Phase::done) {
+    if (!s.failure.empty()) status = {false, s.failure};
+    return status;
+  }
+  const auto t0 = std::chrono::steady_clock::now();
+  std::uint64_t done = 0;
+  while (done < max_steps && s.phase != Phase::done) {
+    const std::uint64_t step = s.sim.step_count();
+    const std::uint64_t to_check = s.check_every - step % s.check_every;
+    const std::uint64_t chunk = std::min(to_check, max_steps - done);
+    status = s.sim.advance(chunk);
+    done += chunk;
+    s.steps_run += chunk;
+    if (!status.ok) {
+      s.failure = status.reason;
+      s.phase = Phase::done;
+      break;
+    }
+    const std::uint64_t now = s.sim.step_count();
+    if (now % s.check_every == 0) s.check();
+    if (now % s.sample_every == 0) s.sample();
+  }
+  s.wall_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return status;
+}
+
+bool ScenarioRun::finished() const { return state_->phase == Phase::done; }
+
+Progress ScenarioRun::progress() const {
+  const auto& s = *state_;
+  Progress p;
+  p.phase = std::string(phase_name(s.phase));
+  p.step = s.sim.step_count();
+  p.sim_time = s.sim.time();
+  const auto& P = s.params;
+  if (P.scenario == Scenario::drum) {
+    const double rot = P.duration.sim_time > 0 ? P.duration.sim_time
+                                               : (P.drum.omega > 0 ? P.duration.revolutions * 2 * std::numbers::pi / P.drum.omega : 0);
+    p.sim_time_end = s.rotate_start >= 0 ? s.rotate_end : P.drum.settle_max_time + rot;
+    p.fraction = p.sim_time_end > 0 ? std::min(1.0, p.sim_time / p.sim_time_end) : 0.0;
+  } else {
+    const double per_grain = s.dropped > 0 ? p.sim_time / static_cast<double>(s.dropped) : s.min_fall_time;
+    p.sim_time_end = P.duration.sim_time > 0 ? P.duration.sim_time : per_grain * P.grains.count;
+    p.fraction = std::min(1.0, static_cast<double>(s.dropped) / std::max(1, P.grains.count));
+    if (P.duration.sim_time > 0) p.fraction = std::max(p.fraction, std::min(1.0, p.sim_time / P.duration.sim_time));
+  }
+  if (s.phase == Phase::done) p.fraction = 1.0;
+  return p;
+}
+
+std::vector<Sample> ScenarioRun::drain_samples() { return std::exchange(state_->samples, {}); }
+std::vector<DomainEvent> ScenarioRun::drain_events() { return std::exchange(state_->events, {}); }
+
+Summary ScenarioRun::summary() const {
+  const auto& s = *state_;
+  Summary out;
+  const auto& P = s.params;
+  if (P.scenario == Scenario::drum) {
+    // Statistics over the second half of the rotation (the first builds up the slope).
+    std::vector<double> th, vb;
+    const double from = s.rotate_start + 0.5 * (s.rotate_end - s.rotate_start);
+    for (std::size_t i = 0; i < s.theta_t.size(); ++i)
+      if (s.theta_t[i] >= from) th.push_back(s.theta_v[i]), vb.push_back(s.vbar_v[i]);
+    const auto T = mean_sd(th), V = mean_sd(vb);
+    out.emplace_back("theta_mean_deg", T.mean);
+    out.emplace_back("theta_sd_deg", T.sd);
+    out.emplace_back("theta_samples", static_cast<double>(T.n));
+    out.emplace_back("v_bar_mean", V.mean);
+    out.emplace_back("v_bar_sd", V.sd);
+    out.emplace_back("rotation_start", s.rotate_start);
+    out.emplace_back("rotation_end", s.rotate_end);
+    out.emplace_back("omega", P.drum.omega);
+  } else {
+    if (!s.phi_deg.empty()) {
+      out.emplace_back("phi_deg", s.phi_deg.back());
+      out.emplace_back("phi_err_deg", s.phi_err.back());
+      out.emplace_back("phi_grains", s.phi_n.back());
+      // Phi when the heap held about half the final number of grains.
+      const double half = 0.5 * s.phi_n.back();
+      std::size_t best = 0;
+      for (std::size_t i = 0; i < s.phi_n.size(); ++i)
+        if (std::fabs(s.phi_n[i] - half) < std::fabs(s.phi_n[best] - half)) best = i;
+      out.emplace_back("phi_half_deg", s.phi_deg[best]);
+      out.emplace_back("phi_half_grains", s.phi_n[best]);
+    }
+    out.emplace_back("grains_dropped", static_cast<double>(s.dropped));
+    out.emplace_back("grains_removed", static_cast<double>(s.removed));
+    out.emplace_back("mass_removed", s.removed_mass);
+    double mass = 0;
+    std::int64_t n = 0;
+    s.heap_counts(mass, n);
+    out.emplace_back("heap_mass", mass);
+    out.emplace_back("grains_on_platform", static_cast<double>(n));
+    out.emplace_back("avalanches", static_cast<double>(s.avalanche_sizes.size()));
+    if (!s.avalanche_sizes.empty()) {
+      out.emplace_back("avalanche_max", *std::max_element(s.avalanche_sizes.begin(), s.avalanche_sizes.end()));
+      out.emplace_back("avalanche_decades", decades_spanned(s.avalanche_sizes));
+      const auto mle = fit_power_law_mle(s.avalanche_sizes);
+      if (mle.ok) {
+        out.emplace_back("avalanche_exponent_mle", mle.exponent);
+        out.emplace_back("avalanche_exponent_mle_err", mle.error);
+        out.emplace_back("avalanche_exponent_mle_xmin", mle.x_min);
+      }
+      const auto lsq = fit_power_law_lsq(s.avalanche_sizes);
+      if (lsq.ok) {
+        out.emplace_back("avalanche_exponent_lsq", lsq.exponent);
+        out.emplace_back("avalanche_exponent_lsq_err", lsq.error);
+      }
+    }
+  }
+  const auto e = s.sim.energy();
+  out.emplace_back("dt", s.sim.dt());
+  out.emplace_back("steps", static_cast<double>(s.sim.step_count()));
+  out.emplace_back("sim_time", s.sim.time());
+  out.emplace_back("energy_residual", e.residual);
+  out.emplace_back("energy_residual_relative", e.moved > 0 ? e.residual / e.moved : 0.0);
+  out.emplace_back("max_overlap", std::max(s.max_overlap, s.sim.max_overlap_fraction()));
+  out.emplace_back("mean_overlap", s.sim.mean_overlap_fraction());
+  out.emplace_back("wall_seconds", s.wall_seconds);
+  out.emplace_back("spheres", static_cast<double>(s.sim.sphere_count()));
+  out.emplace_back("grains", static_cast<double>(s.sim.grains().size()));
+  out.emplace_back("wall_spheres", static_cast<double>(s.sim.wall_sphere_count()));
+  out.emplace_back("sphere_steps_per_second",
+                   s.wall_seconds > 0 ? static_cast<double>(s.sim.sphere_count()) * static_cast<double>(s.steps_run) / s.wall_seconds : 0.0);
+  for (const auto& eff : s.sim.active_effects()) out.emplace_back("effect_" + eff, 1.0);
+  out.emplace_back("failed", s.failure.empty() ? 0.0 : 1.0);
+  return out;
+}
+
+Frame ScenarioRun::frame() const {
+  const auto& sim = state_->sim;
+  Frame f;
+  f.t = sim.time();
+  const auto X = sim.x(), Y = sim.y(), VX = sim.vx(), VY = sim.vy(), R = sim.radius();
+  const auto G = sim.grain_of();
+  bool walls_inside = false;
+  for (std::size_t i = 0; i < X.size(); ++i) {
+    f.x.push_back(X[i]), f.y.push_back(Y[i]), f.vx.push_back(VX[i]), f.vy.push_back(VY[i]);
+    f.radius.push_back(R[i]);
+    const std::int64_t g = i < G.size() ? G[i] : 0;
+    f.grain.push_back(g);
+    walls_inside = walls_inside || g < 0;
+  }
+  if (!walls_inside) {
+    const auto WX = sim.wall_x(), WY = sim.wall_y(), WR = sim.wall_radius();
+    for (std::size_t i = 0; i < WX.size(); ++i) {
+      f.x.push_back(WX[i]), f.y.push_back(WY[i]), f.vx.push_back(0), f.vy.push_back(0);
+      f.radius.push_back(WR[i]);
+      f.grain.push_back(-1);
+    }
+  }
+  return f;
+}
+
+const engine::Simulation& ScenarioRun::simulation() const { return state_->sim; }
+const ScenarioParams& ScenarioRun::params() const { return state_->params; }
+
+std::variant<Estimate, BuildError> estimate(const ScenarioParams& params) {
+  auto built = ScenarioRun::build(params);
+  if (auto* e = std::get_if<BuildError>(&built)) return *e;
+  auto& run = std::get<ScenarioRun>(built);
+  const auto& sim = run.simulation();
+  Estimate est;
+  est.dt = sim.dt();
+  est.dt_limit = sim.stability().dt_limit;
+  const auto& g = params.grains;
+  const std::size_t per_grain = g.model == GrainModel::composite ? 5 : 1;
+  double t_end = 0;
+  if (params.scenario == Scenario::drum) {
+    t_end = params.drum.settle_max_time + (params.duration.sim_time > 0 ? params.duration.sim_time
+                                                                         : params.duration.revolutions * 2 * std::numbers::pi / std::max(1e-300, params.drum.omega));
+    est.spheres = sim.sphere_count();
+  } else {
+    // Each drop takes at least the fall time plus settling; a rough 3x the fall time
+    // (bounded by max_wait) per grain. Spheres: the final heap (at most count grains).
+    const double fall = params.material.g > 0 ? std::sqrt(2 * (params.heap.drop_height + g.size_mean) / params.material.g) : 1.0;
+    t_end = params.duration.sim_time > 0 ? params.duration.sim_time : g.count * std::min(params.heap.max_wait, 3 * fall);
+    est.spheres = static_cast<std::size_t>(g.count) * per_grain / 2;  // mean over the run
+  }
+  est.steps = static_cast<std::uint64_t>(std::ceil(t_end / est.dt));
+  // Measure the throughput on a short stretch of the real scene.
+  const std::uint64_t probe = 200;
+  const auto t0 = std::chrono::steady_clock::now();
+  run.advance(probe);
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const double rate = secs > 0 ? static_cast<double>(probe) * static_cast<double>(sim.sphere_count()) / secs : 1e6;
+  est.wall_seconds = static_cast<double>(est.steps) * static_cast<double>(est.spheres) / rate;
+  est.memory_bytes = run.checkpoint().size() * std::max<std::size_t>(1, est.spheres) / std::max<std::size_t>(1, sim.sphere_count()) * 3;
+  return est;
+}
+
+}  // namespace granular::scenes
