@@ -1,0 +1,202 @@
+#!/usr/bin/env bash
+# Usage: readme_walkthrough.sh GRANULARD_BINARY SOURCE_DIR
+#
+# The end-to-end test: runs every ```sh block of README.md between the markers
+# <!-- walkthrough:begin --> and <!-- walkthrough:end -->, as written, against the real
+# daemon on a free loopback port with a fresh database in a temporary directory; checks
+# what each step produced; then restarts the daemon on the same database and checks the
+# runs are still there.
+#
+# The one change made to the README's commands: the port 8080 of the daemon's command line
+# becomes the free port (and GRANULARD_URL points there). In the temporary directory,
+# build/bin/granulard runs the binary under test and clients/ is the source tree's.
+# Every step has a time limit, so a hung daemon fails the test instead of hanging CI.
+set -euo pipefail
+
+bin=${1:?usage: readme_walkthrough.sh GRANULARD_BINARY SOURCE_DIR}
+src=${2:?usage: readme_walkthrough.sh GRANULARD_BINARY SOURCE_DIR}
+bin=$(realpath "$bin") src=$(realpath "$src")
+budget=${E2E_WALKTHROUGH_TIMEOUT:-60}   # seconds for the whole README
+
+fail() { printf 'FAIL: %s\n' "$*" >&2; exit 1; }
+note() { printf -- '--- %s\n' "$*"; }
+
+work=$(mktemp -d "${TMPDIR:-/tmp}/granulard-e2e.XXXXXX")
+cleanup() {
+  local pid
+  if [ -f "$work/daemon.pids" ]; then
+    while read -r pid; do kill -TERM "$pid" 2>/dev/null || true; done <"$work/daemon.pids"
+    sleep 0.5
+    while read -r pid; do kill -KILL "$pid" 2>/dev/null || true; done <"$work/daemon.pids"
+  fi
+  if [ "${E2E_KEEP:-0}" = 1 ]; then echo "kept $work"; else rm -rf "$work"; fi
+}
+trap cleanup EXIT
+
+# ---- the walk-through, from README.md ----
+awk '
+  /<!-- walkthrough:begin -->/ { inside = 1; next }
+  /<!-- walkthrough:end -->/ { inside = 0; next }
+  inside && /^```sh[[:space:]]*$/ { code = 1; blocks++; print "# --- block " blocks; next }
+  inside && code && /^```[[:space:]]*$/ { code = 0; next }
+  inside && code { print }
+  END { if (blocks == 0) exit 1 }
+' "$src/README.md" >"$work/readme.sh" || fail "no \`\`\`sh blocks between the walk-through markers in README.md"
+grep -c -- '--port 8080' "$work/readme.sh" | grep -qx 1 \
+  || fail "README.md's walk-through must start the daemon once, with --port 8080"
+
+# A free loopback port: nothing answers on it (the daemon start below retries on a clash).
+free_port() {
+  local p
+  for _ in $(seq 50); do
+    p=$((20000 + RANDOM % 40000))
+    if ! (exec 3<>"/dev/tcp/127.0.0.1/$p") 2>/dev/null; then echo "$p"; return; fi
+  done
+  fail "no free loopback port found"
+}
+port=$(free_port)
+export GRANULARD_URL="http://127.0.0.1:$port"
+unset GRANULARD_TOKEN
+
+mkdir -p "$work/build/bin"
+ln -s "$src/clients" "$work/clients"
+# build/bin/granulard: records its pid (the test stops every daemon it started), then
+# becomes the binary under test.
+cat >"$work/build/bin/granulard" <<EOF
+#!/bin/sh
+echo \$\$ >>'$work/daemon.pids'
+exec '$bin' "\$@"
+EOF
+chmod +x "$work/build/bin/granulard"
+
+{
+  cat <<'EOF'
+set -euo pipefail
+trap 'echo "walk-through: this command failed (exit $?): $BASH_COMMAND" >&2' ERR
+EOF
+  sed "s/--port 8080/--port $port/" "$work/readme.sh"
+  # What the checks below need from the walk-through's shell.
+  cat <<'EOF'
+printf 'drum=%q\nheap=%q\nsoft=%q\nlong=%q\n' "$drum" "$heap" "$soft" "$long" >walkthrough.vars
+EOF
+} >"$work/walkthrough.sh"
+
+note "README walk-through ($(grep -c '^# --- block' "$work/readme.sh") blocks), daemon on port $port, in $work"
+cd "$work"
+start=$SECONDS
+rc=0
+timeout -k 5 "$budget" bash "$work/walkthrough.sh" >"$work/walkthrough.log" 2>&1 || rc=$?
+cat "$work/walkthrough.log"
+[ "$rc" != 124 ] || fail "the walk-through took longer than ${budget}s"
+[ "$rc" = 0 ] || fail "the walk-through stopped with exit code $rc (see above)"
+note "walk-through ran in $((SECONDS - start)) s"
+drum="" heap="" soft="" long=""
+# shellcheck source=/dev/null
+. "$work/walkthrough.vars"
+for v in drum heap soft long; do [ -n "${!v}" ] || fail "the walk-through did not set \$$v"; done
+
+C="$src/clients"
+export GRANULARD_TIMEOUT=10
+
+# ---- each step's output ----
+run_status() { "$C/status" --json "$1" | jq -r .status; }
+for id in "$drum" "$heap"; do
+  [ "$(run_status "$id")" = succeeded ] || fail "run $id is $(run_status "$id"), not succeeded"
+done
+[ "$(run_status "$soft")" = failed ] || fail "the soft-grain run $soft is $(run_status "$soft"), not failed"
+[ "$(run_status "$long")" = cancelled ] || fail "run $long is $(run_status "$long"), not cancelled"
+
+# Exit codes, as the README printed them: refused (3), failed (1), cancelled (5), in order.
+codes=$(grep -o '^exit code [0-9]*$' walkthrough.log | awk '{print $3}' | paste -sd' ')
+[ "$codes" = "3 1 5" ] || fail "exit codes of the refused, failed and cancelled runs: '$codes', expected '3 1 5'"
+grep -q '^submit: daemon answered 4[0-9][0-9]: ".*"' walkthrough.log \
+  || fail "the refused submit did not quote the daemon's detail on stderr"
+
+# CSV: a header naming the time and value columns, then one numeric row per sample; as many
+# rows as the JSON form of the same series has points.
+check_csv() {  # FILE RUN NAME
+  local file=$1 run=$2 name=$3 header rows points
+  [ -s "$file" ] || fail "$file is missing or empty"
+  header=$(head -n 1 "$file" | tr -d '\r')
+  [[ $header =~ ^t(_sim)?,[a-z_]+ ]] || fail "$file: header '$header' does not start with t,<value>"
+  rows=$(($(wc -l <"$file") - 1))
+  [ "$rows" -ge 3 ] || fail "$file has $rows data rows, expected at least 3"
+  awk -F, -v n="$(awk -F, 'NR == 1 {print NF}' "$file")" 'NR > 1 {
+      if (NF != n) { print FILENAME ": row " NR " has " NF " fields, the header " n; bad = 1 }
+      for (i = 1; i <= NF; i++) if ($i !~ /^-?[0-9.]+([eE][-+]?[0-9]+)?$/) { print FILENAME ": row " NR ": not a number: " $i; bad = 1 } }
+      END { exit bad }' "$file" || fail "$file is not a numeric table"
+  points=$("$C/observables" "$run" "$name" --json | jq '
+    if type == "array" then length
+    elif has("points") then (.points | length)
+    elif has("t") then (.t | length)
+    elif has("samples") then (.samples | length)
+    else error("unknown series shape") end')
+  [ "$rows" = "$points" ] || fail "$file has $rows rows but the JSON series has $points points"
+  echo "$file: $rows rows, columns $header"
+}
+check_csv theta.csv "$drum" theta
+check_csv heap_mass.csv "$heap" heap_mass
+# Downsampling on the server: at most max_points rows.
+"$C/observables" "$drum" theta --max-points 2 -o theta_2.csv
+down=$(($(wc -l <theta_2.csv) - 1))
+if [ "$down" -lt 1 ] || [ "$down" -gt 2 ]; then fail "--max-points 2 gave $down rows"; fi
+
+# SVG: well-formed XML with an <svg> root; plots have a title and drawn data, snapshots one
+# disk per sphere (composite grains are five disks each).
+svg_count() { xmllint --xpath "count($2)" "$1"; }
+check_svg() {  # FILE
+  [ -s "$1" ] || fail "$1 is missing or empty"
+  xmllint --noout "$1" || fail "$1 is not well-formed XML"
+  [ "$(svg_count "$1" "/*[local-name()='svg']")" = 1 ] || fail "$1: the root element is not <svg>"
+}
+for f in theta.svg heap_mass.svg; do
+  check_svg "$f"
+  [ "$(svg_count "$f" "//*[local-name()='text']")" -ge 4 ] || fail "$f has no axis labels or title"
+  [ "$(svg_count "$f" "//*[local-name()='path' or local-name()='polyline']")" -ge 1 ] || fail "$f draws no line"
+  echo "$f: well-formed, $(svg_count "$f" "//*[local-name()='text']") text elements"
+done
+check_svg drum.svg
+disks=$(svg_count drum.svg "//*[local-name()='circle']")
+[ "$disks" -ge $((5 * 40)) ] || fail "drum.svg has $disks disks, expected 5 per composite grain (>= 200) plus walls"
+echo "drum.svg: well-formed, $disks disks"
+check_svg heap.svg
+disks=$(svg_count heap.svg "//*[local-name()='circle']")
+[ "$disks" -ge 20 ] || fail "heap.svg has $disks disks, expected at least the 20 grains"
+echo "heap.svg: well-formed, $disks disks"
+
+# The runs list: every run, with its status.
+"$C/runs" >runs.before
+grep -q "^$drum  succeeded  drum  composite" runs.before || fail "runs does not list $drum as a succeeded composite drum run"
+grep -q "^$heap  succeeded  heap  sphere" runs.before || fail "runs does not list $heap as a succeeded sphere heap run"
+grep -q "^$long  cancelled" runs.before || fail "runs does not list $long as cancelled"
+[ "$("$C/runs" --status succeeded | wc -l)" = 2 ] || fail "runs --status succeeded does not give exactly the two runs"
+# The sqlite3 queries in the README saw the runs too.
+grep -q "^$drum|drum|succeeded$" walkthrough.log || fail "the README's sqlite3 query did not list $drum"
+
+# ---- restart: stop the daemon (SIGTERM), start it again on the same database ----
+sanitizer_report() { grep -E 'AddressSanitizer|LeakSanitizer|runtime error:' "$1"; }
+note "restarting the daemon"
+pid=$(head -n 1 daemon.pids)
+kill -TERM "$pid"
+for _ in $(seq 100); do kill -0 "$pid" 2>/dev/null || break; sleep 0.2; done
+! kill -0 "$pid" 2>/dev/null || fail "the daemon did not exit within 20 s of SIGTERM"
+if sanitizer_report walkthrough.log; then fail "the daemon reported a sanitizer error (above)"; fi
+# This time with a token: the clients send GRANULARD_TOKEN as a Bearer token.
+build/bin/granulard serve --host 127.0.0.1 --port "$port" --db granulard.db --token e2e-secret >daemon2.log 2>&1 &
+pid=$!
+export GRANULARD_TOKEN=e2e-secret
+"$C/status" --wait 20 >/dev/null || { cat daemon2.log; fail "the restarted daemon does not answer"; }
+rc=0; GRANULARD_TOKEN="" "$C/runs" 2>no_token.err >/dev/null || rc=$?
+[ "$rc" = 3 ] || fail "runs without the token: exit code $rc, expected 3 (the daemon refuses)"
+"$C/runs" >runs.after
+diff runs.before runs.after || fail "the runs listed after the restart differ (above)"
+"$C/observables" "$drum" theta -o theta.after.csv
+cmp theta.csv theta.after.csv || fail "theta of $drum differs after the restart"
+echo "after the restart: $(wc -l <runs.after) runs, identical list and series; without the token: $(cat no_token.err)"
+
+kill -TERM "$pid"
+rc=0; timeout 20 tail --pid="$pid" -f /dev/null || fail "the restarted daemon did not exit within 20 s of SIGTERM"
+wait "$pid" || rc=$?
+if sanitizer_report daemon2.log; then fail "the daemon reported a sanitizer error (above)"; fi
+[ "$rc" = 0 ] || { cat daemon2.log; fail "the daemon exited with code $rc after SIGTERM, expected 0"; }
+note "PASS in $((SECONDS - start)) s"
