@@ -1,1 +1,8 @@
-# tests for scenes (owner fills in)
+# Scenes tests. analysis/svg are pure; params/scenes link the engine (tiny drum and heap runs).
+add_executable(scenes_analysis_test test_analysis.cpp test_svg.cpp)
+target_link_libraries(scenes_analysis_test PRIVATE granular::scenes granular::options GTest::gtest_main)
+gtest_discover_tests(scenes_analysis_test PROPERTIES LABELS "scenes")
+
+add_executable(scenes_test test_params.cpp test_scenes.cpp)
+target_link_libraries(scenes_test PRIVATE granular::scenes granular::options GTest::gtest_main)
+gtest_discover_tests(scenes_test PROPERTIES LABELS "scenes")

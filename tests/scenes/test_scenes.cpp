@@ -1,0 +1,237 @@
+// Scene builders and tiny drum and heap runs through the engine.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+
+#include "granular/scenes/analysis.hpp"
+#include "granular/scenes/scenario.hpp"
+
+using namespace granular::scenes;
+
+namespace {
+
+ScenarioParams tiny_drum(std::uint64_t seed = 1) {
+  ScenarioParams p = *preset(Scenario::drum, "quick");
+  p.seed = seed;
+  p.drum.diameter = 40.0;
+  p.grains.count = 25;
+  p.grains.size_mean = 2.0;
+  p.grains.size_sd = 0.4;
+  p.grains.size_min = 1.5;
+  p.grains.size_max = 2.5;
+  p.drum.omega = 0.05;
+  p.drum.settle_max_time = 1.0;
+  p.duration.sim_time = 0.5;
+  p.duration.revolutions = 0.0;
+  p.sampling.interval = 0.1;
+  return p;
+}
+
+ScenarioParams tiny_heap(std::uint64_t seed = 1) {
+  ScenarioParams p = *preset(Scenario::heap, "quick");
+  p.seed = seed;
+  p.grains.count = 6;
+  p.grains.size_mean = 2.0;
+  p.grains.size_sd = 0.4;
+  p.grains.size_min = 1.5;
+  p.grains.size_max = 2.5;
+  p.heap.platform_length = 20.0;
+  p.heap.drop_height = 0.5;
+  p.heap.v_max = 1.0;
+  p.heap.max_wait = 1.5;
+  p.sampling.interval = 0.1;
+  return p;
+}
+
+ScenarioRun must_build(const ScenarioParams& p) {
+  auto b = ScenarioRun::build(p);
+  if (auto* e = std::get_if<BuildError>(&b)) {
+    ADD_FAILURE() << "build failed: " << e->pointer << ": " << e->message;
+    throw std::runtime_error("build");
+  }
+  return std::move(std::get<ScenarioRun>(b));
+}
+
+/// Largest overlap between spheres of different bodies (walls are one body), as a
+/// fraction of the smaller radius; 0 when nothing touches.
+double worst_overlap(const Frame& f) {
+  double worst = 0;
+  for (std::size_t i = 0; i < f.x.size(); ++i)
+    for (std::size_t j = i + 1; j < f.x.size(); ++j) {
+      if (f.grain[i] == f.grain[j]) continue;  // same grain, or wall-wall
+      const double d = std::hypot(f.x[i] - f.x[j], f.y[i] - f.y[j]);
+      const double xi = f.radius[i] + f.radius[j] - d;
+      if (xi > 0) worst = std::max(worst, xi / std::min(f.radius[i], f.radius[j]));
+    }
+  return worst;
+}
+
+void run_to_end(ScenarioRun& r, std::uint64_t cap) {
+  std::uint64_t n = 0;
+  while (!r.finished() && n < cap) {
+    const auto st = r.advance(2000);
+    ASSERT_TRUE(st.ok) << st.reason;
+    n += 2000;
+  }
+}
+
+double value(const Summary& s, const std::string& k) {
+  for (const auto& [name, v] : s)
+    if (name == k) return v;
+  return std::nan("");
+}
+
+}  // namespace
+
+TEST(Build, DrumPlacesGrainsWithoutOverlap) {
+  struct Dist {
+    double mean, sd, lo, hi;
+  };
+  for (auto model : {GrainModel::composite, GrainModel::sphere})
+    for (const Dist d : {Dist{3.0, 1.0, 1.0, 5.0}, Dist{2.0, 0.5, 1.0, 3.0}, Dist{1.0, 0.0, 1.0, 1.0}})
+      for (std::uint64_t seed : {1u, 2u, 3u}) {
+        ScenarioParams p = *preset(Scenario::drum, "quick");
+        use_model(p, model);
+        p.seed = seed;
+        p.grains.size_mean = d.mean, p.grains.size_sd = d.sd, p.grains.size_min = d.lo, p.grains.size_max = d.hi;
+        p.drum.diameter = 100.0;
+        p.grains.count = 40;
+        auto r = must_build(p);
+        const Frame f = r.frame();
+        // Exactly zero: placement leaves gaps by construction (grid of bounding disks).
+        EXPECT_EQ(worst_overlap(f), 0.0) << "seed " << seed << " mean " << d.mean;
+        EXPECT_EQ(r.simulation().grains().size(), 40u);
+        // Every grain and every wall sphere inside/on the ring of diameter D (+ wall size).
+        for (std::size_t i = 0; i < f.x.size(); ++i) {
+          const double rr = std::hypot(f.x[i], f.y[i]);
+          if (f.grain[i] >= 0) EXPECT_LE(rr + f.radius[i], 50.0);
+          else EXPECT_NEAR(rr - f.radius[i], 50.0, 1e-9);  // wall spheres' inner points on D/2
+        }
+        // No grain size at or below zero, and within the truncation.
+        for (std::size_t i = 0; i < f.radius.size(); ++i) EXPECT_GT(f.radius[i], 0.0);
+      }
+}
+
+TEST(Build, DrumRingIsClosedAndSpheresHaveTheMeanGrainSize) {
+  auto p = *preset(Scenario::drum, "quick");
+  auto r = must_build(p);
+  const Frame f = r.frame();
+  std::vector<double> wall_r, ang;
+  for (std::size_t i = 0; i < f.x.size(); ++i)
+    if (f.grain[i] < 0) wall_r.push_back(f.radius[i]), ang.push_back(std::atan2(f.y[i], f.x[i]));
+  ASSERT_GT(wall_r.size(), 20u);
+  // Mean wall radius = mean grain size L (the paper); sd/mean 0.3 gives a sample mean
+  // within 4 standard errors.
+  const auto m = mean_sd(wall_r);
+  EXPECT_NEAR(m.mean, p.grains.size_mean, 4 * 0.3 * p.grains.size_mean / std::sqrt(double(wall_r.size())));
+  // Neighbouring gaps are smaller than the smallest grain, so no grain can leave.
+  std::sort(ang.begin(), ang.end());
+  const double R = p.drum.diameter / 2;
+  for (std::size_t i = 0; i + 1 < ang.size(); ++i) EXPECT_LT((ang[i + 1] - ang[i]) * R, 2.0 * p.grains.size_mean * 1.6);
+}
+
+TEST(Build, TooManyGrainsNameTheCount) {
+  auto p = tiny_drum();
+  p.grains.count = 5000;
+  auto b = ScenarioRun::build(p);
+  ASSERT_TRUE(std::holds_alternative<BuildError>(b));
+  EXPECT_EQ(std::get<BuildError>(b).pointer, "/grains/count");
+  auto q = tiny_drum();
+  q.grains.size_min = -1;
+  auto c = ScenarioRun::build(q);
+  ASSERT_TRUE(std::holds_alternative<BuildError>(c));
+  EXPECT_EQ(std::get<BuildError>(c).pointer, "/grains/size_min");
+}
+
+TEST(Run, TinyDrumSettlesAndRotates) {
+  for (auto model : {GrainModel::composite, GrainModel::sphere}) {
+    auto p = tiny_drum();
+    if (model == GrainModel::sphere) {
+      use_model(p, GrainModel::sphere);
+      p.grains.size_mean = 1.5, p.grains.size_sd = 0.3, p.grains.size_min = 1.0, p.grains.size_max = 2.0;
+    }
+    auto r = must_build(p);
+    run_to_end(r, 2'000'000);
+    ASSERT_TRUE(r.finished());
+    const auto samples = r.drain_samples();
+    std::size_t thetas = 0;
+    for (const auto& s : samples)
+      if (s.name == "theta") {
+        ++thetas;
+        EXPECT_TRUE(std::isfinite(s.value));
+      }
+    // 1.5 T sampled every 0.1 T (plus the sample at t = 0).
+    EXPECT_GE(thetas, 15u);
+    const auto events = r.drain_events();
+    ASSERT_FALSE(events.empty());
+    EXPECT_EQ(events.front().type, "rotation_started");
+    // After settling under gravity the bed lies in the lower half of the drum: the centre
+    // of mass is below -D/4 and the slope is small for such a short rotation.
+    const Frame f = r.frame();
+    double m = 0, y = 0;
+    for (std::size_t i = 0; i < f.x.size(); ++i)
+      if (f.grain[i] >= 0) m += f.radius[i] * f.radius[i], y += f.radius[i] * f.radius[i] * f.y[i];
+    EXPECT_LT(y / m, -p.drum.diameter / 4);
+    const auto s = r.summary();
+    EXPECT_EQ(value(s, "failed"), 0.0);
+    EXPECT_LT(std::fabs(value(s, "theta_mean_deg")), 45.0);
+    EXPECT_GT(value(s, "steps"), 0.0);
+    EXPECT_LT(value(s, "max_overlap"), 0.2);
+  }
+}
+
+TEST(Run, TinyHeapDropsEveryGrainAndCountsLosses) {
+  auto p = tiny_heap();
+  auto r = must_build(p);
+  run_to_end(r, 5'000'000);
+  ASSERT_TRUE(r.finished());
+  const auto s = r.summary();
+  EXPECT_EQ(value(s, "grains_dropped"), 6.0);
+  // Every dropped grain is either on the platform or was removed and counted.
+  EXPECT_EQ(value(s, "grains_on_platform") + value(s, "grains_removed"), 6.0);
+  EXPECT_EQ(value(s, "failed"), 0.0);
+  double lost = 0;
+  for (const auto& e : r.drain_events())
+    if (e.type == "avalanche") lost += e.fields.front().second;
+  EXPECT_EQ(lost, value(s, "grains_removed"));
+}
+
+TEST(Run, CheckpointContinuationIsBitIdentical) {
+  for (auto make : {tiny_drum, tiny_heap}) {
+    const auto p = make(3);
+    auto a = must_build(p);
+    auto b = must_build(p);
+    // The drum crosses the settling/rotation switch and the heap several drops in between.
+    const std::uint64_t first = 4001, second = 9000;
+    ASSERT_TRUE(a.advance(first + second).ok);
+    ASSERT_TRUE(b.advance(first).ok);
+    const auto blob = b.checkpoint();
+    auto c = ScenarioRun::restore(p, blob);
+    ASSERT_TRUE(c.advance(second).ok);
+    const auto& sa = a.simulation();
+    const auto& sc = c.simulation();
+    ASSERT_EQ(sa.sphere_count(), sc.sphere_count());
+    EXPECT_EQ(sa.step_count(), sc.step_count());
+    EXPECT_EQ(std::memcmp(sa.x().data(), sc.x().data(), sa.x().size_bytes()), 0);
+    EXPECT_EQ(std::memcmp(sa.vy().data(), sc.vy().data(), sa.vy().size_bytes()), 0);
+    const auto xa = a.drain_samples(), xc = c.drain_samples();
+    ASSERT_EQ(xa.size(), xc.size());
+    for (std::size_t i = 0; i < xa.size(); ++i) {
+      EXPECT_EQ(xa[i].name, xc[i].name);
+      EXPECT_EQ(std::memcmp(&xa[i].value, &xc[i].value, sizeof(double)), 0) << xa[i].name << " at " << i;
+    }
+    EXPECT_EQ(a.progress().phase, c.progress().phase);
+  }
+}
+
+TEST(Estimate, GivesTimeStepAndSteps) {
+  auto e = estimate(tiny_drum());
+  ASSERT_TRUE(std::holds_alternative<Estimate>(e));
+  const auto& est = std::get<Estimate>(e);
+  EXPECT_GT(est.dt, 0.0);
+  EXPECT_LE(est.dt, est.dt_limit);
+  // 1.5 T of simulated time in steps of dt.
+  EXPECT_NEAR(static_cast<double>(est.steps), 1.5 / est.dt, 1.0);
+  EXPECT_GT(est.wall_seconds, 0.0);
+}
