@@ -171,7 +171,9 @@ grep -q "^$heap  succeeded  heap  sphere" runs.before || fail "runs does not lis
 grep -q "^$long  cancelled" runs.before || fail "runs does not list $long as cancelled"
 [ "$("$C/runs" --status succeeded | wc -l)" = 2 ] || fail "runs --status succeeded does not give exactly the two runs"
 # The sqlite3 queries in the README saw the runs too.
-grep -q "^$drum|drum|succeeded$" walkthrough.log || fail "the README's sqlite3 query did not list $drum"
+grep -q "^$drum|drum|succeeded$" walkthrough.log || fail "the README's first sqlite3 query did not list $drum"
+grep -Eq "^$drum\|[-0-9.e]+\|[-0-9.e]+$" walkthrough.log \
+  || fail "the README's second sqlite3 query did not give omega and theta_mean_deg of $drum"
 
 # ---- restart: stop the daemon (SIGTERM), start it again on the same database ----
 sanitizer_report() { grep -E 'AddressSanitizer|LeakSanitizer|runtime error:' "$1"; }
