@@ -87,6 +87,7 @@ start=$SECONDS
 rc=0
 timeout -k 5 "$budget" bash "$work/walkthrough.sh" >"$work/walkthrough.log" 2>&1 || rc=$?
 cat "$work/walkthrough.log"
+if [ "$rc" != 0 ] && [ -f granulard.log ]; then echo "--- granulard.log (last lines)"; tail -n 30 granulard.log; fi
 [ "$rc" != 124 ] || fail "the walk-through took longer than ${budget}s"
 [ "$rc" = 0 ] || fail "the walk-through stopped with exit code $rc (see above)"
 note "walk-through ran in $((SECONDS - start)) s"
@@ -182,7 +183,9 @@ pid=$(head -n 1 daemon.pids)
 kill -TERM "$pid"
 for _ in $(seq 100); do kill -0 "$pid" 2>/dev/null || break; sleep 0.2; done
 ! kill -0 "$pid" 2>/dev/null || fail "the daemon did not exit within 20 s of SIGTERM"
-if sanitizer_report walkthrough.log; then fail "the daemon reported a sanitizer error (above)"; fi
+if sanitizer_report walkthrough.log || sanitizer_report granulard.log; then
+  fail "the daemon reported a sanitizer error (above)"
+fi
 # This time with a token: the clients send GRANULARD_TOKEN as a Bearer token.
 build/bin/granulard serve --host 127.0.0.1 --port "$port" --db granulard.db --token e2e-secret >daemon2.log 2>&1 &
 pid=$!
