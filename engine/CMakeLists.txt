@@ -1,6 +1,9 @@
 # granular::engine: the MD engine. Eigen and the standard library only.
 add_library(granular_engine
-  src/placeholder.cpp
+  src/integrator.cpp
+  src/neighbor.cpp
+  src/registry.cpp
+  src/simulation.cpp
 )
 add_library(granular::engine ALIAS granular_engine)
 target_include_directories(granular_engine PUBLIC include)

@@ -36,7 +36,9 @@ enum class FrictionModel { none, haff_werner, cundall_strack };
 struct ContactLaw {
   double Y = 1e4;           ///< normal stiffness Y (unit: M/T^2)
   double gamma = 1.5e4;     ///< normal damping rate gamma, force gamma*m_eff*v_n (unit: 1/T)
-  bool clip_attractive = false;  ///< clip a net attractive normal force to zero
+  /// Clip a net attractive normal force to zero. Default off: the analytic restitution
+  /// e = exp(-gamma t_c/2) of physics.md holds without clipping.
+  bool clip_attractive = false;
   double gamma_s = 3e4;     ///< tangential damping rate gamma_s (unit: 1/T)
   double mu = 0.5;          ///< Coulomb coefficient mu (dimensionless)
   double k_t = 2.0 / 7.0 * 1e4;  ///< Cundall-Strack tangential stiffness (unit: M/T^2)
@@ -45,7 +47,10 @@ struct ContactLaw {
 /// Intra-grain damped springs of composite grains.
 struct SpringLaw {
   double alpha = 1e4;       ///< spring constant alpha (unit: M/T^2)
-  double gamma_sp = 3e4;    ///< spring damping rate gamma_sp, force gamma_sp*(m_i/2)*v_n (unit: 1/T)
+  /// spring damping rate gamma_sp (unit: 1/T). Force gamma_sp*m_eff*v_n with the pair's
+  /// m_eff: the paper's gamma_sp*(m_i/2) is not symmetric for unequal corner/centre
+  /// masses; m_eff equals m/2 on the equal-mass edge springs and keeps Newton's third law.
+  double gamma_sp = 3e4;
 };
 
 /// The effects a scene asks for. Anything off is neither computed nor stored.
@@ -150,7 +155,9 @@ class Simulation {
   // ---- time step ----
   StabilityInfo stability() const;
   /// Validates the configured dt against the limit. Returns an error message naming the
-  /// limit when an explicit dt is above it. Must be called before advance().
+  /// limit when an explicit dt is above it. Must be called before advance() (advance()
+  /// calls it when it was not). After adding grains an explicit dt is re-validated and an
+  /// automatic dt re-derived only if the new bodies lowered the limit below it.
   std::optional<std::string> prepare();
   double dt() const;
 
@@ -161,6 +168,8 @@ class Simulation {
   std::uint64_t step_count() const;
 
   // ---- state (structure of arrays, index = sphere) ----
+  // Sphere indices shift when grains are removed (later spheres move down, order kept);
+  // use grains()/grain_of() rather than caching indices across remove_grain().
   std::size_t sphere_count() const;
   std::span<const double> x() const;
   std::span<const double> y() const;
@@ -168,6 +177,9 @@ class Simulation {
   std::span<const double> vy() const;
   std::span<const double> radius() const;
   std::span<const double> mass() const;
+  /// Angle (rad) and spin (1/T, counter-clockwise > 0) per sphere; empty without rotation.
+  std::span<const double> angle() const;
+  std::span<const double> omega() const;
   std::span<const std::int64_t> grain_of() const;  ///< -1 for wall spheres
   std::span<const GrainInfo> grains() const;
   std::size_t wall_sphere_count() const;
@@ -180,8 +192,18 @@ class Simulation {
   std::size_t contact_count() const;     ///< contacts between different grains or walls
   double max_overlap_fraction() const;   ///< max overlap / smaller radius, last step
   double mean_overlap_fraction() const;
+  /// Names (force_law_registry() keywords) of the force laws and effects this run computes.
   std::vector<std::string> active_effects() const;
   const SimulationConfig& config() const;
+  /// Thread count of the force loop. Results do not depend on it (canonical sums).
+  void set_threads(int threads);
+  std::size_t neighbor_rebuilds() const;  ///< Verlet-list rebuilds so far (diagnostic)
+  std::size_t neighbor_pairs() const;     ///< pairs in the current Verlet list (diagnostic)
+
+  /// Opaque bytes stored in the checkpoint with the state (e.g. a scene's RNG state; the
+  /// engine itself draws no random numbers).
+  void set_user_data(std::span<const std::uint8_t> data);
+  std::span<const std::uint8_t> user_data() const;
 
   // ---- checkpoint: versioned, full state (Gear derivatives, friction history, counters) ----
   std::vector<std::uint8_t> save() const;
@@ -214,5 +236,10 @@ SchemeLimits scheme_limits(Scheme scheme, Corrector corrector);
 
 /// Engine version string stored with every run.
 std::string_view engine_version();
+
+/// Shape value S = 1 - R_min/R_max of a composite grain as a function of x = L/r
+/// (physics.md): R_max = L/sqrt(2) + r; R_min = L/2 + r for x <= 2/(1/sqrt(2) - 1/2),
+/// else the central radius r_m = L/sqrt(2) - r. Dimensionless.
+double shape_value(double L_over_r);
 
 }  // namespace granular::engine

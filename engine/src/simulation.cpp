@@ -1,0 +1,1136 @@
+// The MD engine: state, step pipeline, diagnostics, checkpoint.
+//
+// Step pipeline (one force evaluation per step):
+//   1. predict positions/velocities (Gear Taylor predictor, or the first Verlet half),
+//      move the walls to t + dt, rebuild the Verlet list when some sphere moved more
+//      than half the skin since the last build;
+//   2. pair kernel: one force per listed pair, written to the pair's slot (no races);
+//   3. per grain: gather the pair forces of each sphere in partner-index order (the
+//      canonical order that makes results independent of thread count and of when the
+//      list was rebuilt), add springs and gravity, correct.
+#include "granular/engine/simulation.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <memory>
+#include <type_traits>
+#include <numbers>
+#include <sstream>
+#include <stdexcept>
+
+#include <omp.h>
+
+#include "granular/engine/force_laws.hpp"
+#include "granular/engine/integrator.hpp"
+#include "granular/engine/neighbor.hpp"
+
+namespace granular::engine {
+
+namespace {
+
+constexpr std::uint32_t kMagic = 0x4C4E5247;  // "GRNL"
+constexpr std::uint32_t kBlobVersion = 1;
+constexpr std::uint32_t kWallUidBase = 0x80000000u;
+constexpr std::uint64_t kHealthInterval = 64;  // steps between energy/finite checks
+
+std::string fmt(double v) {
+  std::ostringstream s;
+  s.precision(6);
+  s << v;
+  return s.str();
+}
+
+// ---- binary blob helpers ----
+struct Writer {
+  std::vector<std::uint8_t> buf;
+  template <class T>
+  void put(const T& v) {
+    static_assert(std::is_trivially_copyable_v<T>);
+    const auto* p = reinterpret_cast<const std::uint8_t*>(&v);
+    buf.insert(buf.end(), p, p + sizeof(T));
+  }
+  template <class T>
+  void vec(const std::vector<T>& v) {
+    put<std::uint64_t>(v.size());
+    const auto* p = reinterpret_cast<const std::uint8_t*>(v.data());
+    buf.insert(buf.end(), p, p + v.size() * sizeof(T));
+  }
+};
+struct Reader {
+  std::span<const std::uint8_t> b;
+  std::size_t pos = 0;
+  template <class T>
+  T get() {
+    T v;
+    if (pos + sizeof(T) > b.size()) throw std::runtime_error("checkpoint blob truncated");
+    std::memcpy(&v, b.data() + pos, sizeof(T));
+    pos += sizeof(T);
+    return v;
+  }
+  template <class T>
+  void vec(std::vector<T>& v) {
+    const auto n = get<std::uint64_t>();
+    if (n > (b.size() - pos) / sizeof(T)) throw std::runtime_error("checkpoint blob truncated");
+    v.resize(n);
+    std::memcpy(v.data(), b.data() + pos, n * sizeof(T));
+    pos += n * sizeof(T);
+  }
+};
+
+struct HistEntry {  // one Cundall-Strack spring, keyed by the pair's stable ids
+  std::uint64_t key;
+  double s;
+  bool operator<(const HistEntry& o) const { return key < o.key; }
+};
+
+std::uint64_t pair_key(std::uint32_t a, std::uint32_t b) {
+  return (static_cast<std::uint64_t>(std::min(a, b)) << 32) | std::max(a, b);
+}
+
+}  // namespace
+
+class SimulationImpl {
+ public:
+  explicit SimulationImpl(const SimulationConfig& c) : cfg(c) {
+    if (cfg.threads < 1) cfg.threads = 1;
+    if (cfg.effects.friction == FrictionModel::cundall_strack && !(cfg.contact.k_t > 0))
+      throw std::invalid_argument("cundall_strack friction needs k_t > 0");
+    rebuild_layout();
+  }
+
+  SimulationConfig cfg;
+  int nd = 1;  // stored higher-derivative arrays: r_2..r_{V-1} (Gear) or a (Verlet)
+
+  // ---- grains ----
+  std::vector<GrainInfo> grains;
+  std::vector<double> grain_L;  // side L of composite grains (unit: L), 0 for round ones
+  std::int64_t next_grain_id = 0;
+
+  // ---- spheres (hot state, SoA) ----
+  std::vector<double> x, y, vx, vy, r, m, inv_m;
+  std::array<std::vector<double>, 4> dx, dy;  // higher derivatives
+  std::vector<double> th, om;                 // angle (rad) and spin (1/T), rotation only
+  std::array<std::vector<double>, 4> dth;
+  // ---- spheres (bookkeeping) ----
+  std::vector<std::int64_t> grain_id;
+  std::vector<std::uint32_t> grain_index, uid;
+  std::uint32_t next_uid = 0;
+
+  // ---- walls ----
+  std::vector<double> wx, wy, wr, wx0, wy0;
+  std::vector<double> wvx, wvy, wspin;  // moving walls only
+  std::vector<std::int32_t> wmotion;
+  std::vector<WallMotion> motions;
+  std::vector<double> motion_phi;  // accumulated rotation angle (rad)
+
+  // ---- time ----
+  double dt_ = 0.0, time_ = 0.0;
+  std::uint64_t step_ = 0;
+  bool prepared = false;
+  bool derivs_ready = false;  // derivatives scaled for dt_
+
+  // ---- neighbours ----
+  NeighborList nl;
+  NeighborScratch ns;
+  bool nl_valid = false;
+  double skin = 0.0;
+  std::vector<double> bx, by, bwx, bwy;  // positions at the last build
+  std::uint64_t rebuilds = 0;
+
+  // ---- pair slots ----
+  std::vector<double> pfx, pfy, pft, hist;  // pft only with friction, hist only with Cundall-Strack
+  std::vector<HistEntry> hist_store;  // pair key -> spring, while the list is invalid
+
+  // ---- per-row / per-grain diagnostics of the last step ----
+  std::vector<double> row_diss, row_work, row_ovl;
+  std::vector<std::uint32_t> row_nc, row_nt;
+  std::vector<double> grain_diss;
+  double last_max_ovl = 0.0, last_mean_ovl = 0.0;
+  std::size_t last_contacts = 0;
+
+  // ---- energy books ----
+  double dissipated = 0.0, wall_work = 0.0, inserted = 0.0, removed = 0.0;
+  double E_start = 0.0, E_grav_start = 0.0, E_free_start = 0.0;
+
+  // ------------------------------------------------------------------------------------
+  std::size_t n() const { return x.size(); }
+  int threads() const { return cfg.threads; }
+  bool rotation() const { return cfg.effects.rotation; }
+  bool friction() const { return cfg.effects.friction != FrictionModel::none; }
+  bool history() const { return cfg.effects.friction == FrictionModel::cundall_strack; }
+  bool moving() const { return cfg.effects.moving_walls; }
+  Vec2 g() const { return cfg.effects.gravity ? cfg.gravity : Vec2{0.0, 0.0}; }
+
+  void rebuild_layout() { nd = scheme_values(cfg.integrator.scheme) - 2; }
+
+  // Derivatives of a sphere added now: free fall (r_2 = g dt^2/2, or a = g), higher zero.
+  void init_derivs(std::size_t i) {
+    const Vec2 gg = g();
+    const bool verlet = cfg.integrator.scheme == Scheme::velocity_verlet;
+    const double s = derivs_ready ? (verlet ? 1.0 : 0.5 * dt_ * dt_) : 0.0;
+    dx[0][i] = gg.x * s;
+    dy[0][i] = gg.y * s;
+    for (int k = 1; k < nd; ++k) dx[k][i] = dy[k][i] = 0.0;
+    if (rotation())
+      for (int k = 0; k < nd; ++k) dth[k][i] = 0.0;
+  }
+
+  std::size_t push_sphere(Vec2 p, Vec2 v, double radius, double mass, std::int64_t gid,
+                          std::uint32_t gidx) {
+    if (!(radius > 0.0) || !(mass > 0.0) || !std::isfinite(p.x) || !std::isfinite(p.y) ||
+        !std::isfinite(v.x) || !std::isfinite(v.y))
+      throw std::invalid_argument("sphere needs finite position/velocity and radius, mass > 0");
+    if (next_uid >= kWallUidBase) throw std::length_error("too many spheres in one run");
+    x.push_back(p.x);
+    y.push_back(p.y);
+    vx.push_back(v.x);
+    vy.push_back(v.y);
+    r.push_back(radius);
+    m.push_back(mass);
+    inv_m.push_back(1.0 / mass);
+    for (int k = 0; k < nd; ++k) {
+      dx[k].push_back(0.0);
+      dy[k].push_back(0.0);
+      if (rotation()) dth[k].push_back(0.0);
+    }
+    if (rotation()) {
+      th.push_back(0.0);
+      om.push_back(0.0);
+    }
+    grain_id.push_back(gid);
+    grain_index.push_back(gidx);
+    uid.push_back(next_uid++);
+    const std::size_t i = x.size() - 1;
+    init_derivs(i);
+    return i;
+  }
+
+  double sphere_mech_energy(std::size_t i) const {
+    const Vec2 gg = g();
+    double e = 0.5 * m[i] * (vx[i] * vx[i] + vy[i] * vy[i]) - m[i] * (gg.x * x[i] + gg.y * y[i]);
+    if (rotation()) e += 0.25 * m[i] * r[i] * r[i] * om[i] * om[i];
+    return e;
+  }
+
+  void grain_added(std::size_t first) {
+    harvest_history();
+    nl_valid = false;
+    if (prepared)
+      for (std::size_t i = first; i < n(); ++i) inserted += sphere_mech_energy(i);
+    prepared_dirty = prepared;
+  }
+  bool prepared_dirty = false;  // bodies changed since prepare(): re-check dt
+
+  std::int64_t add_sphere_grain(Vec2 c, Vec2 v, double R, double rho) {
+    if (!(rho > 0.0)) throw std::invalid_argument("grain density rho must be > 0");
+    const std::int64_t id = next_grain_id;
+    GrainInfo gi{id, false, static_cast<std::uint32_t>(n()), 1};
+    push_sphere(c, v, R, rho * std::numbers::pi * R * R, id, static_cast<std::uint32_t>(grains.size()));
+    ++next_grain_id;
+    grains.push_back(gi);
+    grain_L.push_back(0.0);
+    grain_added(gi.first_sphere);
+    return id;
+  }
+
+  std::int64_t add_composite_grain(Vec2 c, Vec2 v, double L, double rc, double angle, double rho) {
+    const double rm = L / std::numbers::sqrt2 - rc;
+    if (!(L > 0.0) || !(rc > 0.0) || !(rm > 0.0) || !(rho > 0.0))
+      throw std::invalid_argument("composite grain needs L > 0, r > 0, r_m = L/sqrt(2) - r > 0, rho > 0");
+    const std::int64_t id = next_grain_id;
+    GrainInfo gi{id, true, static_cast<std::uint32_t>(n()), 5};
+    const auto gidx = static_cast<std::uint32_t>(grains.size());
+    const double h = L / std::numbers::sqrt2;  // centre-corner distance
+    const double mc = rho * std::numbers::pi * rc * rc;
+    // Corners in counter-clockwise order, so edges are (0,1), (1,2), (2,3), (3,0).
+    for (int k = 0; k < 4; ++k) {
+      const double a = angle + std::numbers::pi / 4.0 + k * std::numbers::pi / 2.0;
+      push_sphere({c.x + h * std::cos(a), c.y + h * std::sin(a)}, v, rc, mc, id, gidx);
+    }
+    push_sphere(c, v, rm, rho * std::numbers::pi * rm * rm, id, gidx);
+    if (rotation())  // spheres of a composite grain start with the grain's orientation
+      for (std::size_t i = gi.first_sphere; i < n(); ++i) th[i] = angle;
+    ++next_grain_id;
+    grains.push_back(gi);
+    grain_L.push_back(L);
+    grain_added(gi.first_sphere);
+    return id;
+  }
+
+  void place_walls_of(int motion_index) {
+    const WallMotion& mo = motions[static_cast<std::size_t>(motion_index)];
+    const double phi = motion_phi[static_cast<std::size_t>(motion_index)];
+    const double c = std::cos(phi), s = std::sin(phi);
+    for (std::size_t w = 0; w < wx.size(); ++w) {
+      if (wmotion[w] != motion_index) continue;
+      const double ox = wx0[w] - mo.centre.x, oy = wy0[w] - mo.centre.y;
+      wx[w] = mo.centre.x + c * ox - s * oy;
+      wy[w] = mo.centre.y + s * ox + c * oy;
+      if (moving()) {
+        wvx[w] = -mo.omega * (wy[w] - mo.centre.y);
+        wvy[w] = mo.omega * (wx[w] - mo.centre.x);
+        wspin[w] = mo.omega;
+      }
+    }
+  }
+
+  std::size_t add_wall_sphere(Vec2 p, double radius, int motion) {
+    if (!(radius > 0.0) || !std::isfinite(p.x) || !std::isfinite(p.y))
+      throw std::invalid_argument("wall sphere needs a finite position and radius > 0");
+    if (motion < -1 || motion >= static_cast<int>(motions.size()))
+      throw std::invalid_argument("unknown wall motion index");
+    // Store the reference position at motion angle 0, so the wall follows the rigid rotation.
+    double rx = p.x, ry = p.y;
+    if (motion >= 0) {
+      const WallMotion& mo = motions[static_cast<std::size_t>(motion)];
+      const double phi = -motion_phi[static_cast<std::size_t>(motion)];
+      const double ox = p.x - mo.centre.x, oy = p.y - mo.centre.y;
+      rx = mo.centre.x + std::cos(phi) * ox - std::sin(phi) * oy;
+      ry = mo.centre.y + std::sin(phi) * ox + std::cos(phi) * oy;
+    }
+    wx.push_back(p.x);
+    wy.push_back(p.y);
+    wr.push_back(radius);
+    wx0.push_back(rx);
+    wy0.push_back(ry);
+    wmotion.push_back(motion);
+    if (moving()) {
+      wvx.push_back(0.0);
+      wvy.push_back(0.0);
+      wspin.push_back(0.0);
+      if (motion >= 0) place_walls_of(motion);
+    }
+    harvest_history();
+    nl_valid = false;
+    return wx.size() - 1;
+  }
+
+  void remove_grain(std::int64_t id) {
+    auto it = std::find_if(grains.begin(), grains.end(), [&](const GrainInfo& gi) { return gi.id == id; });
+    if (it == grains.end()) throw std::invalid_argument("remove_grain: unknown grain id " + std::to_string(id));
+    harvest_history();  // keeps the springs of the remaining pairs, keyed by stable ids
+    nl_valid = false;
+    const std::size_t gpos = static_cast<std::size_t>(it - grains.begin());
+    const std::size_t f = it->first_sphere, cnt = it->sphere_count;
+    double e = 0.0;
+    for (std::size_t i = f; i < f + cnt; ++i) e += sphere_mech_energy(i);
+    if (it->composite && cfg.effects.springs) e += grain_spring_energy(gpos);
+    if (prepared) removed += e;
+    auto erase = [&](auto& v) {
+      if (!v.empty()) v.erase(v.begin() + static_cast<std::ptrdiff_t>(f), v.begin() + static_cast<std::ptrdiff_t>(f + cnt));
+    };
+    erase(x); erase(y); erase(vx); erase(vy); erase(r); erase(m); erase(inv_m);
+    for (int k = 0; k < nd; ++k) { erase(dx[k]); erase(dy[k]); if (rotation()) erase(dth[k]); }
+    if (rotation()) { erase(th); erase(om); }
+    erase(grain_id); erase(grain_index); erase(uid);
+    grains.erase(it);
+    grain_L.erase(grain_L.begin() + static_cast<std::ptrdiff_t>(gpos));
+    for (std::size_t k = gpos; k < grains.size(); ++k) {
+      grains[k].first_sphere -= static_cast<std::uint32_t>(cnt);
+      for (std::size_t i = grains[k].first_sphere; i < grains[k].first_sphere + grains[k].sphere_count; ++i)
+        grain_index[i] = static_cast<std::uint32_t>(k);
+    }
+    // Drop the removed spheres' springs: their uids never come back.
+  }
+
+  // ---- friction history store ----
+  // While the list is valid the springs live in the list-aligned `hist`; across rebuilds
+  // (and in checkpoints) they live in `hist_store`, keyed by the stable sphere ids.
+  std::uint32_t partner_uid(std::uint32_t j) const {
+    return j < n() ? uid[j] : kWallUidBase + (j - static_cast<std::uint32_t>(n()));
+  }
+  void harvest_history() {
+    if (!history() || !nl_valid) return;
+    hist_store.clear();
+    for (std::uint32_t i = 0; i < nl.n; ++i)
+      for (auto k = nl.row_start[i]; k < nl.row_start[i + 1]; ++k)
+        if (hist[k] != 0.0) hist_store.push_back({pair_key(uid[i], partner_uid(nl.partner[k])), hist[k]});
+    std::sort(hist_store.begin(), hist_store.end());
+  }
+  void distribute_history() {
+    if (!history()) return;
+    hist.assign(nl.size(), 0.0);
+    if (hist_store.empty()) return;
+    for (std::uint32_t i = 0; i < nl.n; ++i)
+      for (auto k = nl.row_start[i]; k < nl.row_start[i + 1]; ++k) {
+        const std::uint64_t key = pair_key(uid[i], partner_uid(nl.partner[k]));
+        auto it = std::lower_bound(hist_store.begin(), hist_store.end(), HistEntry{key, 0.0});
+        if (it != hist_store.end() && it->key == key) hist[k] = it->s;
+      }
+    hist_store.clear();
+  }
+
+  double mean_grain_radius() const {
+    if (r.empty()) return 1.0;
+    double s = 0.0;
+    for (double v : r) s += v;
+    return s / static_cast<double>(r.size());
+  }
+
+  void rebuild_list() {
+    harvest_history();
+    if (skin <= 0.0) skin = 0.2 * mean_grain_radius();
+    NeighborInput in{x, y, r, wx, wy, wr, skin, threads()};
+    build_neighbor_list(in, nl, ns);
+    bx = x; by = y; bwx = wx; bwy = wy;
+    const std::size_t P = nl.size();
+    pfx.assign(P, 0.0);
+    pfy.assign(P, 0.0);
+    if (friction()) pft.assign(P, 0.0);
+    distribute_history();
+    nl_valid = true;
+    ++rebuilds;
+  }
+  void ensure_list() {
+    if (!nl_valid) rebuild_list();
+  }
+
+  // Largest displacement since the last build (grains, walls): max is order-independent.
+  bool list_stale() const {
+    if (!nl_valid || bx.size() != n() || bwx.size() != wx.size()) return true;
+    double d2 = 0.0;
+    const auto N = static_cast<std::int64_t>(n());
+#pragma omp parallel for num_threads(threads()) reduction(max : d2) if (N > 4096)
+    for (std::int64_t i = 0; i < N; ++i) {
+      const double ex = x[i] - bx[i], ey = y[i] - by[i];
+      d2 = std::max(d2, ex * ex + ey * ey);
+    }
+    double w2 = 0.0;
+    for (std::size_t w = 0; w < wx.size(); ++w) {
+      const double ex = wx[w] - bwx[w], ey = wy[w] - bwy[w];
+      w2 = std::max(w2, ex * ex + ey * ey);
+    }
+    // Two partners approach by at most the sum of their displacements.
+    const double dg = std::sqrt(d2);
+    return !(dg + std::max(dg, std::sqrt(w2)) < skin);
+  }
+
+  // ---- pair kernel ----
+  template <class Fr, bool kRot, bool kMoving>
+  void pair_kernel(const Fr& fr) {
+    const law::NormalSpringDashpot nrm{cfg.contact.Y, cfg.contact.gamma, cfg.contact.clip_attractive};
+    const auto N = static_cast<std::int64_t>(n());
+    const double dt = dt_;
+    double max_ovl = 0.0;
+    const std::uint32_t* rs = nl.row_start.data();
+    const std::uint32_t* rw = nl.row_wall.data();
+    const std::uint32_t* pj = nl.partner.data();
+    double* fx = pfx.data();
+    double* fy = pfy.data();
+    double* ftv = Fr::kActive ? pft.data() : nullptr;
+    double* hs = Fr::kHistory ? hist.data() : nullptr;
+    const double* X = x.data(); const double* Yp = y.data();
+    const double* VX = vx.data(); const double* VY = vy.data();
+    const double* R = r.data(); const double* IM = inv_m.data();
+    const double* OM = kRot ? om.data() : nullptr;
+    const std::uint32_t* GI = grain_index.data();
+    const auto nn = static_cast<std::uint32_t>(n());
+#pragma omp parallel for num_threads(threads()) schedule(static) reduction(max : max_ovl) if (N > 2000)
+    for (std::int64_t ii = 0; ii < N; ++ii) {
+      const auto i = static_cast<std::uint32_t>(ii);
+      const double xi = X[i], yi = Yp[i], vxi = VX[i], vyi = VY[i], ri = R[i], imi = IM[i];
+      const double wi = kRot ? OM[i] : 0.0;
+      const std::uint32_t gi = GI[i];
+      double diss = 0.0, work = 0.0, ovl_sum = 0.0, ovl_max = 0.0;
+      std::uint32_t nc = 0, nt = 0;
+      for (std::uint32_t k = rs[i]; k < rw[i]; ++k) {
+        const std::uint32_t j = pj[k];
+        const double ex = xi - X[j], ey = yi - Yp[j], rsum = ri + R[j];
+        const double d2 = ex * ex + ey * ey;
+        if (!(d2 < rsum * rsum)) {
+          fx[k] = 0.0;
+          fy[k] = 0.0;
+          if constexpr (Fr::kActive) ftv[k] = 0.0;
+          if constexpr (Fr::kHistory) {
+            // Contact opened: the spring's stored energy is lost, the history dropped.
+            diss += fr.energy(hs[k]);
+            hs[k] = 0.0;
+          }
+          continue;
+        }
+        const double d = std::sqrt(d2);
+        const double inv_d = d > 0.0 ? 1.0 / d : 0.0;
+        const double nx = ex * inv_d, ny = ey * inv_d;
+        const double xi_ov = rsum - d;
+        const double meff = 1.0 / (imi + IM[j]);
+        const double rvx = vxi - VX[j], rvy = vyi - VY[j];
+        const double vn = rvx * nx + rvy * ny;
+        const double fn = nrm.force(xi_ov, vn, meff);
+        diss += nrm.dissipation_rate(xi_ov, vn, fn) * dt;
+        double ft = 0.0;
+        const bool other = GI[j] != gi;
+        if constexpr (Fr::kActive) {
+          if (other) {  // no friction inside a grain
+            double vt = -rvx * ny + rvy * nx;
+            if constexpr (kRot) vt -= ri * wi + R[j] * OM[j];
+            if constexpr (Fr::kHistory) {
+              const auto res = fr.update(hs[k], vt, meff, fn, dt);
+              ft = res.f_t;
+              hs[k] = res.s;
+              diss += res.dissipated;
+            } else {
+              ft = fr.force(vt, meff, fn);
+              diss += Fr::dissipation_rate(ft, vt) * dt;
+            }
+          }
+          ftv[k] = ft;
+        }
+        fx[k] = fn * nx - ft * ny;
+        fy[k] = fn * ny + ft * nx;
+        const double frac = xi_ov / std::min(ri, R[j]);
+        ovl_max = std::max(ovl_max, frac);
+        ovl_sum += frac;
+        nc += other ? 1u : 0u;
+        ++nt;
+      }
+      for (std::uint32_t k = rw[i]; k < rs[i + 1]; ++k) {
+        const std::uint32_t w = pj[k] - nn;
+        const double ex = xi - wx[w], ey = yi - wy[w], rsum = ri + wr[w];
+        const double d2 = ex * ex + ey * ey;
+        if (!(d2 < rsum * rsum)) {
+          fx[k] = 0.0;
+          fy[k] = 0.0;
+          if constexpr (Fr::kActive) ftv[k] = 0.0;
+          if constexpr (Fr::kHistory) {
+            diss += fr.energy(hs[k]);
+            hs[k] = 0.0;
+          }
+          continue;
+        }
+        const double d = std::sqrt(d2);
+        const double inv_d = d > 0.0 ? 1.0 / d : 0.0;
+        const double nx = ex * inv_d, ny = ey * inv_d;
+        const double xi_ov = rsum - d;
+        const double meff = 1.0 / imi;  // walls have infinite mass
+        double rvx = vxi, rvy = vyi, wspin_w = 0.0;
+        if constexpr (kMoving) {
+          rvx -= wvx[w];
+          rvy -= wvy[w];
+          wspin_w = wspin[w];
+        }
+        const double vn = rvx * nx + rvy * ny;
+        const double fn = nrm.force(xi_ov, vn, meff);
+        diss += nrm.dissipation_rate(xi_ov, vn, fn) * dt;
+        double ft = 0.0;
+        if constexpr (Fr::kActive) {
+          double vt = -rvx * ny + rvy * nx;
+          if constexpr (kRot) vt -= ri * wi;
+          if constexpr (kMoving) vt -= wr[w] * wspin_w;  // wall spin = Omega
+          if constexpr (Fr::kHistory) {
+            const auto res = fr.update(hs[k], vt, meff, fn, dt);
+            ft = res.f_t;
+            hs[k] = res.s;
+            diss += res.dissipated;
+          } else {
+            ft = fr.force(vt, meff, fn);
+            diss += Fr::dissipation_rate(ft, vt) * dt;
+          }
+          ftv[k] = ft;
+        }
+        const double Fx = fn * nx - ft * ny, Fy = fn * ny + ft * nx;
+        fx[k] = Fx;
+        fy[k] = Fy;
+        if constexpr (kMoving) {
+          // Power of the wall on the grain: F . (velocity of the wall's surface point,
+          // v_w + Omega z x (r_w n) = v_w + Omega r_w t).
+          const double cvx = wvx[w] - wspin_w * wr[w] * ny, cvy = wvy[w] + wspin_w * wr[w] * nx;
+          work += (Fx * cvx + Fy * cvy) * dt;
+        }
+        const double frac = xi_ov / std::min(ri, wr[w]);
+        ovl_max = std::max(ovl_max, frac);
+        ovl_sum += frac;
+        ++nc;
+        ++nt;
+      }
+      row_nt[i] = nt;
+      row_diss[i] = diss;
+      row_work[i] = work;
+      row_ovl[i] = ovl_sum;
+      row_nc[i] = nc;
+      max_ovl = std::max(max_ovl, ovl_max);
+    }
+    last_max_ovl = max_ovl;
+  }
+
+  void forces() {
+    const bool rot = rotation(), mov = moving();
+    auto run = [&](const auto& fr) {
+      using Fr = std::decay_t<decltype(fr)>;
+      if (rot && mov) pair_kernel<Fr, true, true>(fr);
+      else if (rot) pair_kernel<Fr, true, false>(fr);
+      else if (mov) pair_kernel<Fr, false, true>(fr);
+      else pair_kernel<Fr, false, false>(fr);
+    };
+    switch (cfg.effects.friction) {
+      case FrictionModel::none: run(law::NoFriction{}); break;
+      case FrictionModel::haff_werner: run(law::HaffWerner{cfg.contact.gamma_s, cfg.contact.mu}); break;
+      case FrictionModel::cundall_strack:
+        run(law::CundallStrack{cfg.contact.k_t, cfg.contact.gamma_s, cfg.contact.mu});
+        break;
+    }
+  }
+
+  // ---- gather + springs + correction, per grain ----
+  template <int V, bool kRot, bool kSprings, bool kFric>
+  void correct_all() {
+    const auto G = static_cast<std::int64_t>(grains.size());
+    const GearCoefficients gc = gear_coefficients(cfg.integrator.scheme, cfg.integrator.corrector);
+    const double dt = dt_, inv_dt = 1.0 / dt_, half_dt2 = 0.5 * dt_ * dt_;
+    const Vec2 gg = g();
+    const law::DampedSpring spring{cfg.spring.alpha, cfg.spring.gamma_sp};
+    double* DX[4] = {nullptr, nullptr, nullptr, nullptr};
+    double* DY[4] = {nullptr, nullptr, nullptr, nullptr};
+    double* DT[4] = {nullptr, nullptr, nullptr, nullptr};
+    for (int k = 0; k < nd; ++k) {
+      DX[k] = dx[k].data();
+      DY[k] = dy[k].data();
+      if (kRot) DT[k] = dth[k].data();
+    }
+    const std::uint32_t* cs = nl.col_start.data();
+    const std::uint32_t* ce = nl.col_entry.data();
+    const std::uint32_t* rs = nl.row_start.data();
+#pragma omp parallel for num_threads(threads()) schedule(static) if (G > 1000)
+    for (std::int64_t gq = 0; gq < G; ++gq) {
+      const GrainInfo& gi = grains[static_cast<std::size_t>(gq)];
+      const std::uint32_t f = gi.first_sphere, cnt = gi.sphere_count;
+      double Fx[5], Fy[5], Tq[5];
+      for (std::uint32_t a = 0; a < cnt; ++a) {
+        const std::uint32_t s = f + a;
+        double sx = 0.0, sy = 0.0, st = 0.0;
+        for (std::uint32_t c = cs[s]; c < cs[s + 1]; ++c) {
+          const std::uint32_t k = ce[c];
+          sx -= pfx[k];
+          sy -= pfy[k];
+          if constexpr (kFric) st += pft[k];
+        }
+        for (std::uint32_t k = rs[s]; k < rs[s + 1]; ++k) {
+          sx += pfx[k];
+          sy += pfy[k];
+          if constexpr (kFric) st += pft[k];
+        }
+        Fx[a] = sx;
+        Fy[a] = sy;
+        Tq[a] = st;
+      }
+      if constexpr (kSprings) {
+        double diss = 0.0;
+        if (gi.composite) {
+          const double L = grain_L[static_cast<std::size_t>(gq)];
+          static constexpr int kPairs[8][2] = {{0, 1}, {1, 2}, {2, 3}, {3, 0}, {4, 0}, {4, 1}, {4, 2}, {4, 3}};
+          for (int p = 0; p < 8; ++p) {
+            const std::uint32_t a = static_cast<std::uint32_t>(kPairs[p][0]), b = static_cast<std::uint32_t>(kPairs[p][1]);
+            const std::uint32_t i = f + a, j = f + b;
+            const double C = p < 4 ? L : L / std::numbers::sqrt2;
+            const double ex = x[i] - x[j], ey = y[i] - y[j];
+            const double d = std::sqrt(ex * ex + ey * ey);
+            const double inv_d = d > 0.0 ? 1.0 / d : 0.0;
+            const double nx = ex * inv_d, ny = ey * inv_d;
+            const double vn = (vx[i] - vx[j]) * nx + (vy[i] - vy[j]) * ny;
+            const double meff = 1.0 / (inv_m[i] + inv_m[j]);
+            const double fs = spring.force(C, d, vn, meff);
+            diss += spring.dissipation_rate(vn, meff) * dt;
+            Fx[a] += fs * nx; Fy[a] += fs * ny;
+            Fx[b] -= fs * nx; Fy[b] -= fs * ny;
+          }
+        }
+        grain_diss[static_cast<std::size_t>(gq)] = diss;
+      }
+      for (std::uint32_t a = 0; a < cnt; ++a) {
+        const std::uint32_t s = f + a;
+        const double ax = Fx[a] * inv_m[s] + gg.x, ay = Fy[a] * inv_m[s] + gg.y;
+        if constexpr (V == 0) {
+          verlet_correct(vx[s], DX[0][s], ax, dt);
+          verlet_correct(vy[s], DY[0][s], ay, dt);
+        } else {
+          gear_correct<V>(x[s], vx[s], DX, s, ax, half_dt2, inv_dt, gc.c);
+          gear_correct<V>(y[s], vy[s], DY, s, ay, half_dt2, inv_dt, gc.c);
+        }
+        if constexpr (kRot) {
+          // Torque -r F_t from every contact; disk: I = m r^2/2, so alpha = -2 sum(F_t)/(m r).
+          const double alpha = kFric ? -2.0 * Tq[a] * inv_m[s] / r[s] : 0.0;
+          if constexpr (V == 0) verlet_correct(om[s], DT[0][s], alpha, dt);
+          else gear_correct<V>(th[s], om[s], DT, s, alpha, half_dt2, inv_dt, gc.c);
+        }
+      }
+    }
+  }
+
+  template <int V, bool kRot>
+  void predict_all() {
+    const auto N = static_cast<std::int64_t>(n());
+    const double dt = dt_, inv_dt = 1.0 / dt_;
+    double* DX[4] = {nullptr, nullptr, nullptr, nullptr};
+    double* DY[4] = {nullptr, nullptr, nullptr, nullptr};
+    double* DT[4] = {nullptr, nullptr, nullptr, nullptr};
+    for (int k = 0; k < nd; ++k) {
+      DX[k] = dx[k].data();
+      DY[k] = dy[k].data();
+      if (kRot) DT[k] = dth[k].data();
+    }
+#pragma omp parallel for num_threads(threads()) schedule(static) if (N > 4096)
+    for (std::int64_t i = 0; i < N; ++i) {
+      const auto s = static_cast<std::size_t>(i);
+      if constexpr (V == 0) {
+        verlet_predict(x[s], vx[s], DX[0][s], dt);
+        verlet_predict(y[s], vy[s], DY[0][s], dt);
+        if constexpr (kRot) verlet_predict(th[s], om[s], DT[0][s], dt);
+      } else {
+        gear_predict<V>(x[s], vx[s], DX, s, dt, inv_dt);
+        gear_predict<V>(y[s], vy[s], DY, s, dt, inv_dt);
+        if constexpr (kRot) gear_predict<V>(th[s], om[s], DT, s, dt, inv_dt);
+      }
+    }
+  }
+
+  template <int V>
+  void step_v() {
+    const bool rot = rotation();
+    if (rot) predict_all<V, true>(); else predict_all<V, false>();
+    if (moving())
+      for (std::size_t q = 0; q < motions.size(); ++q) {
+        motion_phi[q] += motions[q].omega * dt_;
+        place_walls_of(static_cast<int>(q));
+      }
+    if (list_stale()) rebuild_list();
+    const std::size_t N = n();
+    row_diss.resize(N); row_work.resize(N); row_ovl.resize(N); row_nc.resize(N); row_nt.resize(N);
+    if (cfg.effects.springs) grain_diss.resize(grains.size());
+    forces();
+    const bool spr = cfg.effects.springs, fr = friction();
+    if (rot) {
+      if (spr) { if (fr) correct_all<V, true, true, true>(); else correct_all<V, true, true, false>(); }
+      else { if (fr) correct_all<V, true, false, true>(); else correct_all<V, true, false, false>(); }
+    } else {
+      if (spr) { if (fr) correct_all<V, false, true, true>(); else correct_all<V, false, true, false>(); }
+      else { if (fr) correct_all<V, false, false, true>(); else correct_all<V, false, false, false>(); }
+    }
+    // Ordered (serial) sums: identical for every thread count.
+    double diss = 0.0, work = 0.0, ovl = 0.0;
+    std::size_t nc = 0, touching = 0;
+    for (std::size_t i = 0; i < N; ++i) {
+      diss += row_diss[i];
+      work += row_work[i];
+      ovl += row_ovl[i];
+      nc += row_nc[i];
+      touching += row_nt[i];
+    }
+    if (spr) for (double v : grain_diss) diss += v;
+    dissipated += diss;
+    wall_work += work;
+    last_contacts = nc;
+    last_mean_ovl = touching ? ovl / static_cast<double>(touching) : 0.0;
+    time_ += dt_;
+    ++step_;
+  }
+
+  void step() {
+    switch (cfg.integrator.scheme) {
+      case Scheme::velocity_verlet: step_v<0>(); break;
+      case Scheme::gear3: step_v<3>(); break;
+      case Scheme::gear4: step_v<4>(); break;
+      case Scheme::gear5: step_v<5>(); break;
+      case Scheme::gear6: step_v<6>(); break;
+    }
+  }
+
+  // ---- stability ----
+  StabilityInfo stability() const {
+    StabilityInfo s;
+    double m_min = std::numeric_limits<double>::infinity();
+    for (double v : m) m_min = std::min(m_min, v);
+    const double rot_factor = rotation() ? 3.0 : 1.0;  // disks: 1/m + r^2/I = 3/m
+    if (std::isfinite(m_min)) {
+      // The lightest pair: two of the lightest spheres (m_eff = m/2); walls give m_eff = m.
+      const double meff = 0.5 * m_min;
+      s.omega_max = std::sqrt(cfg.contact.Y / meff);
+      if (history()) s.omega_max = std::max(s.omega_max, std::sqrt(rot_factor * cfg.contact.k_t / meff));
+      if (cfg.effects.springs) {
+        bool any = false;
+        double sp_meff = std::numeric_limits<double>::infinity();
+        for (std::size_t q = 0; q < grains.size(); ++q) {
+          if (!grains[q].composite) continue;
+          any = true;
+          const std::size_t f = grains[q].first_sphere;
+          sp_meff = std::min({sp_meff, 0.5 * m[f], m[f] * m[f + 4] / (m[f] + m[f + 4])});
+        }
+        if (any) s.omega_max = std::max(s.omega_max, std::sqrt(cfg.spring.alpha / sp_meff));
+      }
+    }
+    s.gamma_max = cfg.contact.gamma;
+    if (cfg.effects.springs) s.gamma_max = std::max(s.gamma_max, cfg.spring.gamma_sp);
+    if (friction()) s.gamma_max = std::max(s.gamma_max, rot_factor * cfg.contact.gamma_s);
+    const SchemeLimits lim = scheme_limits(cfg.integrator.scheme, cfg.integrator.corrector);
+    s.dt_limit = std::numeric_limits<double>::infinity();
+    if (s.omega_max > 0) s.dt_limit = std::min(s.dt_limit, lim.omega_dt / s.omega_max);
+    if (s.gamma_max > 0) s.dt_limit = std::min(s.dt_limit, lim.gamma_dt / s.gamma_max);
+    s.safety = cfg.integrator.safety > 0 ? cfg.integrator.safety : lim.default_safety;
+    s.dt_default = s.dt_limit * s.safety;
+    return s;
+  }
+
+  void set_dt(double dt_new) {
+    if (derivs_ready && dt_new != dt_ && cfg.integrator.scheme != Scheme::velocity_verlet) {
+      // Scaled derivatives r_k carry dt^k: rescale by (dt_new/dt)^k.
+      const double q = dt_new / dt_;
+      double f = q * q;
+      for (int k = 0; k < nd; ++k, f *= q) {
+        for (auto& v : dx[k]) v *= f;
+        for (auto& v : dy[k]) v *= f;
+        if (rotation()) for (auto& v : dth[k]) v *= f;
+      }
+    }
+    const bool first = !derivs_ready;
+    dt_ = dt_new;
+    derivs_ready = true;
+    if (first)
+      for (std::size_t i = 0; i < n(); ++i) init_derivs(i);
+  }
+
+  std::optional<std::string> prepare() {
+    const StabilityInfo s = stability();
+    const std::string_view sn = scheme_name(cfg.integrator.scheme);
+    double dt_new;
+    if (cfg.integrator.dt > 0.0) {
+      if (cfg.integrator.dt > s.dt_limit)
+        return "dt = " + fmt(cfg.integrator.dt) + " exceeds the stability limit dt_limit = " + fmt(s.dt_limit) +
+               " of " + std::string(sn) + " (omega_max = " + fmt(s.omega_max) + " 1/T, gamma_max = " +
+               fmt(s.gamma_max) + " 1/T; limits omega*dt < " + fmt(scheme_limits(cfg.integrator.scheme, cfg.integrator.corrector).omega_dt) +
+               ", gamma*dt < " + fmt(scheme_limits(cfg.integrator.scheme, cfg.integrator.corrector).gamma_dt) + ")";
+      dt_new = cfg.integrator.dt;
+    } else {
+      if (!std::isfinite(s.dt_default) || !(s.dt_default > 0.0))
+        return std::string("cannot derive dt: no stiffness or damping rate to bound it; set integrator.dt");
+      dt_new = s.dt_default;
+    }
+    set_dt(dt_new);
+    if (!prepared) {
+      const EnergyLedger e = energy_now();
+      E_grav_start = e.gravitational;
+      E_free_start = e.kinetic + e.rotational + e.elastic_contact + e.elastic_spring;
+      E_start = E_grav_start + E_free_start;
+    }
+    prepared = true;
+    prepared_dirty = false;
+    return std::nullopt;
+  }
+
+  // ---- energy ----
+  double grain_spring_energy(std::size_t q) const {
+    const law::DampedSpring spring{cfg.spring.alpha, cfg.spring.gamma_sp};
+    const std::size_t f = grains[q].first_sphere;
+    const double L = grain_L[q];
+    static constexpr int kPairs[8][2] = {{0, 1}, {1, 2}, {2, 3}, {3, 0}, {4, 0}, {4, 1}, {4, 2}, {4, 3}};
+    double e = 0.0;
+    for (int p = 0; p < 8; ++p) {
+      const std::size_t i = f + static_cast<std::size_t>(kPairs[p][0]), j = f + static_cast<std::size_t>(kPairs[p][1]);
+      const double d = std::hypot(x[i] - x[j], y[i] - y[j]);
+      e += spring.energy(p < 4 ? L : L / std::numbers::sqrt2, d);
+    }
+    return e;
+  }
+
+  EnergyLedger energy_now() {
+    ensure_list();
+    EnergyLedger e;
+    const Vec2 gg = g();
+    for (std::size_t i = 0; i < n(); ++i) {
+      e.kinetic += 0.5 * m[i] * (vx[i] * vx[i] + vy[i] * vy[i]);
+      if (rotation()) e.rotational += 0.25 * m[i] * r[i] * r[i] * om[i] * om[i];
+      e.gravitational -= m[i] * (gg.x * x[i] + gg.y * y[i]);
+    }
+    const law::NormalSpringDashpot nrm{cfg.contact.Y, cfg.contact.gamma, cfg.contact.clip_attractive};
+    const law::CundallStrack cs{cfg.contact.k_t, cfg.contact.gamma_s, cfg.contact.mu};
+    const auto nn = static_cast<std::uint32_t>(n());
+    for (std::uint32_t i = 0; i < nn; ++i)
+      for (auto k = nl.row_start[i]; k < nl.row_start[i + 1]; ++k) {
+        const std::uint32_t j = nl.partner[k];
+        const double xj = j < nn ? x[j] : wx[j - nn], yj = j < nn ? y[j] : wy[j - nn];
+        const double rj = j < nn ? r[j] : wr[j - nn];
+        const double ov = r[i] + rj - std::hypot(x[i] - xj, y[i] - yj);
+        if (ov > 0.0) e.elastic_contact += nrm.energy(ov);
+        if (history()) e.elastic_contact += cs.energy(hist[k]);
+      }
+    if (cfg.effects.springs)
+      for (std::size_t q = 0; q < grains.size(); ++q)
+        if (grains[q].composite) e.elastic_spring += grain_spring_energy(q);
+    e.dissipated = dissipated;
+    e.wall_work = wall_work;
+    e.inserted = inserted;
+    e.removed = removed;
+    const double E = e.kinetic + e.rotational + e.elastic_contact + e.elastic_spring + e.gravitational;
+    if (prepared) {
+      e.residual = (E + dissipated + removed) - (E_start + wall_work + inserted);
+      const double free_now = E - e.gravitational;
+      e.moved = std::max(E_free_start, free_now) + dissipated + std::abs(wall_work) + std::abs(inserted) +
+                std::abs(removed) + std::abs(e.gravitational - E_grav_start);
+    }
+    return e;
+  }
+
+  // ---- health ----
+  std::optional<std::string> health_check(bool energy_check) {
+    const auto N = n();
+    for (std::size_t i = 0; i < N; ++i) {
+      if (!std::isfinite(x[i]) || !std::isfinite(y[i]) || !std::isfinite(vx[i]) || !std::isfinite(vy[i]) ||
+          (rotation() && !std::isfinite(om[i])))
+        return "non-finite state: sphere " + std::to_string(i) + " of grain " + std::to_string(grain_id[i]) +
+               " at step " + std::to_string(step_);
+    }
+    if (energy_check) {
+      // Mechanical energy above everything the sources supplied. The dissipation estimate
+      // (power at the predicted velocities, summed over steps) carries the integrator's
+      // error, so it is not credited here: a false alarm would end good runs, and an
+      // instability grows exponentially and crosses this bound quickly anyway.
+      const EnergyLedger e = energy_now();
+      const double gain = e.residual - e.dissipated;
+      const double tol = cfg.health.max_energy_gain * e.moved + 1e-12 * (1.0 + e.moved);
+      if (gain > tol)
+        return "energy gain without a source at step " + std::to_string(step_) + ": E - (E_start + sources) = " +
+               fmt(gain) + " > " + fmt(cfg.health.max_energy_gain) + " x energy moved " + fmt(e.moved);
+    }
+    return std::nullopt;
+  }
+
+  StepStatus advance(std::uint64_t steps) {
+    if (!prepared || prepared_dirty) {
+      if (!prepared || cfg.integrator.dt > 0.0 || dt_ > stability().dt_limit) {
+        // Bodies changed: an explicit dt must still be below the limit; an auto dt is
+        // re-derived only when the new bodies made the old one unstable.
+        if (auto err = prepare()) return {false, *err};
+      }
+      prepared_dirty = false;
+    }
+    if (n() == 0) {
+      time_ += dt_ * static_cast<double>(steps);
+      step_ += steps;
+      return {};
+    }
+    for (std::uint64_t s = 0; s < steps; ++s) {
+      step();
+      if (last_max_ovl > cfg.health.max_overlap_fraction)
+        return {false, "overlap " + fmt(last_max_ovl) + " of the smaller radius exceeds the limit " +
+                           fmt(cfg.health.max_overlap_fraction) + " at step " + std::to_string(step_)};
+      if (step_ % kHealthInterval == 0 || s + 1 == steps)
+        if (auto err = health_check(true)) return {false, *err};
+    }
+    return {};
+  }
+
+  // ---- checkpoint ----
+  void write_config(Writer& w) const {
+    const auto& c = cfg;
+    w.put(c.contact.Y); w.put(c.contact.gamma); w.put<std::uint8_t>(c.contact.clip_attractive);
+    w.put(c.contact.gamma_s); w.put(c.contact.mu); w.put(c.contact.k_t);
+    w.put(c.spring.alpha); w.put(c.spring.gamma_sp);
+    w.put(c.gravity.x); w.put(c.gravity.y);
+    w.put<std::uint8_t>(c.effects.gravity); w.put<std::uint8_t>(c.effects.springs);
+    w.put<std::int32_t>(static_cast<std::int32_t>(c.effects.friction));
+    w.put<std::uint8_t>(c.effects.rotation); w.put<std::uint8_t>(c.effects.moving_walls);
+    w.put<std::int32_t>(static_cast<std::int32_t>(c.integrator.scheme));
+    w.put<std::int32_t>(static_cast<std::int32_t>(c.integrator.corrector));
+    w.put(c.integrator.dt); w.put(c.integrator.safety);
+    w.put(c.health.max_overlap_fraction); w.put(c.health.max_energy_gain);
+    w.put<std::int32_t>(c.threads);
+  }
+  static SimulationConfig read_config(Reader& rd) {
+    SimulationConfig c;
+    c.contact.Y = rd.get<double>(); c.contact.gamma = rd.get<double>(); c.contact.clip_attractive = rd.get<std::uint8_t>() != 0;
+    c.contact.gamma_s = rd.get<double>(); c.contact.mu = rd.get<double>(); c.contact.k_t = rd.get<double>();
+    c.spring.alpha = rd.get<double>(); c.spring.gamma_sp = rd.get<double>();
+    c.gravity.x = rd.get<double>(); c.gravity.y = rd.get<double>();
+    c.effects.gravity = rd.get<std::uint8_t>() != 0; c.effects.springs = rd.get<std::uint8_t>() != 0;
+    const auto fr = rd.get<std::int32_t>();
+    if (fr < 0 || fr > 2) throw std::runtime_error("checkpoint: bad friction model");
+    c.effects.friction = static_cast<FrictionModel>(fr);
+    c.effects.rotation = rd.get<std::uint8_t>() != 0; c.effects.moving_walls = rd.get<std::uint8_t>() != 0;
+    const auto sc = rd.get<std::int32_t>();
+    if (sc < 0 || sc > 4) throw std::runtime_error("checkpoint: bad scheme");
+    c.integrator.scheme = static_cast<Scheme>(sc);
+    const auto co = rd.get<std::int32_t>();
+    if (co < 0 || co > 1) throw std::runtime_error("checkpoint: bad corrector");
+    c.integrator.corrector = static_cast<Corrector>(co);
+    c.integrator.dt = rd.get<double>(); c.integrator.safety = rd.get<double>();
+    c.health.max_overlap_fraction = rd.get<double>(); c.health.max_energy_gain = rd.get<double>();
+    c.threads = rd.get<std::int32_t>();
+    return c;
+  }
+
+  std::vector<std::uint8_t> save() const {
+    Writer w;
+    w.put(kMagic);
+    w.put(kBlobVersion);
+    write_config(w);
+    w.put(dt_); w.put(time_); w.put(step_);
+    w.put<std::uint8_t>(prepared); w.put<std::uint8_t>(derivs_ready); w.put<std::uint8_t>(prepared_dirty);
+    w.put(next_grain_id); w.put(next_uid);
+    w.vec(grains); w.vec(grain_L);
+    w.vec(x); w.vec(y); w.vec(vx); w.vec(vy); w.vec(r); w.vec(m);
+    for (int k = 0; k < nd; ++k) { w.vec(dx[k]); w.vec(dy[k]); }
+    if (rotation()) { w.vec(th); w.vec(om); for (int k = 0; k < nd; ++k) w.vec(dth[k]); }
+    w.vec(grain_id); w.vec(grain_index); w.vec(uid);
+    w.vec(wx); w.vec(wy); w.vec(wr); w.vec(wx0); w.vec(wy0); w.vec(wmotion);
+    if (moving()) { w.vec(wvx); w.vec(wvy); w.vec(wspin); }
+    w.vec(motions); w.vec(motion_phi);
+    // Friction springs, keyed by stable ids (the list itself is rebuilt on load).
+    std::vector<HistEntry> store = hist_store;
+    if (history() && nl_valid) {
+      store.clear();
+      for (std::uint32_t i = 0; i < nl.n; ++i)
+        for (auto k = nl.row_start[i]; k < nl.row_start[i + 1]; ++k)
+          if (hist[k] != 0.0) store.push_back({pair_key(uid[i], partner_uid(nl.partner[k])), hist[k]});
+      std::sort(store.begin(), store.end());
+    }
+    w.vec(store);
+    w.put(skin);
+    w.put(dissipated); w.put(wall_work); w.put(inserted); w.put(removed);
+    w.put(E_start); w.put(E_grav_start); w.put(E_free_start);
+    w.put(last_max_ovl); w.put(last_mean_ovl); w.put<std::uint64_t>(last_contacts);
+    w.vec(user_data);
+    return std::move(w.buf);
+  }
+
+  std::vector<std::uint8_t> user_data;
+
+  static std::unique_ptr<SimulationImpl> load(std::span<const std::uint8_t> blob) {
+    Reader rd{blob};
+    if (rd.get<std::uint32_t>() != kMagic) throw std::runtime_error("checkpoint: wrong magic (not an engine blob)");
+    const auto ver = rd.get<std::uint32_t>();
+    if (ver != kBlobVersion) throw std::runtime_error("checkpoint: unknown blob version " + std::to_string(ver));
+    auto s = std::make_unique<SimulationImpl>(read_config(rd));
+    s->dt_ = rd.get<double>(); s->time_ = rd.get<double>(); s->step_ = rd.get<std::uint64_t>();
+    s->prepared = rd.get<std::uint8_t>() != 0; s->derivs_ready = rd.get<std::uint8_t>() != 0;
+    s->prepared_dirty = rd.get<std::uint8_t>() != 0;
+    s->next_grain_id = rd.get<std::int64_t>(); s->next_uid = rd.get<std::uint32_t>();
+    rd.vec(s->grains); rd.vec(s->grain_L);
+    rd.vec(s->x); rd.vec(s->y); rd.vec(s->vx); rd.vec(s->vy); rd.vec(s->r); rd.vec(s->m);
+    for (int k = 0; k < s->nd; ++k) { rd.vec(s->dx[k]); rd.vec(s->dy[k]); }
+    if (s->rotation()) { rd.vec(s->th); rd.vec(s->om); for (int k = 0; k < s->nd; ++k) rd.vec(s->dth[k]); }
+    rd.vec(s->grain_id); rd.vec(s->grain_index); rd.vec(s->uid);
+    rd.vec(s->wx); rd.vec(s->wy); rd.vec(s->wr); rd.vec(s->wx0); rd.vec(s->wy0); rd.vec(s->wmotion);
+    if (s->moving()) { rd.vec(s->wvx); rd.vec(s->wvy); rd.vec(s->wspin); }
+    rd.vec(s->motions); rd.vec(s->motion_phi);
+    rd.vec(s->hist_store);
+    s->skin = rd.get<double>();
+    s->dissipated = rd.get<double>(); s->wall_work = rd.get<double>();
+    s->inserted = rd.get<double>(); s->removed = rd.get<double>();
+    s->E_start = rd.get<double>(); s->E_grav_start = rd.get<double>(); s->E_free_start = rd.get<double>();
+    s->last_max_ovl = rd.get<double>(); s->last_mean_ovl = rd.get<double>();
+    s->last_contacts = static_cast<std::size_t>(rd.get<std::uint64_t>());
+    rd.vec(s->user_data);
+    const std::size_t N = s->x.size();
+    bool ok = s->y.size() == N && s->vx.size() == N && s->vy.size() == N && s->r.size() == N && s->m.size() == N &&
+              s->grain_id.size() == N && s->grain_index.size() == N && s->uid.size() == N &&
+              s->grain_L.size() == s->grains.size();
+    for (int k = 0; k < s->nd; ++k) ok = ok && s->dx[k].size() == N && s->dy[k].size() == N;
+    if (!ok) throw std::runtime_error("checkpoint: inconsistent array sizes");
+    s->inv_m.resize(N);
+    for (std::size_t i = 0; i < N; ++i) s->inv_m[i] = 1.0 / s->m[i];
+    return s;
+  }
+};
+
+// ======================================================================================
+// Simulation (pimpl forwarding)
+
+Simulation::Simulation(const SimulationConfig& config) : impl_(new SimulationImpl(config)) {}
+Simulation::~Simulation() { delete impl_; }
+Simulation::Simulation(Simulation&& o) noexcept : impl_(o.impl_) { o.impl_ = nullptr; }
+Simulation& Simulation::operator=(Simulation&& o) noexcept {
+  if (this != &o) {
+    delete impl_;
+    impl_ = o.impl_;
+    o.impl_ = nullptr;
+  }
+  return *this;
+}
+
+std::int64_t Simulation::add_sphere_grain(Vec2 c, Vec2 v, double R, double rho) {
+  return impl_->add_sphere_grain(c, v, R, rho);
+}
+std::int64_t Simulation::add_composite_grain(Vec2 c, Vec2 v, double L, double r, double angle, double rho) {
+  return impl_->add_composite_grain(c, v, L, r, angle, rho);
+}
+int Simulation::add_wall_motion(const WallMotion& motion) {
+  if (!std::isfinite(motion.omega) || !std::isfinite(motion.centre.x) || !std::isfinite(motion.centre.y))
+    throw std::invalid_argument("wall motion needs a finite centre and omega");
+  if (motion.omega != 0.0 && !impl_->moving())
+    throw std::logic_error("a rotating wall needs effects.moving_walls");
+  impl_->motions.push_back(motion);
+  impl_->motion_phi.push_back(0.0);
+  return static_cast<int>(impl_->motions.size()) - 1;
+}
+void Simulation::set_wall_omega(int motion, double omega) {
+  if (motion < 0 || motion >= static_cast<int>(impl_->motions.size()))
+    throw std::invalid_argument("unknown wall motion index");
+  if (omega != 0.0 && !impl_->moving()) throw std::logic_error("a rotating wall needs effects.moving_walls");
+  if (!std::isfinite(omega)) throw std::invalid_argument("omega must be finite");
+  impl_->motions[static_cast<std::size_t>(motion)].omega = omega;
+  if (impl_->moving()) impl_->place_walls_of(motion);
+}
+std::size_t Simulation::add_wall_sphere(Vec2 p, double radius, int motion) {
+  return impl_->add_wall_sphere(p, radius, motion);
+}
+void Simulation::remove_grain(std::int64_t id) { impl_->remove_grain(id); }
+
+StabilityInfo Simulation::stability() const { return impl_->stability(); }
+std::optional<std::string> Simulation::prepare() { return impl_->prepare(); }
+double Simulation::dt() const { return impl_->dt_; }
+StepStatus Simulation::advance(std::uint64_t steps) { return impl_->advance(steps); }
+double Simulation::time() const { return impl_->time_; }
+std::uint64_t Simulation::step_count() const { return impl_->step_; }
+
+std::size_t Simulation::sphere_count() const { return impl_->n(); }
+std::span<const double> Simulation::x() const { return impl_->x; }
+std::span<const double> Simulation::y() const { return impl_->y; }
+std::span<const double> Simulation::vx() const { return impl_->vx; }
+std::span<const double> Simulation::vy() const { return impl_->vy; }
+std::span<const double> Simulation::radius() const { return impl_->r; }
+std::span<const double> Simulation::mass() const { return impl_->m; }
+std::span<const double> Simulation::angle() const { return impl_->th; }
+std::span<const double> Simulation::omega() const { return impl_->om; }
+std::span<const std::int64_t> Simulation::grain_of() const { return impl_->grain_id; }
+std::span<const GrainInfo> Simulation::grains() const { return impl_->grains; }
+std::size_t Simulation::wall_sphere_count() const { return impl_->wx.size(); }
+std::span<const double> Simulation::wall_x() const { return impl_->wx; }
+std::span<const double> Simulation::wall_y() const { return impl_->wy; }
+std::span<const double> Simulation::wall_radius() const { return impl_->wr; }
+
+EnergyLedger Simulation::energy() const { return impl_->energy_now(); }
+std::size_t Simulation::contact_count() const { return impl_->last_contacts; }
+double Simulation::max_overlap_fraction() const { return impl_->last_max_ovl; }
+// Mean over the touching pairs of the last step, intra-grain contacts included.
+double Simulation::mean_overlap_fraction() const { return impl_->last_mean_ovl; }
+std::size_t Simulation::neighbor_rebuilds() const { return impl_->rebuilds; }
+std::size_t Simulation::neighbor_pairs() const { return impl_->nl.size(); }
+
+std::vector<std::string> Simulation::active_effects() const {
+  const auto& e = impl_->cfg.effects;
+  std::vector<std::string> out{"spring_dashpot"};
+  if (e.gravity) out.emplace_back("gravity");
+  if (e.springs) out.emplace_back("damped_spring");
+  if (e.friction != FrictionModel::none) out.emplace_back(friction_name(e.friction));
+  if (e.rotation) out.emplace_back("rotation");
+  if (e.moving_walls) out.emplace_back("moving_walls");
+  return out;
+}
+const SimulationConfig& Simulation::config() const { return impl_->cfg; }
+void Simulation::set_threads(int threads) { impl_->cfg.threads = std::max(1, threads); }
+
+void Simulation::set_user_data(std::span<const std::uint8_t> data) {
+  impl_->user_data.assign(data.begin(), data.end());
+}
+std::span<const std::uint8_t> Simulation::user_data() const { return impl_->user_data; }
+
+std::vector<std::uint8_t> Simulation::save() const { return impl_->save(); }
+Simulation Simulation::load(std::span<const std::uint8_t> blob) {
+  auto impl = SimulationImpl::load(blob);
+  Simulation s(impl->cfg);
+  delete s.impl_;
+  s.impl_ = impl.release();
+  return s;
+}
+
+}  // namespace granular::engine
