@@ -21,6 +21,12 @@ class ConflictError : public StoreError {
  public:
   using StoreError::StoreError;
 };
+/// Request refused before touching the database: unknown event type, malformed payload,
+/// non-finite sample, bad page token or range key. Maps to HTTP 400/422, not 500.
+class InvalidInputError : public StoreError {
+ public:
+  using StoreError::StoreError;
+};
 
 struct StoreOptions {
   int busy_timeout_ms = 5000;
@@ -52,6 +58,7 @@ struct RunRow {
   std::int64_t last_seq = 0;
   std::int64_t created_ms = 0;
   std::int64_t updated_ms = 0;
+  bool cancel_requested = false;  ///< a cancel_requested event was appended (schema v2+)
 };
 
 struct RunFilter {

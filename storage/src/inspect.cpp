@@ -1,0 +1,69 @@
+#include "granular/storage/inspect.hpp"
+
+#include <cstdint>
+#include <cstdio>
+#include <cstring>
+
+#include "sqlite.hpp"
+
+namespace granular::storage {
+
+std::vector<std::string> dump_projections(const std::string& path) {
+  detail::Conn c(path, SQLITE_OPEN_READONLY, 5000);
+  c.exec("BEGIN");  // one snapshot for all tables
+  static constexpr const char* kTables[][2] = {
+      {"runs", "id"},
+      {"series", "id"},
+      {"samples", "series_id, t"},
+      {"sample_blocks", "series_id, t_first"},
+      {"avalanches", "seq"},
+  };
+  std::vector<std::string> out;
+  for (const auto& [table, order] : kTables) {
+    auto q = c.query(std::string("SELECT * FROM ") + table + " ORDER BY " + order);
+    const int n = sqlite3_column_count(q.raw());
+    while (q.step()) {
+      std::string line = table;
+      for (int i = 0; i < n; ++i) {
+        line += '|';
+        switch (sqlite3_column_type(q.raw(), i)) {
+          case SQLITE_NULL: line += "NULL"; break;
+          case SQLITE_INTEGER:
+            line += 'i';
+            line += std::to_string(q.int64(i));
+            break;
+          case SQLITE_FLOAT: {
+            const double d = q.real(i);
+            std::uint64_t bits = 0;
+            std::memcpy(&bits, &d, sizeof bits);
+            char buf[24];
+            std::snprintf(buf, sizeof buf, "r%016llx", static_cast<unsigned long long>(bits));
+            line += buf;
+            break;
+          }
+          default:
+            line += '\'';
+            line += q.text(i);
+            line += '\'';
+            break;
+        }
+      }
+      out.push_back(std::move(line));
+    }
+  }
+  c.exec("COMMIT");
+  return out;
+}
+
+std::string integrity_check(const std::string& path) {
+  detail::Conn c(path, SQLITE_OPEN_READONLY, 5000);
+  auto q = c.query("PRAGMA integrity_check");
+  std::string out;
+  while (q.step()) {
+    if (!out.empty()) out += '\n';
+    out += q.text(0);
+  }
+  return out;
+}
+
+}  // namespace granular::storage
