@@ -1,7 +1,13 @@
 # granular::api: JSON DTOs, validation, problem+json, routes (HTTP/JSON lives here).
 add_library(granular_api
-  src/placeholder.cpp
+  src/problem.cpp
+  src/sha256.cpp
+  src/request.cpp
+  src/router.cpp
+  src/http_pool.cpp
+  src/routes.cpp
+  src/openapi.cpp
 )
 add_library(granular::api ALIAS granular_api)
 target_include_directories(granular_api PUBLIC include)
-target_link_libraries(granular_api PUBLIC granular::scenes granular::storage granular::options nlohmann_json::nlohmann_json PkgConfig::HTTPLIB)
+target_link_libraries(granular_api PUBLIC granular::scenes granular::storage granular::options nlohmann_json::nlohmann_json PkgConfig::HTTPLIB Threads::Threads)

@@ -1,5 +1,8 @@
 # granular::service: the daemon wiring (scheduler, HTTP server) and the granulard binary.
 add_library(granular_service
+  src/scheduler.cpp
+  src/daemon.cpp
+  src/options.cpp
   src/cmd_serve.cpp
   src/cmd_run.cpp
   src/cmd_rebuild.cpp

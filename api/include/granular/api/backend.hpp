@@ -1,0 +1,46 @@
+// What the HTTP layer needs from the daemon: the store for reads, and the scheduler for
+// everything that changes a run (submit, cancel) or waits on one (live streams).
+// service/ implements it; tests may implement it too.
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <optional>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "granular/api/request.hpp"
+#include "granular/storage/store.hpp"
+
+namespace granular::api {
+
+struct ApiConfig {
+  RunLimits run_limits;
+  std::size_t max_body_bytes = 1 << 20;  ///< larger request bodies get 413
+  int max_streams = 32;                  ///< live SSE streams; beyond: 503 + Retry-After
+  std::size_t max_queued = 64;           ///< queued runs; beyond: 429 + Retry-After
+  std::string token;                     ///< bearer token; "" = none required
+  std::chrono::milliseconds heartbeat{15000};  ///< SSE comment line while idle
+  std::chrono::milliseconds stream_poll{250};  ///< provider wake-up (bounds stop() latency)
+};
+
+enum class CancelOutcome { requested, already_terminal, not_found };
+
+class Backend {
+ public:
+  virtual ~Backend() = default;
+  virtual storage::Store& store() = 0;
+  /// Records a validated run as submitted and queues it. nullopt = the queue is full.
+  virtual std::optional<std::string> submit(const ParsedRequest& request) = 0;
+  virtual CancelOutcome cancel(const std::string& run_id) = 0;
+  /// Blocks until an event newer than `after_seq` of the run is committed, or the timeout.
+  /// Returns the newest seq the daemon knows for the run, or -1 if it does not track it.
+  virtual std::int64_t wait_for_event(const std::string& run_id, std::int64_t after_seq,
+                                      std::chrono::milliseconds timeout) = 0;
+  virtual bool stopping() const = 0;
+  /// Scheduler counters for /health: queued, running, workers.
+  virtual nlohmann::json stats() = 0;
+};
+
+}  // namespace granular::api

@@ -1,0 +1,51 @@
+// Run requests: JSON body -> ScenarioParams (defaults, then preset, then user fields),
+// strict about unknown fields and types; resolved parameters back to canonical JSON;
+// the canonical parameter hash that identifies identical runs.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <string_view>
+#include <variant>
+
+#include <nlohmann/json.hpp>
+
+#include "granular/api/problem.hpp"
+#include "granular/scenes/scenario.hpp"
+
+namespace granular::api {
+
+/// Caps a daemon puts on a single run (configurable on the command line).
+struct RunLimits {
+  std::int64_t max_grains = 20000;
+  std::uint64_t max_steps = 200'000'000;
+  int max_threads = 1;  ///< threads per run the daemon grants
+};
+
+struct ParsedRequest {
+  scenes::ScenarioParams params;
+  nlohmann::json resolved;   ///< every parameter, canonical (see params_to_json)
+  std::string param_hash;    ///< hex SHA-256 of the canonical identity
+};
+
+/// Parses and validates a POST /runs body. Syntax, structure (type, unknown field) -> 400;
+/// values out of bounds or cross-field rules -> 422. Never throws for any input.
+std::variant<ParsedRequest, Problem> parse_run_request(std::string_view body,
+                                                       const RunLimits& limits);
+
+/// Resolved parameters as JSON: {"scenario", "seed", "preset", ...every table field}.
+nlohmann::json params_to_json(const scenes::ScenarioParams& params);
+/// Inverse of params_to_json for stored (already validated) parameters. Throws on junk.
+scenes::ScenarioParams params_from_json(const nlohmann::json& resolved);
+
+/// Hex SHA-256 over the canonical JSON of (parameters without threads, seed, engine version).
+std::string param_hash(const nlohmann::json& resolved, std::string_view engine_version);
+
+/// Hex SHA-256 of arbitrary bytes.
+std::string sha256_hex(std::string_view data);
+
+/// Canonical JSON text of a body (sorted keys, fixed number format) for Idempotency-Key
+/// comparison; "" when the body is not JSON.
+std::string canonical_body(std::string_view body);
+
+}  // namespace granular::api

@@ -1,0 +1,406 @@
+// POST /runs body -> ScenarioParams. Order of precedence: defaults, then the preset,
+// then the user's fields. Everything the user sends must be known to the parameter
+// table of the chosen scenario; every problem names its field by JSON pointer.
+#include "granular/api/request.hpp"
+
+#include <cmath>
+#include <limits>
+#include <map>
+#include <set>
+
+#include "granular/engine/simulation.hpp"
+
+namespace granular::api {
+namespace {
+
+using nlohmann::json;
+
+// Fields handled here rather than through the parameter table (they pick the base).
+constexpr std::string_view kScenarioField = "scenario";
+constexpr std::string_view kPresetField = "preset";
+constexpr std::string_view kSeedField = "seed";
+constexpr std::int64_t kMaxSeed = std::numeric_limits<std::int64_t>::max();
+
+std::string escape_token(const std::string& key) {
+  std::string out;
+  for (char c : key) {
+    if (c == '~')
+      out += "~0";
+    else if (c == '/')
+      out += "~1";
+    else
+      out.push_back(c);
+  }
+  return out;
+}
+
+// Keeps user text in messages short and printable (it is echoed back in JSON).
+std::string quote(const std::string& s) {
+  std::string out = "'";
+  for (std::size_t i = 0; i < s.size() && i < 40; ++i) {
+    const unsigned char c = static_cast<unsigned char>(s[i]);
+    out.push_back(c >= 0x20 && c < 0x7f ? static_cast<char>(c) : '?');
+  }
+  if (s.size() > 40) out += "...";
+  return out + "'";
+}
+
+std::string type_name(const json& v) {
+  switch (v.type()) {
+    case json::value_t::null: return "null";
+    case json::value_t::object: return "an object";
+    case json::value_t::array: return "an array";
+    case json::value_t::string: return "a string";
+    case json::value_t::boolean: return "a boolean";
+    case json::value_t::number_integer:
+    case json::value_t::number_unsigned: return "an integer";
+    case json::value_t::number_float: return "a number";
+    default: return "an unsupported value";
+  }
+}
+
+std::string fmt_num(double v) {
+  json j = v;
+  return j.dump();
+}
+
+std::string join(const std::vector<std::string>& items) {
+  std::string out;
+  for (std::size_t i = 0; i < items.size(); ++i) {
+    if (i) out += ", ";
+    out += items[i];
+  }
+  return out;
+}
+
+bool has_bounds(const scenes::ParamInfo& info) { return info.max > info.min; }
+
+std::string bounds_text(const scenes::ParamInfo& info) {
+  // Built by append: GCC 12 warns falsely (-Wrestrict) on "literal" + std::string&&.
+  std::string out = "[";
+  out += fmt_num(info.min);
+  out += ", ";
+  out += fmt_num(info.max);
+  out += "]";
+  if (!info.unit.empty()) {
+    out += ' ';
+    out += info.unit;
+  }
+  return out;
+}
+
+struct Walker {
+  const std::map<std::string, const scenes::ParamInfo*>& table;
+  const std::set<std::string>& other_groups;  // groups of the other scenario
+  scenes::ScenarioParams& params;
+  std::vector<Issue> structural;  // 400
+  std::vector<Issue> values;      // 422
+  std::set<std::string> given;    // pointers the user set
+
+  bool is_group(const std::string& ptr) const {
+    auto it = table.lower_bound(ptr + "/");
+    return it != table.end() && it->first.compare(0, ptr.size() + 1, ptr + "/") == 0;
+  }
+
+  std::vector<std::string> children(const std::string& prefix) const {
+    std::set<std::string> names;
+    for (auto it = table.lower_bound(prefix + "/"); it != table.end(); ++it) {
+      if (it->first.compare(0, prefix.size() + 1, prefix + "/") != 0) break;
+      const std::string rest = it->first.substr(prefix.size() + 1);
+      names.insert(rest.substr(0, rest.find('/')));
+    }
+    return {names.begin(), names.end()};
+  }
+
+  void walk(const json& obj, const std::string& prefix, int depth) {
+    for (auto it = obj.begin(); it != obj.end(); ++it) {
+      const std::string& key = it.key();
+      if (depth == 0 && (key == kScenarioField || key == kPresetField ||
+                         (key == kSeedField && !table.count("/seed"))))
+        continue;  // handled by the caller
+      const std::string ptr = prefix + "/" + escape_token(key);
+      const auto found = table.find(ptr);
+      if (found != table.end()) {
+        leaf(*found->second, it.value(), ptr);
+      } else if (is_group(ptr)) {
+        if (!it.value().is_object()) {
+          structural.push_back({ptr, "", "must be an object, got " + type_name(it.value())});
+        } else if (depth < 4) {
+          walk(it.value(), ptr, depth + 1);
+        }
+      } else if (depth == 0 && other_groups.count(key)) {
+        structural.push_back({ptr, "", "unknown field for this scenario: " + quote(key) +
+                                           " belongs to the other scenario"});
+      } else {
+        auto known = children(prefix);
+        if (depth == 0) {
+          known.push_back(std::string(kScenarioField));
+          known.push_back(std::string(kPresetField));
+          if (!table.count("/seed")) known.push_back(std::string(kSeedField));
+        }
+        structural.push_back({ptr, "", "unknown field " + quote(key) + "; known here: " + join(known)});
+      }
+    }
+  }
+
+  void leaf(const scenes::ParamInfo& info, const json& v, const std::string& ptr) {
+    using scenes::ParamType;
+    switch (info.type) {
+      case ParamType::number: {
+        if (!v.is_number()) {
+          structural.push_back({ptr, "", "must be a number, got " + type_name(v)});
+          return;
+        }
+        const double d = v.get<double>();
+        if (!std::isfinite(d)) {
+          values.push_back({ptr, "", "must be a finite number"});
+          return;
+        }
+        if (has_bounds(info) && (d < info.min || d > info.max)) {
+          values.push_back({ptr, "", "out of bounds: " + fmt_num(d) + " not in " + bounds_text(info)});
+          return;
+        }
+        scenes::set_param(params, info, scenes::ParamValue{d});
+        break;
+      }
+      case ParamType::integer: {
+        std::int64_t n = 0;
+        if (v.is_number_unsigned()) {
+          const auto u = v.get<std::uint64_t>();
+          if (u > static_cast<std::uint64_t>(kMaxSeed)) {
+            values.push_back({ptr, "", "integer too large"});
+            return;
+          }
+          n = static_cast<std::int64_t>(u);
+        } else if (v.is_number_integer()) {
+          n = v.get<std::int64_t>();
+        } else if (v.is_number_float()) {
+          const double d = v.get<double>();
+          // Accept 300.0 for 300, but nothing fractional or beyond int64.
+          if (!std::isfinite(d) || d != std::floor(d) || std::fabs(d) > 9.0e15) {
+            structural.push_back({ptr, "", "must be an integer, got " + fmt_num(d)});
+            return;
+          }
+          n = static_cast<std::int64_t>(d);
+        } else {
+          structural.push_back({ptr, "", "must be an integer, got " + type_name(v)});
+          return;
+        }
+        if (has_bounds(info) && (double(n) < info.min || double(n) > info.max)) {
+          values.push_back({ptr, "", "out of bounds: " + std::to_string(n) + " not in " + bounds_text(info)});
+          return;
+        }
+        scenes::set_param(params, info, scenes::ParamValue{n});
+        break;
+      }
+      case ParamType::boolean:
+        if (!v.is_boolean()) {
+          structural.push_back({ptr, "", "must be true or false, got " + type_name(v)});
+          return;
+        }
+        scenes::set_param(params, info, scenes::ParamValue{v.get<bool>()});
+        break;
+      case ParamType::choice: {
+        if (!v.is_string()) {
+          structural.push_back({ptr, "", "must be one of " + join(info.choices) + ", got " + type_name(v)});
+          return;
+        }
+        const auto s = v.get<std::string>();
+        bool ok = false;
+        for (const auto& c : info.choices) ok = ok || c == s;
+        if (!ok) {
+          values.push_back({ptr, "", "unknown value " + quote(s) + "; one of " + join(info.choices)});
+          return;
+        }
+        scenes::set_param(params, info, scenes::ParamValue{s});
+        break;
+      }
+      case ParamType::text:
+        if (!v.is_string()) {
+          structural.push_back({ptr, "", "must be a string, got " + type_name(v)});
+          return;
+        }
+        if (v.get_ref<const std::string&>().size() > 200) {
+          values.push_back({ptr, "", "longer than 200 characters"});
+          return;
+        }
+        scenes::set_param(params, info, scenes::ParamValue{v.get<std::string>()});
+        break;
+    }
+    given.insert(ptr);
+  }
+};
+
+std::map<std::string, const scenes::ParamInfo*> table_map(scenes::Scenario s) {
+  std::map<std::string, const scenes::ParamInfo*> m;
+  for (const auto& info : scenes::parameter_table(s)) m[info.pointer] = &info;
+  return m;
+}
+
+std::set<std::string> top_groups(scenes::Scenario s) {
+  std::set<std::string> g;
+  for (const auto& info : scenes::parameter_table(s)) {
+    const auto rest = info.pointer.substr(1);
+    const auto slash = rest.find('/');
+    if (slash != std::string::npos) g.insert(rest.substr(0, slash));
+  }
+  return g;
+}
+
+std::vector<std::string> scenario_names() {
+  return {std::string(scenes::scenario_name(scenes::Scenario::drum)),
+          std::string(scenes::scenario_name(scenes::Scenario::heap))};
+}
+
+json value_to_json(const scenes::ParamValue& v) {
+  return std::visit([](const auto& x) { return json(x); }, v);
+}
+
+}  // namespace
+
+std::variant<ParsedRequest, Problem> parse_run_request(std::string_view body, const RunLimits& limits) {
+  json doc;
+  try {
+    doc = json::parse(body.begin(), body.end());
+  } catch (const json::parse_error& e) {
+    // Our own words and the byte offset; the library's message is not for users.
+    return field_problem(400, "Malformed JSON",
+                         {{"", "", "the body is not valid JSON (error near byte " + std::to_string(e.byte) + ")"}});
+  } catch (const std::exception&) {
+    return field_problem(400, "Malformed JSON", {{"", "", "the body is not valid JSON"}});
+  }
+  if (!doc.is_object())
+    return field_problem(400, "Invalid request", {{"", "", "the body must be a JSON object, got " + type_name(doc)}});
+
+  const auto scen_it = doc.find(std::string(kScenarioField));
+  if (scen_it == doc.end())
+    return field_problem(400, "Invalid request",
+                         {{"/scenario", "", "required; one of " + join(scenario_names())}});
+  if (!scen_it->is_string())
+    return field_problem(400, "Invalid request",
+                         {{"/scenario", "", "must be a string (" + join(scenario_names()) + "), got " + type_name(*scen_it)}});
+  const auto scenario = scenes::scenario_from_name(scen_it->get<std::string>());
+  if (!scenario)
+    return field_problem(422, "Invalid parameters",
+                         {{"/scenario", "", "unknown scenario " + quote(scen_it->get<std::string>()) +
+                                                "; one of " + join(scenario_names())}});
+
+  const scenes::ScenarioParams defaults{};
+  std::string preset_name = defaults.preset;
+  bool preset_given = false;
+  if (auto p = doc.find(std::string(kPresetField)); p != doc.end()) {
+    if (!p->is_string())
+      return field_problem(400, "Invalid request", {{"/preset", "", "must be a string, got " + type_name(*p)}});
+    preset_name = p->get<std::string>();
+    preset_given = true;
+  }
+  scenes::ScenarioParams params;
+  if (auto base = scenes::preset(*scenario, preset_name)) {
+    params = *base;
+  } else if (preset_given) {
+    return field_problem(422, "Invalid parameters",
+                         {{"/preset", "", "unknown preset " + quote(preset_name) + "; one of " + join(scenes::preset_names())}});
+  } else {
+    params = defaults;
+  }
+  params.scenario = *scenario;
+  params.preset = preset_name;
+  params.threads = limits.max_threads;
+
+  const auto table = table_map(*scenario);
+  const auto other = *scenario == scenes::Scenario::drum ? scenes::Scenario::heap : scenes::Scenario::drum;
+  std::set<std::string> other_groups;
+  for (const auto& g : top_groups(other))
+    if (!top_groups(*scenario).count(g)) other_groups.insert(g);
+
+  Walker w{table, other_groups, params, {}, {}, {}};
+  if (!table.count("/seed")) {
+    if (auto s = doc.find(std::string(kSeedField)); s != doc.end()) {
+      if (s->is_number_unsigned() || (s->is_number_integer() && s->get<std::int64_t>() >= 0)) {
+        const auto u = s->get<std::uint64_t>();
+        if (u > static_cast<std::uint64_t>(kMaxSeed))
+          w.values.push_back({"/seed", "", "out of bounds: must be in [0, 9223372036854775807]"});
+        else
+          params.seed = u;
+      } else if (s->is_number_integer()) {
+        w.values.push_back({"/seed", "", "must not be negative"});
+      } else {
+        w.structural.push_back({"/seed", "", "must be a non-negative integer, got " + type_name(*s)});
+      }
+    }
+  }
+  w.walk(doc, "", 0);
+  if (!w.structural.empty()) return field_problem(400, "Invalid request", std::move(w.structural));
+  if (!w.values.empty()) return field_problem(422, "Invalid parameters", std::move(w.values));
+
+  // Daemon limits, then the scene's own rules (bounds, cross-field).
+  std::vector<Issue> limit_issues;
+  if (params.grains.count > limits.max_grains)
+    limit_issues.push_back({"/grains/count", "", "this daemon accepts at most " + std::to_string(limits.max_grains) +
+                                                     " grains per run, got " + std::to_string(params.grains.count)});
+  if (w.given.count("/threads") && params.threads > limits.max_threads)
+    limit_issues.push_back({"/threads", "", "this daemon grants at most " + std::to_string(limits.max_threads) +
+                                                " threads per run (--threads-per-run)"});
+  if (!limit_issues.empty()) return field_problem(422, "Limit exceeded", std::move(limit_issues));
+
+  std::vector<Issue> rule_issues;
+  for (const auto& e : scenes::validate(params)) rule_issues.push_back({e.pointer, "", e.message});
+  if (!rule_issues.empty()) return field_problem(422, "Invalid parameters", std::move(rule_issues));
+
+  ParsedRequest out;
+  out.params = params;
+  out.resolved = params_to_json(params);
+  out.param_hash = param_hash(out.resolved, engine::engine_version());
+  return out;
+}
+
+json params_to_json(const scenes::ScenarioParams& params) {
+  json j = json::object();
+  j[std::string(kScenarioField)] = std::string(scenes::scenario_name(params.scenario));
+  j[std::string(kPresetField)] = params.preset;
+  j[std::string(kSeedField)] = params.seed;
+  for (const auto& info : scenes::parameter_table(params.scenario))
+    j[json::json_pointer(info.pointer)] = value_to_json(scenes::get_param(params, info));
+  return j;
+}
+
+scenes::ScenarioParams params_from_json(const json& resolved) {
+  scenes::ScenarioParams p;
+  const auto scenario = scenes::scenario_from_name(resolved.at(std::string(kScenarioField)).get<std::string>());
+  if (!scenario) throw std::runtime_error("stored parameters name an unknown scenario");
+  p.scenario = *scenario;
+  if (resolved.contains(std::string(kPresetField))) p.preset = resolved.at(std::string(kPresetField)).get<std::string>();
+  if (resolved.contains(std::string(kSeedField))) p.seed = resolved.at(std::string(kSeedField)).get<std::uint64_t>();
+  for (const auto& info : scenes::parameter_table(p.scenario)) {
+    const json::json_pointer ptr(info.pointer);
+    if (!resolved.contains(ptr)) continue;
+    const json& v = resolved.at(ptr);
+    switch (info.type) {
+      case scenes::ParamType::number: scenes::set_param(p, info, scenes::ParamValue{v.get<double>()}); break;
+      case scenes::ParamType::integer: scenes::set_param(p, info, scenes::ParamValue{v.get<std::int64_t>()}); break;
+      case scenes::ParamType::boolean: scenes::set_param(p, info, scenes::ParamValue{v.get<bool>()}); break;
+      case scenes::ParamType::choice:
+      case scenes::ParamType::text: scenes::set_param(p, info, scenes::ParamValue{v.get<std::string>()}); break;
+    }
+  }
+  return p;
+}
+
+std::string param_hash(const json& resolved, std::string_view engine_version) {
+  json p = resolved;
+  // Neither changes the physics: threads must not (deterministic engine) and the preset
+  // name is only a shorthand for values that are all resolved here.
+  p.erase(std::string(kPresetField));
+  p.erase("threads");
+  json seed = p.contains(std::string(kSeedField)) ? p[std::string(kSeedField)] : json();
+  const json identity = {{"params", p}, {"seed", seed}, {"engine_version", std::string(engine_version)}};
+  return sha256_hex(identity.dump(-1, ' ', false, json::error_handler_t::replace));
+}
+
+std::string canonical_body(std::string_view body) {
+  json doc = json::parse(body.begin(), body.end(), nullptr, false);
+  if (doc.is_discarded()) return "";
+  return doc.dump(-1, ' ', false, json::error_handler_t::replace);
+}
+
+}  // namespace granular::api

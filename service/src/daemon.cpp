@@ -1,0 +1,59 @@
+#include "daemon.hpp"
+
+#include <arpa/inet.h>
+
+#include <chrono>
+#include <stdexcept>
+
+namespace granular::service {
+
+bool is_loopback(const std::string& host) {
+  if (host == "localhost" || host == "::1") return true;
+  in_addr a{};
+  if (inet_pton(AF_INET, host.c_str(), &a) == 1) return (ntohl(a.s_addr) >> 24) == 127;
+  return false;
+}
+
+Daemon::Daemon(DaemonOptions options) : options_(std::move(options)) {
+  if (!is_loopback(options_.host) && options_.api.token.empty())
+    throw std::runtime_error("binding to " + options_.host +
+                             " (beyond loopback) requires a token: --token T or GRANULARD_TOKEN");
+  options_.api.max_queued = options_.scheduler.max_queued;
+  options_.api.run_limits.max_threads = options_.scheduler.threads_per_run;
+  store_ = storage::Store::open(options_.db);
+  scheduler_ = std::make_unique<Scheduler>(*store_, options_.scheduler);
+  scheduler_->recover();
+  scheduler_->start();
+  api_ = std::make_unique<api::Api>(*scheduler_, options_.api);
+  api_->install(server_);
+}
+
+Daemon::~Daemon() { stop(); }
+
+int Daemon::start() {
+  if (options_.port == 0) {
+    port_ = server_.bind_to_any_port(options_.host);
+    if (port_ <= 0) throw std::runtime_error("cannot bind to " + options_.host);
+  } else {
+    if (!server_.bind_to_port(options_.host, options_.port))
+      throw std::runtime_error("cannot bind to " + options_.host + ":" + std::to_string(options_.port) +
+                               " (in use? try --port 0)");
+    port_ = options_.port;
+  }
+  listener_ = std::thread([this] { server_.listen_after_bind(); });
+  // 0.11.4 has no wait_until_ready(): poll is_running().
+  for (int i = 0; i < 500 && !server_.is_running(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  return port_;
+}
+
+void Daemon::stop() {
+  if (stopped_) return;
+  stopped_ = true;
+  // Streams see the flag within one poll interval and end; then the workers checkpoint.
+  scheduler_->begin_stop();
+  scheduler_->stop();
+  server_.stop();
+  if (listener_.joinable()) listener_.join();
+}
+
+}  // namespace granular::service

@@ -1,0 +1,57 @@
+// The daemon as an object: store, scheduler, HTTP server. cmd_serve runs one until a
+// signal; tests and the API benchmark run one in-process on an ephemeral port.
+#pragma once
+
+#include <memory>
+#include <string>
+#include <thread>
+
+#include <httplib.h>
+
+#include "granular/api/api.hpp"
+#include "granular/storage/store.hpp"
+#include "scheduler.hpp"
+
+namespace granular::service {
+
+struct DaemonOptions {
+  std::string host = "127.0.0.1";
+  int port = 8080;  ///< 0 = any free port (see Daemon::port())
+  std::string db = "granulard.db";
+  SchedulerOptions scheduler;
+  api::ApiConfig api;
+};
+
+/// True for 127.0.0.0/8, ::1 and "localhost": no token needed there.
+bool is_loopback(const std::string& host);
+
+class Daemon {
+ public:
+  /// Opens the store, recovers runs left over by the previous daemon, starts the workers.
+  /// Throws std::runtime_error (store errors, token missing for a non-loopback host).
+  explicit Daemon(DaemonOptions options);
+  ~Daemon();
+  Daemon(const Daemon&) = delete;
+  Daemon& operator=(const Daemon&) = delete;
+
+  /// Binds and serves in a background thread; returns the port. Throws if it cannot bind.
+  int start();
+  /// Streams end, running runs checkpoint and are recorded as interrupted, server stops.
+  void stop();
+  int port() const { return port_; }
+  Scheduler& scheduler() { return *scheduler_; }
+  storage::Store& store() { return *store_; }
+  api::Api& api() { return *api_; }
+
+ private:
+  DaemonOptions options_;
+  std::unique_ptr<storage::Store> store_;
+  std::unique_ptr<Scheduler> scheduler_;
+  std::unique_ptr<api::Api> api_;
+  httplib::Server server_;
+  std::thread listener_;
+  int port_ = 0;
+  bool stopped_ = false;
+};
+
+}  // namespace granular::service

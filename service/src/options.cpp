@@ -1,0 +1,76 @@
+#include "options.hpp"
+
+#include <charconv>
+#include <cstdlib>
+#include <cstring>
+
+namespace granular::service {
+
+const char* const kServeUsage =
+    "usage: granulard serve [options]\n"
+    "  --host H              address to bind (default 127.0.0.1; beyond loopback needs --token)\n"
+    "  --port P              port (default 8080; 0 = any free port, printed on stdout)\n"
+    "  --db FILE             SQLite database (default granulard.db)\n"
+    "  --workers N           runs executed concurrently (default 1)\n"
+    "  --threads-per-run M   engine threads per run (default 1)\n"
+    "  --token T             bearer token required on every route but /health (env GRANULARD_TOKEN)\n"
+    "  --max-body BYTES      request body limit, 413 beyond (default 1048576)\n"
+    "  --max-grains N        grains per run (default 20000)\n"
+    "  --max-steps N         steps per run (default 200000000)\n"
+    "  --max-queued N        queued runs, 429 beyond (default 64)\n"
+    "  --max-streams N       live event streams, 503 beyond (default 32)\n"
+    "  --checkpoint-steps K  checkpoint every K steps (default 0 = by time only)\n"
+    "  --checkpoint-seconds T  checkpoint every T s of wall time (default 30)\n"
+    "  --heartbeat-ms MS     SSE heartbeat while idle (default 15000)\n";
+
+namespace {
+
+template <class T>
+bool parse_num(const char* s, T& out) {
+  const auto* end = s + std::strlen(s);
+  const auto r = std::from_chars(s, end, out);
+  return r.ec == std::errc() && r.ptr == end;
+}
+
+}  // namespace
+
+std::optional<std::string> parse_serve_args(int argc, char** argv, DaemonOptions& o, bool& help) {
+  help = false;
+  if (const char* t = std::getenv("GRANULARD_TOKEN")) o.api.token = t;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--help" || a == "-h") {
+      help = true;
+      return std::nullopt;
+    }
+    if (i + 1 >= argc) return "option " + a + " needs a value (see --help)";
+    const char* v = argv[++i];
+    bool ok = true;
+    if (a == "--host") o.host = v;
+    else if (a == "--db") o.db = v;
+    else if (a == "--token") o.api.token = v;
+    else if (a == "--port") ok = parse_num(v, o.port) && o.port >= 0 && o.port < 65536;
+    else if (a == "--workers") ok = parse_num(v, o.scheduler.workers) && o.scheduler.workers >= 1 && o.scheduler.workers <= 256;
+    else if (a == "--threads-per-run") ok = parse_num(v, o.scheduler.threads_per_run) && o.scheduler.threads_per_run >= 1 && o.scheduler.threads_per_run <= 64;
+    else if (a == "--max-body") ok = parse_num(v, o.api.max_body_bytes) && o.api.max_body_bytes >= 64;
+    else if (a == "--max-grains") ok = parse_num(v, o.api.run_limits.max_grains) && o.api.run_limits.max_grains >= 1;
+    else if (a == "--max-steps") ok = parse_num(v, o.api.run_limits.max_steps) && o.api.run_limits.max_steps >= 1;
+    else if (a == "--max-queued") ok = parse_num(v, o.scheduler.max_queued);
+    else if (a == "--max-streams") ok = parse_num(v, o.api.max_streams) && o.api.max_streams >= 0;
+    else if (a == "--checkpoint-steps") ok = parse_num(v, o.scheduler.checkpoint_steps);
+    else if (a == "--checkpoint-seconds") {
+      char* end = nullptr;
+      o.scheduler.checkpoint_seconds = std::strtod(v, &end);
+      ok = end && *end == '\0' && o.scheduler.checkpoint_seconds > 0;
+    } else if (a == "--heartbeat-ms") {
+      long ms = 0;
+      ok = parse_num(v, ms) && ms >= 10;
+      o.api.heartbeat = std::chrono::milliseconds(ms);
+    } else
+      return "unknown option " + a + " (see --help)";
+    if (!ok) return "bad value for " + a + ": " + v;
+  }
+  return std::nullopt;
+}
+
+}  // namespace granular::service

@@ -1,0 +1,94 @@
+// The scheduler: a queue of runs and N workers. Each worker drives a ScenarioRun and
+// records its life in the store (started/resumed, progress, samples, avalanches,
+// checkpoints, completed/failed/cancelled/interrupted). It is the only writer of a run's
+// events while the daemon is up, so it keeps each run's expected version itself.
+#pragma once
+
+#include <atomic>
+#include <condition_variable>
+#include <cstdint>
+#include <deque>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <unordered_map>
+#include <vector>
+
+#include "granular/api/backend.hpp"
+#include "granular/storage/store.hpp"
+
+namespace granular::service {
+
+struct SchedulerOptions {
+  int workers = 1;
+  int threads_per_run = 1;
+  std::size_t max_queued = 64;
+  std::uint64_t checkpoint_steps = 0;  ///< checkpoint every K steps (0 = by wall time only)
+  double checkpoint_seconds = 30.0;    ///< ... or every T seconds of wall time
+  double progress_seconds = 0.5;       ///< progress event cadence (wall time)
+  std::size_t sample_batch = 4096;     ///< samples buffered before a "samples" event
+  double chunk_seconds = 0.05;         ///< wall time per advance() call: bounds cancel latency
+};
+
+class Scheduler final : public api::Backend {
+ public:
+  Scheduler(storage::Store& store, SchedulerOptions options);
+  ~Scheduler() override;
+  Scheduler(const Scheduler&) = delete;
+  Scheduler& operator=(const Scheduler&) = delete;
+
+  /// Startup recovery: runs left "running" get an "interrupted" event; interrupted and
+  /// queued runs are queued again (oldest first) and resume from their latest checkpoint.
+  void recover();
+  void start();
+  /// Sets the stopping flag: streams end, workers checkpoint and record "interrupted".
+  void begin_stop();
+  /// begin_stop() and joins the workers.
+  void stop();
+
+  // ---- api::Backend ----
+  storage::Store& store() override { return store_; }
+  std::optional<std::string> submit(const api::ParsedRequest& request) override;
+  api::CancelOutcome cancel(const std::string& run_id) override;
+  std::int64_t wait_for_event(const std::string& run_id, std::int64_t after_seq,
+                              std::chrono::milliseconds timeout) override;
+  bool stopping() const override { return stopping_.load(); }
+  nlohmann::json stats() override;
+
+ private:
+  struct RunState {
+    std::mutex m;              // serialises appends of this run
+    std::int64_t version = 0;  // expected version for the next append
+    std::atomic<bool> cancel{false};
+    bool running = false;
+  };
+
+  std::shared_ptr<RunState> track(const std::string& id, std::int64_t version, std::int64_t last_seq);
+  storage::EventRecord append(RunState& st, const std::string& id, const std::string& type,
+                              const std::string& payload);
+  void committed(const std::string& id, std::int64_t seq);
+  void worker_loop();
+  void execute(const std::string& id, const std::shared_ptr<RunState>& st);
+
+  storage::Store& store_;
+  SchedulerOptions options_;
+  std::atomic<bool> stopping_{false};
+  std::atomic<int> running_{0};
+
+  std::mutex mu_;  // queue_, runs_
+  std::condition_variable cv_;
+  std::deque<std::string> queue_;
+  std::unordered_map<std::string, std::shared_ptr<RunState>> runs_;
+  std::vector<std::thread> workers_;
+
+  std::mutex ev_mu_;  // newest committed seq per run, for live streams
+  std::condition_variable ev_cv_;
+  std::unordered_map<std::string, std::int64_t> last_seq_;
+};
+
+/// A fresh run id: time-ordered prefix plus randomness ("r" + 16 hex digits).
+std::string new_run_id();
+
+}  // namespace granular::service
