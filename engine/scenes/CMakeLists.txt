@@ -4,6 +4,7 @@ add_library(granular_scenes
   src/analysis.cpp
   src/svg.cpp
   src/run.cpp
+  src/sweeps.cpp
 )
 add_library(granular::scenes ALIAS granular_scenes)
 target_include_directories(granular_scenes PUBLIC include)

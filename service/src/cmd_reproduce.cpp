@@ -1,12 +1,70 @@
+// granulard reproduce [--preset quick|paper] [--seeds N] [--workers N] [--dry-run] --out DIR
+// Thin: parses options and calls granular::scenes::reproduce (engine/scenes/src/sweeps.cpp).
 #include <cstdio>
+#include <cstdlib>
+#include <iostream>
+#include <string>
+#include <string_view>
 
 #include "commands.hpp"
+#include "granular/scenes/sweeps.hpp"
 
 namespace granular::service {
 
-int cmd_reproduce(int, char**) {
-  std::fprintf(stderr, "granulard reproduce: not built yet\n");
-  return 2;
+namespace {
+int usage(FILE* out) {
+  std::fprintf(out,
+               "usage: granulard reproduce [--preset quick|paper] [--seeds N] [--workers N] [--dry-run] --out DIR\n"
+               "  Runs the paper's experiments (drum Theta(t), Theta(Omega), heap growth, heap on a platform with\n"
+               "  avalanches, Phi(S) at constant mass, LAMMPS cross-check) and writes SVG figures 2-6, CSV data\n"
+               "  and results.md (the paper's numbers beside ours) into DIR.\n"
+               "  --preset   quick (default; minutes on 2 cores) or paper (prints its estimated time first)\n"
+               "  --seeds    seeds per experiment point (default 3)\n"
+               "  --workers  runs in parallel, one engine thread each (default 2)\n"
+               "  --dry-run  print the plan and the time estimate only\n");
+  return out == stderr ? 2 : 0;
+}
+}  // namespace
+
+int cmd_reproduce(int argc, char** argv) {
+  scenes::ReproduceOptions o;
+  for (int i = 1; i < argc; ++i) {
+    const std::string_view a = argv[i];
+    auto value = [&](const char* name) -> const char* {
+      if (i + 1 >= argc) {
+        std::fprintf(stderr, "granulard reproduce: %s needs a value\n", name);
+        return nullptr;
+      }
+      return argv[++i];
+    };
+    if (a == "--help" || a == "-h") return usage(stdout);
+    if (a == "--dry-run") {
+      o.dry_run = true;
+    } else if (a == "--preset" || a == "--seeds" || a == "--out" || a == "--workers") {
+      const char* v = value(argv[i]);
+      if (!v) return 2;
+      if (a == "--preset") o.preset = v;
+      else if (a == "--out") o.out_dir = v;
+      else {
+        char* end = nullptr;
+        const long n = std::strtol(v, &end, 10);
+        if (!end || *end || n < 1 || n > 64) {
+          std::fprintf(stderr, "granulard reproduce: %s must be an integer in [1, 64], got '%s'\n", a.data(), v);
+          return 2;
+        }
+        (a == "--seeds" ? o.seeds : o.workers) = static_cast<int>(n);
+      }
+    } else {
+      std::fprintf(stderr, "granulard reproduce: unknown option '%s'\n", argv[i]);
+      return usage(stderr);
+    }
+  }
+  if (o.out_dir.empty() && !o.dry_run) {
+    std::fprintf(stderr, "granulard reproduce: --out DIR is required\n");
+    return usage(stderr);
+  }
+  if (o.out_dir.empty()) o.out_dir = ".";
+  return scenes::reproduce(o, std::cout);
 }
 
 }  // namespace granular::service

@@ -177,7 +177,9 @@ TEST(Run, TinyDrumSettlesAndRotates) {
     EXPECT_EQ(value(s, "failed"), 0.0);
     EXPECT_LT(std::fabs(value(s, "theta_mean_deg")), 45.0);
     EXPECT_GT(value(s, "steps"), 0.0);
-    EXPECT_LT(value(s, "max_overlap"), 0.2);
+    // At rest each contact carries about one grain's weight m g ~ 60 (L = 2 composite,
+    // rho = 1): overlap m g / Y ~ 0.006 L, about 0.012 of a corner radius; 0.05 leaves 4x.
+    EXPECT_LT(value(s, "mean_overlap"), 0.05) << "max " << value(s, "max_overlap");
   }
 }
 

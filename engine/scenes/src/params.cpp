@@ -465,18 +465,19 @@ std::optional<ScenarioParams> preset(Scenario scenario, std::string_view name) {
     p.integrator.scheme = Scheme::velocity_verlet;
     p.sampling.interval = 0.5;
     if (scenario == Scenario::drum) {
+      // 150 grains fill the drum to about the paper's 30 % (1000 grains in D = 260).
       p.grains.count = 150;
-      p.drum.diameter = 80.0;
+      p.drum.diameter = 100.0;
       // Omega / sqrt(g/D) kept at the paper's 0.002 / sqrt(9.81/260) = 0.0103.
-      p.drum.omega = 0.002 * std::sqrt(260.0 / 80.0);
+      p.drum.omega = 0.002 * std::sqrt(260.0 / 100.0);
       p.drum.settle_max_time = 15.0;
-      p.duration.revolutions = 0.15;
+      p.duration.revolutions = 0.16;  // about 1 rad: the slope builds up, then ~0.5 rad of statistics
     } else {
-      p.grains.count = 300;
-      p.heap.platform_length = 120.0;
-      p.heap.drop_height = 2.0;
+      p.grains.count = 120;
+      p.heap.platform_length = 80.0;
+      p.heap.drop_height = 0.5;
       p.heap.v_max = 0.5;
-      p.heap.max_wait = 4.0;
+      p.heap.max_wait = 2.0;
     }
     return p;
   }

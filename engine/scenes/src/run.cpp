@@ -146,6 +146,20 @@ double bound_radius(const GrainSpec& g, double size) {
   return g.model == GrainModel::composite ? size / std::numbers::sqrt2 + size / ratio_of(g) : size;
 }
 
+/// Half-side of an axis-aligned box holding the grain tilted by up to 0.1 rad (unit: L).
+double half_extent(const GrainSpec& g, double size) {
+  if (g.model == GrainModel::sphere) return size;
+  const double r = size / ratio_of(g), r_m = size / std::numbers::sqrt2 - r;
+  const double e = std::max(size / 2 + r, r_m);
+  return e * (std::cos(0.1) + std::sin(0.1));
+}
+
+std::string fmt_num(double v) {
+  std::ostringstream o;
+  o << v;
+  return o.str();
+}
+
 double draw_size(Rng& rng, const GrainSpec& g) {
   return rng.truncated(g.size_mean, g.size_sd, g.size_min, g.size_max);
 }
@@ -509,29 +523,38 @@ std::optional<BuildError> ScenarioRun::State::build_drum() {
   const auto& g = P.grains;
   s.wall_motion = s.sim.add_wall_motion({{0.0, 0.0}, 0.0});  // at rest while settling
   build_ring(s.sim, s.rng, P.drum.diameter, g.size_mean, P.drum.wall_size_sd, s.wall_motion);
-  // Grains on a square grid inside the drum, bottom rows first, with a gap so no pair
-  // overlaps whatever the drawn sizes and orientations.
+  // Grains in rows from the bottom up, each in its own axis-aligned box (half-side
+  // half_extent(), composite grains tilted by at most 0.1 rad), boxes a small gap apart:
+  // no two bodies overlap whatever the drawn sizes, and square boxes pack composite
+  // grains far denser than bounding disks would.
   std::vector<double> sizes(static_cast<std::size_t>(g.count));
   for (auto& v : sizes) v = draw_size(s.rng, g);
-  const double rb = bound_radius(g, g.size_max);
-  const double cell = 2 * rb * 1.02;
-  const double R_in = P.drum.diameter / 2 - 0.05 * g.size_mean;
-  std::vector<Vec2> cells;
-  const int k = static_cast<int>(std::floor(R_in / cell)) + 1;
-  for (int j = -k; j <= k; ++j)
-    for (int i = -k; i <= k; ++i) {
-      const Vec2 c{i * cell + (j % 2 ? 0.5 * cell : 0.0), j * cell};
-      if (std::hypot(c.x, c.y) + rb <= R_in) cells.push_back(c);
+  const double gap = 0.02 * g.size_mean;
+  const double R_in = P.drum.diameter / 2 - gap;
+  const double h_max = half_extent(g, g.size_max);
+  std::size_t placed = 0;
+  double y_bottom = -R_in;
+  while (placed < sizes.size() && y_bottom + 2 * h_max <= R_in) {
+    // Usable chord of the row band [y_bottom, y_bottom + 2 h_max] (conservative).
+    const double y_far = std::max(std::fabs(y_bottom), std::fabs(y_bottom + 2 * h_max));
+    const double half_chord = std::sqrt(std::max(0.0, R_in * R_in - y_far * y_far));
+    double x = -half_chord, row_h = 0;
+    while (placed < sizes.size()) {
+      const double h = half_extent(g, sizes[placed]);
+      if (x + 2 * h > half_chord) break;
+      const double angle = g.model == GrainModel::composite ? (s.rng.uniform() - 0.5) * 0.2 : 0.0;
+      add_grain(s.sim, g, {x + h, y_bottom + h}, sizes[placed], angle);
+      x += 2 * h + gap;
+      row_h = std::max(row_h, 2 * h);
+      ++placed;
     }
-  std::stable_sort(cells.begin(), cells.end(), [](const Vec2& a, const Vec2& b) { return a.y < b.y; });
-  if (cells.size() < sizes.size())
-    return BuildError{"/grains/count", "is " + std::to_string(g.count) + "; at most " + std::to_string(cells.size()) +
-                                           " grains of size_max fit in a drum of diameter " +
-                                           std::to_string(P.drum.diameter) + " when placed without overlap"};
-  for (std::size_t i = 0; i < sizes.size(); ++i) {
-    const double angle = s.rng.uniform() * 0.5 * std::numbers::pi;
-    add_grain(s.sim, g, cells[i], sizes[i], angle);
+    y_bottom += (row_h > 0 ? row_h : 2 * h_max) + gap;
   }
+  if (placed < sizes.size())
+    return BuildError{"/grains/count", "is " + std::to_string(g.count) + "; only " + std::to_string(placed) +
+                                           " grains fit in a drum of diameter " + fmt_num(P.drum.diameter) +
+                                           " when placed without overlap; accepted: fewer grains or a larger "
+                                           "/drum/diameter"};
   s.phase = Phase::settling;
   s.settle_min_time = P.material.g > 0 ? std::min(P.drum.settle_max_time, std::sqrt(2 * P.drum.diameter / P.material.g))
                                        : 0.0;

@@ -1,0 +1,78 @@
+// Sweeps and the reproduction of the paper's figures 2-6 and its table of numbers.
+// Used by `granulard reproduce`; standard library only (files written with <fstream>).
+#pragma once
+
+#include <functional>
+#include <ostream>
+#include <string>
+#include <vector>
+
+#include "granular/scenes/analysis.hpp"
+#include "granular/scenes/scenario.hpp"
+
+namespace granular::scenes {
+
+/// Everything a finished run leaves for analysis.
+struct RunOutput {
+  ScenarioParams params;
+  std::string tag;  ///< experiment label, e.g. "drum", "theta_omega", "heap_growth"
+  Summary summary;
+  std::vector<Sample> samples;
+  std::vector<DomainEvent> events;
+  Frame final_frame;
+  std::string error;  ///< build error or engine failure; empty when fine
+  double wall_seconds = 0.0;
+  double get(const std::string& key, double fallback = 0.0) const;
+};
+
+/// Runs one scene to the end.
+RunOutput run_to_completion(const ScenarioParams& params, const std::string& tag = {});
+
+struct Job {
+  ScenarioParams params;
+  std::string tag;
+  double cost = 1.0;  ///< relative cost; the pool starts the dearest jobs first
+};
+/// Runs `jobs` on `workers` threads (one engine thread each); results in job order.
+/// `on_done` is called (serialised) after each job.
+std::vector<RunOutput> run_pool(const std::vector<Job>& jobs, int workers,
+                                const std::function<void(std::size_t, const RunOutput&)>& on_done = {});
+
+// ---- sweeps ----
+struct SweepPoint {
+  double x = 0.0;             ///< swept value (Omega, S, ...)
+  MeanSd y;                   ///< over seeds
+  std::vector<double> values; ///< one per seed
+};
+/// Theta against Omega: one job per (Omega, seed). Duration in revolutions is kept, so
+/// every Omega sees the same rotation angle.
+std::vector<Job> theta_omega_jobs(const ScenarioParams& base, const std::vector<double>& omegas, int seeds);
+struct ThetaOmegaSweep {
+  std::vector<SweepPoint> points;  ///< x = Omega (1/T), y = mean Theta (deg)
+  CriticalFit fit;                 ///< Omega ~ (Theta - Theta_c)^m
+};
+ThetaOmegaSweep theta_omega_analyse(const std::vector<const RunOutput*>& runs);
+
+/// Phi against S at constant grain mass: one heap per (L/r, seed), fixed_mass on.
+std::vector<Job> phi_shape_jobs(const ScenarioParams& base, const std::vector<double>& ratios, int seeds);
+struct PhiShapeSweep {
+  std::vector<SweepPoint> below, above;  ///< x = S; L/r <= 9.657 and L/r >= 9.657
+  double s_at_max = 0.0;                 ///< S of the highest mean Phi
+  double ratio_at_max = 0.0;
+  double phi_max = 0.0, phi_max_sd = 0.0;
+};
+PhiShapeSweep phi_shape_analyse(const std::vector<const RunOutput*>& runs);
+
+// ---- reproduction ----
+struct ReproduceOptions {
+  std::string preset = "quick";  ///< quick | paper
+  int seeds = 3;
+  int workers = 2;
+  std::string out_dir;
+  bool dry_run = false;          ///< print the plan and the estimate only
+};
+/// Runs the paper's experiments, writes figures (SVG), raw data (CSV) and results.md into
+/// out_dir. Returns 0 on success, 1 when runs failed, 2 on bad options.
+int reproduce(const ReproduceOptions& options, std::ostream& log);
+
+}  // namespace granular::scenes
