@@ -55,6 +55,8 @@ std::vector<std::string> dump_projections(const std::string& path) {
   return out;
 }
 
+std::string sqlite_version() { return sqlite3_libversion(); }
+
 std::string integrity_check(const std::string& path) {
   detail::Conn c(path, SQLITE_OPEN_READONLY, 5000);
   auto q = c.query("PRAGMA integrity_check");

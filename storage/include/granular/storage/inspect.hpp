@@ -11,6 +11,9 @@ namespace granular::storage {
 /// two dumps are equal only if the projections are identical.
 std::vector<std::string> dump_projections(const std::string& path);
 
+/// The SQLite library version in use (e.g. "3.40.1").
+std::string sqlite_version();
+
 /// PRAGMA integrity_check of the file ("ok" when sound).
 std::string integrity_check(const std::string& path);
 
