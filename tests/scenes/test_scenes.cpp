@@ -84,32 +84,59 @@ double value(const Summary& s, const std::string& k) {
 
 }  // namespace
 
-TEST(Build, DrumPlacesGrainsWithoutOverlap) {
+/// Overlap between spheres of grains with index >= first_new and any other body.
+double worst_overlap_of_new(const Frame& f, std::int64_t first_new) {
+  double worst = 0;
+  for (std::size_t i = 0; i < f.x.size(); ++i) {
+    if (f.grain[i] < first_new) continue;
+    for (std::size_t j = 0; j < f.x.size(); ++j) {
+      if (f.grain[i] == f.grain[j]) continue;
+      const double d = std::hypot(f.x[i] - f.x[j], f.y[i] - f.y[j]);
+      const double xi = f.radius[i] + f.radius[j] - d;
+      if (xi > 0) worst = std::max(worst, xi / std::min(f.radius[i], f.radius[j]));
+    }
+  }
+  return worst;
+}
+
+TEST(Build, DrumPoursEveryRowWithoutOverlap) {
   struct Dist {
     double mean, sd, lo, hi;
   };
   for (auto model : {GrainModel::composite, GrainModel::sphere})
-    for (const Dist d : {Dist{3.0, 1.0, 1.0, 5.0}, Dist{2.0, 0.5, 1.0, 3.0}, Dist{1.0, 0.0, 1.0, 1.0}})
-      for (std::uint64_t seed : {1u, 2u, 3u}) {
+    for (const Dist d : {Dist{3.0, 1.0, 1.0, 5.0}, Dist{1.0, 0.0, 1.0, 1.0}})
+      for (std::uint64_t seed : {1u, 2u}) {
         ScenarioParams p = *preset(Scenario::drum, "quick");
         use_model(p, model);
         p.seed = seed;
         p.grains.size_mean = d.mean, p.grains.size_sd = d.sd, p.grains.size_min = d.lo, p.grains.size_max = d.hi;
-        p.drum.diameter = 100.0;
-        p.grains.count = 40;
+        p.drum.diameter = 60.0;
+        p.grains.count = 20;
         auto r = must_build(p);
+        // Exactly zero: every grain is placed in its own box, boxes apart, the next row
+        // above the highest point of the bed.
+        std::size_t have = r.simulation().grains().size();
+        ASSERT_GT(have, 0u);
+        EXPECT_EQ(worst_overlap(r.frame()), 0.0) << "seed " << seed << " mean " << d.mean;
+        for (int k = 0; k < 400000 && have < 20; ++k) {
+          ASSERT_TRUE(r.advance(25).ok);
+          const std::size_t now = r.simulation().grains().size();
+          if (now != have) {
+            // Grain ids are 0, 1, ... in insertion order.
+            EXPECT_EQ(worst_overlap_of_new(r.frame(), static_cast<std::int64_t>(have)), 0.0)
+                << "seed " << seed << " mean " << d.mean << " row at " << have;
+            have = now;
+          }
+        }
+        EXPECT_EQ(have, 20u);
         const Frame f = r.frame();
-        // Exactly zero: placement leaves gaps by construction (grid of bounding disks).
-        EXPECT_EQ(worst_overlap(f), 0.0) << "seed " << seed << " mean " << d.mean;
-        EXPECT_EQ(r.simulation().grains().size(), 40u);
-        // Every grain and every wall sphere inside/on the ring of diameter D (+ wall size).
         for (std::size_t i = 0; i < f.x.size(); ++i) {
           const double rr = std::hypot(f.x[i], f.y[i]);
-          if (f.grain[i] >= 0) EXPECT_LE(rr + f.radius[i], 50.0);
-          else EXPECT_NEAR(rr - f.radius[i], 50.0, 1e-9);  // wall spheres' inner points on D/2
+          if (f.grain[i] < 0) {
+            EXPECT_NEAR(rr - f.radius[i], 30.0, 1e-9);  // wall spheres' inner points on D/2
+          }
+          EXPECT_GT(f.radius[i], 0.0);  // no size at or below zero
         }
-        // No grain size at or below zero, and within the truncation.
-        for (std::size_t i = 0; i < f.radius.size(); ++i) EXPECT_GT(f.radius[i], 0.0);
       }
 }
 

@@ -211,11 +211,11 @@ std::vector<Entry> make_entries() {
                   "size, truncated at +-2 sd)", kDrum,
                   [](ScenarioParams& p) -> double& { return p.drum.wall_size_sd; }));
   t.push_back(num("/drum/settle_max_time", "T", 0.0, 1e6,
-                  "longest settling phase before the rotation starts", kDrum,
+                  "grains are poured row by row (the drum at rest); settling ends at the latest this long after the last row", kDrum,
                   [](ScenarioParams& p) -> double& { return p.drum.settle_max_time; }));
   t.push_back(num("/drum/settle_ke_per_grain", "M L^2/T^2", 0.0, 1e6,
-                  "settling ends early once the kinetic energy per grain is below this (after the "
-                  "free-fall time sqrt(2D/g)); 0 = always settle for settle_max_time", kDrum,
+                  "settling ends early once the kinetic energy per grain is below this (and the last "
+                  "row has had its fall time); 0 = always settle for settle_max_time", kDrum,
                   [](ScenarioParams& p) -> double& { return p.drum.settle_ke_per_grain; }));
   // ---- heap ----
   t.push_back(num("/heap/platform_length", "L", 0.0, 1e6,

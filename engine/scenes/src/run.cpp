@@ -225,6 +225,9 @@ struct ScenarioRun::State {
   // drum
   int wall_motion = -1;
   double settle_min_time = 0, rotate_start = -1, rotate_end = 0;
+  std::vector<double> pending_sizes;  // drum grains still to pour, in order
+  std::size_t next_pending = 0;
+  double last_insert = 0, row_wait = 0;
   // heap
   double plane_lo = 0, plane_hi = 0, base_y = 0, remove_below = 0;
   std::int64_t dropped = 0, removed = 0;
@@ -361,7 +364,14 @@ struct ScenarioRun::State {
     const double size = draw_size(rng, g);
     const double jitter = (rng.uniform() - 0.5) * g.size_mean;
     const double angle = rng.uniform() * 0.5 * std::numbers::pi;
-    const double at_y = top + params.heap.drop_height + bound_radius(g, size);
+    const double rb = bound_radius(g, size);
+    // The plane's spheres count too: a tall one under an empty drop point.
+    const auto X = sim.x(), WX = sim.wall_x(), WY = sim.wall_y(), WR = sim.wall_radius();
+    for (std::size_t i = 0; i < WX.size(); ++i)
+      if (std::fabs(WX[i] - jitter) < rb + WR[i]) top = std::max(top, WY[i] + WR[i]);
+    for (std::size_t i = 0; i < X.size(); ++i)
+      if (i < G.size() && G[i] < 0 && std::fabs(X[i] - jitter) < rb + R[i]) top = std::max(top, Y[i] + R[i]);
+    const double at_y = top + params.heap.drop_height + rb;
     add_grain(sim, g, {jitter, at_y}, size, angle);
     ++dropped;
     last_drop = sim.time();
@@ -411,10 +421,28 @@ struct ScenarioRun::State {
     const auto& P = params;
     if (P.scenario == Scenario::drum) {
       if (phase == Phase::settling) {
+        if (next_pending < pending_sizes.size()) {
+          if (t - last_insert >= row_wait - 0.5 * sim.dt()) {
+            // Next row just above the highest grain point.
+            const auto Y = sim.y(), R = sim.radius();
+            const auto G = sim.grain_of();
+            double top = -P.drum.diameter / 2;
+            for (std::size_t i = 0; i < Y.size(); ++i)
+              if (i < G.size() && G[i] >= 0) top = std::max(top, Y[i] + R[i]);
+            if (pour_row(top + 0.02 * P.grains.size_mean) == 0) {
+              failure = "pouring: no room above the bed for the remaining " +
+                        std::to_string(pending_sizes.size() - next_pending) + " grains (/grains/count)";
+              phase = Phase::done;
+            }
+          }
+          return;
+        }
+        // Settled: kinetic energy per grain below the threshold once the last row has had
+        // its fall time, or settle_max_time after the last row went in.
         const double n = static_cast<double>(std::max<std::size_t>(1, sim.grains().size()));
         const bool calm = P.drum.settle_ke_per_grain > 0 && t >= settle_min_time &&
                           kinetic() / n < P.drum.settle_ke_per_grain;
-        if (calm || t >= P.drum.settle_max_time - 0.5 * sim.dt()) {
+        if (calm || t - last_insert >= P.drum.settle_max_time - 0.5 * sim.dt()) {
           phase = Phase::rotating;
           rotate_start = t;
           const double duration = P.duration.sim_time > 0 ? P.duration.sim_time
@@ -461,6 +489,7 @@ struct ScenarioRun::State {
   }
 
   std::optional<BuildError> build_drum();
+  std::size_t pour_row(double y_bottom);
   std::optional<BuildError> build_heap();
 
   void sample() {
@@ -474,6 +503,7 @@ struct ScenarioRun::State {
     w.str(failure);
     w.pod(check_every), w.pod(sample_every);
     w.pod(wall_motion), w.pod(settle_min_time), w.pod(rotate_start), w.pod(rotate_end);
+    w.vec(pending_sizes), w.pod<std::uint64_t>(next_pending), w.pod(last_insert), w.pod(row_wait);
     w.pod(plane_lo), w.pod(plane_hi), w.pod(base_y), w.pod(remove_below);
     w.pod(dropped), w.pod(removed), w.pod(removed_mass), w.pod(last_drop), w.pod(min_fall_time);
     w.pod(av_grains), w.pod(av_mass), w.pod(av_start);
@@ -497,6 +527,8 @@ struct ScenarioRun::State {
     check_every = r.pod<std::uint64_t>(), sample_every = r.pod<std::uint64_t>();
     wall_motion = r.pod<int>(), settle_min_time = r.pod<double>(), rotate_start = r.pod<double>();
     rotate_end = r.pod<double>();
+    pending_sizes = r.vec<double>(), next_pending = r.pod<std::uint64_t>(), last_insert = r.pod<double>();
+    row_wait = r.pod<double>();
     plane_lo = r.pod<double>(), plane_hi = r.pod<double>(), base_y = r.pod<double>(), remove_below = r.pod<double>();
     dropped = r.pod<std::int64_t>(), removed = r.pod<std::int64_t>(), removed_mass = r.pod<double>();
     last_drop = r.pod<double>(), min_fall_time = r.pod<double>();
@@ -523,42 +555,76 @@ std::optional<BuildError> ScenarioRun::State::build_drum() {
   const auto& g = P.grains;
   s.wall_motion = s.sim.add_wall_motion({{0.0, 0.0}, 0.0});  // at rest while settling
   build_ring(s.sim, s.rng, P.drum.diameter, g.size_mean, P.drum.wall_size_sd, s.wall_motion);
-  // Grains in rows from the bottom up, each in its own axis-aligned box (half-side
-  // half_extent(), composite grains tilted by at most 0.1 rad), boxes a small gap apart:
-  // no two bodies overlap whatever the drawn sizes, and square boxes pack composite
-  // grains far denser than bounding disks would.
-  std::vector<double> sizes(static_cast<std::size_t>(g.count));
-  for (auto& v : sizes) v = draw_size(s.rng, g);
+  // Grains are poured in rows, each grain in its own axis-aligned box (half-side
+  // half_extent(), composite grains tilted by at most 0.1 rad), boxes a small gap apart,
+  // so no two bodies overlap. Capacity check first: every grain must fit with the rows
+  // stacked unsettled. Then the first row goes in at the bottom; settle_check() adds the
+  // next row just above the bed each row_wait, so no grain falls further than about a
+  // row (dropping a drum-full at once hits the wall at ~sqrt(2 g D) and overlaps deeply).
+  pending_sizes.resize(static_cast<std::size_t>(g.count));
+  for (auto& v : pending_sizes) v = draw_size(s.rng, g);
   const double gap = 0.02 * g.size_mean;
   const double R_in = P.drum.diameter / 2 - gap;
   const double h_max = half_extent(g, g.size_max);
-  std::size_t placed = 0;
+  std::size_t fit = 0;
   double y_bottom = -R_in;
-  while (placed < sizes.size() && y_bottom + 2 * h_max <= R_in) {
-    // Usable chord of the row band [y_bottom, y_bottom + 2 h_max] (conservative).
+  while (fit < pending_sizes.size() && y_bottom + 2 * h_max <= R_in) {
     const double y_far = std::max(std::fabs(y_bottom), std::fabs(y_bottom + 2 * h_max));
     const double half_chord = std::sqrt(std::max(0.0, R_in * R_in - y_far * y_far));
     double x = -half_chord, row_h = 0;
-    while (placed < sizes.size()) {
-      const double h = half_extent(g, sizes[placed]);
+    while (fit < pending_sizes.size()) {
+      const double h = half_extent(g, pending_sizes[fit]);
       if (x + 2 * h > half_chord) break;
-      const double angle = g.model == GrainModel::composite ? (s.rng.uniform() - 0.5) * 0.2 : 0.0;
-      add_grain(s.sim, g, {x + h, y_bottom + h}, sizes[placed], angle);
       x += 2 * h + gap;
       row_h = std::max(row_h, 2 * h);
-      ++placed;
+      ++fit;
     }
     y_bottom += (row_h > 0 ? row_h : 2 * h_max) + gap;
   }
-  if (placed < sizes.size())
-    return BuildError{"/grains/count", "is " + std::to_string(g.count) + "; only " + std::to_string(placed) +
+  if (fit < pending_sizes.size())
+    return BuildError{"/grains/count", "is " + std::to_string(g.count) + "; only " + std::to_string(fit) +
                                            " grains fit in a drum of diameter " + fmt_num(P.drum.diameter) +
                                            " when placed without overlap; accepted: fewer grains or a larger "
                                            "/drum/diameter"};
   s.phase = Phase::settling;
-  s.settle_min_time = P.material.g > 0 ? std::min(P.drum.settle_max_time, std::sqrt(2 * P.drum.diameter / P.material.g))
-                                       : 0.0;
+  // A row falls about its own height 2 h_max; wait twice that fall time between rows.
+  row_wait = P.material.g > 0 ? 2.0 * std::sqrt(2.0 * 2.0 * h_max / P.material.g) : 0.0;
+  pour_row(-R_in);
   return std::nullopt;
+}
+
+std::size_t ScenarioRun::State::pour_row(double y_bottom) {
+  const auto& P = params;
+  const auto& g = P.grains;
+  const double gap = 0.02 * g.size_mean;
+  const double R_in = P.drum.diameter / 2 - gap;
+  const double h_max = half_extent(g, g.size_max);
+  std::size_t placed = 0;
+  // Raise the band until the chord holds at least the next grain (the bottom of a circle
+  // holds nothing).
+  auto chord_at = [&](double yb) {
+    const double y_far = std::max(std::fabs(yb), std::fabs(yb + 2 * h_max));
+    return std::sqrt(std::max(0.0, R_in * R_in - y_far * y_far));
+  };
+  if (next_pending < pending_sizes.size()) {
+    const double need = 2 * half_extent(g, pending_sizes[next_pending]);
+    while (y_bottom + 2 * h_max <= R_in && 2 * chord_at(y_bottom) < need) y_bottom += 0.1 * h_max;
+  }
+  const double half_chord = chord_at(y_bottom);
+  double x = -half_chord;
+  while (next_pending < pending_sizes.size()) {
+    const double size = pending_sizes[next_pending];
+    const double h = half_extent(g, size);
+    if (x + 2 * h > half_chord) break;
+    const double angle = g.model == GrainModel::composite ? (rng.uniform() - 0.5) * 0.2 : 0.0;
+    add_grain(sim, g, {x + h, y_bottom + h}, size, angle);
+    x += 2 * h + gap;
+    ++next_pending;
+    ++placed;
+  }
+  last_insert = sim.time();
+  settle_min_time = last_insert + (P.material.g > 0 ? std::sqrt(2 * 2 * h_max / P.material.g) : 0.0);
+  return placed;
 }
 
 std::optional<BuildError> ScenarioRun::State::build_heap() {
