@@ -63,8 +63,10 @@ void report(int fd, const EventRecord& e, int kill_point, int type) {
         report(fd, e, kill_point, 1);
         for (int step = 0; step < 40; ++step) {
           std::vector<SampleRow> batch;
-          for (int i = 0; i < 100; ++i) {
-            const double t = step * 100 + i;
+          // Thread 1 writes big batches, so kills often land inside a long commit.
+          const int n_samples = thread == 0 ? 100 : 400;
+          for (int i = 0; i < n_samples; ++i) {
+            const double t = step * n_samples + i;
             batch.push_back({"theta_deg", t, t * 0.5});
             if (i % 4 == 0) batch.push_back({"ekin", t, -t});
           }
@@ -83,6 +85,8 @@ void report(int fd, const EventRecord& e, int kill_point, int type) {
         }
         e = store->append(id, e.version, "completed", R"({"summary":{"theta_mean_deg":30}})");
         report(fd, e, kill_point, 6);
+        // Rebuilds too are one transaction: a kill inside one must leave the old tables.
+        if (thread == 0) store->rebuild_projections();
       }
     };
     std::thread other(writer, 1);
@@ -232,27 +236,30 @@ std::int64_t verify_after_kill(const std::string& path, const std::vector<Commit
 
 TEST(CrashSafety, SigkillAtManyPointsLosesNoCommittedEvent) {
   // Kill points 0-3 hit a fresh file (schema creation, first events); 4-23 accumulate
-  // on one file, killing after 3..~200 ms of writing, as a daemon restarted many times.
-  TempDb shared;
+  // on two files in turn, killing after 3..~200 ms of writing, as a daemon restarted
+  // many times (two files keep the per-kill rebuild comparison cheap).
+  TempDb shared[2];
   int kills = 0;
-  std::int64_t reported = 0, total_events = 0;
+  std::int64_t reported = 0, total_events = 0;  // total: sum over kills of events found
   for (int kp = 0; kp < 24; ++kp) {
     SCOPED_TRACE("kill point " + std::to_string(kp));
     TempDb fresh;
     const bool early = kp < 4;
-    const std::string& path = early ? fresh.path() : shared.path();
+    const std::string& path = early ? fresh.path() : shared[kp % 2].path();
     const int delay_ms = early ? kp * 2 : 3 + (kp * 53) % 200;
     const auto r = run_and_kill(path, kp, delay_ms);
     ASSERT_TRUE(r.killed) << "child exited before it was killed";
     kills += r.killed;
     reported += static_cast<std::int64_t>(r.committed.size());
     const auto events = verify_after_kill(path, r.committed);
-    if (!early) total_events = events;
+    if (!early) total_events += events;
+    std::printf("[ crash    ] kill %2d after %3d ms: %4zu commits reported, %5lld events in the file\n", kp,
+                delay_ms, r.committed.size(), static_cast<long long>(events));
     if (::testing::Test::HasFailure()) break;
   }
   RecordProperty("kill_points", kills);
   RecordProperty("committed_events_reported", static_cast<int>(reported));
-  std::printf("[ crash    ] %d kill points, %lld committed events reported by children, %lld events in the shared file\n",
+  std::printf("[ crash    ] %d kill points, %lld committed events reported by children, %lld events checked after kills\n",
               kills, static_cast<long long>(reported), static_cast<long long>(total_events));
   EXPECT_EQ(kills, 24);
 }
