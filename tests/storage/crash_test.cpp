@@ -104,7 +104,9 @@ struct KillResult {
   bool killed = false;
 };
 
-KillResult run_and_kill(const std::string& path, int kill_point, int delay_ms) {
+// Kills the child `delay_ms` after the fork, or after its first commit report when
+// `after_first_commit` (so the kill lands while it writes, not while it starts up).
+KillResult run_and_kill(const std::string& path, int kill_point, int delay_ms, bool after_first_commit) {
   int fds[2];
   EXPECT_EQ(::pipe(fds), 0);
   const pid_t pid = ::fork();
@@ -127,6 +129,7 @@ KillResult run_and_kill(const std::string& path, int kill_point, int delay_ms) {
     out.committed.push_back(c);
     return true;
   };
+  if (after_first_commit) drain(5000);
   // Read while the child writes (a full pipe would stall it), until the kill time.
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::milliseconds(delay_ms);
   while (std::chrono::steady_clock::now() < deadline) {
@@ -235,9 +238,9 @@ std::int64_t verify_after_kill(const std::string& path, const std::vector<Commit
 }
 
 TEST(CrashSafety, SigkillAtManyPointsLosesNoCommittedEvent) {
-  // Kill points 0-3 hit a fresh file (schema creation, first events); 4-23 accumulate
-  // on two files in turn, killing after 3..~200 ms of writing, as a daemon restarted
-  // many times (two files keep the per-kill rebuild comparison cheap).
+  // Kill points 0-3 hit a fresh file 0-6 ms after the fork (schema creation); 4-23
+  // accumulate on two files in turn, killing 0-120 ms after the child's first commit,
+  // as a daemon restarted many times (two files keep the rebuild comparison cheap).
   TempDb shared[2];
   int kills = 0;
   std::int64_t reported = 0, total_events = 0;  // total: sum over kills of events found
@@ -246,14 +249,14 @@ TEST(CrashSafety, SigkillAtManyPointsLosesNoCommittedEvent) {
     TempDb fresh;
     const bool early = kp < 4;
     const std::string& path = early ? fresh.path() : shared[kp % 2].path();
-    const int delay_ms = early ? kp * 2 : 3 + (kp * 53) % 200;
-    const auto r = run_and_kill(path, kp, delay_ms);
+    const int delay_ms = early ? kp * 2 : (kp * 37) % 121;
+    const auto r = run_and_kill(path, kp, delay_ms, !early);
     ASSERT_TRUE(r.killed) << "child exited before it was killed";
     kills += r.killed;
     reported += static_cast<std::int64_t>(r.committed.size());
     const auto events = verify_after_kill(path, r.committed);
     if (!early) total_events += events;
-    std::printf("[ crash    ] kill %2d after %3d ms: %4zu commits reported, %5lld events in the file\n", kp,
+    std::printf("[ crash    ] kill %2d at +%3d ms: %4zu commits reported, %5lld events in the file\n", kp,
                 delay_ms, r.committed.size(), static_cast<long long>(events));
     if (::testing::Test::HasFailure()) break;
   }
