@@ -35,6 +35,7 @@ constexpr std::uint32_t kMagic = 0x4C4E5247;  // "GRNL"
 constexpr std::uint32_t kBlobVersion = 1;
 constexpr std::uint32_t kWallUidBase = 0x80000000u;
 constexpr std::uint64_t kHealthInterval = 64;  // steps between energy/finite checks
+constexpr double kCompositeFactor = 3.0;       // mode rate / pair rate in composite grains
 
 std::string fmt(double v) {
   std::ostringstream s;
@@ -756,11 +757,17 @@ class SimulationImpl {
           const std::size_t f = grains[q].first_sphere;
           sp_meff = std::min({sp_meff, 0.5 * m[f], m[f] * m[f + 4] / (m[f] + m[f + 4])});
         }
-        if (any) s.omega_max = std::max(s.omega_max, std::sqrt(cfg.spring.alpha / sp_meff));
+        if (any) {
+          // A sphere of a composite grain carries up to 3 springs and a centre contact besides
+          // its outer contacts: the stiffest grain mode has ~3x the pair rate (Gershgorin
+          // bound of the 5-sphere grain; measured: a loaded column of composite grains went
+          // unstable at 0.28-0.36 of the pair-rate limit, docs/stability.md).
+          s.omega_max = std::max(s.omega_max, std::sqrt(kCompositeFactor * std::max(cfg.spring.alpha, cfg.contact.Y) / sp_meff));
+          s.gamma_max = std::max(s.gamma_max, kCompositeFactor * std::max(cfg.spring.gamma_sp, cfg.contact.gamma));
+        }
       }
     }
-    s.gamma_max = cfg.contact.gamma;
-    if (cfg.effects.springs) s.gamma_max = std::max(s.gamma_max, cfg.spring.gamma_sp);
+    s.gamma_max = std::max(s.gamma_max, cfg.contact.gamma);
     if (friction()) s.gamma_max = std::max(s.gamma_max, rot_factor * cfg.contact.gamma_s);
     const SchemeLimits lim = scheme_limits(cfg.integrator.scheme, cfg.integrator.corrector);
     s.dt_limit = std::numeric_limits<double>::infinity();

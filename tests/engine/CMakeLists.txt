@@ -1,1 +1,10 @@
-# tests for engine (owner fills in)
+# Engine tests: physics against analytic results (label "physics"); slow validations "long".
+add_executable(engine_tests
+  test_integrator.cpp
+  test_collision.cpp
+  test_neighbor.cpp
+  test_grains.cpp
+  test_energy.cpp
+)
+target_link_libraries(engine_tests PRIVATE granular::engine granular::options GTest::gtest_main)
+gtest_discover_tests(engine_tests PROPERTIES LABELS "physics" DISCOVERY_TIMEOUT 60)

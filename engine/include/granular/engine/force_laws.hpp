@@ -68,9 +68,14 @@ struct HaffWerner {
 
 /// Cundall & Strack: tangential spring s (unit: L, scalar along t; in 2D the tangent
 /// "plane" is a line, so storing s along the current t is the rigid rotation of the
-/// spring with the contact) plus damping, capped at mu |F_n|. On sliding, the force is
-/// rescaled to the cap and the spring back-solved so spring and force stay consistent
-/// (as MercuryDPM's SlidingFrictionInteraction and LAMMPS gran/hooke/history do).
+/// spring with the contact) plus damping, capped at mu |F_n| (static = dynamic mu).
+/// Trial spring s + v_t dt; when the spring force alone exceeds the cap the spring is
+/// truncated to |k_t s| = mu|F_n| (it slides), then the total F_t = -(k_t s + gamma_s
+/// m_eff v_t) is capped at mu|F_n|. The spring thus never stores more than the slip put
+/// into it. (The back-solve F_t = -(k_t s + gamma_s m_eff v_t) of MercuryDPM's
+/// SlidingFrictionInteraction / LAMMPS gran/hooke/history loads the spring beyond the
+/// integrated slip whenever the damping term alone exceeds the cap, and in our
+/// two-sphere tests it then released more energy than the collision carried.)
 struct CundallStrack {
   static constexpr bool kActive = true;
   static constexpr bool kHistory = true;
@@ -81,20 +86,16 @@ struct CundallStrack {
   struct Result {
     double f_t;        ///< tangential force on i along t (unit: M L/T^2)
     double s;          ///< updated spring (unit: L)
-    double dissipated; ///< energy dissipated in this step (unit: M L^2/T^2), >= 0 for k_t dt < 2 gamma_s m_eff
+    double dissipated; ///< work of the contact less the change of spring energy in this step (unit: M L^2/T^2)
   };
   Result update(double s_old, double v_t, double m_eff, double f_n, double dt) const {
-    const double s_trial = s_old + v_t * dt;
-    const double damp = gamma_s * m_eff * v_t;
-    const double f_trial = -(k_t * s_trial + damp);
     const double cap = mu * std::abs(f_n);
-    double f_t = f_trial;
-    double s = s_trial;
-    if (std::abs(f_trial) > cap) {
-      f_t = std::copysign(cap, f_trial);
-      s = -(f_t + damp) / k_t;
-    }
-    // Work done by the contact on the pair, less the change of stored spring energy.
+    double s = s_old + v_t * dt;
+    if (std::abs(k_t * s) > cap) s = std::copysign(cap / k_t, s);
+    double f_t = -(k_t * s + gamma_s * m_eff * v_t);
+    if (std::abs(f_t) > cap) f_t = std::copysign(cap, f_t);
+    // Work done by the contact on the pair, less the change of stored spring energy
+    // (= gamma_s m_eff v_t^2 dt + k_t v_t^2 dt^2/2 while sticking).
     const double diss = -f_t * v_t * dt - 0.5 * k_t * (s * s - s_old * s_old);
     return {f_t, s, diss};
   }

@@ -1,0 +1,57 @@
+// Small scene builders and comparators shared by the engine tests.
+#pragma once
+
+#include <cmath>
+#include <cstring>
+#include <numbers>
+#include <random>
+#include <vector>
+
+#include "granular/engine/simulation.hpp"
+
+namespace granular::engine::testing {
+
+/// Ring of touching wall spheres of radius rw on a circle of radius R around c.
+inline void add_ring(Simulation& s, Vec2 c, double R, double rw, int motion = -1) {
+  const int count = static_cast<int>(std::ceil(std::numbers::pi * R / rw));
+  for (int k = 0; k < count; ++k) {
+    const double a = 2.0 * std::numbers::pi * k / count;
+    s.add_wall_sphere({c.x + (R + rw) * std::cos(a), c.y + (R + rw) * std::sin(a)}, rw, motion);
+  }
+}
+
+/// Open box of wall spheres: floor from x0 to x1 at y0, side walls up to y1.
+inline void add_box(Simulation& s, double x0, double x1, double y0, double y1, double rw) {
+  for (double x = x0; x <= x1 + 1e-9; x += 2 * rw) s.add_wall_sphere({x, y0 - rw}, rw);
+  for (double y = y0 + rw; y <= y1 + 1e-9; y += 2 * rw) {
+    s.add_wall_sphere({x0 - rw, y}, rw);
+    s.add_wall_sphere({x1 + rw, y}, rw);
+  }
+}
+
+inline double mechanical(const EnergyLedger& e) {
+  return e.kinetic + e.rotational + e.elastic_contact + e.elastic_spring + e.gravitational;
+}
+
+inline bool all_finite(const Simulation& s) {
+  for (std::size_t i = 0; i < s.sphere_count(); ++i)
+    if (!std::isfinite(s.x()[i]) || !std::isfinite(s.y()[i]) || !std::isfinite(s.vx()[i]) ||
+        !std::isfinite(s.vy()[i]))
+      return false;
+  return true;
+}
+
+template <class T>
+inline bool same_bits(std::span<const T> a, std::span<const T> b) {
+  return a.size() == b.size() && (a.empty() || std::memcmp(a.data(), b.data(), a.size() * sizeof(T)) == 0);
+}
+
+/// Bitwise state equality (positions, velocities, spins, walls, time).
+inline bool same_state(const Simulation& a, const Simulation& b) {
+  return same_bits(a.x(), b.x()) && same_bits(a.y(), b.y()) && same_bits(a.vx(), b.vx()) &&
+         same_bits(a.vy(), b.vy()) && same_bits(a.omega(), b.omega()) && same_bits(a.angle(), b.angle()) &&
+         same_bits(a.wall_x(), b.wall_x()) && same_bits(a.wall_y(), b.wall_y()) &&
+         a.step_count() == b.step_count() && a.time() == b.time();
+}
+
+}  // namespace granular::engine::testing

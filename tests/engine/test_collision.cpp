@@ -1,0 +1,124 @@
+// Two-sphere collisions against the analytic spring-dashpot solution (physics.md).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+#include <random>
+
+#include "granular/engine/integrator.hpp"
+#include "granular/engine/simulation.hpp"
+#include "helpers.hpp"
+
+using namespace granular::engine;
+using granular::engine::testing::mechanical;
+
+namespace {
+
+struct Measured {
+  double e = 0.0;    // restitution
+  double t_c = 0.0;  // contact time (unit: T)
+};
+
+// Head-on collision of two unit disks (rho = 1) at relative speed 2. Contact start and end
+// are located by linear interpolation of the gap between steps (error O(dt^2)).
+Measured collide(Scheme scheme, double Y, double gamma, double dt_over_tc) {
+  SimulationConfig c;
+  c.effects.gravity = false;
+  c.contact.Y = Y;
+  c.contact.gamma = gamma;
+  c.integrator.scheme = scheme;
+  const double meff = std::numbers::pi / 2.0;
+  const double w0 = std::sqrt(Y / meff), w = std::sqrt(w0 * w0 - gamma * gamma / 4.0);
+  c.integrator.dt = dt_over_tc * std::numbers::pi / w;
+  Simulation s(c);
+  s.add_sphere_grain({-1.05, 0.0}, {1.0, 0.0}, 1.0, 1.0);
+  s.add_sphere_grain({1.05, 0.0}, {-1.0, 0.0}, 1.0, 1.0);
+  EXPECT_FALSE(s.prepare().has_value());
+  double prev_gap = s.x()[1] - s.x()[0] - 2.0, prev_t = 0.0, t_in = -1.0, t_out = -1.0;
+  for (int k = 0; k < 100000 && t_out < 0.0; ++k) {
+    EXPECT_TRUE(s.advance(1).ok);
+    const double gap = s.x()[1] - s.x()[0] - 2.0, t = s.time();
+    if (t_in < 0.0 && gap < 0.0) t_in = prev_t + (t - prev_t) * prev_gap / (prev_gap - gap);
+    if (t_in >= 0.0 && gap >= 0.0) t_out = prev_t + (t - prev_t) * (-prev_gap) / (gap - prev_gap);
+    prev_gap = gap;
+    prev_t = t;
+  }
+  s.advance(5);  // free flight: velocities are final
+  return {(s.vx()[1] - s.vx()[0]) / 2.0, t_out - t_in};
+}
+
+class HeadOn : public ::testing::TestWithParam<Scheme> {};
+
+TEST_P(HeadOn, RestitutionAndContactTimeMatchAnalyticAndConverge) {
+  const Scheme scheme = GetParam();
+  const double Y = 1e4, gamma = 20.0, meff = std::numbers::pi / 2.0;
+  const double w = std::sqrt(Y / meff - gamma * gamma / 4.0);
+  const double t_c = std::numbers::pi / w, e = std::exp(-gamma * t_c / 2.0);
+  double err_e[3], err_t[3];
+  const double frac[3] = {1.0 / 25, 1.0 / 50, 1.0 / 100};
+  for (int k = 0; k < 3; ++k) {
+    const Measured m = collide(scheme, Y, gamma, frac[k]);
+    err_e[k] = std::abs(m.e - e);
+    err_t[k] = std::abs(m.t_c - t_c) / t_c;
+  }
+  // Accuracy at 100 steps per contact: 0.5% on e and t_c (the force switches on and off
+  // between steps, which bounds every scheme to about first order in dt; see docs/stability.md).
+  EXPECT_LT(err_e[2], 5e-3) << scheme_name(scheme);
+  EXPECT_LT(err_t[2], 5e-3) << scheme_name(scheme);
+  // The error falls as dt halves: at least at first order overall (factor 4 over two halvings,
+  // with 20% slack for the phase of the step grid against the contact start).
+  EXPECT_LT(err_e[2], err_e[0] / 3.2) << err_e[0] << " " << err_e[1] << " " << err_e[2];
+  EXPECT_LT(err_t[2], err_t[0] / 3.2 + 1e-6) << err_t[0] << " " << err_t[1] << " " << err_t[2];
+  RecordProperty("err_e", std::to_string(err_e[0]) + " " + std::to_string(err_e[1]) + " " + std::to_string(err_e[2]));
+}
+
+INSTANTIATE_TEST_SUITE_P(AllSchemes, HeadOn,
+                         ::testing::Values(Scheme::velocity_verlet, Scheme::gear3, Scheme::gear4,
+                                           Scheme::gear5, Scheme::gear6));
+
+// Damped collisions never gain mechanical energy: random masses, radii, oblique impacts,
+// both friction models, clipping on and off, damping from weak to the paper's overdamped.
+TEST(DampedCollision, NeverGainsEnergy) {
+  std::mt19937_64 rng(12345);
+  std::uniform_real_distribution<double> U(0.0, 1.0);
+  int runs = 0;
+  for (FrictionModel fr : {FrictionModel::none, FrictionModel::haff_werner, FrictionModel::cundall_strack})
+    for (bool clip : {false, true})
+      for (double gamma : {5.0, 200.0, 1.5e4})
+        for (Scheme scheme : {Scheme::velocity_verlet, Scheme::gear6}) {
+          SimulationConfig c;
+          c.effects.gravity = false;
+          c.effects.friction = fr;
+          c.effects.rotation = fr != FrictionModel::none;
+          c.contact.gamma = gamma;
+          c.contact.gamma_s = 2.0 * gamma;
+          c.contact.clip_attractive = clip;
+          c.integrator.scheme = scheme;
+          Simulation s(c);
+          const double r1 = 0.5 + 1.5 * U(rng), r2 = 0.5 + 1.5 * U(rng);
+          const double b = (r1 + r2) * 0.8 * U(rng);  // impact parameter
+          const double v = 0.5 + 4.0 * U(rng);
+          s.add_sphere_grain({-(r1 + r2) * 0.6, 0.0}, {v, 0.0}, r1, 0.5 + 1.5 * U(rng));
+          s.add_sphere_grain({(r1 + r2) * 0.6, b}, {-v, 0.0}, r2, 0.5 + 1.5 * U(rng));
+          ASSERT_FALSE(s.prepare().has_value());
+          const std::string what = std::string(friction_name(fr)) + " clip " + std::to_string(clip) + " gamma " +
+                                   std::to_string(gamma) + " " + std::string(scheme_name(scheme));
+          const double E0 = mechanical(s.energy());
+          double E_max = E0;
+          for (int k = 0; k < 400; ++k) {
+            const StepStatus st = s.advance(5);
+            ASSERT_TRUE(st.ok) << st.reason << " " << what;
+            E_max = std::max(E_max, mechanical(s.energy()));
+          }
+          const double E_end = mechanical(s.energy());
+          // After the collision: never above the start (1e-12 relative: round-off of the sum).
+          EXPECT_LE(E_end, E0 * (1.0 + 1e-12)) << what;
+          // During the contact the discrete energy may wobble by the integrator's error;
+          // at the automatic dt that stays below 0.5% of the energy.
+          EXPECT_LE(E_max, E0 * (1.0 + 5e-3)) << what;
+          ++runs;
+        }
+  EXPECT_EQ(runs, 36);
+}
+
+}  // namespace

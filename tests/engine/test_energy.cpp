@@ -1,0 +1,79 @@
+// Energy books: conservation in an undamped frictionless gas, the balance with damping.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "granular/engine/simulation.hpp"
+#include "helpers.hpp"
+
+using namespace granular::engine;
+using granular::engine::testing::add_ring;
+using granular::engine::testing::mechanical;
+
+namespace {
+
+Simulation gas(Scheme scheme, double gamma, double dt_factor) {
+  SimulationConfig c;
+  c.effects.gravity = false;
+  c.contact.gamma = gamma;
+  c.integrator.scheme = scheme;
+  Simulation probe(c);
+  probe.add_sphere_grain({0, 0}, {0, 0}, 0.8, 1.0);
+  c.integrator.dt = probe.stability().dt_default * dt_factor;
+  Simulation s(c);
+  add_ring(s, {0, 0}, 20.0, 0.5);
+  std::mt19937_64 rng(99);
+  std::uniform_real_distribution<double> U(-1.0, 1.0);
+  for (int i = 0; i < 12; ++i)
+    for (int j = 0; j < 12; ++j) {
+      const double x = -13.2 + 2.4 * i, y = -13.2 + 2.4 * j;
+      s.add_sphere_grain({x, y}, {3.0 * U(rng), 3.0 * U(rng)}, 0.8 + 0.3 * std::abs(U(rng)), 1.0);
+    }
+  EXPECT_FALSE(s.prepare().has_value());
+  return s;
+}
+
+// Largest relative energy error over 2 time units of a dense undamped gas (~1e3 collisions).
+double max_drift(Scheme scheme, double dt_factor) {
+  Simulation s = gas(scheme, 0.0, dt_factor);
+  const double E0 = mechanical(s.energy());
+  double worst = 0.0;
+  const auto chunk = static_cast<std::uint64_t>(0.02 / s.dt()) + 1;
+  for (int k = 0; k < 100; ++k) {
+    EXPECT_TRUE(s.advance(chunk).ok);
+    worst = std::max(worst, std::abs(mechanical(s.energy()) - E0) / E0);
+  }
+  return worst;
+}
+
+class UndampedGas : public ::testing::TestWithParam<Scheme> {};
+
+TEST_P(UndampedGas, EnergyConservedToIntegratorAccuracy) {
+  const double d1 = max_drift(GetParam(), 1.0), d2 = max_drift(GetParam(), 0.25);
+  // At the automatic dt the energy stays within 0.5% (measured ~1e-3); quartering dt must
+  // shrink the error at least 3x (the force switches on between steps, so the collision
+  // error is about first order for every scheme, and the worst sample is noisy).
+  EXPECT_LT(d1, 5e-3) << scheme_name(GetParam());
+  EXPECT_LT(d2, d1 / 3.0) << scheme_name(GetParam()) << " " << d1 << " " << d2;
+  RecordProperty("drift", std::to_string(d1) + " " + std::to_string(d2));
+}
+
+INSTANTIATE_TEST_SUITE_P(AllSchemes, UndampedGas,
+                         ::testing::Values(Scheme::velocity_verlet, Scheme::gear4, Scheme::gear5, Scheme::gear6));
+
+TEST(EnergyBooks, DampedGasBalancesDissipation) {
+  // With damping the books must close: E_now + dissipated = E_start, to the accuracy of
+  // the dissipation estimate (power at the predicted velocity, summed per step): 2% at the
+  // automatic dt, shrinking with dt.
+  for (double f : {1.0, 0.25}) {
+    Simulation s = gas(Scheme::gear6, 30.0, f);
+    const auto st = s.advance(static_cast<std::uint64_t>(2.0 / s.dt()));
+    ASSERT_TRUE(st.ok) << st.reason;
+    const EnergyLedger e = s.energy();
+    EXPECT_GT(e.dissipated, 0.5 * e.moved * 0.5);  // most of the energy went
+    EXPECT_LT(std::abs(e.residual), (f == 1.0 ? 2e-2 : 5e-3) * e.moved) << "dt factor " << f;
+  }
+}
+
+}  // namespace
