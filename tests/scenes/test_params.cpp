@@ -35,13 +35,17 @@ TEST(Params, TableCoversEveryFieldWithUnitsAndBounds) {
       "/material/g", "/material/clip_attractive", "/drum/diameter", "/drum/omega", "/drum/wall_size_sd",
       "/drum/settle_max_time", "/drum/settle_ke_per_grain", "/duration/sim_time", "/duration/revolutions",
       "/integrator/scheme", "/integrator/corrector", "/integrator/dt", "/integrator/tolerance",
-      "/integrator/safety", "/sampling/interval"};
+      "/integrator/safety", "/sampling/interval", "/health/max_overlap"};
   std::set<std::string> got;
   for (const auto& i : parameter_table(Scenario::drum)) {
     got.insert(i.pointer);
     EXPECT_FALSE(i.description.empty()) << i.pointer;
-    if (i.type == ParamType::number || i.type == ParamType::integer) EXPECT_LE(i.min, i.max) << i.pointer;
-    if (i.type == ParamType::choice) EXPECT_FALSE(i.choices.empty()) << i.pointer;
+    if (i.type == ParamType::number || i.type == ParamType::integer) {
+      EXPECT_LE(i.min, i.max) << i.pointer;
+    }
+    if (i.type == ParamType::choice) {
+      EXPECT_FALSE(i.choices.empty()) << i.pointer;
+    }
   }
   EXPECT_EQ(got, want_drum);
   std::set<std::string> heap;

@@ -284,6 +284,9 @@ std::vector<Entry> make_entries() {
   // ---- sampling ----
   t.push_back(num("/sampling/interval", "T", 1e-6, 1e6, "observable sampling interval", kBoth,
                   [](ScenarioParams& p) -> double& { return p.sampling.interval; }));
+  t.push_back(num("/health/max_overlap", "", 0.01, 0.95,
+                  "the run fails when any overlap exceeds this fraction of the smaller radius", kBoth,
+                  [](ScenarioParams& p) -> double& { return p.health.max_overlap; }));
   return t;
 }
 
@@ -442,6 +445,7 @@ std::optional<ScenarioParams> preset(Scenario scenario, std::string_view name) {
   p.scenario = scenario;
   if (name == "paper" || name.empty()) {
     p.preset = std::string(name);
+    if (!name.empty()) p.health.max_overlap = 0.8;
     // Struct defaults are the paper's values; durations are our choice (the paper gives none).
     if (scenario == Scenario::drum) {
       p.duration.revolutions = 0.5;
@@ -455,6 +459,7 @@ std::optional<ScenarioParams> preset(Scenario scenario, std::string_view name) {
   }
   if (name == "quick") {
     p.preset = "quick";
+    p.health.max_overlap = 0.8;
     // Same physics scaled down (docs/scenes.md, "quick"): smaller system, damping softened
     // from gamma = 1.5e4 to 1e3 so dt is set by the stiffness, not by the damping. Contacts
     // stay overdamped for every pair in the size range (restitution 0 as in the paper),
@@ -465,13 +470,13 @@ std::optional<ScenarioParams> preset(Scenario scenario, std::string_view name) {
     p.integrator.scheme = Scheme::velocity_verlet;
     p.sampling.interval = 0.5;
     if (scenario == Scenario::drum) {
-      // 150 grains fill the drum to about the paper's 30 % (1000 grains in D = 260).
-      p.grains.count = 150;
-      p.drum.diameter = 100.0;
+      // 100 grains fill the drum to about the paper's 30 % (1000 grains in D = 260).
+      p.grains.count = 100;
+      p.drum.diameter = 80.0;
       // Omega / sqrt(g/D) kept at the paper's 0.002 / sqrt(9.81/260) = 0.0103.
-      p.drum.omega = 0.002 * std::sqrt(260.0 / 100.0);
-      p.drum.settle_max_time = 15.0;
-      p.duration.revolutions = 0.16;  // about 1 rad: the slope builds up, then ~0.5 rad of statistics
+      p.drum.omega = 0.002 * std::sqrt(260.0 / 80.0);
+      p.drum.settle_max_time = 10.0;
+      p.duration.revolutions = 0.14;  // 0.88 rad: the slope builds up, then ~0.44 rad of statistics
     } else {
       p.grains.count = 120;
       p.heap.platform_length = 80.0;

@@ -135,6 +135,7 @@ engine::SimulationConfig make_config(const ScenarioParams& p) {
   c.integrator.dt = p.integrator.dt;
   c.integrator.safety = p.integrator.safety;
   c.threads = p.threads;
+  c.health.max_overlap_fraction = p.health.max_overlap;
   return c;
 }
 

@@ -234,7 +234,7 @@ Plan make_plan(const ReproduceOptions& o) {
     for (int s = 1; s <= S; ++s) {
       Job j;
       j.params = heap_base(o.preset, model);
-      j.params.grains.count = quick ? (model == GrainModel::composite ? 500 : 300) : 20000;
+      j.params.grains.count = quick ? (model == GrainModel::composite ? 400 : 200) : 20000;
       j.params.seed = static_cast<std::uint64_t>(s);
       j.tag = "heap_platform";
       j.cost = (model == GrainModel::composite ? 5.0 : 3.0) * j.params.grains.count * 80.0;
@@ -245,7 +245,7 @@ Plan make_plan(const ReproduceOptions& o) {
   {
     auto base = heap_base(o.preset, GrainModel::composite);
     base.heap.platform_length = 0.0;
-    base.grains.count = quick ? 60 : 1000;
+    base.grains.count = quick ? 50 : 1000;
     auto jobs = phi_shape_jobs(base, plan.ratios, S);
     plan.jobs.insert(plan.jobs.end(), jobs.begin(), jobs.end());
   }

@@ -75,6 +75,13 @@ struct SamplingSpec {
   double interval = 0.1;          ///< observable sampling interval (unit: T)
 };
 
+struct HealthSpec {
+  /// Largest overlap / smaller radius before the run fails (the engine's check). The
+  /// presets raise it to 0.8: with rho = 1, g = 9.81 and Y = 1e4 a corner sphere under a
+  /// deep bed creeps to 0.5 (docs/scenes.md).
+  double max_overlap = 0.5;
+};
+
 struct ScenarioParams {
   Scenario scenario = Scenario::drum;
   std::uint64_t seed = 1;
@@ -87,6 +94,7 @@ struct ScenarioParams {
   DurationSpec duration;
   IntegratorSpec integrator;
   SamplingSpec sampling;
+  HealthSpec health;
 };
 
 // ---- parameter table: drives validation, the API's JSON mapping and GET /scenarios ----
