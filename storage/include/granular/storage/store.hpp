@@ -1,6 +1,26 @@
 // Event-sourced run store on SQLite. Events are the source of truth; projections
 // (runs, samples, avalanches) are updated in the same transaction and can be rebuilt.
 // Payloads are JSON text produced by api/; storage reads them with SQLite's JSON1.
+//
+// Payload conventions (docs/storage.md has the full table):
+//   submitted  {"params": {..resolved, "scenario", "grains": {"model"}..}, "seed",
+//               "engine_version", "param_hash"}              -> status queued
+//   started    {}  (a second one, after interrupted, restarts from scratch: the run's
+//               samples and avalanches are discarded)           -> running
+//   progress   {"step","sim_time","fraction","wall_seconds","eta_seconds",
+//               "sphere_steps_per_second",...} (kept whole as RunRow::progress)
+//   avalanche  {"t","size_grains","mass"}     warning {...}   cancel_requested {...}
+//   completed  {"summary": {name: number}}                      -> succeeded
+//   failed / cancelled  {"reason": "..."}  (RunRow::failure_reason)
+//   interrupted {...}                                           -> interrupted
+//   resumed    {"step","sim_time"}: samples and avalanches with t > sim_time are
+//               discarded, since the resumed run recomputes them -> running
+//   samples / checkpoint: written by append_samples / put_checkpoint only.
+// Durability: submitted, started, completed, failed, cancelled, interrupted, resumed,
+// cancel_requested and checkpoints commit with synchronous=FULL; progress, avalanche,
+// warning and samples with synchronous=NORMAL (WAL: safe against any process crash;
+// after an OS crash or power cut the database is a consistent prefix of commits and
+// only recomputable events after the last durable one can be missing).
 #pragma once
 
 #include <cstdint>
@@ -64,7 +84,9 @@ struct RunRow {
 struct RunFilter {
   std::optional<std::string> scenario, status, grain_model;
   /// Numeric ranges on resolved parameters or summary values: JSON path like
-  /// "$.drum.omega" (params) or "summary.theta_mean_deg", inclusive bounds.
+  /// "$.drum.omega" (params) or "summary.theta_mean_deg", inclusive bounds. Also
+  /// "params.x" and "progress.x". Rows whose value is missing or not a number are
+  /// excluded. A malformed key or page_token throws InvalidInputError.
   struct Range {
     std::string key;
     std::optional<double> min, max;
@@ -112,34 +134,54 @@ class Store {
   /// Appends one event; `expected_version` is the run's current version (0 for a new run).
   /// Returns the stored record. Throws ConflictError on a version mismatch or an illegal
   /// transition. Lifecycle events are durable (synchronous=FULL) when this returns.
+  /// Throws InvalidInputError for an unknown type, "samples"/"checkpoint" (use the calls
+  /// below), or a payload that is not a JSON object ("submitted" needs "params").
   virtual EventRecord append(const std::string& run_id, std::int64_t expected_version,
                              const std::string& type, const std::string& payload) = 0;
   /// Appends a batch of observable samples as one "samples" event plus projection rows.
+  /// Per name, t must increase strictly, within the batch (else InvalidInputError) and
+  /// beyond the name's last stored t (else ConflictError); t and value must be finite.
+  /// Payload: {"series": {"<name>": [[t, value], ...]}} with shortest round-trip decimals.
   virtual EventRecord append_samples(const std::string& run_id, std::int64_t expected_version,
                                      const std::vector<SampleRow>& samples) = 0;
-  /// Stores a checkpoint blob (and a "checkpoint" event); keeps the last K per run.
+  /// Stores a checkpoint blob (and a "checkpoint" event {"step","sim_time","bytes",
+  /// "fnv1a64"}); keeps the last StoreOptions::checkpoints_kept per run (at least 1).
+  /// Reads verify the blob against the checksum in its event (StoreError if corrupt).
   virtual EventRecord put_checkpoint(const std::string& run_id, std::int64_t expected_version,
                                      const Checkpoint& checkpoint) = 0;
 
   // ---- reads: each reader thread uses its own connection ----
   virtual std::optional<RunRow> run(const std::string& run_id) = 0;
   virtual RunPage list_runs(const RunFilter& filter) = 0;
+  /// Events of a run with seq > after_seq in seq order; run_id "" reads all runs;
+  /// limit <= 0 means no limit.
   virtual std::vector<EventRecord> events(const std::string& run_id, std::int64_t after_seq,
                                           int limit) = 0;
+  /// Observable names in order of first appearance.
   virtual std::vector<std::string> observable_names(const std::string& run_id) = 0;
+  /// Samples with from <= t <= to (inclusive; nullopt = unbounded), by t.
   virtual std::vector<SamplePoint> series(const std::string& run_id, const std::string& name,
                                           std::optional<double> from,
                                           std::optional<double> to) = 0;
+  /// [from, to] (default: the series' first and last t) cut into `buckets` equal
+  /// intervals [t_start, t_end), the last one closed; empty buckets are omitted.
+  /// buckets < 1 throws InvalidInputError. Reads ~1/64 of the rows via sample_blocks.
   virtual std::vector<Bucket> series_buckets(const std::string& run_id, const std::string& name,
                                              std::optional<double> from,
                                              std::optional<double> to, int buckets) = 0;
   virtual std::optional<Checkpoint> latest_checkpoint(const std::string& run_id) = 0;
+  /// The kept checkpoint with sim_time closest to `sim_time` (ties: the later one).
   virtual std::optional<Checkpoint> checkpoint_nearest(const std::string& run_id,
                                                        double sim_time) = 0;
+  /// A run with this hash: the newest succeeded one, else the newest still queued,
+  /// running or interrupted; failed and cancelled runs never match.
   virtual std::optional<std::string> find_by_hash(const std::string& param_hash) = 0;
+  /// Run ids with this status, oldest first.
   virtual std::vector<std::string> runs_with_status(const std::string& status) = 0;
   /// Idempotency keys: returns the run id stored for the key and its body hash.
   virtual std::optional<std::pair<std::string, std::string>> idempotency(const std::string& key) = 0;
+  /// Binds key -> (body_hash, run_id); repeating the same binding is a no-op, another
+  /// binding for a used key throws ConflictError.
   virtual void put_idempotency(const std::string& key, const std::string& body_hash,
                                const std::string& run_id) = 0;
 
