@@ -61,17 +61,18 @@ SchemeLimits scheme_limits(Scheme scheme, Corrector corrector) {
   // Measured by bisection (tests/engine/test_stability.cpp, label "long"; method in
   // docs/stability.md): largest omega0*dt of an undamped oscillator and gamma*dt of a pure
   // damper x'' = -gamma x' that stay bounded over 2e4 steps.
-  // default_safety: the fraction of the limit the automatic dt uses: a factor 2 margin
-  // for the many-contact modes of dense packings (measured stable up to ~0.96 of the
-  // limit for a column of frictional disks), and a binary collision resolved by >= ~10
-  // steps (omega0*dt <= ~0.3), which is what makes it smaller for Verlet and Gear 3/4.
+  // default_safety: the fraction of the limit the automatic dt uses. stability() already
+  // scales the pair rates for many-contact modes (x2 damping in packings, x3 in composite
+  // grains); the safety adds a margin of >= 2 against what we measured in dense packings
+  // (docs/stability.md) and keeps a binary collision resolved by >= ~10 steps
+  // (omega0*dt <= ~0.3), which is what makes it smaller for Verlet and Gear 3/4.
   const bool vel = corrector == Corrector::velocity_dependent;
   switch (scheme) {
     case Scheme::velocity_verlet: return {2.0000, 1.0004, 0.15};
     case Scheme::gear3: return {2.0000, 1.0004, 0.15};
     case Scheme::gear4: return {1.4146, 0.5460, 0.2};
-    case Scheme::gear5: return {vel ? 0.4302 : 0.4801, 0.3004, 0.5};
-    case Scheme::gear6: return {vel ? 0.5339 : 0.5243, 0.1638, 0.5};
+    case Scheme::gear5: return {vel ? 0.4302 : 0.4801, 0.3004, 0.3};
+    case Scheme::gear6: return {vel ? 0.5339 : 0.5243, 0.1638, 0.3};
   }
   return {};
 }

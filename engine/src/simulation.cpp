@@ -36,6 +36,7 @@ constexpr std::uint32_t kBlobVersion = 1;
 constexpr std::uint32_t kWallUidBase = 0x80000000u;
 constexpr std::uint64_t kHealthInterval = 64;  // steps between energy/finite checks
 constexpr double kCompositeFactor = 3.0;       // mode rate / pair rate in composite grains
+constexpr double kPackingFactor = 2.0;         // damped mode rate / pair rate in dense packings
 
 std::string fmt(double v) {
   std::ostringstream s;
@@ -767,8 +768,11 @@ class SimulationImpl {
         }
       }
     }
-    s.gamma_max = std::max(s.gamma_max, cfg.contact.gamma);
-    if (friction()) s.gamma_max = std::max(s.gamma_max, rot_factor * cfg.contact.gamma_s);
+    // Damped modes of a sphere with several contacts decay faster than one pair: a column
+    // of frictional disks (Gear 6, Haff-Werner) fell into a limit cycle at 0.35 of the
+    // pair-rate limit, i.e. its fastest mode ran at ~2.9x the pair rate (docs/stability.md).
+    s.gamma_max = std::max(s.gamma_max, kPackingFactor * cfg.contact.gamma);
+    if (friction()) s.gamma_max = std::max(s.gamma_max, kPackingFactor * rot_factor * cfg.contact.gamma_s);
     const SchemeLimits lim = scheme_limits(cfg.integrator.scheme, cfg.integrator.corrector);
     s.dt_limit = std::numeric_limits<double>::infinity();
     if (s.omega_max > 0) s.dt_limit = std::min(s.dt_limit, lim.omega_dt / s.omega_max);
@@ -796,6 +800,77 @@ class SimulationImpl {
       for (std::size_t i = 0; i < n(); ++i) init_derivs(i);
   }
 
+  // Consistent start (Allen & Tildesley: derivatives from the forces at t = 0): evaluate
+  // the forces once at the initial state and set r_2 = a dt^2/2 (Verlet: a). Higher
+  // derivatives start at zero. A setup pass: friction springs are not advanced, and the
+  // dissipation of this evaluation is not booked.
+  void init_from_forces() {
+    if (n() == 0) return;
+    ensure_list();
+    const std::size_t N = n();
+    row_diss.resize(N); row_work.resize(N); row_ovl.resize(N); row_nc.resize(N); row_nt.resize(N);
+    if (cfg.effects.springs) grain_diss.resize(grains.size());
+    const std::vector<double> hist_keep = hist;
+    forces();
+    hist = hist_keep;
+    // Run the corrector on a copy with a zero-length correction baseline: compute the
+    // accelerations by gathering as correct_all() does, via a dedicated Verlet-style pass.
+    std::vector<double> ax(N), ay(N), al(rotation() ? N : 0);
+    gather_accelerations(ax, ay, al);
+    const bool verlet = cfg.integrator.scheme == Scheme::velocity_verlet;
+    const double s2 = verlet ? 1.0 : 0.5 * dt_ * dt_;
+    for (std::size_t i = 0; i < N; ++i) {
+      dx[0][i] = ax[i] * s2;
+      dy[0][i] = ay[i] * s2;
+      if (rotation()) dth[0][i] = al[i] * s2;
+    }
+  }
+
+  // Accelerations (unit: L/T^2, rad/T^2) from the pair slots of the last force pass,
+  // springs and gravity, summed in the same canonical order as correct_all().
+  void gather_accelerations(std::vector<double>& ax, std::vector<double>& ay, std::vector<double>& al) {
+    const Vec2 gg = g();
+    const law::DampedSpring spring{cfg.spring.alpha, cfg.spring.gamma_sp};
+    for (std::size_t q = 0; q < grains.size(); ++q) {
+      const GrainInfo& gi = grains[q];
+      double Fx[5] = {0, 0, 0, 0, 0}, Fy[5] = {0, 0, 0, 0, 0}, Tq[5] = {0, 0, 0, 0, 0};
+      for (std::uint32_t a = 0; a < gi.sphere_count; ++a) {
+        const std::uint32_t sI = gi.first_sphere + a;
+        for (std::uint32_t c = nl.col_start[sI]; c < nl.col_start[sI + 1]; ++c) {
+          const std::uint32_t k = nl.col_entry[c];
+          Fx[a] -= pfx[k]; Fy[a] -= pfy[k];
+          if (friction()) Tq[a] += pft[k];
+        }
+        for (std::uint32_t k = nl.row_start[sI]; k < nl.row_start[sI + 1]; ++k) {
+          Fx[a] += pfx[k]; Fy[a] += pfy[k];
+          if (friction()) Tq[a] += pft[k];
+        }
+      }
+      if (cfg.effects.springs && gi.composite) {
+        static constexpr int kPairs[8][2] = {{0, 1}, {1, 2}, {2, 3}, {3, 0}, {4, 0}, {4, 1}, {4, 2}, {4, 3}};
+        const double L = grain_L[q];
+        for (int p = 0; p < 8; ++p) {
+          const int a = kPairs[p][0], b = kPairs[p][1];
+          const std::size_t i = gi.first_sphere + static_cast<std::size_t>(a), j = gi.first_sphere + static_cast<std::size_t>(b);
+          const double ex = x[i] - x[j], ey = y[i] - y[j];
+          const double d = std::sqrt(ex * ex + ey * ey);
+          const double inv_d = d > 0.0 ? 1.0 / d : 0.0;
+          const double nx = ex * inv_d, ny = ey * inv_d;
+          const double vn = (vx[i] - vx[j]) * nx + (vy[i] - vy[j]) * ny;
+          const double fs = spring.force(p < 4 ? L : L / std::numbers::sqrt2, d, vn, 1.0 / (inv_m[i] + inv_m[j]));
+          Fx[a] += fs * nx; Fy[a] += fs * ny;
+          Fx[b] -= fs * nx; Fy[b] -= fs * ny;
+        }
+      }
+      for (std::uint32_t a = 0; a < gi.sphere_count; ++a) {
+        const std::uint32_t sI = gi.first_sphere + a;
+        ax[sI] = Fx[a] * inv_m[sI] + gg.x;
+        ay[sI] = Fy[a] * inv_m[sI] + gg.y;
+        if (rotation()) al[sI] = -2.0 * Tq[a] * inv_m[sI] / r[sI];
+      }
+    }
+  }
+
   std::optional<std::string> prepare() {
     const StabilityInfo s = stability();
     const std::string_view sn = scheme_name(cfg.integrator.scheme);
@@ -812,7 +887,9 @@ class SimulationImpl {
         return std::string("cannot derive dt: no stiffness or damping rate to bound it; set integrator.dt");
       dt_new = s.dt_default;
     }
+    const bool first = !derivs_ready;
     set_dt(dt_new);
+    if (first) init_from_forces();
     if (!prepared) {
       const EnergyLedger e = energy_now();
       E_grav_start = e.gravitational;

@@ -1,0 +1,169 @@
+// Checkpoint round trip, determinism, dt validation, effects bookkeeping.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <random>
+
+#include "granular/engine/simulation.hpp"
+#include "helpers.hpp"
+
+using namespace granular::engine;
+using granular::engine::testing::add_box;
+using granular::engine::testing::add_ring;
+using granular::engine::testing::same_state;
+
+namespace {
+
+// Everything on: composite and round grains, Cundall-Strack history, rotation, a rotating
+// drum wall, gravity, and a grain removed and one inserted during the run.
+Simulation busy_scene(Scheme scheme) {
+  SimulationConfig c;
+  c.integrator.scheme = scheme;
+  c.effects.springs = true;
+  c.effects.friction = FrictionModel::cundall_strack;
+  c.effects.rotation = true;
+  c.effects.moving_walls = true;
+  c.contact.gamma = 50.0;
+  c.contact.gamma_s = 50.0;
+  c.spring.gamma_sp = 50.0;
+  Simulation s(c);
+  const int motion = s.add_wall_motion({{0.0, 0.0}, -0.5});
+  add_ring(s, {0.0, 0.0}, 12.0, 0.5, motion);
+  for (int k = 0; k < 9; ++k) s.add_composite_grain({-4.7 + 4.7 * (k % 3), -7.0 + 4.7 * (k / 3)}, {0, 0}, 2.4, 0.6, 0.2 * k, 1.0);
+  for (int k = 0; k < 30; ++k) s.add_sphere_grain({-7.15 + 1.3 * (k % 12), 5.5 + 1.3 * (k / 12)}, {0.1, 0}, 0.55, 1.0);
+  EXPECT_FALSE(s.prepare().has_value());
+  return s;
+}
+
+void events(Simulation& s, std::uint64_t from, std::uint64_t to) {
+  // Runs steps from..to, removing grain 3 at step 100 and inserting one at step 150.
+  for (std::uint64_t k = from; k < to; ++k) {
+    if (k == 100) s.remove_grain(3);
+    if (k == 150) s.add_sphere_grain({0.3, 10.5}, {0.0, -1.0}, 0.5, 1.0);
+    const StepStatus st = s.advance(1);
+    ASSERT_TRUE(st.ok) << st.reason;
+  }
+}
+
+class Checkpoint : public ::testing::TestWithParam<Scheme> {};
+
+TEST_P(Checkpoint, RunNEqualsRunKSaveLoadRunNMinusKBitForBit) {
+  const std::uint64_t N = 600;
+  for (std::uint64_t k : {std::uint64_t{50}, std::uint64_t{120}, std::uint64_t{400}}) {
+    Simulation a = busy_scene(GetParam());
+    events(a, 0, N);
+    Simulation b = busy_scene(GetParam());
+    events(b, 0, k);
+    const std::vector<std::uint8_t> blob = b.save();
+    Simulation c = Simulation::load(blob);
+    events(c, k, N);
+    EXPECT_TRUE(same_state(a, c)) << "k = " << k;
+    const EnergyLedger ea = a.energy(), ec = c.energy();
+    EXPECT_EQ(std::memcmp(&ea, &ec, sizeof(EnergyLedger)), 0) << "energy books differ, k = " << k;
+    EXPECT_TRUE(a.save() == c.save()) << "k = " << k;
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Schemes, Checkpoint, ::testing::Values(Scheme::velocity_verlet, Scheme::gear6));
+
+TEST(Checkpoint, RejectsWrongMagicAndUnknownVersion) {
+  Simulation s = busy_scene(Scheme::gear6);
+  std::vector<std::uint8_t> blob = s.save();
+  auto bad = blob;
+  bad[0] ^= 0xff;
+  EXPECT_THROW(Simulation::load(bad), std::runtime_error);
+  bad = blob;
+  bad[4] = 99;  // version field follows the 4-byte magic
+  EXPECT_THROW(Simulation::load(bad), std::runtime_error);
+  bad = blob;
+  bad.resize(blob.size() / 2);
+  EXPECT_THROW(Simulation::load(bad), std::runtime_error);
+}
+
+Simulation big_packing(int threads) {
+  SimulationConfig c;
+  c.threads = threads;
+  c.effects.friction = FrictionModel::haff_werner;
+  c.effects.rotation = true;
+  c.contact.gamma = 50.0;
+  c.contact.gamma_s = 50.0;
+  Simulation s(c);
+  add_box(s, -50.0, 50.0, 0.0, 100.0, 0.5);
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> U(0.4, 0.5);
+  for (int k = 0; k < 4500; ++k) s.add_sphere_grain({-49.5 + 1.0 * (k % 100), 0.5 + 0.88 * (k / 100)}, {0, 0}, U(rng), 1.0);
+  EXPECT_FALSE(s.prepare().has_value());
+  return s;
+}
+
+TEST(Determinism, SameResultOnOneAndTwoThreads) {
+  // 4500 spheres: above the sizes where the predictor, pair kernel and corrector go
+  // parallel. Pair forces are gathered per sphere in partner order, so the sums do not
+  // depend on how the loop was split.
+  Simulation a = big_packing(1), b = big_packing(2), c = big_packing(2);
+  ASSERT_TRUE(a.advance(150).ok);
+  ASSERT_TRUE(b.advance(150).ok);
+  ASSERT_TRUE(c.advance(150).ok);
+  EXPECT_GT(a.contact_count(), 3000u);  // a dense, interacting packing
+  EXPECT_TRUE(same_state(b, c));
+  EXPECT_TRUE(same_state(a, b));
+  EXPECT_EQ(a.energy().dissipated, b.energy().dissipated);
+}
+
+TEST(TimeStep, ExplicitDtAboveTheLimitIsRefusedNamingTheLimit) {
+  SimulationConfig c;
+  c.integrator.dt = 1.0;
+  Simulation s(c);
+  s.add_sphere_grain({0, 0}, {0, 0}, 1.0, 1.0);
+  const auto err = s.prepare();
+  ASSERT_TRUE(err.has_value());
+  EXPECT_NE(err->find("stability limit"), std::string::npos) << *err;
+  EXPECT_NE(err->find("gear6"), std::string::npos) << *err;
+  const StabilityInfo st = s.stability();
+  EXPECT_FALSE(s.advance(1).ok);
+  // Just below the limit is accepted.
+  SimulationConfig ok = c;
+  ok.integrator.dt = 0.99 * st.dt_limit;
+  Simulation s2(ok);
+  s2.add_sphere_grain({0, 0}, {0, 0}, 1.0, 1.0);
+  EXPECT_FALSE(s2.prepare().has_value());
+  EXPECT_DOUBLE_EQ(s2.dt(), 0.99 * st.dt_limit);
+}
+
+TEST(TimeStep, PaperDampingLimitsTheStepNotTheStiffness) {
+  SimulationConfig c;  // defaults are the paper's values
+  c.effects.friction = FrictionModel::haff_werner;
+  c.effects.rotation = true;
+  Simulation s(c);
+  s.add_sphere_grain({0, 0}, {0, 0}, 1.0, 1.0);
+  const StabilityInfo st = s.stability();
+  const SchemeLimits L = scheme_limits(Scheme::gear6, Corrector::velocity_dependent);
+  // Disks: tangential pair rate 3 gamma_s (1/m + r^2/I = 3/m), x2 for many-contact modes.
+  EXPECT_DOUBLE_EQ(st.gamma_max, 2.0 * 3.0 * 3e4);
+  EXPECT_DOUBLE_EQ(st.dt_limit, L.gamma_dt / st.gamma_max);
+  EXPECT_LT(L.gamma_dt / st.gamma_max, L.omega_dt / st.omega_max);
+}
+
+TEST(Effects, OnlyWhatTheSceneAsksForIsComputedAndListed) {
+  SimulationConfig c;
+  c.effects.gravity = false;
+  Simulation s(c);
+  s.add_sphere_grain({0, 0}, {0, 0}, 1.0, 1.0);
+  EXPECT_EQ(s.active_effects(), (std::vector<std::string>{"spring_dashpot"}));
+  EXPECT_TRUE(s.omega().empty());  // no rotation arrays without rotation
+  Simulation b = busy_scene(Scheme::gear6);
+  EXPECT_EQ(b.active_effects(), (std::vector<std::string>{"spring_dashpot", "gravity", "damped_spring",
+                                                          "cundall_strack", "rotation", "moving_walls"}));
+  EXPECT_EQ(b.omega().size(), b.sphere_count());
+  for (const auto& name : b.active_effects()) {
+    bool known = name == "rotation" || name == "moving_walls";
+    for (const auto& law : force_law_registry()) known = known || law.name == name;
+    EXPECT_TRUE(known) << name;
+  }
+  EXPECT_EQ(scheme_from_name("gear5"), Scheme::gear5);
+  EXPECT_EQ(friction_from_name("haff_werner"), FrictionModel::haff_werner);
+  EXPECT_FALSE(scheme_from_name("rk4").has_value());
+}
+
+}  // namespace
