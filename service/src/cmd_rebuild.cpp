@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <string>
 
 #include "commands.hpp"
@@ -34,6 +35,10 @@ int cmd_rebuild(int argc, char** argv) {
   if (db.empty()) {
     std::fprintf(stderr, "granulard rebuild: --db FILE is required\n");
     return 2;
+  }
+  if (!std::filesystem::exists(db)) {  // Store::open would create an empty one
+    std::fprintf(stderr, "granulard rebuild: no database at '%s'\n", db.c_str());
+    return 1;
   }
   try {
     auto store = storage::Store::open(db);  // migrates an older file first

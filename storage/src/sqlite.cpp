@@ -57,8 +57,19 @@ Query Conn::query(std::string_view sql) {
   return Query(db_, it->second);
 }
 
+Query Conn::query_once(std::string_view sql) {
+  sqlite3_stmt* stmt = nullptr;
+  const int rc = sqlite3_prepare_v2(db_, sql.data(), static_cast<int>(sql.size()), &stmt, nullptr);
+  if (rc != SQLITE_OK) throw_sqlite(db_, rc, "prepare '" + std::string(sql.substr(0, 80)) + "'");
+  return Query(db_, stmt, true);
+}
+
 Query::~Query() {
   if (!stmt_) return;
+  if (owned_) {
+    sqlite3_finalize(stmt_);
+    return;
+  }
   sqlite3_reset(stmt_);
   sqlite3_clear_bindings(stmt_);
 }

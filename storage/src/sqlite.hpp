@@ -31,6 +31,9 @@ class Conn {
   /// A cached prepared statement, reset and unbound when the Query goes out of scope.
   /// Do not hold two Queries with the same SQL text at once.
   Query query(std::string_view sql);
+  /// An uncached statement, finalized with the Query: for SQL built per request
+  /// (list_runs filters), which would otherwise grow the cache without bound.
+  Query query_once(std::string_view sql);
   std::int64_t last_insert_rowid() const { return sqlite3_last_insert_rowid(db_); }
   bool in_transaction() const { return sqlite3_get_autocommit(db_) == 0; }
 
@@ -41,11 +44,13 @@ class Conn {
 
 class Query {
  public:
-  Query(sqlite3* db, sqlite3_stmt* stmt) : db_(db), stmt_(stmt) {}
+  Query(sqlite3* db, sqlite3_stmt* stmt, bool owned = false) : db_(db), stmt_(stmt), owned_(owned) {}
   ~Query();
   Query(const Query&) = delete;
   Query& operator=(const Query&) = delete;
-  Query(Query&& other) noexcept : db_(other.db_), stmt_(other.stmt_) { other.stmt_ = nullptr; }
+  Query(Query&& other) noexcept : db_(other.db_), stmt_(other.stmt_), owned_(other.owned_) {
+    other.stmt_ = nullptr;
+  }
 
   Query& bind(int index, std::int64_t value);
   Query& bind(int index, int value) { return bind(index, static_cast<std::int64_t>(value)); }
@@ -71,6 +76,7 @@ class Query {
  private:
   sqlite3* db_;
   sqlite3_stmt* stmt_;
+  bool owned_ = false;
 };
 
 }  // namespace granular::storage::detail

@@ -365,7 +365,7 @@ class SqliteStore final : public Store {
     sql += " ORDER BY created_ms DESC, id DESC LIMIT " + std::to_string(page_size + 1);
 
     auto lease = reader();
-    auto q = lease->query(sql);
+    auto q = lease->query_once(sql);
     for (std::size_t i = 0; i < binds.size(); ++i) binds[i](q, static_cast<int>(i + 1));
     RunPage page;
     while (q.step()) page.runs.push_back(read_run(q));
