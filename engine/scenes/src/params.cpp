@@ -468,6 +468,8 @@ std::optional<ScenarioParams> preset(Scenario scenario, std::string_view name) {
     p.material.gamma_sp = 2.0e3;
     p.material.gamma_s = 2.0e3;
     p.integrator.scheme = Scheme::velocity_verlet;
+    // Half the engine's measured stability limit (its default safety is 0.15).
+    p.integrator.safety = 0.5;
     p.sampling.interval = 0.5;
     if (scenario == Scenario::drum) {
       // 100 grains fill the drum to about the paper's 30 % (1000 grains in D = 260).
@@ -476,7 +478,7 @@ std::optional<ScenarioParams> preset(Scenario scenario, std::string_view name) {
       // Omega / sqrt(g/D) kept at the paper's 0.002 / sqrt(9.81/260) = 0.0103.
       p.drum.omega = 0.002 * std::sqrt(260.0 / 80.0);
       p.drum.settle_max_time = 10.0;
-      p.duration.revolutions = 0.14;  // 0.88 rad: the slope builds up, then ~0.44 rad of statistics
+      p.duration.revolutions = 0.12;  // 0.75 rad: the slope builds up, then ~0.38 rad of statistics
     } else {
       p.grains.count = 120;
       p.heap.platform_length = 80.0;

@@ -212,7 +212,7 @@ Plan make_plan(const ReproduceOptions& o) {
   const int S = o.seeds;
   // Theta(Omega), both models; the first Omega is the paper's (scaled) fig. 2 value.
   const double om0 = preset(Scenario::drum, o.preset)->drum.omega;
-  plan.omegas = {om0, 2 * om0, 4 * om0, 8 * om0, 16 * om0};
+  plan.omegas = {om0, 2 * om0, 4 * om0, 8 * om0};
   for (auto model : {GrainModel::composite, GrainModel::sphere}) {
     auto jobs = theta_omega_jobs(drum_base(o.preset, model), plan.omegas, S);
     plan.jobs.insert(plan.jobs.end(), jobs.begin(), jobs.end());
@@ -223,7 +223,7 @@ Plan make_plan(const ReproduceOptions& o) {
       Job j;
       j.params = heap_base(o.preset, model);
       j.params.heap.platform_length = 0.0;
-      j.params.grains.count = quick ? 120 : 2000;
+      j.params.grains.count = quick ? 80 : 2000;
       j.params.seed = static_cast<std::uint64_t>(s);
       j.tag = "heap_growth";
       j.cost = (model == GrainModel::composite ? 5.0 : 3.0) * j.params.grains.count * j.params.grains.count;
@@ -234,7 +234,8 @@ Plan make_plan(const ReproduceOptions& o) {
     for (int s = 1; s <= S; ++s) {
       Job j;
       j.params = heap_base(o.preset, model);
-      j.params.grains.count = quick ? (model == GrainModel::composite ? 400 : 200) : 20000;
+      j.params.grains.count = quick ? (model == GrainModel::composite ? 150 : 100) : 20000;
+      if (quick) j.params.heap.platform_length = 50.0;
       j.params.seed = static_cast<std::uint64_t>(s);
       j.tag = "heap_platform";
       j.cost = (model == GrainModel::composite ? 5.0 : 3.0) * j.params.grains.count * 80.0;
@@ -245,7 +246,7 @@ Plan make_plan(const ReproduceOptions& o) {
   {
     auto base = heap_base(o.preset, GrainModel::composite);
     base.heap.platform_length = 0.0;
-    base.grains.count = quick ? 50 : 1000;
+    base.grains.count = quick ? 40 : 1000;
     auto jobs = phi_shape_jobs(base, plan.ratios, S);
     plan.jobs.insert(plan.jobs.end(), jobs.begin(), jobs.end());
   }
@@ -344,7 +345,12 @@ int reproduce(const ReproduceOptions& o, std::ostream& log) {
     const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     log << "  [" << finished << "/" << plan.jobs.size() << " " << f3(el / 60.0, 1) << " min] " << r.tag << " "
         << model_label(r.params) << " seed " << r.params.seed << ": " << f3(r.wall_seconds, 1) << " s"
-        << (r.error.empty() ? "" : "  FAILED: " + r.error) << "\n";
+        << (r.error.empty() ? "" : "  FAILED: " + r.error);
+    for (const char* k : {"theta_mean_deg", "phi_deg", "phi_half_deg", "avalanches", "avalanche_max", "grains_removed", "max_overlap"}) {
+      const double v = r.get(k, std::nan(""));
+      if (!std::isnan(v)) log << " " << k << "=" << f3(v, 2);
+    }
+    log << "\n";
     log.flush();
   });
   const double total_wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -461,8 +467,9 @@ int reproduce(const ReproduceOptions& o, std::ostream& log) {
   std::ostringstream hm_csv, av_csv, hist_csv;
   hm_csv << "model,seed,t,heap_mass\n";
   av_csv << "model,seed,t,size_grains,mass\n";
-  PlotSpec fig4{"Fig. 4: heap mass on a platform of length P = " +
-                    f3(heap_base(o.preset, GrainModel::composite).heap.platform_length, 0) + " (composite, seed 1)",
+  const auto platform_runs = select("heap_platform");
+  const double P_used = platform_runs.empty() ? 0.0 : platform_runs.front()->params.heap.platform_length;
+  PlotSpec fig4{"Fig. 4: heap mass on a platform of length P = " + f3(P_used, 0) + " (composite, seed 1)",
                 "t (T)", "m_h (M)", {}, false, false, 760, 440};
   std::vector<double> sizes_c;
   std::map<GrainModel, std::vector<double>> av_counts, av_mle, av_lsq, av_decades;
