@@ -93,6 +93,17 @@ struct Transition {
   bool legal;
 };
 
+void PrintTo(const Transition& t, std::ostream* os) {
+  *os << (t.legal ? "legal" : "illegal");
+}
+
+// Readable, stable test names ("started_interrupted_then_resumed") for ctest.
+std::string transition_name(const ::testing::TestParamInfo<Transition>& info) {
+  std::string name;
+  for (const auto& b : info.param.before) name += b + "_";
+  return name + "then_" + info.param.type;
+}
+
 class TransitionTest : public StoreTest, public ::testing::WithParamInterface<Transition> {};
 
 TEST_P(TransitionTest, IsEnforced) {
@@ -127,7 +138,8 @@ INSTANTIATE_TEST_SUITE_P(
         Transition{{"started", "interrupted"}, "started", true},
         Transition{{"started", "interrupted"}, "completed", false},
         Transition{{"started", "interrupted", "resumed"}, "completed", true},
-        Transition{{"started", "interrupted", "resumed"}, "interrupted", true}));
+        Transition{{"started", "interrupted", "resumed"}, "interrupted", true}),
+    transition_name);
 
 TEST_F(StoreTest, StatusAfterEachTerminalEvent) {
   const std::pair<const char*, const char*> cases[] = {
