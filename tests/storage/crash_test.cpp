@@ -11,6 +11,7 @@
 
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <thread>
@@ -244,7 +245,10 @@ TEST(CrashSafety, SigkillAtManyPointsLosesNoCommittedEvent) {
   TempDb shared[2];
   int kills = 0;
   std::int64_t reported = 0, total_events = 0;  // total: sum over kills of events found
-  for (int kp = 0; kp < 24; ++kp) {
+  // GRANULAR_CRASH_KILL_POINTS=N runs a longer campaign by hand (CI uses 24).
+  const char* env = std::getenv("GRANULAR_CRASH_KILL_POINTS");
+  const int kill_points = env ? std::max(4, std::atoi(env)) : 24;
+  for (int kp = 0; kp < kill_points; ++kp) {
     SCOPED_TRACE("kill point " + std::to_string(kp));
     TempDb fresh;
     const bool early = kp < 4;
@@ -264,7 +268,7 @@ TEST(CrashSafety, SigkillAtManyPointsLosesNoCommittedEvent) {
   RecordProperty("committed_events_reported", static_cast<int>(reported));
   std::printf("[ crash    ] %d kill points, %lld committed events reported by children, %lld events checked after kills\n",
               kills, static_cast<long long>(reported), static_cast<long long>(total_events));
-  EXPECT_EQ(kills, 24);
+  EXPECT_EQ(kills, kill_points);
 }
 
 }  // namespace
