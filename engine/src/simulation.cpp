@@ -112,7 +112,7 @@ class SimulationImpl {
   std::int64_t next_grain_id = 0;
 
   // ---- spheres (hot state, SoA) ----
-  std::vector<double> x, y, vx, vy, r, m, inv_m;
+  std::vector<double> x, y, vx, vy, r, m, inv_m, inv_r;
   std::array<std::vector<double>, 4> dx, dy;  // higher derivatives
   std::vector<double> th, om;                 // angle (rad) and spin (1/T), rotation only
   std::array<std::vector<double>, 4> dth;
@@ -193,6 +193,7 @@ class SimulationImpl {
     r.push_back(radius);
     m.push_back(mass);
     inv_m.push_back(1.0 / mass);
+    inv_r.push_back(1.0 / radius);
     for (int k = 0; k < nd; ++k) {
       dx[k].push_back(0.0);
       dy[k].push_back(0.0);
@@ -324,7 +325,7 @@ class SimulationImpl {
     auto erase = [&](auto& v) {
       if (!v.empty()) v.erase(v.begin() + static_cast<std::ptrdiff_t>(f), v.begin() + static_cast<std::ptrdiff_t>(f + cnt));
     };
-    erase(x); erase(y); erase(vx); erase(vy); erase(r); erase(m); erase(inv_m);
+    erase(x); erase(y); erase(vx); erase(vy); erase(r); erase(m); erase(inv_m); erase(inv_r);
     for (int k = 0; k < nd; ++k) { erase(dx[k]); erase(dy[k]); if (rotation()) erase(dth[k]); }
     if (rotation()) { erase(th); erase(om); }
     erase(grain_id); erase(grain_index); erase(uid);
@@ -393,26 +394,20 @@ class SimulationImpl {
   // Largest displacement since the last build (grains, walls): max is order-independent.
   bool list_stale() const {
     if (!nl_valid || bx.size() != n() || bwx.size() != wx.size()) return true;
-    double d2 = 0.0;
-    const auto N = static_cast<std::int64_t>(n());
-#pragma omp parallel for num_threads(threads()) reduction(max : d2) if (N > 4096)
-    for (std::int64_t i = 0; i < N; ++i) {
-      const double ex = x[i] - bx[i], ey = y[i] - by[i];
-      d2 = std::max(d2, ex * ex + ey * ey);
-    }
     double w2 = 0.0;
     for (std::size_t w = 0; w < wx.size(); ++w) {
       const double ex = wx[w] - bwx[w], ey = wy[w] - bwy[w];
       w2 = std::max(w2, ex * ex + ey * ey);
     }
     // Two partners approach by at most the sum of their displacements.
-    const double dg = std::sqrt(d2);
+    const double dg = std::sqrt(pred_disp2);
     return !(dg + std::max(dg, std::sqrt(w2)) < skin);
   }
 
   // ---- pair kernel ----
   template <class Fr, bool kRot, bool kMoving>
-  void pair_kernel(const Fr& fr) {
+  void pair_kernel(const Fr& fr_in) {
+    const Fr fr = fr_in;  // a local copy: stores through the output pointers cannot alias it
     const law::NormalSpringDashpot nrm{cfg.contact.Y, cfg.contact.gamma, cfg.contact.clip_attractive};
     const auto N = static_cast<std::int64_t>(n());
     const double dt = dt_;
@@ -420,20 +415,29 @@ class SimulationImpl {
     const std::uint32_t* rs = nl.row_start.data();
     const std::uint32_t* rw = nl.row_wall.data();
     const std::uint32_t* pj = nl.partner.data();
-    double* fx = pfx.data();
-    double* fy = pfy.data();
-    double* ftv = Fr::kActive ? pft.data() : nullptr;
-    double* hs = Fr::kHistory ? hist.data() : nullptr;
+    double* __restrict fx = pfx.data();
+    double* __restrict fy = pfy.data();
+    double* __restrict ftv = Fr::kActive ? pft.data() : nullptr;
+    double* __restrict hs = Fr::kHistory ? hist.data() : nullptr;
+    double* __restrict out_diss = row_diss.data();
+    double* __restrict out_work = row_work.data();
+    double* __restrict out_ovl = row_ovl.data();
+    std::uint32_t* __restrict out_nc = row_nc.data();
+    std::uint32_t* __restrict out_nt = row_nt.data();
+    const double* WX = wx.data(); const double* WY = wy.data(); const double* WR = wr.data();
+    const double* WVX = kMoving ? wvx.data() : nullptr;
+    const double* WVY = kMoving ? wvy.data() : nullptr;
+    const double* WS = kMoving ? wspin.data() : nullptr;
     const double* X = x.data(); const double* Yp = y.data();
     const double* VX = vx.data(); const double* VY = vy.data();
-    const double* R = r.data(); const double* IM = inv_m.data();
+    const double* R = r.data(); const double* IM = inv_m.data(); const double* IR = inv_r.data();
     const double* OM = kRot ? om.data() : nullptr;
     const std::uint32_t* GI = grain_index.data();
     const auto nn = static_cast<std::uint32_t>(n());
 #pragma omp parallel for num_threads(threads()) schedule(static) reduction(max : max_ovl) if (N > 2000)
     for (std::int64_t ii = 0; ii < N; ++ii) {
       const auto i = static_cast<std::uint32_t>(ii);
-      const double xi = X[i], yi = Yp[i], vxi = VX[i], vyi = VY[i], ri = R[i], imi = IM[i];
+      const double xi = X[i], yi = Yp[i], vxi = VX[i], vyi = VY[i], ri = R[i], imi = IM[i], iri = IR[i];
       const double wi = kRot ? OM[i] : 0.0;
       const std::uint32_t gi = GI[i];
       double diss = 0.0, work = 0.0, ovl_sum = 0.0, ovl_max = 0.0;
@@ -454,7 +458,7 @@ class SimulationImpl {
           continue;
         }
         const double d = std::sqrt(d2);
-        const double inv_d = d > 0.0 ? 1.0 / d : 0.0;
+        const double inv_d = 1.0 / std::max(d, 1e-300);  // coincident centres: n = 0, no NaN
         const double nx = ex * inv_d, ny = ey * inv_d;
         const double xi_ov = rsum - d;
         const double meff = 1.0 / (imi + IM[j]);
@@ -482,7 +486,7 @@ class SimulationImpl {
         }
         fx[k] = fn * nx - ft * ny;
         fy[k] = fn * ny + ft * nx;
-        const double frac = xi_ov / std::min(ri, R[j]);
+        const double frac = xi_ov * std::max(iri, IR[j]);  // overlap / smaller radius
         ovl_max = std::max(ovl_max, frac);
         ovl_sum += frac;
         nc += other ? 1u : 0u;
@@ -490,7 +494,7 @@ class SimulationImpl {
       }
       for (std::uint32_t k = rw[i]; k < rs[i + 1]; ++k) {
         const std::uint32_t w = pj[k] - nn;
-        const double ex = xi - wx[w], ey = yi - wy[w], rsum = ri + wr[w];
+        const double ex = xi - WX[w], ey = yi - WY[w], rsum = ri + WR[w];
         const double d2 = ex * ex + ey * ey;
         if (!(d2 < rsum * rsum)) {
           fx[k] = 0.0;
@@ -503,15 +507,15 @@ class SimulationImpl {
           continue;
         }
         const double d = std::sqrt(d2);
-        const double inv_d = d > 0.0 ? 1.0 / d : 0.0;
+        const double inv_d = 1.0 / std::max(d, 1e-300);  // coincident centres: n = 0, no NaN
         const double nx = ex * inv_d, ny = ey * inv_d;
         const double xi_ov = rsum - d;
         const double meff = 1.0 / imi;  // walls have infinite mass
         double rvx = vxi, rvy = vyi, wspin_w = 0.0;
         if constexpr (kMoving) {
-          rvx -= wvx[w];
-          rvy -= wvy[w];
-          wspin_w = wspin[w];
+          rvx -= WVX[w];
+          rvy -= WVY[w];
+          wspin_w = WS[w];
         }
         const double vn = rvx * nx + rvy * ny;
         const double fn = nrm.force(xi_ov, vn, meff);
@@ -520,7 +524,7 @@ class SimulationImpl {
         if constexpr (Fr::kActive) {
           double vt = -rvx * ny + rvy * nx;
           if constexpr (kRot) vt -= ri * wi;
-          if constexpr (kMoving) vt -= wr[w] * wspin_w;  // wall spin = Omega
+          if constexpr (kMoving) vt -= WR[w] * wspin_w;  // wall spin = Omega
           if constexpr (Fr::kHistory) {
             const auto res = fr.update(hs[k], vt, meff, fn, dt);
             ft = res.f_t;
@@ -538,20 +542,20 @@ class SimulationImpl {
         if constexpr (kMoving) {
           // Power of the wall on the grain: F . (velocity of the wall's surface point,
           // v_w + Omega z x (r_w n) = v_w + Omega r_w t).
-          const double cvx = wvx[w] - wspin_w * wr[w] * ny, cvy = wvy[w] + wspin_w * wr[w] * nx;
+          const double cvx = WVX[w] - wspin_w * WR[w] * ny, cvy = WVY[w] + wspin_w * WR[w] * nx;
           work += (Fx * cvx + Fy * cvy) * dt;
         }
-        const double frac = xi_ov / std::min(ri, wr[w]);
+        const double frac = xi_ov * std::max(iri, 1.0 / WR[w]);
         ovl_max = std::max(ovl_max, frac);
         ovl_sum += frac;
         ++nc;
         ++nt;
       }
-      row_nt[i] = nt;
-      row_diss[i] = diss;
-      row_work[i] = work;
-      row_ovl[i] = ovl_sum;
-      row_nc[i] = nc;
+      out_nt[i] = nt;
+      out_diss[i] = diss;
+      out_work[i] = work;
+      out_ovl[i] = ovl_sum;
+      out_nc[i] = nc;
       max_ovl = std::max(max_ovl, ovl_max);
     }
     last_max_ovl = max_ovl;
@@ -594,9 +598,22 @@ class SimulationImpl {
     const std::uint32_t* cs = nl.col_start.data();
     const std::uint32_t* ce = nl.col_entry.data();
     const std::uint32_t* rs = nl.row_start.data();
+    // Raw pointers: vector indexing inside the OpenMP region reloads the data pointers.
+    double* __restrict X = x.data();
+    double* __restrict Yp = y.data();
+    double* __restrict VX = vx.data();
+    double* __restrict VY = vy.data();
+    double* __restrict TH = kRot ? th.data() : nullptr;
+    double* __restrict OM = kRot ? om.data() : nullptr;
+    const double* IM = inv_m.data();
+    const double* R = r.data();
+    const double* PX = pfx.data();
+    const double* PY = pfy.data();
+    const double* PT = kFric ? pft.data() : nullptr;
+    const GrainInfo* GR = grains.data();
 #pragma omp parallel for num_threads(threads()) schedule(static) if (G > 1000)
     for (std::int64_t gq = 0; gq < G; ++gq) {
-      const GrainInfo& gi = grains[static_cast<std::size_t>(gq)];
+      const GrainInfo& gi = GR[gq];
       const std::uint32_t f = gi.first_sphere, cnt = gi.sphere_count;
       double Fx[5], Fy[5], Tq[5];
       for (std::uint32_t a = 0; a < cnt; ++a) {
@@ -604,14 +621,14 @@ class SimulationImpl {
         double sx = 0.0, sy = 0.0, st = 0.0;
         for (std::uint32_t c = cs[s]; c < cs[s + 1]; ++c) {
           const std::uint32_t k = ce[c];
-          sx -= pfx[k];
-          sy -= pfy[k];
-          if constexpr (kFric) st += pft[k];
+          sx -= PX[k];
+          sy -= PY[k];
+          if constexpr (kFric) st += PT[k];
         }
         for (std::uint32_t k = rs[s]; k < rs[s + 1]; ++k) {
-          sx += pfx[k];
-          sy += pfy[k];
-          if constexpr (kFric) st += pft[k];
+          sx += PX[k];
+          sy += PY[k];
+          if constexpr (kFric) st += PT[k];
         }
         Fx[a] = sx;
         Fy[a] = sy;
@@ -626,12 +643,12 @@ class SimulationImpl {
             const std::uint32_t a = static_cast<std::uint32_t>(kPairs[p][0]), b = static_cast<std::uint32_t>(kPairs[p][1]);
             const std::uint32_t i = f + a, j = f + b;
             const double C = p < 4 ? L : L / std::numbers::sqrt2;
-            const double ex = x[i] - x[j], ey = y[i] - y[j];
+            const double ex = X[i] - X[j], ey = Yp[i] - Yp[j];
             const double d = std::sqrt(ex * ex + ey * ey);
             const double inv_d = d > 0.0 ? 1.0 / d : 0.0;
             const double nx = ex * inv_d, ny = ey * inv_d;
-            const double vn = (vx[i] - vx[j]) * nx + (vy[i] - vy[j]) * ny;
-            const double meff = 1.0 / (inv_m[i] + inv_m[j]);
+            const double vn = (VX[i] - VX[j]) * nx + (VY[i] - VY[j]) * ny;
+            const double meff = 1.0 / (IM[i] + IM[j]);
             const double fs = spring.force(C, d, vn, meff);
             diss += spring.dissipation_rate(vn, meff) * dt;
             Fx[a] += fs * nx; Fy[a] += fs * ny;
@@ -642,19 +659,19 @@ class SimulationImpl {
       }
       for (std::uint32_t a = 0; a < cnt; ++a) {
         const std::uint32_t s = f + a;
-        const double ax = Fx[a] * inv_m[s] + gg.x, ay = Fy[a] * inv_m[s] + gg.y;
+        const double ax = Fx[a] * IM[s] + gg.x, ay = Fy[a] * IM[s] + gg.y;
         if constexpr (V == 0) {
-          verlet_correct(vx[s], DX[0][s], ax, dt);
-          verlet_correct(vy[s], DY[0][s], ay, dt);
+          verlet_correct(VX[s], DX[0][s], ax, dt);
+          verlet_correct(VY[s], DY[0][s], ay, dt);
         } else {
-          gear_correct<V>(x[s], vx[s], DX, s, ax, half_dt2, inv_dt, gc.c);
-          gear_correct<V>(y[s], vy[s], DY, s, ay, half_dt2, inv_dt, gc.c);
+          gear_correct<V>(X[s], VX[s], DX, s, ax, half_dt2, inv_dt, gc.c);
+          gear_correct<V>(Yp[s], VY[s], DY, s, ay, half_dt2, inv_dt, gc.c);
         }
         if constexpr (kRot) {
           // Torque -r F_t from every contact; disk: I = m r^2/2, so alpha = -2 sum(F_t)/(m r).
-          const double alpha = kFric ? -2.0 * Tq[a] * inv_m[s] / r[s] : 0.0;
-          if constexpr (V == 0) verlet_correct(om[s], DT[0][s], alpha, dt);
-          else gear_correct<V>(th[s], om[s], DT, s, alpha, half_dt2, inv_dt, gc.c);
+          const double alpha = kFric ? -2.0 * Tq[a] * IM[s] / R[s] : 0.0;
+          if constexpr (V == 0) verlet_correct(OM[s], DT[0][s], alpha, dt);
+          else gear_correct<V>(TH[s], OM[s], DT, s, alpha, half_dt2, inv_dt, gc.c);
         }
       }
     }
@@ -672,20 +689,36 @@ class SimulationImpl {
       DY[k] = dy[k].data();
       if (kRot) DT[k] = dth[k].data();
     }
-#pragma omp parallel for num_threads(threads()) schedule(static) if (N > 4096)
+    double* __restrict X = x.data();
+    double* __restrict Yp = y.data();
+    double* __restrict VX = vx.data();
+    double* __restrict VY = vy.data();
+    double* __restrict TH = kRot ? th.data() : nullptr;
+    double* __restrict OM = kRot ? om.data() : nullptr;
+    const bool track = nl_valid && bx.size() == n();
+    const double* BX = bx.data();
+    const double* BY = by.data();
+    double d2max = 0.0;
+#pragma omp parallel for num_threads(threads()) schedule(static) reduction(max : d2max) if (N > 4096)
     for (std::int64_t i = 0; i < N; ++i) {
       const auto s = static_cast<std::size_t>(i);
       if constexpr (V == 0) {
-        verlet_predict(x[s], vx[s], DX[0][s], dt);
-        verlet_predict(y[s], vy[s], DY[0][s], dt);
-        if constexpr (kRot) verlet_predict(th[s], om[s], DT[0][s], dt);
+        verlet_predict(X[s], VX[s], DX[0][s], dt);
+        verlet_predict(Yp[s], VY[s], DY[0][s], dt);
+        if constexpr (kRot) verlet_predict(TH[s], OM[s], DT[0][s], dt);
       } else {
-        gear_predict<V>(x[s], vx[s], DX, s, dt, inv_dt);
-        gear_predict<V>(y[s], vy[s], DY, s, dt, inv_dt);
-        if constexpr (kRot) gear_predict<V>(th[s], om[s], DT, s, dt, inv_dt);
+        gear_predict<V>(X[s], VX[s], DX, s, dt, inv_dt);
+        gear_predict<V>(Yp[s], VY[s], DY, s, dt, inv_dt);
+        if constexpr (kRot) gear_predict<V>(TH[s], OM[s], DT, s, dt, inv_dt);
+      }
+      if (track) {  // displacement of the predicted position since the last list build
+        const double ex = X[s] - BX[s], ey = Yp[s] - BY[s];
+        d2max = std::max(d2max, ex * ex + ey * ey);
       }
     }
+    pred_disp2 = track ? d2max : std::numeric_limits<double>::infinity();
   }
+  double pred_disp2 = 0.0;  // max squared displacement of the predicted positions since the build
 
   template <int V>
   void step_v() {
@@ -1111,7 +1144,11 @@ class SimulationImpl {
     for (int k = 0; k < s->nd; ++k) ok = ok && s->dx[k].size() == N && s->dy[k].size() == N;
     if (!ok) throw std::runtime_error("checkpoint: inconsistent array sizes");
     s->inv_m.resize(N);
-    for (std::size_t i = 0; i < N; ++i) s->inv_m[i] = 1.0 / s->m[i];
+    s->inv_r.resize(N);
+    for (std::size_t i = 0; i < N; ++i) {
+      s->inv_m[i] = 1.0 / s->m[i];
+      s->inv_r[i] = 1.0 / s->r[i];
+    }
     return s;
   }
 };

@@ -10,3 +10,10 @@ add_executable(engine_tests
 )
 target_link_libraries(engine_tests PRIVATE granular::engine granular::options GTest::gtest_main)
 gtest_discover_tests(engine_tests PROPERTIES LABELS "physics" DISCOVERY_TIMEOUT 60)
+
+# Slow validation: re-measure the stability table (run with ctest -L long).
+add_executable(engine_long_tests
+  test_stability.cpp
+)
+target_link_libraries(engine_long_tests PRIVATE granular::engine granular::options GTest::gtest_main)
+gtest_discover_tests(engine_long_tests PROPERTIES LABELS "long" DISCOVERY_TIMEOUT 60)
