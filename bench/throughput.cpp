@@ -89,6 +89,7 @@ Result measure(Simulation& s, const std::string& scene, int threads, double seco
   const std::size_t rebuilds0 = s.neighbor_rebuilds();
   t0 = std::chrono::steady_clock::now();
   const std::clock_t c0 = std::clock();
+  const std::uint64_t step0 = s.step_count();
   const auto st = s.advance(steps);
   const double cpu = static_cast<double>(std::clock() - c0) / CLOCKS_PER_SEC;
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -99,7 +100,7 @@ Result measure(Simulation& s, const std::string& scene, int threads, double seco
   r.spheres = s.sphere_count();
   r.wall_spheres = s.wall_sphere_count();
   r.threads = threads;
-  r.steps = steps;
+  r.steps = s.step_count() - step0;  // steps actually run (a health stop ends early)
   r.seconds = secs;
   r.cpu_seconds = cpu;
   r.contacts_per_sphere = static_cast<double>(s.contact_count()) / static_cast<double>(s.sphere_count());
@@ -117,6 +118,7 @@ Simulation sphere_packing(std::size_t n) {
   c.contact.gamma = 20.0;
   c.contact.gamma_s = 20.0;
   c.integrator.dt = 4e-4;  // as the LAMMPS reference
+  c.health.max_overlap_fraction = 1.0;  // a timing run: the lattice start may jolt
   double R = 0.0;
   const auto sites = half_drum_sites(n, 1.96, 1.0, R);
   // Stiffness grows with the depth of the bed so the static overlap at the bottom stays
@@ -140,6 +142,7 @@ Simulation composite_packing(std::size_t n_spheres) {
   c.effects.moving_walls = true;
   c.contact.gamma = 20.0;
   c.spring.gamma_sp = 20.0;
+  c.health.max_overlap_fraction = 1.0;  // a timing run: the lattice start may jolt
   const std::size_t grains = n_spheres / 5;
   const double a = 4.45;
   double R = std::sqrt(2.0 * static_cast<double>(grains) * a * a / std::numbers::pi) * 1.1 + 3.0;
