@@ -147,8 +147,8 @@ gd_header() {
   tr -d '\r' <"$GD_HEADERS" | awk -v n="$1" 'BEGIN{n=tolower(n)":"} tolower($1)==n {sub(/^[^:]*:[ \t]*/, ""); v=$0} END{print v}'
 }
 
-gd_urlpath() {  # percent-encodes one path segment (run ids and names are plain, but be safe)
-  jq -rn --arg s "$1" '$s | @uri'
+gd_urlpath() {  # percent-encodes one path segment (run ids and names are plain: no jq then)
+  if [[ $1 =~ ^[A-Za-z0-9._~-]+$ ]]; then printf '%s' "$1"; else jq -rjn --arg s "$1" '$s | @uri'; fi
 }
 
 gd_new_key() {  # a fresh Idempotency-Key
@@ -176,16 +176,18 @@ gd_run_status() {
   jq -r '.status // "unknown"' "$gd_tmp/run.json"
 }
 
-# A run (JSON) as one human line: id, status, scenario, model, then progress while it runs,
-# summary values once it is done, and the failure reason. Only picks fields: every value
-# shown is the daemon's.
+# A run (JSON) as one human line: id, status, scenario, model, then progress while it runs;
+# once it is done the angles among its summary values (keys ending in _deg, such as
+# theta_mean_deg) and its wall time; and the failure reason. Only picks fields: every value
+# shown is the daemon's (status --json shows them all).
 readonly GD_JQ_RUN_LINE='
   def num: if type == "number" then (. * 1000 | round / 1000 | tostring) else tostring end;
   [ .id, .status, (.scenario // .params.scenario // "-"),
     (.grain_model // .params.grains.model // "-") ]
   + (if (.status == "running" or .status == "queued") and (.progress.fraction? != null)
      then ["\((.progress.fraction * 100 | floor))%"] else [] end)
-  + [ (.summary // {}) | to_entries[] | "\(.key)=\(.value | num)" ]
+  + [ (.summary // {}) | to_entries[] | select(.key | endswith("_deg")) | "\(.key)=\(.value | num)" ]
+  + (if (.summary.wall_seconds? | type) == "number" then ["wall \(.summary.wall_seconds | num)s"] else [] end)
   + (if (.failure_reason // .failure // "") != ""
      then ["reason: \(.failure_reason // .failure | tostring | gsub("[\r\n]+"; " "))"] else [] end)
   | join("  ")'
@@ -216,19 +218,21 @@ gd_wait_run() {
 
 # ---- run requests (submit, sweep) ----
 
-# gd_flag_field FLAG: the request field a shorthand flag of submit/sweep sets (dotted path).
+# gd_flag_field FLAG: sets GD_FIELD to the request field a shorthand flag of submit/sweep
+# sets (dotted path); returns 1 for a flag that is not one of them.
+# shellcheck disable=SC2034  # GD_FIELD is the result, read by the caller
 gd_flag_field() {
   case $1 in
-    --scenario) echo scenario ;;
-    --seed) echo seed ;;
-    --preset) echo preset ;;
-    --model) echo grains.model ;;
-    --count) echo grains.count ;;
-    --diameter) echo drum.diameter ;;
-    --omega) echo drum.omega ;;
-    --platform-length) echo heap.platform_length ;;
-    --sim-time) echo duration.sim_time ;;
-    --revolutions) echo duration.revolutions ;;
+    --scenario) GD_FIELD=scenario ;;
+    --seed) GD_FIELD=seed ;;
+    --preset) GD_FIELD=preset ;;
+    --model) GD_FIELD=grains.model ;;
+    --count) GD_FIELD=grains.count ;;
+    --diameter) GD_FIELD=drum.diameter ;;
+    --omega) GD_FIELD=drum.omega ;;
+    --platform-length) GD_FIELD=heap.platform_length ;;
+    --sim-time) GD_FIELD=duration.sim_time ;;
+    --revolutions) GD_FIELD=duration.revolutions ;;
     *) return 1 ;;
   esac
 }
@@ -246,24 +250,26 @@ readonly GD_FLAGS_HELP='  --scenario NAME         drum or heap
                           read as JSON when it parses (numbers, true, false), else as a string'
 
 # gd_build_body FILE OUT [PATH=VALUE...]: the request body: FILE ("" for none, - for stdin)
-# with each PATH=VALUE set. Without settings the file is sent byte for byte.
+# with each PATH=VALUE set (one jq call). Without settings the file is sent byte for byte.
 gd_build_body() {
-  local file=$1 out=$2; shift 2
+  local file=$1 out=$2 kv label=${1:-the request}; shift 2
+  [ "$label" != - ] || label="the request on stdin"
   if [ "$file" = - ]; then cat >"$gd_tmp/stdin.json"; file="$gd_tmp/stdin.json"; fi
   if [ -n "$file" ] && [ ! -r "$file" ]; then gd_usage_error "cannot read $file"; fi
   if [ $# = 0 ] && [ -n "$file" ]; then cp "$file" "$out"; return; fi
-  local base='{}' kv
-  if [ -n "$file" ]; then
-    base=$(jq -c . "$file" 2>/dev/null) || gd_usage_error "$file is not valid JSON"
-  fi
-  printf '%s\n' "$base" >"$out"
+  local pairs=()
   for kv in "$@"; do
     case $kv in *=*) ;; *) gd_usage_error "--set needs PATH=VALUE, got '$kv'" ;; esac
-    jq -c --arg p "${kv%%=*}" --arg v "${kv#*=}" \
-      'setpath($p | split("."); ($v | try fromjson catch $v))' "$out" >"$out.new" \
-      || gd_usage_error "cannot set '${kv%%=*}' in the request"
-    mv "$out.new" "$out"
+    [ -n "${kv%%=*}" ] || gd_usage_error "--set needs a PATH before '='"
+    pairs+=("${kv%%=*}" "${kv#*=}")
   done
+  [ -n "$file" ] || { file="$gd_tmp/empty.json"; echo '{}' >"$file"; }
+  jq -c 'if type != "object" then error("not an object") else . end
+    | reduce range(0; $ARGS.positional | length; 2) as $i (.;
+        setpath($ARGS.positional[$i] | split(".");
+                ($ARGS.positional[$i + 1] | . as $v | try fromjson catch $v)))' \
+    "$file" --args "${pairs[@]}" >"$out" 2>/dev/null \
+    || gd_usage_error "$label is not a JSON object, or a --set path goes through a non-object"
 }
 
 # gd_post_run BODY KEY [QUERY]: POST /runs with an Idempotency-Key, retrying a dropped

@@ -7,8 +7,8 @@
 # what each step produced; then restarts the daemon on the same database and checks the
 # runs are still there.
 #
-# The one change made to the README's commands: the port 8080 of the daemon's command line
-# becomes the free port (and GRANULARD_URL points there). In the temporary directory,
+# The one change made to the README's commands: the port 8080 (in "--port 8080" and
+# "127.0.0.1:8080") becomes the free port, and GRANULARD_URL points there. In the temporary directory,
 # build/bin/granulard runs the binary under test and clients/ is the source tree's.
 # Every step has a time limit, so a hung daemon fails the test instead of hanging CI.
 set -euo pipefail
@@ -19,7 +19,7 @@ bin=$(realpath "$bin") src=$(realpath "$src")
 budget=${E2E_WALKTHROUGH_TIMEOUT:-60}   # seconds for the whole README
 
 fail() { printf 'FAIL: %s\n' "$*" >&2; exit 1; }
-note() { printf -- '--- %s\n' "$*"; }
+note() { printf -- '--- [%ss] %s\n' "$SECONDS" "$*"; }
 
 work=$(mktemp -d "${TMPDIR:-/tmp}/granulard-e2e.XXXXXX")
 cleanup() {
@@ -44,6 +44,9 @@ awk '
 ' "$src/README.md" >"$work/readme.sh" || fail "no \`\`\`sh blocks between the walk-through markers in README.md"
 grep -c -- '--port 8080' "$work/readme.sh" | grep -qx 1 \
   || fail "README.md's walk-through must start the daemon once, with --port 8080"
+if grep -v -e '--port 8080' -e '127\.0\.0\.1:8080' "$work/readme.sh" | grep -q 8080; then
+  fail "README.md's walk-through names port 8080 other than as --port 8080 or 127.0.0.1:8080"
+fi
 
 # A free loopback port: nothing answers on it (the daemon start below retries on a clash).
 free_port() {
@@ -74,10 +77,10 @@ chmod +x "$work/build/bin/granulard"
 set -euo pipefail
 trap 'echo "walk-through: this command failed (exit $?): $BASH_COMMAND" >&2' ERR
 EOF
-  sed "s/--port 8080/--port $port/" "$work/readme.sh"
+  sed -e "s/--port 8080/--port $port/" -e "s/127\.0\.0\.1:8080/127.0.0.1:$port/g" "$work/readme.sh"
   # What the checks below need from the walk-through's shell.
   cat <<'EOF'
-printf 'drum=%q\nheap=%q\nsoft=%q\nlong=%q\n' "$drum" "$heap" "$soft" "$long" >walkthrough.vars
+printf 'drum=%q\nheap=%q\ncrash=%q\nlong=%q\n' "$drum" "$heap" "$crash" "$long" >walkthrough.vars
 EOF
 } >"$work/walkthrough.sh"
 
@@ -91,21 +94,30 @@ if [ "$rc" != 0 ] && [ -f granulard.log ]; then echo "--- granulard.log (last li
 [ "$rc" != 124 ] || fail "the walk-through took longer than ${budget}s"
 [ "$rc" = 0 ] || fail "the walk-through stopped with exit code $rc (see above)"
 note "walk-through ran in $((SECONDS - start)) s"
-drum="" heap="" soft="" long=""
+drum="" heap="" crash="" long=""
 # shellcheck source=/dev/null
 . "$work/walkthrough.vars"
-for v in drum heap soft long; do [ -n "${!v}" ] || fail "the walk-through did not set \$$v"; done
+for v in drum heap crash long; do [ -n "${!v}" ] || fail "the walk-through did not set \$$v"; done
 
 C="$src/clients"
 export GRANULARD_TIMEOUT=10
 
 # ---- each step's output ----
-run_status() { "$C/status" --json "$1" | jq -r .status; }
-for id in "$drum" "$heap"; do
-  [ "$(run_status "$id")" = succeeded ] || fail "run $id is $(run_status "$id"), not succeeded"
+# The checks read the daemon's answers with plain curl (one process per answer, cheap),
+# and the clients only where the client itself is under test.
+get() {  # PATH FILE
+  local auth=()
+  [ -z "${GRANULARD_TOKEN:-}" ] || auth=(-H "Authorization: Bearer $GRANULARD_TOKEN")
+  curl -sS --max-time 10 "${auth[@]}" -o "$2" -w '%{http_code}' "$GRANULARD_URL$1" | grep -qx 200 \
+    || fail "GET $1 failed"
+}
+for v in drum heap crash long; do get "/runs/${!v}" "run_$v.json"; done
+field() { jq -r "$2" "run_$1.json"; }  # RUN_VARIABLE JQ_FILTER
+for v in drum heap; do
+  [ "$(field $v .status)" = succeeded ] || fail "the $v run ${!v} is $(field $v .status), not succeeded"
 done
-[ "$(run_status "$soft")" = failed ] || fail "the soft-grain run $soft is $(run_status "$soft"), not failed"
-[ "$(run_status "$long")" = cancelled ] || fail "run $long is $(run_status "$long"), not cancelled"
+[ "$(field crash .status)" = failed ] || fail "the crashing run $crash is $(field crash .status), not failed"
+[ "$(field long .status)" = cancelled ] || fail "run $long is $(field long .status), not cancelled"
 
 # Exit codes, as the README printed them: refused (3), failed (1), cancelled (5), in order.
 codes=$(grep -o '^exit code [0-9]*$' walkthrough.log | awk '{print $3}' | paste -sd' ')
@@ -126,12 +138,8 @@ check_csv() {  # FILE RUN NAME
       if (NF != n) { print FILENAME ": row " NR " has " NF " fields, the header " n; bad = 1 }
       for (i = 1; i <= NF; i++) if ($i !~ /^-?[0-9.]+([eE][-+]?[0-9]+)?$/) { print FILENAME ": row " NR ": not a number: " $i; bad = 1 } }
       END { exit bad }' "$file" || fail "$file is not a numeric table"
-  points=$("$C/observables" "$run" "$name" --json | jq '
-    if type == "array" then length
-    elif has("points") then (.points | length)
-    elif has("t") then (.t | length)
-    elif has("samples") then (.samples | length)
-    else error("unknown series shape") end')
+  get "/runs/$run/observables/$name" "$name.json"
+  points=$(jq '.points | length' "$name.json")
   [ "$rows" = "$points" ] || fail "$file has $rows rows but the JSON series has $points points"
   echo "$file: $rows rows, columns $header"
 }
@@ -156,14 +164,20 @@ for f in theta.svg heap_mass.svg; do
   [ "$(svg_count "$f" "//*[local-name()='path' or local-name()='polyline']")" -ge 1 ] || fail "$f draws no line"
   echo "$f: well-formed, $(svg_count "$f" "//*[local-name()='text']") text elements"
 done
-check_svg drum.svg
-disks=$(svg_count drum.svg "//*[local-name()='circle']")
-[ "$disks" -ge $((5 * 40)) ] || fail "drum.svg has $disks disks, expected 5 per composite grain (>= 200) plus walls"
-echo "drum.svg: well-formed, $disks disks"
-check_svg heap.svg
-disks=$(svg_count heap.svg "//*[local-name()='circle']")
-[ "$disks" -ge 20 ] || fail "heap.svg has $disks disks, expected at least the 20 grains"
-echo "heap.svg: well-formed, $disks disks"
+# Snapshots: one disk per sphere, grains' and walls' (the run's summary counts both); every
+# composite grain of the drum is five disks.
+check_snapshot() {  # FILE RUN_VARIABLE
+  local disks spheres
+  check_svg "$1"
+  disks=$(svg_count "$1" "//*[local-name()='circle']")
+  spheres=$(field "$2" '.summary.spheres + .summary.wall_spheres')
+  [ "$disks" = "$spheres" ] || fail "$1 has $disks disks, the run has $spheres spheres"
+  echo "$1: well-formed, $disks disks"
+}
+check_snapshot drum.svg drum
+[ "$(field drum '.summary.spheres == 5 * .params.grains.count')" = true ] \
+  || fail "the drum has $(field drum .summary.spheres) grain spheres, expected 5 per grain"
+check_snapshot heap.svg heap
 
 # The runs list: every run, with its status.
 "$C/runs" >runs.before
@@ -171,6 +185,7 @@ grep -q "^$drum  succeeded  drum  composite" runs.before || fail "runs does not 
 grep -q "^$heap  succeeded  heap  sphere" runs.before || fail "runs does not list $heap as a succeeded sphere heap run"
 grep -q "^$long  cancelled" runs.before || fail "runs does not list $long as cancelled"
 [ "$("$C/runs" --status succeeded | wc -l)" = 2 ] || fail "runs --status succeeded does not give exactly the two runs"
+"$C/runs" --page-size 1 | diff runs.before - || fail "runs over pages of one differs from the one-page list (above)"
 # The sqlite3 queries in the README saw the runs too.
 grep -q "^$drum|drum|succeeded$" walkthrough.log || fail "the README's first sqlite3 query did not list $drum"
 grep -Eq "^$drum\|[-0-9.e]+\|[-0-9.e]+$" walkthrough.log \
@@ -183,6 +198,7 @@ pid=$(head -n 1 daemon.pids)
 kill -TERM "$pid"
 for _ in $(seq 100); do kill -0 "$pid" 2>/dev/null || break; sleep 0.2; done
 ! kill -0 "$pid" 2>/dev/null || fail "the daemon did not exit within 20 s of SIGTERM"
+note "stopped"
 if sanitizer_report walkthrough.log || sanitizer_report granulard.log; then
   fail "the daemon reported a sanitizer error (above)"
 fi
@@ -193,12 +209,29 @@ export GRANULARD_TOKEN=e2e-secret
 "$C/status" --wait 20 >/dev/null || { cat daemon2.log; fail "the restarted daemon does not answer"; }
 rc=0; GRANULARD_TOKEN="" "$C/runs" 2>no_token.err >/dev/null || rc=$?
 [ "$rc" = 3 ] || fail "runs without the token: exit code $rc, expected 3 (the daemon refuses)"
+note "restarted"
 "$C/runs" >runs.after
 diff runs.before runs.after || fail "the runs listed after the restart differ (above)"
 "$C/observables" "$drum" theta -o theta.after.csv
 cmp theta.csv theta.after.csv || fail "theta of $drum differs after the restart"
 echo "after the restart: $(wc -l <runs.after) runs, identical list and series; without the token: $(cat no_token.err)"
 
+# A sweep (with the token, so POSTs carry it too): two tiny heaps, the heap mass against the
+# number of grains dropped; each CSV value is the run's own summary value.
+"$C/sweep" --scenario heap --seed 3 --preset quick --model sphere --platform-length 30 --set integrator.safety=0.5 \
+  --param grains.count --values 2,3 --summary heap_mass --timeout 40 -o sweep.csv 2>sweep.err \
+  || { cat sweep.err; fail "sweep failed"; }
+[ "$(head -n 1 sweep.csv)" = "grains.count,heap_mass,run_id,status" ] || fail "sweep.csv header: $(head -n 1 sweep.csv)"
+[ "$(wc -l <sweep.csv)" = 3 ] || fail "sweep.csv has $(wc -l <sweep.csv) lines, expected a header and 2 rows"
+while IFS=, read -r count mass id st; do
+  [ "$st" = succeeded ] || fail "sweep run $id (count $count) is $st"
+  get "/runs/$id" sweep_run.json
+  [ "$(jq -r '"\(.params.grains.count) \(.summary.heap_mass)"' sweep_run.json)" = "$count $mass" ] \
+    || fail "sweep row '$count,$mass' does not match run $id"
+done < <(tail -n +2 sweep.csv)
+echo "sweep.csv: $(tail -n +2 sweep.csv | paste -sd' ')"
+
+note "stopping the restarted daemon"
 kill -TERM "$pid"
 rc=0; timeout 20 tail --pid="$pid" -f /dev/null || fail "the restarted daemon did not exit within 20 s of SIGTERM"
 wait "$pid" || rc=$?
