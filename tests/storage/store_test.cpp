@@ -537,5 +537,33 @@ TEST_F(StoreTest, ConcurrentWritersAndReaders) {
   }
 }
 
+TEST_F(StoreTest, RacingAppendsToOneRunCommitExactlyOne) {
+  // Appends queued together share a transaction; a refused one must not undo the others.
+  store_->append("race", 0, "submitted", submitted_payload("drum", "sphere", 0.1));
+  constexpr int kThreads = 8;
+  std::atomic<int> won{0}, conflicts{0}, others{0};
+  std::vector<std::thread> threads;
+  for (int t = 0; t < kThreads; ++t) {
+    threads.emplace_back([&, t] {
+      try {
+        store_->append("race", 1, "started", "{}");
+        ++won;
+      } catch (const ConflictError&) {
+        ++conflicts;
+      }
+      const std::string id = std::string("side") + std::to_string(t);
+      store_->append(id, 0, "submitted", submitted_payload("heap", "sphere", 0));
+      ++others;
+    });
+  }
+  for (auto& th : threads) th.join();
+  EXPECT_EQ(won.load(), 1);
+  EXPECT_EQ(conflicts.load(), kThreads - 1);
+  EXPECT_EQ(others.load(), kThreads);
+  EXPECT_EQ(store_->events("race", 0, 0).size(), 2u);
+  EXPECT_EQ(store_->run("race")->status, "running");
+  EXPECT_EQ(store_->events("", 0, 0).size(), std::size_t(2 + kThreads));
+}
+
 }  // namespace
 }  // namespace granular::storage
