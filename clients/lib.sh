@@ -111,17 +111,18 @@ gd_problem_line() {
 
 # gd_http METHOD PATH OUTFILE [curl args...]: one request. Sets GD_STATUS (HTTP status) and
 # GD_HEADERS (file with the response headers). Returns 0 when an answer came (any status),
-# 1 when the daemon could not be reached (GD_CURL_ERROR says why).
+# 1 when the daemon could not be reached (GD_CURL_ERROR says why, GD_CURL_RC is curl's code).
 gd_http() {
   local method=$1 path=$2 out=$3; shift 3
   GD_HEADERS="$gd_tmp/headers"
   GD_STATUS=000
-  GD_CURL_ERROR=""
+  GD_CURL_ERROR="" GD_CURL_RC=0
   local rc=0
   GD_STATUS=$(curl -sS -X "$method" --connect-timeout 5 --max-time "$GD_TIMEOUT" \
       -H 'Accept: application/json, application/problem+json;q=0.9, */*;q=0.5' \
       "${gd_auth[@]}" -D "$GD_HEADERS" -o "$out" -w '%{http_code}' "$@" \
       "$GRANULARD_URL$path" 2>"$gd_tmp/curl.err") || rc=$?
+  GD_CURL_RC=$rc
   if [ "$rc" != 0 ] || [ "$GD_STATUS" = 000 ]; then
     GD_CURL_ERROR=$(tr -d '\r' <"$gd_tmp/curl.err" | head -n 1 | sed 's/^curl: ([0-9]*) //')
     [ -n "$GD_CURL_ERROR" ] || GD_CURL_ERROR="curl exit code $rc"
@@ -272,8 +273,10 @@ gd_build_body() {
     || gd_usage_error "$label is not a JSON object, or a --set path goes through a non-object"
 }
 
-# gd_post_run BODY KEY [QUERY]: POST /runs with an Idempotency-Key, retrying a dropped
-# request (the key makes that safe); the answer lands in "$gd_tmp/submitted.json".
+# gd_post_run BODY KEY [QUERY]: POST /runs with an Idempotency-Key, retrying a request that
+# may have reached the daemon but got no answer (dropped connection, timeout: the key makes
+# the retry safe); a refused connection is reported at once. The answer lands in
+# "$gd_tmp/submitted.json".
 gd_post_run() {
   local body=$1 key=$2 query=${3:-} try
   for try in 1 2 3; do
@@ -284,6 +287,7 @@ gd_post_run() {
         *) gd_die "$GD_EXIT_ANSWER" "$(gd_problem_line "$gd_tmp/submitted.json" "$GD_STATUS")" ;;
       esac
     fi
+    [ "$GD_CURL_RC" != 7 ] || break  # connection refused: nothing was sent, nobody listens
     [ "$try" = 3 ] || sleep 1
   done
   gd_unreachable

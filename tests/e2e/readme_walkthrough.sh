@@ -11,6 +11,7 @@
 # "127.0.0.1:8080") becomes the free port, and GRANULARD_URL points there. In the temporary directory,
 # build/bin/granulard runs the binary under test and clients/ is the source tree's.
 # Every step has a time limit, so a hung daemon fails the test instead of hanging CI.
+# E2E_KEEP=1 keeps the temporary directory; E2E_TRACE=1 also records when each command ran.
 set -euo pipefail
 
 bin=${1:?usage: readme_walkthrough.sh GRANULARD_BINARY SOURCE_DIR}
@@ -77,6 +78,12 @@ chmod +x "$work/build/bin/granulard"
 set -euo pipefail
 trap 'echo "walk-through: this command failed (exit $?): $BASH_COMMAND" >&2' ERR
 EOF
+  # E2E_TRACE=1: the time each README command started, in walkthrough.trace.
+  if [ "${E2E_TRACE:-0}" = 1 ]; then
+    cat <<'EOF'
+exec {trace_fd}>walkthrough.trace; BASH_XTRACEFD=$trace_fd; PS4='+ $EPOCHREALTIME '; set -x
+EOF
+  fi
   sed -e "s/--port 8080/--port $port/" -e "s/127\.0\.0\.1:8080/127.0.0.1:$port/g" "$work/readme.sh"
   # What the checks below need from the walk-through's shell.
   cat <<'EOF'
