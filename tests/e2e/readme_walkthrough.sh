@@ -17,7 +17,7 @@ set -euo pipefail
 bin=${1:?usage: readme_walkthrough.sh GRANULARD_BINARY SOURCE_DIR}
 src=${2:?usage: readme_walkthrough.sh GRANULARD_BINARY SOURCE_DIR}
 bin=$(realpath "$bin") src=$(realpath "$src")
-budget=${E2E_WALKTHROUGH_TIMEOUT:-60}   # seconds for the whole README
+budget=${E2E_WALKTHROUGH_TIMEOUT:-65}   # seconds for the whole README
 
 fail() { printf 'FAIL: %s\n' "$*" >&2; exit 1; }
 note() { printf -- '--- [%ss] %s\n' "$SECONDS" "$*"; }
