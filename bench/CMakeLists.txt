@@ -4,6 +4,9 @@ add_library(granular_bench
   store.cpp
   api.cpp
   accuracy.cpp
+  accuracy_study.cpp
+  accuracy_stiff.cpp
+  accuracy_effects.cpp
 )
 add_library(granular::bench ALIAS granular_bench)
 target_include_directories(granular_bench PUBLIC .)

@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <ctime>
 #include <filesystem>
 #include <string>
 #include <thread>
@@ -34,6 +35,9 @@ std::int64_t start_run(Store& s, const std::string& id) {
            R"({"params":{"scenario":"drum","grains":{"model":"composite","count":300}},"seed":1,"engine_version":"bench","param_hash":"bench"})");
   return s.append(id, 1, "started", "{}").version;
 }
+
+// Process CPU time (all threads): less sensitive than wall time to other load.
+double cpu_seconds() { return static_cast<double>(std::clock()) / CLOCKS_PER_SEC; }
 
 double median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
@@ -101,6 +105,7 @@ int bench_store(int argc, char** argv) {
     std::vector<SampleRow> rows;
     rows.reserve(static_cast<std::size_t>(batch));
     t0 = Clock::now();
+    const double cpu0 = cpu_seconds();
     for (long i = 0; i < n_samples;) {
       rows.clear();
       for (long j = 0; j < batch && i < n_samples; ++j, ++i)
@@ -108,6 +113,7 @@ int bench_store(int argc, char** argv) {
       v = store->append_samples("samples", v, rows).version;
     }
     const double write_s = seconds_since(t0);
+    const double write_cpu_s = cpu_seconds() - cpu0;
     // Small batches, for contrast: 100 samples per event.
     auto vs = start_run(*store, "small");
     constexpr long kSmall = 100000;
@@ -120,15 +126,17 @@ int bench_store(int argc, char** argv) {
     const double small_rate = kSmall / seconds_since(t0);
 
     // 3. Reads (median of 5).
-    std::vector<double> raw_ms, bucket_ms;
+    std::vector<double> raw_ms, bucket_ms, bucket_cpu_ms;
     std::size_t raw_n = 0, bucket_n = 0;
     for (int rep = 0; rep < 5; ++rep) {
       t0 = Clock::now();
       raw_n = store->series("samples", "theta_deg", std::nullopt, std::nullopt).size();
       raw_ms.push_back(1e3 * seconds_since(t0));
       t0 = Clock::now();
+      const double c0 = cpu_seconds();
       bucket_n = store->series_buckets("samples", "theta_deg", std::nullopt, std::nullopt, 1000).size();
       bucket_ms.push_back(1e3 * seconds_since(t0));
+      bucket_cpu_ms.push_back(1e3 * (cpu_seconds() - c0));
     }
     // 4. Rebuild of everything above from the events.
     t0 = Clock::now();
@@ -143,11 +151,12 @@ int bench_store(int argc, char** argv) {
           "{\"bench\":\"store\",\"sqlite\":\"%s\",\"events_per_s\":%.0f,\"durable_events_per_s\":%.0f,"
           "\"events_per_s_4_writers\":%.0f,\"samples\":%ld,\"batch\":%ld,\"samples_per_s\":%.0f,"
           "\"samples_per_s_batch_100\":%.0f,\"read_series_ms\":%.1f,\"read_series_points\":%zu,"
-          "\"read_buckets_ms\":%.2f,\"buckets\":%zu,\"rebuild_s\":%.2f,\"db_bytes\":%ju,"
+          "\"read_buckets_ms\":%.2f,\"read_buckets_cpu_ms\":%.2f,\"samples_per_cpu_s\":%.0f,\"buckets\":%zu,\"rebuild_s\":%.2f,\"db_bytes\":%ju,"
           "\"targets\":{\"samples_per_s_min\":100000,\"read_buckets_ms_max\":50},"
           "\"targets_met\":%s}\n",
           storage::sqlite_version().c_str(), progress_rate, durable_rate, grouped_rate, n_samples, batch, sample_rate,
-          small_rate, median(raw_ms), raw_n, median(bucket_ms), bucket_n, rebuild_s,
+          small_rate, median(raw_ms), raw_n, median(bucket_ms), median(bucket_cpu_ms),
+          static_cast<double>(n_samples) / write_cpu_s, bucket_n, rebuild_s,
           static_cast<std::uintmax_t>(db_bytes),
           sample_rate >= 1e5 && median(bucket_ms) < 50 ? "true" : "false");
     } else {
@@ -156,9 +165,11 @@ int bench_store(int argc, char** argv) {
       std::printf("  events/s, durable (synchronous=FULL)     %10.0f\n", durable_rate);
       std::printf("  events/s, 4 writers (group commit)       %10.0f\n", grouped_rate);
       std::printf("  samples/s, batches of %-6ld             %10.0f   (target >= 1e5)\n", batch, sample_rate);
+      std::printf("  samples per CPU second (all threads)     %10.0f\n", static_cast<double>(n_samples) / write_cpu_s);
       std::printf("  samples/s, batches of 100                %10.0f\n", small_rate);
       std::printf("  read %zu-sample series                %8.1f ms\n", raw_n, median(raw_ms));
-      std::printf("  read it in %zu buckets (min/max/mean/last) %6.2f ms (target < 50)\n", bucket_n, median(bucket_ms));
+      std::printf("  read it in %zu buckets (min/max/mean/last) %6.2f ms (target < 50), %.2f ms CPU\n", bucket_n,
+                  median(bucket_ms), median(bucket_cpu_ms));
       std::printf("  rebuild all projections                  %8.2f s\n", rebuild_s);
       std::printf("  database size                            %8.1f MB\n", static_cast<double>(db_bytes) / 1e6);
     }

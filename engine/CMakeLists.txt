@@ -1,6 +1,7 @@
 # granular::engine: the MD engine. Eigen and the standard library only.
 add_library(granular_engine
   src/integrator.cpp
+  src/error_model.cpp
   src/neighbor.cpp
   src/registry.cpp
   src/simulation.cpp

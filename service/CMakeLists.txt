@@ -14,3 +14,6 @@ target_link_libraries(granular_service PUBLIC granular::api granular::scenes gra
 
 add_executable(granulard src/main.cpp)
 target_link_libraries(granulard PRIVATE granular::service granular::bench granular::options)
+
+# `granulard bench api` runs an in-process daemon: the bench library needs this one.
+target_link_libraries(granular_bench PUBLIC granular::service)

@@ -368,6 +368,16 @@ void Api::install(httplib::Server& server) {
   server.Patch(".*", [this](const Request& q, Response& r) { dispatch(q, r); });
   server.Delete(".*", [this](const Request& q, Response& r) { dispatch(q, r); });
   server.Options(".*", [this](const Request& q, Response& r) { dispatch(q, r); });
+  // `curl -X POST URL` sends no Content-Length; cpp-httplib 0.11.4 would answer 400 before
+  // routing. Such a request has an empty body: route it from here.
+  server.set_pre_routing_handler([this](const Request& req, Response& res) {
+    if ((req.method == "POST" || req.method == "PUT" || req.method == "PATCH") && !req.has_header("Content-Length") &&
+        !req.has_header("Transfer-Encoding")) {
+      dispatch(req, res);
+      return httplib::Server::HandlerResponse::Handled;
+    }
+    return httplib::Server::HandlerResponse::Unhandled;
+  });
   server.set_exception_handler([](const Request& req, Response& res, std::exception_ptr ep) {
     try {
       if (ep) std::rethrow_exception(ep);

@@ -966,7 +966,8 @@ class SimulationImpl {
         const std::uint32_t j = nl.partner[k];
         const double xj = j < nn ? x[j] : wx[j - nn], yj = j < nn ? y[j] : wy[j - nn];
         const double rj = j < nn ? r[j] : wr[j - nn];
-        const double ov = r[i] + rj - std::hypot(x[i] - xj, y[i] - yj);
+        const double ex = x[i] - xj, ey = y[i] - yj;
+        const double ov = r[i] + rj - std::sqrt(ex * ex + ey * ey);  // not hypot: 5x slower
         if (ov > 0.0) e.elastic_contact += nrm.energy(ov);
         if (history()) e.elastic_contact += cs.energy(hist[k]);
       }

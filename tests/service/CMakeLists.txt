@@ -1,1 +1,12 @@
-# tests for service (owner fills in)
+# Service tests: a real daemon on an ephemeral loopback port with a real database file.
+add_executable(service_test
+  test_contract.cpp
+  test_bad_requests.cpp
+  test_streams.cpp
+  test_restart.cpp
+)
+target_link_libraries(service_test PRIVATE granular::service granular::options GTest::gtest_main)
+# The restart test drives the real binary (SIGTERM, restart, resume).
+target_compile_definitions(service_test PRIVATE GRANULARD_BIN="$<TARGET_FILE:granulard>")
+add_dependencies(service_test granulard)
+gtest_discover_tests(service_test PROPERTIES LABELS "service" TIMEOUT 240 DISCOVERY_TIMEOUT 60)

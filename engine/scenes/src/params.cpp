@@ -478,7 +478,7 @@ std::optional<ScenarioParams> preset(Scenario scenario, std::string_view name) {
       // Omega / sqrt(g/D) kept at the paper's 0.002 / sqrt(9.81/260) = 0.0103.
       p.drum.omega = 0.002 * std::sqrt(260.0 / 80.0);
       p.drum.settle_max_time = 10.0;
-      p.duration.revolutions = 0.12;  // 0.75 rad: the slope builds up, then ~0.38 rad of statistics
+      p.duration.revolutions = 0.10;  // 0.63 rad: the slope builds up, then ~0.31 rad of statistics
     } else {
       p.grains.count = 120;
       p.heap.platform_length = 80.0;

@@ -223,7 +223,7 @@ Plan make_plan(const ReproduceOptions& o) {
       Job j;
       j.params = heap_base(o.preset, model);
       j.params.heap.platform_length = 0.0;
-      j.params.grains.count = quick ? 80 : 2000;
+      j.params.grains.count = quick ? 60 : 2000;
       j.params.seed = static_cast<std::uint64_t>(s);
       j.tag = "heap_growth";
       j.cost = (model == GrainModel::composite ? 5.0 : 3.0) * j.params.grains.count * j.params.grains.count;
@@ -234,7 +234,7 @@ Plan make_plan(const ReproduceOptions& o) {
     for (int s = 1; s <= S; ++s) {
       Job j;
       j.params = heap_base(o.preset, model);
-      j.params.grains.count = quick ? (model == GrainModel::composite ? 150 : 100) : 20000;
+      j.params.grains.count = quick ? (model == GrainModel::composite ? 120 : 60) : 20000;
       if (quick) j.params.heap.platform_length = 50.0;
       j.params.seed = static_cast<std::uint64_t>(s);
       j.tag = "heap_platform";

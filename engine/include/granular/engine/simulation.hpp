@@ -188,6 +188,8 @@ class Simulation {
   std::span<const double> wall_radius() const;
 
   // ---- diagnostics ----
+  /// O(N). Not thread-safe against advance() on the same object (it may rebuild the
+  /// neighbour list); call it from the thread that advances.
   EnergyLedger energy() const;
   std::size_t contact_count() const;     ///< contacts between different grains or walls
   double max_overlap_fraction() const;   ///< max overlap / smaller radius, last step
