@@ -57,6 +57,7 @@ struct Writer {
   template <class T>
   void vec(const std::vector<T>& v) {
     put<std::uint64_t>(v.size());
+    if (v.empty()) return;
     const auto* p = reinterpret_cast<const std::uint8_t*>(v.data());
     buf.insert(buf.end(), p, p + v.size() * sizeof(T));
   }
@@ -77,7 +78,7 @@ struct Reader {
     const auto n = get<std::uint64_t>();
     if (n > (b.size() - pos) / sizeof(T)) throw std::runtime_error("checkpoint blob truncated");
     v.resize(n);
-    std::memcpy(v.data(), b.data() + pos, n * sizeof(T));
+    if (n > 0) std::memcpy(v.data(), b.data() + pos, n * sizeof(T));  // data() may be null when empty
     pos += n * sizeof(T);
   }
 };
