@@ -343,8 +343,10 @@ class SimulationImpl {
   // ---- friction history store ----
   // While the list is valid the springs live in the list-aligned `hist`; across rebuilds
   // (and in checkpoints) they live in `hist_store`, keyed by the stable sphere ids.
+  // Partner index j of the current list (walls are nl.n + w). nl.n, not n(): after a
+  // grain was appended, harvest_history() runs with n() already grown.
   std::uint32_t partner_uid(std::uint32_t j) const {
-    return j < n() ? uid[j] : kWallUidBase + (j - static_cast<std::uint32_t>(n()));
+    return j < nl.n ? uid[j] : kWallUidBase + (j - nl.n);
   }
   void harvest_history() {
     if (!history() || !nl_valid) return;
