@@ -94,22 +94,33 @@ TEST(DampedCollision, NeverGainsEnergy) {
           c.contact.gamma_s = 2.0 * gamma;
           c.contact.clip_attractive = clip;
           c.integrator.scheme = scheme;
-          Simulation s(c);
           const double r1 = 0.5 + 1.5 * U(rng), r2 = 0.5 + 1.5 * U(rng);
           const double b = (r1 + r2) * 0.8 * U(rng);  // impact parameter
           const double v = 0.5 + 4.0 * U(rng);
-          s.add_sphere_grain({-(r1 + r2) * 0.6, 0.0}, {v, 0.0}, r1, 0.5 + 1.5 * U(rng));
-          s.add_sphere_grain({(r1 + r2) * 0.6, b}, {-v, 0.0}, r2, 0.5 + 1.5 * U(rng));
+          const double rho1 = 0.5 + 1.5 * U(rng), rho2 = 0.5 + 1.5 * U(rng);
+          // The automatic dt depends on the masses only: place the spheres so that they
+          // touch after 400 of the 2000 steps, whatever the damping (at the paper's
+          // damping dt is ~1e-6, and spheres a fraction of a radius apart never met).
+          auto build = [&](double half_gap) {
+            Simulation s(c);
+            s.add_sphere_grain({-half_gap, 0.0}, {v, 0.0}, r1, rho1);
+            s.add_sphere_grain({half_gap, b}, {-v, 0.0}, r2, rho2);
+            return s;
+          };
+          const double dt = build(r1 + r2).stability().dt_default;
+          Simulation s = build(0.5 * std::sqrt((r1 + r2) * (r1 + r2) - b * b) + v * 400.0 * dt);
           ASSERT_FALSE(s.prepare().has_value());
           const std::string what = std::string(friction_name(fr)) + " clip " + std::to_string(clip) + " gamma " +
                                    std::to_string(gamma) + " " + std::string(scheme_name(scheme));
           const double E0 = mechanical(s.energy());
-          double E_max = E0;
+          double E_max = E0, max_overlap = 0.0;
           for (int k = 0; k < 400; ++k) {
             const StepStatus st = s.advance(5);
             ASSERT_TRUE(st.ok) << st.reason << " " << what;
             E_max = std::max(E_max, mechanical(s.energy()));
+            max_overlap = std::max(max_overlap, s.max_overlap_fraction());
           }
+          ASSERT_GT(max_overlap, 0.0) << "the spheres never touched: " << what;
           const double E_end = mechanical(s.energy());
           // After the collision: never above the start (1e-12 relative: round-off of the sum).
           EXPECT_LE(E_end, E0 * (1.0 + 1e-12)) << what;
