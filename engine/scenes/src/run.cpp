@@ -888,7 +888,8 @@ std::variant<Estimate, BuildError> estimate(const ScenarioParams& params) {
   if (params.scenario == Scenario::drum) {
     t_end = params.drum.settle_max_time + (params.duration.sim_time > 0 ? params.duration.sim_time
                                                                          : params.duration.revolutions * 2 * std::numbers::pi / std::max(1e-300, params.drum.omega));
-    est.spheres = sim.sphere_count();
+    // Grains are poured row by row: count them all, not the first row built so far.
+    est.spheres = static_cast<std::size_t>(g.count) * per_grain;
   } else {
     // Each drop takes at least the fall time plus settling; a rough 3x the fall time
     // (bounded by max_wait) per grain. Spheres: the final heap (at most count grains).
@@ -897,7 +898,8 @@ std::variant<Estimate, BuildError> estimate(const ScenarioParams& params) {
     est.spheres = static_cast<std::size_t>(g.count) * per_grain / 2;  // mean over the run
   }
   est.steps = static_cast<std::uint64_t>(std::ceil(t_end / est.dt));
-  // Measure the throughput on a short stretch of the real scene.
+  // Measure the throughput on a short stretch of the real scene. It starts nearly empty
+  // (first row, first drop), where per-step overhead dominates: an upper bound on time.
   const std::uint64_t probe = 200;
   const auto t0 = std::chrono::steady_clock::now();
   run.advance(probe);
