@@ -67,7 +67,7 @@ std::string g6(double v) {
 }
 
 struct Options {
-  bool quick = false, json_out = false, effects = false, stiff = false;
+  bool quick = false, json_out = false, effects = false, stiff = false, no_drum = false;
   std::string out, only;
   long steps = 0;
 };
@@ -111,6 +111,7 @@ int bench_accuracy(int argc, char** argv) {
     else if (a == "--json") o.json_out = true;
     else if (a == "--effects") o.effects = true;
     else if (a == "--stiff") o.stiff = true;
+    else if (a == "--no-drum") o.no_drum = true;
     else if (a == "--out" && i + 1 < argc) o.out = argv[++i];
     else if (a == "--only" && i + 1 < argc) o.only = argv[++i];
     else if (a == "--steps" && i + 1 < argc) o.steps = std::atol(argv[++i]);
@@ -124,6 +125,7 @@ int bench_accuracy(int argc, char** argv) {
           "  --effects  only the cost of each effect on one scene (docs/effects_cost.md)\n"
           "  --only CASE --steps N  (with --effects) one case, N timed steps, no warm-up\n"
           "             (for instruction counts under callgrind)\n"
+          "  --no-drum  skip the drum (collisions, oscillator and gas only)\n"
           "  --stiff    only the stiff case: the paper's damping, explicit schemes against\n"
           "             the exact-dashpot splitting prototype\n");
       return 0;
@@ -247,15 +249,16 @@ int bench_accuracy(int argc, char** argv) {
   acc::DrumSetup ds;
   if (o.quick) ds.rotate_time = 0.6, ds.settle_max_time = 0.5;
   std::vector<acc::Variant> drum_variants = variants;
-  if (o.quick) drum_variants = {variants[0], variants[2], variants[6]};
+  if (o.quick) drum_variants = {variants[0], variants[6]};
+  if (o.no_drum) drum_variants.clear();
   const acc::Variant ref_v = variants[6];
   const auto ref_si = acc::drum_stability(ref_v, ds);
   const double ref_dt = ref_si.dt_default / (o.quick ? 4.0 : 8.0);
-  const auto ref = acc::drum(ref_v, ds, ref_dt);
+  const auto ref = o.no_drum ? acc::DrumResult{} : acc::drum(ref_v, ds, ref_dt);
   log("drum reference (gear6_vel, dt " + g6(ref_dt) + "): Theta " + g6(ref.theta_mean_deg) + " deg, " +
       g6(ref.wall_seconds) + " s" + (ref.ok ? "" : " FAILED: " + ref.failure));
   // Noise floor of the observable: the reference against itself at twice its dt.
-  const auto ref2 = acc::drum(ref_v, ds, 2.0 * ref_dt);
+  const auto ref2 = o.no_drum ? acc::DrumResult{} : acc::drum(ref_v, ds, 2.0 * ref_dt);
   for (const auto& v : drum_variants) {
     const auto si = acc::drum_stability(v, ds);
     for (double dt : acc::dt_grid(v, si.omega_max, si.gamma_max, o.quick ? 8.0 : 3.0)) {
@@ -328,11 +331,13 @@ int bench_accuracy(int argc, char** argv) {
       const double res = xe.second - Cw * std::pow(c_w0_omega(dt, w0), fw.p);
       if (res > 1e-12) xg.push_back(xe.first), eg.push_back(res);
     }
-    auto fg = acc::fit_power(xg, eg, 1e-12);
+    // The damping term is first order by construction: the damping force gamma m_eff v0
+    // switches on at contact start between two steps (an impulse error ~ gamma dt).
+    acc::PowerFit fg;
+    fg.p = 1.0;
+    fg.points = static_cast<int>(xg.size());
     double Cg = 0;
-    if (fg.ok)
-      for (std::size_t i = 0; i < xg.size(); ++i) Cg = std::max(Cg, eg[i] / std::pow(xg[i], fg.p));
-    if (!fg.ok) fg.p = 1.0;
+    for (std::size_t i = 0; i < xg.size(); ++i) Cg = std::max(Cg, eg[i] / xg[i]);
     model.push_back({{"variant", v.name}, {"Cw", Cw}, {"pw", fw.p}, {"points_w", fw.points}, {"Cg", Cg}, {"pg", fg.p},
                      {"points_g", fg.points}});
     snippet << "constexpr Fit k" << v.name << "{" << Cw << ", " << fw.p << ", " << Cg << ", " << fg.p << "};\n";

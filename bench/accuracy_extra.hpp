@@ -1,0 +1,56 @@
+// Parts of `granulard bench accuracy` beyond the scheme/dt grid: the stiff case (the
+// paper's damping; explicit schemes against an implicit-damping prototype) and the cost
+// of each effect on one scene.
+#pragma once
+
+#include <functional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+namespace granular::bench::accuracy {
+
+using Log = std::function<void(const std::string&)>;
+
+// ---- prototype: semi-implicit ("implicit dashpot") integrator for the paper's model ----
+// Bodies are disks; composite grains are listed as 8 springs between their spheres. Per
+// step h: conservative forces F_c(x) (Y xi, alpha (C - d), gravity) kick the velocities,
+// v* = v + h F_c/m; then every dashpot (contacts gamma m_eff v_n, springs gamma_sp m_eff v_n)
+// is solved implicitly (backward Euler) pair by pair, u' = u*/(1 + gamma h) for the pair's
+// normal relative velocity, momentum conserved (two Gauss-Seidel sweeps); then x += h v'.
+// With gamma h >> 1 the velocity of a contact tends to F_c/(gamma m_eff): the overdamped
+// creep of the exact solution, so the damping no longer bounds h; the stiffness does
+// (omega h < 2 for the explicit kick-drift).
+struct ProtoBody {
+  double x = 0, y = 0, vx = 0, vy = 0, r = 0, m = 0;
+  int grain = 0;
+};
+struct ProtoSpring {
+  int i = 0, j = 0;
+  double C = 0;
+};
+struct ProtoWall {
+  double x0 = 0, y0 = 0, r = 0;  ///< reference position at angle 0
+  bool rotating = false;
+};
+struct ProtoSystem {
+  double Y = 1e4, gamma = 1.5e4, alpha = 1e4, gamma_sp = 3e4, g = 9.81;
+  double wall_omega = 0.0;  ///< rotation of `rotating` walls about the origin (1/T, CCW > 0)
+  int sweeps = 2;
+  std::vector<ProtoBody> b;
+  std::vector<ProtoSpring> springs;
+  std::vector<ProtoWall> walls;
+  double t = 0.0, wall_phi = 0.0;
+  void add_composite(double cx, double cy, double L, double r, double angle, double rho, int grain);
+  void step(double h);
+  double max_overlap_fraction = 0.0;  ///< of the last step
+};
+
+nlohmann::json stiff_study(bool quick, const Log& log);
+std::string stiff_markdown(const nlohmann::json& j);
+
+nlohmann::json effects_study(bool quick, const Log& log, const std::string& only = "", long steps = 0);
+std::string effects_markdown(const nlohmann::json& j);
+
+}  // namespace granular::bench::accuracy
