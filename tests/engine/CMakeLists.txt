@@ -8,6 +8,7 @@ add_executable(engine_tests
   test_hard_cases.cpp
   test_checkpoint.cpp
   test_friction_history.cpp
+  test_gravity.cpp
 )
 target_link_libraries(engine_tests PRIVATE granular::engine granular::options GTest::gtest_main)
 gtest_discover_tests(engine_tests PROPERTIES LABELS "physics" DISCOVERY_TIMEOUT 60)
