@@ -133,3 +133,50 @@ TEST(DampedCollision, NeverGainsEnergy) {
 }
 
 }  // namespace
+
+namespace {
+
+double angular_momentum(const Simulation& s) {  // about the origin, spins included (I = m r^2/2)
+  double L = 0.0;
+  for (std::size_t i = 0; i < s.sphere_count(); ++i) {
+    const double m = s.mass()[i], r = s.radius()[i];
+    L += m * (s.x()[i] * s.vy()[i] - s.y()[i] * s.vx()[i]) + 0.5 * m * r * r * s.omega()[i];
+  }
+  return L;
+}
+
+// An oblique frictional collision of unequal disks conserves the total angular momentum.
+// The friction force acts at x_i - r_i n on i and at x_j + r_j n on j, points that are the
+// overlap xi apart along n, so the exact books are dL/dt = -xi F_t: |dL| is bounded by
+// max(xi/r) ~ 2% of the spin angular momentum the friction creates. A wrong torque sign
+// on either sphere (or 2/5 instead of 1/2 in I) breaks the balance by O(1) of it.
+TEST(FrictionalCollision, ConservesAngularMomentumAndSpinsBothDisksAlike) {
+  for (FrictionModel fr : {FrictionModel::haff_werner, FrictionModel::cundall_strack}) {
+    SimulationConfig c;
+    c.effects.gravity = false;
+    c.effects.friction = fr;
+    c.effects.rotation = true;
+    c.contact.gamma = 50.0;
+    c.contact.gamma_s = 200.0;
+    Simulation s(c);
+    s.add_sphere_grain({-1.5, 0.0}, {2.0, 0.0}, 1.0, 1.0);
+    s.add_sphere_grain({1.2, 1.0}, {-2.0, 0.3}, 0.6, 2.0);
+    ASSERT_FALSE(s.prepare().has_value());
+    const double L0 = angular_momentum(s);
+    double max_ovl = 0.0;
+    for (int k = 0; k < 150; ++k) {
+      ASSERT_TRUE(s.advance(100).ok);
+      max_ovl = std::max(max_ovl, s.max_overlap_fraction());
+    }
+    ASSERT_EQ(s.contact_count(), 0u);  // the collision is over
+    double spin_L = 0.0;
+    for (std::size_t i = 0; i < 2; ++i) spin_L += std::abs(0.5 * s.mass()[i] * s.radius()[i] * s.radius()[i] * s.omega()[i]);
+    EXPECT_GT(spin_L, 0.2 * std::abs(L0)) << friction_name(fr);  // friction acted
+    // Torque -r F_t on both: j is hit on the side opposite to i, so both spin the same way.
+    EXPECT_GT(s.omega()[0] * s.omega()[1], 0.0) << friction_name(fr);
+    EXPECT_GT(max_ovl, 0.0);
+    EXPECT_LT(std::abs(angular_momentum(s) - L0), 2.0 * max_ovl * spin_L) << friction_name(fr) << " max overlap " << max_ovl;
+  }
+}
+
+}  // namespace
