@@ -45,7 +45,7 @@ std::vector<EffectCase> effect_cases() {
   c.push_back({"spheres_moving_walls", "+ moving walls turning at Omega = 0.5", false, e, 0.5});
   e = base;
   e.springs = true;
-  c.push_back({"composite_springs", "composite grains (72 x 5 spheres) with their 8 springs", true, e});
+  c.push_back({"composite_springs", "composite grains (40 x 5 spheres) with their 8 springs", true, e});
   e.springs = false;
   c.push_back({"composite_no_springs", "the same spheres without the springs", true, e});
   return c;
@@ -70,7 +70,7 @@ engine::Simulation build(const EffectCase& ec) {
   std::mt19937_64 rng(11);
   auto u = [&] { return static_cast<double>(rng() >> 11) * 0x1.0p-53; };
   int placed = 0;
-  const int want = ec.composite ? 72 : 400;
+  const int want = ec.composite ? 40 : 200;  // the lower rows only: short falls (overlaps < r/2)
   const double pitch = ec.composite ? 5.1 : 2.5;  // composite: bound radius <= 2.49
   for (double y = -R + pitch; y < R - pitch && placed < want; y += pitch)
     for (double x = -R + pitch; x < R - pitch && placed < want; x += pitch) {
@@ -169,7 +169,7 @@ json effects_study(bool quick, const Log& log, const std::string& only, long ste
       log("effects: sampling " + std::to_string(iv));
     }
   }
-  return {{"scene", "drum D = 60 of 400 spheres (r 0.8-1.2) or 72 composite grains (L 2-2.6), velocity Verlet, dt = 1e-4, "
+  return {{"scene", "drum D = 60 of 200 spheres (r 0.8-1.2) or 40 composite grains (L 2-2.6), bottom rows, velocity Verlet, dt = 1e-4, "
                     "timed after a warm-up from the same start"},
           {"rows", rows}, {"sampling", sampling}};
 }
