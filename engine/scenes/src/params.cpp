@@ -514,7 +514,7 @@ const std::vector<ObservableInfo>& observables(Scenario scenario) {
   static const std::vector<ObservableInfo> heap = {
       {"heap_mass", "M", "mass m_h of the grains above the platform"},
       {"grains_on_platform", "", "number of grains above the platform"},
-      {"phi", "deg", "heap slope Phi from line fits to both flanks, sampled at rest before a drop"},
+      {"phi", "deg", "heap slope Phi from line fits to both flanks, sampled before a drop (at most once per interval)"},
       {"kinetic_energy", "M L^2/T^2", "translational plus rotational kinetic energy of the grains"},
       {"contacts", "", "contacts between different grains or with walls"},
   };

@@ -472,16 +472,15 @@ struct ScenarioRun::State {
     if (at_rest || timed_out) {
       // An avalanche is every grain lost between two drops made at rest; a drop forced by
       // max_wait does not close it, since the heap never came to rest.
-      if (at_rest) {
-        close_avalanche();
-        if (t >= next_phi_time || dropped >= P.grains.count) {
-          record_phi();
-          next_phi_time = t + P.sampling.interval;
-        }
+      if (at_rest) close_avalanche();
+      // Phi before each drop (at most once per interval), also before a drop forced by
+      // max_wait: a heap that rarely comes to rest would otherwise have no Phi(N).
+      if (t >= next_phi_time || dropped >= P.grains.count) {
+        record_phi();
+        next_phi_time = t + P.sampling.interval;
       }
       if (dropped >= P.grains.count) {
         close_avalanche();
-        if (!at_rest) record_phi();
         phase = Phase::done;
         return;
       }
