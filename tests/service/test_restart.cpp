@@ -1,0 +1,184 @@
+// SIGTERM on the real granulard binary: running runs checkpoint, are recorded as
+// interrupted, the process exits 0; the next start resumes them, and the resumed run's
+// observables, summary and final state are bit-identical to an uninterrupted run's.
+#include <fcntl.h>
+#include <signal.h>
+#include <sys/wait.h>
+
+#include <regex>
+
+#include "harness.hpp"
+
+#ifndef GRANULARD_BIN
+#error "GRANULARD_BIN must point at the granulard executable"
+#endif
+
+namespace granular::testing {
+namespace {
+
+/// granulard serve as a child process on a free port.
+class Child {
+ public:
+  explicit Child(const std::string& db) {
+    int out[2];
+    if (pipe(out) != 0) throw std::runtime_error("pipe");
+    pid_ = fork();
+    if (pid_ == 0) {
+      dup2(out[1], STDOUT_FILENO);
+      close(out[0]);
+      close(out[1]);
+      execl(GRANULARD_BIN, GRANULARD_BIN, "serve", "--port", "0", "--db", db.c_str(), "--workers", "1",
+            "--checkpoint-seconds", "0.2", "--heartbeat-ms", "100", static_cast<char*>(nullptr));
+      _exit(127);
+    }
+    close(out[1]);
+    // First line on stdout: "granulard: listening on http://127.0.0.1:PORT (...)".
+    std::string line;
+    char ch;
+    while (read(out[0], &ch, 1) == 1 && ch != '\n') line.push_back(ch);
+    close(out[0]);
+    std::smatch m;
+    if (std::regex_search(line, m, std::regex(R"(127\.0\.0\.1:(\d+))"))) port_ = std::stoi(m[1]);
+  }
+  ~Child() {
+    if (pid_ > 0 && !reaped_) {
+      kill(pid_, SIGKILL);
+      waitpid(pid_, nullptr, 0);
+    }
+  }
+  int port() const { return port_; }
+  /// Sends `sig` and returns the exit status (-1 if it did not exit normally).
+  int signal_and_wait(int sig) {
+    kill(pid_, sig);
+    int status = 0;
+    waitpid(pid_, &status, 0);
+    reaped_ = true;
+    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  }
+  httplib::Client client() const {
+    httplib::Client c("127.0.0.1", port_);
+    c.set_read_timeout(20, 0);
+    return c;
+  }
+
+ private:
+  pid_t pid_ = -1;
+  int port_ = 0;
+  bool reaped_ = false;
+};
+
+json observables_of(httplib::Client& c, const std::string& id) {
+  json out = json::object();
+  const json observables_doc = body_json(c.Get(("/runs/" + id + "/observables").c_str()));
+  for (const auto& o : observables_doc["observables"]) {
+    const std::string name = o["name"];
+    out[name] = body_json(c.Get(("/runs/" + id + "/observables/" + name).c_str()))["points"];
+  }
+  return out;
+}
+
+json physics_summary(const json& run) {
+  json s = json::object();
+  for (auto& [k, v] : run["summary"].items())
+    if (k.find("wall") == std::string::npos && k.find("per_second") == std::string::npos) s[k] = v;
+  return s;
+}
+
+std::string frame_of(httplib::Client& c, const std::string& id) {
+  auto r = c.Get(("/runs/" + id + "/snapshot.xyz").c_str());
+  if (!r || r->status != 200) return "";
+  std::string body = r->body;
+  // The comment line names the run; everything else must match.
+  return std::regex_replace(body, std::regex("run_id=\\S+"), "run_id=X");
+}
+
+TEST(Restart, SigtermCheckpointsAndTheNextStartResumesBitIdentically) {
+  TempDir dir;
+  const json scene = tiny_drum(15.0, 31);
+
+  // Reference: the same run, uninterrupted, in this process.
+  TestDaemon ref(test_options(dir.file("reference.db")));
+  auto rc = ref.client();
+  const auto ref_id = submit(rc, scene);
+
+  const std::string db = dir.file("restart.db");
+  std::string id;
+  {
+    Child first(db);
+    ASSERT_GT(first.port(), 0);
+    auto c = first.client();
+    id = submit(c, scene);
+    ASSERT_TRUE(eventually([&] {
+      const auto j = body_json(c.Get(("/runs/" + id).c_str()));
+      return j["status"] == "running" && j["progress"].value("fraction", 0.0) > 0.15 &&
+             j["progress"].value("phase", "") == "rotating";
+    }, 60));
+    EXPECT_EQ(first.signal_and_wait(SIGTERM), 0);  // clean exit
+  }
+  {
+    // Offline look at the file: interrupted, with a checkpoint.
+    auto store = storage::Store::open(db);
+    const auto row = store->run(id);
+    ASSERT_TRUE(row);
+    EXPECT_EQ(row->status, "interrupted");
+    EXPECT_TRUE(store->latest_checkpoint(id).has_value());
+  }
+  Child second(db);
+  ASSERT_GT(second.port(), 0);
+  auto c = second.client();
+  const auto fin = wait_terminal(c, id, 120);
+  ASSERT_EQ(fin["status"], "succeeded") << fin.dump();
+  const auto ref_fin = wait_terminal(rc, ref_id, 120);
+  ASSERT_EQ(ref_fin["status"], "succeeded");
+
+  // The log shows the interruption and the resume.
+  std::vector<std::string> types;
+  const json events_doc = body_json(c.Get(("/runs/" + id + "/events?limit=1000&types=started,interrupted,resumed,completed").c_str()));
+  for (const auto& e : events_doc["events"])
+    types.push_back(e["type"]);
+  EXPECT_EQ(types, (std::vector<std::string>{"started", "interrupted", "resumed", "completed"}));
+
+  EXPECT_EQ(fin["param_hash"], ref_fin["param_hash"]);
+  EXPECT_EQ(physics_summary(fin), physics_summary(ref_fin));
+  const auto obs = observables_of(c, id), ref_obs = observables_of(rc, ref_id);
+  ASSERT_FALSE(ref_obs.empty());
+  for (auto& [name, points] : ref_obs.items()) {
+    ASSERT_TRUE(obs.contains(name)) << name;
+    EXPECT_EQ(obs[name].size(), points.size()) << name;
+    EXPECT_EQ(obs[name], points) << name << " differs after resume";
+  }
+  const auto frame = frame_of(c, id);
+  ASSERT_FALSE(frame.empty());
+  EXPECT_EQ(frame, frame_of(rc, ref_id));
+  EXPECT_EQ(second.signal_and_wait(SIGINT), 0);
+}
+
+TEST(Restart, RunLeftRunningByACrashIsInterruptedThenResumed) {
+  TempDir dir;
+  const std::string db = dir.file("crash.db");
+  std::string id;
+  {
+    Child first(db);
+    ASSERT_GT(first.port(), 0);
+    auto c = first.client();
+    id = submit(c, tiny_drum(15.0, 8));
+    ASSERT_TRUE(eventually([&] {
+      auto ev = body_json(c.Get(("/runs/" + id + "/events?types=checkpoint").c_str()));
+      return !ev["events"].empty();
+    }, 60));
+    first.signal_and_wait(SIGKILL);  // no chance to checkpoint or record anything
+  }
+  Child second(db);
+  auto c = second.client();
+  const auto fin = wait_terminal(c, id, 120);
+  EXPECT_EQ(fin["status"], "succeeded");
+  std::vector<std::string> types;
+  const json events_doc = body_json(c.Get(("/runs/" + id + "/events?limit=1000&types=interrupted,resumed,completed").c_str()));
+  for (const auto& e : events_doc["events"])
+    types.push_back(e["type"]);
+  EXPECT_EQ(types, (std::vector<std::string>{"interrupted", "resumed", "completed"}));
+  EXPECT_EQ(second.signal_and_wait(SIGTERM), 0);
+}
+
+}  // namespace
+}  // namespace granular::testing
