@@ -5,7 +5,7 @@
 # error at its largest dt.
 set -eu
 out=$("$1" bench accuracy --quick --json)
-echo "$out" | jq -e '
+printf "%s\n" "$out" | jq -e '
   (.rows | length) > 50 and
   ([.rows[].variant] | unique | length) == 7 and
   ([.rows[] | select(.ok and (.problem == "oscillator" or .problem == "gas"
@@ -15,5 +15,5 @@ echo "$out" | jq -e '
    | all(.[]; (min_by(.dt).error) < (max_by(.dt).error))) and
   (.error_model | length) == 7 and
   .wall_seconds < 300
-' >/dev/null || { echo "$out" | head -c 4000; echo; echo "accuracy smoke check failed"; exit 1; }
+' >/dev/null || { printf "%s\n" "$out" | head -c 4000; echo; echo "accuracy smoke check failed"; exit 1; }
 echo "accuracy quick study: ok"
