@@ -123,7 +123,7 @@ int bench_api(int argc, char** argv) {
     c.set_read_timeout(30, 0);
 
     // A run that stays live for the stream phase (the one worker runs it; cancelled later).
-    const auto live = json::parse(c.Post("/runs", tiny_drum(1e5, 2).dump(), "application/json")->body)["id"].get<std::string>();
+    const auto live = json::parse(c.Post("/runs", tiny_drum(1e4, 2).dump(), "application/json")->body)["id"].get<std::string>();
     for (int i = 0; i < 500; ++i) {
       auto r = c.Get(("/runs/" + live).c_str());
       if (r && json::parse(r->body)["status"] == "running") break;
