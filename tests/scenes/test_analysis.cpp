@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdint>
 #include <numbers>
 #include <random>
 
@@ -123,6 +124,51 @@ TEST(Heap, EmptyPlaneIsNotOk) {
   p.x = {0, 1, 2};
   p.h = {0, 0, 0};
   EXPECT_FALSE(heap_slope(p).ok);
+}
+
+TEST(Avalanche, QuietIntervalsSplitASyntheticLossSequence) {
+  // Three known avalanches with quiet = 1: {0, 0.5, 0.5, 1.5} (4 grains; the gap of exactly
+  // quiet at 0.5 -> 1.5 does not split), {3.0, 3.2} (gap 1.5 > 1), {10} (a lone grain).
+  struct Loss {
+    double t, m;
+  };
+  const std::vector<Loss> losses = {{0.0, 1.0}, {0.5, 2.0}, {0.5, 1.0}, {1.5, 0.5},
+                                    {3.0, 1.0}, {3.2, 3.0}, {10.0, 2.5}};
+  AvalancheDetector d;
+  d.quiet = 1.0;
+  std::vector<Avalanche> got;
+  std::size_t next = 0;
+  // Drive it as the heap does: losses at their check, then a poll (checks every 0.1).
+  for (int step = 0; step <= 120; ++step) {
+    const double t = 0.1 * step;
+    for (; next < losses.size() && losses[next].t <= t + 1e-9; ++next)
+      if (auto a = d.loss(losses[next].t, losses[next].m)) got.push_back(*a);
+    if (auto a = d.poll(t)) got.push_back(*a);
+  }
+  if (auto a = d.flush(); a) got.push_back(*a);
+  ASSERT_EQ(got.size(), 3u);
+  EXPECT_EQ(got[0].grains, 4);
+  EXPECT_DOUBLE_EQ(got[0].mass, 4.5);
+  EXPECT_DOUBLE_EQ(got[0].start, 0.0);
+  EXPECT_DOUBLE_EQ(got[0].end, 1.5);
+  EXPECT_EQ(got[1].grains, 2);
+  EXPECT_DOUBLE_EQ(got[1].mass, 4.0);
+  EXPECT_DOUBLE_EQ(got[1].start, 3.0);
+  EXPECT_DOUBLE_EQ(got[1].end, 3.2);
+  EXPECT_EQ(got[2].grains, 1);
+  EXPECT_DOUBLE_EQ(got[2].start, 10.0);
+  // The lone grain was closed by the quiet interval before the end, not by flush().
+  EXPECT_FALSE(d.open);
+
+  // Without polling, losses alone split the same way; flush() closes the last one.
+  AvalancheDetector e;
+  e.quiet = 1.0;
+  std::vector<std::int64_t> sizes;
+  for (const auto& l : losses)
+    if (auto a = e.loss(l.t, l.m); a) sizes.push_back(a->grains);
+  if (auto a = e.flush(); a) sizes.push_back(a->grains);
+  EXPECT_EQ(sizes, (std::vector<std::int64_t>{4, 2, 1}));
+  EXPECT_FALSE(e.flush().has_value());
 }
 
 TEST(PowerLaw, MaximumLikelihoodRecoversTheExponent) {

@@ -50,7 +50,8 @@ TEST(Params, TableCoversEveryFieldWithUnitsAndBounds) {
   EXPECT_EQ(got, want_drum);
   std::set<std::string> heap;
   for (const auto& i : parameter_table(Scenario::heap)) heap.insert(i.pointer);
-  for (const char* p : {"/heap/platform_length", "/heap/v_max", "/heap/drop_height", "/heap/max_wait", "/heap/wall_size_sd"})
+  for (const char* p : {"/heap/platform_length", "/heap/v_max", "/heap/drop_height", "/heap/max_wait", "/heap/wall_size_sd",
+                        "/heap/avalanche_quiet"})
     EXPECT_TRUE(heap.count(p)) << p;
   EXPECT_FALSE(heap.count("/drum/omega"));
   EXPECT_EQ(info(Scenario::drum, "/drum/omega").unit, "1/T");

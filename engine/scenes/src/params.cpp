@@ -235,6 +235,10 @@ std::vector<Entry> make_entries() {
                   "relative standard deviation of the radii of the plane's fixed spheres (their mean is "
                   "the mean grain size, truncated at +-2 sd)", kHeap,
                   [](ScenarioParams& p) -> double& { return p.heap.wall_size_sd; }));
+  t.push_back(num("/heap/avalanche_quiet", "", 0.0, 1e6,
+                  "quiet interval that ends an avalanche, in grain-fall times sqrt(w/g) (w = L, or 2R, "
+                  "of the mean grain): grain losses further apart than this are separate avalanches", kHeap,
+                  [](ScenarioParams& p) -> double& { return p.heap.avalanche_quiet; }));
   // ---- duration ----
   t.push_back(num("/duration/sim_time", "T", 0.0, 1e9,
                   "drum: rotation time after settling; heap: cap on the simulated time (0 = until "

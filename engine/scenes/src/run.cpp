@@ -100,7 +100,7 @@ struct Reader {
 };
 
 constexpr std::uint32_t kMagic = 0x4e435347;  // "GSCN"
-constexpr std::uint32_t kVersion = 1;
+constexpr std::uint32_t kVersion = 2;  // 2: avalanche detector (quiet-interval rule)
 
 enum class Phase : std::uint8_t { settling, rotating, dropping, done };
 
@@ -233,8 +233,7 @@ struct ScenarioRun::State {
   double plane_lo = 0, plane_hi = 0, base_y = 0, remove_below = 0;
   std::int64_t dropped = 0, removed = 0;
   double removed_mass = 0, last_drop = 0, min_fall_time = 0;
-  std::int64_t av_grains = 0;
-  double av_mass = 0, av_start = 0;
+  AvalancheDetector av;  // losses -> avalanches (quiet-interval rule); its state is checkpointed
   std::vector<double> avalanche_sizes, avalanche_masses, avalanche_times;
   std::vector<double> phi_n, phi_deg, phi_err;  // Phi against grains on the platform, at rest
   double next_phi_time = 0;
@@ -342,17 +341,14 @@ struct ScenarioRun::State {
     return heap_slope(heap_profile(x, y, r, plane_lo, plane_hi, w, base_y));
   }
 
-  void close_avalanche() {
-    if (av_grains > 0) {
-      events.push_back({"avalanche", av_start,
-                        {{"size_grains", static_cast<double>(av_grains)}, {"mass", av_mass},
-                         {"end_time", sim.time()}}});
-      avalanche_sizes.push_back(static_cast<double>(av_grains));
-      avalanche_masses.push_back(av_mass);
-      avalanche_times.push_back(av_start);
-    }
-    av_grains = 0;
-    av_mass = 0;
+  void record_avalanche(const std::optional<Avalanche>& a) {
+    if (!a) return;
+    events.push_back({"avalanche", a->start,
+                      {{"size_grains", static_cast<double>(a->grains)}, {"mass", a->mass},
+                       {"end_time", a->end}}});
+    avalanche_sizes.push_back(static_cast<double>(a->grains));
+    avalanche_masses.push_back(a->mass);
+    avalanche_times.push_back(a->start);
   }
 
   void drop_grain() {
@@ -396,9 +392,7 @@ struct ScenarioRun::State {
     }
     for (std::size_t i = 0; i < lost.size(); ++i) {
       sim.remove_grain(lost[i]);
-      if (av_grains == 0) av_start = sim.time();
-      ++av_grains;
-      av_mass += lost_mass[i];
+      record_avalanche(av.loss(sim.time(), lost_mass[i]));
       ++removed;
       removed_mass += lost_mass[i];
     }
@@ -459,20 +453,18 @@ struct ScenarioRun::State {
     }
     // heap
     remove_lost();
+    record_avalanche(av.poll(t));
     const double since = t - last_drop;
     const bool landed = dropped == 0 || since >= min_fall_time;
     const bool at_rest = landed && max_grain_speed() < P.heap.v_max;
     const bool timed_out = since >= P.heap.max_wait;
     if (P.duration.sim_time > 0 && t >= P.duration.sim_time - 0.5 * sim.dt()) {
-      close_avalanche();
+      record_avalanche(av.flush());
       record_phi();
       phase = Phase::done;
       return;
     }
     if (at_rest || timed_out) {
-      // An avalanche is every grain lost between two drops made at rest; a drop forced by
-      // max_wait does not close it, since the heap never came to rest.
-      if (at_rest) close_avalanche();
       // Phi before each drop (at most once per interval), also before a drop forced by
       // max_wait: a heap that rarely comes to rest would otherwise have no Phi(N).
       if (t >= next_phi_time || dropped >= P.grains.count) {
@@ -480,7 +472,7 @@ struct ScenarioRun::State {
         next_phi_time = t + P.sampling.interval;
       }
       if (dropped >= P.grains.count) {
-        close_avalanche();
+        record_avalanche(av.flush());
         phase = Phase::done;
         return;
       }
@@ -506,7 +498,8 @@ struct ScenarioRun::State {
     w.vec(pending_sizes), w.pod<std::uint64_t>(next_pending), w.pod(last_insert), w.pod(row_wait);
     w.pod(plane_lo), w.pod(plane_hi), w.pod(base_y), w.pod(remove_below);
     w.pod(dropped), w.pod(removed), w.pod(removed_mass), w.pod(last_drop), w.pod(min_fall_time);
-    w.pod(av_grains), w.pod(av_mass), w.pod(av_start);
+    w.pod(av.quiet), w.pod<std::uint8_t>(av.open ? 1 : 0), w.pod(av.current.start), w.pod(av.current.end);
+    w.pod<std::int64_t>(av.current.grains), w.pod(av.current.mass);
     w.vec(avalanche_sizes), w.vec(avalanche_masses), w.vec(avalanche_times);
     w.vec(phi_n), w.vec(phi_deg), w.vec(phi_err), w.pod(next_phi_time);
     w.vec(theta_t), w.vec(theta_v), w.vec(vbar_v);
@@ -532,7 +525,9 @@ struct ScenarioRun::State {
     plane_lo = r.pod<double>(), plane_hi = r.pod<double>(), base_y = r.pod<double>(), remove_below = r.pod<double>();
     dropped = r.pod<std::int64_t>(), removed = r.pod<std::int64_t>(), removed_mass = r.pod<double>();
     last_drop = r.pod<double>(), min_fall_time = r.pod<double>();
-    av_grains = r.pod<std::int64_t>(), av_mass = r.pod<double>(), av_start = r.pod<double>();
+    av.quiet = r.pod<double>(), av.open = r.pod<std::uint8_t>() != 0;
+    av.current.start = r.pod<double>(), av.current.end = r.pod<double>();
+    av.current.grains = r.pod<std::int64_t>(), av.current.mass = r.pod<double>();
     avalanche_sizes = r.vec<double>(), avalanche_masses = r.vec<double>(), avalanche_times = r.vec<double>();
     phi_n = r.vec<double>(), phi_deg = r.vec<double>(), phi_err = r.vec<double>(), next_phi_time = r.pod<double>();
     theta_t = r.vec<double>(), theta_v = r.vec<double>(), vbar_v = r.vec<double>();
@@ -654,6 +649,12 @@ std::optional<BuildError> ScenarioRun::State::build_heap() {
   s.base_y = top_sum / n;  // mean top of the plane spheres
   s.remove_below = -2.0 * g.size_max;
   s.phase = Phase::dropping;
+  // Avalanches: losses separated by more than avalanche_quiet grain-fall times sqrt(w/g)
+  // (w = L or 2R of the mean grain, the Phi column width) are separate avalanches.
+  {
+    const double w = g.size_mean * (g.model == GrainModel::composite ? 1.0 : 2.0);
+    s.av.quiet = P.heap.avalanche_quiet * (P.material.g > 0 ? std::sqrt(w / P.material.g) : 1.0);
+  }
   s.min_fall_time = P.material.g > 0 ? std::sqrt(2 * (P.heap.drop_height + g.size_mean) / P.material.g) : 0.0;
   return std::nullopt;
 }
@@ -809,6 +810,7 @@ Summary ScenarioRun::summary() const {
     s.heap_counts(mass, n);
     out.emplace_back("heap_mass", mass);
     out.emplace_back("grains_on_platform", static_cast<double>(n));
+    out.emplace_back("avalanche_quiet_time", s.av.quiet);
     out.emplace_back("avalanches", static_cast<double>(s.avalanche_sizes.size()));
     if (!s.avalanche_sizes.empty()) {
       out.emplace_back("avalanche_max", *std::max_element(s.avalanche_sizes.begin(), s.avalanche_sizes.end()));

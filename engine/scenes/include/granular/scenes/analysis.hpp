@@ -4,6 +4,8 @@
 #pragma once
 
 #include <cstddef>
+#include <cstdint>
+#include <optional>
 #include <span>
 #include <string>
 #include <vector>
@@ -66,6 +68,49 @@ struct SlopeFit {
 /// tip height: the rounded tip and the foot (where the heap meets the plane or spills
 /// over the platform edge) are excluded. Each flank needs 3 columns.
 SlopeFit heap_slope(const HeapProfile& profile, double tip_fraction = 0.2, double foot_fraction = 0.2);
+
+// ---- avalanches on a finite platform ----
+struct Avalanche {
+  double start = 0.0;   ///< time of its first loss (unit: T)
+  double end = 0.0;     ///< time of its last loss (unit: T)
+  std::int64_t grains = 0;  ///< N_A, grains lost
+  double mass = 0.0;    ///< mass lost (unit: M)
+};
+/// Splits a time-ordered sequence of grain losses (over the platform edges) into
+/// avalanches: an avalanche is a maximal run of losses in which no two consecutive losses
+/// are more than `quiet` apart (unit: T). A gap longer than `quiet` closes it; a gap of
+/// exactly `quiet` does not. Losses at the same time belong to the same avalanche. Plain
+/// data, so a checkpoint stores it field by field.
+struct AvalancheDetector {
+  double quiet = 0.0;
+  bool open = false;
+  Avalanche current;
+
+  /// Closes the open avalanche if the time since its last loss exceeds `quiet`.
+  std::optional<Avalanche> poll(double t) {
+    if (open && t - current.end > quiet) return flush();
+    return std::nullopt;
+  }
+  /// One grain of mass m lost at time t (t not before the previous loss). Returns the
+  /// avalanche this loss closed (the previous one, when the gap exceeds `quiet`).
+  std::optional<Avalanche> loss(double t, double m) {
+    auto closed = poll(t);
+    if (!open) {
+      open = true;
+      current = Avalanche{t, t, 0, 0.0};
+    }
+    current.end = t;
+    ++current.grains;
+    current.mass += m;
+    return closed;
+  }
+  /// Closes the open avalanche regardless of the time (end of the run).
+  std::optional<Avalanche> flush() {
+    if (!open) return std::nullopt;
+    open = false;
+    return current;
+  }
+};
 
 // ---- power laws h(N) ~ N^m of discrete sizes N >= 1 ----
 struct PowerLawFit {

@@ -56,6 +56,9 @@ struct HeapSpec {
   double drop_height = 10.0;      ///< drop height above the heap top (unit: L)
   double max_wait = 10.0;         ///< drop anyway after this long (unit: T)
   double wall_size_sd = 0.3;      ///< relative sd of the plane's sphere radii (mean = grain size mean)
+  /// Losses further apart than this many grain-fall times sqrt(w/g) (w = L, or 2R, of the
+  /// mean grain) belong to different avalanches.
+  double avalanche_quiet = 5.0;
 };
 
 struct DurationSpec {
