@@ -27,7 +27,9 @@ target_compile_options(granular_options INTERFACE
   -Wno-restrict
   $<$<BOOL:${GRANULAR_WERROR}>:-Werror>)
 if(GRANULAR_SANITIZE)
-  target_compile_options(granular_options INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  # The sanitizers' instrumentation makes g++ 12 report false -Wmaybe-uninitialized inside
+  # libstdc++ (<regex>, std::function); the Release build keeps the warning.
+  target_compile_options(granular_options INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all -Wno-maybe-uninitialized)
   target_link_options(granular_options INTERFACE -fsanitize=address,undefined)
 endif()
 
