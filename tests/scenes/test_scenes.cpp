@@ -227,15 +227,32 @@ TEST(Run, TinyHeapDropsEveryGrainAndCountsLosses) {
   EXPECT_EQ(lost, value(s, "grains_removed"));
 }
 
+ScenarioParams tiny_spilling_heap(std::uint64_t seed) {
+  // The shortest platform allowed (4 size_max): grains spill over the edges, so the
+  // avalanche detector holds state across the checkpoint.
+  ScenarioParams p = tiny_heap(seed);
+  p.heap.platform_length = 10.0;
+  p.heap.max_wait = 0.5;
+  p.grains.count = 20;
+  return p;
+}
+
 TEST(Run, CheckpointContinuationIsBitIdentical) {
-  for (auto make : {tiny_drum, tiny_heap}) {
+  for (auto make : {tiny_drum, tiny_heap, tiny_spilling_heap}) {
     const auto p = make(3);
     auto a = must_build(p);
     auto b = must_build(p);
-    // The drum crosses the settling/rotation switch and the heap several drops in between.
-    const std::uint64_t first = 4001, second = 9000;
+    // The drum crosses the settling/rotation switch and the heap several drops in between;
+    // the spilling heap is cut just after its first loss, inside the open avalanche.
+    const bool spilling = make == tiny_spilling_heap;
+    const std::uint64_t first = spilling ? 58000 : 4001, second = spilling ? 80000 : 9000;
     ASSERT_TRUE(a.advance(first + second).ok);
     ASSERT_TRUE(b.advance(first).ok);
+    if (spilling) {
+      const auto sb = b.summary();
+      EXPECT_GT(value(sb, "grains_removed"), 0.0);
+      EXPECT_EQ(value(sb, "avalanches"), 0.0);  // lost, not yet closed: the detector is open
+    }
     const auto blob = b.checkpoint();
     auto c = ScenarioRun::restore(p, blob);
     ASSERT_TRUE(c.advance(second).ok);
@@ -252,6 +269,23 @@ TEST(Run, CheckpointContinuationIsBitIdentical) {
       EXPECT_EQ(std::memcmp(&xa[i].value, &xc[i].value, sizeof(double)), 0) << xa[i].name << " at " << i;
     }
     EXPECT_EQ(a.progress().phase, c.progress().phase);
+    const auto ea = a.drain_events(), ec = c.drain_events();
+    ASSERT_EQ(ea.size(), ec.size());
+    for (std::size_t i = 0; i < ea.size(); ++i) {
+      EXPECT_EQ(ea[i].type, ec[i].type);
+      EXPECT_EQ(std::memcmp(&ea[i].t, &ec[i].t, sizeof(double)), 0) << ea[i].type << " at " << i;
+      ASSERT_EQ(ea[i].fields.size(), ec[i].fields.size());
+      for (std::size_t k = 0; k < ea[i].fields.size(); ++k)
+        EXPECT_EQ(std::memcmp(&ea[i].fields[k].second, &ec[i].fields[k].second, sizeof(double)), 0);
+    }
+    if (p.scenario == Scenario::heap) {
+      const auto ua = a.summary(), uc = c.summary();
+      EXPECT_EQ(value(ua, "grains_removed"), value(uc, "grains_removed"));
+      EXPECT_EQ(value(ua, "avalanches"), value(uc, "avalanches"));
+      if (spilling) {
+        EXPECT_GT(value(ua, "avalanches"), 0.0);  // the open one closed after the restore
+      }
+    }
   }
 }
 

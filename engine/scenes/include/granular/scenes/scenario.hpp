@@ -58,7 +58,7 @@ struct HeapSpec {
   double wall_size_sd = 0.3;      ///< relative sd of the plane's sphere radii (mean = grain size mean)
   /// Losses further apart than this many grain-fall times sqrt(w/g) (w = L, or 2R, of the
   /// mean grain) belong to different avalanches.
-  double avalanche_quiet = 5.0;
+  double avalanche_quiet = 3.0;
 };
 
 struct DurationSpec {
