@@ -225,10 +225,22 @@ Simulation lammps_drum() {
 int bench_throughput(int argc, char** argv) {
   bool json = false;
   double max_spheres = 1e6, seconds = 1.0;
-  for (int i = 0; i < argc; ++i) {
-    if (std::strcmp(argv[i], "--json") == 0) json = true;
-    if (std::strcmp(argv[i], "--max-spheres") == 0 && i + 1 < argc) max_spheres = std::atof(argv[++i]);
-    if (std::strcmp(argv[i], "--seconds") == 0 && i + 1 < argc) seconds = std::atof(argv[++i]);
+  for (int i = 1; i < argc; ++i) {
+    if (std::strcmp(argv[i], "--json") == 0) {
+      json = true;
+    } else if (std::strcmp(argv[i], "--max-spheres") == 0 && i + 1 < argc) {
+      max_spheres = std::atof(argv[++i]);
+    } else if (std::strcmp(argv[i], "--seconds") == 0 && i + 1 < argc) {
+      seconds = std::atof(argv[++i]);
+    } else {
+      const bool help = std::strcmp(argv[i], "--help") == 0 || std::strcmp(argv[i], "-h") == 0;
+      if (!help) std::fprintf(stderr, "granulard bench throughput: unknown option '%s'\n", argv[i]);
+      std::fprintf(help ? stdout : stderr,
+                   "usage: granulard bench throughput [--json] [--max-spheres N (1e6)] [--seconds S (1.0)]\n"
+                   "  sphere-steps per second of drum packings of frictional disks (velocity Verlet) and\n"
+                   "  composite grains (Gear 6), 1e3 .. N spheres, on 1 and 2 threads.\n");
+      return help ? 0 : 2;
+    }
   }
   std::vector<Result> results;
   auto report = [&](const Result& r) {

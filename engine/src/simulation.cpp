@@ -13,6 +13,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstddef>
 #include <cstring>
 #include <limits>
 #include <memory>
@@ -60,6 +61,19 @@ struct Writer {
     if (v.empty()) return;
     const auto* p = reinterpret_cast<const std::uint8_t*>(v.data());
     buf.insert(buf.end(), p, p + v.size() * sizeof(T));
+  }
+  // GrainInfo has padding bytes; a raw copy would put indeterminate bytes in the blob, so
+  // equal states could give unequal blobs. Same layout (Reader copies it back), padding zeroed.
+  void vec(const std::vector<GrainInfo>& v) {
+    put<std::uint64_t>(v.size());
+    for (const GrainInfo& g : v) {
+      std::uint8_t image[sizeof(GrainInfo)] = {};
+      std::memcpy(image + offsetof(GrainInfo, id), &g.id, sizeof g.id);
+      std::memcpy(image + offsetof(GrainInfo, composite), &g.composite, sizeof g.composite);
+      std::memcpy(image + offsetof(GrainInfo, first_sphere), &g.first_sphere, sizeof g.first_sphere);
+      std::memcpy(image + offsetof(GrainInfo, sphere_count), &g.sphere_count, sizeof g.sphere_count);
+      buf.insert(buf.end(), image, image + sizeof image);
+    }
   }
 };
 struct Reader {
