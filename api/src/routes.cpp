@@ -510,9 +510,16 @@ void Api::build_routes() {
                                                    " steps; this daemon accepts at most " +
                                                    std::to_string(config_.run_limits.max_steps) +
                                                    " (shorten the duration or raise --max-steps)"}}));
-    const json estimate = {{"dt", e.dt},           {"dt_limit", e.dt_limit},
-                           {"steps", e.steps},     {"spheres", e.spheres},
-                           {"wall_seconds", e.wall_seconds}, {"memory_bytes", e.memory_bytes}};
+    json estimate = {{"dt", e.dt},
+                     {"dt_limit", e.dt_limit},
+                     {"dt_over_limit", e.dt_limit > 0 ? e.dt / e.dt_limit : 0.0},
+                     {"dt_source", e.dt_source},
+                     {"predicted_error", e.predicted_error},
+                     {"steps", e.steps},
+                     {"spheres", e.spheres},
+                     {"wall_seconds", e.wall_seconds},
+                     {"memory_bytes", e.memory_bytes}};
+    if (e.tolerance > 0) estimate["tolerance"] = e.tolerance;
     const auto identical = backend_.store().find_by_hash(run.param_hash);
 
     if (dry) {

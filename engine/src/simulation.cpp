@@ -24,6 +24,7 @@
 
 #include <omp.h>
 
+#include "granular/engine/error_model.hpp"
 #include "granular/engine/force_laws.hpp"
 #include "granular/engine/integrator.hpp"
 #include "granular/engine/neighbor.hpp"
@@ -33,7 +34,7 @@ namespace granular::engine {
 namespace {
 
 constexpr std::uint32_t kMagic = 0x4C4E5247;  // "GRNL"
-constexpr std::uint32_t kBlobVersion = 1;
+constexpr std::uint32_t kBlobVersion = 2;  // 2: integrator.tolerance
 constexpr std::uint32_t kWallUidBase = 0x80000000u;
 constexpr std::uint64_t kHealthInterval = 64;  // steps between energy/finite checks
 constexpr double kCompositeFactor = 3.0;       // mode rate / pair rate in composite grains
@@ -935,7 +936,9 @@ class SimulationImpl {
     } else {
       if (!std::isfinite(s.dt_default) || !(s.dt_default > 0.0))
         return std::string("cannot derive dt: no stiffness or damping rate to bound it; set integrator.dt");
-      dt_new = s.dt_default;
+      dt_new = cfg.integrator.tolerance > 0.0
+                   ? dt_for_tolerance(cfg.integrator.scheme, cfg.integrator.corrector, s, cfg.integrator.tolerance).dt
+                   : s.dt_default;
     }
     const bool first = !derivs_ready;
     set_dt(dt_new);
@@ -1029,11 +1032,21 @@ class SimulationImpl {
     return std::nullopt;
   }
 
+  double predicted_error_now() const {
+    const StabilityInfo s = stability();
+    return predicted_error(error_model(cfg.integrator.scheme, cfg.integrator.corrector), s.omega_max, s.gamma_max, dt_);
+  }
+  // 0.8: dt_for_tolerance aims at 0.8 x the tolerance; re-derive only past the tolerance itself.
+  bool tolerance_missed() const {
+    return cfg.integrator.dt == 0.0 && cfg.integrator.tolerance > 0.0 && predicted_error_now() > cfg.integrator.tolerance;
+  }
+
   StepStatus advance(std::uint64_t steps) {
     if (!prepared || prepared_dirty) {
-      if (!prepared || cfg.integrator.dt > 0.0 || dt_ > stability().dt_limit) {
+      if (!prepared || cfg.integrator.dt > 0.0 || dt_ > stability().dt_limit || tolerance_missed()) {
         // Bodies changed: an explicit dt must still be below the limit; an auto dt is
-        // re-derived only when the new bodies made the old one unstable.
+        // re-derived only when the new bodies made the old one unstable, or (tolerance
+        // runs) pushed its predicted error above the tolerance.
         if (auto err = prepare()) return {false, *err};
       }
       prepared_dirty = false;
@@ -1069,8 +1082,9 @@ class SimulationImpl {
     w.put(c.integrator.dt); w.put(c.integrator.safety);
     w.put(c.health.max_overlap_fraction); w.put(c.health.max_energy_gain);
     w.put<std::int32_t>(c.threads);
+    w.put(c.integrator.tolerance);
   }
-  static SimulationConfig read_config(Reader& rd) {
+  static SimulationConfig read_config(Reader& rd, std::uint32_t version) {
     SimulationConfig c;
     c.contact.Y = rd.get<double>(); c.contact.gamma = rd.get<double>(); c.contact.clip_attractive = rd.get<std::uint8_t>() != 0;
     c.contact.gamma_s = rd.get<double>(); c.contact.mu = rd.get<double>(); c.contact.k_t = rd.get<double>();
@@ -1090,6 +1104,7 @@ class SimulationImpl {
     c.integrator.dt = rd.get<double>(); c.integrator.safety = rd.get<double>();
     c.health.max_overlap_fraction = rd.get<double>(); c.health.max_energy_gain = rd.get<double>();
     c.threads = rd.get<std::int32_t>();
+    if (version >= 2) c.integrator.tolerance = rd.get<double>();
     return c;
   }
 
@@ -1133,8 +1148,8 @@ class SimulationImpl {
     Reader rd{blob};
     if (rd.get<std::uint32_t>() != kMagic) throw std::runtime_error("checkpoint: wrong magic (not an engine blob)");
     const auto ver = rd.get<std::uint32_t>();
-    if (ver != kBlobVersion) throw std::runtime_error("checkpoint: unknown blob version " + std::to_string(ver));
-    auto s = std::make_unique<SimulationImpl>(read_config(rd));
+    if (ver < 1 || ver > kBlobVersion) throw std::runtime_error("checkpoint: unknown blob version " + std::to_string(ver));
+    auto s = std::make_unique<SimulationImpl>(read_config(rd, ver));
     s->dt_ = rd.get<double>(); s->time_ = rd.get<double>(); s->step_ = rd.get<std::uint64_t>();
     s->prepared = rd.get<std::uint8_t>() != 0; s->derivs_ready = rd.get<std::uint8_t>() != 0;
     s->prepared_dirty = rd.get<std::uint8_t>() != 0;
@@ -1217,6 +1232,11 @@ void Simulation::remove_grain(std::int64_t id) { impl_->remove_grain(id); }
 StabilityInfo Simulation::stability() const { return impl_->stability(); }
 std::optional<std::string> Simulation::prepare() { return impl_->prepare(); }
 double Simulation::dt() const { return impl_->dt_; }
+std::string_view Simulation::dt_source() const {
+  const auto& ic = impl_->cfg.integrator;
+  return ic.dt > 0.0 ? "explicit" : ic.tolerance > 0.0 ? "tolerance" : "default";
+}
+double Simulation::predicted_error() const { return impl_->predicted_error_now(); }
 StepStatus Simulation::advance(std::uint64_t steps) { return impl_->advance(steps); }
 double Simulation::time() const { return impl_->time_; }
 std::uint64_t Simulation::step_count() const { return impl_->step_; }

@@ -17,9 +17,10 @@ namespace {
 
 // Everything on: composite and round grains, Cundall-Strack history, rotation, a rotating
 // drum wall, gravity, and a grain removed and one inserted during the run.
-Simulation busy_scene(Scheme scheme) {
+Simulation busy_scene(Scheme scheme, double tolerance = 0.0) {
   SimulationConfig c;
   c.integrator.scheme = scheme;
+  c.integrator.tolerance = tolerance;
   c.effects.springs = true;
   c.effects.friction = FrictionModel::cundall_strack;
   c.effects.rotation = true;
@@ -66,6 +67,21 @@ TEST_P(Checkpoint, RunNEqualsRunKSaveLoadRunNMinusKBitForBit) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Schemes, Checkpoint, ::testing::Values(Scheme::velocity_verlet, Scheme::gear6));
+
+// A tolerance-driven dt survives the checkpoint: the loaded run keeps its tolerance and
+// re-derives nothing differently when the inserted grain re-checks the step.
+TEST(Checkpoint, ToleranceRunContinuesBitForBit) {
+  Simulation a = busy_scene(Scheme::gear6, 1e-3);
+  EXPECT_EQ(a.dt_source(), "tolerance");
+  events(a, 0, 300);
+  Simulation b = busy_scene(Scheme::gear6, 1e-3);
+  events(b, 0, 120);
+  Simulation c = Simulation::load(b.save());
+  EXPECT_EQ(c.config().integrator.tolerance, 1e-3);
+  events(c, 120, 300);
+  EXPECT_TRUE(same_state(a, c));
+  EXPECT_EQ(a.dt(), c.dt());
+}
 
 TEST(Checkpoint, RejectsWrongMagicAndUnknownVersion) {
   Simulation s = busy_scene(Scheme::gear6);

@@ -5,6 +5,7 @@
 #include <numbers>
 #include <random>
 
+#include "granular/engine/error_model.hpp"
 #include "granular/engine/integrator.hpp"
 #include "granular/engine/simulation.hpp"
 #include "helpers.hpp"
@@ -21,15 +22,7 @@ struct Measured {
 
 // Head-on collision of two unit disks (rho = 1) at relative speed 2. Contact start and end
 // are located by linear interpolation of the gap between steps (error O(dt^2)).
-Measured collide(Scheme scheme, double Y, double gamma, double dt_over_tc) {
-  SimulationConfig c;
-  c.effects.gravity = false;
-  c.contact.Y = Y;
-  c.contact.gamma = gamma;
-  c.integrator.scheme = scheme;
-  const double meff = std::numbers::pi / 2.0;
-  const double w0 = std::sqrt(Y / meff), w = std::sqrt(w0 * w0 - gamma * gamma / 4.0);
-  c.integrator.dt = dt_over_tc * std::numbers::pi / w;
+Measured collide(const SimulationConfig& c) {
   Simulation s(c);
   s.add_sphere_grain({-1.05, 0.0}, {1.0, 0.0}, 1.0, 1.0);
   s.add_sphere_grain({1.05, 0.0}, {-1.0, 0.0}, 1.0, 1.0);
@@ -45,6 +38,23 @@ Measured collide(Scheme scheme, double Y, double gamma, double dt_over_tc) {
   }
   s.advance(5);  // free flight: velocities are final
   return {(s.vx()[1] - s.vx()[0]) / 2.0, t_out - t_in};
+}
+
+SimulationConfig head_on_config(Scheme scheme, double Y, double gamma) {
+  SimulationConfig c;
+  c.effects.gravity = false;
+  c.contact.Y = Y;
+  c.contact.gamma = gamma;
+  c.integrator.scheme = scheme;
+  return c;
+}
+
+Measured collide(Scheme scheme, double Y, double gamma, double dt_over_tc) {
+  SimulationConfig c = head_on_config(scheme, Y, gamma);
+  const double meff = std::numbers::pi / 2.0;
+  const double w0 = std::sqrt(Y / meff), w = std::sqrt(w0 * w0 - gamma * gamma / 4.0);
+  c.integrator.dt = dt_over_tc * std::numbers::pi / w;
+  return collide(c);
 }
 
 class HeadOn : public ::testing::TestWithParam<Scheme> {};
@@ -78,6 +88,34 @@ INSTANTIATE_TEST_SUITE_P(AllSchemes, HeadOn,
 
 // Damped collisions never gain mechanical energy: random masses, radii, oblique impacts,
 // both friction models, clipping on and off, damping from weak to the paper's overdamped.
+// integrator.tolerance through the engine: the dt it picks is the error model's choice for
+// the run's rates, and the collision it runs (Y = 3e3, zeta = 0.4: the model was fitted on
+// Y = 1e4, zeta = 0 and 0.125) meets the tolerance in restitution and contact time.
+TEST(ToleranceDrivenDt, MeetsItsToleranceOnAnUnfittedHeadOnCollision) {
+  const double Y = 3e3, meff = std::numbers::pi / 2.0, w0 = std::sqrt(Y / meff), gamma = 2.0 * 0.4 * w0;
+  const double w = std::sqrt(w0 * w0 - gamma * gamma / 4.0);
+  const double t_c = std::numbers::pi / w, e = std::exp(-gamma * t_c / 2.0);
+  for (Scheme scheme : {Scheme::velocity_verlet, Scheme::gear3, Scheme::gear4, Scheme::gear5, Scheme::gear6}) {
+    for (double tol : {1e-2, 1e-3}) {
+      SimulationConfig c = head_on_config(scheme, Y, gamma);
+      c.integrator.tolerance = tol;
+      Simulation probe(c);
+      probe.add_sphere_grain({-1.05, 0.0}, {1.0, 0.0}, 1.0, 1.0);
+      probe.add_sphere_grain({1.05, 0.0}, {-1.0, 0.0}, 1.0, 1.0);
+      ASSERT_FALSE(probe.prepare().has_value());
+      EXPECT_EQ(probe.dt_source(), "tolerance");
+      const auto choice = dt_for_tolerance(c.integrator.scheme, c.integrator.corrector, probe.stability(), tol);
+      EXPECT_EQ(probe.dt(), choice.dt);
+      EXPECT_LE(probe.predicted_error(), tol);
+      const Measured m = collide(c);
+      // The contact start and end are interpolated linearly between steps; that O(dt^2)
+      // timing error is part of what the tolerance must cover.
+      EXPECT_LE(std::fabs(m.e - e) / e, tol) << scheme_name(scheme) << " tol " << tol << " dt " << probe.dt();
+      EXPECT_LE(std::fabs(m.t_c - t_c) / t_c, tol) << scheme_name(scheme) << " tol " << tol << " dt " << probe.dt();
+    }
+  }
+}
+
 TEST(DampedCollision, NeverGainsEnergy) {
   std::mt19937_64 rng(12345);
   std::uniform_real_distribution<double> U(0.0, 1.0);

@@ -153,6 +153,16 @@ TEST(Params, CrossFieldRules) {
     p.heap.platform_length = 5.0;
     EXPECT_TRUE(names(validate(p), "/heap/platform_length"));
   }
+  {  // a tolerance replaces dt, it does not combine with it; below 1e-6 the model is extrapolated
+    auto p = drum();
+    p.integrator.tolerance = 1e-3;
+    EXPECT_TRUE(validate(p).empty());
+    p.integrator.dt = 1e-4;
+    EXPECT_TRUE(names(validate(p), "/integrator/tolerance"));
+    p.integrator.dt = 0.0;
+    p.integrator.tolerance = 1e-8;
+    EXPECT_TRUE(names(validate(p), "/integrator/tolerance"));
+  }
   {  // shape value above S_m is impossible
     auto p = drum();
     p.grains.shape = 0.3;

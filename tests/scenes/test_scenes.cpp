@@ -299,3 +299,39 @@ TEST(Estimate, GivesTimeStepAndSteps) {
   EXPECT_NEAR(static_cast<double>(est.steps), 1.5 / est.dt, 1.0);
   EXPECT_GT(est.wall_seconds, 0.0);
 }
+
+// A tolerance instead of a dt: the dt is the error model's choice for this scene's rates
+// (not above the default), the dry-run estimate and the run summary both say so, and a
+// tighter tolerance gives a smaller dt.
+TEST(Estimate, ToleranceChoosesDtFromTheErrorModel) {
+  auto p = tiny_drum();
+  p.integrator.scheme = granular::engine::Scheme::gear6;
+  const auto plain = std::get<Estimate>(estimate(p));
+  EXPECT_EQ(plain.dt_source, "default");
+  double previous_dt = plain.dt;
+  for (double tol : {1e-2, 1e-3, 1e-4}) {
+    p.integrator.tolerance = tol;
+    const auto e = estimate(p);
+    ASSERT_TRUE(std::holds_alternative<Estimate>(e)) << std::get<BuildError>(e).message;
+    const auto& est = std::get<Estimate>(e);
+    EXPECT_EQ(est.dt_source, "tolerance");
+    EXPECT_EQ(est.tolerance, tol);
+    EXPECT_LE(est.dt, plain.dt);
+    EXPECT_LE(est.dt, previous_dt);
+    // dt_for_tolerance aims at 0.8 x the tolerance unless the default dt already meets it.
+    EXPECT_LE(est.predicted_error, tol);
+    if (est.dt < plain.dt) {
+      EXPECT_NEAR(est.predicted_error, 0.8 * tol, 1e-6 * tol);
+    }
+    previous_dt = est.dt;
+  }
+  EXPECT_LT(previous_dt, plain.dt) << "1e-4 must need a smaller dt than the default";
+  auto r = must_build(p);
+  r.advance(50);
+  const auto s = r.summary();
+  EXPECT_EQ(value(s, "dt_from_tolerance"), 1.0);
+  EXPECT_EQ(value(s, "tolerance"), 1e-4);
+  EXPECT_LE(value(s, "predicted_error"), 1e-4);
+  EXPECT_NEAR(value(s, "dt_over_limit"), value(s, "dt") / value(s, "dt_limit"), 1e-15);
+  EXPECT_LT(value(s, "dt_over_limit"), 1.0);
+}

@@ -280,7 +280,7 @@ std::vector<Entry> make_entries() {
                   "explicit time step; 0 = the engine's stability limit times the safety factor", kBoth,
                   [](ScenarioParams& p) -> double& { return p.integrator.dt; }));
   t.push_back(num("/integrator/tolerance", "", 0.0, 1.0,
-                  "target relative error; 0 = not used (reserved: the step is fixed)", kBoth,
+                  "target relative error of a collision's restitution and contact time; dt is then the largest the measured error model (docs/accuracy.md) allows, at most the default; 0 = not used", kBoth,
                   [](ScenarioParams& p) -> double& { return p.integrator.tolerance; }));
   t.push_back(num("/integrator/safety", "", 0.0, 1.0,
                   "fraction of the measured stability limit used for the automatic dt; 0 = scheme default",
@@ -407,8 +407,14 @@ std::vector<FieldError> validate(const ScenarioParams& p) {
       errors.push_back({"/heap/platform_length", "is " + fmt(p.heap.platform_length) + "; accepted: 0 (unbounded) or >= 4 size_max = " +
                                                      fmt(4.0 * g.size_max) + " L"});
   }
-  if (p.integrator.tolerance != 0.0)
-    errors.push_back({"/integrator/tolerance", "adaptive stepping is not implemented; accepted: 0"});
+  if (p.integrator.tolerance != 0.0) {
+    // Below 1e-6 the error model is extrapolated past the dt range it was fitted on
+    // (about a tenth of the default dt and a little below).
+    if (p.integrator.tolerance < 1e-6)
+      errors.push_back({"/integrator/tolerance", "is " + fmt(p.integrator.tolerance) + "; accepted: 0 (not used) or >= 1e-6"});
+    if (p.integrator.dt > 0.0)
+      errors.push_back({"/integrator/tolerance", "give either integrator.dt or integrator.tolerance, not both"});
+  }
   return errors;
 }
 

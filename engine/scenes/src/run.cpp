@@ -134,6 +134,7 @@ engine::SimulationConfig make_config(const ScenarioParams& p) {
   c.integrator.corrector = p.integrator.corrector;
   c.integrator.dt = p.integrator.dt;
   c.integrator.safety = p.integrator.safety;
+  c.integrator.tolerance = p.integrator.tolerance;
   c.threads = p.threads;
   c.health.max_overlap_fraction = p.health.max_overlap;
   return c;
@@ -830,6 +831,12 @@ Summary ScenarioRun::summary() const {
   }
   const auto e = s.sim.energy();
   out.emplace_back("dt", s.sim.dt());
+  const auto stab = s.sim.stability();
+  out.emplace_back("dt_limit", stab.dt_limit);
+  out.emplace_back("dt_over_limit", stab.dt_limit > 0 ? s.sim.dt() / stab.dt_limit : 0.0);
+  out.emplace_back("dt_from_tolerance", s.sim.dt_source() == "tolerance" ? 1.0 : 0.0);
+  if (s.params.integrator.tolerance > 0) out.emplace_back("tolerance", s.params.integrator.tolerance);
+  out.emplace_back("predicted_error", s.sim.predicted_error());
   out.emplace_back("steps", static_cast<double>(s.sim.step_count()));
   out.emplace_back("sim_time", s.sim.time());
   out.emplace_back("energy_residual", e.residual);
@@ -883,6 +890,9 @@ std::variant<Estimate, BuildError> estimate(const ScenarioParams& params) {
   Estimate est;
   est.dt = sim.dt();
   est.dt_limit = sim.stability().dt_limit;
+  est.dt_source = std::string(sim.dt_source());
+  est.tolerance = params.integrator.tolerance;
+  est.predicted_error = sim.predicted_error();
   const auto& g = params.grains;
   const std::size_t per_grain = g.model == GrainModel::composite ? 5 : 1;
   double t_end = 0;

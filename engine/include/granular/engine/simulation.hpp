@@ -67,6 +67,10 @@ struct IntegratorConfig {
   Corrector corrector = Corrector::velocity_dependent;
   double dt = 0.0;      ///< time step (unit: T); 0 = derived from the stability limit
   double safety = 0.0;  ///< fraction of the stability limit used for auto dt; 0 = scheme default
+  /// Target relative error of a binary collision's restitution and contact time (error_model.hpp).
+  /// When > 0 and dt == 0, dt is the largest the measured error model allows for it, capped at
+  /// the default dt. 0 = not used.
+  double tolerance = 0.0;
 };
 
 struct HealthLimits {
@@ -160,6 +164,12 @@ class Simulation {
   /// automatic dt re-derived only if the new bodies lowered the limit below it.
   std::optional<std::string> prepare();
   double dt() const;
+  /// How dt was chosen: "explicit" (integrator.dt), "tolerance" (integrator.tolerance) or
+  /// "default" (safety x the stability limit).
+  std::string_view dt_source() const;
+  /// Relative error of restitution / contact time that the measured error model
+  /// (error_model.hpp) predicts at the current dt for this run's rates (dimensionless).
+  double predicted_error() const;
 
   // ---- running ----
   /// Advances up to `steps` steps; stops early and returns !ok on a health failure.

@@ -70,7 +70,7 @@ struct IntegratorSpec {
   engine::Scheme scheme = engine::Scheme::gear6;
   engine::Corrector corrector = engine::Corrector::velocity_dependent;
   double dt = 0.0;                ///< explicit dt (unit: T); 0 = automatic
-  double tolerance = 0.0;         ///< target relative error; 0 = not used
+  double tolerance = 0.0;         ///< target relative collision error (dt chosen by the error model); 0 = not used
   double safety = 0.0;            ///< fraction of the stability limit; 0 = scheme default
 };
 
@@ -173,8 +173,11 @@ struct Frame {
 };
 
 struct Estimate {
-  double dt = 0.0;
-  double dt_limit = 0.0;
+  double dt = 0.0;                  ///< unit: T
+  double dt_limit = 0.0;            ///< stability limit (unit: T)
+  std::string dt_source;            ///< "explicit", "tolerance" or "default"
+  double tolerance = 0.0;           ///< requested; 0 = none
+  double predicted_error = 0.0;     ///< error model's relative collision error at dt
   std::uint64_t steps = 0;
   std::size_t spheres = 0;
   double wall_seconds = 0.0;
