@@ -1,12 +1,15 @@
-// `granulard bench throughput [--json] [--max-spheres N] [--seconds S]`
+// `granulard bench throughput [--json] [--max-spheres N] [--min-spheres N] [--seconds S]
+//                             [--steps N] [--threads T] [--scene NAME]`
 //
-// Engine throughput on settled drum-like packings built here (a half-filled drum of
-// wall spheres, grains on a slightly compressed lattice so contacts are closed from the
-// first step), at ~1e3..1e6 spheres on 1 and 2 threads:
-//   - frictional disks (Haff-Werner, rotation, velocity Verlet),
-//   - composite grains (springs, Gear 6),
+// Engine throughput on packings built here (a box of wall spheres twice as wide as high,
+// grains on a lattice compressed to the static overlap of the bed, then settled for a
+// fixed number of untimed steps), at ~1e3..1e6 spheres on 1 and 2 threads:
+//   - frictional disks (Haff-Werner, rotation, velocity Verlet): hexagonal lattice, ~3
+//     contacts per sphere at every size,
+//   - composite grains (springs, Gear 6): square lattice, grains face to face, ~0.8,
 // plus the 300-disk drum of the LAMMPS reference (same parameters, settled 20 s, then
-// timed while rotating). Timings are wall clock on a shared machine: noisy.
+// timed while rotating). Timings are wall clock on a shared machine: noisy. --steps fixes
+// the work (for profilers and whole-process timing) instead of the time.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -48,46 +51,28 @@ struct Result {
   double ns_per_sphere_step() const { return 1e9 / sphere_steps_per_s(); }
 };
 
-void add_drum_ring(Simulation& s, double R, double rw, int motion) {
-  const int count = static_cast<int>(std::ceil(std::numbers::pi * (R + rw) / rw));
-  for (int k = 0; k < count; ++k) {
-    const double a = 2.0 * std::numbers::pi * k / count;
-    s.add_wall_sphere({(R + rw) * std::cos(a), (R + rw) * std::sin(a)}, rw, motion);
-  }
+// Settles a freshly built packing with the walls at rest: untimed, a fixed number of
+// steps (a few contact times and one damping time 2/gamma).
+void settle(Simulation& s, std::uint64_t steps) {
+  s.set_threads(2);
+  const auto st = s.advance(steps);
+  if (!st.ok) std::fprintf(stderr, "bench: settling ended: %s\n", st.reason.c_str());
 }
 
-// Lattice sites (spacing a, hexagonal rows) filling the lower half of a drum of radius R,
-// row by row from the bottom, so consecutive spheres are neighbours in memory.
-std::vector<Vec2> half_drum_sites(std::size_t n, double a, double margin, double& R_out) {
-  const double area_per_site = std::sqrt(3.0) / 2.0 * a * a;
-  double R = std::sqrt(2.0 * static_cast<double>(n) * area_per_site / std::numbers::pi) * 1.08 + margin;
-  for (;;) {
-    std::vector<Vec2> sites;
-    const double dy = std::sqrt(3.0) / 2.0 * a;
-    for (int row = 0; sites.size() < n; ++row) {
-      const double y = -R + margin + dy * row;
-      if (y > R - margin) break;
-      const double half = std::sqrt(std::max(0.0, (R - margin) * (R - margin) - y * y));
-      for (double x = -half + (row % 2) * 0.5 * a; x <= half && sites.size() < n; x += a) sites.push_back({x, y});
-    }
-    if (sites.size() >= n) {
-      R_out = R;
-      return sites;
-    }
-    R *= 1.05;
-  }
-}
-
-Result measure(Simulation& s, const std::string& scene, int threads, double seconds_target) {
+Result measure(Simulation& s, const std::string& scene, int threads, double seconds_target,
+               std::uint64_t fixed_steps) {
   s.set_threads(threads);
-  // Warm-up (list built, caches hot), then a probe to size the timed run.
+  // Warm-up (list built, caches hot), then a probe to size the timed run (unless fixed).
   s.advance(5);
-  auto t0 = std::chrono::steady_clock::now();
-  s.advance(10);
-  double probe = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() / 10.0;
-  const auto steps = static_cast<std::uint64_t>(std::clamp(seconds_target / std::max(probe, 1e-9), 20.0, 2e6));
+  std::uint64_t steps = fixed_steps;
+  if (steps == 0) {
+    const auto t0 = std::chrono::steady_clock::now();
+    s.advance(10);
+    const double probe = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() / 10.0;
+    steps = static_cast<std::uint64_t>(std::clamp(seconds_target / std::max(probe, 1e-9), 20.0, 2e6));
+  }
   const std::size_t rebuilds0 = s.neighbor_rebuilds();
-  t0 = std::chrono::steady_clock::now();
+  const auto t0 = std::chrono::steady_clock::now();
   const std::clock_t c0 = std::clock();
   const std::uint64_t step0 = s.step_count();
   const auto st = s.advance(steps);
@@ -108,62 +93,112 @@ Result measure(Simulation& s, const std::string& scene, int threads, double seco
   return r;
 }
 
-// Frictional disks, radii U(0.95, 1.0) on a lattice of spacing 1.96: contacts closed.
-Simulation sphere_packing(std::size_t n) {
+// Static overlaps at the bottom of the bed, as a fraction of a radius: the stiffness grows
+// with the bed's depth so this fraction (and with it the share of closed contacts) is the
+// same at every size.
+constexpr double kBottomOverlap = 0.02;
+constexpr double kG = 9.81;
+
+// Frictional disks, radii U(0.999, 1.0), on a hexagonal lattice in a box (twice as wide
+// as high) whose floor and side walls are wall spheres on the lattice's own sites, so
+// every row is held at both ends and the bed cannot slump (a lattice in a round drum
+// slid apart: Haff-Werner friction has no static part). Rows are compressed to the static
+// overlap under the weight above: ~3 contacts per sphere at every size.
+Simulation sphere_packing(std::size_t n, std::uint64_t settle_steps) {
   SimulationConfig c;
   c.integrator.scheme = Scheme::velocity_verlet;
   c.effects.friction = FrictionModel::haff_werner;
   c.effects.rotation = true;
-  c.effects.moving_walls = true;
+  c.effects.moving_walls = true;  // the kernel a drum uses (walls at rest here)
   c.contact.gamma = 20.0;
   c.contact.gamma_s = 20.0;
   c.integrator.dt = 4e-4;  // as the LAMMPS reference
-  c.health.max_overlap_fraction = 1.0;  // a timing run: the lattice start may jolt
-  double R = 0.0;
-  const auto sites = half_drum_sites(n, 1.96, 1.0, R);
-  // Stiffness grows with the depth of the bed so the static overlap at the bottom stays
-  // ~2% of a radius (the paper's Y = 1e4 would let a 1e6-sphere bed sink into itself).
-  c.contact.Y = std::max(1e4, 1000.0 * R / 1.7);
+  c.health.max_overlap_fraction = 1.0;  // a timing run
+  const double r_lo = 0.999, r_mean = 0.9995, m = std::numbers::pi * r_mean * r_mean;
+  const auto H = static_cast<std::size_t>(std::max(1.0, std::round(std::sqrt(static_cast<double>(n) / 2.0))));
+  const std::size_t W = (n + H - 1) / H;
+  const std::size_t rows = (n + W - 1) / W;
+  // A sphere rests on two below at 60 deg: F = W_above / sqrt(3) per contact.
+  c.contact.Y = m * kG * static_cast<double>(rows) / std::sqrt(3.0) / (kBottomOverlap * r_mean);
+  const double Y = c.contact.Y;
+  // Horizontal contacts carry any uniform load (the side walls hold it): a preload of the
+  // radius spread keeps them closed. Diagonal ones carry the weight above and no more (a
+  // vertical preload would make the free surface jump and the bed ring).
+  const double a = 2.0 * r_lo - 0.002;
+  auto dy_below = [&](std::size_t row) {  // from row - 1 (or the floor) to row
+    const double F = m * kG * static_cast<double>(rows - row) / std::sqrt(3.0);
+    const double ad = 2.0 * r_mean - F / Y;
+    return std::sqrt(ad * ad - 0.25 * a * a);
+  };
+  auto shift = [](long row) { return (row % 2 != 0) ? 0.5 : 0.0; };
   Simulation s(c);
-  const int motion = s.add_wall_motion({{0.0, 0.0}, -0.002});
-  add_drum_ring(s, R, 1.0, motion);
+  const double x0 = -0.5 * a * static_cast<double>(W);
+  double y = 0.0;
+  for (long j = -1; j <= static_cast<long>(W); ++j) s.add_wall_sphere({x0 + (static_cast<double>(j) + 0.5) * a, y}, r_mean);
   std::mt19937_64 rng(1);
-  std::uniform_real_distribution<double> U(0.95, 1.0);
-  for (const Vec2& p : sites) s.add_sphere_grain(p, {0.0, 0.0}, U(rng), 1.0);
+  std::uniform_real_distribution<double> U(r_lo, 1.0);
+  std::size_t placed = 0;
+  for (std::size_t row = 0; placed < n; ++row) {
+    y += dy_below(row);
+    const double sh = shift(static_cast<long>(row));
+    s.add_wall_sphere({x0 + (sh - 1.0) * a, y}, r_mean);
+    s.add_wall_sphere({x0 + (sh + static_cast<double>(W)) * a, y}, r_mean);
+    for (std::size_t j = 0; j < W && placed < n; ++j, ++placed)
+      s.add_sphere_grain({x0 + (static_cast<double>(j) + sh) * a, y}, {0.0, 0.0}, U(rng), 1.0);
+  }
   if (auto err = s.prepare()) std::fprintf(stderr, "bench: %s\n", err->c_str());
+  settle(s, settle_steps);
   return s;
 }
 
-// Composite grains, L = 3, r = L/4, on a square lattice of spacing 4.45 (extent 4.5).
-Simulation composite_packing(std::size_t n_spheres) {
+// Composite grains, L = 3, r = L/4 (extent 4.5), on a square lattice in a box with grains
+// face to face (corner against corner, 2 contacts per side: ~0.8 contacts per sphere);
+// floor and side walls are wall spheres at the corners of the missing neighbours. Rows
+// are compressed to the static overlap under the weight above, as for the disks. These
+// frictionless stacks hold ~0.8 for ~1500 steps, then columns start to buckle (a
+// brick-laid variant lost its contacts sooner): time them with --steps of that order.
+Simulation composite_packing(std::size_t n_spheres, std::uint64_t settle_steps) {
   SimulationConfig c;
   c.integrator.scheme = Scheme::gear6;
   c.effects.springs = true;
-  c.effects.moving_walls = true;
+  c.effects.moving_walls = true;  // the kernel a drum uses (walls at rest here)
   c.contact.gamma = 20.0;
   c.spring.gamma_sp = 20.0;
-  c.health.max_overlap_fraction = 1.0;  // a timing run: the lattice start may jolt
-  const std::size_t grains = n_spheres / 5;
-  const double a = 4.45;
-  double R = std::sqrt(2.0 * static_cast<double>(grains) * a * a / std::numbers::pi) * 1.1 + 3.0;
-  std::vector<Vec2> sites;
-  for (;;) {
-    sites.clear();
-    for (double y = -R + 3.0; y < R - 3.0 && sites.size() < grains; y += a) {
-      const double half = std::sqrt(std::max(0.0, (R - 3.2) * (R - 3.2) - y * y)) - 2.3;
-      for (double x = -half; x <= half && sites.size() < grains; x += a) sites.push_back({x, y});
-    }
-    if (sites.size() >= grains) break;
-    R *= 1.05;
-  }
-  // Static overlaps ~5% of r at the bottom of the bed (see sphere_packing).
-  c.contact.Y = std::max(1e4, 1300.0 * R / a);
+  c.health.max_overlap_fraction = 1.0;  // a timing run
+  const std::size_t grains = std::max<std::size_t>(1, n_spheres / 5);
+  const double L = 3.0, rc = 0.75, rm = L / std::numbers::sqrt2 - rc, extent = L + 2.0 * rc, h = 0.5 * L;
+  const double mg = std::numbers::pi * (4.0 * rc * rc + rm * rm) * kG;
+  const auto H = static_cast<std::size_t>(std::max(1.0, std::round(std::sqrt(static_cast<double>(grains) / 2.0))));
+  const std::size_t W = (grains + H - 1) / H;
+  const std::size_t rows = (grains + W - 1) / W;
+  // A grain rests on two corner contacts: F = W_above / 2 per contact.
+  c.contact.Y = mg * static_cast<double>(rows) / 2.0 / (kBottomOverlap * rc);
   c.spring.alpha = c.contact.Y;
+  const double Y = c.contact.Y;
+  const double a = extent - 0.002;  // horizontal: held by the side walls
+  auto dy_below = [&](std::size_t row) {
+    // Contact overlap and the squeeze of the two vertical edge springs below it.
+    const double F = mg * static_cast<double>(rows - row) / 2.0;
+    return extent - F / Y - F / c.spring.alpha;
+  };
   Simulation s(c);
-  const int motion = s.add_wall_motion({{0.0, 0.0}, -0.002});
-  add_drum_ring(s, R, 1.0, motion);
-  for (const Vec2& p : sites) s.add_composite_grain(p, {0.0, 0.0}, 3.0, 0.75, 0.0, 1.0);
+  const double x0 = -0.5 * a * static_cast<double>(W - 1);
+  double y = -h;  // top corners of the missing row -1
+  for (long j = -1; j <= static_cast<long>(W); ++j)
+    for (double cx : {-h, h}) s.add_wall_sphere({x0 + static_cast<double>(j) * a + cx, y}, rc);
+  y = -extent + h;
+  std::size_t placed = 0;
+  for (std::size_t row = 0; placed < grains; ++row) {
+    y += dy_below(row);
+    for (double cy : {-h, h}) {
+      s.add_wall_sphere({x0 - a + h, y + cy}, rc);
+      s.add_wall_sphere({x0 + static_cast<double>(W) * a - h, y + cy}, rc);
+    }
+    for (std::size_t j = 0; j < W && placed < grains; ++j, ++placed)
+      s.add_composite_grain({x0 + static_cast<double>(j) * a, y}, {0.0, 0.0}, L, rc, 0.0, 1.0);
+  }
   if (auto err = s.prepare()) std::fprintf(stderr, "bench: %s\n", err->c_str());
+  settle(s, settle_steps);
   return s;
 }
 
@@ -224,24 +259,57 @@ Simulation lammps_drum() {
 
 int bench_throughput(int argc, char** argv) {
   bool json = false;
-  double max_spheres = 1e6, seconds = 1.0;
+  double max_spheres = 1e6, min_spheres = 1e3, seconds = 1.0;
+  std::uint64_t fixed_steps = 0, settle_steps = 400;
+  int only_threads = 0;
+  std::string only_scene;
+  auto usage = [](std::FILE* f) {
+    std::fprintf(f,
+                 "usage: granulard bench throughput [--json] [--max-spheres N (1e6)] [--min-spheres N (1e3)]\n"
+                 "         [--seconds S (1.0)] [--steps N] [--settle N (400)] [--threads T] [--scene NAME]\n"
+                 "  sphere-steps per second of boxed lattice packings of frictional disks (velocity Verlet) and\n"
+                 "  composite grains (Gear 6), N = 1e3 .. max spheres by decades, on 1 and 2 threads.\n"
+                 "  Packings are built at their static overlap and settled --settle untimed steps.\n"
+                 "  --steps N times exactly N steps per row instead of about S seconds (fixed work,\n"
+                 "  for profilers and whole-process timing); --threads T runs only T threads;\n"
+                 "  --scene lammps_drum_300 | frictional_spheres | composite_grains runs only that scene.\n");
+  };
   for (int i = 1; i < argc; ++i) {
-    if (std::strcmp(argv[i], "--json") == 0) {
+    auto value = [&]() -> const char* { return i + 1 < argc ? argv[++i] : nullptr; };
+    const char* a = argv[i];
+    const char* v = nullptr;
+    if (std::strcmp(a, "--json") == 0) {
       json = true;
-    } else if (std::strcmp(argv[i], "--max-spheres") == 0 && i + 1 < argc) {
-      max_spheres = std::atof(argv[++i]);
-    } else if (std::strcmp(argv[i], "--seconds") == 0 && i + 1 < argc) {
-      seconds = std::atof(argv[++i]);
+    } else if (std::strcmp(a, "--max-spheres") == 0 && (v = value())) {
+      max_spheres = std::atof(v);
+    } else if (std::strcmp(a, "--min-spheres") == 0 && (v = value())) {
+      min_spheres = std::atof(v);
+    } else if (std::strcmp(a, "--seconds") == 0 && (v = value())) {
+      seconds = std::atof(v);
+    } else if (std::strcmp(a, "--steps") == 0 && (v = value())) {
+      fixed_steps = static_cast<std::uint64_t>(std::max(0.0, std::atof(v)));
+    } else if (std::strcmp(a, "--settle") == 0 && (v = value())) {
+      settle_steps = static_cast<std::uint64_t>(std::max(0.0, std::atof(v)));
+    } else if (std::strcmp(a, "--threads") == 0 && (v = value())) {
+      only_threads = std::atoi(v);
+    } else if (std::strcmp(a, "--scene") == 0 && (v = value())) {
+      only_scene = v;
     } else {
-      const bool help = std::strcmp(argv[i], "--help") == 0 || std::strcmp(argv[i], "-h") == 0;
-      if (!help) std::fprintf(stderr, "granulard bench throughput: unknown option '%s'\n", argv[i]);
-      std::fprintf(help ? stdout : stderr,
-                   "usage: granulard bench throughput [--json] [--max-spheres N (1e6)] [--seconds S (1.0)]\n"
-                   "  sphere-steps per second of drum packings of frictional disks (velocity Verlet) and\n"
-                   "  composite grains (Gear 6), 1e3 .. N spheres, on 1 and 2 threads.\n");
+      const bool help = std::strcmp(a, "--help") == 0 || std::strcmp(a, "-h") == 0;
+      if (!help) std::fprintf(stderr, "granulard bench throughput: unknown or incomplete option '%s'\n", a);
+      usage(help ? stdout : stderr);
       return help ? 0 : 2;
     }
   }
+  if (!only_scene.empty() && only_scene != "lammps_drum_300" && only_scene != "frictional_spheres" &&
+      only_scene != "composite_grains") {
+    std::fprintf(stderr, "granulard bench throughput: unknown scene '%s'\n", only_scene.c_str());
+    usage(stderr);
+    return 2;
+  }
+  auto wanted = [&](const char* scene) { return only_scene.empty() || only_scene == scene; };
+  std::vector<int> thread_counts{1, 2};
+  if (only_threads > 0) thread_counts = {only_threads};
   std::vector<Result> results;
   auto report = [&](const Result& r) {
     results.push_back(r);
@@ -253,18 +321,18 @@ int bench_throughput(int argc, char** argv) {
                   r.contacts_per_sphere);
     std::fflush(stdout);
   };
-  {
+  if (wanted("lammps_drum_300")) {
     Simulation s = lammps_drum();
-    report(measure(s, "lammps_drum_300", 1, seconds));
+    report(measure(s, "lammps_drum_300", only_threads > 0 ? only_threads : 1, seconds, fixed_steps));  // too small to split
   }
-  for (double n = 1e3; n <= max_spheres * 1.0001; n *= 10.0) {
-    {
-      Simulation s = sphere_packing(static_cast<std::size_t>(n));
-      for (int t : {1, 2}) report(measure(s, "frictional_spheres", t, seconds));
+  for (double n = min_spheres; n <= max_spheres * 1.0001; n *= 10.0) {
+    if (wanted("frictional_spheres")) {
+      Simulation s = sphere_packing(static_cast<std::size_t>(n), settle_steps);
+      for (int t : thread_counts) report(measure(s, "frictional_spheres", t, seconds, fixed_steps));
     }
-    {
-      Simulation s = composite_packing(static_cast<std::size_t>(n));
-      for (int t : {1, 2}) report(measure(s, "composite_grains", t, seconds));
+    if (wanted("composite_grains")) {
+      Simulation s = composite_packing(static_cast<std::size_t>(n), settle_steps);
+      for (int t : thread_counts) report(measure(s, "composite_grains", t, seconds, fixed_steps));
     }
   }
   if (json) {
