@@ -8,6 +8,9 @@
 //   3. per grain: gather the pair forces of each sphere in partner-index order (the
 //      canonical order that makes results independent of thread count and of when the
 //      list was rebuilt), add springs and gravity, correct.
+//   2 and 3 run in one pass over blocks of grains (fused_step): a grain is corrected right
+//   after its own rows while its data is in cache, or after a barrier when a row of an
+//   earlier thread still needs its predicted state.
 #include "granular/engine/simulation.hpp"
 
 #include <algorithm>
@@ -163,8 +166,6 @@ class SimulationImpl {
   std::vector<HistEntry> hist_store;  // pair key -> spring, while the list is invalid
 
   // ---- per-row / per-grain diagnostics of the last step ----
-  std::vector<double> row_diss, row_work, row_ovl;
-  std::vector<std::uint32_t> row_nc, row_nt;
   std::vector<double> grain_diss;
   double last_max_ovl = 0.0, last_mean_ovl = 0.0;
   std::size_t last_contacts = 0;
@@ -423,126 +424,87 @@ class SimulationImpl {
   }
 
   // ---- pair kernel ----
+  // Pointers of the pair kernel, taken once per step (vector indexing inside the loops
+  // would reload the data pointers after every store).
+  struct PairPtrs {
+    const std::uint32_t *rs, *rw, *pj;
+    double *fx, *fy, *ftv, *hs;
+    const double *WX, *WY, *WR, *WVX, *WVY, *WS;
+    const double *X, *Y, *VX, *VY, *R, *IM, *IR, *OM;
+    const std::uint32_t* GI;
+    std::uint32_t nn;
+  };
   template <class Fr, bool kRot, bool kMoving>
-  void pair_kernel(const Fr& fr_in) {
-    const Fr fr = fr_in;  // a local copy: stores through the output pointers cannot alias it
-    const law::NormalSpringDashpot nrm{cfg.contact.Y, cfg.contact.gamma, cfg.contact.clip_attractive};
-    const auto N = static_cast<std::int64_t>(n());
-    const double dt = dt_;
-    double max_ovl = 0.0;
-    const std::uint32_t* rs = nl.row_start.data();
-    const std::uint32_t* rw = nl.row_wall.data();
-    const std::uint32_t* pj = nl.partner.data();
-    double* __restrict fx = pfx.data();
-    double* __restrict fy = pfy.data();
-    double* __restrict ftv = Fr::kActive ? pft.data() : nullptr;
-    double* __restrict hs = Fr::kHistory ? hist.data() : nullptr;
-    double* __restrict out_diss = row_diss.data();
-    double* __restrict out_work = row_work.data();
-    double* __restrict out_ovl = row_ovl.data();
-    std::uint32_t* __restrict out_nc = row_nc.data();
-    std::uint32_t* __restrict out_nt = row_nt.data();
-    const double* WX = wx.data(); const double* WY = wy.data(); const double* WR = wr.data();
-    const double* WVX = kMoving ? wvx.data() : nullptr;
-    const double* WVY = kMoving ? wvy.data() : nullptr;
-    const double* WS = kMoving ? wspin.data() : nullptr;
-    const double* X = x.data(); const double* Yp = y.data();
-    const double* VX = vx.data(); const double* VY = vy.data();
-    const double* R = r.data(); const double* IM = inv_m.data(); const double* IR = inv_r.data();
-    const double* OM = kRot ? om.data() : nullptr;
-    const std::uint32_t* GI = grain_index.data();
-    const auto nn = static_cast<std::uint32_t>(n());
-#pragma omp parallel for num_threads(threads()) schedule(static) reduction(max : max_ovl) if (N > 2000)
-    for (std::int64_t ii = 0; ii < N; ++ii) {
-      const auto i = static_cast<std::uint32_t>(ii);
-      const double xi = X[i], yi = Yp[i], vxi = VX[i], vyi = VY[i], ri = R[i], imi = IM[i], iri = IR[i];
-      const double wi = kRot ? OM[i] : 0.0;
-      const std::uint32_t gi = GI[i];
-      double diss = 0.0, work = 0.0, ovl_sum = 0.0, ovl_max = 0.0;
-      std::uint32_t nc = 0, nt = 0;
-      for (std::uint32_t k = rs[i]; k < rw[i]; ++k) {
-        const std::uint32_t j = pj[k];
-        const double ex = xi - X[j], ey = yi - Yp[j], rsum = ri + R[j];
-        const double d2 = ex * ex + ey * ey;
-        if (!(d2 < rsum * rsum)) {
-          fx[k] = 0.0;
-          fy[k] = 0.0;
-          if constexpr (Fr::kActive) ftv[k] = 0.0;
-          if constexpr (Fr::kHistory) {
-            // Contact opened: the spring's stored energy is lost, the history dropped.
-            diss += fr.energy(hs[k]);
-            hs[k] = 0.0;
-          }
-          continue;
+  PairPtrs pair_ptrs() {
+    return {nl.row_start.data(), nl.row_wall.data(), nl.partner.data(),
+            pfx.data(), pfy.data(), Fr::kActive ? pft.data() : nullptr, Fr::kHistory ? hist.data() : nullptr,
+            wx.data(), wy.data(), wr.data(),
+            kMoving ? wvx.data() : nullptr, kMoving ? wvy.data() : nullptr, kMoving ? wspin.data() : nullptr,
+            x.data(), y.data(), vx.data(), vy.data(), r.data(), inv_m.data(), inv_r.data(),
+            kRot ? om.data() : nullptr, grain_index.data(), static_cast<std::uint32_t>(n())};
+  }
+  struct RowSums {  // diagnostics of a range of owner rows, summed in row order
+    double diss = 0.0, work = 0.0, ovl = 0.0, ovl_max = 0.0;
+    std::uint64_t nc = 0, nt = 0;
+  };
+
+  // Owner rows i0..i1-1: a force per listed pair, written to the pair's slot; the rows'
+  // diagnostics are added to `sums` in row order.
+  template <class Fr, bool kRot, bool kMoving>
+  static void pair_rows(const PairPtrs& p, const Fr& fr_in, const law::NormalSpringDashpot& nrm_in, double dt,
+                        std::uint32_t i0, std::uint32_t i1, RowSums& sums) {
+    // Local copies: stores through the slot pointers could alias the laws' doubles.
+    const Fr fr = fr_in;
+    const law::NormalSpringDashpot nrm = nrm_in;
+    double* __restrict fx = p.fx;
+    double* __restrict fy = p.fy;
+    double* __restrict ftv = p.ftv;
+    double* __restrict hs = p.hs;
+    const double* X = p.X; const double* Yp = p.Y; const double* VX = p.VX; const double* VY = p.VY;
+    const double* R = p.R; const double* IM = p.IM; const double* IR = p.IR; const double* OM = p.OM;
+    const std::uint32_t* GI = p.GI;
+    const double* WX = p.WX; const double* WY = p.WY; const double* WR = p.WR;
+    const double* WVX = p.WVX; const double* WVY = p.WVY; const double* WS = p.WS;
+    const std::uint32_t* rs = p.rs; const std::uint32_t* rw = p.rw; const std::uint32_t* pj = p.pj;
+    const std::uint32_t nn = p.nn;
+    RowSums acc = sums;
+    for (std::uint32_t i = i0; i < i1; ++i) {
+    const double xi = X[i], yi = Yp[i], vxi = VX[i], vyi = VY[i], ri = R[i], imi = IM[i], iri = IR[i];
+    const double wi = kRot ? OM[i] : 0.0;
+    const std::uint32_t gi = GI[i];
+    double diss = 0.0, work = 0.0, ovl_sum = 0.0, ovl_max = 0.0;
+    std::uint32_t nc = 0, nt = 0;
+    const std::uint32_t kw = rw[i], kend = rs[i + 1];
+    for (std::uint32_t k = rs[i]; k < kw; ++k) {
+      const std::uint32_t j = pj[k];
+      const double ex = xi - X[j], ey = yi - Yp[j], rsum = ri + R[j];
+      const double d2 = ex * ex + ey * ey;
+      if (!(d2 < rsum * rsum)) {
+        fx[k] = 0.0;
+        fy[k] = 0.0;
+        if constexpr (Fr::kActive) ftv[k] = 0.0;
+        if constexpr (Fr::kHistory) {
+          // Contact opened: the spring's stored energy is lost, the history dropped.
+          diss += fr.energy(hs[k]);
+          hs[k] = 0.0;
         }
-        const double d = std::sqrt(d2);
-        const double inv_d = 1.0 / std::max(d, 1e-300);  // coincident centres: n = 0, no NaN
-        const double nx = ex * inv_d, ny = ey * inv_d;
-        const double xi_ov = rsum - d;
-        const double meff = 1.0 / (imi + IM[j]);
-        const double rvx = vxi - VX[j], rvy = vyi - VY[j];
-        const double vn = rvx * nx + rvy * ny;
-        const double fn = nrm.force(xi_ov, vn, meff);
-        diss += nrm.dissipation_rate(xi_ov, vn, fn) * dt;
-        double ft = 0.0;
-        const bool other = GI[j] != gi;
-        if constexpr (Fr::kActive) {
-          if (other) {  // no friction inside a grain
-            double vt = -rvx * ny + rvy * nx;
-            if constexpr (kRot) vt -= ri * wi + R[j] * OM[j];
-            if constexpr (Fr::kHistory) {
-              const auto res = fr.update(hs[k], vt, meff, fn, dt);
-              ft = res.f_t;
-              hs[k] = res.s;
-              diss += res.dissipated;
-            } else {
-              ft = fr.force(vt, meff, fn);
-              diss += Fr::dissipation_rate(ft, vt) * dt;
-            }
-          }
-          ftv[k] = ft;
-        }
-        fx[k] = fn * nx - ft * ny;
-        fy[k] = fn * ny + ft * nx;
-        const double frac = xi_ov * std::max(iri, IR[j]);  // overlap / smaller radius
-        ovl_max = std::max(ovl_max, frac);
-        ovl_sum += frac;
-        nc += other ? 1u : 0u;
-        ++nt;
+        continue;
       }
-      for (std::uint32_t k = rw[i]; k < rs[i + 1]; ++k) {
-        const std::uint32_t w = pj[k] - nn;
-        const double ex = xi - WX[w], ey = yi - WY[w], rsum = ri + WR[w];
-        const double d2 = ex * ex + ey * ey;
-        if (!(d2 < rsum * rsum)) {
-          fx[k] = 0.0;
-          fy[k] = 0.0;
-          if constexpr (Fr::kActive) ftv[k] = 0.0;
-          if constexpr (Fr::kHistory) {
-            diss += fr.energy(hs[k]);
-            hs[k] = 0.0;
-          }
-          continue;
-        }
-        const double d = std::sqrt(d2);
-        const double inv_d = 1.0 / std::max(d, 1e-300);  // coincident centres: n = 0, no NaN
-        const double nx = ex * inv_d, ny = ey * inv_d;
-        const double xi_ov = rsum - d;
-        const double meff = 1.0 / imi;  // walls have infinite mass
-        double rvx = vxi, rvy = vyi, wspin_w = 0.0;
-        if constexpr (kMoving) {
-          rvx -= WVX[w];
-          rvy -= WVY[w];
-          wspin_w = WS[w];
-        }
-        const double vn = rvx * nx + rvy * ny;
-        const double fn = nrm.force(xi_ov, vn, meff);
-        diss += nrm.dissipation_rate(xi_ov, vn, fn) * dt;
-        double ft = 0.0;
-        if constexpr (Fr::kActive) {
+      const double d = std::sqrt(d2);
+      const double inv_d = 1.0 / std::max(d, 1e-300);  // coincident centres: n = 0, no NaN
+      const double nx = ex * inv_d, ny = ey * inv_d;
+      const double xi_ov = rsum - d;
+      const double meff = 1.0 / (imi + IM[j]);
+      const double rvx = vxi - VX[j], rvy = vyi - VY[j];
+      const double vn = rvx * nx + rvy * ny;
+      const double fn = nrm.force(xi_ov, vn, meff);
+      diss += nrm.dissipation_rate(xi_ov, vn, fn) * dt;
+      double ft = 0.0;
+      const bool other = GI[j] != gi;
+      if constexpr (Fr::kActive) {
+        if (other) {  // no friction inside a grain
           double vt = -rvx * ny + rvy * nx;
-          if constexpr (kRot) vt -= ri * wi;
-          if constexpr (kMoving) vt -= WR[w] * wspin_w;  // wall spin = Omega
+          if constexpr (kRot) vt -= ri * wi + R[j] * OM[j];
           if constexpr (Fr::kHistory) {
             const auto res = fr.update(hs[k], vt, meff, fn, dt);
             ft = res.f_t;
@@ -552,31 +514,94 @@ class SimulationImpl {
             ft = fr.force(vt, meff, fn);
             diss += Fr::dissipation_rate(ft, vt) * dt;
           }
-          ftv[k] = ft;
         }
-        const double Fx = fn * nx - ft * ny, Fy = fn * ny + ft * nx;
-        fx[k] = Fx;
-        fy[k] = Fy;
-        if constexpr (kMoving) {
-          // Power of the wall on the grain: F . (velocity of the wall's surface point,
-          // v_w + Omega z x (r_w n) = v_w + Omega r_w t).
-          const double cvx = WVX[w] - wspin_w * WR[w] * ny, cvy = WVY[w] + wspin_w * WR[w] * nx;
-          work += (Fx * cvx + Fy * cvy) * dt;
-        }
-        const double frac = xi_ov * std::max(iri, 1.0 / WR[w]);
-        ovl_max = std::max(ovl_max, frac);
-        ovl_sum += frac;
-        ++nc;
-        ++nt;
+        ftv[k] = ft;
       }
-      out_nt[i] = nt;
-      out_diss[i] = diss;
-      out_work[i] = work;
-      out_ovl[i] = ovl_sum;
-      out_nc[i] = nc;
-      max_ovl = std::max(max_ovl, ovl_max);
+      fx[k] = fn * nx - ft * ny;
+      fy[k] = fn * ny + ft * nx;
+      const double frac = xi_ov * std::max(iri, IR[j]);  // overlap / smaller radius
+      ovl_max = std::max(ovl_max, frac);
+      ovl_sum += frac;
+      nc += other ? 1u : 0u;
+      ++nt;
     }
-    last_max_ovl = max_ovl;
+    for (std::uint32_t k = kw; k < kend; ++k) {
+      const std::uint32_t w = pj[k] - nn;
+      const double ex = xi - WX[w], ey = yi - WY[w], rsum = ri + WR[w];
+      const double d2 = ex * ex + ey * ey;
+      if (!(d2 < rsum * rsum)) {
+        fx[k] = 0.0;
+        fy[k] = 0.0;
+        if constexpr (Fr::kActive) ftv[k] = 0.0;
+        if constexpr (Fr::kHistory) {
+          diss += fr.energy(hs[k]);
+          hs[k] = 0.0;
+        }
+        continue;
+      }
+      const double d = std::sqrt(d2);
+      const double inv_d = 1.0 / std::max(d, 1e-300);  // coincident centres: n = 0, no NaN
+      const double nx = ex * inv_d, ny = ey * inv_d;
+      const double xi_ov = rsum - d;
+      const double meff = 1.0 / imi;  // walls have infinite mass
+      double rvx = vxi, rvy = vyi, wspin_w = 0.0;
+      if constexpr (kMoving) {
+        rvx -= WVX[w];
+        rvy -= WVY[w];
+        wspin_w = WS[w];
+      }
+      const double vn = rvx * nx + rvy * ny;
+      const double fn = nrm.force(xi_ov, vn, meff);
+      diss += nrm.dissipation_rate(xi_ov, vn, fn) * dt;
+      double ft = 0.0;
+      if constexpr (Fr::kActive) {
+        double vt = -rvx * ny + rvy * nx;
+        if constexpr (kRot) vt -= ri * wi;
+        if constexpr (kMoving) vt -= WR[w] * wspin_w;  // wall spin = Omega
+        if constexpr (Fr::kHistory) {
+          const auto res = fr.update(hs[k], vt, meff, fn, dt);
+          ft = res.f_t;
+          hs[k] = res.s;
+          diss += res.dissipated;
+        } else {
+          ft = fr.force(vt, meff, fn);
+          diss += Fr::dissipation_rate(ft, vt) * dt;
+        }
+        ftv[k] = ft;
+      }
+      const double Fx = fn * nx - ft * ny, Fy = fn * ny + ft * nx;
+      fx[k] = Fx;
+      fy[k] = Fy;
+      if constexpr (kMoving) {
+        // Power of the wall on the grain: F . (velocity of the wall's surface point,
+        // v_w + Omega z x (r_w n) = v_w + Omega r_w t).
+        const double cvx = WVX[w] - wspin_w * WR[w] * ny, cvy = WVY[w] + wspin_w * WR[w] * nx;
+        work += (Fx * cvx + Fy * cvy) * dt;
+      }
+      const double frac = xi_ov * std::max(iri, 1.0 / WR[w]);
+      ovl_max = std::max(ovl_max, frac);
+      ovl_sum += frac;
+      ++nc;
+      ++nt;
+    }
+    acc.diss += diss;
+    acc.work += work;
+    acc.ovl += ovl_sum;
+    acc.ovl_max = std::max(acc.ovl_max, ovl_max);
+    acc.nc += nc;
+    acc.nt += nt;
+    }
+    sums = acc;
+  }
+
+  // The pair forces alone (the setup force pass of prepare()): slots and max overlap.
+  template <class Fr, bool kRot, bool kMoving>
+  void pair_kernel(const Fr& fr) {
+    const law::NormalSpringDashpot nrm{cfg.contact.Y, cfg.contact.gamma, cfg.contact.clip_attractive};
+    const PairPtrs p = pair_ptrs<Fr, kRot, kMoving>();
+    RowSums sums;
+    pair_rows<Fr, kRot, kMoving>(p, fr, nrm, dt_, 0, static_cast<std::uint32_t>(n()), sums);
+    last_max_ovl = sums.ovl_max;
   }
 
   void forces() {
@@ -598,100 +623,198 @@ class SimulationImpl {
   }
 
   // ---- gather + springs + correction, per grain ----
-  template <int V, bool kRot, bool kSprings, bool kFric>
-  void correct_all() {
-    const auto G = static_cast<std::int64_t>(grains.size());
-    const GearCoefficients gc = gear_coefficients(cfg.integrator.scheme, cfg.integrator.corrector);
-    const double dt = dt_, inv_dt = 1.0 / dt_, half_dt2 = 0.5 * dt_ * dt_;
-    const Vec2 gg = g();
-    const law::DampedSpring spring{cfg.spring.alpha, cfg.spring.gamma_sp};
-    double* DX[4] = {nullptr, nullptr, nullptr, nullptr};
-    double* DY[4] = {nullptr, nullptr, nullptr, nullptr};
-    double* DT[4] = {nullptr, nullptr, nullptr, nullptr};
+  struct CorrPtrs {
+    GearCoefficients gc;
+    double dt, inv_dt, half_dt2;
+    Vec2 gg;
+    law::DampedSpring spring;
+    double* DX[4];
+    double* DY[4];
+    double* DT[4];
+    const std::uint32_t *cs, *ce, *rs;
+    double *X, *Y, *VX, *VY, *TH, *OM;
+    const double *IM, *R, *PX, *PY, *PT, *GL;
+    const GrainInfo* GR;
+    double* GD;  // per-grain spring dissipation
+  };
+  template <bool kRot, bool kFric>
+  CorrPtrs corr_ptrs() {
+    CorrPtrs c{gear_coefficients(cfg.integrator.scheme, cfg.integrator.corrector), dt_, 1.0 / dt_, 0.5 * dt_ * dt_, g(),
+               law::DampedSpring{cfg.spring.alpha, cfg.spring.gamma_sp},
+               {nullptr, nullptr, nullptr, nullptr}, {nullptr, nullptr, nullptr, nullptr}, {nullptr, nullptr, nullptr, nullptr},
+               nl.col_start.data(), nl.col_entry.data(), nl.row_start.data(),
+               x.data(), y.data(), vx.data(), vy.data(), kRot ? th.data() : nullptr, kRot ? om.data() : nullptr,
+               inv_m.data(), r.data(), pfx.data(), pfy.data(), kFric ? pft.data() : nullptr, grain_L.data(),
+               grains.data(), grain_diss.data()};
     for (int k = 0; k < nd; ++k) {
-      DX[k] = dx[k].data();
-      DY[k] = dy[k].data();
-      if (kRot) DT[k] = dth[k].data();
+      c.DX[k] = dx[k].data();
+      c.DY[k] = dy[k].data();
+      if (kRot) c.DT[k] = dth[k].data();
     }
+    return c;
+  }
+
+  // Gathers the pair slots of each sphere of grain gq in partner-index order (the
+  // canonical order), adds springs and gravity, corrects.
+  template <int V, bool kRot, bool kSprings, bool kFric>
+  [[gnu::always_inline]] static inline void correct_grain(const CorrPtrs& p, std::size_t gq) {
+    double* __restrict X = p.X;
+    double* __restrict Yp = p.Y;
+    double* __restrict VX = p.VX;
+    double* __restrict VY = p.VY;
+    double* __restrict TH = p.TH;
+    double* __restrict OM = p.OM;
+    const double* IM = p.IM;
+    const double* PX = p.PX;
+    const double* PY = p.PY;
+    const double* PT = p.PT;
+    const GrainInfo& gi = p.GR[gq];
+    const std::uint32_t f = gi.first_sphere, cnt = gi.sphere_count;
+    // Local copies: stores through the state pointers could alias doubles of `p`.
+    const double dt = p.dt, half_dt2 = p.half_dt2, inv_dt = p.inv_dt, gx = p.gg.x, gy = p.gg.y;
+    double Fx[5], Fy[5], Tq[5];
+    for (std::uint32_t a = 0; a < cnt; ++a) {
+      const std::uint32_t s = f + a;
+      double sx = 0.0, sy = 0.0, st = 0.0;
+      for (std::uint32_t c = p.cs[s]; c < p.cs[s + 1]; ++c) {
+        const std::uint32_t k = p.ce[c];
+        sx -= PX[k];
+        sy -= PY[k];
+        if constexpr (kFric) st += PT[k];
+      }
+      for (std::uint32_t k = p.rs[s]; k < p.rs[s + 1]; ++k) {
+        sx += PX[k];
+        sy += PY[k];
+        if constexpr (kFric) st += PT[k];
+      }
+      Fx[a] = sx;
+      Fy[a] = sy;
+      Tq[a] = st;
+    }
+    if constexpr (kSprings) {
+      double diss = 0.0;
+      if (gi.composite) {
+        const double L = p.GL[gq];
+        static constexpr int kPairs[8][2] = {{0, 1}, {1, 2}, {2, 3}, {3, 0}, {4, 0}, {4, 1}, {4, 2}, {4, 3}};
+        for (int q = 0; q < 8; ++q) {
+          const std::uint32_t a = static_cast<std::uint32_t>(kPairs[q][0]), b = static_cast<std::uint32_t>(kPairs[q][1]);
+          const std::uint32_t i = f + a, j = f + b;
+          const double C = q < 4 ? L : L / std::numbers::sqrt2;
+          const double ex = X[i] - X[j], ey = Yp[i] - Yp[j];
+          const double d = std::sqrt(ex * ex + ey * ey);
+          const double inv_d = d > 0.0 ? 1.0 / d : 0.0;
+          const double nx = ex * inv_d, ny = ey * inv_d;
+          const double vn = (VX[i] - VX[j]) * nx + (VY[i] - VY[j]) * ny;
+          const double meff = 1.0 / (IM[i] + IM[j]);
+          const double fs = p.spring.force(C, d, vn, meff);
+          diss += p.spring.dissipation_rate(vn, meff) * dt;
+          Fx[a] += fs * nx; Fy[a] += fs * ny;
+          Fx[b] -= fs * nx; Fy[b] -= fs * ny;
+        }
+      }
+      p.GD[gq] = diss;
+    }
+    for (std::uint32_t a = 0; a < cnt; ++a) {
+      const std::uint32_t s = f + a;
+      const double ax = Fx[a] * IM[s] + gx, ay = Fy[a] * IM[s] + gy;
+      if constexpr (V == 0) {
+        verlet_correct(VX[s], p.DX[0][s], ax, dt);
+        verlet_correct(VY[s], p.DY[0][s], ay, dt);
+      } else {
+        gear_correct<V>(X[s], VX[s], p.DX, s, ax, half_dt2, inv_dt, p.gc.c);
+        gear_correct<V>(Yp[s], VY[s], p.DY, s, ay, half_dt2, inv_dt, p.gc.c);
+      }
+      if constexpr (kRot) {
+        // Torque -r F_t from every contact; disk: I = m r^2/2, so alpha = -2 sum(F_t)/(m r).
+        const double alpha = kFric ? -2.0 * Tq[a] * IM[s] / p.R[s] : 0.0;
+        if constexpr (V == 0) verlet_correct(OM[s], p.DT[0][s], alpha, dt);
+        else gear_correct<V>(TH[s], OM[s], p.DT, s, alpha, half_dt2, inv_dt, p.gc.c);
+      }
+    }
+  }
+
+  // ---- the fused force + correction pass ----
+  // Owner i's row holds only partners j > i, so once rows 0..i are done sphere i's force
+  // is complete and no later row reads its predicted state: a grain is gathered and
+  // corrected right after its own rows, while its slots and state are still in cache (one
+  // pass over memory instead of two). Threads take contiguous blocks of grains; a grain
+  // that is the partner of a row in an earlier thread's range waits until every thread has
+  // finished its rows. Each grain's arithmetic is the same whenever it runs, so results do
+  // not depend on the thread count.
+  static constexpr std::size_t kBlockGrains = 256;  // unit of the diagnostic sums
+  std::vector<RowSums> blocks;
+  std::vector<std::vector<std::uint32_t>> deferred;
+
+  template <int V, bool kRot, bool kSprings, bool kFric>
+  static void correct_grains(const CorrPtrs& p, const std::uint32_t* list, std::size_t count) {
+    for (std::size_t q = 0; q < count; ++q) correct_grain<V, kRot, kSprings, kFric>(p, list[q]);
+  }
+
+  template <class Fr, bool kRot, bool kMoving, int V, bool kSprings>
+  void fused_step(const Fr& fr) {
+    const law::NormalSpringDashpot nrm{cfg.contact.Y, cfg.contact.gamma, cfg.contact.clip_attractive};
+    const PairPtrs pp = pair_ptrs<Fr, kRot, kMoving>();
+    const CorrPtrs cp = corr_ptrs<kRot, Fr::kActive>();
+    const double dt = dt_;
+    const std::size_t G = grains.size();
+    const std::size_t NB = (G + kBlockGrains - 1) / kBlockGrains;
+    blocks.assign(NB, RowSums{});
+    const int T = n() > 2000 ? std::max(1, std::min(threads(), static_cast<int>(NB))) : 1;
+    deferred.resize(static_cast<std::size_t>(T));
+    RowSums* BS = blocks.data();
+    const GrainInfo* GR = grains.data();
     const std::uint32_t* cs = nl.col_start.data();
     const std::uint32_t* ce = nl.col_entry.data();
     const std::uint32_t* rs = nl.row_start.data();
-    // Raw pointers: vector indexing inside the OpenMP region reloads the data pointers.
-    double* __restrict X = x.data();
-    double* __restrict Yp = y.data();
-    double* __restrict VX = vx.data();
-    double* __restrict VY = vy.data();
-    double* __restrict TH = kRot ? th.data() : nullptr;
-    double* __restrict OM = kRot ? om.data() : nullptr;
-    const double* IM = inv_m.data();
-    const double* R = r.data();
-    const double* PX = pfx.data();
-    const double* PY = pfy.data();
-    const double* PT = kFric ? pft.data() : nullptr;
-    const GrainInfo* GR = grains.data();
-#pragma omp parallel for num_threads(threads()) schedule(static) if (G > 1000)
-    for (std::int64_t gq = 0; gq < G; ++gq) {
-      const GrainInfo& gi = GR[gq];
-      const std::uint32_t f = gi.first_sphere, cnt = gi.sphere_count;
-      double Fx[5], Fy[5], Tq[5];
-      for (std::uint32_t a = 0; a < cnt; ++a) {
-        const std::uint32_t s = f + a;
-        double sx = 0.0, sy = 0.0, st = 0.0;
-        for (std::uint32_t c = cs[s]; c < cs[s + 1]; ++c) {
-          const std::uint32_t k = ce[c];
-          sx -= PX[k];
-          sy -= PY[k];
-          if constexpr (kFric) st += PT[k];
-        }
-        for (std::uint32_t k = rs[s]; k < rs[s + 1]; ++k) {
-          sx += PX[k];
-          sy += PY[k];
-          if constexpr (kFric) st += PT[k];
-        }
-        Fx[a] = sx;
-        Fy[a] = sy;
-        Tq[a] = st;
-      }
-      if constexpr (kSprings) {
-        double diss = 0.0;
-        if (gi.composite) {
-          const double L = grain_L[static_cast<std::size_t>(gq)];
-          static constexpr int kPairs[8][2] = {{0, 1}, {1, 2}, {2, 3}, {3, 0}, {4, 0}, {4, 1}, {4, 2}, {4, 3}};
-          for (int p = 0; p < 8; ++p) {
-            const std::uint32_t a = static_cast<std::uint32_t>(kPairs[p][0]), b = static_cast<std::uint32_t>(kPairs[p][1]);
-            const std::uint32_t i = f + a, j = f + b;
-            const double C = p < 4 ? L : L / std::numbers::sqrt2;
-            const double ex = X[i] - X[j], ey = Yp[i] - Yp[j];
-            const double d = std::sqrt(ex * ex + ey * ey);
-            const double inv_d = d > 0.0 ? 1.0 / d : 0.0;
-            const double nx = ex * inv_d, ny = ey * inv_d;
-            const double vn = (VX[i] - VX[j]) * nx + (VY[i] - VY[j]) * ny;
-            const double meff = 1.0 / (IM[i] + IM[j]);
-            const double fs = spring.force(C, d, vn, meff);
-            diss += spring.dissipation_rate(vn, meff) * dt;
-            Fx[a] += fs * nx; Fy[a] += fs * ny;
-            Fx[b] -= fs * nx; Fy[b] -= fs * ny;
+    const auto N = static_cast<std::uint32_t>(n());
+#pragma omp parallel num_threads(T) if (T > 1)
+    {
+      const auto t = static_cast<std::size_t>(omp_get_thread_num());
+      const auto nt = static_cast<std::size_t>(omp_get_num_threads());
+      std::vector<std::uint32_t>& later = deferred[t];
+      later.clear();
+      std::uint32_t now[kBlockGrains];
+      const std::size_t b0 = NB * t / nt, b1 = NB * (t + 1) / nt;
+      if (b0 < b1) {
+        // Slots below this belong to rows of earlier threads.
+        const std::uint32_t slot_lo = rs[GR[b0 * kBlockGrains].first_sphere];
+        for (std::size_t b = b0; b < b1; ++b) {
+          const std::size_t g0 = b * kBlockGrains, g1 = std::min(G, g0 + kBlockGrains);
+          const std::uint32_t i0 = GR[g0].first_sphere;
+          const std::uint32_t i1 = g1 < G ? GR[g1].first_sphere : N;
+          pair_rows<Fr, kRot, kMoving>(pp, fr, nrm, dt, i0, i1, BS[b]);
+          std::size_t cnt = 0;
+          for (std::size_t gq = g0; gq < g1; ++gq) {
+            const std::uint32_t f = GR[gq].first_sphere, e = f + GR[gq].sphere_count;
+            bool wait = false;
+            for (std::uint32_t s = f; s < e; ++s) wait = wait || (cs[s] < cs[s + 1] && ce[cs[s]] < slot_lo);
+            if (wait) later.push_back(static_cast<std::uint32_t>(gq));
+            else now[cnt++] = static_cast<std::uint32_t>(gq);
           }
-        }
-        grain_diss[static_cast<std::size_t>(gq)] = diss;
-      }
-      for (std::uint32_t a = 0; a < cnt; ++a) {
-        const std::uint32_t s = f + a;
-        const double ax = Fx[a] * IM[s] + gg.x, ay = Fy[a] * IM[s] + gg.y;
-        if constexpr (V == 0) {
-          verlet_correct(VX[s], DX[0][s], ax, dt);
-          verlet_correct(VY[s], DY[0][s], ay, dt);
-        } else {
-          gear_correct<V>(X[s], VX[s], DX, s, ax, half_dt2, inv_dt, gc.c);
-          gear_correct<V>(Yp[s], VY[s], DY, s, ay, half_dt2, inv_dt, gc.c);
-        }
-        if constexpr (kRot) {
-          // Torque -r F_t from every contact; disk: I = m r^2/2, so alpha = -2 sum(F_t)/(m r).
-          const double alpha = kFric ? -2.0 * Tq[a] * IM[s] / R[s] : 0.0;
-          if constexpr (V == 0) verlet_correct(OM[s], DT[0][s], alpha, dt);
-          else gear_correct<V>(TH[s], OM[s], DT, s, alpha, half_dt2, inv_dt, gc.c);
+          correct_grains<V, kRot, kSprings, Fr::kActive>(cp, now, cnt);
         }
       }
+#pragma omp barrier
+      correct_grains<V, kRot, kSprings, Fr::kActive>(cp, later.data(), later.size());
+    }
+  }
+
+  template <int V, bool kSprings>
+  void fused_dispatch() {
+    const bool rot = rotation(), mov = moving();
+    auto run = [&](const auto& fr) {
+      using Fr = std::decay_t<decltype(fr)>;
+      if (rot && mov) fused_step<Fr, true, true, V, kSprings>(fr);
+      else if (rot) fused_step<Fr, true, false, V, kSprings>(fr);
+      else if (mov) fused_step<Fr, false, true, V, kSprings>(fr);
+      else fused_step<Fr, false, false, V, kSprings>(fr);
+    };
+    switch (cfg.effects.friction) {
+      case FrictionModel::none: run(law::NoFriction{}); break;
+      case FrictionModel::haff_werner: run(law::HaffWerner{cfg.contact.gamma_s, cfg.contact.mu}); break;
+      case FrictionModel::cundall_strack:
+        run(law::CundallStrack{cfg.contact.k_t, cfg.contact.gamma_s, cfg.contact.mu});
+        break;
     }
   }
 
@@ -748,29 +871,22 @@ class SimulationImpl {
         place_walls_of(static_cast<int>(q));
       }
     if (list_stale()) rebuild_list();
-    const std::size_t N = n();
-    row_diss.resize(N); row_work.resize(N); row_ovl.resize(N); row_nc.resize(N); row_nt.resize(N);
-    if (cfg.effects.springs) grain_diss.resize(grains.size());
-    forces();
-    const bool spr = cfg.effects.springs, fr = friction();
-    if (rot) {
-      if (spr) { if (fr) correct_all<V, true, true, true>(); else correct_all<V, true, true, false>(); }
-      else { if (fr) correct_all<V, true, false, true>(); else correct_all<V, true, false, false>(); }
-    } else {
-      if (spr) { if (fr) correct_all<V, false, true, true>(); else correct_all<V, false, true, false>(); }
-      else { if (fr) correct_all<V, false, false, true>(); else correct_all<V, false, false, false>(); }
-    }
-    // Ordered (serial) sums: identical for every thread count.
-    double diss = 0.0, work = 0.0, ovl = 0.0;
-    std::size_t nc = 0, touching = 0;
-    for (std::size_t i = 0; i < N; ++i) {
-      diss += row_diss[i];
-      work += row_work[i];
-      ovl += row_ovl[i];
-      nc += row_nc[i];
-      touching += row_nt[i];
+    const bool spr = cfg.effects.springs;
+    if (spr) grain_diss.resize(grains.size());
+    if (spr) fused_dispatch<V, true>(); else fused_dispatch<V, false>();
+    // Ordered (serial) sums over fixed blocks of grains: identical for every thread count.
+    double diss = 0.0, work = 0.0, ovl = 0.0, max_ovl = 0.0;
+    std::uint64_t nc = 0, touching = 0;
+    for (const RowSums& b : blocks) {
+      diss += b.diss;
+      work += b.work;
+      ovl += b.ovl;
+      max_ovl = std::max(max_ovl, b.ovl_max);
+      nc += b.nc;
+      touching += b.nt;
     }
     if (spr) for (double v : grain_diss) diss += v;
+    last_max_ovl = max_ovl;
     dissipated += diss;
     wall_work += work;
     last_contacts = nc;
@@ -859,7 +975,6 @@ class SimulationImpl {
     if (n() == 0) return;
     ensure_list();
     const std::size_t N = n();
-    row_diss.resize(N); row_work.resize(N); row_ovl.resize(N); row_nc.resize(N); row_nt.resize(N);
     if (cfg.effects.springs) grain_diss.resize(grains.size());
     const std::vector<double> hist_keep = hist;
     forces();

@@ -125,6 +125,40 @@ TEST(Determinism, SameResultOnOneAndTwoThreads) {
   EXPECT_TRUE(same_state(b, c));
   EXPECT_TRUE(same_state(a, b));
   EXPECT_EQ(a.energy().dissipated, b.energy().dissipated);
+  // Three threads split the grain blocks elsewhere, so other grains wait for the barrier.
+  Simulation d = big_packing(3);
+  ASSERT_TRUE(d.advance(150).ok);
+  EXPECT_TRUE(same_state(a, d));
+  EXPECT_EQ(a.energy().dissipated, d.energy().dissipated);
+}
+
+// Composite grains (springs, Gear 6) above the parallel threshold: a grain is gathered and
+// corrected in the pair pass unless a row of an earlier thread lists one of its spheres.
+TEST(Determinism, CompositeGrainsSameResultOnOneTwoAndThreeThreads) {
+  auto make = [](int threads) {
+    SimulationConfig c;
+    c.threads = threads;
+    c.effects.springs = true;
+    c.contact.gamma = 50.0;
+    c.spring.gamma_sp = 50.0;
+    Simulation s(c);
+    add_box(s, -60.0, 60.0, 0.0, 200.0, 0.5);
+    for (int k = 0; k < 560; ++k)
+      s.add_composite_grain({-56.0 + 3.05 * (k % 28), 1.6 + 3.05 * (k / 28)}, {0.0, -0.5}, 2.0, 0.5, 0.0, 1.0);
+    EXPECT_FALSE(s.prepare().has_value());
+    return s;
+  };
+  Simulation a = make(1), b = make(2), c = make(3);
+  for (Simulation* s : {&a, &b, &c}) {
+    const StepStatus st = s->advance(700);
+    ASSERT_TRUE(st.ok) << st.reason;
+  }
+  EXPECT_GT(a.sphere_count(), 2000u);
+  EXPECT_GT(a.contact_count(), 100u);  // the grains have landed on each other
+  EXPECT_TRUE(same_state(a, b));
+  EXPECT_TRUE(same_state(a, c));
+  EXPECT_EQ(a.energy().dissipated, b.energy().dissipated);
+  EXPECT_EQ(a.energy().dissipated, c.energy().dissipated);
 }
 
 TEST(TimeStep, ExplicitDtAboveTheLimitIsRefusedNamingTheLimit) {
