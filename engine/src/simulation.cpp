@@ -741,13 +741,23 @@ class SimulationImpl {
   // that is the partner of a row in an earlier thread's range waits until every thread has
   // finished its rows. Each grain's arithmetic is the same whenever it runs, so results do
   // not depend on the thread count.
-  static constexpr std::size_t kBlockGrains = 256;  // unit of the diagnostic sums
+  static constexpr std::size_t kBlockGrains = 256;  // unit of the diagnostic sums and of the thread split
+  // Blocks per tile: the rows of a tile, then its corrections. Short tiles were slower than
+  // separate loops (256 grains +8%, 2048 +3.5%; 1e5 disks, one thread): each switch
+  // restarts the hardware prefetch streams. 16384 grains (~4 MB of state) still fit the LL.
+  static constexpr std::size_t kTileBlocks = 64;
   std::vector<RowSums> blocks;
-  std::vector<std::vector<std::uint32_t>> deferred;
+  std::vector<std::vector<std::uint32_t>> deferred, tile_list;
 
+  // Grains list[0..count) or, without a list, g0..g0+count-1. The local copy of the
+  // pointers cannot be reached through the state pointers, so it stays in registers.
   template <int V, bool kRot, bool kSprings, bool kFric>
-  static void correct_grains(const CorrPtrs& p, const std::uint32_t* list, std::size_t count) {
-    for (std::size_t q = 0; q < count; ++q) correct_grain<V, kRot, kSprings, kFric>(p, list[q]);
+  static void correct_grains(const CorrPtrs& p_in, const std::uint32_t* list, std::size_t g0, std::size_t count) {
+    const CorrPtrs p = p_in;
+    if (list)
+      for (std::size_t q = 0; q < count; ++q) correct_grain<V, kRot, kSprings, kFric>(p, list[q]);
+    else
+      for (std::size_t q = 0; q < count; ++q) correct_grain<V, kRot, kSprings, kFric>(p, g0 + q);
   }
 
   template <class Fr, bool kRot, bool kMoving, int V, bool kSprings>
@@ -761,6 +771,7 @@ class SimulationImpl {
     blocks.assign(NB, RowSums{});
     const int T = n() > 2000 ? std::max(1, std::min(threads(), static_cast<int>(NB))) : 1;
     deferred.resize(static_cast<std::size_t>(T));
+    tile_list.resize(static_cast<std::size_t>(T));
     RowSums* BS = blocks.data();
     const GrainInfo* GR = grains.data();
     const std::uint32_t* cs = nl.col_start.data();
@@ -773,29 +784,38 @@ class SimulationImpl {
       const auto nt = static_cast<std::size_t>(omp_get_num_threads());
       std::vector<std::uint32_t>& later = deferred[t];
       later.clear();
-      std::uint32_t now[kBlockGrains];
+      std::vector<std::uint32_t>& now = tile_list[t];
+      now.resize(kBlockGrains * kTileBlocks);
       const std::size_t b0 = NB * t / nt, b1 = NB * (t + 1) / nt;
       if (b0 < b1) {
         // Slots below this belong to rows of earlier threads.
         const std::uint32_t slot_lo = rs[GR[b0 * kBlockGrains].first_sphere];
-        for (std::size_t b = b0; b < b1; ++b) {
-          const std::size_t g0 = b * kBlockGrains, g1 = std::min(G, g0 + kBlockGrains);
-          const std::uint32_t i0 = GR[g0].first_sphere;
-          const std::uint32_t i1 = g1 < G ? GR[g1].first_sphere : N;
-          pair_rows<Fr, kRot, kMoving>(pp, fr, nrm, dt, i0, i1, BS[b]);
+        for (std::size_t bt = b0; bt < b1; bt += kTileBlocks) {
+          const std::size_t bt1 = std::min(b1, bt + kTileBlocks);
+          for (std::size_t b = bt; b < bt1; ++b) {
+            const std::size_t g0 = b * kBlockGrains, g1 = std::min(G, g0 + kBlockGrains);
+            const std::uint32_t i0 = GR[g0].first_sphere;
+            const std::uint32_t i1 = g1 < G ? GR[g1].first_sphere : N;
+            pair_rows<Fr, kRot, kMoving>(pp, fr, nrm, dt, i0, i1, BS[b]);
+          }
+          const std::size_t ga = bt * kBlockGrains, ge = std::min(G, bt1 * kBlockGrains);
+          if (t == 0) {  // no earlier rows: nothing waits
+            correct_grains<V, kRot, kSprings, Fr::kActive>(cp, nullptr, ga, ge - ga);
+            continue;
+          }
           std::size_t cnt = 0;
-          for (std::size_t gq = g0; gq < g1; ++gq) {
+          for (std::size_t gq = ga; gq < ge; ++gq) {
             const std::uint32_t f = GR[gq].first_sphere, e = f + GR[gq].sphere_count;
             bool wait = false;
             for (std::uint32_t s = f; s < e; ++s) wait = wait || (cs[s] < cs[s + 1] && ce[cs[s]] < slot_lo);
             if (wait) later.push_back(static_cast<std::uint32_t>(gq));
             else now[cnt++] = static_cast<std::uint32_t>(gq);
           }
-          correct_grains<V, kRot, kSprings, Fr::kActive>(cp, now, cnt);
+          correct_grains<V, kRot, kSprings, Fr::kActive>(cp, now.data(), 0, cnt);
         }
       }
 #pragma omp barrier
-      correct_grains<V, kRot, kSprings, Fr::kActive>(cp, later.data(), later.size());
+      correct_grains<V, kRot, kSprings, Fr::kActive>(cp, later.data(), 0, later.size());
     }
   }
 
