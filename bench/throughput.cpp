@@ -60,7 +60,7 @@ void settle(Simulation& s, std::uint64_t steps) {
 }
 
 Result measure(Simulation& s, const std::string& scene, int threads, double seconds_target,
-               std::uint64_t fixed_steps) {
+               std::uint64_t fixed_steps, double max_steps = 2e6) {
   s.set_threads(threads);
   // Warm-up (list built, caches hot), then a probe to size the timed run (unless fixed).
   s.advance(5);
@@ -69,7 +69,7 @@ Result measure(Simulation& s, const std::string& scene, int threads, double seco
     const auto t0 = std::chrono::steady_clock::now();
     s.advance(10);
     const double probe = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() / 10.0;
-    steps = static_cast<std::uint64_t>(std::clamp(seconds_target / std::max(probe, 1e-9), 20.0, 2e6));
+    steps = static_cast<std::uint64_t>(std::clamp(seconds_target / std::max(probe, 1e-9), 20.0, max_steps));
   }
   const std::size_t rebuilds0 = s.neighbor_rebuilds();
   const auto t0 = std::chrono::steady_clock::now();
@@ -156,7 +156,7 @@ Simulation sphere_packing(std::size_t n, std::uint64_t settle_steps) {
 // floor and side walls are wall spheres at the corners of the missing neighbours. Rows
 // are compressed to the static overlap under the weight above, as for the disks. These
 // frictionless stacks hold ~0.8 for ~1500 steps, then columns start to buckle (a
-// brick-laid variant lost its contacts sooner): time them with --steps of that order.
+// brick-laid variant lost its contacts sooner): each row gets a fresh packing.
 Simulation composite_packing(std::size_t n_spheres, std::uint64_t settle_steps) {
   SimulationConfig c;
   c.integrator.scheme = Scheme::gear6;
@@ -330,10 +330,13 @@ int bench_throughput(int argc, char** argv) {
       Simulation s = sphere_packing(static_cast<std::size_t>(n), settle_steps);
       for (int t : thread_counts) report(measure(s, "frictional_spheres", t, seconds, fixed_steps));
     }
-    if (wanted("composite_grains")) {
-      Simulation s = composite_packing(static_cast<std::size_t>(n), settle_steps);
-      for (int t : thread_counts) report(measure(s, "composite_grains", t, seconds, fixed_steps));
-    }
+    if (wanted("composite_grains"))
+      for (int t : thread_counts) {
+        // A fresh packing per row, timed at most 1000 steps: the frictionless stacks start to
+        // buckle ~1500 steps after they are built.
+        Simulation s = composite_packing(static_cast<std::size_t>(n), settle_steps);
+        report(measure(s, "composite_grains", t, seconds, fixed_steps, 1000.0));
+      }
   }
   if (json) {
     nlohmann::json out = nlohmann::json::array();
