@@ -164,9 +164,10 @@ class SimulationImpl {
 
   // ---- per-row / per-grain diagnostics of the last step ----
   std::vector<double> row_diss, row_work, row_ovl;
-  std::vector<std::uint32_t> row_nc, row_nt;
+  std::vector<std::uint32_t> row_nc;
   std::vector<double> grain_diss;
   double last_max_ovl = 0.0, last_mean_ovl = 0.0;
+  double last_max_intra_ovl = 0.0;  // corner-centre overlaps inside composite grains
   std::size_t last_contacts = 0;
 
   // ---- energy books ----
@@ -429,7 +430,7 @@ class SimulationImpl {
     const law::NormalSpringDashpot nrm{cfg.contact.Y, cfg.contact.gamma, cfg.contact.clip_attractive};
     const auto N = static_cast<std::int64_t>(n());
     const double dt = dt_;
-    double max_ovl = 0.0;
+    double max_ovl = 0.0, max_intra = 0.0;
     const std::uint32_t* rs = nl.row_start.data();
     const std::uint32_t* rw = nl.row_wall.data();
     const std::uint32_t* pj = nl.partner.data();
@@ -441,7 +442,6 @@ class SimulationImpl {
     double* __restrict out_work = row_work.data();
     double* __restrict out_ovl = row_ovl.data();
     std::uint32_t* __restrict out_nc = row_nc.data();
-    std::uint32_t* __restrict out_nt = row_nt.data();
     const double* WX = wx.data(); const double* WY = wy.data(); const double* WR = wr.data();
     const double* WVX = kMoving ? wvx.data() : nullptr;
     const double* WVY = kMoving ? wvy.data() : nullptr;
@@ -452,14 +452,14 @@ class SimulationImpl {
     const double* OM = kRot ? om.data() : nullptr;
     const std::uint32_t* GI = grain_index.data();
     const auto nn = static_cast<std::uint32_t>(n());
-#pragma omp parallel for num_threads(threads()) schedule(static) reduction(max : max_ovl) if (N > 2000)
+#pragma omp parallel for num_threads(threads()) schedule(static) reduction(max : max_ovl, max_intra) if (N > 2000)
     for (std::int64_t ii = 0; ii < N; ++ii) {
       const auto i = static_cast<std::uint32_t>(ii);
       const double xi = X[i], yi = Yp[i], vxi = VX[i], vyi = VY[i], ri = R[i], imi = IM[i], iri = IR[i];
       const double wi = kRot ? OM[i] : 0.0;
       const std::uint32_t gi = GI[i];
-      double diss = 0.0, work = 0.0, ovl_sum = 0.0, ovl_max = 0.0;
-      std::uint32_t nc = 0, nt = 0;
+      double diss = 0.0, work = 0.0, ovl_sum = 0.0, ovl_max = 0.0, intra_max = 0.0;
+      std::uint32_t nc = 0;
       for (std::uint32_t k = rs[i]; k < rw[i]; ++k) {
         const std::uint32_t j = pj[k];
         const double ex = xi - X[j], ey = yi - Yp[j], rsum = ri + R[j];
@@ -505,10 +505,16 @@ class SimulationImpl {
         fx[k] = fn * nx - ft * ny;
         fy[k] = fn * ny + ft * nx;
         const double frac = xi_ov * std::max(iri, IR[j]);  // overlap / smaller radius
-        ovl_max = std::max(ovl_max, frac);
-        ovl_sum += frac;
+        // Inside a grain the springs hold corner and centre together: their overlap is a
+        // shape strain (a small fraction of L even when it is most of a thin corner's
+        // radius), not a sign of bodies passing through each other. Kept apart.
+        if (other) {
+          ovl_max = std::max(ovl_max, frac);
+          ovl_sum += frac;
+        } else {
+          intra_max = std::max(intra_max, frac);
+        }
         nc += other ? 1u : 0u;
-        ++nt;
       }
       for (std::uint32_t k = rw[i]; k < rs[i + 1]; ++k) {
         const std::uint32_t w = pj[k] - nn;
@@ -567,16 +573,16 @@ class SimulationImpl {
         ovl_max = std::max(ovl_max, frac);
         ovl_sum += frac;
         ++nc;
-        ++nt;
       }
-      out_nt[i] = nt;
       out_diss[i] = diss;
       out_work[i] = work;
       out_ovl[i] = ovl_sum;
       out_nc[i] = nc;
       max_ovl = std::max(max_ovl, ovl_max);
+      max_intra = std::max(max_intra, intra_max);
     }
     last_max_ovl = max_ovl;
+    last_max_intra_ovl = max_intra;
   }
 
   void forces() {
@@ -749,7 +755,7 @@ class SimulationImpl {
       }
     if (list_stale()) rebuild_list();
     const std::size_t N = n();
-    row_diss.resize(N); row_work.resize(N); row_ovl.resize(N); row_nc.resize(N); row_nt.resize(N);
+    row_diss.resize(N); row_work.resize(N); row_ovl.resize(N); row_nc.resize(N);
     if (cfg.effects.springs) grain_diss.resize(grains.size());
     forces();
     const bool spr = cfg.effects.springs, fr = friction();
@@ -762,19 +768,18 @@ class SimulationImpl {
     }
     // Ordered (serial) sums: identical for every thread count.
     double diss = 0.0, work = 0.0, ovl = 0.0;
-    std::size_t nc = 0, touching = 0;
+    std::size_t nc = 0;
     for (std::size_t i = 0; i < N; ++i) {
       diss += row_diss[i];
       work += row_work[i];
       ovl += row_ovl[i];
       nc += row_nc[i];
-      touching += row_nt[i];
     }
     if (spr) for (double v : grain_diss) diss += v;
     dissipated += diss;
     wall_work += work;
     last_contacts = nc;
-    last_mean_ovl = touching ? ovl / static_cast<double>(touching) : 0.0;
+    last_mean_ovl = nc ? ovl / static_cast<double>(nc) : 0.0;
     time_ += dt_;
     ++step_;
   }
@@ -859,7 +864,7 @@ class SimulationImpl {
     if (n() == 0) return;
     ensure_list();
     const std::size_t N = n();
-    row_diss.resize(N); row_work.resize(N); row_ovl.resize(N); row_nc.resize(N); row_nt.resize(N);
+    row_diss.resize(N); row_work.resize(N); row_ovl.resize(N); row_nc.resize(N);
     if (cfg.effects.springs) grain_diss.resize(grains.size());
     const std::vector<double> hist_keep = hist;
     forces();
@@ -1138,6 +1143,7 @@ class SimulationImpl {
     w.put(dissipated); w.put(wall_work); w.put(inserted); w.put(removed);
     w.put(E_start); w.put(E_grav_start); w.put(E_free_start);
     w.put(last_max_ovl); w.put(last_mean_ovl); w.put<std::uint64_t>(last_contacts);
+    w.put(last_max_intra_ovl);
     w.vec(user_data);
     return std::move(w.buf);
   }
@@ -1169,6 +1175,7 @@ class SimulationImpl {
     s->E_start = rd.get<double>(); s->E_grav_start = rd.get<double>(); s->E_free_start = rd.get<double>();
     s->last_max_ovl = rd.get<double>(); s->last_mean_ovl = rd.get<double>();
     s->last_contacts = static_cast<std::size_t>(rd.get<std::uint64_t>());
+    if (ver >= 2) s->last_max_intra_ovl = rd.get<double>();
     rd.vec(s->user_data);
     const std::size_t N = s->x.size();
     bool ok = s->y.size() == N && s->vx.size() == N && s->vy.size() == N && s->r.size() == N && s->m.size() == N &&
@@ -1260,8 +1267,9 @@ std::span<const double> Simulation::wall_radius() const { return impl_->wr; }
 EnergyLedger Simulation::energy() const { return impl_->energy_now(); }
 std::size_t Simulation::contact_count() const { return impl_->last_contacts; }
 double Simulation::max_overlap_fraction() const { return impl_->last_max_ovl; }
-// Mean over the touching pairs of the last step, intra-grain contacts included.
+// Mean over the contacts between different bodies of the last step.
 double Simulation::mean_overlap_fraction() const { return impl_->last_mean_ovl; }
+double Simulation::max_intra_grain_overlap_fraction() const { return impl_->last_max_intra_ovl; }
 std::size_t Simulation::neighbor_rebuilds() const { return impl_->rebuilds; }
 std::size_t Simulation::neighbor_pairs() const { return impl_->nl.size(); }
 

@@ -1,6 +1,7 @@
 // Scene builders and tiny drum and heap runs through the engine.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 
@@ -225,6 +226,29 @@ TEST(Run, TinyHeapDropsEveryGrainAndCountsLosses) {
   for (const auto& e : r.drain_events())
     if (e.type == "avalanche") lost += e.fields.front().second;
   EXPECT_EQ(lost, value(s, "grains_removed"));
+}
+
+// The window mean of Phi over the last fifth of the growth is a mean of recorded samples:
+// inside their range, and equal to the last one when it is the only one.
+TEST(Run, HeapPhiWindowMeanIsAMeanOfItsSamples) {
+  auto p = tiny_heap(2);
+  p.grains.count = 16;
+  p.heap.platform_length = 0.0;
+  auto r = must_build(p);
+  run_to_end(r, 20'000'000);
+  ASSERT_TRUE(r.finished());
+  const auto s = r.summary();
+  std::vector<double> phis;
+  for (const auto& smp : r.drain_samples())
+    if (smp.name == "phi") phis.push_back(smp.value);
+  ASSERT_FALSE(phis.empty());
+  ASSERT_GE(value(s, "phi_mean_samples"), 1.0);
+  EXPECT_GE(value(s, "phi_mean_deg"), *std::min_element(phis.begin(), phis.end()) - 1e-12);
+  EXPECT_LE(value(s, "phi_mean_deg"), *std::max_element(phis.begin(), phis.end()) + 1e-12);
+  if (value(s, "phi_mean_samples") == 1.0) {
+    EXPECT_EQ(value(s, "phi_mean_deg"), value(s, "phi_deg"));
+    EXPECT_EQ(value(s, "phi_mean_sd_deg"), 0.0);
+  }
 }
 
 ScenarioParams tiny_spilling_heap(std::uint64_t seed) {

@@ -802,6 +802,21 @@ Summary ScenarioRun::summary() const {
         if (std::fabs(s.phi_n[i] - half) < std::fabs(s.phi_n[best] - half)) best = i;
       out.emplace_back("phi_half_deg", s.phi_deg[best]);
       out.emplace_back("phi_half_grains", s.phi_n[best]);
+      // One heap's slope jumps by several degrees from drop to drop (docs/reproduction.md):
+      // means over a window of the growth, at (0.8 .. 1] and (0.4 .. 0.5] of the final count.
+      const auto window_mean = [&](double lo, double hi, const char* name) {
+        double sum = 0, sum2 = 0;
+        std::size_t k = 0;
+        for (std::size_t i = 0; i < s.phi_n.size(); ++i)
+          if (s.phi_n[i] > lo * s.phi_n.back() && s.phi_n[i] <= hi * s.phi_n.back()) sum += s.phi_deg[i], sum2 += s.phi_deg[i] * s.phi_deg[i], ++k;
+        if (k == 0) return;
+        const double mean = sum / static_cast<double>(k);
+        out.emplace_back(std::string(name) + "_deg", mean);
+        out.emplace_back(std::string(name) + "_sd_deg", k > 1 ? std::sqrt(std::max(0.0, (sum2 - static_cast<double>(k) * mean * mean) / static_cast<double>(k - 1))) : 0.0);
+        out.emplace_back(std::string(name) + "_samples", static_cast<double>(k));
+      };
+      window_mean(0.8, 1.0, "phi_mean");
+      window_mean(0.4, 0.5, "phi_half_mean");
     }
     out.emplace_back("grains_dropped", static_cast<double>(s.dropped));
     out.emplace_back("grains_removed", static_cast<double>(s.removed));
@@ -843,6 +858,8 @@ Summary ScenarioRun::summary() const {
   out.emplace_back("energy_residual_relative", e.moved > 0 ? e.residual / e.moved : 0.0);
   out.emplace_back("max_overlap", std::max(s.max_overlap, s.sim.max_overlap_fraction()));
   out.emplace_back("mean_overlap", s.sim.mean_overlap_fraction());
+  if (s.params.grains.model == GrainModel::composite)
+    out.emplace_back("max_intra_grain_overlap", s.sim.max_intra_grain_overlap_fraction());
   out.emplace_back("wall_seconds", s.wall_seconds);
   out.emplace_back("spheres", static_cast<double>(s.sim.sphere_count()));
   out.emplace_back("grains", static_cast<double>(s.sim.grains().size()));

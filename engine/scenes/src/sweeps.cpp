@@ -120,6 +120,12 @@ ThetaOmegaSweep theta_omega_analyse(const std::vector<const RunOutput*>& runs) {
   return sw;
 }
 
+double phi_shape_stiffening(double L_over_r) { return std::max(1.0, (L_over_r / 4.0) * (L_over_r / 4.0)); }
+
+namespace {
+constexpr double kThinnestCornerRatio = 24.0;  // the largest L/r of the reproduction's Phi(S)
+}
+
 std::vector<Job> phi_shape_jobs(const ScenarioParams& base, const std::vector<double>& ratios, int seeds) {
   std::vector<Job> jobs;
   for (double x : ratios)
@@ -130,6 +136,13 @@ std::vector<Job> phi_shape_jobs(const ScenarioParams& base, const std::vector<do
       j.params.grains.L_over_r = x;
       j.params.grains.shape = 0.0;
       j.params.grains.fixed_mass = true;
+      // A thin corner (r = L/x) carries the same grain weight and impacts as a fat one:
+      // its overlap relative to r grows like x / sqrt(Y). Y and alpha scale with
+      // (x / 4)^2 above L/r = 4 so overlaps stay as rigid as at L/r = 4 (at the paper's
+      // Y, L/r >= 9.657 heaps ended on the 0.8 r overlap limit; docs/reproduction.md).
+      const double stiffen = phi_shape_stiffening(x);
+      j.params.material.Y *= stiffen;
+      j.params.material.alpha *= stiffen;
       j.params.seed = static_cast<std::uint64_t>(s);
       j.tag = "phi_shape";
       j.cost = 5.0 * base.grains.count * base.grains.count;
@@ -142,7 +155,7 @@ PhiShapeSweep phi_shape_analyse(const std::vector<const RunOutput*>& runs) {
   PhiShapeSweep sw;
   std::map<double, std::vector<double>> by;
   for (const auto* r : runs)
-    if (r->error.empty() && r->get("phi_grains", 0) > 0) by[r->params.grains.L_over_r].push_back(r->get("phi_deg"));
+    if (r->error.empty() && r->get("phi_grains", 0) > 0) by[r->params.grains.L_over_r].push_back(r->get("phi_mean_deg", r->get("phi_deg")));
   double best = -1e300;
   for (auto& [x, v] : by) {
     SweepPoint p;
@@ -223,7 +236,9 @@ Plan make_plan(const ReproduceOptions& o) {
       Job j;
       j.params = heap_base(o.preset, model);
       j.params.heap.platform_length = 0.0;
-      j.params.grains.count = quick ? 60 : 2000;
+      // Half the final count is the Phi(S) heaps' count, so fig. 6's sphere line compares
+      // heaps of the same size.
+      j.params.grains.count = quick ? 160 : 2000;
       j.params.seed = static_cast<std::uint64_t>(s);
       j.tag = "heap_growth";
       j.cost = (model == GrainModel::composite ? 5.0 : 3.0) * j.params.grains.count * j.params.grains.count;
@@ -242,13 +257,22 @@ Plan make_plan(const ReproduceOptions& o) {
       plan.jobs.push_back(j);
     }
   // Phi(S) at constant grain mass over both branches.
-  plan.ratios = {3.0, 4.0, 6.0, kShapeRatioMax, 14.0, 24.0};
+  plan.ratios = {3.0, 4.0, 6.0, kShapeRatioMax, 14.0, kThinnestCornerRatio};
   {
     auto base = heap_base(o.preset, GrainModel::composite);
     base.heap.platform_length = 0.0;
-    base.grains.count = quick ? 40 : 1000;
+    base.grains.count = quick ? 80 : 1000;
     auto jobs = phi_shape_jobs(base, plan.ratios, S);
     plan.jobs.insert(plan.jobs.end(), jobs.begin(), jobs.end());
+    // Control: does the stiffening itself move Phi? L/r = 4 at the stiffest factor used.
+    auto control = phi_shape_jobs(base, {4.0}, S);
+    for (auto& j : control) {
+      const double f = phi_shape_stiffening(plan.ratios.back());
+      j.params.material.Y *= f;
+      j.params.material.alpha *= f;
+      j.tag = "phi_shape_stiff_control";
+    }
+    plan.jobs.insert(plan.jobs.end(), control.begin(), control.end());
   }
   // Cross-check against LAMMPS (same scene in both presets: it is cheap).
   for (auto law : {engine::FrictionModel::haff_werner, engine::FrictionModel::cundall_strack})
@@ -455,9 +479,12 @@ int reproduce(const ReproduceOptions& o, std::ostream& log) {
     }
     if (r->params.seed == 1) hg.series.push_back(s);
     if (r->error.empty() && r->get("phi_grains", 0) > 0) {
-      phi_half[m].push_back(r->get("phi_half_deg"));
-      phi_full[m].push_back(r->get("phi_deg"));
-      phi_change[m].push_back(r->get("phi_deg") - r->get("phi_half_deg"));
+      // Window means (run.cpp: (0.4 .. 0.5] and (0.8 .. 1] of the final count): single
+      // samples jump by several degrees from drop to drop.
+      const double half = r->get("phi_half_mean_deg", r->get("phi_half_deg")), full = r->get("phi_mean_deg", r->get("phi_deg"));
+      phi_half[m].push_back(half);
+      phi_full[m].push_back(full);
+      phi_change[m].push_back(full - half);
     }
   }
   write_file(out / "heap_growth.svg", render_plot(hg));
@@ -534,6 +561,12 @@ int reproduce(const ReproduceOptions& o, std::ostream& log) {
         << r->get("phi_deg", std::nan("")) << '\n';
   write_file(out / "phi_shape.csv", psc.str());
   const auto sphere_phi = mean_sd(phi_half[GrainModel::sphere]);
+  std::vector<double> control_phi, control_ref;
+  for (const auto* r : select("phi_shape_stiff_control"))
+    if (r->error.empty() && r->get("phi_grains", 0) > 0) control_phi.push_back(r->get("phi_mean_deg", r->get("phi_deg")));
+  for (const auto& p : ps.below)
+    if (std::fabs(p.x - shape_value(4.0)) < 1e-9) control_ref = p.values;
+  const auto ctl = mean_sd(control_phi), ctl_ref = mean_sd(control_ref);
   PlotSpec fig6{"Fig. 6: heap slope Phi against the shape value S at constant grain mass", "S", "Phi (deg)", {}, false, false, 760, 460};
   {
     Series b{"L/r <= 9.657 (paper: circles)", {}, {}, {}, true}, a{"L/r >= 9.657 (paper: +)", {}, {}, {}, true};
@@ -618,6 +651,8 @@ int reproduce(const ReproduceOptions& o, std::ostream& log) {
      << f3(pooled_decades, 2) << " |\n"
      << "| heap slope at S = S_m (deg) | 23.1 | about 25 | " << f3(phi_sm, 1) << " ± " << f3(phi_sm_sd, 1) << " (n=" << phi_sm_n
      << ") |\n"
+     << "| Phi at L/r = 4, paper's Y / Y x " << f3(phi_shape_stiffening(kThinnestCornerRatio), 0)
+     << " (control of the stiffening) (deg) | | | " << pm(ctl_ref) << " / " << pm(ctl) << " |\n"
      << "| S of the steepest heap | S_m = 0.255 | | " << f3(ps.s_at_max, 3) << " (L/r = " << f3(ps.ratio_at_max, 2) << ", Phi = "
      << f3(ps.phi_max, 1) << " ± " << f3(ps.phi_max_sd, 1) << ") |\n"
      << "| heap of composite grains: Phi at N/2 -> N (deg) | independent of N | | " << pm(Pc_half) << " -> " << pm(Pc_full)

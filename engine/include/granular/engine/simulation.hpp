@@ -202,8 +202,13 @@ class Simulation {
   /// neighbour list); call it from the thread that advances.
   EnergyLedger energy() const;
   std::size_t contact_count() const;     ///< contacts between different grains or walls
-  double max_overlap_fraction() const;   ///< max overlap / smaller radius, last step
-  double mean_overlap_fraction() const;
+  /// Max overlap / smaller radius over the last step's contacts between different bodies
+  /// (grain-grain, grain-wall); the health limit applies to it.
+  double max_overlap_fraction() const;
+  double mean_overlap_fraction() const;  ///< mean of the same over those contacts
+  /// Max corner-centre overlap / corner radius inside composite grains (a shape strain the
+  /// springs hold; not health-checked), last step.
+  double max_intra_grain_overlap_fraction() const;
   /// Names (force_law_registry() keywords) of the force laws and effects this run computes.
   std::vector<std::string> active_effects() const;
   const SimulationConfig& config() const;

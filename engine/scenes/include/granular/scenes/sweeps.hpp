@@ -53,7 +53,11 @@ struct ThetaOmegaSweep {
 };
 ThetaOmegaSweep theta_omega_analyse(const std::vector<const RunOutput*>& runs);
 
-/// Phi against S at constant grain mass: one heap per (L/r, seed), fixed_mass on.
+/// Factor on Y and alpha for a Phi(S) heap of composite grains with L/r = x: (x/4)^2 above 4,
+/// so a thin corner's overlap relative to its radius stays as at L/r = 4.
+double phi_shape_stiffening(double L_over_r);
+/// Phi against S at constant grain mass: one heap per (L/r, seed), fixed_mass on, Y and
+/// alpha times phi_shape_stiffening(L/r).
 std::vector<Job> phi_shape_jobs(const ScenarioParams& base, const std::vector<double>& ratios, int seeds);
 struct PhiShapeSweep {
   std::vector<SweepPoint> below, above;  ///< x = S; L/r <= 9.657 and L/r >= 9.657
