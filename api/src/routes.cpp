@@ -907,10 +907,9 @@ void Api::build_routes() {
     std::optional<storage::RunRow> row;
     const auto frame = frame_of(req, res, p, row);
     if (!frame) return;
-    char t[32];
-    std::snprintf(t, sizeof t, "%.3f", frame->t);
     res.status = 200;
-    res.set_content(scenes::render_snapshot(*frame, "run " + p[0] + " (" + row->scenario + ", " + row->grain_model + ") at t = " + t + " T"),
+    // render_snapshot appends the frame's time to the title.
+    res.set_content(scenes::render_snapshot(*frame, "run " + p[0] + " (" + row->scenario + ", " + row->grain_model + ")"),
                     "image/svg+xml");
   });
 

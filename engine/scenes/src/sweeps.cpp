@@ -249,11 +249,14 @@ Plan make_plan(const ReproduceOptions& o) {
     for (int s = 1; s <= S; ++s) {
       Job j;
       j.params = heap_base(o.preset, model);
-      j.params.grains.count = quick ? (model == GrainModel::composite ? 120 : 60) : 20000;
-      if (quick) j.params.heap.platform_length = 50.0;
+      // Quick: the platform must hold a heap large enough for avalanches of tens of grains
+      // (P = 50 gave at most 16, P = 80 at most 23 in 400 drops), and spheres enough drops to
+      // reach the edges (60 spheres on P = 50 never spilled).
+      j.params.grains.count = quick ? (model == GrainModel::composite ? 450 : 160) : 20000;
+      if (quick) j.params.heap.platform_length = model == GrainModel::composite ? 100.0 : 40.0;
       j.params.seed = static_cast<std::uint64_t>(s);
       j.tag = "heap_platform";
-      j.cost = (model == GrainModel::composite ? 5.0 : 3.0) * j.params.grains.count * 80.0;
+      j.cost = (model == GrainModel::composite ? 5.0 : 3.0) * j.params.grains.count * j.params.heap.platform_length * 1.6;
       plan.jobs.push_back(j);
     }
   // Phi(S) at constant grain mass over both branches.
