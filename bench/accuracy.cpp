@@ -70,6 +70,7 @@ struct Options {
   bool quick = false, json_out = false, effects = false, stiff = false, no_drum = false;
   std::string out, only;
   long steps = 0;
+  long warmup = 0;
 };
 
 void write_file(const std::filesystem::path& p, const std::string& s) {
@@ -115,6 +116,7 @@ int bench_accuracy(int argc, char** argv) {
     else if (a == "--out" && i + 1 < argc) o.out = argv[++i];
     else if (a == "--only" && i + 1 < argc) o.only = argv[++i];
     else if (a == "--steps" && i + 1 < argc) o.steps = std::atol(argv[++i]);
+    else if (a == "--warmup" && i + 1 < argc) o.warmup = std::atol(argv[++i]);
     else if (a == "--help" || a == "-h") {
       std::printf(
           "usage: granulard bench accuracy [--quick] [--json] [--out DIR] [--effects] [--stiff]\n"
@@ -123,7 +125,8 @@ int bench_accuracy(int argc, char** argv) {
           "  --json     print the rows and fits as JSON on stdout\n"
           "  --out DIR  write accuracy.md, accuracy.csv and pareto_*.svg into DIR\n"
           "  --effects  only the cost of each effect on one scene (docs/effects_cost.md)\n"
-          "  --only CASE --steps N  (with --effects) one case, N timed steps, no warm-up\n"
+          "  --only CASE --steps N [--warmup W]  (with --effects) one case, N timed steps after W\n"
+          "             warm-up steps (default none), for callgrind\n"
           "             (for instruction counts under callgrind)\n"
           "  --no-drum  skip the drum (collisions, oscillator and gas only)\n"
           "  --stiff    only the stiff case: the paper's damping, explicit schemes against\n"
@@ -141,7 +144,7 @@ int bench_accuracy(int argc, char** argv) {
   };
 
   if (o.effects) {
-    const json j = accuracy::effects_study(o.quick, log, o.only, o.steps);
+    const json j = accuracy::effects_study(o.quick, log, o.only, o.steps, o.warmup);
     if (!o.out.empty()) {
       std::filesystem::create_directories(o.out);
       write_file(std::filesystem::path(o.out) / "effects_cost.md", accuracy::effects_markdown(j));

@@ -59,6 +59,10 @@ engine::Simulation build(const EffectCase& ec) {
   cfg.spring.gamma_sp = 40.0;
   cfg.integrator.scheme = engine::Scheme::velocity_verlet;
   cfg.integrator.dt = 1e-4;
+  // A timing run: the fall of the lower rows may press overlaps past the default r/2 for
+  // an instant (composite spheres without springs, a turning wall), which is not what is
+  // measured here.
+  cfg.health.max_overlap_fraction = 0.95;
   engine::Simulation s(cfg);
   const int motion = s.add_wall_motion({{0.0, 0.0}, 0.0});
   const double R = 30.0, rw = 1.0;
@@ -92,7 +96,7 @@ double now_s() {
 
 }  // namespace
 
-json effects_study(bool quick, const Log& log, const std::string& only, long steps_override) {
+json effects_study(bool quick, const Log& log, const std::string& only, long steps_override, long warmup_override) {
   json rows = json::array();
   const std::uint64_t warm = quick ? 15000 : 30000;  // 1.5-3 T: the bed has landed
   const std::uint64_t steps = steps_override > 0 ? static_cast<std::uint64_t>(steps_override) : (quick ? 2000 : 6000);
@@ -110,8 +114,9 @@ json effects_study(bool quick, const Log& log, const std::string& only, long ste
         ok = false, failure = *e;
         break;
       }
-      if (steps_override <= 0) {
-        const auto st = s.advance(warm);
+      const std::uint64_t warm_steps = steps_override > 0 ? static_cast<std::uint64_t>(std::max(0L, warmup_override)) : warm;
+      if (warm_steps > 0) {
+        const auto st = s.advance(warm_steps);
         if (!st.ok) {
           ok = false, failure = st.reason;
           break;
@@ -176,12 +181,7 @@ json effects_study(bool quick, const Log& log, const std::string& only, long ste
 
 std::string effects_markdown(const json& j) {
   std::ostringstream m;
-  auto g = [](const json& v) {
-    if (!v.is_number()) return std::string("-");
-    char b[32];
-    std::snprintf(b, sizeof b, "%.3g", v.get<double>());
-    return std::string(b);
-  };
+  const auto g = g3;
   m << "Scene: " << j["scene"].get<std::string>() << "\n\n"
     << "| case | description | spheres | contacts | ns/sphere-step (min) | (median) | active effects |\n|---|---|---|---|---|---|---|\n";
   for (const auto& r : j["rows"]) {

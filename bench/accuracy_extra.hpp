@@ -3,6 +3,7 @@
 // of each effect on one scene.
 #pragma once
 
+#include <cstdio>
 #include <functional>
 #include <string>
 #include <vector>
@@ -12,6 +13,14 @@
 namespace granular::bench::accuracy {
 
 using Log = std::function<void(const std::string&)>;
+
+/// A JSON number to 3 significant digits for the markdown tables; "-" when not a number.
+inline std::string g3(const nlohmann::json& v) {
+  if (!v.is_number()) return "-";
+  char b[32];
+  std::snprintf(b, sizeof b, "%.3g", v.get<double>());
+  return b;
+}
 
 // ---- prototype: semi-implicit ("implicit dashpot") integrator for the paper's model ----
 // Bodies are disks; composite grains are listed as 8 springs between their spheres. Per
@@ -50,7 +59,8 @@ struct ProtoSystem {
 nlohmann::json stiff_study(bool quick, const Log& log);
 std::string stiff_markdown(const nlohmann::json& j);
 
-nlohmann::json effects_study(bool quick, const Log& log, const std::string& only = "", long steps = 0);
+/// `only`: one case, `steps` timed steps after `warmup` steps (0: none), for callgrind.
+nlohmann::json effects_study(bool quick, const Log& log, const std::string& only = "", long steps = 0, long warmup = 0);
 std::string effects_markdown(const nlohmann::json& j);
 
 }  // namespace granular::bench::accuracy

@@ -395,6 +395,9 @@ json stiff_study(bool quick, const Log& log) {
       p.seed = ds.seed, p.grains.count = ds.grains, p.drum.diameter = ds.diameter, p.drum.omega = ds.omega;
       p.drum.settle_max_time = ds.settle_max_time, p.duration.sim_time = ds.rotate_time, p.duration.revolutions = 0;
       p.integrator.scheme = vv.scheme, p.integrator.dt = 0.25 * si.dt_limit;
+      // Sample as often as the prototype (every 0.05 T): at the preset's 0.5 T the second half
+      // of a 0.5-1 T rotation held no Theta sample, and the reference came out NaN.
+      p.sampling.interval = 0.05;
       auto built = scenes::ScenarioRun::build(p);
       if (auto* run = std::get_if<scenes::ScenarioRun>(&built)) {
         while (!run->finished() && run->progress().phase != "rotating") run->advance(1000);
@@ -439,12 +442,7 @@ json stiff_study(bool quick, const Log& log) {
 
 std::string stiff_markdown(const json& j) {
   std::ostringstream m;
-  auto g = [](const json& v) {
-    if (!v.is_number()) return std::string("-");
-    char b[32];
-    std::snprintf(b, sizeof b, "%.3g", v.get<double>());
-    return std::string(b);
-  };
+  const auto g = g3;
   m << "## Stiff case: overdamped collision (paper's Y, gamma; m_eff = pi/2)\n\n| variant | dt | dt/limit | xi error |\n|---|---|---|---|\n";
   for (const auto& r : j["collision"]["rows"])
     m << "| " << r["variant"].get<std::string>() << " | " << g(r["dt"]) << " | " << (r.contains("dt_over_limit") ? g(r["dt_over_limit"]) : "-")

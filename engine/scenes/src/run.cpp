@@ -661,23 +661,16 @@ std::optional<BuildError> ScenarioRun::State::build_heap() {
 }
 
 
-ScenarioRun::ScenarioRun(State* state) : state_(state) {}
-ScenarioRun::ScenarioRun(ScenarioRun&& o) noexcept : state_(o.state_) { o.state_ = nullptr; }
-ScenarioRun& ScenarioRun::operator=(ScenarioRun&& o) noexcept {
-  if (this != &o) {
-    delete state_;
-    state_ = o.state_;
-    o.state_ = nullptr;
-  }
-  return *this;
-}
-ScenarioRun::~ScenarioRun() { delete state_; }
+ScenarioRun::ScenarioRun(std::unique_ptr<State> state) : state_(std::move(state)) {}
+ScenarioRun::ScenarioRun(ScenarioRun&&) noexcept = default;
+ScenarioRun& ScenarioRun::operator=(ScenarioRun&&) noexcept = default;
+ScenarioRun::~ScenarioRun() = default;
 
 std::variant<ScenarioRun, BuildError> ScenarioRun::build(const ScenarioParams& params) {
   const auto errors = validate(params);
   if (!errors.empty()) return BuildError{errors.front().pointer, errors.front().message};
-  auto* st = new State(params, engine::Simulation(make_config(params)));
-  ScenarioRun run(st);
+  ScenarioRun run(std::make_unique<State>(params, engine::Simulation(make_config(params))));
+  State* st = run.state_.get();
   const auto err = params.scenario == Scenario::drum ? st->build_drum() : st->build_heap();
   if (err) return *err;
   if (params.scenario == Scenario::heap) st->drop_grain();
@@ -698,9 +691,8 @@ ScenarioRun ScenarioRun::restore(const ScenarioParams& params, std::span<const s
   if (r.pos + n > blob.size()) throw std::runtime_error("scenes checkpoint: truncated engine state");
   auto sim = engine::Simulation::load(blob.subspan(r.pos, n));
   r.pos += n;
-  auto* st = new State(params, std::move(sim));
-  ScenarioRun run(st);
-  st->load(r);
+  ScenarioRun run(std::make_unique<State>(params, std::move(sim)));
+  run.state_->load(r);
   return run;
 }
 

@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <optional>
 #include <span>
+#include <memory>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -213,12 +214,12 @@ class ScenarioRun {
 
   ScenarioRun(ScenarioRun&&) noexcept;
   ScenarioRun& operator=(ScenarioRun&&) noexcept;
-  ~ScenarioRun();
+  ~ScenarioRun();  // defined where State is complete
 
  private:
   struct State;
-  explicit ScenarioRun(State* state);
-  State* state_;
+  explicit ScenarioRun(std::unique_ptr<State> state);
+  std::unique_ptr<State> state_;
 };
 
 /// dt, steps, wall time and memory a run would need, without running it.
