@@ -1,4 +1,4 @@
-// granulard reproduce [--preset quick|paper] [--seeds N] [--workers N] [--dry-run] --out DIR
+// granulard reproduce [--preset quick|paper] [--seeds N] [--workers N] [--only TAGS] [--dry-run] --out DIR
 // Thin: parses options and calls granular::scenes::reproduce (engine/scenes/src/sweeps.cpp).
 #include <cstdio>
 #include <cstdlib>
@@ -14,13 +14,15 @@ namespace granular::service {
 namespace {
 int usage(FILE* out) {
   std::fprintf(out,
-               "usage: granulard reproduce [--preset quick|paper] [--seeds N] [--workers N] [--dry-run] --out DIR\n"
+               "usage: granulard reproduce [--preset quick|paper] [--seeds N] [--workers N] [--only TAGS] [--dry-run] --out DIR\n"
                "  Runs the paper's experiments (drum Theta(t), Theta(Omega), heap growth, heap on a platform with\n"
                "  avalanches, Phi(S) at constant mass, LAMMPS cross-check) and writes SVG figures 2-6, CSV data\n"
                "  and results.md (the paper's numbers beside ours) into DIR.\n"
                "  --preset   quick (default; minutes on 2 cores) or paper (prints its estimated time first)\n"
                "  --seeds    seeds per experiment point (default 3)\n"
                "  --workers  runs in parallel, one engine thread each (default 2)\n"
+               "  --only     comma-separated experiments: theta_omega, heap_growth, heap_platform, phi_shape,\n"
+               "             phi_shape_paper_y, lammps (default all; the report leaves the others empty)\n"
                "  --dry-run  print the plan and the time estimate only\n");
   return out == stderr ? 2 : 0;
 }
@@ -40,10 +42,19 @@ int cmd_reproduce(int argc, char** argv) {
     if (a == "--help" || a == "-h") return usage(stdout);
     if (a == "--dry-run") {
       o.dry_run = true;
-    } else if (a == "--preset" || a == "--seeds" || a == "--out" || a == "--workers") {
+    } else if (a == "--preset" || a == "--seeds" || a == "--out" || a == "--workers" || a == "--only") {
       const char* v = value(argv[i]);
       if (!v) return 2;
       if (a == "--preset") o.preset = v;
+      else if (a == "--only") {
+        std::string_view list = v;
+        while (!list.empty()) {
+          const auto comma = list.find(',');
+          if (comma != 0) o.only.emplace_back(list.substr(0, comma));
+          if (comma == std::string_view::npos) break;
+          list.remove_prefix(comma + 1);
+        }
+      }
       else if (a == "--out") o.out_dir = v;
       else {
         char* end = nullptr;

@@ -126,7 +126,7 @@ namespace {
 constexpr double kThinnestCornerRatio = 24.0;  // the largest L/r of the reproduction's Phi(S)
 }
 
-std::vector<Job> phi_shape_jobs(const ScenarioParams& base, const std::vector<double>& ratios, int seeds) {
+std::vector<Job> phi_shape_jobs(const ScenarioParams& base, const std::vector<double>& ratios, int seeds, double stiffening) {
   std::vector<Job> jobs;
   for (double x : ratios)
     for (int s = 1; s <= seeds; ++s) {
@@ -136,13 +136,8 @@ std::vector<Job> phi_shape_jobs(const ScenarioParams& base, const std::vector<do
       j.params.grains.L_over_r = x;
       j.params.grains.shape = 0.0;
       j.params.grains.fixed_mass = true;
-      // A thin corner (r = L/x) carries the same grain weight and impacts as a fat one:
-      // its overlap relative to r grows like x / sqrt(Y). Y and alpha scale with
-      // (x / 4)^2 above L/r = 4 so overlaps stay as rigid as at L/r = 4 (at the paper's
-      // Y, L/r >= 9.657 heaps ended on the 0.8 r overlap limit; docs/reproduction.md).
-      const double stiffen = phi_shape_stiffening(x);
-      j.params.material.Y *= stiffen;
-      j.params.material.alpha *= stiffen;
+      j.params.material.Y *= stiffening;
+      j.params.material.alpha *= stiffening;
       j.params.seed = static_cast<std::uint64_t>(s);
       j.tag = "phi_shape";
       j.cost = 5.0 * base.grains.count * base.grains.count;
@@ -219,6 +214,14 @@ ScenarioParams lammps_scene(engine::FrictionModel law, int seed) {
   return p;
 }
 
+}  // namespace
+
+std::vector<std::string> experiment_tags() {
+  return {"theta_omega", "heap_growth", "heap_platform", "phi_shape", "phi_shape_paper_y", "lammps"};
+}
+
+namespace {
+
 Plan make_plan(const ReproduceOptions& o) {
   Plan plan;
   const bool quick = o.preset == "quick";
@@ -265,17 +268,17 @@ Plan make_plan(const ReproduceOptions& o) {
     auto base = heap_base(o.preset, GrainModel::composite);
     base.heap.platform_length = 0.0;
     base.grains.count = quick ? 80 : 1000;
-    auto jobs = phi_shape_jobs(base, plan.ratios, S);
+    // A thin corner (r = L/x) carries the same grain weight and impacts as a fat one: its
+    // overlap relative to r grows like x / sqrt(Y). At the paper's Y the heaps with
+    // L/r >= 9.657 end on the 0.8 r overlap limit (docs/reproduction.md), so the series
+    // uses one stiffer material for every ratio, the thinnest corner's stiffening...
+    auto jobs = phi_shape_jobs(base, plan.ratios, S, phi_shape_stiffening(kThinnestCornerRatio));
     plan.jobs.insert(plan.jobs.end(), jobs.begin(), jobs.end());
-    // Control: does the stiffening itself move Phi? L/r = 4 at the stiffest factor used.
-    auto control = phi_shape_jobs(base, {4.0}, S);
-    for (auto& j : control) {
-      const double f = phi_shape_stiffening(plan.ratios.back());
-      j.params.material.Y *= f;
-      j.params.material.alpha *= f;
-      j.tag = "phi_shape_stiff_control";
-    }
-    plan.jobs.insert(plan.jobs.end(), control.begin(), control.end());
+    // ...and, at the paper's Y, the ratios that stay inside the limit: how much the
+    // stiffness itself moves Phi.
+    auto paper_y = phi_shape_jobs(base, {3.0, 4.0, 6.0}, S);
+    for (auto& j : paper_y) j.tag = "phi_shape_paper_y";
+    plan.jobs.insert(plan.jobs.end(), paper_y.begin(), paper_y.end());
   }
   // Cross-check against LAMMPS (same scene in both presets: it is cheap).
   for (auto law : {engine::FrictionModel::haff_werner, engine::FrictionModel::cundall_strack})
@@ -300,6 +303,7 @@ std::string f3(double v, int prec = 3) {
   return b;
 }
 std::string pm(const MeanSd& m, int prec = 1) {
+  if (m.n == 0) return "- (not run or no result)";
   return f3(m.mean, prec) + " ± " + f3(m.sd, prec) + " (n=" + std::to_string(m.n) + ")";
 }
 
@@ -330,7 +334,15 @@ int reproduce(const ReproduceOptions& o, std::ostream& log) {
     log << "reproduce: need --seeds >= 1 and --out DIR\n";
     return 2;
   }
-  const Plan plan = make_plan(o);
+  const auto tags = experiment_tags();
+  for (const auto& tag : o.only)
+    if (std::find(tags.begin(), tags.end(), tag) == tags.end()) {
+      log << "reproduce: unknown experiment '" << tag << "' in --only\n";
+      return 2;
+    }
+  Plan plan = make_plan(o);
+  if (!o.only.empty())
+    std::erase_if(plan.jobs, [&](const Job& j) { return std::find(o.only.begin(), o.only.end(), j.tag) == o.only.end(); });
   log << "reproduce: preset " << o.preset << ", " << o.seeds << " seed(s), " << plan.jobs.size() << " runs on "
       << o.workers << " worker(s)\n";
   if (o.preset == "paper" || o.dry_run) {
@@ -558,25 +570,26 @@ int reproduce(const ReproduceOptions& o, std::ostream& log) {
   // ---- Phi(S) at constant mass (fig. 6) ----
   const auto ps = phi_shape_analyse(select("phi_shape"));
   std::ostringstream psc;
-  psc << "L_over_r,S,seed,phi_deg\n";
-  for (const auto* r : select("phi_shape"))
-    psc << r->params.grains.L_over_r << ',' << shape_value(r->params.grains.L_over_r) << ',' << r->params.seed << ','
-        << r->get("phi_deg", std::nan("")) << '\n';
+  psc << "series,Y,L_over_r,S,seed,phi_mean_deg,phi_mean_sd_deg,phi_last_deg,error\n";
+  for (const char* tag : {"phi_shape", "phi_shape_paper_y"})
+    for (const auto* r : select(tag))
+      psc << tag << ',' << r->params.material.Y << ',' << r->params.grains.L_over_r << ',' << shape_value(r->params.grains.L_over_r)
+          << ',' << r->params.seed << ',' << r->get("phi_mean_deg", std::nan("")) << ',' << r->get("phi_mean_sd_deg", std::nan(""))
+          << ',' << r->get("phi_deg", std::nan("")) << ",\"" << r->error << "\"\n";
   write_file(out / "phi_shape.csv", psc.str());
   const auto sphere_phi = mean_sd(phi_half[GrainModel::sphere]);
-  std::vector<double> control_phi, control_ref;
-  for (const auto* r : select("phi_shape_stiff_control"))
-    if (r->error.empty() && r->get("phi_grains", 0) > 0) control_phi.push_back(r->get("phi_mean_deg", r->get("phi_deg")));
-  for (const auto& p : ps.below)
-    if (std::fabs(p.x - shape_value(4.0)) < 1e-9) control_ref = p.values;
-  const auto ctl = mean_sd(control_phi), ctl_ref = mean_sd(control_ref);
+  const auto ps_paper_y = phi_shape_analyse(select("phi_shape_paper_y"));
   PlotSpec fig6{"Fig. 6: heap slope Phi against the shape value S at constant grain mass", "S", "Phi (deg)", {}, false, false, 760, 460};
   {
-    Series b{"L/r <= 9.657 (paper: circles)", {}, {}, {}, true}, a{"L/r >= 9.657 (paper: +)", {}, {}, {}, true};
+    const std::string material = ", Y x " + f3(phi_shape_stiffening(kThinnestCornerRatio), 0);
+    Series b{"L/r <= 9.657 (paper: circles)" + material, {}, {}, {}, true}, a{"L/r >= 9.657 (paper: +)" + material, {}, {}, {}, true};
     for (const auto& p : ps.below) b.x.push_back(p.x), b.y.push_back(p.y.mean), b.y_err.push_back(p.y.sd);
     for (const auto& p : ps.above) a.x.push_back(p.x), a.y.push_back(p.y.mean), a.y_err.push_back(p.y.sd);
     fig6.series.push_back(b);
     fig6.series.push_back(a);
+    Series py{"paper's Y (thinner corners end on the overlap limit)", {}, {}, {}, true};
+    for (const auto& p : ps_paper_y.below) py.x.push_back(p.x), py.y.push_back(p.y.mean), py.y_err.push_back(p.y.sd);
+    if (!py.x.empty()) fig6.series.push_back(py);
     if (sphere_phi.n > 0)
       fig6.series.push_back({"spheres (Haff-Werner), same grain count", {0.0, kShapeMax}, {sphere_phi.mean, sphere_phi.mean}, {}, false});
   }
@@ -625,6 +638,15 @@ int reproduce(const ReproduceOptions& o, std::ostream& log) {
   const auto l_hw = mean_sd(lmp[engine::FrictionModel::haff_werner]), l_cs = mean_sd(lmp[engine::FrictionModel::cundall_strack]);
   const double pooled_decades = decades_spanned(sizes_c);
 
+  // Phi(S) at the paper's Y beside the stiffened series, ratio by ratio.
+  std::string stiffness_rows;
+  const double stiff = phi_shape_stiffening(kThinnestCornerRatio);
+  for (const auto& p : ps_paper_y.below) {
+    std::string stiffer = "n/a";
+    for (const auto& q : ps.below)
+      if (std::fabs(q.x - p.x) < 1e-9) stiffer = pm(q.y);
+    stiffness_rows += "| Phi at S = " + f3(p.x, 3) + ", paper's Y / Y x " + f3(stiff, 0) + " (deg) | | | " + pm(p.y) + " / " + stiffer + " |\n";
+  }
   std::ostringstream md;
   md << "# Reproduction: preset `" << o.preset << "`, " << o.seeds << " seed(s)\n\n"
      << "Values are mean ± seed-to-seed standard deviation (n = number of seeds). Runs: " << results.size()
@@ -652,11 +674,10 @@ int reproduce(const ReproduceOptions& o, std::ostream& log) {
      << "| avalanches per run (composite / spheres) | spheres: none | | " << pm(cnt_c, 0) << " / " << pm(cnt_s, 0) << " |\n"
      << "| decades spanned by avalanche sizes (per seed / pooled) | about 1.5 (fig. 5) | | " << pm(dec_c, 2) << " / "
      << f3(pooled_decades, 2) << " |\n"
-     << "| heap slope at S = S_m (deg) | 23.1 | about 25 | " << f3(phi_sm, 1) << " ± " << f3(phi_sm_sd, 1) << " (n=" << phi_sm_n
+     << "| heap slope at S = S_m, Y x " << f3(stiff, 0) << " (deg) | 23.1 | about 25 | " << f3(phi_sm, 1) << " ± " << f3(phi_sm_sd, 1) << " (n=" << phi_sm_n
      << ") |\n"
-     << "| Phi at L/r = 4, paper's Y / Y x " << f3(phi_shape_stiffening(kThinnestCornerRatio), 0)
-     << " (control of the stiffening) (deg) | | | " << pm(ctl_ref) << " / " << pm(ctl) << " |\n"
-     << "| S of the steepest heap | S_m = 0.255 | | " << f3(ps.s_at_max, 3) << " (L/r = " << f3(ps.ratio_at_max, 2) << ", Phi = "
+     << stiffness_rows
+     << "| S of the steepest heap, Y x " << f3(stiff, 0) << " | S_m = 0.255 | | " << f3(ps.s_at_max, 3) << " (L/r = " << f3(ps.ratio_at_max, 2) << ", Phi = "
      << f3(ps.phi_max, 1) << " ± " << f3(ps.phi_max_sd, 1) << ") |\n"
      << "| heap of composite grains: Phi at N/2 -> N (deg) | independent of N | | " << pm(Pc_half) << " -> " << pm(Pc_full)
      << "; change " << pm(dC) << " |\n"
@@ -665,7 +686,7 @@ int reproduce(const ReproduceOptions& o, std::ostream& log) {
      << "| LAMMPS cross-check, Haff-Werner drum (deg) | LAMMPS 16.0 ± 0.8 | | " << pm(l_hw) << " |\n"
      << "| LAMMPS cross-check, Cundall-Strack drum (deg) | LAMMPS 24.1 ± 1.5 | | " << pm(l_cs) << " |\n\n";
   // The issue's checks, measured.
-  auto verdict = [](bool ok) { return ok ? "yes" : "NO"; };
+  auto verdict = [](bool ok, bool measured) { return !measured ? "not measured" : ok ? "yes" : "NO"; };
   const bool c1 = ratio >= 1.5;
   const bool c2a = dC.n > 0 && std::fabs(dC.mean) <= 2.0;
   const bool c2b = dS.n > 0 && dS.mean < 0.0;
@@ -674,13 +695,13 @@ int reproduce(const ReproduceOptions& o, std::ostream& log) {
   const bool c4 = ps.ratio_at_max >= 6.0 - 1e-9 && ps.ratio_at_max <= 14.0 + 1e-9;
   md << "## Checks of issue 3\n\n| check | measured | holds |\n|---|---|---|\n"
      << "| composite drum slope >= 1.5 x sphere drum slope at the same Omega | ratio " << f3(ratio, 2) << " ± " << f3(ratio_err, 2)
-     << " | " << verdict(c1) << " |\n"
-     << "| composite heap slope steady within 2 deg as the grain count doubles | change " << pm(dC) << " | " << verdict(c2a) << " |\n"
-     << "| sphere heap slope falls as the grain count doubles | change " << pm(dS) << " | " << verdict(c2b) << " |\n"
+     << " | " << verdict(c1, std::isfinite(ratio)) << " |\n"
+     << "| composite heap slope steady within 2 deg as the grain count doubles | change " << pm(dC) << " | " << verdict(c2a, dC.n > 0) << " |\n"
+     << "| sphere heap slope falls as the grain count doubles | change " << pm(dS) << " | " << verdict(c2b, dS.n > 0) << " |\n"
      << "| avalanche distribution spans >= 1.5 decades | pooled " << f3(pooled_decades, 2) << " decades (per seed " << pm(dec_c, 2)
-     << ") | " << verdict(c3) << " |\n"
+     << ") | " << verdict(c3, !sizes_c.empty()) << " |\n"
      << "| Phi(S) highest near S_m | steepest at S = " << f3(ps.s_at_max, 3) << " (L/r = " << f3(ps.ratio_at_max, 2) << ") | "
-     << verdict(c4) << " |\n\n"
+     << verdict(c4, !ps.below.empty() || !ps.above.empty()) << " |\n\n"
      << "Files: fig2_theta_t.svg, fig2_vbar_t.svg, fig3_theta_omega.svg, fig4_heap_mass.svg, fig5_avalanche_sizes.svg, "
         "fig6_phi_shape.svg, heap_growth.svg, snapshot_*.svg; CSV: drum_runs, drum_timeseries, theta_omega, heap_growth, "
         "heap_mass, avalanches, avalanche_histogram, phi_shape, lammps_check.\n";

@@ -53,12 +53,14 @@ struct ThetaOmegaSweep {
 };
 ThetaOmegaSweep theta_omega_analyse(const std::vector<const RunOutput*>& runs);
 
-/// Factor on Y and alpha for a Phi(S) heap of composite grains with L/r = x: (x/4)^2 above 4,
-/// so a thin corner's overlap relative to its radius stays as at L/r = 4.
+/// Factor on Y and alpha for Phi(S) heaps of composite grains whose thinnest corner has
+/// L/r = x: (x/4)^2 above 4, so that corner's overlap relative to its radius stays as at
+/// L/r = 4 with the unscaled Y.
 double phi_shape_stiffening(double L_over_r);
-/// Phi against S at constant grain mass: one heap per (L/r, seed), fixed_mass on, Y and
-/// alpha times phi_shape_stiffening(L/r).
-std::vector<Job> phi_shape_jobs(const ScenarioParams& base, const std::vector<double>& ratios, int seeds);
+/// Phi against S at constant grain mass: one heap per (L/r, seed), fixed_mass on, every
+/// ratio with Y and alpha times `stiffening` (one material for the whole series).
+std::vector<Job> phi_shape_jobs(const ScenarioParams& base, const std::vector<double>& ratios, int seeds,
+                                double stiffening = 1.0);
 struct PhiShapeSweep {
   std::vector<SweepPoint> below, above;  ///< x = S; L/r <= 9.657 and L/r >= 9.657
   double s_at_max = 0.0;                 ///< S of the highest mean Phi
@@ -74,7 +76,12 @@ struct ReproduceOptions {
   int workers = 2;
   std::string out_dir;
   bool dry_run = false;          ///< print the plan and the estimate only
+  /// Experiments to run (tags: theta_omega, heap_growth, heap_platform, phi_shape,
+  /// phi_shape_paper_y, lammps); empty = all. The report leaves the others empty.
+  std::vector<std::string> only;
 };
+/// The experiment tags of a reproduction, in plan order.
+std::vector<std::string> experiment_tags();
 /// Runs the paper's experiments, writes figures (SVG), raw data (CSV) and results.md into
 /// out_dir. Returns 0 on success, 1 when runs failed, 2 on bad options.
 int reproduce(const ReproduceOptions& options, std::ostream& log);
