@@ -168,6 +168,7 @@ class SimulationImpl {
   // ---- per-row / per-grain diagnostics of the last step ----
   std::vector<double> grain_diss;
   double last_max_ovl = 0.0, last_mean_ovl = 0.0;
+  double last_max_intra_ovl = 0.0;  // corner-centre overlaps inside composite grains
   std::size_t last_contacts = 0;
 
   // ---- energy books ----
@@ -444,8 +445,8 @@ class SimulationImpl {
             kRot ? om.data() : nullptr, grain_index.data(), static_cast<std::uint32_t>(n())};
   }
   struct RowSums {  // diagnostics of a range of owner rows, summed in row order
-    double diss = 0.0, work = 0.0, ovl = 0.0, ovl_max = 0.0;
-    std::uint64_t nc = 0, nt = 0;
+    double diss = 0.0, work = 0.0, ovl = 0.0, ovl_max = 0.0, intra_max = 0.0;
+    std::uint64_t nc = 0;
   };
 
   // Owner rows i0..i1-1: a force per listed pair, written to the pair's slot; the rows'
@@ -473,7 +474,8 @@ class SimulationImpl {
     const double wi = kRot ? OM[i] : 0.0;
     const std::uint32_t gi = GI[i];
     double diss = 0.0, work = 0.0, ovl_sum = 0.0, ovl_max = 0.0;
-    std::uint32_t nc = 0, nt = 0;
+    double intra_max = 0.0;
+    std::uint32_t nc = 0;
     const std::uint32_t kw = rw[i], kend = rs[i + 1];
     for (std::uint32_t k = rs[i]; k < kw; ++k) {
       const std::uint32_t j = pj[k];
@@ -520,10 +522,16 @@ class SimulationImpl {
       fx[k] = fn * nx - ft * ny;
       fy[k] = fn * ny + ft * nx;
       const double frac = xi_ov * std::max(iri, IR[j]);  // overlap / smaller radius
-      ovl_max = std::max(ovl_max, frac);
-      ovl_sum += frac;
+      // Inside a grain the springs hold corner and centre together: their overlap is a
+      // shape strain (a small fraction of L even when it is most of a thin corner's
+      // radius), not a sign of bodies passing through each other. Kept apart.
+      if (other) {
+        ovl_max = std::max(ovl_max, frac);
+        ovl_sum += frac;
+      } else {
+        intra_max = std::max(intra_max, frac);
+      }
       nc += other ? 1u : 0u;
-      ++nt;
     }
     for (std::uint32_t k = kw; k < kend; ++k) {
       const std::uint32_t w = pj[k] - nn;
@@ -582,14 +590,13 @@ class SimulationImpl {
       ovl_max = std::max(ovl_max, frac);
       ovl_sum += frac;
       ++nc;
-      ++nt;
     }
     acc.diss += diss;
     acc.work += work;
     acc.ovl += ovl_sum;
     acc.ovl_max = std::max(acc.ovl_max, ovl_max);
+    acc.intra_max = std::max(acc.intra_max, intra_max);
     acc.nc += nc;
-    acc.nt += nt;
     }
     sums = acc;
   }
@@ -602,6 +609,7 @@ class SimulationImpl {
     RowSums sums;
     pair_rows<Fr, kRot, kMoving>(p, fr, nrm, dt_, 0, static_cast<std::uint32_t>(n()), sums);
     last_max_ovl = sums.ovl_max;
+    last_max_intra_ovl = sums.intra_max;
   }
 
   void forces() {
@@ -895,22 +903,23 @@ class SimulationImpl {
     if (spr) grain_diss.resize(grains.size());
     if (spr) fused_dispatch<V, true>(); else fused_dispatch<V, false>();
     // Ordered (serial) sums over fixed blocks of grains: identical for every thread count.
-    double diss = 0.0, work = 0.0, ovl = 0.0, max_ovl = 0.0;
-    std::uint64_t nc = 0, touching = 0;
+    double diss = 0.0, work = 0.0, ovl = 0.0, max_ovl = 0.0, max_intra = 0.0;
+    std::uint64_t nc = 0;
     for (const RowSums& b : blocks) {
       diss += b.diss;
       work += b.work;
       ovl += b.ovl;
       max_ovl = std::max(max_ovl, b.ovl_max);
+      max_intra = std::max(max_intra, b.intra_max);
       nc += b.nc;
-      touching += b.nt;
     }
     if (spr) for (double v : grain_diss) diss += v;
     last_max_ovl = max_ovl;
+    last_max_intra_ovl = max_intra;
     dissipated += diss;
     wall_work += work;
     last_contacts = nc;
-    last_mean_ovl = touching ? ovl / static_cast<double>(touching) : 0.0;
+    last_mean_ovl = nc ? ovl / static_cast<double>(nc) : 0.0;
     time_ += dt_;
     ++step_;
   }
@@ -1273,6 +1282,7 @@ class SimulationImpl {
     w.put(dissipated); w.put(wall_work); w.put(inserted); w.put(removed);
     w.put(E_start); w.put(E_grav_start); w.put(E_free_start);
     w.put(last_max_ovl); w.put(last_mean_ovl); w.put<std::uint64_t>(last_contacts);
+    w.put(last_max_intra_ovl);
     w.vec(user_data);
     return std::move(w.buf);
   }
@@ -1304,6 +1314,7 @@ class SimulationImpl {
     s->E_start = rd.get<double>(); s->E_grav_start = rd.get<double>(); s->E_free_start = rd.get<double>();
     s->last_max_ovl = rd.get<double>(); s->last_mean_ovl = rd.get<double>();
     s->last_contacts = static_cast<std::size_t>(rd.get<std::uint64_t>());
+    if (ver >= 2) s->last_max_intra_ovl = rd.get<double>();
     rd.vec(s->user_data);
     const std::size_t N = s->x.size();
     bool ok = s->y.size() == N && s->vx.size() == N && s->vy.size() == N && s->r.size() == N && s->m.size() == N &&
@@ -1395,8 +1406,9 @@ std::span<const double> Simulation::wall_radius() const { return impl_->wr; }
 EnergyLedger Simulation::energy() const { return impl_->energy_now(); }
 std::size_t Simulation::contact_count() const { return impl_->last_contacts; }
 double Simulation::max_overlap_fraction() const { return impl_->last_max_ovl; }
-// Mean over the touching pairs of the last step, intra-grain contacts included.
+// Mean over the contacts between different bodies of the last step.
 double Simulation::mean_overlap_fraction() const { return impl_->last_mean_ovl; }
+double Simulation::max_intra_grain_overlap_fraction() const { return impl_->last_max_intra_ovl; }
 std::size_t Simulation::neighbor_rebuilds() const { return impl_->rebuilds; }
 std::size_t Simulation::neighbor_pairs() const { return impl_->nl.size(); }
 
