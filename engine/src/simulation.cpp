@@ -236,11 +236,45 @@ class SimulationImpl {
     return e;
   }
 
+  // Elastic energy of the contacts that touch spheres f..f+cnt-1 (other grains, walls, and
+  // the grain's own corner-centre contacts, each pair once) plus their friction springs:
+  // the energy that appears or vanishes with those spheres. O(N cnt): insertion and removal
+  // are rare next to steps.
+  double contact_energy_of(std::size_t f, std::size_t cnt) const {
+    const law::NormalSpringDashpot nrm{cfg.contact.Y, cfg.contact.gamma, cfg.contact.clip_attractive};
+    double e = 0.0;
+    for (std::size_t i = f; i < f + cnt; ++i) {
+      for (std::size_t j = 0; j < n(); ++j) {
+        if (j == i || (j >= f && j < f + cnt && j < i)) continue;
+        const double ex = x[i] - x[j], ey = y[i] - y[j];
+        const double ov = r[i] + r[j] - std::sqrt(ex * ex + ey * ey);
+        if (ov > 0.0) e += nrm.energy(ov);
+      }
+      for (std::size_t w = 0; w < wx.size(); ++w) {
+        const double ex = x[i] - wx[w], ey = y[i] - wy[w];
+        const double ov = r[i] + wr[w] - std::sqrt(ex * ex + ey * ey);
+        if (ov > 0.0) e += nrm.energy(ov);
+      }
+    }
+    if (history()) {  // hist_store is current: callers harvest first
+      const law::CundallStrack cs{cfg.contact.k_t, cfg.contact.gamma_s, cfg.contact.mu};
+      for (const HistEntry& h : hist_store) {
+        const auto a = static_cast<std::uint32_t>(h.key >> 32), b = static_cast<std::uint32_t>(h.key & 0xffffffffu);
+        bool mine = false;
+        for (std::size_t i = f; i < f + cnt && !mine; ++i) mine = uid[i] == a || uid[i] == b;
+        if (mine) e += cs.energy(h.s);
+      }
+    }
+    return e;
+  }
+
   void grain_added(std::size_t first) {
     harvest_history();
     nl_valid = false;
-    if (prepared)
+    if (prepared) {
       for (std::size_t i = first; i < n(); ++i) inserted += sphere_mech_energy(i);
+      inserted += contact_energy_of(first, n() - first);  // a grain dropped into contact
+    }
     prepared_dirty = prepared;
   }
   bool prepared_dirty = false;  // bodies changed since prepare(): re-check dt
@@ -339,6 +373,7 @@ class SimulationImpl {
     double e = 0.0;
     for (std::size_t i = f; i < f + cnt; ++i) e += sphere_mech_energy(i);
     if (it->composite && cfg.effects.springs) e += grain_spring_energy(gpos);
+    if (prepared) e += contact_energy_of(f, cnt);  // its contacts vanish with it
     if (prepared) removed += e;
     auto erase = [&](auto& v) {
       if (!v.empty()) v.erase(v.begin() + static_cast<std::ptrdiff_t>(f), v.begin() + static_cast<std::ptrdiff_t>(f + cnt));

@@ -77,3 +77,38 @@ TEST(EnergyBooks, DampedGasBalancesDissipation) {
 }
 
 }  // namespace
+
+namespace {
+
+// A grain that appears in contact, or leaves while in contact, brings or takes the elastic
+// energy of those contacts (and of its friction springs): the residual must not jump.
+// Static scene (no gravity, zero velocities) so nothing else changes between the books.
+TEST(EnergyBooks, InsertionAndRemovalInContactKeepTheResidual) {
+  for (FrictionModel fm : {FrictionModel::none, FrictionModel::cundall_strack}) {
+    SimulationConfig c;
+    c.effects.gravity = false;
+    c.effects.springs = true;
+    c.effects.friction = fm;
+    c.effects.rotation = fm != FrictionModel::none;
+    Simulation s(c);
+    s.add_wall_sphere({0.0, -1.0}, 1.0);
+    const auto a = s.add_sphere_grain({0.0, 0.9}, {0.0, 0.0}, 1.0, 1.0);  // overlap 0.1 with the wall
+    ASSERT_FALSE(s.prepare().has_value());
+    ASSERT_TRUE(s.advance(1).ok);
+    const double r0 = s.energy().residual;
+    // One sphere overlapping `a` by 0.05, one composite grain whose corner overlaps `a`.
+    s.add_sphere_grain({1.95, 0.9}, {0.0, 0.3}, 1.0, 1.0);  // sliding past a: loads the a-b spring
+    s.add_composite_grain({-2.55, 0.9}, {0.0, 0.0}, 2.0, 0.5, 0.0, 1.0);
+    const EnergyLedger after_insert = s.energy();
+    ASSERT_GT(after_insert.elastic_contact, 0.0);
+    // The books before any step: what was inserted is exactly what appeared.
+    EXPECT_NEAR(after_insert.residual, r0, 1e-12 * after_insert.moved) << friction_name(fm);
+    ASSERT_TRUE(s.advance(20).ok);  // contacts push apart a little
+    const double r1 = s.energy().residual;
+    s.remove_grain(a);  // in contact with the wall, b and the composite grain
+    const EnergyLedger after_remove = s.energy();
+    EXPECT_NEAR(after_remove.residual, r1, 1e-12 * after_remove.moved) << friction_name(fm);
+  }
+}
+
+}  // namespace
