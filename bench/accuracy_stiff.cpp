@@ -155,9 +155,13 @@ struct GrainPlace {
 std::vector<GrainPlace> packing_places(const PackingSetup& ps) {
   std::vector<GrainPlace> out;
   const double sizes[] = {3.0, 2.2, 3.8, 2.6, 3.4, 2.0, 4.2, 3.1, 2.8, 3.6, 2.4, 3.9};
+  // Two columns 8.2 apart, rows 8.2 apart: more than twice the largest grain's bounding
+  // radius (L/sqrt(2) + L/4 = 4.02 at L = 4.2), so no two grains overlap at the start (the
+  // four-column layout did from the second row on, and every run of the full study ended on
+  // the overlap limit).
   for (int k = 0; k < ps.grains; ++k) {
-    const int col = k % 4, row = k / 4;
-    out.push_back({-7.5 + 5.0 * col + 0.3 * row, 3.5 + 5.5 * row, sizes[k % 12], 0.07 * k});
+    const int col = k % 2, row = k / 2;
+    out.push_back({-4.1 + 8.2 * col + 0.3 * row, 5.0 + 8.2 * row, sizes[k % 12], 0.07 * k});
   }
   return out;
 }
@@ -165,7 +169,7 @@ constexpr double kBoxHalf = 10.0;
 template <class AddWall>
 void packing_walls(AddWall add) {
   for (double x = -kBoxHalf - 1.0; x <= kBoxHalf + 1.0 + 1e-9; x += 2.0) add(x, -1.0);
-  for (double y = 1.0; y <= 30.0; y += 2.0) add(-kBoxHalf - 1.0, y), add(kBoxHalf + 1.0, y);
+  for (double y = 1.0; y <= 50.0; y += 2.0) add(-kBoxHalf - 1.0, y), add(kBoxHalf + 1.0, y);
 }
 /// Mean height of the grains' centres of mass (unit: L).
 template <class Xs, class Ys, class Ms>
