@@ -503,13 +503,19 @@ void Api::build_routes() {
     if (const auto* be = std::get_if<scenes::BuildError>(&est))
       return send_problem(res, field_problem(422, "Scene cannot be built", {{be->pointer, "", be->message}}));
     const auto& e = std::get<scenes::Estimate>(est);
-    if (e.steps > config_.run_limits.max_steps)
+    if (e.steps > config_.run_limits.max_steps) {
+      // A tolerance-chosen dt is what makes the steps; name it then, not the duration.
+      const bool by_tolerance = e.dt_source == "tolerance";
+      char dt_text[32];
+      std::snprintf(dt_text, sizeof dt_text, "%.3g", e.dt);
       return send_problem(res, field_problem(422, "Limit exceeded",
-                                             {{"/duration/sim_time", "",
-                                               "the run would take " + std::to_string(e.steps) +
-                                                   " steps; this daemon accepts at most " +
-                                                   std::to_string(config_.run_limits.max_steps) +
-                                                   " (shorten the duration or raise --max-steps)"}}));
+                                             {{by_tolerance ? "/integrator/tolerance" : "/duration/sim_time", "",
+                                               "the run would take " + std::to_string(e.steps) + " steps" +
+                                                   (by_tolerance ? std::string(" at the dt = ") + dt_text + " this tolerance needs" : "") +
+                                                   "; this daemon accepts at most " + std::to_string(config_.run_limits.max_steps) +
+                                                   (by_tolerance ? " (loosen the tolerance, shorten the duration or raise --max-steps)"
+                                                                 : " (shorten the duration or raise --max-steps)")}}));
+    }
     json estimate = {{"dt", e.dt},
                      {"dt_limit", e.dt_limit},
                      {"dt_over_limit", e.dt_limit > 0 ? e.dt / e.dt_limit : 0.0},

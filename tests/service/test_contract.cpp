@@ -296,6 +296,26 @@ TEST_F(Contract, DryRunValidatesAndRunsNothing) {
   EXPECT_EQ(body_json(c.Get("/runs?page_size=500"))["runs"].size(), before);
 }
 
+// A tolerance instead of a dt: the dry run shows the error model's choice; a tolerance
+// too tight for the daemon's step limit is refused naming the tolerance, not the duration.
+TEST_F(Contract, DryRunWithATolerance) {
+  auto c = client();
+  json body = tiny_drum(3.0, 77);
+  body["integrator"] = {{"scheme", "gear6"}, {"tolerance", 1e-2}};
+  auto j = body_json(post_json(c, "/runs?dry_run=true", body));
+  ASSERT_TRUE(j.contains("estimate")) << j.dump();
+  EXPECT_EQ(j["estimate"]["dt_source"], "tolerance");
+  EXPECT_EQ(j["estimate"]["tolerance"], 1e-2);
+  EXPECT_LE(j["estimate"]["predicted_error"].get<double>(), 1e-2);
+  EXPECT_LT(j["estimate"]["dt_over_limit"].get<double>(), 1.0);
+  body["integrator"]["tolerance"] = 1e-6;
+  body["duration"]["sim_time"] = 1e5;
+  auto r = post_json(c, "/runs?dry_run=true", body);
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 422) << r->body;
+  EXPECT_EQ(body_json(r)["errors"][0]["pointer"], "/integrator/tolerance") << r->body;
+}
+
 TEST_F(Contract, IdenticalParametersShareTheHash) {
   auto c = client();
   auto a = body_json(post_json(c, "/runs?dry_run=true", tiny_drum(0.5, 11)));
