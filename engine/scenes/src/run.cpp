@@ -797,15 +797,14 @@ Summary ScenarioRun::summary() const {
       // One heap's slope jumps by several degrees from drop to drop (docs/reproduction.md):
       // means over a window of the growth, at (0.8 .. 1] and (0.4 .. 0.5] of the final count.
       const auto window_mean = [&](double lo, double hi, const char* name) {
-        double sum = 0, sum2 = 0;
-        std::size_t k = 0;
+        std::vector<double> in_window;
         for (std::size_t i = 0; i < s.phi_n.size(); ++i)
-          if (s.phi_n[i] > lo * s.phi_n.back() && s.phi_n[i] <= hi * s.phi_n.back()) sum += s.phi_deg[i], sum2 += s.phi_deg[i] * s.phi_deg[i], ++k;
-        if (k == 0) return;
-        const double mean = sum / static_cast<double>(k);
-        out.emplace_back(std::string(name) + "_deg", mean);
-        out.emplace_back(std::string(name) + "_sd_deg", k > 1 ? std::sqrt(std::max(0.0, (sum2 - static_cast<double>(k) * mean * mean) / static_cast<double>(k - 1))) : 0.0);
-        out.emplace_back(std::string(name) + "_samples", static_cast<double>(k));
+          if (s.phi_n[i] > lo * s.phi_n.back() && s.phi_n[i] <= hi * s.phi_n.back()) in_window.push_back(s.phi_deg[i]);
+        if (in_window.empty()) return;
+        const auto w = mean_sd(in_window);
+        out.emplace_back(std::string(name) + "_deg", w.mean);
+        out.emplace_back(std::string(name) + "_sd_deg", w.sd);
+        out.emplace_back(std::string(name) + "_samples", static_cast<double>(w.n));
       };
       window_mean(0.8, 1.0, "phi_mean");
       window_mean(0.4, 0.5, "phi_half_mean");
