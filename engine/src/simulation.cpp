@@ -484,8 +484,60 @@ class SimulationImpl {
     std::uint64_t nc = 0;
   };
 
+  // The contact law of one listed pair, the same for grain-grain and grain-wall pairs:
+  // normal spring-dashpot, friction where `fric` (not inside a grain). A pair that does
+  // not touch gets zero force; a Cundall-Strack spring of a pair that opened is dropped
+  // and its energy booked as dissipated. `spin_i`, `spin_j`: r w of the two partners
+  // (zero without rotation). A branch-free variant vectorised with `omp simd` (flat over
+  // the slots, or per row) was no faster: see docs/engine.md.
+  struct ContactOut {
+    double fx, fy, ft, s, diss, xi_ov, nx, ny;
+    bool touch;
+  };
+  template <class Fr, bool kWall>
+  [[gnu::always_inline]] static inline ContactOut contact_law(const Fr& fr, const law::NormalSpringDashpot& nrm, double dt,
+                                                               double ex, double ey, double rsum, double rvx, double rvy,
+                                                               double spin_i, double spin_j, double meff, bool fric,
+                                                               double s_old) {
+    const double d2 = ex * ex + ey * ey;
+    const bool touch = d2 < rsum * rsum;
+    const double d = std::sqrt(d2);
+    const double inv_d = 1.0 / std::max(d, 1e-300);  // coincident centres: n = 0, no NaN
+    const double nx = ex * inv_d, ny = ey * inv_d;
+    const double xi_ov = rsum - d;
+    const double vn = rvx * nx + rvy * ny;
+    const double fn = nrm.force(xi_ov, vn, meff);
+    double diss = nrm.dissipation_rate(xi_ov, vn, fn) * dt;
+    double ft = 0.0, s = 0.0;
+    if constexpr (Fr::kActive) {
+      // Walls: (v.t - r_i w_i) - r_w Omega, the association the separate wall loop had.
+      const double vt0 = -rvx * ny + rvy * nx;
+      const double vt = kWall ? (vt0 - spin_i) - spin_j : vt0 - (spin_i + spin_j);
+      double fdiss;
+      if constexpr (Fr::kHistory) {
+        const auto res = fr.update(s_old, vt, meff, fn, dt);
+        ft = res.f_t;
+        s = res.s;
+        fdiss = res.dissipated;
+      } else {
+        ft = fr.force(vt, meff, fn);
+        fdiss = Fr::dissipation_rate(ft, vt) * dt;
+      }
+      ft = fric ? ft : 0.0;
+      s = fric ? s : 0.0;
+      diss += fric ? fdiss : 0.0;
+    }
+    if (!touch) {
+      double lost = 0.0;
+      if constexpr (Fr::kHistory) lost = fr.energy(s_old);
+      return {0.0, 0.0, 0.0, 0.0, lost, xi_ov, nx, ny, false};
+    }
+    return {fn * nx - ft * ny, fn * ny + ft * nx, ft, s, diss, xi_ov, nx, ny, true};
+  }
+
   // Owner rows i0..i1-1: a force per listed pair, written to the pair's slot; the rows'
-  // diagnostics are added to `sums` in row order.
+  // diagnostics are added to `sums` in row order. Grain partners first, then walls (one
+  // contact law for both).
   template <class Fr, bool kRot, bool kMoving>
   static void pair_rows(const PairPtrs& p, const Fr& fr_in, const law::NormalSpringDashpot& nrm_in, double dt,
                         std::uint32_t i0, std::uint32_t i1, RowSums& sums) {
@@ -503,135 +555,73 @@ class SimulationImpl {
     const double* WVX = p.WVX; const double* WVY = p.WVY; const double* WS = p.WS;
     const std::uint32_t* rs = p.rs; const std::uint32_t* rw = p.rw; const std::uint32_t* pj = p.pj;
     const std::uint32_t nn = p.nn;
+    // Writes the pair's slot; returns its dissipation.
+    auto store = [fx, fy, ftv, hs](std::uint32_t k, const ContactOut& c) {
+      fx[k] = c.fx;
+      fy[k] = c.fy;
+      if constexpr (Fr::kActive) ftv[k] = c.ft;
+      if constexpr (Fr::kHistory) hs[k] = c.s;
+      return c.diss;
+    };
     RowSums acc = sums;
     for (std::uint32_t i = i0; i < i1; ++i) {
-    const double xi = X[i], yi = Yp[i], vxi = VX[i], vyi = VY[i], ri = R[i], imi = IM[i], iri = IR[i];
-    const double wi = kRot ? OM[i] : 0.0;
-    const std::uint32_t gi = GI[i];
-    double diss = 0.0, work = 0.0, ovl_sum = 0.0, ovl_max = 0.0;
-    double intra_max = 0.0;
-    std::uint32_t nc = 0;
-    const std::uint32_t kw = rw[i], kend = rs[i + 1];
-    for (std::uint32_t k = rs[i]; k < kw; ++k) {
-      const std::uint32_t j = pj[k];
-      const double ex = xi - X[j], ey = yi - Yp[j], rsum = ri + R[j];
-      const double d2 = ex * ex + ey * ey;
-      if (!(d2 < rsum * rsum)) {
-        fx[k] = 0.0;
-        fy[k] = 0.0;
-        if constexpr (Fr::kActive) ftv[k] = 0.0;
-        if constexpr (Fr::kHistory) {
-          // Contact opened: the spring's stored energy is lost, the history dropped.
-          diss += fr.energy(hs[k]);
-          hs[k] = 0.0;
+      const double xi = X[i], yi = Yp[i], vxi = VX[i], vyi = VY[i], ri = R[i], imi = IM[i], iri = IR[i];
+      const double spin_i = kRot ? ri * OM[i] : 0.0;
+      const std::uint32_t gi = GI[i];
+      double diss = 0.0, work = 0.0, ovl_sum = 0.0, ovl_max = 0.0, intra_max = 0.0;
+      std::uint32_t nc = 0;
+      const std::uint32_t kw = rw[i], kend = rs[i + 1];
+      for (std::uint32_t k = rs[i]; k < kw; ++k) {
+        const std::uint32_t j = pj[k];
+        const bool other = GI[j] != gi;  // no friction inside a grain
+        const ContactOut c = contact_law<Fr, false>(fr, nrm, dt, xi - X[j], yi - Yp[j], ri + R[j], vxi - VX[j],
+                                                    vyi - VY[j], spin_i, kRot ? R[j] * OM[j] : 0.0,
+                                                    1.0 / (imi + IM[j]), other, Fr::kHistory ? hs[k] : 0.0);
+        diss += store(k, c);
+        if (!c.touch) continue;
+        const double frac = c.xi_ov * std::max(iri, IR[j]);  // overlap / smaller radius
+        // Inside a grain the springs hold corner and centre together: their overlap is a
+        // shape strain (a small fraction of L even when it is most of a thin corner's
+        // radius), not a sign of bodies passing through each other. Kept apart.
+        if (other) {
+          ovl_max = std::max(ovl_max, frac);
+          ovl_sum += frac;
+          ++nc;
+        } else {
+          intra_max = std::max(intra_max, frac);
         }
-        continue;
       }
-      const double d = std::sqrt(d2);
-      const double inv_d = 1.0 / std::max(d, 1e-300);  // coincident centres: n = 0, no NaN
-      const double nx = ex * inv_d, ny = ey * inv_d;
-      const double xi_ov = rsum - d;
-      const double meff = 1.0 / (imi + IM[j]);
-      const double rvx = vxi - VX[j], rvy = vyi - VY[j];
-      const double vn = rvx * nx + rvy * ny;
-      const double fn = nrm.force(xi_ov, vn, meff);
-      diss += nrm.dissipation_rate(xi_ov, vn, fn) * dt;
-      double ft = 0.0;
-      const bool other = GI[j] != gi;
-      if constexpr (Fr::kActive) {
-        if (other) {  // no friction inside a grain
-          double vt = -rvx * ny + rvy * nx;
-          if constexpr (kRot) vt -= ri * wi + R[j] * OM[j];
-          if constexpr (Fr::kHistory) {
-            const auto res = fr.update(hs[k], vt, meff, fn, dt);
-            ft = res.f_t;
-            hs[k] = res.s;
-            diss += res.dissipated;
-          } else {
-            ft = fr.force(vt, meff, fn);
-            diss += Fr::dissipation_rate(ft, vt) * dt;
-          }
+      for (std::uint32_t k = kw; k < kend; ++k) {
+        const std::uint32_t w = pj[k] - nn;
+        double rvx = vxi, rvy = vyi, wspin_w = 0.0;
+        if constexpr (kMoving) {
+          rvx -= WVX[w];
+          rvy -= WVY[w];
+          wspin_w = WS[w];
         }
-        ftv[k] = ft;
-      }
-      fx[k] = fn * nx - ft * ny;
-      fy[k] = fn * ny + ft * nx;
-      const double frac = xi_ov * std::max(iri, IR[j]);  // overlap / smaller radius
-      // Inside a grain the springs hold corner and centre together: their overlap is a
-      // shape strain (a small fraction of L even when it is most of a thin corner's
-      // radius), not a sign of bodies passing through each other. Kept apart.
-      if (other) {
+        const ContactOut c = contact_law<Fr, true>(fr, nrm, dt, xi - WX[w], yi - WY[w], ri + WR[w], rvx, rvy, spin_i,
+                                                   kMoving ? WR[w] * wspin_w : 0.0,  // wall spin = Omega
+                                                   1.0 / imi,  // walls have infinite mass
+                                                   true, Fr::kHistory ? hs[k] : 0.0);
+        diss += store(k, c);
+        if (!c.touch) continue;
+        if constexpr (kMoving) {
+          // Power of the wall on the grain: F . (velocity of the wall's surface point,
+          // v_w + Omega z x (r_w n) = v_w + Omega r_w t).
+          const double cvx = WVX[w] - wspin_w * WR[w] * c.ny, cvy = WVY[w] + wspin_w * WR[w] * c.nx;
+          work += (c.fx * cvx + c.fy * cvy) * dt;
+        }
+        const double frac = c.xi_ov * std::max(iri, 1.0 / WR[w]);
         ovl_max = std::max(ovl_max, frac);
         ovl_sum += frac;
-      } else {
-        intra_max = std::max(intra_max, frac);
+        ++nc;
       }
-      nc += other ? 1u : 0u;
-    }
-    for (std::uint32_t k = kw; k < kend; ++k) {
-      const std::uint32_t w = pj[k] - nn;
-      const double ex = xi - WX[w], ey = yi - WY[w], rsum = ri + WR[w];
-      const double d2 = ex * ex + ey * ey;
-      if (!(d2 < rsum * rsum)) {
-        fx[k] = 0.0;
-        fy[k] = 0.0;
-        if constexpr (Fr::kActive) ftv[k] = 0.0;
-        if constexpr (Fr::kHistory) {
-          diss += fr.energy(hs[k]);
-          hs[k] = 0.0;
-        }
-        continue;
-      }
-      const double d = std::sqrt(d2);
-      const double inv_d = 1.0 / std::max(d, 1e-300);  // coincident centres: n = 0, no NaN
-      const double nx = ex * inv_d, ny = ey * inv_d;
-      const double xi_ov = rsum - d;
-      const double meff = 1.0 / imi;  // walls have infinite mass
-      double rvx = vxi, rvy = vyi, wspin_w = 0.0;
-      if constexpr (kMoving) {
-        rvx -= WVX[w];
-        rvy -= WVY[w];
-        wspin_w = WS[w];
-      }
-      const double vn = rvx * nx + rvy * ny;
-      const double fn = nrm.force(xi_ov, vn, meff);
-      diss += nrm.dissipation_rate(xi_ov, vn, fn) * dt;
-      double ft = 0.0;
-      if constexpr (Fr::kActive) {
-        double vt = -rvx * ny + rvy * nx;
-        if constexpr (kRot) vt -= ri * wi;
-        if constexpr (kMoving) vt -= WR[w] * wspin_w;  // wall spin = Omega
-        if constexpr (Fr::kHistory) {
-          const auto res = fr.update(hs[k], vt, meff, fn, dt);
-          ft = res.f_t;
-          hs[k] = res.s;
-          diss += res.dissipated;
-        } else {
-          ft = fr.force(vt, meff, fn);
-          diss += Fr::dissipation_rate(ft, vt) * dt;
-        }
-        ftv[k] = ft;
-      }
-      const double Fx = fn * nx - ft * ny, Fy = fn * ny + ft * nx;
-      fx[k] = Fx;
-      fy[k] = Fy;
-      if constexpr (kMoving) {
-        // Power of the wall on the grain: F . (velocity of the wall's surface point,
-        // v_w + Omega z x (r_w n) = v_w + Omega r_w t).
-        const double cvx = WVX[w] - wspin_w * WR[w] * ny, cvy = WVY[w] + wspin_w * WR[w] * nx;
-        work += (Fx * cvx + Fy * cvy) * dt;
-      }
-      const double frac = xi_ov * std::max(iri, 1.0 / WR[w]);
-      ovl_max = std::max(ovl_max, frac);
-      ovl_sum += frac;
-      ++nc;
-    }
-    acc.diss += diss;
-    acc.work += work;
-    acc.ovl += ovl_sum;
-    acc.ovl_max = std::max(acc.ovl_max, ovl_max);
-    acc.intra_max = std::max(acc.intra_max, intra_max);
-    acc.nc += nc;
+      acc.diss += diss;
+      acc.work += work;
+      acc.ovl += ovl_sum;
+      acc.ovl_max = std::max(acc.ovl_max, ovl_max);
+      acc.intra_max = std::max(acc.intra_max, intra_max);
+      acc.nc += nc;
     }
     sums = acc;
   }
