@@ -313,15 +313,89 @@ TEST(Run, CheckpointContinuationIsBitIdentical) {
   }
 }
 
+/// Steps and mean sphere count (over the steps) of a run to its end.
+struct Ran {
+  double steps = 0, spheres = 0;
+};
+Ran run_counting(ScenarioRun& r, std::uint64_t cap) {
+  Ran out;
+  double sphere_steps = 0;
+  while (!r.finished() && out.steps < static_cast<double>(cap)) {
+    const auto before = r.simulation().step_count();
+    const double n = static_cast<double>(r.simulation().sphere_count());
+    const auto st = r.advance(500);
+    EXPECT_TRUE(st.ok) << st.reason;
+    if (!st.ok) break;
+    const double done = static_cast<double>(r.simulation().step_count() - before);
+    out.steps += done;
+    sphere_steps += done * n;
+  }
+  out.spheres = out.steps > 0 ? sphere_steps / out.steps : 0.0;
+  return out;
+}
+
 TEST(Estimate, GivesTimeStepAndSteps) {
-  auto e = estimate(tiny_drum());
+  const auto p = tiny_drum();
+  auto e = estimate(p);
   ASSERT_TRUE(std::holds_alternative<Estimate>(e));
   const auto& est = std::get<Estimate>(e);
   EXPECT_GT(est.dt, 0.0);
   EXPECT_LE(est.dt, est.dt_limit);
-  // 1.5 T of simulated time in steps of dt.
-  EXPECT_NEAR(static_cast<double>(est.steps), 1.5 / est.dt, 1.0);
+  // Pouring, then at most settle_max_time (1 T) of settling, then 0.5 T of rotation.
+  EXPECT_GE(est.sim_time, 1.5);
+  EXPECT_NEAR(static_cast<double>(est.steps), est.sim_time / est.dt, 1.0);
+  EXPECT_LE(est.spheres, 25u * 5u);  // all grains once poured
+  EXPECT_GT(est.spheres, 25u * 5u / 2);
   EXPECT_GT(est.wall_seconds, 0.0);
+  // The real run's steps: settling may end before its cap (fewer), and its rows land on a
+  // settled bed, lower than the estimate's unsettled stack, so it may pour a row or two more
+  // (here 5 rows against 4: 8.4 T to the rotation against 6.5 T).
+  auto r = must_build(p);
+  const auto ran = run_counting(r, 2'000'000);
+  ASSERT_TRUE(r.finished());
+  const double ratio = static_cast<double>(est.steps) / ran.steps;
+  EXPECT_GT(ratio, 0.75) << "rotation from " << value(r.summary(), "rotation_start") << " T, estimate " << est.sim_time << " T";
+  EXPECT_LT(ratio, 1.5) << "rotation from " << value(r.summary(), "rotation_start") << " T, estimate " << est.sim_time << " T";
+}
+
+// The heap estimate follows the drop rule (max_wait per drop on a heap that keeps
+// sliding) and what a short platform holds (the surplus spills off and is removed): the
+// steps and the mean sphere count over the steps of a real run, within a factor of 2.
+TEST(Estimate, HeapStepsAndSpheresFollowARealRun) {
+  auto p = tiny_heap(3);
+  p.grains.count = 40;  // a platform of 20 L holds about 10 of them
+  const auto e = estimate(p);
+  ASSERT_TRUE(std::holds_alternative<Estimate>(e)) << std::get<BuildError>(e).message;
+  const auto& est = std::get<Estimate>(e);
+  EXPECT_NEAR(static_cast<double>(est.steps), est.sim_time / est.dt, 1.0);
+  auto r = must_build(p);
+  const auto ran = run_counting(r, 20'000'000);
+  ASSERT_TRUE(r.finished());
+  EXPECT_EQ(value(r.summary(), "grains_dropped"), 40.0);
+  const double steps_ratio = static_cast<double>(est.steps) / ran.steps;
+  EXPECT_GT(steps_ratio, 0.5) << "estimated " << est.steps << " steps, ran " << ran.steps;
+  EXPECT_LT(steps_ratio, 2.0) << "estimated " << est.steps << " steps, ran " << ran.steps;
+  const double spheres_ratio = static_cast<double>(est.spheres) / ran.spheres;
+  EXPECT_GT(spheres_ratio, 0.5) << "estimated " << est.spheres << " spheres, ran with " << ran.spheres;
+  EXPECT_LT(spheres_ratio, 2.0) << "estimated " << est.spheres << " spheres, ran with " << ran.spheres;
+  // Not the whole count on the platform: the mean stays below half the grains' spheres.
+  EXPECT_LT(static_cast<double>(est.spheres), 0.5 * 40 * 5);
+}
+
+// A sweep reuses one probe: the cost model is taken over, the steps are the run's own.
+TEST(Estimate, CostFromAnotherRunKeepsItsCostModel) {
+  auto p = tiny_drum();
+  const auto first = std::get<Estimate>(estimate(p));
+  p.duration.sim_time *= 2;
+  const auto second = std::get<Estimate>(estimate(p, &first));
+  EXPECT_EQ(second.step_seconds, first.step_seconds);
+  EXPECT_EQ(second.sphere_step_seconds, first.sphere_step_seconds);
+  EXPECT_NEAR(second.sim_time - first.sim_time, 0.5, 0.05);  // ends fall on checks (0.02 T)
+  // wall = steps * step_seconds + sphere-steps * sphere_step_seconds (spheres is rounded).
+  const double steps = static_cast<double>(second.steps);
+  EXPECT_NEAR(second.wall_seconds,
+              steps * second.step_seconds + steps * static_cast<double>(second.spheres) * second.sphere_step_seconds,
+              0.01 * second.wall_seconds);
 }
 
 // A tolerance instead of a dt: the dt is the error model's choice for this scene's rates

@@ -890,11 +890,50 @@ Frame ScenarioRun::frame() const {
 const engine::Simulation& ScenarioRun::simulation() const { return state_->sim; }
 const ScenarioParams& ScenarioRun::params() const { return state_->params; }
 
-std::variant<Estimate, BuildError> estimate(const ScenarioParams& params) {
+namespace {
+
+/// Wall seconds per step of `run` (median of three timed stretches after a few warm-up
+/// steps); about 1e6 sphere-steps in all, at least 30 and at most 600 steps.
+double seconds_per_step(ScenarioRun& run) {
+  const auto& sim = run.simulation();
+  const double n = static_cast<double>(std::max<std::size_t>(1, sim.sphere_count()));
+  const auto per = static_cast<std::uint64_t>(std::clamp(3.3e5 / n, 10.0, 200.0));
+  run.advance(5);
+  double t[3];
+  for (double& v : t) {
+    const auto s0 = sim.step_count();
+    const auto t0 = std::chrono::steady_clock::now();
+    run.advance(per);
+    const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const auto done = sim.step_count() - s0;
+    v = done > 0 ? secs / static_cast<double>(done) : 0.0;
+  }
+  std::sort(t, t + 3);
+  return t[1];
+}
+
+/// Heap slope assumed for the probe's pile and for what a finite platform holds (deg); the
+/// quick heaps measure 25-40 deg (docs/reproduction.md).
+constexpr double kHeapSlopeDeg = 30.0;
+
+/// Mean area a grain takes in a heap: L^2 (composite) or pi R^2 (sphere) over the truncated
+/// size distribution, over a packing fraction of 0.85 (unit: L^2).
+double grain_area_in_heap(const GrainSpec& g) {
+  Rng rng(12345);
+  double s2 = 0;
+  constexpr int n = 2000;
+  for (int i = 0; i < n; ++i) s2 += std::pow(draw_size(rng, g), 2) / n;
+  return (g.model == GrainModel::composite ? s2 : std::numbers::pi * s2) / 0.85;
+}
+
+}  // namespace
+
+std::variant<Estimate, BuildError> estimate(const ScenarioParams& params, const Estimate* cost_from) {
   auto built = ScenarioRun::build(params);
   if (auto* e = std::get_if<BuildError>(&built)) return *e;
   auto& run = std::get<ScenarioRun>(built);
-  const auto& sim = run.simulation();
+  auto& st = *run.state_;
+  const auto& sim = st.sim;
   Estimate est;
   est.dt = sim.dt();
   est.dt_limit = sim.stability().dt_limit;
@@ -902,30 +941,125 @@ std::variant<Estimate, BuildError> estimate(const ScenarioParams& params) {
   est.tolerance = params.integrator.tolerance;
   est.predicted_error = sim.predicted_error();
   const auto& g = params.grains;
-  const std::size_t per_grain = g.model == GrainModel::composite ? 5 : 1;
-  double t_end = 0;
+  const double per_grain = g.model == GrainModel::composite ? 5.0 : 1.0;
+  const double dt = est.dt;
+  const double check = static_cast<double>(st.check_every) * dt;  // the scene's rules act on checks
+  const auto round_up = [&](double t) { return std::ceil(t / check - 1e-9) * check; };
+
+  // Cost per step measured twice: on the scene as built (first row, first drop: per-step
+  // overhead dominates) and with the final packing poured or piled in at once; a line
+  // through the two gives seconds per step = a + b * spheres.
+  const double n0 = static_cast<double>(sim.sphere_count());
+  double a = 0, b = 0;
+  const bool probe = cost_from == nullptr;
+  const double t0 = probe ? seconds_per_step(run) : 0.0;
+
+  double steps = 0, sphere_steps = 0, t_end = 0, n_max = 0;
   if (params.scenario == Scenario::drum) {
-    t_end = params.drum.settle_max_time + (params.duration.sim_time > 0 ? params.duration.sim_time
-                                                                         : params.duration.revolutions * 2 * std::numbers::pi / std::max(1e-300, params.drum.omega));
-    // Grains are poured row by row: count them all, not the first row built so far.
-    est.spheres = static_cast<std::size_t>(g.count) * per_grain;
+    // Pour every row now, each just above the last (the capacity check's layout); the
+    // real run pours one every row_wait.
+    std::size_t rows = 1;
+    while (st.next_pending < st.pending_sizes.size()) {
+      const auto Y = sim.y(), R = sim.radius();
+      const auto G = sim.grain_of();
+      double top = -params.drum.diameter / 2;
+      for (std::size_t i = 0; i < Y.size(); ++i)
+        if (i < G.size() && G[i] >= 0) top = std::max(top, Y[i] + R[i]);
+      if (st.pour_row(top + 0.02 * g.size_mean) == 0) break;
+      ++rows;
+    }
+    const double pour = static_cast<double>(rows - 1) * st.row_wait;
+    const double rot = params.duration.sim_time > 0 ? params.duration.sim_time
+                                                    : params.duration.revolutions * 2 * std::numbers::pi / std::max(1e-300, params.drum.omega);
+    // Settling: the cap settle_max_time after the last row (the kinetic-energy rule may end
+    // it earlier), then the rotation.
+    t_end = round_up(round_up(round_up(pour) + params.drum.settle_max_time) + rot);
+    n_max = static_cast<double>(g.count) * per_grain;
+    steps = std::ceil(t_end / dt);
+    const double pour_steps = std::min(steps, pour / dt);
+    sphere_steps = pour_steps * 0.5 * n_max + (steps - pour_steps) * n_max;  // rows fill the drum linearly
   } else {
-    // Each drop takes at least the fall time plus settling; a rough 3x the fall time
-    // (bounded by max_wait) per grain. Spheres: the final heap (at most count grains).
-    const double fall = params.material.g > 0 ? std::sqrt(2 * (params.heap.drop_height + g.size_mean) / params.material.g) : 1.0;
-    t_end = params.duration.sim_time > 0 ? params.duration.sim_time : g.count * std::min(params.heap.max_wait, 3 * fall);
-    est.spheres = static_cast<std::size_t>(g.count) * per_grain / 2;  // mean over the run
+    // Drops: the settle rule (State::check) drops the next grain at the first check after
+    // min_fall_time at which no grain is faster than v_max, or after max_wait. On a growing
+    // heap something is nearly always still sliding: the quick heaps averaged 0.87-1.0 of
+    // max_wait per drop (docs/reproduction.md), so each drop is taken to last max_wait, never
+    // less than the fall time.
+    const double per_drop = round_up(std::max(st.min_fall_time, params.heap.max_wait));
+    // What the platform holds: a triangle at kHeapSlopeDeg over its length; beyond that the
+    // surplus spills off the ends and is removed. An unbounded plane holds every grain.
+    double cap = g.count;
+    if (params.heap.platform_length > 0) {
+      const double half = params.heap.platform_length / 2;
+      cap = std::min(cap, std::max(1.0, half * half * std::tan(kHeapSlopeDeg * std::numbers::pi / 180) / grain_area_in_heap(g)));
+    }
+    // The run ends after the last drop's wait, or at duration.sim_time when that comes first.
+    double drops = g.count;
+    t_end = drops * per_drop;
+    if (params.duration.sim_time > 0 && params.duration.sim_time < t_end) {
+      t_end = params.duration.sim_time;
+      drops = std::ceil(t_end / per_drop);
+    }
+    steps = std::ceil(t_end / dt);
+    // Grains present during drop k: min(k, cap); sum over k = 1..drops.
+    const double c = std::min(cap, drops);
+    const double grain_drops = c * (c + 1) / 2 + (drops - c) * c;
+    sphere_steps = grain_drops * per_grain * (steps / std::max(1.0, drops));
+    n_max = c * per_grain;
+    if (probe) {
+      // Pile the cap grains on the plane as a triangle at kHeapSlopeDeg around the drop
+      // point, in rows of non-overlapping boxes (as the drum pours).
+      const double gap = 0.02 * g.size_mean;
+      const double H = std::sqrt(c * grain_area_in_heap(g) * std::tan(kHeapSlopeDeg * std::numbers::pi / 180));
+      const double cot = 1.0 / std::tan(kHeapSlopeDeg * std::numbers::pi / 180);
+      const double x_lim = std::min(std::fabs(st.plane_lo), st.plane_hi);
+      // The pile replaces the first drop and starts just above the tallest plane sphere.
+      for (const auto& grain : std::vector(sim.grains().begin(), sim.grains().end())) st.sim.remove_grain(grain.id);
+      double y = st.base_y;
+      {
+        const auto WY = sim.wall_y(), WR = sim.wall_radius();
+        for (std::size_t i = 0; i < WY.size(); ++i) y = std::max(y, WY[i] + WR[i]);
+      }
+      y += gap;
+      auto left = static_cast<std::int64_t>(c);
+      while (left > 0) {
+        const double half_w = std::clamp((H - (y - st.base_y)) * cot, half_extent(g, g.size_max), x_lim);
+        double x = -half_w, row_h = 0;
+        while (left > 0) {
+          const double size = draw_size(st.rng, g);
+          const double h = half_extent(g, size);
+          if (x + 2 * h > half_w && row_h > 0) break;
+          add_grain(st.sim, g, {x + h, y + h}, size, 0.0);
+          x += 2 * h + gap;
+          row_h = std::max(row_h, 2 * h);
+          --left;
+        }
+        y += row_h + gap;
+      }
+    }
   }
-  est.steps = static_cast<std::uint64_t>(std::ceil(t_end / est.dt));
-  // Measure the throughput on a short stretch of the real scene. It starts nearly empty
-  // (first row, first drop), where per-step overhead dominates: an upper bound on time.
-  const std::uint64_t probe = 200;
-  const auto t0 = std::chrono::steady_clock::now();
-  run.advance(probe);
-  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  const double rate = secs > 0 ? static_cast<double>(probe) * static_cast<double>(sim.sphere_count()) / secs : 1e6;
-  est.wall_seconds = static_cast<double>(est.steps) * static_cast<double>(est.spheres) / rate;
-  est.memory_bytes = run.checkpoint().size() * std::max<std::size_t>(1, est.spheres) / std::max<std::size_t>(1, sim.sphere_count()) * 3;
+  if (probe) {
+    const double n1 = static_cast<double>(sim.sphere_count());
+    double t1 = n1 > n0 ? seconds_per_step(run) : t0;
+    if (!(t1 > 0)) t1 = t0;  // the packing failed the health check: keep the first probe
+    if (n1 > 1.5 * n0 && t1 > t0) {
+      b = std::max(0.0, (t1 - t0) / (n1 - n0));
+      a = std::max(0.0, t0 - b * n0);
+    } else {
+      b = t1 / std::max(1.0, n1);
+    }
+    // Memory: the checkpoint of the probe's packing, scaled to the largest packing of the run.
+    est.memory_bytes = static_cast<std::size_t>(static_cast<double>(run.checkpoint().size()) * std::max(1.0, n_max) / std::max(1.0, n1) * 3);
+  } else {
+    a = cost_from->step_seconds;
+    b = cost_from->sphere_step_seconds;
+    est.memory_bytes = static_cast<std::size_t>(static_cast<double>(run.checkpoint().size()) * std::max(1.0, n_max) / std::max(1.0, n0) * 3);
+  }
+  est.sim_time = t_end;
+  est.steps = static_cast<std::uint64_t>(steps);
+  est.spheres = static_cast<std::size_t>(std::llround(steps > 0 ? sphere_steps / steps : 0.0));
+  est.step_seconds = a;
+  est.sphere_step_seconds = b;
+  est.wall_seconds = steps * a + sphere_steps * b;
   return est;
 }
 

@@ -346,29 +346,38 @@ int reproduce(const ReproduceOptions& o, std::ostream& log) {
   log << "reproduce: preset " << o.preset << ", " << o.seeds << " seed(s), " << plan.jobs.size() << " runs on "
       << o.workers << " worker(s)\n";
   if (o.preset == "paper" || o.dry_run) {
-    // Estimate from one representative of each experiment (dt, steps, throughput probe).
-    std::map<std::string, std::pair<double, int>> per_tag;
-    std::map<std::string, Estimate> first;
+    // Estimate every run: steps from its own parameters, the cost per step (a throughput
+    // probe) measured once per experiment and model.
+    struct PerKey {
+      Estimate first;
+      int runs = 0;
+      double seconds = 0, steps = 0;
+    };
+    std::map<std::string, PerKey> per_key;
     for (const auto& j : plan.jobs) {
       const std::string key = j.tag + "/" + model_label(j.params);
-      auto& [secs, n] = per_tag[key];
-      if (n == 0) {
-        auto e = estimate(j.params);
-        if (auto* est = std::get_if<Estimate>(&e)) {
-          first[key] = *est;
-          secs = est->wall_seconds;
-        } else {
-          log << "  " << key << ": build error " << std::get<BuildError>(e).pointer << "\n";
-        }
+      auto& k = per_key[key];
+      auto e = estimate(j.params, k.runs > 0 ? &k.first : nullptr);
+      if (auto* est = std::get_if<Estimate>(&e)) {
+        if (k.runs == 0) k.first = *est;
+        ++k.runs;
+        k.seconds += est->wall_seconds;
+        k.steps += static_cast<double>(est->steps);
+      } else {
+        log << "  " << key << ": build error " << std::get<BuildError>(e).pointer << "\n";
       }
-      ++n;
     }
+    const auto readable = [](double secs) {
+      if (secs < 120) return f3(secs, 0) + " s";
+      if (secs < 7200) return f3(secs / 60.0, 1) + " min";
+      return f3(secs / 3600.0, 1) + " h";
+    };
     double total = 0;
-    for (const auto& [key, v] : per_tag) {
-      const auto& est = first[key];
-      log << "  " << key << ": " << v.second << " runs, dt " << est.dt << " T, " << est.steps << " steps, ~"
-          << f3(v.first / 3600.0, 1) << " h each\n";
-      total += v.first * v.second;
+    for (const auto& [key, k] : per_key) {
+      if (k.runs == 0) continue;
+      log << "  " << key << ": " << k.runs << " runs, dt " << k.first.dt << " T, " << f3(k.steps / k.runs, 0)
+          << " steps, " << k.first.spheres << " spheres (mean over the steps), ~" << readable(k.seconds / k.runs) << " each\n";
+      total += k.seconds;
     }
     log << "estimated time: " << f3(total / 3600.0 / std::max(1, o.workers), 1) << " h on " << o.workers
         << " worker(s) (" << f3(total / 86400.0 / 365.0 / std::max(1, o.workers), 2) << " years)\n";
@@ -385,7 +394,8 @@ int reproduce(const ReproduceOptions& o, std::ostream& log) {
     log << "  [" << finished << "/" << plan.jobs.size() << " " << f3(el / 60.0, 1) << " min] " << r.tag << " "
         << model_label(r.params) << " seed " << r.params.seed << ": " << f3(r.wall_seconds, 1) << " s"
         << (r.error.empty() ? "" : "  FAILED: " + r.error);
-    for (const char* k : {"theta_mean_deg", "phi_deg", "phi_half_deg", "avalanches", "avalanche_max", "grains_removed", "max_overlap"}) {
+    for (const char* k : {"theta_mean_deg", "phi_deg", "phi_half_deg", "avalanches", "avalanche_max", "grains_removed", "max_overlap",
+                          "rotation_start", "sim_time", "steps"}) {
       const double v = r.get(k, std::nan(""));
       if (!std::isnan(v)) log << " " << k << "=" << f3(v, 2);
     }

@@ -179,10 +179,15 @@ struct Estimate {
   std::string dt_source;            ///< "explicit", "tolerance" or "default"
   double tolerance = 0.0;           ///< requested; 0 = none
   double predicted_error = 0.0;     ///< error model's relative collision error at dt
-  std::uint64_t steps = 0;
-  std::size_t spheres = 0;
-  double wall_seconds = 0.0;
+  std::uint64_t steps = 0;           ///< integration steps of the whole run
+  double sim_time = 0.0;             ///< simulated time of the whole run (unit: T)
+  std::size_t spheres = 0;           ///< mean spheres over the run's steps
+  double wall_seconds = 0.0;         ///< on one thread
   std::size_t memory_bytes = 0;
+  /// Measured cost model behind wall_seconds: seconds per step = step_seconds +
+  /// sphere_step_seconds * spheres (probed on the built scene and on a packed one).
+  double step_seconds = 0.0;
+  double sphere_step_seconds = 0.0;
 };
 
 struct BuildError {
@@ -219,10 +224,17 @@ class ScenarioRun {
  private:
   struct State;
   explicit ScenarioRun(std::unique_ptr<State> state);
+  // Pours or piles the whole final packing into a throw-away run to probe the throughput.
+  friend std::variant<Estimate, BuildError> estimate(const ScenarioParams& params, const Estimate* cost_from);
   std::unique_ptr<State> state_;
 };
 
-/// dt, steps, wall time and memory a run would need, without running it.
-std::variant<Estimate, BuildError> estimate(const ScenarioParams& params);
+/// dt, steps, wall time and memory a run would need, without running it. Steps and
+/// sim_time follow the scene's own phases (drum: pouring, settling cap, rotation; heap:
+/// per drop the settle rule's fall time, or max_wait when the heap does not come to rest,
+/// see docs/scenes.md); wall_seconds adds the measured per-step and per-sphere cost over
+/// the number of spheres present along the run. Costs a short probe (< ~1 s on the paper's
+/// sizes) unless `cost_from` gives the cost model of a scene with the same grains.
+std::variant<Estimate, BuildError> estimate(const ScenarioParams& params, const Estimate* cost_from = nullptr);
 
 }  // namespace granular::scenes
