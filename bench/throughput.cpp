@@ -47,6 +47,7 @@ struct Result {
   double cpu_seconds = 0.0;  // process CPU time (all threads): less sensitive to other load
   double contacts_per_sphere = 0.0;  // contacts between different bodies / grain spheres
   std::size_t rebuilds = 0;
+  std::size_t reorders = 0;  // renumberings since the packing was built (settling included)
   double sphere_steps_per_s() const { return static_cast<double>(spheres) * static_cast<double>(steps) / seconds; }
   double ns_per_sphere_step() const { return 1e9 / sphere_steps_per_s(); }
 };
@@ -90,6 +91,7 @@ Result measure(Simulation& s, const std::string& scene, int threads, double seco
   r.cpu_seconds = cpu;
   r.contacts_per_sphere = static_cast<double>(s.contact_count()) / static_cast<double>(s.sphere_count());
   r.rebuilds = s.neighbor_rebuilds() - rebuilds0;
+  r.reorders = s.reorders();
   return r;
 }
 
@@ -97,6 +99,8 @@ Result measure(Simulation& s, const std::string& scene, int threads, double seco
 // with the bed's depth so this fraction (and with it the share of closed contacts) is the
 // same at every size.
 constexpr double kBottomOverlap = 0.02;
+// --reorder K: SimulationConfig::reorder_interval of every packing (0 = never, the engine's default).
+std::uint64_t reorder_interval = 0;
 constexpr double kG = 9.81;
 
 // Frictional disks, radii U(0.999, 1.0), on a hexagonal lattice in a box (twice as wide
@@ -104,7 +108,7 @@ constexpr double kG = 9.81;
 // every row is held at both ends and the bed cannot slump (a lattice in a round drum
 // slid apart: Haff-Werner friction has no static part). Rows are compressed to the static
 // overlap under the weight above: ~3 contacts per sphere at every size.
-Simulation sphere_packing(std::size_t n, std::uint64_t settle_steps) {
+Simulation sphere_packing(std::size_t n, std::uint64_t settle_steps, bool shuffled) {
   SimulationConfig c;
   c.integrator.scheme = Scheme::velocity_verlet;
   c.effects.friction = FrictionModel::haff_werner;
@@ -114,6 +118,7 @@ Simulation sphere_packing(std::size_t n, std::uint64_t settle_steps) {
   c.contact.gamma_s = 20.0;
   c.integrator.dt = 4e-4;  // as the LAMMPS reference
   c.health.max_overlap_fraction = 1.0;  // a timing run
+  c.reorder_interval = reorder_interval;
   const double r_lo = 0.999, r_mean = 0.9995, m = std::numbers::pi * r_mean * r_mean;
   const auto H = static_cast<std::size_t>(std::max(1.0, std::round(std::sqrt(static_cast<double>(n) / 2.0))));
   const std::size_t W = (n + H - 1) / H;
@@ -137,15 +142,17 @@ Simulation sphere_packing(std::size_t n, std::uint64_t settle_steps) {
   for (long j = -1; j <= static_cast<long>(W); ++j) s.add_wall_sphere({x0 + (static_cast<double>(j) + 0.5) * a, y}, r_mean);
   std::mt19937_64 rng(1);
   std::uniform_real_distribution<double> U(r_lo, 1.0);
-  std::size_t placed = 0;
-  for (std::size_t row = 0; placed < n; ++row) {
+  struct Site { Vec2 p; double r; };
+  std::vector<Site> sites;
+  for (std::size_t row = 0; sites.size() < n; ++row) {
     y += dy_below(row);
     const double sh = shift(static_cast<long>(row));
     s.add_wall_sphere({x0 + (sh - 1.0) * a, y}, r_mean);
     s.add_wall_sphere({x0 + (sh + static_cast<double>(W)) * a, y}, r_mean);
-    for (std::size_t j = 0; j < W && placed < n; ++j, ++placed)
-      s.add_sphere_grain({x0 + (static_cast<double>(j) + sh) * a, y}, {0.0, 0.0}, U(rng), 1.0);
+    for (std::size_t j = 0; j < W && sites.size() < n; ++j) sites.push_back({{x0 + (static_cast<double>(j) + sh) * a, y}, U(rng)});
   }
+  if (shuffled) std::shuffle(sites.begin(), sites.end(), rng);
+  for (const Site& q : sites) s.add_sphere_grain(q.p, {0.0, 0.0}, q.r, 1.0);
   if (auto err = s.prepare()) std::fprintf(stderr, "bench: %s\n", err->c_str());
   settle(s, settle_steps);
   return s;
@@ -157,7 +164,7 @@ Simulation sphere_packing(std::size_t n, std::uint64_t settle_steps) {
 // are compressed to the static overlap under the weight above, as for the disks. These
 // frictionless stacks hold ~0.8 for ~1500 steps, then columns start to buckle (a
 // brick-laid variant lost its contacts sooner): each row gets a fresh packing.
-Simulation composite_packing(std::size_t n_spheres, std::uint64_t settle_steps) {
+Simulation composite_packing(std::size_t n_spheres, std::uint64_t settle_steps, bool shuffled) {
   SimulationConfig c;
   c.integrator.scheme = Scheme::gear6;
   c.effects.springs = true;
@@ -165,6 +172,7 @@ Simulation composite_packing(std::size_t n_spheres, std::uint64_t settle_steps) 
   c.contact.gamma = 20.0;
   c.spring.gamma_sp = 20.0;
   c.health.max_overlap_fraction = 1.0;  // a timing run
+  c.reorder_interval = reorder_interval;
   const std::size_t grains = std::max<std::size_t>(1, n_spheres / 5);
   const double L = 3.0, rc = 0.75, rm = L / std::numbers::sqrt2 - rc, extent = L + 2.0 * rc, h = 0.5 * L;
   const double mg = std::numbers::pi * (4.0 * rc * rc + rm * rm) * kG;
@@ -187,16 +195,17 @@ Simulation composite_packing(std::size_t n_spheres, std::uint64_t settle_steps) 
   for (long j = -1; j <= static_cast<long>(W); ++j)
     for (double cx : {-h, h}) s.add_wall_sphere({x0 + static_cast<double>(j) * a + cx, y}, rc);
   y = -extent + h;
-  std::size_t placed = 0;
-  for (std::size_t row = 0; placed < grains; ++row) {
+  std::vector<Vec2> sites;
+  for (std::size_t row = 0; sites.size() < grains; ++row) {
     y += dy_below(row);
     for (double cy : {-h, h}) {
       s.add_wall_sphere({x0 - a + h, y + cy}, rc);
       s.add_wall_sphere({x0 + static_cast<double>(W) * a - h, y + cy}, rc);
     }
-    for (std::size_t j = 0; j < W && placed < grains; ++j, ++placed)
-      s.add_composite_grain({x0 + static_cast<double>(j) * a, y}, {0.0, 0.0}, L, rc, 0.0, 1.0);
+    for (std::size_t j = 0; j < W && sites.size() < grains; ++j) sites.push_back({x0 + static_cast<double>(j) * a, y});
   }
+  if (shuffled) std::shuffle(sites.begin(), sites.end(), std::mt19937_64(1));
+  for (const Vec2& q : sites) s.add_composite_grain(q, {0.0, 0.0}, L, rc, 0.0, 1.0);
   if (auto err = s.prepare()) std::fprintf(stderr, "bench: %s\n", err->c_str());
   settle(s, settle_steps);
   return s;
@@ -262,6 +271,7 @@ int bench_throughput(int argc, char** argv) {
   double max_spheres = 1e6, min_spheres = 1e3, seconds = 1.0;
   std::uint64_t fixed_steps = 0, settle_steps = 400;
   int only_threads = 0;
+  bool shuffled = false;
   std::string only_scene;
   auto usage = [](std::FILE* f) {
     std::fprintf(f,
@@ -272,7 +282,10 @@ int bench_throughput(int argc, char** argv) {
                  "  Packings are built at their static overlap and settled --settle untimed steps.\n"
                  "  --steps N times exactly N steps per row instead of about S seconds (fixed work,\n"
                  "  for profilers and whole-process timing); --threads T runs only T threads;\n"
-                 "  --scene lammps_drum_300 | frictional_spheres | composite_grains runs only that scene.\n");
+                 "  --scene lammps_drum_300 | frictional_spheres | composite_grains runs only that scene.\n"
+                 "  --order shuffled numbers the grains in random order (same sites): the memory order a\n"
+                 "  well-mixed drum tends to, against the lattice order of the default (--order lattice).\n"
+                 "  --reorder K renumbers the grains by cell every K steps (engine reorder_interval).\n");
   };
   for (int i = 1; i < argc; ++i) {
     auto value = [&]() -> const char* { return i + 1 < argc ? argv[++i] : nullptr; };
@@ -294,6 +307,11 @@ int bench_throughput(int argc, char** argv) {
       only_threads = std::atoi(v);
     } else if (std::strcmp(a, "--scene") == 0 && (v = value())) {
       only_scene = v;
+    } else if (std::strcmp(a, "--order") == 0 && (v = value()) &&
+               (std::strcmp(v, "lattice") == 0 || std::strcmp(v, "shuffled") == 0)) {
+      shuffled = std::strcmp(v, "shuffled") == 0;
+    } else if (std::strcmp(a, "--reorder") == 0 && (v = value())) {
+      reorder_interval = static_cast<std::uint64_t>(std::max(0.0, std::atof(v)));
     } else {
       const bool help = std::strcmp(a, "--help") == 0 || std::strcmp(a, "-h") == 0;
       if (!help) std::fprintf(stderr, "granulard bench throughput: unknown or incomplete option '%s'\n", a);
@@ -327,14 +345,14 @@ int bench_throughput(int argc, char** argv) {
   }
   for (double n = min_spheres; n <= max_spheres * 1.0001; n *= 10.0) {
     if (wanted("frictional_spheres")) {
-      Simulation s = sphere_packing(static_cast<std::size_t>(n), settle_steps);
+      Simulation s = sphere_packing(static_cast<std::size_t>(n), settle_steps, shuffled);
       for (int t : thread_counts) report(measure(s, "frictional_spheres", t, seconds, fixed_steps));
     }
     if (wanted("composite_grains"))
       for (int t : thread_counts) {
         // A fresh packing per row, timed at most 1000 steps: the frictionless stacks start to
         // buckle ~1500 steps after they are built.
-        Simulation s = composite_packing(static_cast<std::size_t>(n), settle_steps);
+        Simulation s = composite_packing(static_cast<std::size_t>(n), settle_steps, shuffled);
         report(measure(s, "composite_grains", t, seconds, fixed_steps, 1000.0));
       }
   }
@@ -353,10 +371,13 @@ int bench_throughput(int argc, char** argv) {
                      {"sphere_steps_per_s", r.sphere_steps_per_s()},
                      {"ns_per_sphere_step", r.ns_per_sphere_step()},
                      {"contacts_per_sphere", r.contacts_per_sphere},
-                     {"neighbor_rebuilds", r.rebuilds}});
+                     {"neighbor_rebuilds", r.rebuilds},
+                     {"reorders", r.reorders}});
     std::printf("%s\n", nlohmann::json{{"benchmark", "throughput"},
                                        {"engine", std::string(engine::engine_version())},
                                        {"note", "wall-clock timings on a shared machine"},
+                                       {"order", shuffled ? "shuffled" : "lattice"},
+                                       {"reorder_interval", reorder_interval},
                                        {"results", out}}
                             .dump(2)
                             .c_str());

@@ -14,6 +14,7 @@
 #include "granular/engine/simulation.hpp"
 
 #include <algorithm>
+#include <numeric>
 #include <array>
 #include <cmath>
 #include <cstddef>
@@ -37,7 +38,7 @@ namespace granular::engine {
 namespace {
 
 constexpr std::uint32_t kMagic = 0x4C4E5247;  // "GRNL"
-constexpr std::uint32_t kBlobVersion = 2;  // 2: integrator.tolerance
+constexpr std::uint32_t kBlobVersion = 3;  // 2: integrator.tolerance; 3: reorder_interval
 constexpr std::uint32_t kWallUidBase = 0x80000000u;
 constexpr std::uint64_t kHealthInterval = 64;  // steps between energy/finite checks
 constexpr double kCompositeFactor = 3.0;       // mode rate / pair rate in composite grains
@@ -391,6 +392,71 @@ class SimulationImpl {
     }
     // Drop the removed spheres' springs: their uids never come back.
   }
+
+  // ---- memory order ----
+  // Grains renumbered by the cell of their first sphere, cells taken row by row (one grain
+  // per cell on average), ties in the old order: spheres close in space become close in
+  // memory. Runs at fixed steps, so a run restored from a checkpoint renumbers at the same
+  // steps as the run that wrote it. Friction springs are keyed by the stable sphere ids.
+  void reorder() {
+    const std::size_t G = grains.size();
+    if (G < 2) return;
+    double x0 = x[0], x1 = x[0], y0 = y[0], y1 = y[0];
+    for (const GrainInfo& gi : grains) {
+      const std::size_t f = gi.first_sphere;
+      if (!std::isfinite(x[f]) || !std::isfinite(y[f])) return;  // the health check reports it
+      x0 = std::min(x0, x[f]); x1 = std::max(x1, x[f]);
+      y0 = std::min(y0, y[f]); y1 = std::max(y1, y[f]);
+    }
+    const double h = std::max(std::sqrt((x1 - x0) * (y1 - y0) / static_cast<double>(G)), 1e-12 * (1.0 + x1 - x0 + y1 - y0));
+    const auto ncx = static_cast<std::uint64_t>(std::min((x1 - x0) / h, 1e9)) + 1;
+    const auto ncy = static_cast<std::uint64_t>(std::min((y1 - y0) / h, 1e9)) + 1;
+    std::vector<std::uint64_t> key(G);
+    for (std::size_t q = 0; q < G; ++q) {
+      const std::size_t f = grains[q].first_sphere;
+      const auto cx = std::min(ncx - 1, static_cast<std::uint64_t>((x[f] - x0) / h));
+      const auto cy = std::min(ncy - 1, static_cast<std::uint64_t>((y[f] - y0) / h));
+      key[q] = cy * ncx + cx;
+    }
+    std::vector<std::uint32_t> order(G);
+    std::iota(order.begin(), order.end(), 0u);
+    std::stable_sort(order.begin(), order.end(), [&](std::uint32_t a, std::uint32_t b) { return key[a] < key[b]; });
+    bool same = true;
+    for (std::size_t q = 0; q < G && same; ++q) same = order[q] == q;
+    if (same) return;
+    harvest_history();
+    nl_valid = false;
+    // Sphere permutation: new index -> old index, each grain's spheres kept together.
+    std::vector<std::uint32_t> from;
+    from.reserve(n());
+    std::vector<GrainInfo> new_grains(G);
+    std::vector<double> new_L(G);
+    for (std::size_t q = 0; q < G; ++q) {
+      GrainInfo gi = grains[order[q]];
+      new_L[q] = grain_L[order[q]];
+      const std::uint32_t f = gi.first_sphere;
+      gi.first_sphere = static_cast<std::uint32_t>(from.size());
+      for (std::uint32_t a = 0; a < gi.sphere_count; ++a) from.push_back(f + a);
+      new_grains[q] = gi;
+    }
+    auto permute = [&](auto& v) {
+      if (v.empty()) return;
+      auto tmp = v;
+      for (std::size_t k = 0; k < from.size(); ++k) tmp[k] = v[from[k]];
+      v.swap(tmp);
+    };
+    permute(x); permute(y); permute(vx); permute(vy); permute(r); permute(m); permute(inv_m); permute(inv_r);
+    for (int k = 0; k < nd; ++k) { permute(dx[k]); permute(dy[k]); if (rotation()) permute(dth[k]); }
+    if (rotation()) { permute(th); permute(om); }
+    permute(grain_id); permute(uid);
+    grains.swap(new_grains);
+    grain_L.swap(new_L);
+    for (std::size_t q = 0; q < G; ++q)
+      for (std::uint32_t i = grains[q].first_sphere; i < grains[q].first_sphere + grains[q].sphere_count; ++i)
+        grain_index[i] = static_cast<std::uint32_t>(q);
+    ++reorders;
+  }
+  std::uint64_t reorders = 0;
 
   // ---- friction history store ----
   // While the list is valid the springs live in the list-aligned `hist`; across rebuilds
@@ -1226,6 +1292,7 @@ class SimulationImpl {
       return {};
     }
     for (std::uint64_t s = 0; s < steps; ++s) {
+      if (cfg.reorder_interval > 0 && step_ % cfg.reorder_interval == 0 && step_ > 0) reorder();
       step();
       if (last_max_ovl > cfg.health.max_overlap_fraction)
         return {false, "overlap " + fmt(last_max_ovl) + " of the smaller radius exceeds the limit " +
@@ -1252,6 +1319,7 @@ class SimulationImpl {
     w.put(c.health.max_overlap_fraction); w.put(c.health.max_energy_gain);
     w.put<std::int32_t>(c.threads);
     w.put(c.integrator.tolerance);
+    w.put<std::uint64_t>(c.reorder_interval);
   }
   static SimulationConfig read_config(Reader& rd, std::uint32_t version) {
     SimulationConfig c;
@@ -1274,6 +1342,7 @@ class SimulationImpl {
     c.health.max_overlap_fraction = rd.get<double>(); c.health.max_energy_gain = rd.get<double>();
     c.threads = rd.get<std::int32_t>();
     if (version >= 2) c.integrator.tolerance = rd.get<double>();
+    if (version >= 3) c.reorder_interval = rd.get<std::uint64_t>();
     return c;
   }
 
@@ -1435,6 +1504,7 @@ double Simulation::max_overlap_fraction() const { return impl_->last_max_ovl; }
 double Simulation::mean_overlap_fraction() const { return impl_->last_mean_ovl; }
 double Simulation::max_intra_grain_overlap_fraction() const { return impl_->last_max_intra_ovl; }
 std::size_t Simulation::neighbor_rebuilds() const { return impl_->rebuilds; }
+std::size_t Simulation::reorders() const { return impl_->reorders; }
 std::size_t Simulation::neighbor_pairs() const { return impl_->nl.size(); }
 
 std::vector<std::string> Simulation::active_effects() const {

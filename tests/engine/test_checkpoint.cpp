@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <cstring>
+#include <map>
 #include <random>
 
 #include "granular/engine/simulation.hpp"
@@ -17,10 +18,11 @@ namespace {
 
 // Everything on: composite and round grains, Cundall-Strack history, rotation, a rotating
 // drum wall, gravity, and a grain removed and one inserted during the run.
-Simulation busy_scene(Scheme scheme, double tolerance = 0.0) {
+Simulation busy_scene(Scheme scheme, double tolerance = 0.0, std::uint64_t reorder_interval = 0) {
   SimulationConfig c;
   c.integrator.scheme = scheme;
   c.integrator.tolerance = tolerance;
+  c.reorder_interval = reorder_interval;
   c.effects.springs = true;
   c.effects.friction = FrictionModel::cundall_strack;
   c.effects.rotation = true;
@@ -83,6 +85,101 @@ TEST(Checkpoint, ToleranceRunContinuesBitForBit) {
   EXPECT_EQ(a.dt(), c.dt());
 }
 
+// Renumbering at fixed steps: a restored run renumbers at the same steps as the run that
+// wrote the checkpoint (k = 111 is a renumbering step itself, 150 is not).
+TEST(Checkpoint, ReorderingRunContinuesBitForBit) {
+  const std::uint64_t N = 400, every = 37;
+  Simulation a = busy_scene(Scheme::velocity_verlet, 0.0, every);
+  events(a, 0, N);
+  EXPECT_GT(a.reorders(), 0u);  // the grains mixed: the order did change
+  for (std::uint64_t k : {std::uint64_t{111}, std::uint64_t{150}}) {
+    Simulation b = busy_scene(Scheme::velocity_verlet, 0.0, every);
+    events(b, 0, k);
+    Simulation c = Simulation::load(b.save());
+    EXPECT_EQ(c.config().reorder_interval, every);
+    events(c, k, N);
+    EXPECT_TRUE(same_state(a, c)) << "k = " << k;
+    EXPECT_TRUE(a.save() == c.save()) << "k = " << k;
+  }
+}
+
+// Per grain id: centre of mass, velocity and spin summed over its spheres.
+struct GrainSums {
+  double x, y, vx, vy, spin;
+  std::uint32_t spheres;
+};
+std::map<std::int64_t, GrainSums> by_grain_id(const Simulation& s) {
+  std::map<std::int64_t, GrainSums> out;
+  const auto X = s.x(), Y = s.y(), VX = s.vx(), VY = s.vy(), W = s.omega();
+  for (const GrainInfo& g : s.grains()) {
+    GrainSums q{0, 0, 0, 0, 0, g.sphere_count};
+    for (std::uint32_t i = g.first_sphere; i < g.first_sphere + g.sphere_count; ++i) {
+      q.x += X[i], q.y += Y[i], q.vx += VX[i], q.vy += VY[i];
+      if (!W.empty()) q.spin += W[i];
+    }
+    out[g.id] = q;
+  }
+  return out;
+}
+
+// Renumbering changes sphere indices and the order of grains(), nothing physical: after
+// the same steps, every grain (by id) is where the run without renumbering has it, and the
+// friction springs carried over (the elastic energy, springs included, agrees). Only the
+// order of the force sums differs, so the runs agree to rounding: 1e-9 (grain sizes ~1,
+// speeds ~1) is far above what 300 steps of this damped flow make of 1e-16 per-step
+// differences (measured: ~1e-14), and far below any physical change (a sphere's state
+// left unpermuted moves its grain by far more).
+TEST(Reorder, RenumbersGrainsWithoutChangingThePhysics) {
+  // A dense bed of round grains with Cundall-Strack springs, and composite grains on top,
+  // shaken: many contacts per sphere, so the order of the force sums matters.
+  auto make = [](std::uint64_t reorder_interval) {
+    SimulationConfig c;
+    c.reorder_interval = reorder_interval;
+    c.effects.springs = true;
+    c.effects.friction = FrictionModel::cundall_strack;
+    c.effects.rotation = true;
+    c.contact.gamma = 50.0;
+    c.contact.gamma_s = 50.0;
+    c.spring.gamma_sp = 50.0;
+    Simulation s(c);
+    add_box(s, -15.0, 15.0, 0.0, 60.0, 0.5);
+    std::mt19937_64 rng(7);
+    std::uniform_real_distribution<double> U(-0.5, 0.5);
+    for (int k = 0; k < 600; ++k)
+      s.add_sphere_grain({-14.5 + 0.98 * (k % 30), 0.5 + 0.9 * (k / 30)}, {U(rng), U(rng)}, 0.5 + 0.02 * U(rng), 1.0);
+    for (int k = 0; k < 12; ++k) s.add_composite_grain({-12.0 + 4.6 * (k % 6), 21.0 + 4.6 * (k / 6)}, {0, 0}, 2.4, 0.6, 0.3 * k, 1.0);
+    EXPECT_FALSE(s.prepare().has_value());
+    return s;
+  };
+  Simulation plain = make(0), sorted = make(100);
+  ASSERT_TRUE(plain.advance(160).ok);
+  ASSERT_TRUE(sorted.advance(160).ok);
+  EXPECT_EQ(sorted.reorders(), 1u);  // at step 100; the order holds at step 200
+  EXPECT_GT(sorted.contact_count(), 900u);
+  bool moved = false;  // some grain changed place in grains()
+  for (std::size_t q = 0; q < plain.grains().size(); ++q) moved = moved || plain.grains()[q].id != sorted.grains()[q].id;
+  EXPECT_TRUE(moved);
+  const auto a = by_grain_id(plain), b = by_grain_id(sorted);
+  ASSERT_EQ(a.size(), b.size());
+  for (const auto& [id, qa] : a) {
+    ASSERT_TRUE(b.count(id)) << "grain " << id;
+    const GrainSums& qb = b.at(id);
+    EXPECT_EQ(qa.spheres, qb.spheres);
+    EXPECT_NEAR(qa.x, qb.x, 1e-9) << id;
+    EXPECT_NEAR(qa.y, qb.y, 1e-9) << id;
+    EXPECT_NEAR(qa.vx, qb.vx, 1e-9) << id;
+    EXPECT_NEAR(qa.vy, qb.vy, 1e-9) << id;
+    EXPECT_NEAR(qa.spin, qb.spin, 1e-9) << id;
+  }
+  // grain_of() follows the renumbering.
+  for (const GrainInfo& g : sorted.grains())
+    for (std::uint32_t i = g.first_sphere; i < g.first_sphere + g.sphere_count; ++i) EXPECT_EQ(sorted.grain_of()[i], g.id);
+  const EnergyLedger ea = plain.energy(), eb = sorted.energy();
+  EXPECT_NEAR(ea.elastic_contact, eb.elastic_contact, 1e-9 * (1.0 + ea.elastic_contact));
+  EXPECT_NEAR(ea.kinetic, eb.kinetic, 1e-9 * (1.0 + ea.kinetic));
+  EXPECT_NEAR(ea.dissipated, eb.dissipated, 1e-9 * (1.0 + ea.dissipated));
+}
+
 TEST(Checkpoint, RejectsWrongMagicAndUnknownVersion) {
   Simulation s = busy_scene(Scheme::gear6);
   std::vector<std::uint8_t> blob = s.save();
@@ -97,9 +194,10 @@ TEST(Checkpoint, RejectsWrongMagicAndUnknownVersion) {
   EXPECT_THROW(Simulation::load(bad), std::runtime_error);
 }
 
-Simulation big_packing(int threads) {
+Simulation big_packing(int threads, std::uint64_t reorder_interval = 0) {
   SimulationConfig c;
   c.threads = threads;
+  c.reorder_interval = reorder_interval;
   c.effects.friction = FrictionModel::haff_werner;
   c.effects.rotation = true;
   c.contact.gamma = 50.0;
@@ -130,6 +228,16 @@ TEST(Determinism, SameResultOnOneAndTwoThreads) {
   ASSERT_TRUE(d.advance(150).ok);
   EXPECT_TRUE(same_state(a, d));
   EXPECT_EQ(a.energy().dissipated, d.energy().dissipated);
+}
+
+// Renumbering is serial and at fixed steps: it keeps the thread counts in step.
+TEST(Determinism, RenumberedRunSameOnOneAndTwoThreads) {
+  Simulation a = big_packing(1, 50), b = big_packing(2, 50);
+  ASSERT_TRUE(a.advance(150).ok);
+  ASSERT_TRUE(b.advance(150).ok);
+  EXPECT_GT(a.reorders(), 0u);
+  EXPECT_TRUE(same_state(a, b));
+  EXPECT_EQ(a.energy().dissipated, b.energy().dissipated);
 }
 
 // Composite grains (springs, Gear 6) above the parallel threshold: a grain is gathered and
