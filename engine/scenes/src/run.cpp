@@ -137,6 +137,10 @@ engine::SimulationConfig make_config(const ScenarioParams& p) {
   c.integrator.tolerance = p.integrator.tolerance;
   c.threads = p.threads;
   c.health.max_overlap_fraction = p.health.max_overlap;
+  // Grains circulate in a drum and pile up in drop order on a heap: renumbering them by
+  // cell keeps partners close in memory (1.7x at 1e5 spheres, 6.7x at 1e6 when mixed;
+  // docs/engine.md). Every 2000 steps costs well under 1% of the steps between.
+  c.reorder_interval = 2000;
   return c;
 }
 
