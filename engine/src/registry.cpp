@@ -77,7 +77,8 @@ SchemeLimits scheme_limits(Scheme scheme, Corrector corrector) {
   return {};
 }
 
-std::string_view engine_version() { return "granular-engine 1.0.0 (blob v1)"; }
+// Part of every run's parameter hash: bump it when the same request gives other numbers.
+std::string_view engine_version() { return "granular-engine 1.1.0 (blob v3; grains renumbered by cell in scenes)"; }
 
 double shape_value(double x) {
   // In units of r: L = x.

@@ -408,7 +408,10 @@ class SimulationImpl {
       x0 = std::min(x0, x[f]); x1 = std::max(x1, x[f]);
       y0 = std::min(y0, y[f]); y1 = std::max(y1, y[f]);
     }
-    const double h = std::max(std::sqrt((x1 - x0) * (y1 - y0) / static_cast<double>(G)), 1e-12 * (1.0 + x1 - x0 + y1 - y0));
+    // One grain per cell on average; on a line of grains, one per cell along it.
+    const double h = std::max({std::sqrt((x1 - x0) * (y1 - y0) / static_cast<double>(G)),
+                               std::max(x1 - x0, y1 - y0) / static_cast<double>(G), 1e-300});
+    if (!std::isfinite(h) || !std::isfinite((x1 - x0) / h) || !std::isfinite((y1 - y0) / h)) return;
     const auto ncx = static_cast<std::uint64_t>(std::min((x1 - x0) / h, 1e9)) + 1;
     const auto ncy = static_cast<std::uint64_t>(std::min((y1 - y0) / h, 1e9)) + 1;
     std::vector<std::uint64_t> key(G);

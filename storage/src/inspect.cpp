@@ -3,6 +3,8 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
+#include <memory>
+#include <stdexcept>
 
 #include "sqlite.hpp"
 
@@ -58,7 +60,16 @@ std::vector<std::string> dump_projections(const std::string& path) {
 std::string sqlite_version() { return sqlite3_libversion(); }
 
 std::string integrity_check(const std::string& path) {
-  detail::Conn c(path, SQLITE_OPEN_READONLY, 5000);
+  // Read-write where the file allows it: a crash can leave a hot rollback journal (killed
+  // during the first migration, before WAL is on) that SQLite must roll back on open, and
+  // a read-only connection cannot ("attempt to write a readonly database").
+  std::unique_ptr<detail::Conn> conn;
+  try {
+    conn = std::make_unique<detail::Conn>(path, SQLITE_OPEN_READWRITE, 5000);
+  } catch (const std::runtime_error&) {  // StoreError: no write access
+    conn = std::make_unique<detail::Conn>(path, SQLITE_OPEN_READONLY, 5000);
+  }
+  detail::Conn& c = *conn;
   auto q = c.query("PRAGMA integrity_check");
   std::string out;
   while (q.step()) {

@@ -105,17 +105,17 @@ TEST(Checkpoint, ReorderingRunContinuesBitForBit) {
 
 // Per grain id: centre of mass, velocity and spin summed over its spheres.
 struct GrainSums {
-  double x, y, vx, vy, spin;
+  double x, y, vx, vy, spin, angle;
   std::uint32_t spheres;
 };
 std::map<std::int64_t, GrainSums> by_grain_id(const Simulation& s) {
   std::map<std::int64_t, GrainSums> out;
-  const auto X = s.x(), Y = s.y(), VX = s.vx(), VY = s.vy(), W = s.omega();
+  const auto X = s.x(), Y = s.y(), VX = s.vx(), VY = s.vy(), W = s.omega(), TH = s.angle();
   for (const GrainInfo& g : s.grains()) {
-    GrainSums q{0, 0, 0, 0, 0, g.sphere_count};
+    GrainSums q{0, 0, 0, 0, 0, 0, g.sphere_count};
     for (std::uint32_t i = g.first_sphere; i < g.first_sphere + g.sphere_count; ++i) {
       q.x += X[i], q.y += Y[i], q.vx += VX[i], q.vy += VY[i];
-      if (!W.empty()) q.spin += W[i];
+      if (!W.empty()) q.spin += W[i], q.angle += TH[i];
     }
     out[g.id] = q;
   }
@@ -126,8 +126,8 @@ std::map<std::int64_t, GrainSums> by_grain_id(const Simulation& s) {
 // the same steps, every grain (by id) is where the run without renumbering has it, and the
 // friction springs carried over (the elastic energy, springs included, agrees). Only the
 // order of the force sums differs, so the runs agree to rounding: 1e-9 (grain sizes ~1,
-// speeds ~1) is far above what 300 steps of this damped flow make of 1e-16 per-step
-// differences (measured: ~1e-14), and far below any physical change (a sphere's state
+// speeds ~1) is far above what 60 steps of this damped flow make of 1e-16 per-step
+// differences (measured: 4e-14), and far below any physical change (a sphere's state
 // left unpermuted moves its grain by far more).
 TEST(Reorder, RenumbersGrainsWithoutChangingThePhysics) {
   // A dense bed of round grains with Cundall-Strack springs, and composite grains on top,
@@ -147,14 +147,18 @@ TEST(Reorder, RenumbersGrainsWithoutChangingThePhysics) {
     std::uniform_real_distribution<double> U(-0.5, 0.5);
     for (int k = 0; k < 600; ++k)
       s.add_sphere_grain({-14.5 + 0.98 * (k % 30), 0.5 + 0.9 * (k / 30)}, {U(rng), U(rng)}, 0.5 + 0.02 * U(rng), 1.0);
-    for (int k = 0; k < 12; ++k) s.add_composite_grain({-12.0 + 4.6 * (k % 6), 21.0 + 4.6 * (k / 6)}, {0, 0}, 2.4, 0.6, 0.3 * k, 1.0);
+    // Sides L from 2.0 to 3.1: a grain given another's L after renumbering changes shape.
+    for (int k = 0; k < 12; ++k) {
+      const double L = 2.0 + 0.1 * k;
+      s.add_composite_grain({-12.5 + 5.0 * (k % 6), 21.0 + 5.0 * (k / 6)}, {0, 0}, L, L / 4, 0.3 * k, 1.0);
+    }
     EXPECT_FALSE(s.prepare().has_value());
     return s;
   };
   Simulation plain = make(0), sorted = make(100);
   ASSERT_TRUE(plain.advance(160).ok);
   ASSERT_TRUE(sorted.advance(160).ok);
-  EXPECT_EQ(sorted.reorders(), 1u);  // at step 100; the order holds at step 200
+  EXPECT_EQ(sorted.reorders(), 1u);  // at step 100
   EXPECT_GT(sorted.contact_count(), 900u);
   bool moved = false;  // some grain changed place in grains()
   for (std::size_t q = 0; q < plain.grains().size(); ++q) moved = moved || plain.grains()[q].id != sorted.grains()[q].id;
@@ -170,6 +174,7 @@ TEST(Reorder, RenumbersGrainsWithoutChangingThePhysics) {
     EXPECT_NEAR(qa.vx, qb.vx, 1e-9) << id;
     EXPECT_NEAR(qa.vy, qb.vy, 1e-9) << id;
     EXPECT_NEAR(qa.spin, qb.spin, 1e-9) << id;
+    EXPECT_NEAR(qa.angle, qb.angle, 1e-9) << id;
   }
   // grain_of() follows the renumbering.
   for (const GrainInfo& g : sorted.grains())

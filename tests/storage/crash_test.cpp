@@ -238,6 +238,37 @@ std::int64_t verify_after_kill(const std::string& path, const std::vector<Commit
   return events;
 }
 
+// A process that dies inside a write transaction in rollback-journal mode (as a daemon
+// killed during its first migration, before WAL is on) leaves a hot journal. The integrity
+// check must roll it back, not fail with "attempt to write a readonly database" (the
+// kill-point test above hit that once, killed 6 ms after the fork).
+TEST(CrashSafety, IntegrityCheckRollsBackAHotJournal) {
+  TempDb db;
+  const pid_t pid = ::fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    sqlite3* c = nullptr;
+    if (sqlite3_open(db.path().c_str(), &c) != SQLITE_OK) ::_exit(2);
+    // A tiny page cache makes the transaction spill pages into the file before commit.
+    const char* sql =
+        "PRAGMA journal_mode=DELETE; PRAGMA cache_size=2; CREATE TABLE t(x);"
+        "BEGIN; WITH RECURSIVE n(i) AS (SELECT 1 UNION ALL SELECT i + 1 FROM n WHERE i < 2000)"
+        " INSERT INTO t SELECT randomblob(500) FROM n;";
+    if (sqlite3_exec(c, sql, nullptr, nullptr, nullptr) != SQLITE_OK) ::_exit(3);
+    ::_exit(0);  // dies in the transaction: no rollback, no close
+  }
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << "child status " << status;
+  ASSERT_TRUE(std::filesystem::exists(db.path() + "-journal")) << "no hot journal: the case is not set up";
+  EXPECT_EQ(integrity_check(db.path()), "ok");
+  EXPECT_FALSE(std::filesystem::exists(db.path() + "-journal"));  // rolled back
+  sqlite3* c = nullptr;
+  ASSERT_EQ(sqlite3_open_v2(db.path().c_str(), &c, SQLITE_OPEN_READONLY, nullptr), SQLITE_OK);
+  EXPECT_EQ(scalar(c, "SELECT count(*) FROM t"), 0);  // the uncommitted rows are gone
+  sqlite3_close(c);
+}
+
 TEST(CrashSafety, SigkillAtManyPointsLosesNoCommittedEvent) {
   // Kill points 0-3 hit a fresh file 0-6 ms after the fork (schema creation); 4-23
   // accumulate on two files in turn, killing 0-120 ms after the child's first commit,

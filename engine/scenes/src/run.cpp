@@ -138,7 +138,7 @@ engine::SimulationConfig make_config(const ScenarioParams& p) {
   c.threads = p.threads;
   c.health.max_overlap_fraction = p.health.max_overlap;
   // Grains circulate in a drum and pile up in drop order on a heap: renumbering them by
-  // cell keeps partners close in memory (1.7x at 1e5 spheres, 6.7x at 1e6 when mixed;
+  // cell keeps partners close in memory (~2x at 1e5 spheres, ~10x at 1e6 when mixed;
   // docs/engine.md). Every 2000 steps costs well under 1% of the steps between.
   c.reorder_interval = 2000;
   return c;
@@ -919,6 +919,8 @@ double seconds_per_step(ScenarioRun& run) {
 /// Heap slope assumed for the probe's pile and for what a finite platform holds (deg); the
 /// quick heaps measure 25-40 deg (docs/reproduction.md).
 constexpr double kHeapSlopeDeg = 30.0;
+// Largest packing the estimate builds to time a step (a + b * spheres extrapolates beyond).
+constexpr double kProbeSpheres = 5000.0;
 
 /// Mean area a grain takes in a heap: L^2 (composite) or pi R^2 (sphere) over the truncated
 /// size distribution, over a packing fraction of 0.85 (unit: L^2).
@@ -961,9 +963,11 @@ std::variant<Estimate, BuildError> estimate(const ScenarioParams& params, const 
   double steps = 0, sphere_steps = 0, t_end = 0, n_max = 0;
   if (params.scenario == Scenario::drum) {
     // Pour every row now, each just above the last (the capacity check's layout); the
-    // real run pours one every row_wait.
+    // real run pours one every row_wait. Up to kProbeSpheres: inserting a grain costs
+    // O(spheres) (its contact energy is booked), so a full pour of a large drum would make
+    // every POST /runs slow; beyond the cap the rows are counted in proportion.
     std::size_t rows = 1;
-    while (st.next_pending < st.pending_sizes.size()) {
+    while (st.next_pending < st.pending_sizes.size() && static_cast<double>(sim.sphere_count()) < kProbeSpheres) {
       const auto Y = sim.y(), R = sim.radius();
       const auto G = sim.grain_of();
       double top = -params.drum.diameter / 2;
@@ -972,7 +976,10 @@ std::variant<Estimate, BuildError> estimate(const ScenarioParams& params, const 
       if (st.pour_row(top + 0.02 * g.size_mean) == 0) break;
       ++rows;
     }
-    const double pour = static_cast<double>(rows - 1) * st.row_wait;
+    double rows_all = static_cast<double>(rows);
+    if (st.next_pending < st.pending_sizes.size() && st.next_pending > 0)
+      rows_all = std::ceil(rows_all * static_cast<double>(st.pending_sizes.size()) / static_cast<double>(st.next_pending));
+    const double pour = (rows_all - 1) * st.row_wait;
     const double rot = params.duration.sim_time > 0 ? params.duration.sim_time
                                                     : params.duration.revolutions * 2 * std::numbers::pi / std::max(1e-300, params.drum.omega);
     // Settling: the cap settle_max_time after the last row (the kinetic-energy rule may end
@@ -986,9 +993,8 @@ std::variant<Estimate, BuildError> estimate(const ScenarioParams& params, const 
     // Drops: the settle rule (State::check) drops the next grain at the first check after
     // min_fall_time at which no grain is faster than v_max, or after max_wait. On a growing
     // heap something is nearly always still sliding: the quick heaps averaged 0.87-1.0 of
-    // max_wait per drop (docs/reproduction.md), so each drop is taken to last max_wait, never
-    // less than the fall time.
-    const double per_drop = round_up(std::max(st.min_fall_time, params.heap.max_wait));
+    // max_wait per drop (docs/reproduction.md), so each drop is taken to last max_wait.
+    const double per_drop = round_up(params.heap.max_wait);  // a timed-out drop does not wait for the landing
     // What the platform holds: a triangle at kHeapSlopeDeg over its length; beyond that the
     // surplus spills off the ends and is removed. An unbounded plane holds every grain.
     double cap = g.count;
@@ -1010,10 +1016,11 @@ std::variant<Estimate, BuildError> estimate(const ScenarioParams& params, const 
     sphere_steps = grain_drops * per_grain * (steps / std::max(1.0, drops));
     n_max = c * per_grain;
     if (probe) {
-      // Pile the cap grains on the plane as a triangle at kHeapSlopeDeg around the drop
-      // point, in rows of non-overlapping boxes (as the drum pours).
+      // Pile the cap grains (at most kProbeSpheres, as for the drum) on the plane as a
+      // triangle at kHeapSlopeDeg around the drop point, in rows of non-overlapping boxes.
       const double gap = 0.02 * g.size_mean;
-      const double H = std::sqrt(c * grain_area_in_heap(g) * std::tan(kHeapSlopeDeg * std::numbers::pi / 180));
+      const double c_probe = std::min(c, std::max(1.0, std::floor(kProbeSpheres / per_grain)));
+      const double H = std::sqrt(c_probe * grain_area_in_heap(g) * std::tan(kHeapSlopeDeg * std::numbers::pi / 180));
       const double cot = 1.0 / std::tan(kHeapSlopeDeg * std::numbers::pi / 180);
       const double x_lim = std::min(std::fabs(st.plane_lo), st.plane_hi);
       // The pile replaces the first drop and starts just above the tallest plane sphere.
@@ -1024,7 +1031,7 @@ std::variant<Estimate, BuildError> estimate(const ScenarioParams& params, const 
         for (std::size_t i = 0; i < WY.size(); ++i) y = std::max(y, WY[i] + WR[i]);
       }
       y += gap;
-      auto left = static_cast<std::int64_t>(c);
+      auto left = static_cast<std::int64_t>(c_probe);
       while (left > 0) {
         const double half_w = std::clamp((H - (y - st.base_y)) * cot, half_extent(g, g.size_max), x_lim);
         double x = -half_w, row_h = 0;
@@ -1043,9 +1050,10 @@ std::variant<Estimate, BuildError> estimate(const ScenarioParams& params, const 
   }
   if (probe) {
     const double n1 = static_cast<double>(sim.sphere_count());
-    double t1 = n1 > n0 ? seconds_per_step(run) : t0;
-    if (!(t1 > 0)) t1 = t0;  // the packing failed the health check: keep the first probe
-    if (n1 > 1.5 * n0 && t1 > t0) {
+    const double t1 = n1 > n0 ? seconds_per_step(run) : t0;
+    if (!(t1 > 0)) {
+      b = t0 / std::max(1.0, n0);  // the packing failed the health check: the first probe alone
+    } else if (n1 > 1.5 * n0 && t1 > t0) {
       b = std::max(0.0, (t1 - t0) / (n1 - n0));
       a = std::max(0.0, t0 - b * n0);
     } else {
@@ -1059,7 +1067,9 @@ std::variant<Estimate, BuildError> estimate(const ScenarioParams& params, const 
     est.memory_bytes = static_cast<std::size_t>(static_cast<double>(run.checkpoint().size()) * std::max(1.0, n_max) / std::max(1.0, n0) * 3);
   }
   est.sim_time = t_end;
-  est.steps = static_cast<std::uint64_t>(steps);
+  // A cast of a double at or beyond 2^64 is undefined (and reads 0 on x86-64, which would
+  // pass the max_steps check): saturate.
+  est.steps = steps < 1.8e19 ? static_cast<std::uint64_t>(steps) : std::numeric_limits<std::uint64_t>::max();
   est.spheres = static_cast<std::size_t>(std::llround(steps > 0 ? sphere_steps / steps : 0.0));
   est.step_seconds = a;
   est.sphere_step_seconds = b;

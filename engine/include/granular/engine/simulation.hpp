@@ -90,7 +90,7 @@ struct SimulationConfig {
   /// Every this many steps (at steps that are multiples of it) the grains are renumbered
   /// along rows of cells, so that neighbours in space are neighbours in memory: as grains
   /// mix (a drum after some revolutions) the partners of a sphere otherwise scatter through
-  /// memory, and on 1e5-1e6 spheres a step costs 1.7-6.7x more (docs/engine.md). Sphere
+  /// memory, and on 1e5-1e6 spheres a step costs ~2-10x more (docs/engine.md). Sphere
   /// indices and the order of grains() change then; grain ids do not. 0 = never.
   std::uint64_t reorder_interval = 0;
 };
@@ -222,7 +222,7 @@ class Simulation {
   /// Thread count of the force loop. Results do not depend on it (canonical sums).
   void set_threads(int threads);
   std::size_t neighbor_rebuilds() const;  ///< Verlet-list rebuilds so far (diagnostic)
-  std::size_t reorders() const;           ///< renumberings by reorder_interval so far (diagnostic)
+  std::size_t reorders() const;           ///< renumberings by reorder_interval in this object (diagnostic; not checkpointed)
   std::size_t neighbor_pairs() const;     ///< pairs in the current Verlet list (diagnostic)
 
   /// Opaque bytes stored in the checkpoint with the state (e.g. a scene's RNG state; the
