@@ -706,6 +706,17 @@ class SimulationImpl {
     last_max_intra_ovl = sums.intra_max;
   }
 
+  // Calls f with the run's friction law as a value: one instantiation of the pair loop
+  // per law, chosen once per step.
+  template <class F>
+  void with_friction_law(F&& f) const {
+    switch (cfg.effects.friction) {
+      case FrictionModel::none: f(law::NoFriction{}); break;
+      case FrictionModel::haff_werner: f(law::HaffWerner{cfg.contact.gamma_s, cfg.contact.mu}); break;
+      case FrictionModel::cundall_strack: f(law::CundallStrack{cfg.contact.k_t, cfg.contact.gamma_s, cfg.contact.mu}); break;
+    }
+  }
+
   void forces() {
     const bool rot = rotation(), mov = moving();
     auto run = [&](const auto& fr) {
@@ -715,13 +726,7 @@ class SimulationImpl {
       else if (mov) pair_kernel<Fr, false, true>(fr);
       else pair_kernel<Fr, false, false>(fr);
     };
-    switch (cfg.effects.friction) {
-      case FrictionModel::none: run(law::NoFriction{}); break;
-      case FrictionModel::haff_werner: run(law::HaffWerner{cfg.contact.gamma_s, cfg.contact.mu}); break;
-      case FrictionModel::cundall_strack:
-        run(law::CundallStrack{cfg.contact.k_t, cfg.contact.gamma_s, cfg.contact.mu});
-        break;
-    }
+    with_friction_law(run);
   }
 
   // ---- gather + springs + correction, per grain ----
@@ -931,13 +936,7 @@ class SimulationImpl {
       else if (mov) fused_step<Fr, false, true, V, kSprings>(fr);
       else fused_step<Fr, false, false, V, kSprings>(fr);
     };
-    switch (cfg.effects.friction) {
-      case FrictionModel::none: run(law::NoFriction{}); break;
-      case FrictionModel::haff_werner: run(law::HaffWerner{cfg.contact.gamma_s, cfg.contact.mu}); break;
-      case FrictionModel::cundall_strack:
-        run(law::CundallStrack{cfg.contact.k_t, cfg.contact.gamma_s, cfg.contact.mu});
-        break;
-    }
+    with_friction_law(run);
   }
 
   template <int V, bool kRot>
