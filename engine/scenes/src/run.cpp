@@ -356,23 +356,27 @@ struct ScenarioRun::State {
     avalanche_times.push_back(a->start);
   }
 
+  // Highest point of any grain sphere, at least `floor` (unit: L).
+  double grain_top(double floor) const {
+    const auto Y = sim.y(), R = sim.radius();
+    double top = floor;
+    for (std::size_t i = 0; i < Y.size(); ++i) top = std::max(top, Y[i] + R[i]);
+    return top;
+  }
+  // The drum's next row, just above the highest grain point; returns the grains placed.
+  std::size_t pour_next_row() { return pour_row(grain_top(-params.drum.diameter / 2) + 0.02 * params.grains.size_mean); }
+
   void drop_grain() {
     const auto& g = params.grains;
-    const auto Y = sim.y(), R = sim.radius();
-    const auto G = sim.grain_of();
-    double top = base_y;
-    for (std::size_t i = 0; i < Y.size(); ++i)
-      if (i >= G.size() || G[i] >= 0) top = std::max(top, Y[i] + R[i]);
+    double top = grain_top(base_y);
     const double size = draw_size(rng, g);
     const double jitter = (rng.uniform() - 0.5) * g.size_mean;
     const double angle = rng.uniform() * 0.5 * std::numbers::pi;
     const double rb = bound_radius(g, size);
     // The plane's spheres count too: a tall one under an empty drop point.
-    const auto X = sim.x(), WX = sim.wall_x(), WY = sim.wall_y(), WR = sim.wall_radius();
+    const auto WX = sim.wall_x(), WY = sim.wall_y(), WR = sim.wall_radius();
     for (std::size_t i = 0; i < WX.size(); ++i)
       if (std::fabs(WX[i] - jitter) < rb + WR[i]) top = std::max(top, WY[i] + WR[i]);
-    for (std::size_t i = 0; i < X.size(); ++i)
-      if (i < G.size() && G[i] < 0 && std::fabs(X[i] - jitter) < rb + R[i]) top = std::max(top, Y[i] + R[i]);
     const double at_y = top + params.heap.drop_height + rb;
     add_grain(sim, g, {jitter, at_y}, size, angle);
     ++dropped;
@@ -423,13 +427,7 @@ struct ScenarioRun::State {
       if (phase == Phase::settling) {
         if (next_pending < pending_sizes.size()) {
           if (t - last_insert >= row_wait - 0.5 * sim.dt()) {
-            // Next row just above the highest grain point.
-            const auto Y = sim.y(), R = sim.radius();
-            const auto G = sim.grain_of();
-            double top = -P.drum.diameter / 2;
-            for (std::size_t i = 0; i < Y.size(); ++i)
-              if (i < G.size() && G[i] >= 0) top = std::max(top, Y[i] + R[i]);
-            if (pour_row(top + 0.02 * P.grains.size_mean) == 0) {
+            if (pour_next_row() == 0) {
               failure = "pouring: no room above the bed for the remaining " +
                         std::to_string(pending_sizes.size() - next_pending) + " grains (/grains/count)";
               phase = Phase::done;
@@ -968,12 +966,7 @@ std::variant<Estimate, BuildError> estimate(const ScenarioParams& params, const 
     // every POST /runs slow; beyond the cap the rows are counted in proportion.
     std::size_t rows = 1;
     while (st.next_pending < st.pending_sizes.size() && static_cast<double>(sim.sphere_count()) < kProbeSpheres) {
-      const auto Y = sim.y(), R = sim.radius();
-      const auto G = sim.grain_of();
-      double top = -params.drum.diameter / 2;
-      for (std::size_t i = 0; i < Y.size(); ++i)
-        if (i < G.size() && G[i] >= 0) top = std::max(top, Y[i] + R[i]);
-      if (st.pour_row(top + 0.02 * g.size_mean) == 0) break;
+      if (st.pour_next_row() == 0) break;
       ++rows;
     }
     double rows_all = static_cast<double>(rows);
