@@ -22,6 +22,8 @@ target_compile_options(granular_options INTERFACE
   -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion
   # Bit-identical results across builds: no FMA contraction (Box2D does the same).
   -ffp-contract=off
+  # std::sqrt without the errno branch (nothing reads errno; results are the same).
+  -fno-math-errno
   # g++ 12 reports false -Wrestrict positives inside libstdc++'s std::string at -O2
   # (GCC bug 105329); they are not in our code.
   -Wno-restrict

@@ -164,6 +164,7 @@ class SimulationImpl {
 
   // ---- pair slots ----
   std::vector<double> pfx, pfy, pft, hist;  // pft only with friction, hist only with Cundall-Strack
+  std::vector<double> pair_meff;  // m_eff of each listed pair (unit: M), set at the list build
   std::vector<HistEntry> hist_store;  // pair key -> spring, while the list is invalid
 
   // ---- per-row / per-grain diagnostics of the last step ----
@@ -507,6 +508,12 @@ class SimulationImpl {
     pfx.assign(P, 0.0);
     pfy.assign(P, 0.0);
     if (friction()) pft.assign(P, 0.0);
+    pair_meff.resize(P);
+    for (std::size_t i = 0; i < n(); ++i) {
+      for (std::uint32_t k = nl.row_start[i]; k < nl.row_wall[i]; ++k)
+        pair_meff[k] = 1.0 / (inv_m[i] + inv_m[nl.partner[k]]);
+      for (std::uint32_t k = nl.row_wall[i]; k < nl.row_start[i + 1]; ++k) pair_meff[k] = 1.0 / inv_m[i];  // walls: infinite mass
+    }
     distribute_history();
     nl_valid = true;
     ++rebuilds;
@@ -534,8 +541,9 @@ class SimulationImpl {
   struct PairPtrs {
     const std::uint32_t *rs, *rw, *pj;
     double *fx, *fy, *ftv, *hs;
+    const double* meff;
     const double *WX, *WY, *WR, *WVX, *WVY, *WS;
-    const double *X, *Y, *VX, *VY, *R, *IM, *IR, *OM;
+    const double *X, *Y, *VX, *VY, *R, *IR, *OM;
     const std::uint32_t* GI;
     std::uint32_t nn;
   };
@@ -543,9 +551,9 @@ class SimulationImpl {
   PairPtrs pair_ptrs() {
     return {nl.row_start.data(), nl.row_wall.data(), nl.partner.data(),
             pfx.data(), pfy.data(), Fr::kActive ? pft.data() : nullptr, Fr::kHistory ? hist.data() : nullptr,
-            wx.data(), wy.data(), wr.data(),
+            pair_meff.data(), wx.data(), wy.data(), wr.data(),
             kMoving ? wvx.data() : nullptr, kMoving ? wvy.data() : nullptr, kMoving ? wspin.data() : nullptr,
-            x.data(), y.data(), vx.data(), vy.data(), r.data(), inv_m.data(), inv_r.data(),
+            x.data(), y.data(), vx.data(), vy.data(), r.data(), inv_r.data(),
             kRot ? om.data() : nullptr, grain_index.data(), static_cast<std::uint32_t>(n())};
   }
   struct RowSums {  // diagnostics of a range of owner rows, summed in row order
@@ -557,8 +565,12 @@ class SimulationImpl {
   // normal spring-dashpot, friction where `fric` (not inside a grain). A pair that does
   // not touch gets zero force; a Cundall-Strack spring of a pair that opened is dropped
   // and its energy booked as dissipated. `spin_i`, `spin_j`: r w of the two partners
-  // (zero without rotation). A branch-free variant vectorised with `omp simd` (flat over
-  // the slots, or per row) was no faster: see docs/engine.md.
+  // (zero without rotation). The kernel is bound by each pair's chain of dependent
+  // operations, not by the instruction count: 1/d comes from 1/d^2 beside the square
+  // root, and v_n, v_t from the unnormalised e, so that they do not wait for n. Tried
+  // and no faster (docs/engine.md): `omp simd` over the slots or per row; on the bench
+  // lattice, where nearly every listed pair touches, also an early exit for pairs apart,
+  // branch-free diagnostics and a first pass that lists the touching pairs.
   struct ContactOut {
     double fx, fy, ft, s, diss, xi_ov, nx, ny;
     bool touch;
@@ -571,16 +583,19 @@ class SimulationImpl {
     const double d2 = ex * ex + ey * ey;
     const bool touch = d2 < rsum * rsum;
     const double d = std::sqrt(d2);
-    const double inv_d = 1.0 / std::max(d, 1e-300);  // coincident centres: n = 0, no NaN
+    // 1/d as d/d^2: the division runs beside the square root instead of after it (the
+    // pair's chain of dependent operations is what bounds the kernel). Coincident
+    // centres: n = 0, no NaN.
+    const double inv_d = d * (1.0 / std::max(d2, 1e-300));
     const double nx = ex * inv_d, ny = ey * inv_d;
     const double xi_ov = rsum - d;
-    const double vn = rvx * nx + rvy * ny;
+    const double vn = (rvx * ex + rvy * ey) * inv_d;
     const double fn = nrm.force(xi_ov, vn, meff);
     double diss = nrm.dissipation_rate(xi_ov, vn, fn) * dt;
     double ft = 0.0, s = 0.0;
     if constexpr (Fr::kActive) {
       // Walls: (v.t - r_i w_i) - r_w Omega, the association the separate wall loop had.
-      const double vt0 = -rvx * ny + rvy * nx;
+      const double vt0 = (-rvx * ey + rvy * ex) * inv_d;
       const double vt = kWall ? (vt0 - spin_i) - spin_j : vt0 - (spin_i + spin_j);
       double fdiss;
       if constexpr (Fr::kHistory) {
@@ -607,7 +622,8 @@ class SimulationImpl {
   // Owner rows i0..i1-1: a force per listed pair, written to the pair's slot; the rows'
   // diagnostics are added to `sums` in row order. Grain partners first, then walls (one
   // contact law for both).
-  template <class Fr, bool kRot, bool kMoving>
+  // kRound: every grain is one sphere, so no pair lies inside a grain.
+  template <class Fr, bool kRot, bool kMoving, bool kRound = false>
   static void pair_rows(const PairPtrs& p, const Fr& fr_in, const law::NormalSpringDashpot& nrm_in, double dt,
                         std::uint32_t i0, std::uint32_t i1, RowSums& sums) {
     // Local copies: stores through the slot pointers could alias the laws' doubles.
@@ -618,8 +634,9 @@ class SimulationImpl {
     double* __restrict ftv = p.ftv;
     double* __restrict hs = p.hs;
     const double* X = p.X; const double* Yp = p.Y; const double* VX = p.VX; const double* VY = p.VY;
-    const double* R = p.R; const double* IM = p.IM; const double* IR = p.IR; const double* OM = p.OM;
+    const double* R = p.R; const double* IR = p.IR; const double* OM = p.OM;
     const std::uint32_t* GI = p.GI;
+    const double* ME = p.meff;
     const double* WX = p.WX; const double* WY = p.WY; const double* WR = p.WR;
     const double* WVX = p.WVX; const double* WVY = p.WVY; const double* WS = p.WS;
     const std::uint32_t* rs = p.rs; const std::uint32_t* rw = p.rw; const std::uint32_t* pj = p.pj;
@@ -634,7 +651,7 @@ class SimulationImpl {
     };
     RowSums acc = sums;
     for (std::uint32_t i = i0; i < i1; ++i) {
-      const double xi = X[i], yi = Yp[i], vxi = VX[i], vyi = VY[i], ri = R[i], imi = IM[i], iri = IR[i];
+      const double xi = X[i], yi = Yp[i], vxi = VX[i], vyi = VY[i], ri = R[i], iri = IR[i];
       const double spin_i = kRot ? ri * OM[i] : 0.0;
       const std::uint32_t gi = GI[i];
       double diss = 0.0, work = 0.0, ovl_sum = 0.0, ovl_max = 0.0, intra_max = 0.0;
@@ -642,10 +659,10 @@ class SimulationImpl {
       const std::uint32_t kw = rw[i], kend = rs[i + 1];
       for (std::uint32_t k = rs[i]; k < kw; ++k) {
         const std::uint32_t j = pj[k];
-        const bool other = GI[j] != gi;  // no friction inside a grain
+        const bool other = kRound || GI[j] != gi;  // no friction inside a grain
         const ContactOut c = contact_law<Fr, false>(fr, nrm, dt, xi - X[j], yi - Yp[j], ri + R[j], vxi - VX[j],
                                                     vyi - VY[j], spin_i, kRot ? R[j] * OM[j] : 0.0,
-                                                    1.0 / (imi + IM[j]), other, Fr::kHistory ? hs[k] : 0.0);
+                                                    ME[k], other, Fr::kHistory ? hs[k] : 0.0);
         diss += store(k, c);
         if (!c.touch) continue;
         const double frac = c.xi_ov * std::max(iri, IR[j]);  // overlap / smaller radius
@@ -670,8 +687,7 @@ class SimulationImpl {
         }
         const ContactOut c = contact_law<Fr, true>(fr, nrm, dt, xi - WX[w], yi - WY[w], ri + WR[w], rvx, rvy, spin_i,
                                                    kMoving ? WR[w] * wspin_w : 0.0,  // wall spin = Omega
-                                                   1.0 / imi,  // walls have infinite mass
-                                                   true, Fr::kHistory ? hs[k] : 0.0);
+                                                   ME[k],                                                   true, Fr::kHistory ? hs[k] : 0.0);
         diss += store(k, c);
         if (!c.touch) continue;
         if constexpr (kMoving) {
@@ -763,7 +779,7 @@ class SimulationImpl {
 
   // Gathers the pair slots of each sphere of grain gq in partner-index order (the
   // canonical order), adds springs and gravity, corrects.
-  template <int V, bool kRot, bool kSprings, bool kFric>
+  template <int V, bool kRot, bool kSprings, bool kFric, bool kRound>
   [[gnu::always_inline]] static inline void correct_grain(const CorrPtrs& p, std::size_t gq) {
     double* __restrict X = p.X;
     double* __restrict Yp = p.Y;
@@ -776,7 +792,7 @@ class SimulationImpl {
     const double* PY = p.PY;
     const double* PT = p.PT;
     const GrainInfo& gi = p.GR[gq];
-    const std::uint32_t f = gi.first_sphere, cnt = gi.sphere_count;
+    const std::uint32_t f = gi.first_sphere, cnt = kRound ? 1 : gi.sphere_count;
     // Local copies: stores through the state pointers could alias doubles of `p`.
     const double dt = p.dt, half_dt2 = p.half_dt2, inv_dt = p.inv_dt, gx = p.gg.x, gy = p.gg.y;
     double Fx[5], Fy[5], Tq[5];
@@ -858,16 +874,16 @@ class SimulationImpl {
 
   // Grains list[0..count) or, without a list, g0..g0+count-1. The local copy of the
   // pointers cannot be reached through the state pointers, so it stays in registers.
-  template <int V, bool kRot, bool kSprings, bool kFric>
+  template <int V, bool kRot, bool kSprings, bool kFric, bool kRound>
   static void correct_grains(const CorrPtrs& p_in, const std::uint32_t* list, std::size_t g0, std::size_t count) {
     const CorrPtrs p = p_in;
     if (list)
-      for (std::size_t q = 0; q < count; ++q) correct_grain<V, kRot, kSprings, kFric>(p, list[q]);
+      for (std::size_t q = 0; q < count; ++q) correct_grain<V, kRot, kSprings, kFric, kRound>(p, list[q]);
     else
-      for (std::size_t q = 0; q < count; ++q) correct_grain<V, kRot, kSprings, kFric>(p, g0 + q);
+      for (std::size_t q = 0; q < count; ++q) correct_grain<V, kRot, kSprings, kFric, kRound>(p, g0 + q);
   }
 
-  template <class Fr, bool kRot, bool kMoving, int V, bool kSprings>
+  template <class Fr, bool kRot, bool kMoving, int V, bool kSprings, bool kRound>
   void fused_step(const Fr& fr) {
     const law::NormalSpringDashpot nrm{cfg.contact.Y, cfg.contact.gamma, cfg.contact.clip_attractive};
     const PairPtrs pp = pair_ptrs<Fr, kRot, kMoving>();
@@ -903,11 +919,11 @@ class SimulationImpl {
             const std::size_t g0 = b * kBlockGrains, g1 = std::min(G, g0 + kBlockGrains);
             const std::uint32_t i0 = GR[g0].first_sphere;
             const std::uint32_t i1 = g1 < G ? GR[g1].first_sphere : N;
-            pair_rows<Fr, kRot, kMoving>(pp, fr, nrm, dt, i0, i1, BS[b]);
+            pair_rows<Fr, kRot, kMoving, kRound>(pp, fr, nrm, dt, i0, i1, BS[b]);
           }
           const std::size_t ga = bt * kBlockGrains, ge = std::min(G, bt1 * kBlockGrains);
           if (t == 0) {  // no earlier rows: nothing waits
-            correct_grains<V, kRot, kSprings, Fr::kActive>(cp, nullptr, ga, ge - ga);
+            correct_grains<V, kRot, kSprings, Fr::kActive, kRound>(cp, nullptr, ga, ge - ga);
             continue;
           }
           std::size_t cnt = 0;
@@ -918,23 +934,23 @@ class SimulationImpl {
             if (wait) later.push_back(static_cast<std::uint32_t>(gq));
             else now[cnt++] = static_cast<std::uint32_t>(gq);
           }
-          correct_grains<V, kRot, kSprings, Fr::kActive>(cp, now.data(), 0, cnt);
+          correct_grains<V, kRot, kSprings, Fr::kActive, kRound>(cp, now.data(), 0, cnt);
         }
       }
 #pragma omp barrier
-      correct_grains<V, kRot, kSprings, Fr::kActive>(cp, later.data(), 0, later.size());
+      correct_grains<V, kRot, kSprings, Fr::kActive, kRound>(cp, later.data(), 0, later.size());
     }
   }
 
-  template <int V, bool kSprings>
+  template <int V, bool kSprings, bool kRound>
   void fused_dispatch() {
     const bool rot = rotation(), mov = moving();
     auto run = [&](const auto& fr) {
       using Fr = std::decay_t<decltype(fr)>;
-      if (rot && mov) fused_step<Fr, true, true, V, kSprings>(fr);
-      else if (rot) fused_step<Fr, true, false, V, kSprings>(fr);
-      else if (mov) fused_step<Fr, false, true, V, kSprings>(fr);
-      else fused_step<Fr, false, false, V, kSprings>(fr);
+      if (rot && mov) fused_step<Fr, true, true, V, kSprings, kRound>(fr);
+      else if (rot) fused_step<Fr, true, false, V, kSprings, kRound>(fr);
+      else if (mov) fused_step<Fr, false, true, V, kSprings, kRound>(fr);
+      else fused_step<Fr, false, false, V, kSprings, kRound>(fr);
     };
     with_friction_law(run);
   }
@@ -994,7 +1010,11 @@ class SimulationImpl {
     if (list_stale()) rebuild_list();
     const bool spr = cfg.effects.springs;
     if (spr) grain_diss.resize(grains.size());
-    if (spr) fused_dispatch<V, true>(); else fused_dispatch<V, false>();
+    // Scenes of round grains alone take a loop with no test for pairs inside a grain
+    // (fewer instantiations: springs imply the general loop).
+    if (spr) fused_dispatch<V, true, false>();
+    else if (n() == grains.size()) fused_dispatch<V, false, true>();
+    else fused_dispatch<V, false, false>();
     // Ordered (serial) sums over fixed blocks of grains: identical for every thread count.
     double diss = 0.0, work = 0.0, ovl = 0.0, max_ovl = 0.0, max_intra = 0.0;
     std::uint64_t nc = 0;
