@@ -1,9 +1,11 @@
 // Two-sphere collisions against the analytic spring-dashpot solution (physics.md).
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 #include <numbers>
 #include <random>
+#include <vector>
 
 #include "granular/engine/error_model.hpp"
 #include "granular/engine/integrator.hpp"
@@ -214,6 +216,67 @@ TEST(FrictionalCollision, ConservesAngularMomentumAndSpinsBothDisksAlike) {
     EXPECT_GT(s.omega()[0] * s.omega()[1], 0.0) << friction_name(fr);
     EXPECT_GT(max_ovl, 0.0);
     EXPECT_LT(std::abs(angular_momentum(s) - L0), 2.0 * max_ovl * spin_L) << friction_name(fr) << " max overlap " << max_ovl;
+  }
+}
+
+}  // namespace
+
+namespace {
+
+// The pair kernel runs grain-grain pairs two at a time in SIMD lanes; a pair with no
+// partner in its block (a lone collision) takes the one-pair law. The lanes must give the
+// same numbers bit for bit: many separate two-disk collisions in one scene (their pairs
+// share lanes) against each collision alone (one pair, the one-pair law), at the same
+// absolute positions so every subtraction rounds alike. Oblique impacts, spins, unequal
+// disks, friction on and off; a swapped lane or mask shows as an O(1) difference.
+TEST(PairLanes, ManyCollisionsTogetherEqualEachAloneBitForBit) {
+  for (FrictionModel fr : {FrictionModel::none, FrictionModel::haff_werner}) {
+    SimulationConfig c;
+    c.effects.gravity = false;
+    c.effects.friction = fr;
+    c.effects.rotation = true;
+    c.contact.gamma = 50.0;
+    c.contact.gamma_s = 200.0;
+    c.integrator.scheme = Scheme::velocity_verlet;
+    c.integrator.dt = 2e-4;  // explicit: the solo runs must not derive another dt
+    struct Disk { Vec2 p, v; double r, rho; };
+    std::vector<std::array<Disk, 2>> pairs;
+    std::mt19937_64 rng(7);
+    std::uniform_real_distribution<double> U(0.0, 1.0);
+    for (int q = 0; q < 41; ++q) {
+      const Vec2 at{13.0 * (q % 7), 13.0 * (q / 7)};
+      const double ra = 0.5 + U(rng), rb = 0.5 + U(rng), b = (U(rng) - 0.5) * (ra + rb);  // impact parameter
+      pairs.push_back({Disk{{at.x - ra - 0.3, at.y}, {1.0 + U(rng), 0.2 * U(rng)}, ra, 1.0 + U(rng)},
+                       Disk{{at.x + rb + 0.3, at.y + b}, {-1.0 - U(rng), -0.2 * U(rng)}, rb, 1.0 + U(rng)}});
+    }
+    auto build = [&](std::size_t from, std::size_t to) {
+      Simulation s(c);
+      for (std::size_t q = from; q < to; ++q)
+        for (const Disk& d : pairs[q]) s.add_sphere_grain(d.p, d.v, d.r, d.rho);
+      const auto err = s.prepare();
+      EXPECT_FALSE(err.has_value()) << *err;
+      return s;
+    };
+    Simulation all = build(0, pairs.size());
+    std::size_t touched = 0;
+    for (int k = 0; k < 40; ++k) {
+      ASSERT_TRUE(all.advance(100).ok);
+      touched = std::max(touched, all.contact_count());
+    }
+    ASSERT_GT(touched, 10u);  // many collisions overlapped at one time: touching pairs shared lanes
+    for (std::size_t q = 0; q < pairs.size(); ++q) {
+      Simulation one = build(q, q + 1);
+      ASSERT_TRUE(one.advance(4000).ok);
+      for (std::size_t a = 0; a < 2; ++a) {
+        const std::size_t i = 2 * q + a;
+        EXPECT_EQ(all.x()[i], one.x()[a]) << friction_name(fr) << " collision " << q;
+        EXPECT_EQ(all.y()[i], one.y()[a]);
+        EXPECT_EQ(all.vx()[i], one.vx()[a]);
+        EXPECT_EQ(all.vy()[i], one.vy()[a]);
+        EXPECT_EQ(all.omega()[i], one.omega()[a]);
+      }
+      EXPECT_NE(one.vx()[0], pairs[q][0].v.x);  // the disks did collide
+    }
   }
 }
 
