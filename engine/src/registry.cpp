@@ -78,7 +78,7 @@ SchemeLimits scheme_limits(Scheme scheme, Corrector corrector) {
 }
 
 // Part of every run's parameter hash: bump it when the same request gives other numbers.
-std::string_view engine_version() { return "granular-engine 1.2.0 (blob v3; grains renumbered by cell in scenes; pair kernel with a shorter dependency chain)"; }
+std::string_view engine_version() { return "granular-engine 1.3.0 (blob v3; grains renumbered by cell in scenes; pair kernel with a shorter dependency chain, diagnostics summed per block)"; }
 
 double shape_value(double x) {
   // In units of r: L = x.

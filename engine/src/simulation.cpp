@@ -671,11 +671,13 @@ class SimulationImpl {
   static constexpr bool kPairLanes = false;
 #endif
 
-  // Owner rows i0..i1-1: a force per listed pair, written to the pair's slot; the rows'
-  // diagnostics are added to `sums` in a fixed order (slot order, but a grain pair left
-  // over at the end of a row waits for the next row's first one). Grain partners first,
-  // then walls (one contact law for both). Grain pairs go two at a time through SSE2
-  // lanes where the law allows it (kPairLanes, no history).
+  // Owner rows i0..i1-1: a force per listed pair, written to the pair's slot. Grain
+  // partners first, then walls (one contact law for both). Grain pairs go two at a time
+  // through SSE2 lanes where the law allows it (kPairLanes, no history); a grain pair left
+  // over at the end of a row waits for the next row's first one. Diagnostics are added to
+  // `sums` in slot order, the grain pairs' first, then the walls': so the sums do not
+  // depend on which pairs that do not touch are listed (a restored run rebuilds its list
+  // at another step).
   // kRound: every grain is one sphere, so no pair lies inside a grain.
   template <class Fr, bool kRot, bool kMoving, bool kRound = false>
   static void pair_rows(const PairPtrs& p, const Fr& fr_in, const law::NormalSpringDashpot& nrm_in, double dt,
@@ -702,7 +704,7 @@ class SimulationImpl {
       if constexpr (Fr::kActive) ftv[k] = c.ft;
       if constexpr (Fr::kHistory) hs[k] = c.s;
     };
-    RowSums acc = sums;
+    RowSums acc = sums, wall_acc;
     // Diagnostics of one grain-grain pair.
     auto grain_diag = [&acc, IR](std::uint32_t i, std::uint32_t j, bool other, bool touch, double diss, double xi_ov) {
       acc.diss += diss;
@@ -783,21 +785,26 @@ class SimulationImpl {
                                                    kMoving ? WR[w] * wspin_w : 0.0,  // wall spin = Omega
                                                    ME[k], true, Fr::kHistory ? hs[k] : 0.0);
         store(k, c);
-        acc.diss += c.diss;
+        wall_acc.diss += c.diss;
         if (!c.touch) continue;
         if constexpr (kMoving) {
           // Power of the wall on the grain: F . (velocity of the wall's surface point,
           // v_w + Omega z x (r_w n) = v_w + Omega r_w t).
           const double cvx = WVX[w] - wspin_w * WR[w] * c.ny, cvy = WVY[w] + wspin_w * WR[w] * c.nx;
-          acc.work += (c.fx * cvx + c.fy * cvy) * dt;
+          wall_acc.work += (c.fx * cvx + c.fy * cvy) * dt;
         }
         const double frac = c.xi_ov * std::max(iri, 1.0 / WR[w]);
-        acc.ovl_max = std::max(acc.ovl_max, frac);
-        acc.ovl += frac;
-        ++acc.nc;
+        wall_acc.ovl_max = std::max(wall_acc.ovl_max, frac);
+        wall_acc.ovl += frac;
+        ++wall_acc.nc;
       }
     }
     if (held) grain_pair(held_k, held_i);
+    acc.diss += wall_acc.diss;
+    acc.work += wall_acc.work;
+    acc.ovl += wall_acc.ovl;
+    acc.ovl_max = std::max(acc.ovl_max, wall_acc.ovl_max);
+    acc.nc += wall_acc.nc;
     sums = acc;
   }
 

@@ -16,15 +16,17 @@ using granular::engine::testing::same_state;
 
 namespace {
 
-// Everything on: composite and round grains, Cundall-Strack history, rotation, a rotating
-// drum wall, gravity, and a grain removed and one inserted during the run.
-Simulation busy_scene(Scheme scheme, double tolerance = 0.0, std::uint64_t reorder_interval = 0) {
+// Everything on: composite and round grains, Cundall-Strack history (or another friction
+// law), rotation, a rotating drum wall, gravity, and a grain removed and one inserted
+// during the run.
+Simulation busy_scene(Scheme scheme, double tolerance = 0.0, std::uint64_t reorder_interval = 0,
+                      FrictionModel friction = FrictionModel::cundall_strack) {
   SimulationConfig c;
   c.integrator.scheme = scheme;
   c.integrator.tolerance = tolerance;
   c.reorder_interval = reorder_interval;
   c.effects.springs = true;
-  c.effects.friction = FrictionModel::cundall_strack;
+  c.effects.friction = friction;
   c.effects.rotation = true;
   c.effects.moving_walls = true;
   c.contact.gamma = 50.0;
@@ -51,24 +53,86 @@ void events(Simulation& s, std::uint64_t from, std::uint64_t to) {
 
 class Checkpoint : public ::testing::TestWithParam<Scheme> {};
 
+// Haff-Werner takes the two-pairs-at-a-time kernel, Cundall-Strack the one-pair law: the
+// restored run rebuilds its neighbour list at step k, so the energy books must not depend
+// on which pairs that do not touch are listed.
 TEST_P(Checkpoint, RunNEqualsRunKSaveLoadRunNMinusKBitForBit) {
   const std::uint64_t N = 600;
-  for (std::uint64_t k : {std::uint64_t{50}, std::uint64_t{120}, std::uint64_t{400}}) {
-    Simulation a = busy_scene(GetParam());
-    events(a, 0, N);
-    Simulation b = busy_scene(GetParam());
-    events(b, 0, k);
-    const std::vector<std::uint8_t> blob = b.save();
-    Simulation c = Simulation::load(blob);
-    events(c, k, N);
-    EXPECT_TRUE(same_state(a, c)) << "k = " << k;
-    const EnergyLedger ea = a.energy(), ec = c.energy();
-    EXPECT_EQ(std::memcmp(&ea, &ec, sizeof(EnergyLedger)), 0) << "energy books differ, k = " << k;
-    EXPECT_TRUE(a.save() == c.save()) << "k = " << k;
-  }
+  for (FrictionModel fr : {FrictionModel::cundall_strack, FrictionModel::haff_werner})
+    for (std::uint64_t k : {std::uint64_t{50}, std::uint64_t{120}, std::uint64_t{400}}) {
+      Simulation a = busy_scene(GetParam(), 0.0, 0, fr);
+      events(a, 0, N);
+      Simulation b = busy_scene(GetParam(), 0.0, 0, fr);
+      events(b, 0, k);
+      const std::vector<std::uint8_t> blob = b.save();
+      Simulation c = Simulation::load(blob);
+      events(c, k, N);
+      EXPECT_TRUE(same_state(a, c)) << friction_name(fr) << ", k = " << k;
+      const EnergyLedger ea = a.energy(), ec = c.energy();
+      EXPECT_EQ(std::memcmp(&ea, &ec, sizeof(EnergyLedger)), 0) << "energy books differ, " << friction_name(fr) << ", k = " << k;
+      EXPECT_TRUE(a.save() == c.save()) << friction_name(fr) << ", k = " << k;
+    }
 }
 
 INSTANTIATE_TEST_SUITE_P(Schemes, Checkpoint, ::testing::Values(Scheme::velocity_verlet, Scheme::gear6));
+
+// A bed of disks pressed against a rotating drum wall from the first step: every step has
+// wall contacts beside grain contacts. A restored run rebuilds its neighbour list at the
+// load step, so it lists other pairs that do not touch; with the two-pairs-at-a-time
+// kernel (Haff-Werner) the energy books must still come out bit for bit.
+TEST(Checkpoint, WalledBedEnergyBooksDoNotDependOnWhenTheListWasBuilt) {
+  auto bed = [] {
+    SimulationConfig c;
+    c.integrator.scheme = Scheme::velocity_verlet;
+    c.effects.friction = FrictionModel::haff_werner;
+    c.effects.rotation = true;
+    c.effects.moving_walls = true;
+    c.contact.gamma = 20.0;
+    c.contact.gamma_s = 20.0;
+    Simulation s(c);
+    const double R = 10.0;
+    add_ring(s, {0.0, 0.0}, R, 0.5, s.add_wall_motion({{0.0, 0.0}, -2.0}));
+    std::mt19937_64 rng(3);
+    std::uniform_real_distribution<double> U(-1.0, 1.0);
+    // Jittered sites and radii: a disordered bed, whose list holds a changing set of
+    // pairs that do not touch.
+    for (double y = -R + 0.5; y < 0.0; y += 0.95)
+      for (double x = -R; x <= R; x += 0.95) {
+        const Vec2 p{x + 0.04 * U(rng), y + 0.04 * U(rng)};
+        const double r = 0.45 + 0.04 * U(rng);
+        if (std::hypot(p.x, p.y) <= R - r + 0.01) s.add_sphere_grain(p, {U(rng), U(rng)}, r, 1.0);
+      }
+    EXPECT_FALSE(s.prepare().has_value());
+    return s;
+  };
+  // Per-step books (mean overlap, step dissipation) are compared: a cumulative total
+  // could hide a last-bit difference of one step.
+  const std::uint64_t N = 500;
+  Simulation a = bed();
+  std::vector<double> mean_ovl, diss;
+  for (std::uint64_t k = 0; k < N; ++k) {
+    const double d0 = a.energy().dissipated;
+    ASSERT_TRUE(a.advance(1).ok);
+    mean_ovl.push_back(a.mean_overlap_fraction());
+    diss.push_back(a.energy().dissipated - d0);
+  }
+  ASSERT_GT(a.neighbor_rebuilds(), 50u);  // lists are built at different steps in the two runs
+  for (std::uint64_t k = 37; k < N; k += 61) {
+    Simulation b = bed();
+    ASSERT_TRUE(b.advance(k).ok);
+    Simulation c = Simulation::load(b.save());
+    int differ = 0;
+    for (std::uint64_t q = k; q < N; ++q) {
+      const double d0 = c.energy().dissipated;
+      ASSERT_TRUE(c.advance(1).ok);
+      differ += c.mean_overlap_fraction() != mean_ovl[q] || c.energy().dissipated - d0 != diss[q];
+    }
+    EXPECT_EQ(differ, 0) << "steps whose books differ after a restore at k = " << k;
+    EXPECT_TRUE(same_state(a, c)) << "k = " << k;
+    const EnergyLedger ea = a.energy(), ec = c.energy();
+    EXPECT_EQ(std::memcmp(&ea, &ec, sizeof(EnergyLedger)), 0) << "energy books differ, k = " << k;
+  }
+}
 
 // A tolerance-driven dt survives the checkpoint: the loaded run keeps its tolerance and
 // re-derives nothing differently when the inserted grain re-checks the step.

@@ -133,6 +133,7 @@ TEST(DampedCollision, NeverGainsEnergy) {
           c.contact.gamma = gamma;
           c.contact.gamma_s = 2.0 * gamma;
           c.contact.clip_attractive = clip;
+      c.spring.gamma_sp = 50.0;
           c.integrator.scheme = scheme;
           const double r1 = 0.5 + 1.5 * U(rng), r2 = 0.5 + 1.5 * U(rng);
           const double b = (r1 + r2) * 0.8 * U(rng);  // impact parameter
@@ -225,59 +226,90 @@ namespace {
 
 // The pair kernel runs grain-grain pairs two at a time in SIMD lanes; a pair with no
 // partner in its block (a lone collision) takes the one-pair law. The lanes must give the
-// same numbers bit for bit: many separate two-disk collisions in one scene (their pairs
-// share lanes) against each collision alone (one pair, the one-pair law), at the same
-// absolute positions so every subtraction rounds alike. Oblique impacts, spins, unequal
-// disks, friction on and off; a swapped lane or mask shows as an O(1) difference.
+// same numbers bit for bit: many separate collisions in one scene (their pairs share
+// lanes) against each collision alone (one pair, or a few, mostly the one-pair law), at
+// the same absolute positions so every subtraction rounds alike. Two kinds of
+// collision: two unequal disks, oblique; a disk thrown at a composite grain that lies
+// against a wall sphere (pairs inside a grain, so no friction in their lanes; rows with
+// several partners; wall pairs). Friction on and off, clipped attraction on and off. A
+// swapped lane or mask shows as an O(1) difference.
 TEST(PairLanes, ManyCollisionsTogetherEqualEachAloneBitForBit) {
-  for (FrictionModel fr : {FrictionModel::none, FrictionModel::haff_werner}) {
-    SimulationConfig c;
-    c.effects.gravity = false;
-    c.effects.friction = fr;
-    c.effects.rotation = true;
-    c.contact.gamma = 50.0;
-    c.contact.gamma_s = 200.0;
-    c.integrator.scheme = Scheme::velocity_verlet;
-    c.integrator.dt = 2e-4;  // explicit: the solo runs must not derive another dt
-    struct Disk { Vec2 p, v; double r, rho; };
-    std::vector<std::array<Disk, 2>> pairs;
-    std::mt19937_64 rng(7);
-    std::uniform_real_distribution<double> U(0.0, 1.0);
-    for (int q = 0; q < 41; ++q) {
-      const Vec2 at{13.0 * (q % 7), 13.0 * (q / 7)};
+  struct Disk { Vec2 p, v; double r, rho; };
+  struct Cluster {
+    std::vector<Disk> disks;
+    bool composite = false;  // a composite grain at `at` (L = 2, r = 0.5) and a wall sphere below it
+    Vec2 at;
+  };
+  std::vector<Cluster> clusters;
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> U(0.0, 1.0);
+  for (int q = 0; q < 25; ++q) {
+    const Vec2 at{13.0 * (q % 5), 13.0 * (q / 5)};
+    Cluster cl;
+    cl.at = at;
+    if (q % 3 == 2) {
+      cl.composite = true;
+      cl.disks.push_back({{at.x - 3.0, at.y + 0.4 * (U(rng) - 0.5)}, {2.0 + U(rng), 0.0}, 0.5 + 0.5 * U(rng), 1.0 + U(rng)});
+    } else {
       const double ra = 0.5 + U(rng), rb = 0.5 + U(rng), b = (U(rng) - 0.5) * (ra + rb);  // impact parameter
-      pairs.push_back({Disk{{at.x - ra - 0.3, at.y}, {1.0 + U(rng), 0.2 * U(rng)}, ra, 1.0 + U(rng)},
-                       Disk{{at.x + rb + 0.3, at.y + b}, {-1.0 - U(rng), -0.2 * U(rng)}, rb, 1.0 + U(rng)}});
+      cl.disks.push_back({{at.x - ra - 0.3, at.y}, {1.0 + U(rng), 0.2 * U(rng)}, ra, 1.0 + U(rng)});
+      cl.disks.push_back({{at.x + rb + 0.3, at.y + b}, {-1.0 - U(rng), -0.2 * U(rng)}, rb, 1.0 + U(rng)});
     }
-    auto build = [&](std::size_t from, std::size_t to) {
-      Simulation s(c);
-      for (std::size_t q = from; q < to; ++q)
-        for (const Disk& d : pairs[q]) s.add_sphere_grain(d.p, d.v, d.r, d.rho);
-      const auto err = s.prepare();
-      EXPECT_FALSE(err.has_value()) << *err;
-      return s;
-    };
-    Simulation all = build(0, pairs.size());
-    std::size_t touched = 0;
-    for (int k = 0; k < 40; ++k) {
-      ASSERT_TRUE(all.advance(100).ok);
-      touched = std::max(touched, all.contact_count());
-    }
-    ASSERT_GT(touched, 10u);  // many collisions overlapped at one time: touching pairs shared lanes
-    for (std::size_t q = 0; q < pairs.size(); ++q) {
-      Simulation one = build(q, q + 1);
-      ASSERT_TRUE(one.advance(4000).ok);
-      for (std::size_t a = 0; a < 2; ++a) {
-        const std::size_t i = 2 * q + a;
-        EXPECT_EQ(all.x()[i], one.x()[a]) << friction_name(fr) << " collision " << q;
-        EXPECT_EQ(all.y()[i], one.y()[a]);
-        EXPECT_EQ(all.vx()[i], one.vx()[a]);
-        EXPECT_EQ(all.vy()[i], one.vy()[a]);
-        EXPECT_EQ(all.omega()[i], one.omega()[a]);
-      }
-      EXPECT_NE(one.vx()[0], pairs[q][0].v.x);  // the disks did collide
-    }
+    clusters.push_back(cl);
   }
+  for (FrictionModel fr : {FrictionModel::none, FrictionModel::haff_werner})
+    for (bool clip : {false, true}) {
+      SimulationConfig c;
+      c.effects.gravity = false;
+      c.effects.friction = fr;
+      c.effects.rotation = true;
+      c.effects.springs = true;
+      c.contact.gamma = 50.0;
+      c.contact.gamma_s = 200.0;
+      c.contact.clip_attractive = clip;
+      c.spring.gamma_sp = 50.0;
+      c.integrator.scheme = Scheme::velocity_verlet;
+      c.integrator.dt = 1e-4;  // explicit: the solo runs must not derive another dt
+      auto build = [&](std::size_t from, std::size_t to) {
+        Simulation s(c);
+        for (std::size_t q = from; q < to; ++q) {
+          const Cluster& cl = clusters[q];
+          if (cl.composite) {
+            s.add_composite_grain(cl.at, {0.0, 0.0}, 2.0, 0.5, 0.3, 1.0);
+            s.add_wall_sphere({cl.at.x + 0.6, cl.at.y - 2.2}, 1.0);  // just below a corner
+          }
+          for (const Disk& d : cl.disks) s.add_sphere_grain(d.p, d.v, d.r, d.rho);
+        }
+        const auto err = s.prepare();
+        EXPECT_FALSE(err.has_value()) << *err;
+        return s;
+      };
+      const int steps = 8000;
+      Simulation all = build(0, clusters.size());
+      std::size_t touched = 0;
+      for (int k = 0; k < 40; ++k) {
+        ASSERT_TRUE(all.advance(steps / 40).ok);
+        touched = std::max(touched, all.contact_count());
+      }
+      ASSERT_GT(touched, 5u);  // collisions overlapped in time: touching pairs shared lanes
+      std::size_t first = 0;
+      for (std::size_t q = 0; q < clusters.size(); ++q) {
+        Simulation one = build(q, q + 1);
+        ASSERT_TRUE(one.advance(steps).ok);
+        for (std::size_t a = 0; a < one.sphere_count(); ++a) {
+          const std::size_t i = first + a;
+          EXPECT_EQ(all.x()[i], one.x()[a]) << friction_name(fr) << (clip ? ", clipped" : "") << ", collision " << q;
+          EXPECT_EQ(all.y()[i], one.y()[a]);
+          EXPECT_EQ(all.vx()[i], one.vx()[a]);
+          EXPECT_EQ(all.vy()[i], one.vy()[a]);
+          EXPECT_EQ(all.omega()[i], one.omega()[a]);
+        }
+        // The collision happened: the thrown disk was slowed or turned.
+        const std::size_t d = one.sphere_count() - clusters[q].disks.size();
+        EXPECT_NE(one.vx()[d], clusters[q].disks[0].v.x);
+        first += one.sphere_count();
+      }
+    }
 }
 
 }  // namespace
