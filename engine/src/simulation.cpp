@@ -512,7 +512,10 @@ class SimulationImpl {
     pfy.assign(P, 0.0);
     if (friction()) pft.assign(P, 0.0);
     pair_meff.resize(P);
-    for (std::size_t i = 0; i < n(); ++i) {
+    const auto N = static_cast<std::int64_t>(n());
+#pragma omp parallel for num_threads(threads()) schedule(static) if (N > 4096)
+    for (std::int64_t q = 0; q < N; ++q) {  // rows are independent: the same values for every thread count
+      const auto i = static_cast<std::size_t>(q);
       for (std::uint32_t k = nl.row_start[i]; k < nl.row_wall[i]; ++k)
         pair_meff[k] = 1.0 / (inv_m[i] + inv_m[nl.partner[k]]);
       for (std::uint32_t k = nl.row_wall[i]; k < nl.row_start[i + 1]; ++k) pair_meff[k] = 1.0 / inv_m[i];  // walls: infinite mass
@@ -559,7 +562,7 @@ class SimulationImpl {
             x.data(), y.data(), vx.data(), vy.data(), r.data(), inv_r.data(),
             kRot ? om.data() : nullptr, grain_index.data(), static_cast<std::uint32_t>(n())};
   }
-  struct RowSums {  // diagnostics of a range of owner rows, summed in row order
+  struct RowSums {  // diagnostics of a range of owner rows, in pair_rows' fixed order
     double diss = 0.0, work = 0.0, ovl = 0.0, ovl_max = 0.0, intra_max = 0.0;
     std::uint64_t nc = 0;
   };
