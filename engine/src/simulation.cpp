@@ -19,6 +19,7 @@
 #include <cmath>
 #include <cstddef>
 #include <cstring>
+#include <initializer_list>
 #include <limits>
 #include <memory>
 #include <type_traits>
@@ -383,10 +384,8 @@ class SimulationImpl {
     auto erase = [&](auto& v) {
       if (!v.empty()) v.erase(v.begin() + static_cast<std::ptrdiff_t>(f), v.begin() + static_cast<std::ptrdiff_t>(f + cnt));
     };
-    erase(x); erase(y); erase(vx); erase(vy); erase(r); erase(m); erase(inv_m); erase(inv_r);
-    for (int k = 0; k < nd; ++k) { erase(dx[k]); erase(dy[k]); if (rotation()) erase(dth[k]); }
-    if (rotation()) { erase(th); erase(om); }
-    erase(grain_id); erase(grain_index); erase(uid);
+    for_each_sphere_array(erase);
+    erase(grain_index);
     grains.erase(it);
     grain_L.erase(grain_L.begin() + static_cast<std::ptrdiff_t>(gpos));
     for (std::size_t k = gpos; k < grains.size(); ++k) {
@@ -395,6 +394,24 @@ class SimulationImpl {
         grain_index[i] = static_cast<std::uint32_t>(k);
     }
     // Drop the removed spheres' springs: their uids never come back.
+  }
+
+  // Calls f on every per-sphere array of the state that this run keeps (grain_index
+  // aside: it is derived from `grains`), for the edits that move spheres as a block.
+  template <class F>
+  void for_each_sphere_array(F&& f) {
+    for (std::vector<double>* v : {&x, &y, &vx, &vy, &r, &m, &inv_m, &inv_r}) f(*v);
+    for (int k = 0; k < nd; ++k) {
+      f(dx[k]);
+      f(dy[k]);
+      if (rotation()) f(dth[k]);
+    }
+    if (rotation()) {
+      f(th);
+      f(om);
+    }
+    f(grain_id);
+    f(uid);
   }
 
   // ---- memory order ----
@@ -452,10 +469,7 @@ class SimulationImpl {
       for (std::size_t k = 0; k < from.size(); ++k) tmp[k] = v[from[k]];
       v.swap(tmp);
     };
-    permute(x); permute(y); permute(vx); permute(vy); permute(r); permute(m); permute(inv_m); permute(inv_r);
-    for (int k = 0; k < nd; ++k) { permute(dx[k]); permute(dy[k]); if (rotation()) permute(dth[k]); }
-    if (rotation()) { permute(th); permute(om); }
-    permute(grain_id); permute(uid);
+    for_each_sphere_array(permute);
     grains.swap(new_grains);
     grain_L.swap(new_L);
     for (std::size_t q = 0; q < G; ++q)
