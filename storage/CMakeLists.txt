@@ -19,6 +19,10 @@ add_library(granular_storage
   src/migrations.cpp
   src/projection.cpp
   src/store.cpp
+  src/store_events.cpp
+  src/store_runs.cpp
+  src/store_samples.cpp
+  src/store_checkpoints.cpp
   src/inspect.cpp
 )
 add_library(granular::storage ALIAS granular_storage)
