@@ -11,6 +11,7 @@
 
 #include "accuracy_extra.hpp"
 #include "granular/engine/simulation.hpp"
+#include "drum/drum.hpp"
 #include "granular/scenes/scenario.hpp"
 
 namespace granular::bench::accuracy {
@@ -144,10 +145,10 @@ json effects_study(bool quick, const Log& log, const std::string& only, long ste
   json sampling = json::array();
   if (only.empty()) {
     for (double iv : {0.002, 0.02, 0.2, 2.0}) {
-      scenes::ScenarioParams p = *scenes::preset(scenes::Scenario::drum, "quick");
-      p.grains.count = 12, p.drum.diameter = 34.0, p.drum.omega = 0.2, p.drum.settle_max_time = 0.5;
+      scenes::ScenarioParams p = *scenes::preset("drum", "quick");
+      p.grains.count = 12, scenes::drum_spec(p).diameter = 34.0, scenes::drum_spec(p).omega = 0.2, scenes::drum_spec(p).settle_max_time = 0.5;
       p.material.gamma = 200.0, p.material.gamma_sp = p.material.gamma_s = 400.0;
-      p.drum.settle_ke_per_grain = 0.0, p.duration.sim_time = quick ? 0.5 : 1.0, p.duration.revolutions = 0;
+      scenes::drum_spec(p).settle_ke_per_grain = 0.0, p.duration.sim_time = quick ? 0.5 : 1.0, p.duration.revolutions = 0;
       p.sampling.interval = iv;
       std::vector<double> t;
       std::size_t samples = 0;

@@ -13,6 +13,7 @@
 #include "accuracy_extra.hpp"
 #include "accuracy_study.hpp"
 #include "granular/engine/simulation.hpp"
+#include "drum/drum.hpp"
 #include "granular/scenes/analysis.hpp"
 #include "granular/scenes/scenario.hpp"
 
@@ -394,10 +395,10 @@ json stiff_study(bool quick, const Log& log) {
     {
       const Variant vv = all_variants()[0];
       const auto si = drum_stability(vv, ds);
-      scenes::ScenarioParams p = *scenes::preset(scenes::Scenario::drum, "quick");
+      scenes::ScenarioParams p = *scenes::preset("drum", "quick");
       p.material = scenes::MaterialSpec{};
-      p.seed = ds.seed, p.grains.count = ds.grains, p.drum.diameter = ds.diameter, p.drum.omega = ds.omega;
-      p.drum.settle_max_time = ds.settle_max_time, p.duration.sim_time = ds.rotate_time, p.duration.revolutions = 0;
+      p.seed = ds.seed, p.grains.count = ds.grains, scenes::drum_spec(p).diameter = ds.diameter, scenes::drum_spec(p).omega = ds.omega;
+      scenes::drum_spec(p).settle_max_time = ds.settle_max_time, p.duration.sim_time = ds.rotate_time, p.duration.revolutions = 0;
       p.integrator.scheme = vv.scheme, p.integrator.dt = 0.25 * si.dt_limit;
       // Sample as often as the prototype (every 0.05 T): at the preset's 0.5 T the second half
       // of a 0.5-1 T rotation held no Theta sample, and the reference came out NaN.

@@ -11,6 +11,7 @@
 #include <variant>
 
 #include "granular/engine/integrator.hpp"
+#include "drum/drum.hpp"
 #include "granular/scenes/analysis.hpp"
 #include "granular/scenes/scenario.hpp"
 
@@ -300,14 +301,14 @@ GasResult gas(const Variant& v, const GasSetup& gs, double dt) {
 namespace {
 
 scenes::ScenarioParams drum_params(const Variant& v, const DrumSetup& d, double dt) {
-  scenes::ScenarioParams p = *scenes::preset(scenes::Scenario::drum, "quick");
+  scenes::ScenarioParams p = *scenes::preset("drum", "quick");
   p.material.gamma = d.gamma, p.material.gamma_sp = 2.0 * d.gamma, p.material.gamma_s = 2.0 * d.gamma;
   if (d.paper_material) p.material = scenes::MaterialSpec{};
   p.seed = d.seed;
   p.grains.count = d.grains;
-  p.drum.diameter = d.diameter;
-  p.drum.omega = d.omega;
-  p.drum.settle_max_time = d.settle_max_time;
+  scenes::drum_spec(p).diameter = d.diameter;
+  scenes::drum_spec(p).omega = d.omega;
+  scenes::drum_spec(p).settle_max_time = d.settle_max_time;
   p.duration.sim_time = d.rotate_time;
   p.duration.revolutions = 0.0;
   p.sampling.interval = 0.05;

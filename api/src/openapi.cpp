@@ -2,6 +2,7 @@
 // route of the router is here, so the two cannot drift apart silently).
 #include "granular/api/api.hpp"
 #include "granular/engine/simulation.hpp"
+#include "granular/scenes/scenario.hpp"
 
 namespace granular::api {
 namespace {
@@ -25,6 +26,34 @@ json errors(std::initializer_list<int> codes) {
   json r = json::object();
   for (int c : codes) r[std::to_string(c)] = resp_ref("Problem");
   return r;
+}
+
+// The run request from the scene registry: every scenario's name and every group of its
+// parameter table (GET /scenarios/{name} lists the fields inside).
+json run_request_schema() {
+  json props = {{"scenario", {{"type", "string"}, {"enum", scenes::scene_names()}}},
+                {"preset", {{"type", "string"}}},
+                {"seed", {{"type", "integer"}, {"minimum", 0}}}};
+  for (const auto& name : scenes::scene_names())
+    for (const auto& info : scenes::parameter_table(name)) {
+      const auto slash = info.pointer.find('/', 1);
+      const auto key = info.pointer.substr(1, slash == std::string::npos ? std::string::npos : slash - 1);
+      if (props.contains(key)) continue;
+      if (slash != std::string::npos)
+        props[key] = {{"type", "object"}};
+      else
+        props[key] = {{"type", info.type == scenes::ParamType::integer ? "integer" : "string"}};
+    }
+  return {{"type", "object"},
+          {"required", json::array({"scenario"})},
+          {"description", "scenario, preset, seed, then any parameter of GET /scenarios/{name}, nested by its pointer; "
+                          "unknown fields are refused"},
+          {"properties", props},
+          {"additionalProperties", false},
+          {"examples",
+           json::array({{{"scenario", "drum"}, {"seed", 7}, {"preset", "quick"},
+                         {"grains", {{"model", "composite"}, {"count", 300}}},
+                         {"drum", {{"diameter", 80}, {"omega", 0.05}}}, {"duration", {{"sim_time", 20}}}}})}};
 }
 
 json op(const std::string& id, const std::string& summary, json parameters, json responses) {
@@ -157,27 +186,7 @@ json openapi_document() {
              {{"type", "object"},
               {"properties",
                {{"pointer", {{"type", "string"}}}, {"parameter", {{"type", "string"}}}, {"detail", {{"type", "string"}}}}}}}}}}}}},
-      {"RunRequest",
-       {{"type", "object"},
-        {"required", json::array({"scenario"})},
-        {"description", "scenario, preset, seed, then any parameter of GET /scenarios/{name}, nested by its pointer; "
-                        "unknown fields are refused"},
-        {"properties",
-         {{"scenario", {{"type", "string"}, {"enum", json::array({"drum", "heap"})}}},
-          {"preset", {{"type", "string"}}},
-          {"seed", {{"type", "integer"}, {"minimum", 0}}},
-          {"grains", {{"type", "object"}}},
-          {"material", {{"type", "object"}}},
-          {"drum", {{"type", "object"}}},
-          {"heap", {{"type", "object"}}},
-          {"duration", {{"type", "object"}}},
-          {"integrator", {{"type", "object"}}},
-          {"sampling", {{"type", "object"}}}}},
-        {"additionalProperties", false},
-        {"examples",
-         json::array({{{"scenario", "drum"}, {"seed", 7}, {"preset", "quick"},
-                       {"grains", {{"model", "composite"}, {"count", 300}}},
-                       {"drum", {{"diameter", 80}, {"omega", 0.05}}}, {"duration", {{"sim_time", 20}}}}})}}},
+      {"RunRequest", run_request_schema()},
       {"Run",
        {{"type", "object"},
         {"properties",

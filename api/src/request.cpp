@@ -91,7 +91,7 @@ std::string bounds_text(const scenes::ParamInfo& info) {
 
 struct Walker {
   const std::map<std::string, const scenes::ParamInfo*>& table;
-  const std::set<std::string>& other_groups;  // groups of the other scenario
+  const std::set<std::string>& other_groups;  // groups only other scenarios have
   scenes::ScenarioParams& params;
   std::vector<Issue> structural;  // 400
   std::vector<Issue> values;      // 422
@@ -130,7 +130,7 @@ struct Walker {
         }
       } else if (depth == 0 && other_groups.count(key)) {
         structural.push_back({ptr, "", "unknown field for this scenario: " + quote(key) +
-                                           " belongs to the other scenario"});
+                                           " belongs to another scenario"});
       } else {
         auto known = children(prefix);
         if (depth == 0) {
@@ -231,13 +231,13 @@ struct Walker {
   }
 };
 
-std::map<std::string, const scenes::ParamInfo*> table_map(scenes::Scenario s) {
+std::map<std::string, const scenes::ParamInfo*> table_map(std::string_view s) {
   std::map<std::string, const scenes::ParamInfo*> m;
   for (const auto& info : scenes::parameter_table(s)) m[info.pointer] = &info;
   return m;
 }
 
-std::set<std::string> top_groups(scenes::Scenario s) {
+std::set<std::string> top_groups(std::string_view s) {
   std::set<std::string> g;
   for (const auto& info : scenes::parameter_table(s)) {
     const auto rest = info.pointer.substr(1);
@@ -247,10 +247,7 @@ std::set<std::string> top_groups(scenes::Scenario s) {
   return g;
 }
 
-std::vector<std::string> scenario_names() {
-  return {std::string(scenes::scenario_name(scenes::Scenario::drum)),
-          std::string(scenes::scenario_name(scenes::Scenario::heap))};
-}
+std::vector<std::string> scenario_names() { return scenes::scene_names(); }
 
 json value_to_json(const scenes::ParamValue& v) {
   return std::visit([](const auto& x) { return json(x); }, v);
@@ -279,8 +276,8 @@ std::variant<ParsedRequest, Problem> parse_run_request(std::string_view body, co
   if (!scen_it->is_string())
     return field_problem(400, "Invalid request",
                          {{"/scenario", "", "must be a string (" + join(scenario_names()) + "), got " + type_name(*scen_it)}});
-  const auto scenario = scenes::scenario_from_name(scen_it->get<std::string>());
-  if (!scenario)
+  const std::string scenario = scen_it->get<std::string>();
+  if (!scenes::find_scene(scenario))
     return field_problem(422, "Invalid parameters",
                          {{"/scenario", "", "unknown scenario " + quote(scen_it->get<std::string>()) +
                                                 "; one of " + join(scenario_names())}});
@@ -295,23 +292,23 @@ std::variant<ParsedRequest, Problem> parse_run_request(std::string_view body, co
     preset_given = true;
   }
   scenes::ScenarioParams params;
-  if (auto base = scenes::preset(*scenario, preset_name)) {
+  if (auto base = scenes::preset(scenario, preset_name)) {
     params = *base;
   } else if (preset_given) {
     return field_problem(422, "Invalid parameters",
                          {{"/preset", "", "unknown preset " + quote(preset_name) + "; one of " + join(scenes::preset_names())}});
   } else {
-    params = defaults;
+    params = scenes::default_params(scenario);
   }
-  params.scenario = *scenario;
+  params.scenario = scenario;
   params.preset = preset_name;
   params.threads = limits.max_threads;
 
-  const auto table = table_map(*scenario);
-  const auto other = *scenario == scenes::Scenario::drum ? scenes::Scenario::heap : scenes::Scenario::drum;
+  const auto table = table_map(scenario);
   std::set<std::string> other_groups;
-  for (const auto& g : top_groups(other))
-    if (!top_groups(*scenario).count(g)) other_groups.insert(g);
+  for (const auto& other : scenes::scene_names())
+    for (const auto& g : top_groups(other))
+      if (!top_groups(scenario).count(g)) other_groups.insert(g);
 
   Walker w{table, other_groups, params, {}, {}, {}};
   if (!table.count("/seed")) {
@@ -356,7 +353,7 @@ std::variant<ParsedRequest, Problem> parse_run_request(std::string_view body, co
 
 json params_to_json(const scenes::ScenarioParams& params) {
   json j = json::object();
-  j[std::string(kScenarioField)] = std::string(scenes::scenario_name(params.scenario));
+  j[std::string(kScenarioField)] = params.scenario;
   j[std::string(kPresetField)] = params.preset;
   j[std::string(kSeedField)] = params.seed;
   for (const auto& info : scenes::parameter_table(params.scenario))
@@ -366,9 +363,8 @@ json params_to_json(const scenes::ScenarioParams& params) {
 
 scenes::ScenarioParams params_from_json(const json& resolved) {
   scenes::ScenarioParams p;
-  const auto scenario = scenes::scenario_from_name(resolved.at(std::string(kScenarioField)).get<std::string>());
-  if (!scenario) throw std::runtime_error("stored parameters name an unknown scenario");
-  p.scenario = *scenario;
+  p.scenario = resolved.at(std::string(kScenarioField)).get<std::string>();
+  if (!scenes::find_scene(p.scenario)) throw std::runtime_error("stored parameters name an unknown scenario");
   if (resolved.contains(std::string(kPresetField))) p.preset = resolved.at(std::string(kPresetField)).get<std::string>();
   if (resolved.contains(std::string(kSeedField))) p.seed = resolved.at(std::string(kSeedField)).get<std::uint64_t>();
   for (const auto& info : scenes::parameter_table(p.scenario)) {

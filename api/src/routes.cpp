@@ -104,6 +104,18 @@ bool check_query(const Request& req, Response& res, std::initializer_list<std::s
   return true;
 }
 
+std::string join_names(const std::vector<std::string>& names) {
+  std::string out;
+  for (const auto& n : names) out += (out.empty() ? "" : ", ") + n;
+  return out;
+}
+
+// A stored run of a scenario this build does not know lists no declared observables.
+const std::vector<scenes::ObservableInfo>& scene_observables(const std::string& scenario) {
+  static const std::vector<scenes::ObservableInfo> none;
+  return scenes::find_scene(scenario) ? scenes::observables(scenario) : none;
+}
+
 std::string param_type_name(scenes::ParamType t) {
   switch (t) {
     case scenes::ParamType::number: return "number";
@@ -119,12 +131,8 @@ json value_json(const scenes::ParamValue& v) {
   return std::visit([](const auto& x) { return json(x); }, v);
 }
 
-json scenario_json(scenes::Scenario s) {
-  const scenes::ScenarioParams defaults = [&] {
-    scenes::ScenarioParams p;
-    p.scenario = s;
-    return p;
-  }();
+json scenario_json(const std::string& s) {
+  const scenes::ScenarioParams defaults = scenes::default_params(s);
   json params = json::array();
   for (const auto& info : scenes::parameter_table(s)) {
     json p = {{"pointer", info.pointer},
@@ -148,12 +156,12 @@ json scenario_json(scenes::Scenario s) {
       const auto a = scenes::get_param(*pr, info), b = scenes::get_param(defaults, info);
       if (a != b) values[info.pointer] = value_json(a);
     }
-    presets.push_back({{"name", name}, {"description", scenes::preset_description(name)}, {"overrides", values}});
+    presets.push_back({{"name", name}, {"description", scenes::preset_description(s, name)}, {"overrides", values}});
   }
   json obs = json::array();
   for (const auto& o : scenes::observables(s))
     obs.push_back({{"name", o.name}, {"unit", o.unit}, {"description", o.description}});
-  return {{"name", std::string(scenes::scenario_name(s))},
+  return {{"name", s},
           {"parameters", params},
           {"presets", presets},
           {"observables", obs},
@@ -174,8 +182,8 @@ bool terminal_event(const std::string& type) {
   return type == "completed" || type == "failed" || type == "cancelled";
 }
 
-const scenes::ObservableInfo* find_observable(scenes::Scenario s, const std::string& name) {
-  for (const auto& o : scenes::observables(s))
+const scenes::ObservableInfo* find_observable(const std::string& s, const std::string& name) {
+  for (const auto& o : scene_observables(s))
     if (o.name == name) return &o;
   return nullptr;
 }
@@ -467,15 +475,15 @@ void Api::build_routes() {
   router_.add("GET", "/scenarios", [](const Request& req, Response& res, const PathParams&) {
     if (!check_query(req, res, {})) return;
     json list = json::array();
-    for (auto s : {scenes::Scenario::drum, scenes::Scenario::heap}) list.push_back(scenario_json(s));
+    for (const auto& s : scenes::scene_names()) list.push_back(scenario_json(s));
     send_json(res, 200, {{"scenarios", list}});
   });
 
   router_.add("GET", "/scenarios/{name}", [](const Request& req, Response& res, const PathParams& p) {
     if (!check_query(req, res, {})) return;
-    const auto s = scenes::scenario_from_name(p[0]);
-    if (!s) return param_problem(res, 404, "name", "no such scenario; known: drum, heap");
-    send_json(res, 200, scenario_json(*s));
+    if (!scenes::find_scene(p[0]))
+      return param_problem(res, 404, "name", "no such scenario; known: " + join_names(scenes::scene_names()));
+    send_json(res, 200, scenario_json(p[0]));
   });
 
   router_.add("POST", "/runs", [this](const Request& req, Response& res, const PathParams&) {
@@ -580,7 +588,7 @@ void Api::build_routes() {
   router_.add("GET", "/runs", [this](const Request& req, Response& res, const PathParams&) {
     storage::RunFilter f;
     std::set<std::string> param_keys;
-    for (auto s : {scenes::Scenario::drum, scenes::Scenario::heap})
+    for (const auto& s : scenes::scene_names())
       for (const auto& info : scenes::parameter_table(s)) {
         std::string dotted = info.pointer.substr(1);
         std::replace(dotted.begin(), dotted.end(), '/', '.');
@@ -590,7 +598,8 @@ void Api::build_routes() {
     for (const auto& [key, value] : req.params) {
       if (req.get_param_value_count(key) > 1) return param_problem(res, 400, key, "given more than once");
       if (key == "scenario") {
-        if (!scenes::scenario_from_name(value)) return param_problem(res, 400, key, "must be drum or heap");
+        if (!scenes::find_scene(value))
+          return param_problem(res, 400, key, "must be one of " + join_names(scenes::scene_names()));
         f.scenario = value;
       } else if (key == "status") {
         static const std::set<std::string> ok = {"queued", "running", "succeeded", "failed", "cancelled", "interrupted"};
@@ -782,11 +791,10 @@ void Api::build_routes() {
     if (!check_query(req, res, {})) return;
     const auto row = load_run(p[0], res);
     if (!row) return;
-    const auto scen = scenes::scenario_from_name(row->scenario).value_or(scenes::Scenario::drum);
     const auto stored = backend_.store().observable_names(p[0]);
     json list = json::array();
     std::set<std::string> seen;
-    for (const auto& o : scenes::observables(scen)) {
+    for (const auto& o : scene_observables(row->scenario)) {
       seen.insert(o.name);
       const bool has = std::find(stored.begin(), stored.end(), o.name) != stored.end();
       list.push_back({{"name", o.name}, {"unit", o.unit}, {"description", o.description}, {"has_samples", has},
@@ -802,8 +810,7 @@ void Api::build_routes() {
   });
 
   auto known_observable = [this](const storage::RunRow& row, const std::string& name, std::string& unit) {
-    const auto scen = scenes::scenario_from_name(row.scenario).value_or(scenes::Scenario::drum);
-    if (const auto* o = find_observable(scen, name)) {
+    if (const auto* o = find_observable(row.scenario, name)) {
       unit = o->unit;
       return true;
     }

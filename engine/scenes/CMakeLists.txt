@@ -1,11 +1,20 @@
-# granular::scenes: drum and heap scenes, observables, analysis, SVG. No JSON/HTTP/SQLite.
+# granular::scenes: the scene interface and registry, the shared run machinery, and one
+# folder per scene (drum/, heap/, ...: every .cpp in them is built). No JSON/HTTP/SQLite.
+file(GLOB scene_folder_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*/*.cpp)
+list(FILTER scene_folder_sources EXCLUDE REGEX "/(src|include)/")
 add_library(granular_scenes
   src/params.cpp
+  src/registry.cpp
+  src/placement.cpp
+  src/run.cpp
+  src/checkpoint_v2.cpp
+  src/estimate.cpp
   src/analysis.cpp
   src/svg.cpp
-  src/run.cpp
   src/sweeps.cpp
+  ${scene_folder_sources}
 )
 add_library(granular::scenes ALIAS granular_scenes)
-target_include_directories(granular_scenes PUBLIC include)
+# The scene folders' headers are included as "drum/drum.hpp", "heap/heap.hpp", ...
+target_include_directories(granular_scenes PUBLIC include ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(granular_scenes PUBLIC granular::engine granular::options)

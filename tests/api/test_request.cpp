@@ -5,6 +5,8 @@
 #include "granular/api/api.hpp"
 #include "granular/api/request.hpp"
 #include "granular/api/router.hpp"
+#include "drum/drum.hpp"
+#include "heap/heap.hpp"
 
 namespace granular::api {
 namespace {
@@ -41,10 +43,10 @@ TEST(Request, DefaultsThenPresetThenUser) {
   const auto defaults = ok({{"scenario", "drum"}});
   const auto quick = ok({{"scenario", "drum"}, {"preset", "quick"}});
   const auto user = ok({{"scenario", "drum"}, {"preset", "quick"}, {"drum", {{"diameter", 77}}}});
-  const auto expected_quick = *scenes::preset(scenes::Scenario::drum, "quick");
-  EXPECT_EQ(quick.params.drum.diameter, expected_quick.drum.diameter);
-  EXPECT_EQ(defaults.params.drum.diameter, scenes::preset(scenes::Scenario::drum, "paper")->drum.diameter);
-  EXPECT_EQ(user.params.drum.diameter, 77.0);
+  const auto expected_quick = *scenes::preset("drum", "quick");
+  EXPECT_EQ(scenes::drum_spec(quick.params).diameter, scenes::drum_spec(expected_quick).diameter);
+  EXPECT_EQ(scenes::drum_spec(defaults.params).diameter, scenes::drum_spec(*scenes::preset("drum", "paper")).diameter);
+  EXPECT_EQ(scenes::drum_spec(user.params).diameter, 77.0);
   EXPECT_EQ(user.params.grains.count, expected_quick.grains.count);  // untouched field from the preset
   EXPECT_EQ(user.resolved["drum"]["diameter"], 77.0);
   EXPECT_EQ(user.resolved["preset"], "quick");
@@ -57,7 +59,7 @@ TEST(Request, ResolvedJsonRoundTrips) {
   EXPECT_EQ(params_to_json(back), r.resolved);
   EXPECT_EQ(back.seed, 9u);
   EXPECT_EQ(back.grains.model, scenes::GrainModel::sphere);
-  EXPECT_EQ(back.heap.platform_length, 60.0);
+  EXPECT_EQ(scenes::heap_spec(back).platform_length, 60.0);
 }
 
 TEST(Request, HashIgnoresFormattingPresetNameAndThreadsButNotPhysics) {
@@ -70,7 +72,7 @@ TEST(Request, HashIgnoresFormattingPresetNameAndThreadsButNotPhysics) {
   EXPECT_NE(a.param_hash, c.param_hash);
   EXPECT_NE(a.param_hash, d.param_hash);
   // Spelling out the preset's own values gives the same identity as naming the preset.
-  auto spelled = params_to_json(*scenes::preset(scenes::Scenario::drum, "quick"));
+  auto spelled = params_to_json(*scenes::preset("drum", "quick"));
   spelled.erase("preset");
   const auto named = ok({{"scenario", "drum"}, {"preset", "quick"}});
   EXPECT_EQ(ok(spelled).param_hash, named.param_hash);

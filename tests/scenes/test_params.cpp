@@ -5,21 +5,23 @@
 #include <set>
 
 #include "granular/scenes/analysis.hpp"
-#include "granular/scenes/scenario.hpp"
+#include "drum/drum.hpp"
+#include "granular/scenes/scene.hpp"
+#include "heap/heap.hpp"
 
 using namespace granular::scenes;
 
 namespace {
 ScenarioParams drum() {
   ScenarioParams p;
-  p.scenario = Scenario::drum;
+  p.scenario = "drum";
   p.duration.sim_time = 10.0;
   return p;
 }
 bool names(const std::vector<FieldError>& e, const std::string& pointer) {
   return std::any_of(e.begin(), e.end(), [&](const FieldError& f) { return f.pointer == pointer; });
 }
-const ParamInfo& info(Scenario s, const std::string& pointer) {
+const ParamInfo& info(std::string_view s, const std::string& pointer) {
   for (const auto& i : parameter_table(s))
     if (i.pointer == pointer) return i;
   throw std::runtime_error("missing " + pointer);
@@ -37,7 +39,7 @@ TEST(Params, TableCoversEveryFieldWithUnitsAndBounds) {
       "/integrator/scheme", "/integrator/corrector", "/integrator/dt", "/integrator/tolerance",
       "/integrator/safety", "/sampling/interval", "/health/max_overlap"};
   std::set<std::string> got;
-  for (const auto& i : parameter_table(Scenario::drum)) {
+  for (const auto& i : parameter_table("drum")) {
     got.insert(i.pointer);
     EXPECT_FALSE(i.description.empty()) << i.pointer;
     if (i.type == ParamType::number || i.type == ParamType::integer) {
@@ -49,27 +51,27 @@ TEST(Params, TableCoversEveryFieldWithUnitsAndBounds) {
   }
   EXPECT_EQ(got, want_drum);
   std::set<std::string> heap;
-  for (const auto& i : parameter_table(Scenario::heap)) heap.insert(i.pointer);
+  for (const auto& i : parameter_table("heap")) heap.insert(i.pointer);
   for (const char* p : {"/heap/platform_length", "/heap/v_max", "/heap/drop_height", "/heap/max_wait", "/heap/wall_size_sd",
                         "/heap/avalanche_quiet"})
     EXPECT_TRUE(heap.count(p)) << p;
   EXPECT_FALSE(heap.count("/drum/omega"));
-  EXPECT_EQ(info(Scenario::drum, "/drum/omega").unit, "1/T");
-  EXPECT_EQ(info(Scenario::drum, "/material/Y").unit, "M/T^2");
-  EXPECT_EQ(info(Scenario::drum, "/integrator/scheme").choices,
+  EXPECT_EQ(info("drum", "/drum/omega").unit, "1/T");
+  EXPECT_EQ(info("drum", "/material/Y").unit, "M/T^2");
+  EXPECT_EQ(info("drum", "/integrator/scheme").choices,
             (std::vector<std::string>{"velocity_verlet", "gear3", "gear4", "gear5", "gear6"}));
 }
 
 TEST(Params, DefaultsAreThePapersValuesAndInsideTheBounds) {
   const ScenarioParams p = drum();
-  EXPECT_EQ(std::get<double>(get_param(p, info(Scenario::drum, "/drum/diameter"))), 260.0);
-  EXPECT_EQ(std::get<double>(get_param(p, info(Scenario::drum, "/drum/omega"))), 0.002);
-  EXPECT_EQ(std::get<std::int64_t>(get_param(p, info(Scenario::drum, "/grains/count"))), 1000);
-  EXPECT_EQ(std::get<double>(get_param(p, info(Scenario::drum, "/material/gamma"))), 1.5e4);
-  EXPECT_EQ(std::get<double>(get_param(p, info(Scenario::drum, "/material/gamma_s"))), 3e4);
-  EXPECT_EQ(std::get<std::string>(get_param(p, info(Scenario::drum, "/integrator/scheme"))), "gear6");
+  EXPECT_EQ(std::get<double>(get_param(p, info("drum", "/drum/diameter"))), 260.0);
+  EXPECT_EQ(std::get<double>(get_param(p, info("drum", "/drum/omega"))), 0.002);
+  EXPECT_EQ(std::get<std::int64_t>(get_param(p, info("drum", "/grains/count"))), 1000);
+  EXPECT_EQ(std::get<double>(get_param(p, info("drum", "/material/gamma"))), 1.5e4);
+  EXPECT_EQ(std::get<double>(get_param(p, info("drum", "/material/gamma_s"))), 3e4);
+  EXPECT_EQ(std::get<std::string>(get_param(p, info("drum", "/integrator/scheme"))), "gear6");
   EXPECT_TRUE(validate(p).empty());
-  for (auto s : {Scenario::drum, Scenario::heap})
+  for (const char* s : {"drum", "heap"})
     for (const auto& name : preset_names()) {
       auto q = preset(s, name);
       ASSERT_TRUE(q.has_value());
@@ -77,11 +79,11 @@ TEST(Params, DefaultsAreThePapersValuesAndInsideTheBounds) {
       use_model(*q, GrainModel::sphere);
       EXPECT_TRUE(validate(*q).empty()) << name << " sphere: " << validate(*q).front().pointer;
     }
-  EXPECT_FALSE(preset(Scenario::drum, "nope").has_value());
+  EXPECT_FALSE(preset("drum", "nope").has_value());
 }
 
 TEST(Params, GetSetRoundTripForEveryEntry) {
-  for (auto s : {Scenario::drum, Scenario::heap}) {
+  for (const char* s : {"drum", "heap"}) {
     ScenarioParams p = *preset(s, "quick");
     for (const auto& i : parameter_table(s)) {
       const ParamValue v = get_param(p, i);
@@ -91,17 +93,17 @@ TEST(Params, GetSetRoundTripForEveryEntry) {
     }
   }
   ScenarioParams p = drum();
-  set_param(p, info(Scenario::drum, "/grains/model"), std::string("sphere"));
+  set_param(p, info("drum", "/grains/model"), std::string("sphere"));
   EXPECT_EQ(p.grains.model, GrainModel::sphere);
-  set_param(p, info(Scenario::drum, "/drum/omega"), std::int64_t{1});  // integers accepted for numbers
-  EXPECT_EQ(p.drum.omega, 1.0);
-  EXPECT_THROW(set_param(p, info(Scenario::drum, "/grains/model"), std::string("cube")), std::invalid_argument);
-  EXPECT_THROW(set_param(p, info(Scenario::drum, "/drum/omega"), std::string("fast")), std::invalid_argument);
+  set_param(p, info("drum", "/drum/omega"), std::int64_t{1});  // integers accepted for numbers
+  EXPECT_EQ(drum_spec(p).omega, 1.0);
+  EXPECT_THROW(set_param(p, info("drum", "/grains/model"), std::string("cube")), std::invalid_argument);
+  EXPECT_THROW(set_param(p, info("drum", "/drum/omega"), std::string("fast")), std::invalid_argument);
 }
 
 TEST(Params, BoundsNameThePointer) {
   ScenarioParams p = drum();
-  p.drum.omega = -1.0;
+  drum_spec(p).omega = -1.0;
   p.material.mu = 11.0;
   p.grains.count = 0;
   const auto e = validate(p);
@@ -143,14 +145,14 @@ TEST(Params, CrossFieldRules) {
     EXPECT_TRUE(names(validate(p), "/duration/sim_time"));
     p.duration.revolutions = 1.0;
     EXPECT_TRUE(validate(p).empty());
-    p.drum.omega = 0.0;
+    drum_spec(p).omega = 0.0;
     EXPECT_TRUE(names(validate(p), "/drum/omega"));
   }
   {  // heap: a platform must hold a few grains; a heap needs no duration
     ScenarioParams p;
-    p.scenario = Scenario::heap;
+    p.scenario = "heap";
     EXPECT_TRUE(validate(p).empty());
-    p.heap.platform_length = 5.0;
+    heap_spec(p).platform_length = 5.0;
     EXPECT_TRUE(names(validate(p), "/heap/platform_length"));
   }
   {  // a tolerance replaces dt, it does not combine with it; below 1e-6 the model is extrapolated
@@ -173,15 +175,16 @@ TEST(Params, CrossFieldRules) {
 }
 
 TEST(Params, NamesAndObservables) {
-  EXPECT_EQ(scenario_from_name("drum"), Scenario::drum);
-  EXPECT_EQ(scenario_from_name("heap"), Scenario::heap);
-  EXPECT_FALSE(scenario_from_name("silo").has_value());
-  EXPECT_EQ(scenario_name(Scenario::heap), "heap");
+  ASSERT_NE(find_scene("drum"), nullptr);
+  ASSERT_NE(find_scene("heap"), nullptr);
+  EXPECT_EQ(find_scene("drum")->name(), "drum");
+  EXPECT_EQ(find_scene("heap")->name(), "heap");
+  EXPECT_EQ(find_scene("nope"), nullptr);
   std::set<std::string> d;
-  for (const auto& o : observables(Scenario::drum)) d.insert(o.name);
+  for (const auto& o : observables("drum")) d.insert(o.name);
   EXPECT_EQ(d, (std::set<std::string>{"theta", "v_bar", "kinetic_energy", "contacts"}));
   std::set<std::string> h;
-  for (const auto& o : observables(Scenario::heap)) h.insert(o.name);
+  for (const auto& o : observables("heap")) h.insert(o.name);
   EXPECT_TRUE(h.count("heap_mass") && h.count("grains_on_platform") && h.count("phi"));
-  EXPECT_FALSE(preset_description("quick").empty());
+  EXPECT_FALSE(preset_description("drum", "quick").empty());
 }

@@ -6,23 +6,25 @@
 #include <cstring>
 
 #include "granular/scenes/analysis.hpp"
+#include "drum/drum.hpp"
 #include "granular/scenes/scenario.hpp"
+#include "heap/heap.hpp"
 
 using namespace granular::scenes;
 
 namespace {
 
 ScenarioParams tiny_drum(std::uint64_t seed = 1) {
-  ScenarioParams p = *preset(Scenario::drum, "quick");
+  ScenarioParams p = *preset("drum", "quick");
   p.seed = seed;
-  p.drum.diameter = 40.0;
+  drum_spec(p).diameter = 40.0;
   p.grains.count = 25;
   p.grains.size_mean = 2.0;
   p.grains.size_sd = 0.4;
   p.grains.size_min = 1.5;
   p.grains.size_max = 2.5;
-  p.drum.omega = 0.05;
-  p.drum.settle_max_time = 1.0;
+  drum_spec(p).omega = 0.05;
+  drum_spec(p).settle_max_time = 1.0;
   p.duration.sim_time = 0.5;
   p.duration.revolutions = 0.0;
   p.sampling.interval = 0.1;
@@ -30,17 +32,17 @@ ScenarioParams tiny_drum(std::uint64_t seed = 1) {
 }
 
 ScenarioParams tiny_heap(std::uint64_t seed = 1) {
-  ScenarioParams p = *preset(Scenario::heap, "quick");
+  ScenarioParams p = *preset("heap", "quick");
   p.seed = seed;
   p.grains.count = 6;
   p.grains.size_mean = 2.0;
   p.grains.size_sd = 0.4;
   p.grains.size_min = 1.5;
   p.grains.size_max = 2.5;
-  p.heap.platform_length = 20.0;
-  p.heap.drop_height = 0.5;
-  p.heap.v_max = 1.0;
-  p.heap.max_wait = 1.5;
+  heap_spec(p).platform_length = 20.0;
+  heap_spec(p).drop_height = 0.5;
+  heap_spec(p).v_max = 1.0;
+  heap_spec(p).max_wait = 1.5;
   p.sampling.interval = 0.1;
   return p;
 }
@@ -108,11 +110,11 @@ TEST(Build, DrumPoursEveryRowWithoutOverlap) {
     for (const Dist d : {Dist{3.0, 1.0, 1.0, 5.0}, Dist{1.0, 0.0, 1.0, 1.0}})
       for (std::uint64_t seed : {1u, 2u}) {
         if (model == GrainModel::sphere && seed > 1) continue;  // spheres are cheap to place; keep CI short
-        ScenarioParams p = *preset(Scenario::drum, "quick");
+        ScenarioParams p = *preset("drum", "quick");
         use_model(p, model);
         p.seed = seed;
         p.grains.size_mean = d.mean, p.grains.size_sd = d.sd, p.grains.size_min = d.lo, p.grains.size_max = d.hi;
-        p.drum.diameter = 60.0;
+        drum_spec(p).diameter = 60.0;
         p.grains.count = 20;
         auto r = must_build(p);
         // Exactly zero: every grain is placed in its own box, boxes apart, the next row
@@ -143,7 +145,7 @@ TEST(Build, DrumPoursEveryRowWithoutOverlap) {
 }
 
 TEST(Build, DrumRingIsClosedAndSpheresHaveTheMeanGrainSize) {
-  auto p = *preset(Scenario::drum, "quick");
+  auto p = *preset("drum", "quick");
   auto r = must_build(p);
   const Frame f = r.frame();
   std::vector<double> wall_r, ang;
@@ -156,7 +158,7 @@ TEST(Build, DrumRingIsClosedAndSpheresHaveTheMeanGrainSize) {
   EXPECT_NEAR(m.mean, p.grains.size_mean, 4 * 0.3 * p.grains.size_mean / std::sqrt(double(wall_r.size())));
   // Neighbouring gaps are smaller than the smallest grain, so no grain can leave.
   std::sort(ang.begin(), ang.end());
-  const double R = p.drum.diameter / 2;
+  const double R = drum_spec(p).diameter / 2;
   for (std::size_t i = 0; i + 1 < ang.size(); ++i) EXPECT_LT((ang[i + 1] - ang[i]) * R, 2.0 * p.grains.size_mean * 1.6);
 }
 
@@ -201,7 +203,7 @@ TEST(Run, TinyDrumSettlesAndRotates) {
     double m = 0, y = 0;
     for (std::size_t i = 0; i < f.x.size(); ++i)
       if (f.grain[i] >= 0) m += f.radius[i] * f.radius[i], y += f.radius[i] * f.radius[i] * f.y[i];
-    EXPECT_LT(y / m, -p.drum.diameter / 4);
+    EXPECT_LT(y / m, -drum_spec(p).diameter / 4);
     const auto s = r.summary();
     EXPECT_EQ(value(s, "failed"), 0.0);
     EXPECT_LT(std::fabs(value(s, "theta_mean_deg")), 45.0);
@@ -233,7 +235,7 @@ TEST(Run, TinyHeapDropsEveryGrainAndCountsLosses) {
 TEST(Run, HeapPhiWindowMeanIsAMeanOfItsSamples) {
   auto p = tiny_heap(2);
   p.grains.count = 16;
-  p.heap.platform_length = 0.0;
+  heap_spec(p).platform_length = 0.0;
   auto r = must_build(p);
   run_to_end(r, 20'000'000);
   ASSERT_TRUE(r.finished());
@@ -255,8 +257,8 @@ ScenarioParams tiny_spilling_heap(std::uint64_t seed) {
   // The shortest platform allowed (4 size_max): grains spill over the edges, so the
   // avalanche detector holds state across the checkpoint.
   ScenarioParams p = tiny_heap(seed);
-  p.heap.platform_length = 10.0;
-  p.heap.max_wait = 0.5;
+  heap_spec(p).platform_length = 10.0;
+  heap_spec(p).max_wait = 0.5;
   p.grains.count = 20;
   return p;
 }
@@ -302,7 +304,7 @@ TEST(Run, CheckpointContinuationIsBitIdentical) {
       for (std::size_t k = 0; k < ea[i].fields.size(); ++k)
         EXPECT_EQ(std::memcmp(&ea[i].fields[k].second, &ec[i].fields[k].second, sizeof(double)), 0);
     }
-    if (p.scenario == Scenario::heap) {
+    if (p.scenario == "heap") {
       const auto ua = a.summary(), uc = c.summary();
       EXPECT_EQ(value(ua, "grains_removed"), value(uc, "grains_removed"));
       EXPECT_EQ(value(ua, "avalanches"), value(uc, "avalanches"));

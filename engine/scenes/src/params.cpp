@@ -1,14 +1,12 @@
-// Parameter table, validation, presets and observable lists of the drum and heap scenes.
-// One table entry per field of ScenarioParams: the table drives validate(), the API's
-// JSON mapping (get_param/set_param by JSON pointer) and GET /scenarios.
+// The common blocks' parameter entries, each scene's table (common entries and the
+// scene's own, in one order), lookup by JSON pointer, validation and presets.
+#include <algorithm>
 #include <cmath>
-#include <functional>
-#include <limits>
-#include <sstream>
+#include <map>
 #include <stdexcept>
 
 #include "granular/scenes/analysis.hpp"
-#include "granular/scenes/scenario.hpp"
+#include "granular/scenes/scene.hpp"
 
 namespace granular::scenes {
 namespace {
@@ -16,15 +14,6 @@ namespace {
 using engine::Corrector;
 using engine::FrictionModel;
 using engine::Scheme;
-
-enum Applies : unsigned { kDrum = 1u, kHeap = 2u, kBoth = 3u };
-
-struct Entry {
-  ParamInfo info;
-  unsigned applies = kBoth;
-  std::function<ParamValue(const ScenarioParams&)> get;
-  std::function<void(ScenarioParams&, const ParamValue&)> set;
-};
 
 double as_number(const ParamValue& v) {
   if (const auto* d = std::get_if<double>(&v)) return *d;
@@ -47,27 +36,6 @@ const std::string& as_text(const ParamValue& v) {
   throw std::invalid_argument("expected a string");
 }
 
-// Builders for the common field kinds; `field` projects the params onto the double.
-template <class F>
-Entry num(std::string pointer, std::string unit, double lo, double hi, std::string description,
-          unsigned applies, F field) {
-  Entry e;
-  e.info = ParamInfo{std::move(pointer), ParamType::number, std::move(unit), std::move(description), lo, hi, {}};
-  e.applies = applies;
-  e.get = [field](const ScenarioParams& p) { return ParamValue{field(const_cast<ScenarioParams&>(p))}; };
-  e.set = [field](ScenarioParams& p, const ParamValue& v) { field(p) = as_number(v); };
-  return e;
-}
-template <class F>
-Entry boolean(std::string pointer, std::string description, unsigned applies, F field) {
-  Entry e;
-  e.info = ParamInfo{std::move(pointer), ParamType::boolean, "", std::move(description), 0, 1, {}};
-  e.applies = applies;
-  e.get = [field](const ScenarioParams& p) { return ParamValue{field(const_cast<ScenarioParams&>(p))}; };
-  e.set = [field](ScenarioParams& p, const ParamValue& v) { field(p) = as_bool(v); };
-  return e;
-}
-
 std::string_view model_name(GrainModel m) { return m == GrainModel::composite ? "composite" : "sphere"; }
 std::string_view corrector_name(Corrector c) {
   return c == Corrector::position_only ? "position_only" : "velocity_dependent";
@@ -75,13 +43,13 @@ std::string_view corrector_name(Corrector c) {
 
 constexpr double kMaxSeed = 9007199254740991.0;  // 2^53 - 1: exact in a JSON number
 
-std::vector<Entry> make_entries() {
-  std::vector<Entry> t;
+std::vector<ParamEntry> common_entries() {
+  std::vector<ParamEntry> t;
   // ---- common ----
   {
-    Entry e;
+    ParamEntry e;
     e.info = ParamInfo{"/seed", ParamType::integer, "",
-                       "random seed: sizes, placement, wall radii, drop positions (same seed, same run)",
+                       "random seed of everything the scene draws: sizes, placement, wall radii (same seed, same run)",
                        0, kMaxSeed, {}};
     e.get = [](const ScenarioParams& p) { return ParamValue{static_cast<std::int64_t>(p.seed)}; };
     e.set = [](ScenarioParams& p, const ParamValue& v) {
@@ -92,14 +60,14 @@ std::vector<Entry> make_entries() {
     t.push_back(std::move(e));
   }
   {
-    Entry e;
+    ParamEntry e;
     e.info = ParamInfo{"/threads", ParamType::integer, "", "engine worker threads", 1, 64, {}};
     e.get = [](const ScenarioParams& p) { return ParamValue{static_cast<std::int64_t>(p.threads)}; };
     e.set = [](ScenarioParams& p, const ParamValue& v) { p.threads = static_cast<int>(as_integer(v)); };
     t.push_back(std::move(e));
   }
   {
-    Entry e;
+    ParamEntry e;
     e.info = ParamInfo{"/preset", ParamType::choice, "",
                        "preset the other values were taken from (informational once set)", 0, 0,
                        preset_names()};
@@ -109,7 +77,7 @@ std::vector<Entry> make_entries() {
   }
   // ---- grains ----
   {
-    Entry e;
+    ParamEntry e;
     e.info = ParamInfo{"/grains/model", ParamType::choice, "",
                        "composite: four corner spheres and one central sphere joined by eight damped "
                        "springs; sphere: one disk (with rotation when friction is on)",
@@ -124,45 +92,42 @@ std::vector<Entry> make_entries() {
     t.push_back(std::move(e));
   }
   {
-    Entry e;
+    ParamEntry e;
     e.info = ParamInfo{"/grains/count", ParamType::integer, "",
-                       "number of grains (drum: placed at once; heap: dropped one at a time)", 1, 200000, {}};
+                       "number of grains", 1, 200000, {}};
     e.get = [](const ScenarioParams& p) { return ParamValue{static_cast<std::int64_t>(p.grains.count)}; };
     e.set = [](ScenarioParams& p, const ParamValue& v) { p.grains.count = static_cast<int>(as_integer(v)); };
     t.push_back(std::move(e));
   }
-  t.push_back(num("/grains/size_mean", "L", 1e-3, 1e3,
-                  "mean grain size: the square side L of a composite grain, the radius R of a sphere",
-                  kBoth, [](ScenarioParams& p) -> double& { return p.grains.size_mean; }));
-  t.push_back(num("/grains/size_sd", "L", 0.0, 1e3,
-                  "standard deviation of the (untruncated) normal size distribution", kBoth,
+  t.push_back(number_param("/grains/size_mean", "L", 1e-3, 1e3,
+                  "mean grain size: the square side L of a composite grain, the radius R of a sphere", [](ScenarioParams& p) -> double& { return p.grains.size_mean; }));
+  t.push_back(number_param("/grains/size_sd", "L", 0.0, 1e3,
+                  "standard deviation of the (untruncated) normal size distribution",
                   [](ScenarioParams& p) -> double& { return p.grains.size_sd; }));
-  t.push_back(num("/grains/size_min", "L", 1e-3, 1e3,
-                  "lower truncation of the size distribution (redraw below), > 0", kBoth,
+  t.push_back(number_param("/grains/size_min", "L", 1e-3, 1e3,
+                  "lower truncation of the size distribution (redraw below), > 0",
                   [](ScenarioParams& p) -> double& { return p.grains.size_min; }));
-  t.push_back(num("/grains/size_max", "L", 1e-3, 1e3,
-                  "upper truncation of the size distribution (redraw above)", kBoth,
+  t.push_back(number_param("/grains/size_max", "L", 1e-3, 1e3,
+                  "upper truncation of the size distribution (redraw above)",
                   [](ScenarioParams& p) -> double& { return p.grains.size_max; }));
-  t.push_back(num("/grains/L_over_r", "", 2.0, 1000.0,
+  t.push_back(number_param("/grains/L_over_r", "", 2.0, 1000.0,
                   "composite grains: ratio L/r of the square side to the corner radius (paper: 4); "
-                  "must exceed 2 so corner spheres do not overlap and r_m = L/sqrt(2) - r > 0",
-                  kBoth, [](ScenarioParams& p) -> double& { return p.grains.L_over_r; }));
-  t.push_back(num("/grains/shape", "", 0.0, kShapeMax,
+                  "must exceed 2 so corner spheres do not overlap and r_m = L/sqrt(2) - r > 0", [](ScenarioParams& p) -> double& { return p.grains.L_over_r; }));
+  t.push_back(number_param("/grains/shape", "", 0.0, kShapeMax,
                   "composite grains: shape value S = 1 - R_min/R_max; 0 = derive S from L_over_r, "
-                  "else L_over_r is derived from S on the branch chosen by shape_branch_above",
-                  kBoth, [](ScenarioParams& p) -> double& { return p.grains.shape; }));
-  t.push_back(boolean("/grains/shape_branch_above",
-                      "for a given shape value S take the branch L/r >= 9.657 (else L/r <= 9.657)", kBoth,
+                  "else L_over_r is derived from S on the branch chosen by shape_branch_above", [](ScenarioParams& p) -> double& { return p.grains.shape; }));
+  t.push_back(boolean_param("/grains/shape_branch_above",
+                      "for a given shape value S take the branch L/r >= 9.657 (else L/r <= 9.657)",
                       [](ScenarioParams& p) -> bool& { return p.grains.shape_branch_above; }));
-  t.push_back(boolean("/grains/fixed_mass",
+  t.push_back(boolean_param("/grains/fixed_mass",
                       "composite grains: scale the density per grain so its mass equals that of the "
-                      "reference shape L/r = 4 of the same L", kBoth,
+                      "reference shape L/r = 4 of the same L",
                       [](ScenarioParams& p) -> bool& { return p.grains.fixed_mass; }));
-  t.push_back(num("/grains/density", "M/L^2", 1e-6, 1e6,
-                  "2D density rho of every grain sphere (mass rho*pi*r^2); the paper gives none", kBoth,
+  t.push_back(number_param("/grains/density", "M/L^2", 1e-6, 1e6,
+                  "2D density rho of every grain sphere (mass rho*pi*r^2); the paper gives none",
                   [](ScenarioParams& p) -> double& { return p.grains.density; }));
   {
-    Entry e;
+    ParamEntry e;
     e.info = ParamInfo{"/grains/friction", ParamType::choice, "",
                        "tangential friction between spheres (sphere model only): haff_werner is the "
                        "paper's law, cundall_strack adds a tangential spring with history",
@@ -176,80 +141,36 @@ std::vector<Entry> make_entries() {
     t.push_back(std::move(e));
   }
   // ---- material ----
-  t.push_back(num("/material/Y", "M/T^2", 1e-6, 1e12, "normal contact stiffness Y", kBoth,
+  t.push_back(number_param("/material/Y", "M/T^2", 1e-6, 1e12, "normal contact stiffness Y",
                   [](ScenarioParams& p) -> double& { return p.material.Y; }));
-  t.push_back(num("/material/gamma", "1/T", 0.0, 1e9,
-                  "normal damping rate gamma (force gamma*m_eff*v_n)", kBoth,
+  t.push_back(number_param("/material/gamma", "1/T", 0.0, 1e9,
+                  "normal damping rate gamma (force gamma*m_eff*v_n)",
                   [](ScenarioParams& p) -> double& { return p.material.gamma; }));
-  t.push_back(num("/material/alpha", "M/T^2", 1e-6, 1e12, "intra-grain spring constant alpha", kBoth,
+  t.push_back(number_param("/material/alpha", "M/T^2", 1e-6, 1e12, "intra-grain spring constant alpha",
                   [](ScenarioParams& p) -> double& { return p.material.alpha; }));
-  t.push_back(num("/material/gamma_sp", "1/T", 0.0, 1e9,
-                  "intra-grain spring damping rate gamma_sp (force gamma_sp*(m_i/2)*v_n)", kBoth,
+  t.push_back(number_param("/material/gamma_sp", "1/T", 0.0, 1e9,
+                  "intra-grain spring damping rate gamma_sp (force gamma_sp*(m_i/2)*v_n)",
                   [](ScenarioParams& p) -> double& { return p.material.gamma_sp; }));
-  t.push_back(num("/material/gamma_s", "1/T", 0.0, 1e9,
-                  "tangential (shear) damping rate gamma_s of the friction law", kBoth,
+  t.push_back(number_param("/material/gamma_s", "1/T", 0.0, 1e9,
+                  "tangential (shear) damping rate gamma_s of the friction law",
                   [](ScenarioParams& p) -> double& { return p.material.gamma_s; }));
-  t.push_back(num("/material/mu", "", 0.0, 10.0, "Coulomb coefficient mu", kBoth,
+  t.push_back(number_param("/material/mu", "", 0.0, 10.0, "Coulomb coefficient mu",
                   [](ScenarioParams& p) -> double& { return p.material.mu; }));
-  t.push_back(num("/material/k_t", "M/T^2", 0.0, 1e12,
-                  "Cundall-Strack tangential spring stiffness (cundall_strack only)", kBoth,
+  t.push_back(number_param("/material/k_t", "M/T^2", 0.0, 1e12,
+                  "Cundall-Strack tangential spring stiffness (cundall_strack only)",
                   [](ScenarioParams& p) -> double& { return p.material.k_t; }));
-  t.push_back(num("/material/g", "L/T^2", 0.0, 1e6, "gravitational acceleration, along -y", kBoth,
+  t.push_back(number_param("/material/g", "L/T^2", 0.0, 1e6, "gravitational acceleration, along -y",
                   [](ScenarioParams& p) -> double& { return p.material.g; }));
-  t.push_back(boolean("/material/clip_attractive",
-                      "clip a net attractive normal contact force to zero", kBoth,
+  t.push_back(boolean_param("/material/clip_attractive",
+                      "clip a net attractive normal contact force to zero",
                       [](ScenarioParams& p) -> bool& { return p.material.clip_attractive; }));
-  // ---- drum ----
-  t.push_back(num("/drum/diameter", "L", 1.0, 1e5,
-                  "inner diameter D of the drum (the innermost points of the wall spheres)", kDrum,
-                  [](ScenarioParams& p) -> double& { return p.drum.diameter; }));
-  t.push_back(num("/drum/omega", "1/T", 0.0, 100.0,
-                  "angular velocity Omega of the clockwise rotation (magnitude)", kDrum,
-                  [](ScenarioParams& p) -> double& { return p.drum.omega; }));
-  t.push_back(num("/drum/wall_size_sd", "", 0.0, 0.45,
-                  "relative standard deviation of the wall sphere radii (their mean is the mean grain "
-                  "size, truncated at +-2 sd)", kDrum,
-                  [](ScenarioParams& p) -> double& { return p.drum.wall_size_sd; }));
-  t.push_back(num("/drum/settle_max_time", "T", 0.0, 1e6,
-                  "grains are poured row by row (the drum at rest); settling ends at the latest this long after the last row", kDrum,
-                  [](ScenarioParams& p) -> double& { return p.drum.settle_max_time; }));
-  t.push_back(num("/drum/settle_ke_per_grain", "M L^2/T^2", 0.0, 1e6,
-                  "settling ends early once the kinetic energy per grain is below this (and the last "
-                  "row has had its fall time); 0 = always settle for settle_max_time", kDrum,
-                  [](ScenarioParams& p) -> double& { return p.drum.settle_ke_per_grain; }));
-  // ---- heap ----
-  t.push_back(num("/heap/platform_length", "L", 0.0, 1e6,
-                  "length P of the rough platform; grains leaving it are removed and counted; "
-                  "0 = unbounded plane", kHeap,
-                  [](ScenarioParams& p) -> double& { return p.heap.platform_length; }));
-  t.push_back(num("/heap/v_max", "L/T", 1e-9, 1e3,
-                  "the next grain drops when the maximum grain speed is below v_max", kHeap,
-                  [](ScenarioParams& p) -> double& { return p.heap.v_max; }));
-  t.push_back(num("/heap/drop_height", "L", 0.0, 1e5,
-                  "gap between the heap top and the lowest point of a dropped grain", kHeap,
-                  [](ScenarioParams& p) -> double& { return p.heap.drop_height; }));
-  t.push_back(num("/heap/max_wait", "T", 1e-6, 1e6,
-                  "drop the next grain anyway after this long since the last drop", kHeap,
-                  [](ScenarioParams& p) -> double& { return p.heap.max_wait; }));
-  t.push_back(num("/heap/wall_size_sd", "", 0.0, 0.45,
-                  "relative standard deviation of the radii of the plane's fixed spheres (their mean is "
-                  "the mean grain size, truncated at +-2 sd)", kHeap,
-                  [](ScenarioParams& p) -> double& { return p.heap.wall_size_sd; }));
-  t.push_back(num("/heap/avalanche_quiet", "", 0.0, 1e6,
-                  "quiet interval that ends an avalanche, in grain-fall times sqrt(w/g) (w = L, or 2R, "
-                  "of the mean grain): grain losses further apart than this are separate avalanches", kHeap,
-                  [](ScenarioParams& p) -> double& { return p.heap.avalanche_quiet; }));
   // ---- duration ----
-  t.push_back(num("/duration/sim_time", "T", 0.0, 1e9,
-                  "drum: rotation time after settling; heap: cap on the simulated time (0 = until "
-                  "every grain is dropped and at rest)", kBoth,
+  t.push_back(number_param("/duration/sim_time", "T", 0.0, 1e9,
+                  "simulated time of the run; what it counts and what 0 means is the scene's",
                   [](ScenarioParams& p) -> double& { return p.duration.sim_time; }));
-  t.push_back(num("/duration/revolutions", "", 0.0, 1e6,
-                  "drum: rotation in revolutions after settling (used when sim_time is 0)", kDrum,
-                  [](ScenarioParams& p) -> double& { return p.duration.revolutions; }));
   // ---- integrator ----
   {
-    Entry e;
+    ParamEntry e;
     e.info = ParamInfo{"/integrator/scheme", ParamType::choice, "",
                        "time integration scheme (the paper: gear6, a six-value Gear predictor-corrector)",
                        0, 0, {"velocity_verlet", "gear3", "gear4", "gear5", "gear6"}};
@@ -262,7 +183,7 @@ std::vector<Entry> make_entries() {
     t.push_back(std::move(e));
   }
   {
-    Entry e;
+    ParamEntry e;
     e.info = ParamInfo{"/integrator/corrector", ParamType::choice, "",
                        "first Gear corrector coefficient: Allen & Tildesley's for position-only forces, "
                        "or the one recommended for velocity-dependent forces (gear5/gear6 only)",
@@ -276,78 +197,152 @@ std::vector<Entry> make_entries() {
     };
     t.push_back(std::move(e));
   }
-  t.push_back(num("/integrator/dt", "T", 0.0, 10.0,
-                  "explicit time step; 0 = the engine's stability limit times the safety factor", kBoth,
+  t.push_back(number_param("/integrator/dt", "T", 0.0, 10.0,
+                  "explicit time step; 0 = the engine's stability limit times the safety factor",
                   [](ScenarioParams& p) -> double& { return p.integrator.dt; }));
-  t.push_back(num("/integrator/tolerance", "", 0.0, 1.0,
-                  "target relative error of a collision's restitution and contact time; dt is then the largest the measured error model (docs/accuracy.md) allows, at most the default; 0 = not used", kBoth,
+  t.push_back(number_param("/integrator/tolerance", "", 0.0, 1.0,
+                  "target relative error of a collision's restitution and contact time; dt is then the largest the measured error model (docs/accuracy.md) allows, at most the default; 0 = not used",
                   [](ScenarioParams& p) -> double& { return p.integrator.tolerance; }));
-  t.push_back(num("/integrator/safety", "", 0.0, 1.0,
-                  "fraction of the measured stability limit used for the automatic dt; 0 = scheme default",
-                  kBoth, [](ScenarioParams& p) -> double& { return p.integrator.safety; }));
+  t.push_back(number_param("/integrator/safety", "", 0.0, 1.0,
+                  "fraction of the measured stability limit used for the automatic dt; 0 = scheme default", [](ScenarioParams& p) -> double& { return p.integrator.safety; }));
   // ---- sampling ----
-  t.push_back(num("/sampling/interval", "T", 1e-6, 1e6, "observable sampling interval", kBoth,
+  t.push_back(number_param("/sampling/interval", "T", 1e-6, 1e6, "observable sampling interval",
                   [](ScenarioParams& p) -> double& { return p.sampling.interval; }));
-  t.push_back(num("/health/max_overlap", "", 0.01, 0.95,
-                  "the run fails when any overlap exceeds this fraction of the smaller radius", kBoth,
+  t.push_back(number_param("/health/max_overlap", "", 0.01, 0.95,
+                  "the run fails when any overlap exceeds this fraction of the smaller radius",
                   [](ScenarioParams& p) -> double& { return p.health.max_overlap; }));
   return t;
 }
 
-const std::vector<Entry>& entries() {
-  static const std::vector<Entry> e = make_entries();
-  return e;
+/// Group of a pointer: its first token when it has two ("grains" of /grains/count), else "".
+std::string group_of(const std::string& pointer) {
+  const auto slash = pointer.find('/', 1);
+  return slash == std::string::npos ? std::string() : pointer.substr(1, slash - 1);
 }
 
-const Entry* find_entry(std::string_view pointer) {
-  for (const auto& e : entries())
-    if (e.info.pointer == pointer) return &e;
-  return nullptr;
+/// One scene's table: the common groups in their order with the scene's entries of a common
+/// group after that group's, and the scene's own groups after the material block.
+struct SceneTable {
+  std::vector<ParamEntry> entries;
+  std::vector<ParamInfo> infos;
+  std::map<std::string, std::size_t, std::less<>> index;
+  std::vector<ObservableInfo> observables;
+  std::vector<EventTypeInfo> events;
+};
+
+SceneTable make_table(const Scene& scene) {
+  auto common = common_entries();
+  for (auto& e : common)
+    if (auto text = scene.describe(e.info.pointer); !text.empty()) e.info.description = std::move(text);
+  const auto own = scene.parameters();
+  static const std::vector<std::string> head = {"", "grains", "material"};
+  static const std::vector<std::string> tail = {"duration", "integrator", "sampling", "health"};
+  SceneTable t;
+  const auto add_group = [&](const std::string& g) {
+    for (const auto& e : common)
+      if (group_of(e.info.pointer) == g) t.entries.push_back(e);
+    for (const auto& e : own)
+      if (group_of(e.info.pointer) == g) t.entries.push_back(e);
+  };
+  for (const auto& g : head) add_group(g);
+  for (const auto& e : own) {
+    const auto g = group_of(e.info.pointer);
+    if (std::find(head.begin(), head.end(), g) == head.end() && std::find(tail.begin(), tail.end(), g) == tail.end())
+      t.entries.push_back(e);
+  }
+  for (const auto& g : tail) add_group(g);
+  for (std::size_t i = 0; i < t.entries.size(); ++i) {
+    if (!t.index.emplace(t.entries[i].info.pointer, i).second)
+      throw std::logic_error("scene " + std::string(scene.name()) + " lists " + t.entries[i].info.pointer + " twice");
+    t.infos.push_back(t.entries[i].info);
+  }
+  t.observables = scene.observables();
+  t.events = scene.event_types();
+  return t;
 }
 
-std::string fmt(double v) {
-  std::ostringstream s;
-  s.precision(10);
-  s << v;
-  return s.str();
+const SceneTable& table_of(std::string_view scenario) {
+  static const auto all = [] {
+    std::map<std::string, SceneTable, std::less<>> m;
+    for (const Scene* s : scene_registry()) m.emplace(std::string(s->name()), make_table(*s));
+    return m;
+  }();
+  const auto it = all.find(scenario);
+  if (it == all.end()) throw std::invalid_argument("unknown scenario '" + std::string(scenario) + "'");
+  return it->second;
 }
+
+const ParamEntry& entry_of(const ScenarioParams& params, const std::string& pointer) {
+  const auto& t = table_of(params.scenario);
+  const auto it = t.index.find(pointer);
+  if (it == t.index.end())
+    throw std::invalid_argument("unknown parameter " + pointer + " for scenario '" + params.scenario + "'");
+  return t.entries[it->second];
+}
+
+std::string fmt(double v) { return fmt_num(v, 10); }
 
 }  // namespace
 
-const std::vector<ParamInfo>& parameter_table(Scenario scenario) {
-  static const auto build = [](unsigned mask) {
-    std::vector<ParamInfo> out;
-    for (const auto& e : entries())
-      if (e.applies & mask) out.push_back(e.info);
-    return out;
-  };
-  static const std::vector<ParamInfo> drum = build(kDrum);
-  static const std::vector<ParamInfo> heap = build(kHeap);
-  return scenario == Scenario::drum ? drum : heap;
+ParamEntry number_param(std::string pointer, std::string unit, double lo, double hi, std::string description,
+                        std::function<double&(ScenarioParams&)> field) {
+  ParamEntry e;
+  e.info = ParamInfo{std::move(pointer), ParamType::number, std::move(unit), std::move(description), lo, hi, {}};
+  e.get = [field](const ScenarioParams& p) { return ParamValue{field(const_cast<ScenarioParams&>(p))}; };
+  e.set = [field](ScenarioParams& p, const ParamValue& v) { field(p) = as_number(v); };
+  return e;
 }
 
+ParamEntry boolean_param(std::string pointer, std::string description, std::function<bool&(ScenarioParams&)> field) {
+  ParamEntry e;
+  e.info = ParamInfo{std::move(pointer), ParamType::boolean, "", std::move(description), 0, 1, {}};
+  e.get = [field](const ScenarioParams& p) { return ParamValue{field(const_cast<ScenarioParams&>(p))}; };
+  e.set = [field](ScenarioParams& p, const ParamValue& v) { field(p) = as_bool(v); };
+  return e;
+}
+
+const std::vector<ParamInfo>& parameter_table(std::string_view scenario) { return table_of(scenario).infos; }
+
 ParamValue get_param(const ScenarioParams& params, const ParamInfo& info) {
-  const Entry* e = find_entry(info.pointer);
-  if (!e) throw std::invalid_argument("unknown parameter " + info.pointer);
-  return e->get(params);
+  return entry_of(params, info.pointer).get(params);
 }
 
 void set_param(ScenarioParams& params, const ParamInfo& info, const ParamValue& value) {
-  const Entry* e = find_entry(info.pointer);
-  if (!e) throw std::invalid_argument("unknown parameter " + info.pointer);
+  const auto& e = entry_of(params, info.pointer);
   try {
-    e->set(params, value);
+    e.set(params, value);
   } catch (const std::invalid_argument& err) {
     throw std::invalid_argument(info.pointer + ": " + err.what());
   }
 }
 
+const std::vector<ObservableInfo>& observables(std::string_view scenario) { return table_of(scenario).observables; }
+const std::vector<EventTypeInfo>& event_types(std::string_view scenario) { return table_of(scenario).events; }
+
+std::vector<EventTypeInfo> domain_event_types() {
+  std::vector<EventTypeInfo> out;
+  for (const Scene* s : scene_registry())
+    for (const auto& e : event_types(s->name()))
+      if (std::none_of(out.begin(), out.end(), [&](const EventTypeInfo& o) { return o.type == e.type; })) out.push_back(e);
+  return out;
+}
+
+ScenarioParams default_params(std::string_view scenario) {
+  if (!find_scene(scenario)) throw std::invalid_argument("unknown scenario '" + std::string(scenario) + "'");
+  ScenarioParams p;
+  p.scenario = std::string(scenario);
+  return p;
+}
+
 std::vector<FieldError> validate(const ScenarioParams& p) {
   std::vector<FieldError> errors;
-  const unsigned mask = p.scenario == Scenario::drum ? kDrum : kHeap;
+  const Scene* scene = find_scene(p.scenario);
+  if (!scene) {
+    errors.push_back({"/scenario", "unknown scenario '" + p.scenario + "'"});
+    return errors;
+  }
   // Bounds of every numeric field of this scenario.
-  for (const auto& e : entries()) {
-    if (!(e.applies & mask)) continue;
+  for (const auto& e : table_of(p.scenario).entries) {
     const auto& info = e.info;
     if (info.type == ParamType::number || info.type == ParamType::integer) {
       const double v = as_number(e.get(p));
@@ -393,20 +388,7 @@ std::vector<FieldError> validate(const ScenarioParams& p) {
   }
   if (g.friction == FrictionModel::cundall_strack && !(p.material.k_t > 0.0))
     errors.push_back({"/material/k_t", "cundall_strack needs k_t > 0"});
-  if (p.scenario == Scenario::drum) {
-    if (!(p.duration.sim_time > 0.0) && !(p.duration.revolutions > 0.0))
-      errors.push_back({"/duration/sim_time", "a drum needs a duration: sim_time > 0 or revolutions > 0"});
-    if (p.duration.sim_time == 0.0 && p.duration.revolutions > 0.0 && !(p.drum.omega > 0.0))
-      errors.push_back({"/drum/omega", "revolutions need omega > 0; give sim_time instead for a drum at rest"});
-    const double wall_mean = g.size_mean;
-    if (p.drum.diameter < 4.0 * (g.size_max + wall_mean))
-      errors.push_back({"/drum/diameter", "is " + fmt(p.drum.diameter) + "; accepted: >= 4 (size_max + size_mean) = " +
-                                              fmt(4.0 * (g.size_max + wall_mean)) + " L"});
-  } else {
-    if (p.heap.platform_length > 0.0 && p.heap.platform_length < 4.0 * g.size_max)
-      errors.push_back({"/heap/platform_length", "is " + fmt(p.heap.platform_length) + "; accepted: 0 (unbounded) or >= 4 size_max = " +
-                                                     fmt(4.0 * g.size_max) + " L"});
-  }
+  scene->validate(p, errors);
   if (p.integrator.tolerance != 0.0) {
     // Below 1e-6 the error model is extrapolated past the dt range it was fitted on
     // (about a tenth of the default dt and a little below).
@@ -417,14 +399,6 @@ std::vector<FieldError> validate(const ScenarioParams& p) {
   }
   return errors;
 }
-
-std::optional<Scenario> scenario_from_name(std::string_view name) {
-  if (name == "drum") return Scenario::drum;
-  if (name == "heap") return Scenario::heap;
-  return std::nullopt;
-}
-
-std::string_view scenario_name(Scenario scenario) { return scenario == Scenario::drum ? "drum" : "heap"; }
 
 std::vector<std::string> preset_names() { return {"paper", "quick"}; }
 
@@ -450,21 +424,16 @@ void use_model(ScenarioParams& p, GrainModel model) {
   }
 }
 
-std::optional<ScenarioParams> preset(Scenario scenario, std::string_view name) {
-  ScenarioParams p;
-  p.scenario = scenario;
+std::optional<ScenarioParams> preset(std::string_view scenario, std::string_view name) {
+  const Scene* scene = find_scene(scenario);
+  if (!scene) return std::nullopt;
+  ScenarioParams p = default_params(scenario);
   if (name == "paper" || name.empty()) {
     p.preset = std::string(name);
     if (!name.empty()) p.health.max_overlap = 0.8;
     // Struct defaults are the paper's values; durations are our choice (the paper gives none).
-    if (scenario == Scenario::drum) {
-      p.duration.revolutions = 0.5;
-      p.sampling.interval = 1.0;
-    } else {
-      // P = 820 at Phi ~ 23 deg holds about 7000 grains of L ~ N(3,1) before grains spill over.
-      p.grains.count = 10000;
-      p.sampling.interval = 1.0;
-    }
+    p.sampling.interval = 1.0;
+    if (!scene->apply_preset("paper", p)) return std::nullopt;
     return p;
   }
   if (name == "quick") {
@@ -481,54 +450,24 @@ std::optional<ScenarioParams> preset(Scenario scenario, std::string_view name) {
     // Half the engine's measured stability limit (its default safety is 0.15).
     p.integrator.safety = 0.5;
     p.sampling.interval = 0.5;
-    if (scenario == Scenario::drum) {
-      // 100 grains fill the drum to about the paper's 30 % (1000 grains in D = 260).
-      p.grains.count = 100;
-      p.drum.diameter = 80.0;
-      // Omega / sqrt(g/D) kept at the paper's 0.002 / sqrt(9.81/260) = 0.0103.
-      p.drum.omega = 0.002 * std::sqrt(260.0 / 80.0);
-      p.drum.settle_max_time = 10.0;
-      p.duration.revolutions = 0.10;  // 0.63 rad: the slope builds up, then ~0.31 rad of statistics
-    } else {
-      p.grains.count = 120;
-      p.heap.platform_length = 80.0;
-      p.heap.drop_height = 0.5;
-      p.heap.v_max = 0.5;
-      p.heap.max_wait = 2.0;
-    }
+    if (!scene->apply_preset("quick", p)) return std::nullopt;
     return p;
   }
   return std::nullopt;
 }
 
-std::string preset_description(std::string_view name) {
+std::string preset_description(std::string_view scenario, std::string_view name) {
+  const Scene* scene = find_scene(scenario);
+  std::string common;
   if (name == "paper")
-    return "the paper's parameters literally (D = 260, 1000 grains, L ~ N(3,1), Omega = 0.002, P = 820, "
-           "Y = 1e4, gamma = 1.5e4, alpha = 1e4, gamma_sp = 3e4, gamma_s = 3e4, mu = 0.5, gear6); "
-           "open choices: rho = 1, g = 9.81, sizes truncated at +-2 sd, v_max = 0.05, half a revolution";
-  if (name == "quick")
-    return "the same physics scaled to minutes on 2 cores: fewer grains, smaller drum (Omega/sqrt(g/D) kept), "
-           "damping softened to gamma = 1e3 (still overdamped: restitution 0), friction kept; gives up D/L, "
-           "the grain count and the damping-to-stiffness ratio (see docs/scenes.md)";
-  return {};
-}
-
-const std::vector<ObservableInfo>& observables(Scenario scenario) {
-  static const std::vector<ObservableInfo> drum = {
-      {"theta", "deg", "slope Theta: angle between gravity and the line from the drum centre to the grains' "
-                       "centre of mass, positive towards the side the clockwise drum lifts"},
-      {"v_bar", "L/T", "mean speed of the grains in the surface layer (docs/scenes.md)"},
-      {"kinetic_energy", "M L^2/T^2", "translational plus rotational kinetic energy of the grains"},
-      {"contacts", "", "contacts between different grains or with walls"},
-  };
-  static const std::vector<ObservableInfo> heap = {
-      {"heap_mass", "M", "mass m_h of the grains above the platform"},
-      {"grains_on_platform", "", "number of grains above the platform"},
-      {"phi", "deg", "heap slope Phi from line fits to both flanks, sampled before a drop (at most once per interval)"},
-      {"kinetic_energy", "M L^2/T^2", "translational plus rotational kinetic energy of the grains"},
-      {"contacts", "", "contacts between different grains or with walls"},
-  };
-  return scenario == Scenario::drum ? drum : heap;
+    common = "the paper's parameters literally (L ~ N(3,1), Y = 1e4, gamma = 1.5e4, alpha = 1e4, gamma_sp = 3e4, "
+             "gamma_s = 3e4, mu = 0.5, gear6); open choices: rho = 1, g = 9.81, sizes truncated at +-2 sd";
+  else if (name == "quick")
+    common = "the same physics scaled to minutes on 2 cores: damping softened to gamma = 1e3 (still overdamped: "
+             "restitution 0), friction kept, velocity Verlet at half the stability limit";
+  if (common.empty() || !scene) return common;
+  const auto own = scene->preset_description(name);
+  return own.empty() ? common : common + "; " + own;
 }
 
 }  // namespace granular::scenes

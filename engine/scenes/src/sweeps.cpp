@@ -13,7 +13,9 @@
 #include <sstream>
 #include <thread>
 
+#include "drum/drum.hpp"
 #include "granular/scenes/svg.hpp"
+#include "heap/heap.hpp"
 
 namespace granular::scenes {
 
@@ -86,13 +88,13 @@ std::vector<Job> theta_omega_jobs(const ScenarioParams& base, const std::vector<
     for (int s = 1; s <= seeds; ++s) {
       Job j;
       j.params = base;
-      j.params.drum.omega = om;
+      drum_spec(j.params).omega = om;
       j.params.seed = static_cast<std::uint64_t>(s);
       j.tag = "theta_omega";
       const double rot = base.duration.sim_time > 0 ? base.duration.sim_time
                                                     : base.duration.revolutions * 2 * std::numbers::pi / om;
       const double per_grain = base.grains.model == GrainModel::composite ? 5.0 : 3.0;  // spheres x dt penalty
-      j.cost = per_grain * base.grains.count * (base.drum.settle_max_time + rot);
+      j.cost = per_grain * base.grains.count * (drum_spec(base).settle_max_time + rot);
       jobs.push_back(std::move(j));
     }
   return jobs;
@@ -102,7 +104,7 @@ ThetaOmegaSweep theta_omega_analyse(const std::vector<const RunOutput*>& runs) {
   ThetaOmegaSweep sw;
   std::map<double, std::vector<double>> by;
   for (const auto* r : runs)
-    if (r->error.empty()) by[r->params.drum.omega].push_back(r->get("theta_mean_deg"));
+    if (r->error.empty()) by[drum_spec(r->params).omega].push_back(r->get("theta_mean_deg"));
   std::vector<double> om, th, er;
   for (auto& [o, v] : by) {
     SweepPoint p;
@@ -182,13 +184,13 @@ struct Plan {
 };
 
 ScenarioParams drum_base(const std::string& preset_name, GrainModel model) {
-  ScenarioParams p = *preset(Scenario::drum, preset_name);
+  ScenarioParams p = *preset("drum", preset_name);
   use_model(p, model);
   return p;
 }
 
 ScenarioParams heap_base(const std::string& preset_name, GrainModel model) {
-  ScenarioParams p = *preset(Scenario::heap, preset_name);
+  ScenarioParams p = *preset("heap", preset_name);
   use_model(p, model);
   return p;
 }
@@ -196,7 +198,7 @@ ScenarioParams heap_base(const std::string& preset_name, GrainModel model) {
 /// The LAMMPS cross-check scene (reference/lammps_drum/README.md), for one friction law.
 ScenarioParams lammps_scene(engine::FrictionModel law, int seed) {
   ScenarioParams p;
-  p.scenario = Scenario::drum;
+  p.scenario = "drum";
   p.preset = "";
   p.seed = static_cast<std::uint64_t>(seed);
   p.grains.model = GrainModel::sphere;
@@ -205,8 +207,8 @@ ScenarioParams lammps_scene(engine::FrictionModel law, int seed) {
   p.grains.friction = law;
   p.material.Y = 1e4, p.material.gamma = 20, p.material.gamma_s = 20, p.material.mu = 0.5;
   p.material.k_t = 2.0 / 7.0 * 1e4;
-  p.drum.diameter = 60, p.drum.omega = 0.02, p.drum.wall_size_sd = 0.2;
-  p.drum.settle_max_time = 20, p.drum.settle_ke_per_grain = 0;
+  drum_spec(p).diameter = 60, drum_spec(p).omega = 0.02, drum_spec(p).wall_size_sd = 0.2;
+  drum_spec(p).settle_max_time = 20, drum_spec(p).settle_ke_per_grain = 0;
   p.duration.sim_time = 60;
   p.integrator.scheme = engine::Scheme::velocity_verlet;
   p.integrator.dt = 4e-4;
@@ -227,7 +229,7 @@ Plan make_plan(const ReproduceOptions& o) {
   const bool quick = o.preset == "quick";
   const int S = o.seeds;
   // Theta(Omega), both models; the first Omega is the paper's (scaled) fig. 2 value.
-  const double om0 = preset(Scenario::drum, o.preset)->drum.omega;
+  const double om0 = drum_spec(*preset("drum", o.preset)).omega;
   plan.omegas = {om0, 2 * om0, 4 * om0, 8 * om0};
   for (auto model : {GrainModel::composite, GrainModel::sphere}) {
     auto jobs = theta_omega_jobs(drum_base(o.preset, model), plan.omegas, S);
@@ -238,7 +240,7 @@ Plan make_plan(const ReproduceOptions& o) {
     for (int s = 1; s <= S; ++s) {
       Job j;
       j.params = heap_base(o.preset, model);
-      j.params.heap.platform_length = 0.0;
+      heap_spec(j.params).platform_length = 0.0;
       // Half the final count is the Phi(S) heaps' count, so fig. 6's sphere line compares
       // heaps of the same size.
       j.params.grains.count = quick ? 160 : 2000;
@@ -256,17 +258,17 @@ Plan make_plan(const ReproduceOptions& o) {
       // (P = 50 gave at most 16, P = 80 at most 23 in 400 drops), and spheres enough drops to
       // reach the edges (60 spheres on P = 50 never spilled).
       j.params.grains.count = quick ? (model == GrainModel::composite ? 450 : 160) : 20000;
-      if (quick) j.params.heap.platform_length = model == GrainModel::composite ? 100.0 : 40.0;
+      if (quick) heap_spec(j.params).platform_length = model == GrainModel::composite ? 100.0 : 40.0;
       j.params.seed = static_cast<std::uint64_t>(s);
       j.tag = "heap_platform";
-      j.cost = (model == GrainModel::composite ? 5.0 : 3.0) * j.params.grains.count * j.params.heap.platform_length * 1.6;
+      j.cost = (model == GrainModel::composite ? 5.0 : 3.0) * j.params.grains.count * heap_spec(j.params).platform_length * 1.6;
       plan.jobs.push_back(j);
     }
   // Phi(S) at constant grain mass over both branches.
   plan.ratios = {3.0, 4.0, 6.0, kShapeRatioMax, 14.0, kThinnestCornerRatio};
   {
     auto base = heap_base(o.preset, GrainModel::composite);
-    base.heap.platform_length = 0.0;
+    heap_spec(base).platform_length = 0.0;
     base.grains.count = quick ? 80 : 1000;
     // A thin corner (r = L/x) carries the same grain weight and impacts as a fat one: its
     // overlap relative to r grows like x / sqrt(Y). At the paper's Y the heaps with
@@ -420,7 +422,7 @@ int reproduce(const ReproduceOptions& o, std::ostream& log) {
   drum_csv << "model,omega,seed,theta_mean_deg,theta_sd_deg,v_bar_mean,dt,steps,wall_seconds,energy_residual_relative,max_overlap,error\n";
   ts_csv << "model,seed,t_since_rotation,theta_rad,v_bar\n";
   for (const auto* r : select("theta_omega")) {
-    drum_csv << model_label(r->params) << ',' << r->params.drum.omega << ',' << r->params.seed << ','
+    drum_csv << model_label(r->params) << ',' << drum_spec(r->params).omega << ',' << r->params.seed << ','
              << r->get("theta_mean_deg") << ',' << r->get("theta_sd_deg") << ',' << r->get("v_bar_mean") << ','
              << r->get("dt") << ',' << r->get("steps") << ',' << r->wall_seconds << ','
              << r->get("energy_residual_relative") << ',' << r->get("max_overlap") << ",\"" << r->error << "\"\n";
@@ -430,7 +432,7 @@ int reproduce(const ReproduceOptions& o, std::ostream& log) {
   PlotSpec fig2b{"Fig. 2: mean surface speed v_bar(t) (seed 1)", "t since rotation start (T)", "v_bar (L/T)", {}, false, false, 760, 440};
   for (auto m : {GrainModel::composite, GrainModel::sphere}) {
     for (const auto* r : select("theta_omega", is_model(m))) {
-      if (r->params.drum.omega != om0) continue;
+      if (drum_spec(r->params).omega != om0) continue;
       std::vector<double> t, tv;
       const auto th = samples_of(*r, "theta", &t);
       const auto vb = samples_of(*r, "v_bar");
@@ -520,7 +522,7 @@ int reproduce(const ReproduceOptions& o, std::ostream& log) {
   hm_csv << "model,seed,t,heap_mass\n";
   av_csv << "model,seed,t,size_grains,mass\n";
   const auto platform_runs = select("heap_platform");
-  const double P_used = platform_runs.empty() ? 0.0 : platform_runs.front()->params.heap.platform_length;
+  const double P_used = platform_runs.empty() ? 0.0 : heap_spec(platform_runs.front()->params).platform_length;
   PlotSpec fig4{"Fig. 4: heap mass on a platform of length P = " + f3(P_used, 0) + " (composite, seed 1)",
                 "t (T)", "m_h (M)", {}, false, false, 760, 440};
   std::vector<double> sizes_c;
@@ -620,7 +622,7 @@ int reproduce(const ReproduceOptions& o, std::ostream& log) {
   for (const auto& r : results) {
     if (r.params.seed != 1 || r.final_frame.x.empty()) continue;
     std::string name;
-    if (r.tag == "theta_omega" && r.params.drum.omega == om0) name = "snapshot_drum_" + model_label(r.params) + ".svg";
+    if (r.tag == "theta_omega" && drum_spec(r.params).omega == om0) name = "snapshot_drum_" + model_label(r.params) + ".svg";
     if (r.tag == "heap_growth") name = "snapshot_heap_" + model_label(r.params) + ".svg";
     if (r.tag == "heap_platform") name = "snapshot_platform_" + model_label(r.params) + ".svg";
     if (!name.empty()) write_file(out / name, render_snapshot(r.final_frame, name));
@@ -629,7 +631,7 @@ int reproduce(const ReproduceOptions& o, std::ostream& log) {
   // ---- the table ----
   std::vector<double> th_c, th_s;
   for (const auto* r : select("theta_omega"))
-    if (r->params.drum.omega == om0 && r->error.empty())
+    if (drum_spec(r->params).omega == om0 && r->error.empty())
       (r->params.grains.model == GrainModel::composite ? th_c : th_s).push_back(r->get("theta_mean_deg"));
   const auto Tc = mean_sd(th_c), Ts = mean_sd(th_s);
   const double ratio = Ts.mean != 0 ? Tc.mean / Ts.mean : std::nan("");

@@ -1,15 +1,19 @@
-// Scenes: plain parameter structs (one to one with the JSON run request), their
-// parameter table (default, unit, bounds, description), presets, and ScenarioRun,
-// which builds a Simulation and drives it while sampling the paper's observables.
-// Kept out of the engine core; no JSON, HTTP or SQLite here.
+// Scenes, as the service sees them: the run parameters (common blocks plus the scenario's
+// own block), the parameter table (default, unit, bounds, description) of each scenario in
+// the registry, presets, observables, event types, the cost estimate and ScenarioRun, which
+// builds a Simulation and drives it while sampling the scene's observables. No JSON, HTTP or
+// SQLite here; a scene itself implements granular/scenes/scene.hpp in its own folder.
 #pragma once
 
+#include <any>
 #include <cstdint>
+#include <memory>
 #include <optional>
 #include <span>
-#include <memory>
+#include <stdexcept>
 #include <string>
 #include <string_view>
+#include <typeinfo>
 #include <utility>
 #include <variant>
 #include <vector>
@@ -18,7 +22,6 @@
 
 namespace granular::scenes {
 
-enum class Scenario { drum, heap };
 enum class GrainModel { composite, sphere };
 
 struct GrainSpec {
@@ -43,28 +46,10 @@ struct MaterialSpec {
   bool clip_attractive = false;
 };
 
-struct DrumSpec {
-  double diameter = 260.0;        ///< inner diameter D (unit: L)
-  double omega = 0.002;           ///< angular velocity, clockwise (unit: 1/T)
-  double wall_size_sd = 0.3;      ///< relative sd of wall sphere radii (mean = grains.size_mean, as the paper says)
-  double settle_max_time = 20.0;  ///< settling phase cap (unit: T)
-  double settle_ke_per_grain = 1e-4;  ///< settled when kinetic energy per grain below (unit: M L^2/T^2)
-};
-
-struct HeapSpec {
-  double platform_length = 820.0; ///< P (unit: L); 0 = unbounded plane
-  double v_max = 0.05;            ///< next grain drops when max grain speed below (unit: L/T)
-  double drop_height = 10.0;      ///< drop height above the heap top (unit: L)
-  double max_wait = 10.0;         ///< drop anyway after this long (unit: T)
-  double wall_size_sd = 0.3;      ///< relative sd of the plane's sphere radii (mean = grain size mean)
-  /// Losses further apart than this many grain-fall times sqrt(w/g) (w = L, or 2R, of the
-  /// mean grain) belong to different avalanches.
-  double avalanche_quiet = 3.0;
-};
-
 struct DurationSpec {
-  double sim_time = 0.0;          ///< simulated time after settling (unit: T); 0 = use revolutions
-  double revolutions = 0.0;       ///< drum revolutions after settling
+  double sim_time = 0.0;          ///< simulated time; what it bounds is the scene's (unit: T)
+  /// Revolutions of a rotating scene after settling (listed only by scenes that rotate).
+  double revolutions = 0.0;
 };
 
 struct IntegratorSpec {
@@ -86,20 +71,52 @@ struct HealthSpec {
   double max_overlap = 0.5;
 };
 
+/// A scenario's own parameter struct, type-erased so that adding a scene adds no member to
+/// ScenarioParams. Copyable; empty means the struct's defaults. Typed access lives in the
+/// scene's folder (e.g. drum_spec(params)), through get<Spec>().
+class SceneBlock {
+ public:
+  template <class Spec>
+  Spec& get() {
+    if (!value_.has_value()) value_ = Spec{};
+    if (auto* s = std::any_cast<Spec>(&value_)) return *s;
+    throw std::logic_error(std::string("scene parameters hold another scene's block, not ") + typeid(Spec).name());
+  }
+  template <class Spec>
+  const Spec& get() const {
+    static const Spec defaults{};
+    if (!value_.has_value()) return defaults;
+    if (const auto* s = std::any_cast<Spec>(&value_)) return *s;
+    throw std::logic_error(std::string("scene parameters hold another scene's block, not ") + typeid(Spec).name());
+  }
+
+ private:
+  std::any value_;
+};
+
 struct ScenarioParams {
-  Scenario scenario = Scenario::drum;
+  std::string scenario;           ///< a name in the scene registry, e.g. "drum"
   std::uint64_t seed = 1;
   std::string preset = "paper";
   int threads = 1;
   GrainSpec grains;
   MaterialSpec material;
-  DrumSpec drum;
-  HeapSpec heap;
   DurationSpec duration;
   IntegratorSpec integrator;
   SamplingSpec sampling;
   HealthSpec health;
+  SceneBlock scene;               ///< the scenario's own fields (its table's /<scenario>/...)
 };
+
+// ---- the scenes ----
+class Scene;  // granular/scenes/scene.hpp
+/// Every scene, in registry order (engine/scenes/src/registry.cpp).
+const std::vector<const Scene*>& scene_registry();
+const Scene* find_scene(std::string_view name);
+std::vector<std::string> scene_names();
+/// The struct defaults of `scenario` (before any preset); throws std::invalid_argument for a
+/// name not in the registry.
+ScenarioParams default_params(std::string_view scenario);
 
 // ---- parameter table: drives validation, the API's JSON mapping and GET /scenarios ----
 enum class ParamType { number, integer, boolean, choice, text };
@@ -115,8 +132,10 @@ struct ParamInfo {
   std::vector<std::string> choices;  ///< for choice
 };
 
-/// Parameters that apply to `scenario` (common ones plus drum/ or heap/).
-const std::vector<ParamInfo>& parameter_table(Scenario scenario);
+/// Parameters of `scenario`: the common blocks and the scene's own, in one order. Throws
+/// std::invalid_argument for a name not in the registry.
+const std::vector<ParamInfo>& parameter_table(std::string_view scenario);
+/// By params.scenario's table; throws std::invalid_argument for a pointer not in it.
 ParamValue get_param(const ScenarioParams& params, const ParamInfo& info);
 /// Sets a value of the right type (no bound check; see validate()).
 void set_param(ScenarioParams& params, const ParamInfo& info, const ParamValue& value);
@@ -125,26 +144,37 @@ struct FieldError {
   std::string pointer;  ///< JSON pointer of the offending field
   std::string message;  ///< what is wrong and what would be accepted
 };
-/// Bounds, cross-field rules (size distribution above zero, ...). Empty = valid.
+/// Bounds, cross-field rules (size distribution above zero, ...), then the scene's own
+/// rules. Empty = valid.
 std::vector<FieldError> validate(const ScenarioParams& params);
 
-std::optional<Scenario> scenario_from_name(std::string_view name);
-std::string_view scenario_name(Scenario scenario);
 std::vector<std::string> preset_names();
-/// Defaults overridden by the named preset; nullopt for an unknown name.
-std::optional<ScenarioParams> preset(Scenario scenario, std::string_view name);
-std::string preset_description(std::string_view name);
+/// Defaults overridden by the named preset; nullopt for an unknown preset or scenario.
+std::optional<ScenarioParams> preset(std::string_view scenario, std::string_view name);
+std::string preset_description(std::string_view scenario, std::string_view name);
 /// Sets grains.model and the paper's size distribution for it (composite: L ~ N(3,1) on
 /// [1,5]; sphere: R ~ N(1,1) on [0.5,2] with haff_werner friction).
 void use_model(ScenarioParams& params, GrainModel model);
 
-// ---- observables ----
+// ---- observables and domain events ----
 struct ObservableInfo {
   std::string name;   ///< e.g. "theta", "v_bar", "kinetic_energy", "contacts", "heap_mass"
   std::string unit;
   std::string description;
 };
-const std::vector<ObservableInfo>& observables(Scenario scenario);
+/// Throws std::invalid_argument for a name not in the registry.
+const std::vector<ObservableInfo>& observables(std::string_view scenario);
+
+/// A kind of domain event a scene emits (e.g. "avalanche"), with its payload fields.
+struct EventTypeInfo {
+  std::string type;
+  std::string description;
+  std::vector<std::string> fields;
+};
+/// Throws std::invalid_argument for a name not in the registry.
+const std::vector<EventTypeInfo>& event_types(std::string_view scenario);
+/// The event types of every scene in the registry, each type once.
+std::vector<EventTypeInfo> domain_event_types();
 
 struct Sample {
   std::string name;
@@ -159,7 +189,7 @@ struct DomainEvent {   ///< e.g. "avalanche" with fields size_grains, mass
 };
 
 struct Progress {
-  std::string phase;        ///< "settling", "rotating", "dropping", "done"
+  std::string phase;        ///< the scene's phase ("settling", "rotating", "dropping", ...) or "done"
   std::uint64_t step = 0;
   double sim_time = 0.0;
   double sim_time_end = 0.0;  ///< estimate of the final simulated time
@@ -173,6 +203,25 @@ struct Frame {
   std::vector<std::int64_t> grain;   ///< -1 for walls
 };
 
+// ---- cost estimate ----
+/// Wall seconds per step on one thread = step_seconds + sphere_step_seconds * spheres.
+struct CostRate {
+  double step_seconds = 0.0;
+  double sphere_step_seconds = 0.0;
+};
+/// One rate per grain model (a composite sphere carries springs; a frictional sphere spins).
+struct CostModel {
+  CostRate composite;
+  CostRate sphere;
+  const CostRate& rate(GrainModel model) const { return model == GrainModel::composite ? composite : sphere; }
+};
+/// Rates measured on the development machine (docs/scenes.md); what estimate() uses until
+/// the caller has probed its own.
+const CostModel& builtin_cost_model();
+/// Times engine steps of packed beds of both grain models at two sizes (about a second in
+/// all): run it once, off any request path, and pass the result to estimate().
+CostModel probe_cost_model();
+
 struct Estimate {
   double dt = 0.0;                  ///< unit: T
   double dt_limit = 0.0;            ///< stability limit (unit: T)
@@ -184,8 +233,8 @@ struct Estimate {
   std::size_t spheres = 0;           ///< mean spheres over the run's steps
   double wall_seconds = 0.0;         ///< on one thread
   std::size_t memory_bytes = 0;
-  /// Measured cost model behind wall_seconds: seconds per step = step_seconds +
-  /// sphere_step_seconds * spheres (probed on the built scene and on a packed one).
+  /// The cost model behind wall_seconds (the grain model's rate): seconds per step =
+  /// step_seconds + sphere_step_seconds * spheres.
   double step_seconds = 0.0;
   double sphere_step_seconds = 0.0;
 };
@@ -198,11 +247,14 @@ struct BuildError {
 /// Summary values of a run (name -> value), e.g. theta_mean_deg, phi_deg, dt, steps.
 using Summary = std::vector<std::pair<std::string, double>>;
 
+struct RunCore;
+class SceneState;
+
 class ScenarioRun {
  public:
   /// Builds the scene (placement, walls) and prepares the engine. Errors name a field.
   static std::variant<ScenarioRun, BuildError> build(const ScenarioParams& params);
-  /// Restores a run from checkpoint() output, for the same params.
+  /// Restores a run from checkpoint() output (or a version-2 one), for the same params.
   static ScenarioRun restore(const ScenarioParams& params, std::span<const std::uint8_t> blob);
 
   /// Advances at most `max_steps` steps (stopping early at phase changes is allowed).
@@ -219,22 +271,23 @@ class ScenarioRun {
 
   ScenarioRun(ScenarioRun&&) noexcept;
   ScenarioRun& operator=(ScenarioRun&&) noexcept;
-  ~ScenarioRun();  // defined where State is complete
+  ~ScenarioRun();  // defined where RunCore and SceneState are complete
 
  private:
-  struct State;
-  explicit ScenarioRun(std::unique_ptr<State> state);
-  // Pours or piles the whole final packing into a throw-away run to probe the throughput.
-  friend std::variant<Estimate, BuildError> estimate(const ScenarioParams& params, const Estimate* cost_from);
-  std::unique_ptr<State> state_;
+  ScenarioRun(std::unique_ptr<RunCore> core, std::unique_ptr<SceneState> scene);
+  friend std::variant<Estimate, BuildError> estimate(const ScenarioParams& params, const CostModel& cost);
+  std::unique_ptr<RunCore> core_;
+  std::unique_ptr<SceneState> scene_;
 };
 
-/// dt, steps, wall time and memory a run would need, without running it. Steps and
-/// sim_time follow the scene's own phases (drum: pouring, settling cap, rotation; heap:
-/// per drop the settle rule's fall time, or max_wait when the heap does not come to rest,
-/// see docs/scenes.md); wall_seconds adds the measured per-step and per-sphere cost over
-/// the number of spheres present along the run. Costs a short probe (< ~1 s on the paper's
-/// sizes) unless `cost_from` gives the cost model of a scene with the same grains.
+/// dt, steps, wall time and memory a run would need, without running a step. The scene is
+/// built (placement only) for its dt; steps and sim_time follow the scene's own phases
+/// (drum: pouring, settling cap, rotation; heap: per drop the settle rule's fall time, or
+/// max_wait when the heap does not come to rest; docs/scenes.md); wall_seconds applies the
+/// cost model's rate for the grain model over the spheres present along the run.
+std::variant<Estimate, BuildError> estimate(const ScenarioParams& params, const CostModel& cost);
+/// The same with the rates of `cost_from` (an estimate of a scene with the same grains), or
+/// the built-in cost model when null.
 std::variant<Estimate, BuildError> estimate(const ScenarioParams& params, const Estimate* cost_from = nullptr);
 
 }  // namespace granular::scenes

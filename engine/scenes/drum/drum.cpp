@@ -1,0 +1,138 @@
+// The drum scene's descriptor: its parameters, presets, rules, observables and events, and
+// the hooks that build, restore and estimate its runs (drum_state.cpp).
+#include <cmath>
+
+#include "drum/drum_state.hpp"
+#include "granular/scenes/checkpoint_v2.hpp"
+
+namespace granular::scenes {
+namespace {
+
+class DrumScene final : public Scene {
+ public:
+  std::string_view name() const override { return "drum"; }
+
+  std::vector<ParamEntry> parameters() const override {
+    std::vector<ParamEntry> t;
+    t.push_back(number_param("/drum/diameter", "L", 1.0, 1e5,
+                             "inner diameter D of the drum (the innermost points of the wall spheres)",
+                             [](ScenarioParams& p) -> double& { return drum_spec(p).diameter; }));
+    t.push_back(number_param("/drum/omega", "1/T", 0.0, 100.0,
+                             "angular velocity Omega of the clockwise rotation (magnitude)",
+                             [](ScenarioParams& p) -> double& { return drum_spec(p).omega; }));
+    t.push_back(number_param("/drum/wall_size_sd", "", 0.0, 0.45,
+                             "relative standard deviation of the wall sphere radii (their mean is the mean grain "
+                             "size, truncated at +-2 sd)",
+                             [](ScenarioParams& p) -> double& { return drum_spec(p).wall_size_sd; }));
+    t.push_back(number_param("/drum/settle_max_time", "T", 0.0, 1e6,
+                             "grains are poured row by row (the drum at rest); settling ends at the latest this "
+                             "long after the last row",
+                             [](ScenarioParams& p) -> double& { return drum_spec(p).settle_max_time; }));
+    t.push_back(number_param("/drum/settle_ke_per_grain", "M L^2/T^2", 0.0, 1e6,
+                             "settling ends early once the kinetic energy per grain is below this (and the last "
+                             "row has had its fall time); 0 = always settle for settle_max_time",
+                             [](ScenarioParams& p) -> double& { return drum_spec(p).settle_ke_per_grain; }));
+    t.push_back(number_param("/duration/revolutions", "", 0.0, 1e6,
+                             "drum: rotation in revolutions after settling (used when sim_time is 0)",
+                             [](ScenarioParams& p) -> double& { return p.duration.revolutions; }));
+    return t;
+  }
+
+  std::string describe(std::string_view pointer) const override {
+    if (pointer == "/grains/count") return "number of grains, poured in rows into the drum at rest";
+    if (pointer == "/duration/sim_time") return "rotation time after settling; 0 = use revolutions";
+    return {};
+  }
+
+  bool apply_preset(std::string_view name, ScenarioParams& p) const override {
+    auto& d = drum_spec(p);
+    if (name == "paper") {
+      p.duration.revolutions = 0.5;
+      return true;
+    }
+    if (name == "quick") {
+      // 100 grains fill the drum to about the paper's 30 % (1000 grains in D = 260).
+      p.grains.count = 100;
+      d.diameter = 80.0;
+      // Omega / sqrt(g/D) kept at the paper's 0.002 / sqrt(9.81/260) = 0.0103.
+      d.omega = 0.002 * std::sqrt(260.0 / 80.0);
+      d.settle_max_time = 10.0;
+      p.duration.revolutions = 0.10;  // 0.63 rad: the slope builds up, then ~0.31 rad of statistics
+      return true;
+    }
+    return false;
+  }
+
+  std::string preset_description(std::string_view name) const override {
+    if (name == "paper") return "drum: D = 260, 1000 grains, Omega = 0.002, half a revolution";
+    if (name == "quick")
+      return "drum: 100 grains in D = 80 (Omega/sqrt(g/D) kept, the fill about the paper's 30 %); gives up D/L, "
+             "the grain count and the damping-to-stiffness ratio (see docs/scenes.md)";
+    return {};
+  }
+
+  void validate(const ScenarioParams& p, std::vector<FieldError>& errors) const override {
+    const auto& d = drum_spec(p);
+    const auto& g = p.grains;
+    if (!(p.duration.sim_time > 0.0) && !(p.duration.revolutions > 0.0))
+      errors.push_back({"/duration/sim_time", "a drum needs a duration: sim_time > 0 or revolutions > 0"});
+    if (p.duration.sim_time == 0.0 && p.duration.revolutions > 0.0 && !(d.omega > 0.0))
+      errors.push_back({"/drum/omega", "revolutions need omega > 0; give sim_time instead for a drum at rest"});
+    const double wall_mean = g.size_mean;
+    if (d.diameter < 4.0 * (g.size_max + wall_mean))
+      errors.push_back({"/drum/diameter", "is " + fmt_num(d.diameter, 10) + "; accepted: >= 4 (size_max + size_mean) = " +
+                                              fmt_num(4.0 * (g.size_max + wall_mean), 10) + " L"});
+  }
+
+  std::vector<ObservableInfo> observables() const override {
+    return {
+        {"theta", "deg", "slope Theta: angle between gravity and the line from the drum centre to the grains' "
+                         "centre of mass, positive towards the side the clockwise drum lifts"},
+        {"v_bar", "L/T", "mean speed of the grains in the surface layer (docs/scenes.md)"},
+        {"kinetic_energy", "M L^2/T^2", "translational plus rotational kinetic energy of the grains"},
+        {"contacts", "", "contacts between different grains or with walls"},
+    };
+  }
+
+  std::vector<EventTypeInfo> event_types() const override {
+    return {{"rotation_started", "the drum has settled and starts turning", {"omega"}}};
+  }
+
+  void configure(const ScenarioParams&, engine::SimulationConfig& c) const override { c.effects.moving_walls = true; }
+
+  std::variant<std::unique_ptr<SceneState>, BuildError> build(RunCore& core) const override {
+    auto s = std::make_unique<DrumState>();
+    if (auto err = s->build(core)) return *err;
+    return std::unique_ptr<SceneState>(std::move(s));
+  }
+
+  std::unique_ptr<SceneState> restore(RunCore&, CheckpointReader& r) const override {
+    auto s = std::make_unique<DrumState>();
+    s->load(r);
+    return s;
+  }
+
+  std::unique_ptr<SceneState> restore_v2(const LegacyCheckpointV2& v) const override {
+    auto s = std::make_unique<DrumState>();
+    s->phase_ = v.phase == LegacyCheckpointV2::settling ? DrumState::Phase::settling : DrumState::Phase::rotating;
+    s->wall_motion = v.wall_motion, s->settle_min_time = v.settle_min_time;
+    s->rotate_start = v.rotate_start, s->rotate_end = v.rotate_end;
+    s->pending_sizes = v.pending_sizes, s->next_pending = v.next_pending;
+    s->last_insert = v.last_insert, s->row_wait = v.row_wait;
+    s->theta_t = v.theta_t, s->theta_v = v.theta_v, s->vbar_v = v.vbar_v;
+    return s;
+  }
+
+  PhaseEstimate estimate(RunCore& core, SceneState& state) const override {
+    return static_cast<DrumState&>(state).estimate(core);
+  }
+};
+
+}  // namespace
+
+const Scene& drum_scene() {
+  static const DrumScene scene;
+  return scene;
+}
+
+}  // namespace granular::scenes

@@ -1,0 +1,45 @@
+// The heap's part of a run: the drop rule, grains lost over the platform edges and the
+// avalanches they make, the slope Phi against the grains on the platform.
+#pragma once
+
+#include <optional>
+#include <vector>
+
+#include "granular/scenes/analysis.hpp"
+#include "granular/scenes/scene.hpp"
+#include "heap/heap.hpp"
+
+namespace granular::scenes {
+
+class HeapState final : public SceneState {
+ public:
+  std::optional<BuildError> build(RunCore& core);
+  std::string_view phase() const override { return "dropping"; }
+  void check(RunCore& core) override;
+  void sample(RunCore& core) override;
+  void progress(const RunCore& core, Progress& p) const override;
+  void summarize(const RunCore& core, Summary& out) const override;
+  void save(CheckpointWriter& w) const override;
+  void load(CheckpointReader& r);
+  /// Steps and spheres of the whole run from the drop rule and what the platform holds.
+  PhaseEstimate estimate(const RunCore& core) const;
+
+  double plane_lo = 0, plane_hi = 0, base_y = 0, remove_below = 0;
+  std::int64_t dropped = 0, removed = 0;
+  double removed_mass = 0, last_drop = 0, min_fall_time = 0;
+  AvalancheDetector av;  // losses -> avalanches (quiet-interval rule); its state is checkpointed
+  std::vector<double> avalanche_sizes, avalanche_masses, avalanche_times;
+  std::vector<double> phi_n, phi_deg, phi_err;  // Phi against grains on the platform, at rest
+  double next_phi_time = 0;
+
+ private:
+  void drop_grain(RunCore& core);
+  void remove_lost(RunCore& core);
+  void record_phi(RunCore& core);
+  void record_avalanche(RunCore& core, const std::optional<Avalanche>& a);
+  /// Mass and number of the grains above the platform.
+  void heap_counts(const RunCore& core, double& mass, std::int64_t& n) const;
+  SlopeFit current_slope(const RunCore& core) const;
+};
+
+}  // namespace granular::scenes

@@ -1,0 +1,171 @@
+// What a scene implements (Scene, SceneState) and the shared machinery it calls: parameter
+// entries, the run's common state (RunCore), the seeded RNG, grain placement and wall rings.
+// A scene is one folder under engine/scenes/ plus one line in src/registry.cpp (docs/scenes.md).
+#pragma once
+
+#include <cmath>
+#include <functional>
+#include <memory>
+#include <string>
+#include <string_view>
+#include <variant>
+#include <vector>
+
+#include "granular/scenes/checkpoint_codec.hpp"
+#include "granular/scenes/scenario.hpp"
+
+namespace granular::scenes {
+
+// ---- deterministic random numbers (own transforms: std distributions are implementation-defined) ----
+struct Rng {
+  std::uint64_t s[4]{};  // xoshiro256** state
+  explicit Rng(std::uint64_t seed = 1);
+  std::uint64_t next();
+  double uniform() { return static_cast<double>(next() >> 11) * 0x1.0p-53; }  // [0, 1)
+  double normal();  ///< Box-Muller, one value per call (no cached state)
+  /// Normal(mean, sd) truncated to [lo, hi] by redrawing.
+  double truncated(double mean, double sd, double lo, double hi);
+};
+
+// ---- parameter entries: a scene lists its own, the common blocks are listed once ----
+struct ParamEntry {
+  ParamInfo info;
+  std::function<ParamValue(const ScenarioParams&)> get;
+  std::function<void(ScenarioParams&, const ParamValue&)> set;
+};
+/// A number field; `field` projects the params onto it (e.g. drum_spec(p).diameter).
+ParamEntry number_param(std::string pointer, std::string unit, double lo, double hi, std::string description,
+                        std::function<double&(ScenarioParams&)> field);
+ParamEntry boolean_param(std::string pointer, std::string description, std::function<bool&(ScenarioParams&)> field);
+
+// ---- the run's common state ----
+/// What every scene's run shares: the engine, the seeded RNG (placement draws from it in
+/// build order), the check/sample cadence in steps, the health high-water mark and the
+/// sample and event buffers the service drains.
+struct RunCore {
+  ScenarioParams params;
+  engine::Simulation sim;
+  Rng rng;
+  bool done = false;
+  std::string failure;
+  std::uint64_t check_every = 1, sample_every = 1;
+  double max_overlap = 0;
+  double wall_seconds = 0;
+  std::uint64_t steps_run = 0;
+  std::vector<Sample> samples;
+  std::vector<DomainEvent> events;
+
+  RunCore(const ScenarioParams& p, engine::Simulation s) : params(p), sim(std::move(s)), rng(p.seed) {}
+  /// Steps for `t` of simulated time at the run's dt, at least 1.
+  std::uint64_t steps_for(double t) const;
+  /// A sample of observable `name` at the current time.
+  void push(std::string name, double v) { samples.push_back({std::move(name), sim.time(), v}); }
+  void finish() { done = true; }
+  void fail(std::string reason) {
+    failure = std::move(reason);
+    done = true;
+  }
+};
+
+/// A scene's part of one run: its phase, rules and accumulators. Kept on the heap for the
+/// run's life; every call gets the common state.
+class SceneState {
+ public:
+  virtual ~SceneState() = default;
+  /// The current phase while the run is not done (Progress::phase), e.g. "settling".
+  virtual std::string_view phase() const = 0;
+  /// At every check step (RunCore::check_every): the scene's rules; ends the run with
+  /// core.finish() or core.fail().
+  virtual void check(RunCore& core) = 0;
+  /// At every sample step, and once right after the build.
+  virtual void sample(RunCore& core) = 0;
+  /// Sets sim_time_end and fraction (phase, step and sim_time are set already).
+  virtual void progress(const RunCore& core, Progress& p) const = 0;
+  /// The scene's summary values; the common ones (dt, steps, energy, ...) follow.
+  virtual void summarize(const RunCore& core, Summary& out) const = 0;
+  /// The state restore() reads back, after the common part of the checkpoint.
+  virtual void save(CheckpointWriter& w) const = 0;
+};
+
+/// What the scene's phases give the estimate (the common code adds dt, wall time, memory).
+struct PhaseEstimate {
+  double sim_time = 0.0;      ///< simulated time of the whole run (unit: T)
+  double steps = 0.0;         ///< integration steps
+  double sphere_steps = 0.0;  ///< spheres present summed over the steps
+  double max_spheres = 0.0;   ///< largest number of grain spheres along the run
+};
+
+struct LegacyCheckpointV2;  // granular/scenes/checkpoint_v2.hpp
+
+/// A scene: one static instance per scene, listed in the registry.
+class Scene {
+ public:
+  virtual ~Scene() = default;
+  /// The "scenario" name of requests, and the group of the scene's own parameters.
+  virtual std::string_view name() const = 0;
+  /// The scene's own parameters: its group (/<name>/...) and any it adds to a common group
+  /// (e.g. /duration/revolutions). Getters and setters use the scene's typed block.
+  virtual std::vector<ParamEntry> parameters() const = 0;
+  /// The scene's wording of a common field (e.g. what /duration/sim_time bounds here); ""
+  /// keeps the common description.
+  virtual std::string describe(std::string_view /*pointer*/) const { return {}; }
+  /// Sets the scene's values of preset `name` (the common ones are set already); false for
+  /// a preset this scene does not have.
+  virtual bool apply_preset(std::string_view name, ScenarioParams& p) const = 0;
+  /// What preset `name` means for this scene, appended to the common description.
+  virtual std::string preset_description(std::string_view name) const = 0;
+  /// Cross-field rules of the scene's own fields (bounds are checked from the table).
+  virtual void validate(const ScenarioParams& p, std::vector<FieldError>& errors) const = 0;
+  virtual std::vector<ObservableInfo> observables() const = 0;
+  /// The domain events the scene emits (DomainEvent::type), with their fields.
+  virtual std::vector<EventTypeInfo> event_types() const = 0;
+  /// Scene-specific engine settings on top of the common ones (e.g. moving walls).
+  virtual void configure(const ScenarioParams&, engine::SimulationConfig&) const {}
+  /// Places walls and the first grains into core.sim (not yet prepared); errors name a field.
+  virtual std::variant<std::unique_ptr<SceneState>, BuildError> build(RunCore& core) const = 0;
+  /// Reads back what SceneState::save() wrote.
+  virtual std::unique_ptr<SceneState> restore(RunCore& core, CheckpointReader& r) const = 0;
+  /// A version-2 checkpoint's scene state (drum and heap shared one layout then); null for
+  /// scenes that came later.
+  virtual std::unique_ptr<SceneState> restore_v2(const LegacyCheckpointV2&) const { return nullptr; }
+  /// Steps and spheres along the run from the scene's phases, on the built, prepared scene
+  /// (no engine steps: it may place more grains to measure the packing).
+  virtual PhaseEstimate estimate(RunCore& core, SceneState& state) const = 0;
+};
+
+// ---- shared helpers for scenes ----
+/// L/r actually used by composite grains (from S when S is given).
+double ratio_of(const GrainSpec& g);
+/// Radius of the disk around a grain's centre that contains all of it (unit: L).
+double bound_radius(const GrainSpec& g, double size);
+/// Half-side of an axis-aligned box holding the grain tilted by up to 0.1 rad (unit: L).
+double half_extent(const GrainSpec& g, double size);
+/// Width of the mean grain: L of a composite grain, 2R of a sphere (unit: L).
+inline double mean_grain_width(const GrainSpec& g) {
+  return g.size_mean * (g.model == GrainModel::composite ? 1.0 : 2.0);
+}
+double draw_size(Rng& rng, const GrainSpec& g);
+/// A grain of the run's model at rest at `at`, tilted by `angle` (rad) when composite.
+std::int64_t add_grain(engine::Simulation& sim, const GrainSpec& g, engine::Vec2 at, double size, double angle);
+/// Ring of touching wall spheres whose innermost points lie on the circle of diameter D
+/// about the origin; radii ~ N(mean, rel_sd mean) truncated at +-2 sd.
+void build_ring(engine::Simulation& sim, Rng& rng, double D, double mean, double rel_sd, int motion);
+/// Chain of touching fixed spheres resting on y = 0 over [-length/2, length/2]; returns
+/// the mean height of their tops (unit: L).
+double build_floor(engine::Simulation& sim, Rng& rng, double length, double mean, double rel_sd);
+
+/// Per-grain centre of mass, velocity and mass (grains of zero mass skipped).
+struct GrainState {
+  std::vector<double> x, y, vx, vy, m;
+};
+GrainState grain_state(const engine::Simulation& sim);
+/// Largest speed of a grain sphere (unit: L/T).
+double max_grain_speed(const engine::Simulation& sim);
+/// Translational plus rotational kinetic energy (unit: M L^2/T^2).
+double kinetic_energy(const engine::Simulation& sim);
+/// Highest point of any grain sphere, at least `floor` (unit: L).
+double grain_top(const engine::Simulation& sim, double floor);
+/// A number for messages, with `precision` significant digits.
+std::string fmt_num(double v, int precision = 6);
+
+}  // namespace granular::scenes

@@ -1,0 +1,125 @@
+// The cost estimate of a run without running it (dt from the built scene, steps from the
+// scene's phases, wall time from a cost model) and the probe that calibrates the cost model.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+
+#include "granular/scenes/scene.hpp"
+
+namespace granular::scenes {
+namespace {
+
+/// Wall seconds per step of `sim` (median of three timed stretches after a few warm-up
+/// steps); about 1e6 sphere-steps in all, at least 30 and at most 600 steps.
+double seconds_per_step(engine::Simulation& sim) {
+  const double n = static_cast<double>(std::max<std::size_t>(1, sim.sphere_count()));
+  const auto per = static_cast<std::uint64_t>(std::clamp(3.3e5 / n, 10.0, 200.0));
+  if (!sim.advance(5).ok) return 0.0;
+  double t[3];
+  for (double& v : t) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const bool ok = sim.advance(per).ok;
+    const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    v = ok ? secs / static_cast<double>(per) : 0.0;
+  }
+  std::sort(t, t + 3);
+  return t[1];
+}
+
+/// A bed of `grains` grains of the model on a floor of wall spheres, in rows of touching
+/// boxes: the packing a step costs most like (every sphere with its neighbours listed).
+engine::Simulation probe_bed(GrainModel model, int grains) {
+  ScenarioParams p;
+  use_model(p, model);
+  p.grains.size_sd = 0.0;  // equal grains: a regular bed, the same on every machine
+  // The quick presets' material and scheme (the paper's gamma = 1.5e4 only lowers dt).
+  engine::SimulationConfig c;
+  c.contact.gamma = 1e3;
+  c.contact.gamma_s = 2e3;
+  c.spring.gamma_sp = 2e3;
+  c.effects.springs = model == GrainModel::composite;
+  c.effects.friction = model == GrainModel::sphere ? engine::FrictionModel::haff_werner : engine::FrictionModel::none;
+  c.effects.rotation = c.effects.friction != engine::FrictionModel::none;
+  c.integrator.scheme = engine::Scheme::velocity_verlet;
+  c.integrator.safety = 0.5;
+  c.reorder_interval = 2000;
+  engine::Simulation sim(c);
+  const auto& g = p.grains;
+  const double box = 2 * half_extent(g, g.size_mean) + 0.02 * g.size_mean;
+  const int per_row = std::max(1, static_cast<int>(std::ceil(std::sqrt(static_cast<double>(grains)))));
+  Rng rng(1);
+  const double top = build_floor(sim, rng, (per_row + 2) * box, g.size_mean, 0.0);
+  for (int i = 0; i < grains; ++i) {
+    const double x = (i % per_row - 0.5 * (per_row - 1)) * box, y = top + (i / per_row + 0.5) * box;
+    add_grain(sim, g, {x, y}, g.size_mean, 0.0);
+  }
+  sim.prepare();
+  return sim;
+}
+
+CostRate probe_rate(GrainModel model) {
+  // Two beds, ~1e2 and ~4e3 spheres: seconds per step = a + b spheres through the two.
+  const int per_grain = model == GrainModel::composite ? 5 : 1;
+  auto small = probe_bed(model, 100 / per_grain);
+  auto large = probe_bed(model, 4000 / per_grain);
+  const double n0 = static_cast<double>(small.sphere_count()), n1 = static_cast<double>(large.sphere_count());
+  const double t0 = seconds_per_step(small), t1 = seconds_per_step(large);
+  CostRate r;
+  if (t1 > t0 && t0 > 0) {
+    r.sphere_step_seconds = (t1 - t0) / (n1 - n0);
+    r.step_seconds = std::max(0.0, t0 - r.sphere_step_seconds * n0);
+  } else {
+    r.sphere_step_seconds = t1 / n1;  // timer noise on a loaded machine: all per sphere
+  }
+  return r;
+}
+
+}  // namespace
+
+const CostModel& builtin_cost_model() {
+  // probe_cost_model() on the development machine (2 cores, Release, one thread).
+  static const CostModel m{{2.0e-6, 6.0e-8}, {2.0e-6, 5.0e-8}};
+  return m;
+}
+
+CostModel probe_cost_model() { return {probe_rate(GrainModel::composite), probe_rate(GrainModel::sphere)}; }
+
+std::variant<Estimate, BuildError> estimate(const ScenarioParams& params, const CostModel& cost) {
+  auto built = ScenarioRun::build(params);
+  if (auto* e = std::get_if<BuildError>(&built)) return *e;
+  auto& run = std::get<ScenarioRun>(built);
+  RunCore& core = *run.core_;
+  const auto& sim = core.sim;
+  Estimate est;
+  est.dt = sim.dt();
+  est.dt_limit = sim.stability().dt_limit;
+  est.dt_source = std::string(sim.dt_source());
+  est.tolerance = params.integrator.tolerance;
+  est.predicted_error = sim.predicted_error();
+  const auto phases = find_scene(params.scenario)->estimate(core, *run.scene_);
+  const auto& rate = cost.rate(params.grains.model);
+  est.sim_time = phases.sim_time;
+  // A cast of a double at or beyond 2^64 is undefined (and reads 0 on x86-64, which would
+  // pass the max_steps check): saturate.
+  const double steps = phases.steps;
+  est.steps = steps < 1.8e19 ? static_cast<std::uint64_t>(steps) : std::numeric_limits<std::uint64_t>::max();
+  est.spheres = static_cast<std::size_t>(std::llround(steps > 0 ? phases.sphere_steps / steps : 0.0));
+  est.step_seconds = rate.step_seconds;
+  est.sphere_step_seconds = rate.sphere_step_seconds;
+  est.wall_seconds = steps * rate.step_seconds + phases.sphere_steps * rate.sphere_step_seconds;
+  // Memory: the checkpoint of the scene as the estimate left it, scaled to the largest
+  // packing of the run, three times over (the state, its checkpoint, the stored copy).
+  const double n_now = static_cast<double>(sim.sphere_count());
+  est.memory_bytes = static_cast<std::size_t>(static_cast<double>(run.checkpoint().size()) *
+                                              std::max(1.0, phases.max_spheres) / std::max(1.0, n_now) * 3);
+  return est;
+}
+
+std::variant<Estimate, BuildError> estimate(const ScenarioParams& params, const Estimate* cost_from) {
+  if (!cost_from) return estimate(params, builtin_cost_model());
+  const CostRate rate{cost_from->step_seconds, cost_from->sphere_step_seconds};
+  return estimate(params, CostModel{rate, rate});
+}
+
+}  // namespace granular::scenes
