@@ -11,7 +11,9 @@
 #include <string>
 #include <vector>
 
+#include "drum/drum.hpp"
 #include "granular/scenes/scenario.hpp"
+#include "heap/heap.hpp"
 
 using namespace granular;
 using namespace granular::scenes;
@@ -20,7 +22,7 @@ namespace {
 
 struct Case {
   const char* name;
-  Scenario scenario;
+  const char* scenario;
   GrainModel model;
   engine::FrictionModel friction;
   engine::Scheme scheme;
@@ -30,23 +32,23 @@ struct Case {
 
 // Both grain models, every friction law, drum and heap, every scheme and corrector, 1 and 2 threads.
 const Case kCases[] = {
-    {"drum_composite_gear6_t1", Scenario::drum, GrainModel::composite, engine::FrictionModel::none,
+    {"drum_composite_gear6_t1", "drum", GrainModel::composite, engine::FrictionModel::none,
      engine::Scheme::gear6, engine::Corrector::velocity_dependent, 1},
-    {"drum_composite_gear6_t2", Scenario::drum, GrainModel::composite, engine::FrictionModel::none,
+    {"drum_composite_gear6_t2", "drum", GrainModel::composite, engine::FrictionModel::none,
      engine::Scheme::gear6, engine::Corrector::velocity_dependent, 2},
-    {"drum_sphere_hw_verlet_t1", Scenario::drum, GrainModel::sphere, engine::FrictionModel::haff_werner,
+    {"drum_sphere_hw_verlet_t1", "drum", GrainModel::sphere, engine::FrictionModel::haff_werner,
      engine::Scheme::velocity_verlet, engine::Corrector::velocity_dependent, 1},
-    {"drum_sphere_cs_gear3_t2", Scenario::drum, GrainModel::sphere, engine::FrictionModel::cundall_strack,
+    {"drum_sphere_cs_gear3_t2", "drum", GrainModel::sphere, engine::FrictionModel::cundall_strack,
      engine::Scheme::gear3, engine::Corrector::velocity_dependent, 2},
-    {"drum_sphere_none_gear6pos_t1", Scenario::drum, GrainModel::sphere, engine::FrictionModel::none,
+    {"drum_sphere_none_gear6pos_t1", "drum", GrainModel::sphere, engine::FrictionModel::none,
      engine::Scheme::gear6, engine::Corrector::position_only, 1},
-    {"heap_composite_gear4_t1", Scenario::heap, GrainModel::composite, engine::FrictionModel::none,
+    {"heap_composite_gear4_t1", "heap", GrainModel::composite, engine::FrictionModel::none,
      engine::Scheme::gear4, engine::Corrector::velocity_dependent, 1},
-    {"heap_composite_gear5pos_t2", Scenario::heap, GrainModel::composite, engine::FrictionModel::none,
+    {"heap_composite_gear5pos_t2", "heap", GrainModel::composite, engine::FrictionModel::none,
      engine::Scheme::gear5, engine::Corrector::position_only, 2},
-    {"heap_sphere_hw_gear5_t1", Scenario::heap, GrainModel::sphere, engine::FrictionModel::haff_werner,
+    {"heap_sphere_hw_gear5_t1", "heap", GrainModel::sphere, engine::FrictionModel::haff_werner,
      engine::Scheme::gear5, engine::Corrector::velocity_dependent, 1},
-    {"heap_sphere_cs_verlet_t2", Scenario::heap, GrainModel::sphere, engine::FrictionModel::cundall_strack,
+    {"heap_sphere_cs_verlet_t2", "heap", GrainModel::sphere, engine::FrictionModel::cundall_strack,
      engine::Scheme::velocity_verlet, engine::Corrector::velocity_dependent, 2},
 };
 
@@ -67,22 +69,22 @@ ScenarioParams params_of(const Case& c) {
   p.grains.size_sd = composite ? 0.4 : 0.15;
   p.grains.size_min = composite ? 1.5 : 0.6;
   p.grains.size_max = composite ? 2.5 : 1.0;
-  if (c.scenario == Scenario::drum) {
+  if (std::string(c.scenario) == "drum") {
     p.grains.count = composite ? 14 : 24;
-    p.drum.diameter = composite ? 30.0 : 16.0;
-    p.drum.omega = 0.3;
+    drum_spec(p).diameter = composite ? 30.0 : 16.0;
+    drum_spec(p).omega = 0.3;
     // Strong gravity pours the rows (one per fall time of a row) quickly, so the drum
     // reaches its rotating phase within a short run.
     p.material.g = 200.0;
-    p.drum.settle_max_time = 0.6;
+    drum_spec(p).settle_max_time = 0.6;
     p.duration.sim_time = 0.3;
     p.duration.revolutions = 0.0;
   } else {
     p.grains.count = composite ? 5 : 7;
-    p.heap.platform_length = composite ? 14.0 : 6.0;
-    p.heap.drop_height = 0.3;
-    p.heap.v_max = 1.0;
-    p.heap.max_wait = 0.3;
+    heap_spec(p).platform_length = composite ? 14.0 : 6.0;
+    heap_spec(p).drop_height = 0.3;
+    heap_spec(p).v_max = 1.0;
+    heap_spec(p).max_wait = 0.3;
   }
   return p;
 }

@@ -8,7 +8,7 @@
 namespace granular::scenes {
 namespace {
 
-class DrumScene final : public Scene {
+class DrumScene final : public SceneOf<DrumState> {
  public:
   std::string_view name() const override { return "drum"; }
 
@@ -100,18 +100,6 @@ class DrumScene final : public Scene {
 
   void configure(const ScenarioParams&, engine::SimulationConfig& c) const override { c.effects.moving_walls = true; }
 
-  std::variant<std::unique_ptr<SceneState>, BuildError> build(RunCore& core) const override {
-    auto s = std::make_unique<DrumState>();
-    if (auto err = s->build(core)) return *err;
-    return std::unique_ptr<SceneState>(std::move(s));
-  }
-
-  std::unique_ptr<SceneState> restore(RunCore&, CheckpointReader& r) const override {
-    auto s = std::make_unique<DrumState>();
-    s->load(r);
-    return s;
-  }
-
   std::unique_ptr<SceneState> restore_v2(const LegacyCheckpointV2& v) const override {
     auto s = std::make_unique<DrumState>();
     s->phase_ = v.phase == LegacyCheckpointV2::settling ? DrumState::Phase::settling : DrumState::Phase::rotating;
@@ -121,10 +109,6 @@ class DrumScene final : public Scene {
     s->last_insert = v.last_insert, s->row_wait = v.row_wait;
     s->theta_t = v.theta_t, s->theta_v = v.theta_v, s->vbar_v = v.vbar_v;
     return s;
-  }
-
-  PhaseEstimate estimate(RunCore& core, SceneState& state) const override {
-    return static_cast<DrumState&>(state).estimate(core);
   }
 };
 

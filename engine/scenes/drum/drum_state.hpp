@@ -16,11 +16,14 @@ class DrumState final : public SceneState {
 
   std::optional<BuildError> build(RunCore& core);
   std::string_view phase() const override { return phase_ == Phase::settling ? "settling" : "rotating"; }
+  /// Pours the next row every row_wait, starts the rotation once settled, ends after it.
   void check(RunCore& core) override;
+  /// Theta, v_bar, kinetic energy, contacts; Theta and v_bar are kept while rotating.
   void sample(RunCore& core) override;
   void progress(const RunCore& core, Progress& p) const override;
-  void summarize(const RunCore& core, Summary& out) const override;
   void save(CheckpointWriter& w) const override;
+  /// Theta and v_bar over the second half of the rotation (the first builds the slope up).
+  void summarize(const RunCore& core, Summary& out) const override;
   void load(CheckpointReader& r);
   /// Steps and spheres of the whole run: pours every row now (placement, no steps).
   PhaseEstimate estimate(RunCore& core);

@@ -6,7 +6,7 @@
 namespace granular::scenes {
 namespace {
 
-class HeapScene final : public Scene {
+class HeapScene final : public SceneOf<HeapState> {
  public:
   std::string_view name() const override { return "heap"; }
 
@@ -91,18 +91,6 @@ class HeapScene final : public Scene {
              {"size_grains", "mass", "end_time"}}};
   }
 
-  std::variant<std::unique_ptr<SceneState>, BuildError> build(RunCore& core) const override {
-    auto s = std::make_unique<HeapState>();
-    if (auto err = s->build(core)) return *err;
-    return std::unique_ptr<SceneState>(std::move(s));
-  }
-
-  std::unique_ptr<SceneState> restore(RunCore&, CheckpointReader& r) const override {
-    auto s = std::make_unique<HeapState>();
-    s->load(r);
-    return s;
-  }
-
   std::unique_ptr<SceneState> restore_v2(const LegacyCheckpointV2& v) const override {
     auto s = std::make_unique<HeapState>();
     s->plane_lo = v.plane_lo, s->plane_hi = v.plane_hi, s->base_y = v.base_y, s->remove_below = v.remove_below;
@@ -113,10 +101,6 @@ class HeapScene final : public Scene {
     s->avalanche_times = v.avalanche_times;
     s->phi_n = v.phi_n, s->phi_deg = v.phi_deg, s->phi_err = v.phi_err, s->next_phi_time = v.next_phi_time;
     return s;
-  }
-
-  PhaseEstimate estimate(RunCore& core, SceneState& state) const override {
-    return static_cast<const HeapState&>(state).estimate(core);
   }
 };
 

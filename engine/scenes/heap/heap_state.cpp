@@ -260,7 +260,7 @@ void HeapState::load(CheckpointReader& r) {
   phi_n = r.vec<double>(), phi_deg = r.vec<double>(), phi_err = r.vec<double>(), next_phi_time = r.get<double>();
 }
 
-PhaseEstimate HeapState::estimate(const RunCore& core) const {
+PhaseEstimate HeapState::estimate(RunCore& core) const {
   const auto& P = core.params;
   const auto& g = P.grains;
   const auto& h = heap_spec(P);

@@ -15,14 +15,17 @@ class HeapState final : public SceneState {
  public:
   std::optional<BuildError> build(RunCore& core);
   std::string_view phase() const override { return "dropping"; }
+  /// Removes lost grains, closes avalanches, drops the next grain when at rest or timed out.
   void check(RunCore& core) override;
   void sample(RunCore& core) override;
+  /// Fraction by grains dropped (or by sim_time when it caps the run).
   void progress(const RunCore& core, Progress& p) const override;
+  /// Phi (last, at half the grains, window means), losses, avalanche statistics.
   void summarize(const RunCore& core, Summary& out) const override;
   void save(CheckpointWriter& w) const override;
   void load(CheckpointReader& r);
   /// Steps and spheres of the whole run from the drop rule and what the platform holds.
-  PhaseEstimate estimate(const RunCore& core) const;
+  PhaseEstimate estimate(RunCore& core) const;
 
   double plane_lo = 0, plane_hi = 0, base_y = 0, remove_below = 0;
   std::int64_t dropped = 0, removed = 0;

@@ -133,6 +133,26 @@ class Scene {
   virtual PhaseEstimate estimate(RunCore& core, SceneState& state) const = 0;
 };
 
+/// The Scene hooks for a scene whose state type `State` has `std::optional<BuildError>
+/// build(RunCore&)`, `void load(CheckpointReader&)` and `PhaseEstimate estimate(RunCore&)`.
+template <class State>
+class SceneOf : public Scene {
+ public:
+  std::variant<std::unique_ptr<SceneState>, BuildError> build(RunCore& core) const override {
+    auto s = std::make_unique<State>();
+    if (auto err = s->build(core)) return *err;
+    return std::unique_ptr<SceneState>(std::move(s));
+  }
+  std::unique_ptr<SceneState> restore(RunCore&, CheckpointReader& r) const override {
+    auto s = std::make_unique<State>();
+    s->load(r);
+    return s;
+  }
+  PhaseEstimate estimate(RunCore& core, SceneState& state) const override {
+    return static_cast<State&>(state).estimate(core);
+  }
+};
+
 // ---- shared helpers for scenes ----
 /// L/r actually used by composite grains (from S when S is given).
 double ratio_of(const GrainSpec& g);
