@@ -5,7 +5,13 @@ add_library(granular_api
   src/request.cpp
   src/router.cpp
   src/http_pool.cpp
-  src/routes.cpp
+  src/http_util.cpp
+  src/api.cpp
+  src/routes_health.cpp
+  src/routes_scenarios.cpp
+  src/routes_runs.cpp
+  src/routes_events.cpp
+  src/routes_observables.cpp
   src/openapi.cpp
 )
 add_library(granular::api ALIAS granular_api)

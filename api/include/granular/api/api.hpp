@@ -26,7 +26,6 @@ class Api {
 
  private:
   void dispatch(const httplib::Request& req, httplib::Response& res);
-  void build_routes();
 
   Backend& backend_;
   ApiConfig config_;

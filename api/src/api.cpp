@@ -1,0 +1,115 @@
+// The Api object: installs the router on a cpp-httplib server (limits, timeouts, the
+// elastic task queue, error and exception handlers) and dispatches with the token check.
+#include <cstdio>
+
+#include "granular/api/api.hpp"
+#include "granular/api/http_pool.hpp"
+#include "routes.hpp"
+
+namespace granular::api {
+
+using namespace detail;
+
+namespace {
+
+bool constant_time_equal(const std::string& a, const std::string& b) {
+  unsigned char diff = a.size() == b.size() ? 0 : 1;
+  for (std::size_t i = 0; i < a.size(); ++i) diff |= static_cast<unsigned char>(a[i] ^ b[i % (b.size() ? b.size() : 1)]);
+  return diff == 0 && !b.empty();
+}
+
+}  // namespace
+
+Api::Api(Backend& backend, ApiConfig config)
+    : backend_(backend), config_(std::move(config)), started_(std::chrono::steady_clock::now()) {
+  const detail::RouteContext ctx{backend_, config_, streams_, idempotency_mutex_, started_};
+  detail::add_health_routes(router_, ctx);
+  detail::add_scenario_routes(router_, ctx);
+  detail::add_run_routes(router_, ctx);
+  detail::add_event_routes(router_, ctx);
+  detail::add_observable_routes(router_, ctx);
+}
+
+void Api::install(httplib::Server& server) {
+  // Headroom: every stream slot, plus room for ordinary and idle keep-alive connections.
+  const auto max_threads = static_cast<std::size_t>(config_.max_streams) + 64;
+  server.new_task_queue = [max_threads] { return new ElasticPool(8, max_threads); };
+  server.set_payload_max_length(config_.max_body_bytes);
+  server.set_keep_alive_timeout(2);  // short: idle connections hold a worker
+  server.set_keep_alive_max_count(100);
+  server.set_read_timeout(5, 0);
+  server.set_write_timeout(5, 0);
+  server.set_tcp_nodelay(true);
+  server.Get(".*", [this](const Request& q, Response& r) { dispatch(q, r); });
+  server.Post(".*", [this](const Request& q, Response& r) { dispatch(q, r); });
+  server.Put(".*", [this](const Request& q, Response& r) { dispatch(q, r); });
+  server.Patch(".*", [this](const Request& q, Response& r) { dispatch(q, r); });
+  server.Delete(".*", [this](const Request& q, Response& r) { dispatch(q, r); });
+  server.Options(".*", [this](const Request& q, Response& r) { dispatch(q, r); });
+  // `curl -X POST URL` sends no Content-Length; cpp-httplib 0.11.4 would answer 400 before
+  // routing. Such a request has an empty body: route it from here.
+  server.set_pre_routing_handler([this](const Request& req, Response& res) {
+    if ((req.method == "POST" || req.method == "PUT" || req.method == "PATCH") && !req.has_header("Content-Length") &&
+        !req.has_header("Transfer-Encoding")) {
+      dispatch(req, res);
+      return httplib::Server::HandlerResponse::Handled;
+    }
+    return httplib::Server::HandlerResponse::Unhandled;
+  });
+  server.set_exception_handler([](const Request& req, Response& res, std::exception_ptr ep) {
+    try {
+      if (ep) std::rethrow_exception(ep);
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "granulard: internal error on %s %s: %s\n", req.method.c_str(), req.path.c_str(), e.what());
+    } catch (...) {
+      std::fprintf(stderr, "granulard: internal error on %s %s\n", req.method.c_str(), req.path.c_str());
+    }
+    res.headers.clear();
+    send_problem(res, 500, "Internal Server Error", "the daemon failed to answer this request; see its log");
+  });
+  // cpp-httplib's own errors (413 from the payload limit, 400 for unparsable requests)
+  // come here with an empty body; handler-made problems are left alone.
+  server.set_error_handler([](const Request&, Response& res) {
+    if (!res.body.empty()) return;
+    std::string detail = status_title(res.status);
+    if (res.status == 413) detail = "the request body is larger than this daemon accepts (--max-body)";
+    send_problem(res, res.status, status_title(res.status), detail);
+  });
+}
+
+void Api::dispatch(const Request& req, Response& res) {
+  const auto m = router_.match(req.method, req.path);
+  const bool open_route = req.path == "/health" || req.path == "/openapi.json";
+  if (!config_.token.empty() && !open_route) {
+    const auto auth = req.get_header_value("Authorization");
+    const std::string prefix = "Bearer ";
+    if (auth.compare(0, prefix.size(), prefix) != 0 || !constant_time_equal(auth.substr(prefix.size()), config_.token)) {
+      res.set_header("WWW-Authenticate", "Bearer realm=\"granulard\"");
+      param_problem(res, 401, "Authorization", "a bearer token is required: Authorization: Bearer <token>");
+      return;
+    }
+  }
+  if (!m.route) {
+    if (m.allowed.empty()) {
+      send_problem(res, 404, "Not Found", "no such route: " + req.path.substr(0, 200) + " (see /openapi.json)");
+    } else {
+      std::string allow;
+      for (const auto& a : m.allowed) allow += (allow.empty() ? "" : ", ") + a;
+      res.set_header("Allow", allow);
+      send_problem(res, 405, "Method Not Allowed", req.method + " is not allowed here; allowed: " + allow);
+    }
+    return;
+  }
+  // cpp-httplib merges an x-www-form-urlencoded body (curl -d's default) into params;
+  // only the query string counts as query parameters here.
+  if (req.method == "POST" && req.get_header_value("Content-Type").rfind("application/x-www-form-urlencoded", 0) == 0) {
+    Request copy = req;
+    copy.params.clear();
+    const auto q = req.target.find('?');
+    if (q != std::string::npos) httplib::detail::parse_query_text(req.target.substr(q + 1), copy.params);
+    return m.route->handler(copy, res, m.params);
+  }
+  m.route->handler(req, res, m.params);
+}
+
+}  // namespace granular::api

@@ -1,0 +1,79 @@
+// GET /scenarios and GET /scenarios/{name}: every parameter, preset and observable of a
+// scenario from the scene's schema.
+#include "routes.hpp"
+
+namespace granular::api::detail {
+namespace {
+
+std::string param_type_name(scenes::ParamType t) {
+  switch (t) {
+    case scenes::ParamType::number: return "number";
+    case scenes::ParamType::integer: return "integer";
+    case scenes::ParamType::boolean: return "boolean";
+    case scenes::ParamType::choice: return "choice";
+    case scenes::ParamType::text: return "text";
+  }
+  return "text";
+}
+
+json value_json(const scenes::ParamValue& v) {
+  return std::visit([](const auto& x) { return json(x); }, v);
+}
+
+json scenario_json(const std::string& s) {
+  const scenes::ScenarioParams defaults = scenes::default_params(s);
+  json params = json::array();
+  for (const auto& info : scenes::parameter_table(s)) {
+    json p = {{"pointer", info.pointer},
+              {"type", param_type_name(info.type)},
+              {"unit", info.unit},
+              {"description", info.description},
+              {"default", value_json(scenes::get_param(defaults, info))}};
+    if (info.type == scenes::ParamType::number || info.type == scenes::ParamType::integer) {
+      p["min"] = info.min;
+      p["max"] = info.max;
+    }
+    if (!info.choices.empty()) p["choices"] = info.choices;
+    params.push_back(std::move(p));
+  }
+  json presets = json::array();
+  for (const auto& name : scenes::preset_names()) {
+    const auto pr = scenes::preset(s, name);
+    if (!pr) continue;
+    json values = json::object();
+    for (const auto& info : scenes::parameter_table(s)) {
+      const auto a = scenes::get_param(*pr, info), b = scenes::get_param(defaults, info);
+      if (a != b) values[info.pointer] = value_json(a);
+    }
+    presets.push_back({{"name", name}, {"description", scenes::preset_description(s, name)}, {"overrides", values}});
+  }
+  json obs = json::array();
+  for (const auto& o : scenes::observables(s))
+    obs.push_back({{"name", o.name}, {"unit", o.unit}, {"description", o.description}});
+  return {{"name", s},
+          {"parameters", params},
+          {"presets", presets},
+          {"observables", obs},
+          {"fixed", {{"/scenario", "scenario name"}, {"/preset", "preset name, applied before your fields"},
+                     {"/seed", "random seed (non-negative integer)"}}}};
+}
+
+}  // namespace
+
+void add_scenario_routes(Router& router, const RouteContext&) {
+  router.add("GET", "/scenarios", [](const Request& req, Response& res, const PathParams&) {
+    if (!check_query(req, res, {})) return;
+    json list = json::array();
+    for (const auto& s : scenes::scene_names()) list.push_back(scenario_json(s));
+    send_json(res, 200, {{"scenarios", list}});
+  });
+
+  router.add("GET", "/scenarios/{name}", [](const Request& req, Response& res, const PathParams& p) {
+    if (!check_query(req, res, {})) return;
+    if (!scenes::find_scene(p[0]))
+      return param_problem(res, 404, "name", "no such scenario; known: " + join_names(scenes::scene_names()));
+    send_json(res, 200, scenario_json(p[0]));
+  });
+}
+
+}  // namespace granular::api::detail
