@@ -205,18 +205,19 @@ PhaseEstimate DrumState::estimate(RunCore& core) {
   const double check = static_cast<double>(core.check_every) * dt;  // the scene's rules act on checks
   const auto round_up = [&](double t) { return std::ceil(t / check - 1e-9) * check; };
   // Pour every row now, each just above the last (the capacity check's layout); the real
-  // run pours one every row_wait. Up to 5000 spheres: inserting a grain costs O(spheres)
-  // (its contact energy is booked), so a full pour of a large drum would make every
-  // POST /runs slow; beyond the cap the rows are counted in proportion.
-  constexpr double kPourSpheres = 5000.0;
-  std::size_t rows = 1;
-  while (next_pending < pending_sizes.size() && static_cast<double>(sim.sphere_count()) < kPourSpheres) {
-    if (pour_next_row(core) == 0) break;
-    ++rows;
-  }
-  double rows_all = static_cast<double>(rows);
-  if (next_pending < pending_sizes.size() && next_pending > 0)
-    rows_all = std::ceil(rows_all * static_cast<double>(pending_sizes.size()) / static_cast<double>(next_pending));
+  // run pours one every row_wait. Into a copy of the scene as built whose engine is not
+  // prepared: a prepared engine books the contact energy of an inserted grain, O(spheres)
+  // each, which would make a dry run of the paper's drum take 0.1 s. The copy draws the
+  // same numbers, so it pours the same rows.
+  RunCore scratch(core.params, engine::Simulation(sim.config()));
+  DrumState copy;
+  copy.build(scratch);
+  double rows = 1;
+  while (copy.next_pending < copy.pending_sizes.size() && copy.pour_next_row(scratch) > 0) ++rows;
+  // A bed that leaves no room for the rest (the run would fail there): rows in proportion.
+  double rows_all = rows;
+  if (copy.next_pending < copy.pending_sizes.size() && copy.next_pending > 0)
+    rows_all = std::ceil(rows * static_cast<double>(copy.pending_sizes.size()) / static_cast<double>(copy.next_pending));
   const double pour = (rows_all - 1) * row_wait;
   const double rot = P.duration.sim_time > 0 ? P.duration.sim_time
                                              : P.duration.revolutions * 2 * std::numbers::pi / std::max(1e-300, drum_spec(P).omega);

@@ -29,11 +29,11 @@ double seconds_per_step(engine::Simulation& sim) {
 
 /// A bed of `grains` grains of the model on a floor of wall spheres, in rows of touching
 /// boxes: the packing a step costs most like (every sphere with its neighbours listed).
-engine::Simulation probe_bed(GrainModel model, int grains) {
+engine::Simulation probe_bed(GrainModel model, engine::Scheme scheme, int grains) {
   ScenarioParams p;
   use_model(p, model);
   p.grains.size_sd = 0.0;  // equal grains: a regular bed, the same on every machine
-  // The quick presets' material and scheme (the paper's gamma = 1.5e4 only lowers dt).
+  // The quick presets' material (the paper's gamma = 1.5e4 lowers dt, not the cost of a step).
   engine::SimulationConfig c;
   c.contact.gamma = 1e3;
   c.contact.gamma_s = 2e3;
@@ -41,7 +41,7 @@ engine::Simulation probe_bed(GrainModel model, int grains) {
   c.effects.springs = model == GrainModel::composite;
   c.effects.friction = model == GrainModel::sphere ? engine::FrictionModel::haff_werner : engine::FrictionModel::none;
   c.effects.rotation = c.effects.friction != engine::FrictionModel::none;
-  c.integrator.scheme = engine::Scheme::velocity_verlet;
+  c.integrator.scheme = scheme;
   c.integrator.safety = 0.5;
   c.reorder_interval = 2000;
   engine::Simulation sim(c);
@@ -58,11 +58,11 @@ engine::Simulation probe_bed(GrainModel model, int grains) {
   return sim;
 }
 
-CostRate probe_rate(GrainModel model) {
+CostRate probe_rate(GrainModel model, engine::Scheme scheme) {
   // Two beds, ~1e2 and ~4e3 spheres: seconds per step = a + b spheres through the two.
   const int per_grain = model == GrainModel::composite ? 5 : 1;
-  auto small = probe_bed(model, 100 / per_grain);
-  auto large = probe_bed(model, 4000 / per_grain);
+  auto small = probe_bed(model, scheme, 100 / per_grain);
+  auto large = probe_bed(model, scheme, 4000 / per_grain);
   const double n0 = static_cast<double>(small.sphere_count()), n1 = static_cast<double>(large.sphere_count());
   const double t0 = seconds_per_step(small), t1 = seconds_per_step(large);
   CostRate r;
@@ -77,13 +77,34 @@ CostRate probe_rate(GrainModel model) {
 
 }  // namespace
 
+CostRate CostModel::rate(GrainModel model, engine::Scheme scheme) const {
+  const bool composite = model == GrainModel::composite;
+  const CostRate& low = composite ? composite_verlet : sphere_verlet;
+  const CostRate& high = composite ? composite_gear6 : sphere_gear6;
+  switch (scheme) {
+    case engine::Scheme::velocity_verlet:
+    case engine::Scheme::gear3: return low;
+    case engine::Scheme::gear4:
+      return {0.5 * (low.step_seconds + high.step_seconds), 0.5 * (low.sphere_step_seconds + high.sphere_step_seconds)};
+    case engine::Scheme::gear5:
+    case engine::Scheme::gear6: return high;
+  }
+  return high;
+}
+
 const CostModel& builtin_cost_model() {
-  // probe_cost_model() on the development machine (2 cores, Release, one thread).
-  static const CostModel m{{2.0e-6, 6.0e-8}, {2.0e-6, 5.0e-8}};
+  // 36 ns per sphere-step for frictional disks with Verlet and composite grains with Gear 6
+  // at 1e3-1e4 spheres on one thread (docs/engine.md), the other integrator 1.3x apart (the
+  // probe's ratio); ~2 us a step of fixed cost (neighbour-list checks, the scene's rules).
+  static const CostModel m{{2e-6, 2.8e-8}, {2e-6, 3.6e-8}, {2e-6, 3.6e-8}, {2e-6, 4.7e-8}};
   return m;
 }
 
-CostModel probe_cost_model() { return {probe_rate(GrainModel::composite), probe_rate(GrainModel::sphere)}; }
+CostModel probe_cost_model() {
+  using engine::Scheme;
+  return {probe_rate(GrainModel::composite, Scheme::velocity_verlet), probe_rate(GrainModel::composite, Scheme::gear6),
+          probe_rate(GrainModel::sphere, Scheme::velocity_verlet), probe_rate(GrainModel::sphere, Scheme::gear6)};
+}
 
 std::variant<Estimate, BuildError> estimate(const ScenarioParams& params, const CostModel& cost) {
   auto built = ScenarioRun::build(params);
@@ -98,7 +119,7 @@ std::variant<Estimate, BuildError> estimate(const ScenarioParams& params, const 
   est.tolerance = params.integrator.tolerance;
   est.predicted_error = sim.predicted_error();
   const auto phases = find_scene(params.scenario)->estimate(core, *run.scene_);
-  const auto& rate = cost.rate(params.grains.model);
+  const CostRate rate = cost.rate(params.grains.model, params.integrator.scheme);
   est.sim_time = phases.sim_time;
   // A cast of a double at or beyond 2^64 is undefined (and reads 0 on x86-64, which would
   // pass the max_steps check): saturate.
@@ -108,18 +129,20 @@ std::variant<Estimate, BuildError> estimate(const ScenarioParams& params, const 
   est.step_seconds = rate.step_seconds;
   est.sphere_step_seconds = rate.sphere_step_seconds;
   est.wall_seconds = steps * rate.step_seconds + phases.sphere_steps * rate.sphere_step_seconds;
-  // Memory: the checkpoint of the scene as the estimate left it, scaled to the largest
-  // packing of the run, three times over (the state, its checkpoint, the stored copy).
+  // Memory: the checkpoint of the scene as built with its bytes per body (grain or wall
+  // sphere) for every grain sphere still to come, three times over (the state, its
+  // checkpoint, the stored copy).
   const double n_now = static_cast<double>(sim.sphere_count());
-  est.memory_bytes = static_cast<std::size_t>(static_cast<double>(run.checkpoint().size()) *
-                                              std::max(1.0, phases.max_spheres) / std::max(1.0, n_now) * 3);
+  const double bytes = static_cast<double>(run.checkpoint().size());
+  const double per_body = bytes / std::max(1.0, n_now + static_cast<double>(sim.wall_sphere_count()));
+  est.memory_bytes = static_cast<std::size_t>(3 * (bytes + per_body * std::max(0.0, phases.max_spheres - n_now)));
   return est;
 }
 
 std::variant<Estimate, BuildError> estimate(const ScenarioParams& params, const Estimate* cost_from) {
   if (!cost_from) return estimate(params, builtin_cost_model());
   const CostRate rate{cost_from->step_seconds, cost_from->sphere_step_seconds};
-  return estimate(params, CostModel{rate, rate});
+  return estimate(params, CostModel{rate, rate, rate, rate});
 }
 
 }  // namespace granular::scenes

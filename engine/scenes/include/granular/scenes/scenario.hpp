@@ -209,17 +209,19 @@ struct CostRate {
   double step_seconds = 0.0;
   double sphere_step_seconds = 0.0;
 };
-/// One rate per grain model (a composite sphere carries springs; a frictional sphere spins).
+/// Rates per grain model (a composite sphere carries springs; a frictional sphere spins)
+/// and integrator order (a Gear 6 step costs ~1.3x a velocity Verlet step per sphere).
 struct CostModel {
-  CostRate composite;
-  CostRate sphere;
-  const CostRate& rate(GrainModel model) const { return model == GrainModel::composite ? composite : sphere; }
+  CostRate composite_verlet, composite_gear6, sphere_verlet, sphere_gear6;
+  /// velocity_verlet and gear3 take the Verlet rate, gear5 and gear6 the Gear 6 rate, gear4
+  /// the mean of the two.
+  CostRate rate(GrainModel model, engine::Scheme scheme) const;
 };
-/// Rates measured on the development machine (docs/scenes.md); what estimate() uses until
-/// the caller has probed its own.
+/// Rates of a quiet development machine (docs/engine.md's throughput tables, docs/scenes.md);
+/// what estimate() uses until the caller has probed its own.
 const CostModel& builtin_cost_model();
-/// Times engine steps of packed beds of both grain models at two sizes (about a second in
-/// all): run it once, off any request path, and pass the result to estimate().
+/// Times engine steps of packed beds of both grain models with both integrators at two sizes
+/// (about a second in all): run it once, off any request path, and pass it to estimate().
 CostModel probe_cost_model();
 
 struct Estimate {
@@ -233,7 +235,7 @@ struct Estimate {
   std::size_t spheres = 0;           ///< mean spheres over the run's steps
   double wall_seconds = 0.0;         ///< on one thread
   std::size_t memory_bytes = 0;
-  /// The cost model behind wall_seconds (the grain model's rate): seconds per step =
+  /// The cost model's rate for these grains and scheme behind wall_seconds: seconds per step =
   /// step_seconds + sphere_step_seconds * spheres.
   double step_seconds = 0.0;
   double sphere_step_seconds = 0.0;
