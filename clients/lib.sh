@@ -219,36 +219,61 @@ gd_wait_run() {
 
 # ---- run requests (submit, sweep) ----
 
-# gd_flag_field FLAG: sets GD_FIELD to the request field a shorthand flag of submit/sweep
-# sets (dotted path); returns 1 for a flag that is not one of them.
+# gd_flag_field FLAG: sets GD_FIELD to the request field one of submit's and sweep's own
+# flags sets; returns 1 for any other flag: gd_learn_fields looks that one up in the schema.
 # shellcheck disable=SC2034  # GD_FIELD is the result, read by the caller
 gd_flag_field() {
   case $1 in
     --scenario) GD_FIELD=scenario ;;
     --seed) GD_FIELD=seed ;;
     --preset) GD_FIELD=preset ;;
-    --model) GD_FIELD=grains.model ;;
-    --count) GD_FIELD=grains.count ;;
-    --diameter) GD_FIELD=drum.diameter ;;
-    --omega) GD_FIELD=drum.omega ;;
-    --platform-length) GD_FIELD=heap.platform_length ;;
-    --sim-time) GD_FIELD=duration.sim_time ;;
-    --revolutions) GD_FIELD=duration.revolutions ;;
     *) return 1 ;;
   esac
 }
-readonly GD_FLAGS_HELP='  --scenario NAME         drum or heap
+readonly GD_FLAGS_HELP='  --scenario NAME         the scenario (GET /scenarios lists them: drum, heap, ...)
   --seed N                random seed
   --preset NAME           preset the unset fields come from (e.g. quick, paper)
-  --model NAME            grains.model: composite or sphere
-  --count N               grains.count
-  --diameter D            drum.diameter (L)
-  --omega W               drum.omega (1/T)
-  --platform-length P     heap.platform_length (L)
-  --sim-time T            duration.sim_time (T)
-  --revolutions R         duration.revolutions
+  --NAME VALUE            any field of the scenario by the last part of its name, dashes for
+                          underscores, as the daemon lists them (GET /scenarios/SCENARIO), e.g.
+                          --model NAME (grains.model), --count N (grains.count),
+                          --sim-time T (duration.sim_time), --revolutions R (duration.revolutions),
+                          --diameter D (drum.diameter), --omega W (drum.omega),
+                          --platform-length P (heap.platform_length)
   --set PATH=VALUE        any field, by dotted path (e.g. --set material.mu=0.3); VALUE is
                           read as JSON when it parses (numbers, true, false), else as a string'
+
+# Flags that are not the scripts' own, as pairs (--NAME VALUE), for gd_learn_fields.
+GD_LEARN=()
+
+# gd_learn_fields BODY: sets GD_LEARNED to the PATH=VALUE settings of the GD_LEARN flags,
+# each the field of BODY's scenario (every scenario's when BODY names none the daemon knows)
+# whose JSON pointer ends in NAME (dashes read as underscores), from GET /scenarios. A name
+# no field has, or several have, is a bad command line; so is a daemon that cannot be asked.
+gd_learn_fields() {
+  GD_LEARNED=()
+  [ ${#GD_LEARN[@]} -gt 0 ] || return 0
+  local scenario url i flag name path
+  scenario=$(jq -r 'if type == "object" then .scenario // "" | tostring else "" end' "$1" 2>/dev/null) || scenario=""
+  url=/scenarios
+  [ -z "$scenario" ] || url="/scenarios/$(gd_urlpath "$scenario")"
+  gd_http GET "$url" "$gd_tmp/schema.json" \
+    || gd_usage_error "unknown option ${GD_LEARN[0]}: not one of $gd_prog's own flags, and no daemon at $GRANULARD_URL to learn the scenario's fields from"
+  if [ "$GD_STATUS" = 404 ] && [ "$url" != /scenarios ]; then
+    gd_http GET /scenarios "$gd_tmp/schema.json" || gd_unreachable
+  fi
+  case $GD_STATUS in 2??) ;; *) gd_die "$GD_EXIT_ANSWER" "$(gd_problem_line "$gd_tmp/schema.json" "$GD_STATUS")" ;; esac
+  for ((i = 0; i < ${#GD_LEARN[@]}; i += 2)); do
+    flag=${GD_LEARN[$i]} name=${GD_LEARN[$i]#--}
+    path=$(jq -r --arg n "${name//-/_}" '
+      [(.scenarios // [.])[].parameters[].pointer | select(split("/") | last == $n) | .[1:] | gsub("/"; ".")]
+      | unique | join(" ")' "$gd_tmp/schema.json")
+    case $path in
+      "") gd_usage_error "unknown option $flag${scenario:+ for scenario $scenario}; GET /scenarios${scenario:+/$scenario} lists the fields, --set PATH=VALUE sets any" ;;
+      *" "*) gd_usage_error "$flag could be any of $path; use --set PATH=VALUE" ;;
+    esac
+    GD_LEARNED+=("$path=${GD_LEARN[$((i + 1))]}")
+  done
+}
 
 # gd_build_body FILE OUT [PATH=VALUE...]: the request body: FILE ("" for none, - for stdin)
 # with each PATH=VALUE set (one jq call). Without settings the file is sent byte for byte.
