@@ -1,7 +1,8 @@
 # granular::scenes: the scene interface and registry, the shared run machinery, and one
 # folder per scene (drum/, heap/, ...: every .cpp in them is built). No JSON/HTTP/SQLite.
-file(GLOB scene_folder_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*/*.cpp)
-list(FILTER scene_folder_sources EXCLUDE REGEX "/(src|include)/")
+# Paths relative to this folder, so that a checkout below a directory named src keeps its scenes.
+file(GLOB scene_folder_sources RELATIVE ${CMAKE_CURRENT_SOURCE_DIR} CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*/*.cpp)
+list(FILTER scene_folder_sources EXCLUDE REGEX "^(src|include)/")
 add_library(granular_scenes
   src/params.cpp
   src/registry.cpp

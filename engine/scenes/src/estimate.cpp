@@ -112,13 +112,15 @@ std::variant<Estimate, BuildError> estimate(const ScenarioParams& params, const 
   auto& run = std::get<ScenarioRun>(built);
   RunCore& core = *run.core_;
   const auto& sim = core.sim;
+  // The scene's phases first: a scene that places grains for its estimate prepares the
+  // engine again (Scene::estimate), and the dt read below is then that of those grains.
+  const auto phases = find_scene(params.scenario)->estimate(core, *run.scene_);
   Estimate est;
   est.dt = sim.dt();
   est.dt_limit = sim.stability().dt_limit;
   est.dt_source = std::string(sim.dt_source());
   est.tolerance = params.integrator.tolerance;
   est.predicted_error = sim.predicted_error();
-  const auto phases = find_scene(params.scenario)->estimate(core, *run.scene_);
   const CostRate rate = cost.rate(params.grains.model, params.integrator.scheme);
   est.sim_time = phases.sim_time;
   // A cast of a double at or beyond 2^64 is undefined (and reads 0 on x86-64, which would

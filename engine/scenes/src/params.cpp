@@ -293,6 +293,15 @@ ParamEntry number_param(std::string pointer, std::string unit, double lo, double
   return e;
 }
 
+ParamEntry integer_param(std::string pointer, std::string unit, double lo, double hi, std::string description,
+                         std::function<std::int64_t&(ScenarioParams&)> field) {
+  ParamEntry e;
+  e.info = ParamInfo{std::move(pointer), ParamType::integer, std::move(unit), std::move(description), lo, hi, {}};
+  e.get = [field](const ScenarioParams& p) { return ParamValue{field(const_cast<ScenarioParams&>(p))}; };
+  e.set = [field](ScenarioParams& p, const ParamValue& v) { field(p) = as_integer(v); };
+  return e;
+}
+
 ParamEntry boolean_param(std::string pointer, std::string description, std::function<bool&(ScenarioParams&)> field) {
   ParamEntry e;
   e.info = ParamInfo{std::move(pointer), ParamType::boolean, "", std::move(description), 0, 1, {}};

@@ -73,11 +73,11 @@ std::string fmt_num(double v, int precision) {
 
 double draw_size(Rng& rng, const GrainSpec& g) { return rng.truncated(g.size_mean, g.size_sd, g.size_min, g.size_max); }
 
-std::int64_t add_grain(engine::Simulation& sim, const GrainSpec& g, Vec2 at, double size, double angle) {
-  if (g.model == GrainModel::sphere) return sim.add_sphere_grain(at, {0, 0}, size, g.density);
+std::int64_t add_grain(engine::Simulation& sim, const GrainSpec& g, Vec2 at, double size, double angle, Vec2 v) {
+  if (g.model == GrainModel::sphere) return sim.add_sphere_grain(at, v, size, g.density);
   const double x = ratio_of(g);
   const double rho = g.density * (g.fixed_mass ? fixed_mass_density_factor(x) : 1.0);
-  return sim.add_composite_grain(at, {0, 0}, size, size / x, angle, rho);
+  return sim.add_composite_grain(at, v, size, size / x, angle, rho);
 }
 
 void build_ring(engine::Simulation& sim, Rng& rng, double D, double mean, double rel_sd, int motion) {

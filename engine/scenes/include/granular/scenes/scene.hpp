@@ -36,6 +36,9 @@ struct ParamEntry {
 /// A number field; `field` projects the params onto it (e.g. drum_spec(p).diameter).
 ParamEntry number_param(std::string pointer, std::string unit, double lo, double hi, std::string description,
                         std::function<double&(ScenarioParams&)> field);
+/// An integer field, bounds inclusive.
+ParamEntry integer_param(std::string pointer, std::string unit, double lo, double hi, std::string description,
+                         std::function<std::int64_t&(ScenarioParams&)> field);
 ParamEntry boolean_param(std::string pointer, std::string description, std::function<bool&(ScenarioParams&)> field);
 
 // ---- the run's common state ----
@@ -129,7 +132,8 @@ class Scene {
   /// scenes that came later.
   virtual std::unique_ptr<SceneState> restore_v2(const LegacyCheckpointV2&) const { return nullptr; }
   /// Steps and spheres along the run from the scene's phases, on the built, prepared scene
-  /// (no engine steps: it may place more grains to measure the packing).
+  /// (no engine steps). One that places grains in core.sim (e.g. its first fill grain, when
+  /// the build places none) calls core.sim.prepare() after: the estimate's dt is read then.
   virtual PhaseEstimate estimate(RunCore& core, SceneState& state) const = 0;
 };
 
@@ -165,8 +169,10 @@ inline double mean_grain_width(const GrainSpec& g) {
   return g.size_mean * (g.model == GrainModel::composite ? 1.0 : 2.0);
 }
 double draw_size(Rng& rng, const GrainSpec& g);
-/// A grain of the run's model at rest at `at`, tilted by `angle` (rad) when composite.
-std::int64_t add_grain(engine::Simulation& sim, const GrainSpec& g, engine::Vec2 at, double size, double angle);
+/// A grain of the run's model at `at` with velocity `v` (unit: L/T), tilted by `angle`
+/// (rad) when composite.
+std::int64_t add_grain(engine::Simulation& sim, const GrainSpec& g, engine::Vec2 at, double size, double angle,
+                       engine::Vec2 v = {0.0, 0.0});
 /// Ring of touching wall spheres whose innermost points lie on the circle of diameter D
 /// about the origin; radii ~ N(mean, rel_sd mean) truncated at +-2 sd.
 void build_ring(engine::Simulation& sim, Rng& rng, double D, double mean, double rel_sd, int motion);
