@@ -1,5 +1,6 @@
 # granular::service: the daemon wiring (scheduler, HTTP server) and the granulard binary.
 add_library(granular_service
+  src/event_types.cpp
   src/scheduler.cpp
   src/daemon.cpp
   src/options.cpp

@@ -18,6 +18,7 @@ add_library(granular_storage
   src/sqlite.cpp
   src/migrations.cpp
   src/projection.cpp
+  src/event_types.cpp
   src/store.cpp
   src/store_events.cpp
   src/store_runs.cpp

@@ -193,7 +193,7 @@ json openapi_document() {
          {{"id", {{"type", "string"}}},
           {"scenario", {{"type", "string"}}},
           {"status", {{"type", "string"},
-                      {"enum", json::array({"queued", "running", "succeeded", "failed", "cancelled", "interrupted"})}}},
+                      {"enum", storage::run_statuses()}}},
           {"grain_model", {{"type", "string"}}},
           {"params", {{"type", "object"}}},
           {"param_hash", {{"type", "string"}}},

@@ -20,8 +20,11 @@ json event_json(const storage::EventRecord& e) {
           {"payload", parse_or(e.payload, json::object())}};
 }
 
-bool terminal_event(const std::string& type) {
-  return type == "completed" || type == "failed" || type == "cancelled";
+// An event after which the run takes a final status (completed, failed, cancelled, or a
+// declared type that ends a run): streams always send it, then end.
+bool terminal_event(const storage::EventTypes& types, const std::string& type) {
+  const auto* t = types.find(type);
+  return t && storage::is_terminal_status(t->status_after);
 }
 
 // State of one SSE connection, shared by the provider and the releaser; its destructor
@@ -58,8 +61,9 @@ bool sse_step(StreamState& state, Backend& backend_ref, std::chrono::millisecond
   bool terminal = false;
   for (const auto& e : batch) {
     st->cursor = e.seq;
-    terminal = terminal || terminal_event(e.type);
-    if (!st->types.empty() && !st->types.count(e.type) && !terminal_event(e.type)) continue;
+    const bool ends = terminal_event(backend->store().event_types(), e.type);
+    terminal = terminal || ends;
+    if (!st->types.empty() && !st->types.count(e.type) && !ends) continue;
     if (!write("id: " + std::to_string(e.seq) + "\nevent: " + e.type + "\ndata: " + dump(event_json(e)) + "\n\n"))
       return false;
   }
@@ -104,12 +108,12 @@ void add_event_routes(Router& router, const RouteContext& ctx) {
     if (req.has_param("types")) {
       std::stringstream ss(req.get_param_value("types"));
       std::string t;
-      static const std::set<std::string> known = {"submitted", "started", "progress", "samples", "avalanche",
-                                                  "warning", "checkpoint", "cancel_requested", "completed",
-                                                  "failed", "cancelled", "interrupted", "resumed"};
+      const auto& known = ctx.backend.store().event_types();
       while (std::getline(ss, t, ','))
         if (!t.empty()) {
-          if (!known.count(t)) return param_problem(res, 400, "types", "unknown event type '" + t.substr(0, 40) + "'");
+          if (!known.find(t))
+            return param_problem(res, 400, "types", "unknown event type '" + t.substr(0, 40) + "'; known: " +
+                                                        join_names(known.names()));
           types.insert(t);
         }
     }

@@ -11,9 +11,7 @@ namespace granular::api {
 
 using namespace detail;
 
-bool is_terminal_status(const std::string& status) {
-  return status == "succeeded" || status == "failed" || status == "cancelled";
-}
+bool is_terminal_status(const std::string& status) { return storage::is_terminal_status(status); }
 
 std::string etag_of(const storage::RunRow& row) {
   return "\"" + row.id + "-v" + std::to_string(row.version) + "\"";
@@ -160,9 +158,9 @@ void add_run_routes(Router& router, const RouteContext& ctx) {
           return param_problem(res, 400, key, "must be one of " + join_names(scenes::scene_names()));
         f.scenario = value;
       } else if (key == "status") {
-        static const std::set<std::string> ok = {"queued", "running", "succeeded", "failed", "cancelled", "interrupted"};
-        if (!ok.count(value))
-          return param_problem(res, 400, key, "must be one of queued, running, succeeded, failed, cancelled, interrupted");
+        const auto& ok = storage::run_statuses();
+        if (std::find(ok.begin(), ok.end(), value) == ok.end())
+          return param_problem(res, 400, key, "must be one of " + join_names(ok));
         f.status = value;
       } else if (key == "grain_model") {
         if (value != "composite" && value != "sphere") return param_problem(res, 400, key, "must be composite or sphere");

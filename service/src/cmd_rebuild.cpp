@@ -9,6 +9,7 @@
 #include <string>
 
 #include "commands.hpp"
+#include "event_types.hpp"
 #include "granular/storage/inspect.hpp"
 #include "granular/storage/store.hpp"
 
@@ -24,7 +25,7 @@ int cmd_rebuild(int argc, char** argv) {
       verify = true;
     } else if (std::strcmp(argv[i], "--help") == 0 || std::strcmp(argv[i], "-h") == 0) {
       std::printf("usage: granulard rebuild --db FILE [--verify]\n"
-                  "  Drops and rebuilds runs, series, samples, sample_blocks and avalanches from the\n"
+                  "  Drops and rebuilds runs, series, samples, sample_blocks and event rows (avalanches) from the\n"
                   "  events table. --verify: fail if the rebuilt tables differ from the old ones.\n");
       return 0;
     } else {
@@ -41,7 +42,7 @@ int cmd_rebuild(int argc, char** argv) {
     return 1;
   }
   try {
-    auto store = storage::Store::open(db);  // migrates an older file first
+    auto store = storage::Store::open(db, store_options());  // migrates an older file first
     std::vector<std::string> before;
     if (verify) before = storage::dump_projections(db);
     const auto t0 = std::chrono::steady_clock::now();

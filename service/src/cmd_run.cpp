@@ -9,6 +9,7 @@
 
 #include "commands.hpp"
 #include "daemon.hpp"
+#include "event_types.hpp"
 #include "granular/api/request.hpp"
 #include "granular/engine/simulation.hpp"
 
@@ -55,7 +56,7 @@ int cmd_run(int argc, char** argv) {
 
   try {
     if (!db.empty()) {
-      auto store = storage::Store::open(db);
+      auto store = storage::Store::open(db, store_options());
       SchedulerOptions so;
       Scheduler sched(*store, so);
       sched.start();

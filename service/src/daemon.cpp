@@ -5,6 +5,8 @@
 #include <chrono>
 #include <stdexcept>
 
+#include "event_types.hpp"
+
 namespace granular::service {
 
 bool is_loopback(const std::string& host) {
@@ -20,7 +22,7 @@ Daemon::Daemon(DaemonOptions options) : options_(std::move(options)) {
                              " (beyond loopback) requires a token: --token T or GRANULARD_TOKEN");
   options_.api.max_queued = options_.scheduler.max_queued;
   options_.api.run_limits.max_threads = options_.scheduler.threads_per_run;
-  store_ = storage::Store::open(options_.db);
+  store_ = storage::Store::open(options_.db, store_options());
   scheduler_ = std::make_unique<Scheduler>(*store_, options_.scheduler);
   scheduler_->recover();
   scheduler_->start();

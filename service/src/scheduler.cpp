@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <random>
 
+#include "event_types.hpp"
 #include "granular/api/api.hpp"
 #include "granular/engine/simulation.hpp"
 #include "granular/scenes/scenario.hpp"
@@ -280,9 +281,9 @@ void Scheduler::execute(const std::string& id, const std::shared_ptr<RunState>& 
     for (const auto& e : run->drain_events()) {
       json payload = {{"t", e.t}};
       for (const auto& [k, v] : e.fields) payload[k] = finite_or_null(v);
-      if (e.type == "avalanche") {
-        flush();  // keep samples and avalanches in time order in the log
-        append(*st, id, "avalanche", payload.dump());
+      if (is_domain_event_type(e.type)) {
+        flush();  // keep samples and domain events in time order in the log
+        append(*st, id, e.type, payload.dump());
       } else {
         payload["type"] = e.type;
         append(*st, id, "warning", payload.dump());

@@ -1,6 +1,6 @@
 // The scheduler: a queue of runs and N workers. Each worker drives a ScenarioRun and
-// records its life in the store (started/resumed, progress, samples, avalanches,
-// checkpoints, completed/failed/cancelled/interrupted). It is the only writer of a run's
+// records its life in the store (started/resumed, progress, samples, the scene's domain
+// events, checkpoints, completed/failed/cancelled/interrupted). It is the only writer of a run's
 // events while the daemon is up, so it keeps each run's expected version itself.
 #pragma once
 

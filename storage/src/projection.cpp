@@ -1,5 +1,6 @@
 #include "projection.hpp"
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <string_view>
@@ -9,13 +10,8 @@
 namespace granular::storage::detail {
 namespace {
 
-constexpr std::array<std::string_view, 13> kTypes = {
-    "submitted", "started",   "progress",         "samples",   "avalanche",
-    "warning",   "checkpoint", "cancel_requested", "completed", "failed",
-    "cancelled", "interrupted", "resumed"};
-
-constexpr std::array<std::string_view, 5> kProjectionTables = {"runs", "series", "samples",
-                                                               "sample_blocks", "avalanches"};
+// Row tables of declared event types come on top of these.
+constexpr std::array<std::string_view, 4> kProjectionTables = {"runs", "series", "samples", "sample_blocks"};
 
 [[noreturn]] void illegal(const std::string& run_id, const std::optional<std::string>& status,
                           const std::string& type) {
@@ -23,10 +19,10 @@ constexpr std::array<std::string_view, 5> kProjectionTables = {"runs", "series",
   throw ConflictError("cannot append '" + type + "' to run '" + run_id + "' in status '" + *status + "'");
 }
 
-// Discards samples and avalanches after sim time `t` (they will be recomputed) and
-// repairs the block that straddles `t`. Blocks are disjoint in t, so the samples
-// left in [t_first, t] of that block are exactly its remaining members.
-void truncate_after(Conn& c, const std::string& run_id, double t) {
+// Discards samples and event rows (avalanches, ...) after sim time `t` (they will be
+// recomputed) and repairs the block that straddles `t`. Blocks are disjoint in t, so the
+// samples left in [t_first, t] of that block are exactly its remaining members.
+void truncate_after(Conn& c, const EventTypes& types, const std::string& run_id, double t) {
   c.query("DELETE FROM samples WHERE series_id IN (SELECT id FROM series WHERE run_id = ?1) AND t > ?2")
       .bind(1, run_id).bind(2, t).run();
   c.query("DELETE FROM sample_blocks WHERE series_id IN (SELECT id FROM series WHERE run_id = ?1) AND t_first > ?2")
@@ -39,7 +35,8 @@ void truncate_after(Conn& c, const std::string& run_id, double t) {
       .bind(1, run_id).bind(2, t).run();
   c.query("UPDATE series SET t_last = (SELECT max(t) FROM samples WHERE series_id = series.id) WHERE run_id = ?1")
       .bind(1, run_id).run();
-  c.query("DELETE FROM avalanches WHERE run_id = ?1 AND t > ?2").bind(1, run_id).bind(2, t).run();
+  for (const auto& table : types.row_tables())
+    c.query("DELETE FROM " + table + " WHERE run_id = ?1 AND t > ?2").bind(1, run_id).bind(2, t).run();
 }
 
 void apply_samples(Conn& c, const EventRecord& e) {
@@ -71,120 +68,120 @@ void apply_samples(Conn& c, const EventRecord& e) {
 
 }  // namespace
 
-bool known_event_type(const std::string& type) {
-  for (auto t : kTypes)
-    if (t == type) return true;
-  return false;
+std::string next_status(const std::string& run_id, const std::optional<std::string>& status, const EventType& type) {
+  if (type.allowed_in.empty()) {  // the run's first event
+    if (status) illegal(run_id, status, type.name);
+    return type.status_after;
+  }
+  if (!status) illegal(run_id, status, type.name);
+  if (std::find(type.allowed_in.begin(), type.allowed_in.end(), *status) == type.allowed_in.end())
+    illegal(run_id, status, type.name);
+  return type.status_after.empty() ? *status : type.status_after;
 }
 
-std::string next_status(const std::string& run_id, const std::optional<std::string>& status,
-                        const std::string& type) {
-  if (type == "submitted") {
-    if (status) illegal(run_id, status, type);
-    return "queued";
-  }
-  if (!status) illegal(run_id, status, type);
-  const std::string& s = *status;
-  const bool queued = s == "queued", running = s == "running", interrupted = s == "interrupted";
-  if (type == "started") {
-    // A second start is a restart from scratch, legal only after an interruption.
-    if (queued || interrupted) return "running";
-  } else if (type == "resumed") {
-    if (interrupted) return "running";
-  } else if (type == "progress" || type == "samples" || type == "avalanche" ||
-             type == "checkpoint" || type == "warning") {
-    if (running) return s;
-  } else if (type == "cancel_requested") {
-    if (queued || running) return s;
-  } else if (type == "completed") {
-    if (running) return "succeeded";
-  } else if (type == "interrupted") {
-    if (running) return "interrupted";
-  } else if (type == "failed") {
-    if (queued || running || interrupted) return "failed";
-  } else if (type == "cancelled") {
-    if (queued || running || interrupted) return "cancelled";
-  }
-  illegal(run_id, status, type);
-}
-
-void apply_event(Conn& c, const EventRecord& e) {
-  const std::string& type = e.type;
-  if (type == "submitted") {
+void apply_event(Conn& c, const EventTypes& types, const EventRecord& e) {
+  const EventType* type = types.find(e.type);
+  if (type && type->projection == Projection::create_run) {
     c.query(
          "INSERT INTO runs (id, scenario, status, grain_model, params, param_hash, seed, "
          "                  engine_version, version, last_seq, created_ms, updated_ms) "
-         "VALUES (?1, ?2 ->> '$.params.scenario', 'queued', ?2 ->> '$.params.grains.model', "
+         "VALUES (?1, ?2 ->> '$.params.scenario', ?6, ?2 ->> '$.params.grains.model', "
          "        coalesce(?2 -> '$.params', '{}'), coalesce(?2 ->> '$.param_hash', ''), "
          "        ?2 ->> '$.seed', ?2 ->> '$.engine_version', ?3, ?4, ?5, ?5)")
         .bind(1, e.run_id).bind(2, e.payload).bind(3, e.version).bind(4, e.seq)
-        .bind(5, e.timestamp_ms).run();
+        .bind(5, e.timestamp_ms).bind(6, type->status_after).run();
     return;
   }
-  const char* status = nullptr;
-  if (type == "started" || type == "resumed") status = "running";
-  else if (type == "completed") status = "succeeded";
-  else if (type == "failed") status = "failed";
-  else if (type == "cancelled") status = "cancelled";
-  else if (type == "interrupted") status = "interrupted";
   {
     auto q = c.query(
         "UPDATE runs SET version = ?2, last_seq = ?3, updated_ms = ?4, status = coalesce(?5, status) "
         "WHERE id = ?1");
     q.bind(1, e.run_id).bind(2, e.version).bind(3, e.seq).bind(4, e.timestamp_ms);
-    if (status) q.bind(5, status); else q.bind_null(5);
+    if (type && !type->status_after.empty()) q.bind(5, type->status_after); else q.bind_null(5);
     q.run();
   }
-  if (type == "progress") {
-    c.query("UPDATE runs SET progress = json(?2) WHERE id = ?1").bind(1, e.run_id).bind(2, e.payload).run();
-  } else if (type == "completed") {
-    c.query("UPDATE runs SET summary = coalesce(?2 -> '$.summary', '{}') WHERE id = ?1")
-        .bind(1, e.run_id).bind(2, e.payload).run();
-  } else if (type == "failed" || type == "cancelled") {
-    c.query("UPDATE runs SET failure_reason = coalesce(?2 ->> '$.reason', '') WHERE id = ?1")
-        .bind(1, e.run_id).bind(2, e.payload).run();
-  } else if (type == "cancel_requested") {
-    c.query("UPDATE runs SET cancel_requested = 1 WHERE id = ?1").bind(1, e.run_id).run();
-  } else if (type == "samples") {
-    apply_samples(c, e);
-  } else if (type == "avalanche") {
-    c.query(
-         "INSERT INTO avalanches (seq, run_id, t, size_grains, mass) "
-         "VALUES (?1, ?2, ?3 ->> '$.t', ?3 ->> '$.size_grains', ?3 ->> '$.mass')")
-        .bind(1, e.seq).bind(2, e.run_id).bind(3, e.payload).run();
-  } else if (type == "started") {
-    // Restart from scratch after an interruption: the old observables are recomputed.
-    truncate_after(c, e.run_id, -HUGE_VAL);
-  } else if (type == "resumed") {
-    // Resuming from a checkpoint at sim_time: what came after it is recomputed.
-    auto q = c.query("SELECT ?1 ->> '$.sim_time'");
-    q.bind(1, e.payload);
-    if (q.step() && !q.is_null(0)) {
-      const double t = q.real(0);
-      q.run();
-      truncate_after(c, e.run_id, t);
+  if (!type) return;
+  switch (type->projection) {
+    case Projection::progress:
+      c.query("UPDATE runs SET progress = json(?2) WHERE id = ?1").bind(1, e.run_id).bind(2, e.payload).run();
+      break;
+    case Projection::summary:
+      c.query("UPDATE runs SET summary = coalesce(?2 -> '$.summary', '{}') WHERE id = ?1")
+          .bind(1, e.run_id).bind(2, e.payload).run();
+      break;
+    case Projection::reason:
+      c.query("UPDATE runs SET failure_reason = coalesce(?2 ->> '$.reason', '') WHERE id = ?1")
+          .bind(1, e.run_id).bind(2, e.payload).run();
+      break;
+    case Projection::cancel_flag:
+      c.query("UPDATE runs SET cancel_requested = 1 WHERE id = ?1").bind(1, e.run_id).run();
+      break;
+    case Projection::samples: apply_samples(c, e); break;
+    case Projection::row: {
+      std::string columns = "seq, run_id, t", values = "?1, ?2, ?3 ->> '$.t'";
+      for (const auto& col : type->columns) {
+        columns += ", " + col;
+        values += ", ?3 ->> '$." + col + "'";
+      }
+      c.query("INSERT INTO " + type->table + " (" + columns + ") VALUES (" + values + ")")
+          .bind(1, e.seq).bind(2, e.run_id).bind(3, e.payload).run();
+      break;
     }
+    case Projection::restart:
+      // Restart from scratch after an interruption: the old observables are recomputed.
+      truncate_after(c, types, e.run_id, -HUGE_VAL);
+      break;
+    case Projection::resume: {
+      // Resuming from a checkpoint at sim_time: what came after it is recomputed.
+      auto q = c.query("SELECT ?1 ->> '$.sim_time'");
+      q.bind(1, e.payload);
+      if (q.step() && !q.is_null(0)) {
+        const double t = q.real(0);
+        q.run();
+        truncate_after(c, types, e.run_id, t);
+      }
+      break;
+    }
+    case Projection::create_run:
+    case Projection::checkpoint:
+    case Projection::none: break;
   }
 }
 
-std::int64_t rebuild_projections(Conn& c) {
+void check_row_tables(Conn& c, const EventTypes& types) {
+  for (const auto& t : types.all()) {
+    if (t.projection != Projection::row) continue;
+    std::vector<std::string> have;
+    auto q = c.query_once("SELECT name FROM pragma_table_info('" + t.table + "')");
+    while (q.step()) have.push_back(q.text(0));
+    std::vector<std::string> need = {"seq", "run_id", "t"};
+    need.insert(need.end(), t.columns.begin(), t.columns.end());
+    for (const auto& col : need)
+      if (std::find(have.begin(), have.end(), col) == have.end())
+        throw StoreError("event type '" + t.name + "' projects into " + t.table + "." + col + ", which the schema does not have");
+  }
+}
+
+std::int64_t rebuild_projections(Conn& c, const EventTypes& types) {
+  std::vector<std::string> tables(kProjectionTables.begin(), kProjectionTables.end());
+  for (const auto& t : types.row_tables()) tables.push_back(t);
   // Keep whatever DDL the migrations produced: read it back before dropping.
   std::vector<std::pair<std::string, std::string>> ddl;  // (type, sql), tables first
   {
     std::string in;
-    for (auto t : kProjectionTables) in += (in.empty() ? "'" : ",'") + std::string(t) + "'";
+    for (const auto& t : tables) in += (in.empty() ? "'" : ",'") + t + "'";
     auto q = c.query("SELECT type, sql FROM sqlite_master WHERE sql IS NOT NULL AND type IN ('table','index') "
                      "AND tbl_name IN (" + in + ") ORDER BY type = 'index', rowid");
     while (q.step()) ddl.emplace_back(q.text(0), q.text(1));
   }
-  for (auto t : kProjectionTables) c.exec("DROP TABLE IF EXISTS " + std::string(t));
+  for (const auto& t : tables) c.exec("DROP TABLE IF EXISTS " + t);
   for (auto& [type, sql] : ddl) c.exec(sql);
 
   std::int64_t n = 0;
   auto q = c.query("SELECT seq, run_id, version, type, payload, timestamp_ms FROM events ORDER BY seq");
   while (q.step()) {
     EventRecord e{q.int64(0), q.text(1), q.int64(2), q.text(3), q.text(4), q.int64(5)};
-    apply_event(c, e);
+    apply_event(c, types, e);
     ++n;
   }
   return n;

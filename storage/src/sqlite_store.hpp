@@ -58,6 +58,7 @@ class SqliteStore final : public Store {
   // maintenance (store.cpp)
   void rebuild_projections() override;
   int schema_version() override;
+  const EventTypes& event_types() const override { return types_; }
 
  private:
   // A reader connection borrowed from the pool for one call; returned on destruction.
@@ -98,6 +99,7 @@ class SqliteStore final : public Store {
 
   std::string path_;
   StoreOptions options_;
+  EventTypes types_;
   std::unique_ptr<Conn> writer_;
   int sync_ = -1;
   std::thread thread_;

@@ -16,7 +16,8 @@ std::int64_t now_ms() {
              std::chrono::system_clock::now().time_since_epoch()).count();
 }
 
-SqliteStore::SqliteStore(const std::string& path, const StoreOptions& options) : path_(path), options_(options) {
+SqliteStore::SqliteStore(const std::string& path, const StoreOptions& options)
+    : path_(path), options_(options), types_(options.event_types) {
   if (path.empty() || path == ":memory:" || path.rfind("file:", 0) == 0)
     throw StoreError("store needs a database file path (WAL readers share it), got '" + path + "'");
   writer_ = std::make_unique<Conn>(path, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE, options.busy_timeout_ms);
@@ -27,10 +28,12 @@ SqliteStore::SqliteStore(const std::string& path, const StoreOptions& options) :
     if (mode != "wal") throw StoreError("cannot put '" + path + "' in WAL mode (got '" + mode + "')");
   }
   set_sync(true);
-  if (migrate(*writer_, path_)) {
+  const bool rebuild = migrate(*writer_, path_);
+  check_row_tables(*writer_, types_);
+  if (rebuild) {
     writer_->exec("BEGIN IMMEDIATE");
     try {
-      detail::rebuild_projections(*writer_);
+      detail::rebuild_projections(*writer_, types_);
       writer_->exec("COMMIT");
     } catch (...) {
       writer_->exec("ROLLBACK");
@@ -52,7 +55,7 @@ SqliteStore::~SqliteStore() {
 }
 
 void SqliteStore::rebuild_projections() {
-  submit(true, [](Conn& c) { detail::rebuild_projections(c); });
+  submit(true, [this](Conn& c) { detail::rebuild_projections(c, types_); });
 }
 
 int SqliteStore::schema_version() {

@@ -21,13 +21,15 @@ void check_payload(Conn& c, const std::string& type, const std::string& payload)
 
 EventRecord SqliteStore::append(const std::string& run_id, std::int64_t expected_version, const std::string& type,
                                 const std::string& payload) {
-  if (!known_event_type(type)) throw InvalidInputError("unknown event type '" + type + "'");
-  if (type == "samples") throw InvalidInputError("append 'samples' events with append_samples()");
-  if (type == "checkpoint") throw InvalidInputError("append 'checkpoint' events with put_checkpoint()");
+  const EventType* declared = types_.find(type);
+  if (!declared) throw InvalidInputError("unknown event type '" + type + "'");
+  if (declared->projection == Projection::samples)
+    throw InvalidInputError("append '" + type + "' events with append_samples()");
+  if (declared->projection == Projection::checkpoint)
+    throw InvalidInputError("append '" + type + "' events with put_checkpoint()");
   EventRecord out;
-  // Progress, avalanches and warnings are frequent and recomputable: not fsynced.
-  const bool durable = !(type == "progress" || type == "avalanche" || type == "warning");
-  submit(durable, [&](Conn& c) {
+  // Frequent, recomputable events (progress, avalanches, ...) are declared not durable.
+  submit(declared->durable, [&](Conn& c) {
     check_payload(c, type, payload);
     out = insert_event(c, run_id, expected_version, type, payload);
   });
@@ -47,12 +49,14 @@ EventRecord SqliteStore::insert_event(Conn& c, const std::string& run_id, std::i
   if (version != expected_version)
     throw ConflictError("run '" + run_id + "' is at version " + std::to_string(version) + ", not the expected " +
                         std::to_string(expected_version));
-  next_status(run_id, status, type);
+  const EventType* declared = types_.find(type);
+  if (!declared) throw InvalidInputError("unknown event type '" + type + "'");
+  next_status(run_id, status, *declared);
   EventRecord e{0, run_id, version + 1, type, payload, now_ms()};
   c.query("INSERT INTO events (run_id, version, type, payload, timestamp_ms) VALUES (?1, ?2, ?3, ?4, ?5)")
       .bind(1, run_id).bind(2, e.version).bind(3, type).bind(4, payload).bind(5, e.timestamp_ms).run();
   e.seq = c.last_insert_rowid();
-  apply_event(c, e);
+  apply_event(c, types_, e);
   return e;
 }
 

@@ -52,7 +52,7 @@ void report(int fd, const EventRecord& e, int kill_point, int type) {
 // Child: runs until killed. Each thread writes one run after another.
 [[noreturn]] void child_main(const std::string& path, int fd, int kill_point) {
   try {
-    auto store = Store::open(path, StoreOptions{5000, 2});
+    auto store = Store::open(path, testing::declared_types(StoreOptions{5000, 2, {}}));
     auto writer = [&](int thread) {
       for (int n = 0;; ++n) {
         char id[16];
@@ -214,7 +214,7 @@ std::int64_t verify_after_kill(const std::string& path, const std::vector<Commit
   sqlite3_close(db);
   // Projections equal a rebuild from the events alone; then the restart a daemon would do.
   const auto live = dump_projections(path);
-  auto store = Store::open(path);
+  auto store = Store::open(path, testing::declared_types());
   store->rebuild_projections();
   const auto rebuilt = dump_projections(path);
   EXPECT_EQ(live.size(), rebuilt.size());

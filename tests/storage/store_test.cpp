@@ -33,7 +33,7 @@ std::int64_t start_run(Store& s, const std::string& id, const std::string& scena
 class StoreTest : public ::testing::Test {
  protected:
   TempDb db_;
-  std::unique_ptr<Store> store_ = Store::open(db_.path());
+  std::unique_ptr<Store> store_ = Store::open(db_.path(), testing::declared_types());
 };
 
 TEST_F(StoreTest, FreshDatabaseHasLatestSchemaInWalMode) {
@@ -341,7 +341,7 @@ TEST_F(StoreTest, RestartAfterInterruptionDiscardsAllObservables) {
 }
 
 TEST_F(StoreTest, CheckpointsKeepTheLastK) {
-  auto s = Store::open(db_.path(), StoreOptions{5000, 2});
+  auto s = Store::open(db_.path(), testing::declared_types(StoreOptions{5000, 2, {}}));
   auto v = start_run(*s, "r");
   for (int i = 1; i <= 4; ++i) {
     Checkpoint cp{"r", i * 100, i * 1.0, std::vector<std::uint8_t>(1000 + i, std::uint8_t(i))};

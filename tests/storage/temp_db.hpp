@@ -6,7 +6,17 @@
 #include <filesystem>
 #include <string>
 
+#include "granular/storage/store.hpp"
+
 namespace granular::storage::testing {
+
+/// The declarations of the types these tests append beyond the lifecycle, as the daemon
+/// makes them (service/src/event_types.cpp): warning, and the heap's avalanche with its table.
+inline StoreOptions declared_types(StoreOptions o = {}) {
+  o.event_types = {{"warning", "", {"running"}, "", false, Projection::none, {}, {}},
+                   {"avalanche", "", {"running"}, "", false, Projection::row, "avalanches", {"size_grains", "mass"}}};
+  return o;
+}
 
 class TempDb {
  public:

@@ -1,26 +1,28 @@
 // Event-sourced run store on SQLite. Events are the source of truth; projections
-// (runs, samples, avalanches) are updated in the same transaction and can be rebuilt.
-// Payloads are JSON text produced by api/; storage reads them with SQLite's JSON1.
+// (runs, samples, and the row tables of declared event types such as avalanches) are
+// updated in the same transaction and can be rebuilt. Payloads are JSON text produced
+// by api/ and service/; storage reads them with SQLite's JSON1.
 //
-// Payload conventions (docs/storage.md has the full table):
+// Lifecycle payloads (granular/storage/event_types.hpp declares the types; docs/storage.md
+// has the full table):
 //   submitted  {"params": {..resolved, "scenario", "grains": {"model"}..}, "seed",
 //               "engine_version", "param_hash"}              -> status queued
 //   started    {}  (a second one, after interrupted, restarts from scratch: the run's
-//               samples and avalanches are discarded)           -> running
+//               samples and event rows are discarded)           -> running
 //   progress   {"step","sim_time","fraction","wall_seconds","eta_seconds",
 //               "sphere_steps_per_second",...} (kept whole as RunRow::progress)
-//   avalanche  {"t","size_grains","mass"}     warning {...}   cancel_requested {...}
-//   completed  {"summary": {name: number}}                      -> succeeded
+//   cancel_requested {...}    completed {"summary": {name: number}} -> succeeded
 //   failed / cancelled  {"reason": "..."}  (RunRow::failure_reason)
 //   interrupted {...}                                           -> interrupted
-//   resumed    {"step","sim_time"}: samples and avalanches with t > sim_time are
+//   resumed    {"step","sim_time"}: samples and event rows with t > sim_time are
 //               discarded, since the resumed run recomputes them -> running
 //   samples / checkpoint: written by append_samples / put_checkpoint only.
-// Durability: submitted, started, completed, failed, cancelled, interrupted, resumed,
-// cancel_requested and checkpoints commit with synchronous=FULL; progress, avalanche,
-// warning and samples with synchronous=NORMAL (WAL: safe against any process crash;
-// after an OS crash or power cut the database is a consistent prefix of commits and
-// only recomputable events after the last durable one can be missing).
+// Declared types (StoreOptions::event_types) say their own statuses, durability and
+// projection, e.g. the service's warning and the heap's avalanche {"t","size_grains","mass"}.
+// Durability: lifecycle events and checkpoints commit with synchronous=FULL; progress and
+// samples, and declared types marked so, with synchronous=NORMAL (WAL: safe against any
+// process crash; after an OS crash or power cut the database is a consistent prefix of
+// commits and only recomputable events after the last durable one can be missing).
 #pragma once
 
 #include <cstdint>
@@ -29,6 +31,8 @@
 #include <stdexcept>
 #include <string>
 #include <vector>
+
+#include "granular/storage/event_types.hpp"
 
 namespace granular::storage {
 
@@ -51,15 +55,16 @@ class InvalidInputError : public StoreError {
 struct StoreOptions {
   int busy_timeout_ms = 5000;
   int checkpoints_kept = 3;
+  /// Event types beyond the run lifecycle, declared by the parts that emit them (the
+  /// service's own and the scenes' domain events). A rebuild projects what they declare.
+  std::vector<EventType> event_types;
 };
 
 struct EventRecord {
   std::int64_t seq = 0;        ///< global sequence number
   std::string run_id;
   std::int64_t version = 0;    ///< per-run version, 1 for "submitted"
-  std::string type;            ///< submitted, started, progress, samples, avalanche, warning,
-                               ///< checkpoint, cancel_requested, completed, failed, cancelled,
-                               ///< interrupted, resumed
+  std::string type;            ///< a lifecycle type (submitted, ..., resumed) or a declared one
   std::string payload;         ///< JSON text
   std::int64_t timestamp_ms = 0;
 };
@@ -134,8 +139,9 @@ class Store {
   /// Appends one event; `expected_version` is the run's current version (0 for a new run).
   /// Returns the stored record. Throws ConflictError on a version mismatch or an illegal
   /// transition. Lifecycle events are durable (synchronous=FULL) when this returns.
-  /// Throws InvalidInputError for an unknown type, "samples"/"checkpoint" (use the calls
-  /// below), or a payload that is not a JSON object ("submitted" needs "params").
+  /// Throws InvalidInputError for a type neither in the lifecycle nor declared,
+  /// "samples"/"checkpoint" (use the calls below), or a payload that is not a JSON object
+  /// ("submitted" needs "params").
   virtual EventRecord append(const std::string& run_id, std::int64_t expected_version,
                              const std::string& type, const std::string& payload) = 0;
   /// Appends a batch of observable samples as one "samples" event plus projection rows.
@@ -189,6 +195,8 @@ class Store {
   /// Drops and rebuilds every projection from the events alone.
   virtual void rebuild_projections() = 0;
   virtual int schema_version() = 0;
+  /// The types this store accepts: the lifecycle plus StoreOptions::event_types.
+  virtual const EventTypes& event_types() const = 0;
 };
 
 }  // namespace granular::storage
