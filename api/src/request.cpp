@@ -19,7 +19,7 @@ using nlohmann::json;
 constexpr std::string_view kScenarioField = "scenario";
 constexpr std::string_view kPresetField = "preset";
 constexpr std::string_view kSeedField = "seed";
-constexpr std::int64_t kMaxSeed = std::numeric_limits<std::int64_t>::max();
+constexpr std::int64_t kMaxInt64 = std::numeric_limits<std::int64_t>::max();
 
 std::string escape_token(const std::string& key) {
   std::string out;
@@ -115,8 +115,7 @@ struct Walker {
   void walk(const json& obj, const std::string& prefix, int depth) {
     for (auto it = obj.begin(); it != obj.end(); ++it) {
       const std::string& key = it.key();
-      if (depth == 0 && (key == kScenarioField || key == kPresetField ||
-                         (key == kSeedField && !table.count("/seed"))))
+      if (depth == 0 && (key == kScenarioField || key == kPresetField))
         continue;  // handled by the caller
       const std::string ptr = prefix + "/" + escape_token(key);
       const auto found = table.find(ptr);
@@ -136,7 +135,6 @@ struct Walker {
         if (depth == 0) {
           known.push_back(std::string(kScenarioField));
           known.push_back(std::string(kPresetField));
-          if (!table.count("/seed")) known.push_back(std::string(kSeedField));
         }
         structural.push_back({ptr, "", "unknown field " + quote(key) + "; known here: " + join(known)});
       }
@@ -167,7 +165,7 @@ struct Walker {
         std::int64_t n = 0;
         if (v.is_number_unsigned()) {
           const auto u = v.get<std::uint64_t>();
-          if (u > static_cast<std::uint64_t>(kMaxSeed)) {
+          if (u > static_cast<std::uint64_t>(kMaxInt64)) {
             values.push_back({ptr, "", "integer too large"});
             return;
           }
@@ -311,21 +309,6 @@ std::variant<ParsedRequest, Problem> parse_run_request(std::string_view body, co
       if (!top_groups(scenario).count(g)) other_groups.insert(g);
 
   Walker w{table, other_groups, params, {}, {}, {}};
-  if (!table.count("/seed")) {
-    if (auto s = doc.find(std::string(kSeedField)); s != doc.end()) {
-      if (s->is_number_unsigned() || (s->is_number_integer() && s->get<std::int64_t>() >= 0)) {
-        const auto u = s->get<std::uint64_t>();
-        if (u > static_cast<std::uint64_t>(kMaxSeed))
-          w.values.push_back({"/seed", "", "out of bounds: must be in [0, 9223372036854775807]"});
-        else
-          params.seed = u;
-      } else if (s->is_number_integer()) {
-        w.values.push_back({"/seed", "", "must not be negative"});
-      } else {
-        w.structural.push_back({"/seed", "", "must be a non-negative integer, got " + type_name(*s)});
-      }
-    }
-  }
   w.walk(doc, "", 0);
   if (!w.structural.empty()) return field_problem(400, "Invalid request", std::move(w.structural));
   if (!w.values.empty()) return field_problem(422, "Invalid parameters", std::move(w.values));
