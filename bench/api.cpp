@@ -1,7 +1,7 @@
 // granulard bench api [--json] [--requests N]: HTTP latency of GET /runs/{id} with 0 and 32
-// live SSE streams, submit rate, and observable fetches (raw and downsampled) from an
-// in-process daemon on a loopback port with a temporary database. Target: p99 < 5 ms
-// with 32 streams.
+// live SSE streams, submit rate, paper-preset dry runs, and observable fetches (raw and
+// downsampled) from an in-process daemon on a loopback port with a temporary database.
+// Targets: status p99 < 5 ms with 32 streams; dry run p99 < 50 ms.
 #include <unistd.h>
 
 #include <algorithm>
@@ -167,6 +167,19 @@ int bench_api(int argc, char** argv) {
     const double submit_s = since_ms(t_submit) / 1000.0;
     for (const auto& id : submitted) c.Post(("/runs/" + id + "/cancel").c_str());
 
+    // Dry runs of the paper presets (the estimate runs no engine step: target p99 < 50 ms).
+    json dry;
+    for (const char* scenario : {"drum", "heap"}) {
+      const std::string body = json{{"scenario", scenario}, {"preset", "paper"}}.dump();
+      std::vector<double> ms;
+      for (int i = 0; i < std::max(20, requests / 10); ++i) {
+        const auto t0 = Clock::now();
+        auto r = c.Post("/runs?dry_run=true", body, "application/json");
+        if (r && r->status == 200) ms.push_back(since_ms(t0));
+      }
+      dry[scenario] = stats_ms(ms);
+    }
+
     // Observable fetches over a 1e5-sample series.
     const std::size_t samples = 100000;
     const auto series_id = seed_series(daemon.store(), samples);
@@ -188,8 +201,11 @@ int bench_api(int argc, char** argv) {
              {"downsampled_1000_json", stats_ms(down)},
              {"downsampled_1000_csv", stats_ms(down_csv)},
              {"raw_csv", stats_ms(raw)}}},
+           {"dry_run_paper_ms", dry},
            {"target", {{"p99_ms_with_32_streams", 5.0},
-                       {"met", s32j.contains("p99") && s32j["p99"].get<double>() < 5.0 && live_streams == 32}}},
+                       {"met", s32j.contains("p99") && s32j["p99"].get<double>() < 5.0 && live_streams == 32},
+                       {"dry_run_p99_ms", 50.0},
+                       {"dry_run_met", dry["drum"].value("p99", 1e9) < 50.0 && dry["heap"].value("p99", 1e9) < 50.0}}},
            {"hardware_concurrency", std::thread::hardware_concurrency()},
            {"engine_version", std::string(engine::engine_version())}};
   } catch (const std::exception& e) {
@@ -206,6 +222,9 @@ int bench_api(int argc, char** argv) {
                 l["streams_0"].value("p50", 0.0), l["streams_0"].value("p99", 0.0), l["streams_32"].value("p50", 0.0),
                 l["streams_32"].value("p99", 0.0), out["live_streams"].get<int>());
     std::printf("submit: %.1f runs/s\n", out["submit"]["per_second"].get<double>());
+    std::printf("dry run, paper preset p50/p99: drum %.2f/%.2f ms, heap %.2f/%.2f ms\n",
+                out["dry_run_paper_ms"]["drum"].value("p50", 0.0), out["dry_run_paper_ms"]["drum"].value("p99", 0.0),
+                out["dry_run_paper_ms"]["heap"].value("p50", 0.0), out["dry_run_paper_ms"]["heap"].value("p99", 0.0));
     const auto& f = out["observable_fetch_ms"];
     std::printf("observable (1e5 samples): downsampled to 1000 p50 %.2f ms, raw CSV p50 %.1f ms\n",
                 f["downsampled_1000_json"].value("p50", 0.0), f["raw_csv"].value("p50", 0.0));

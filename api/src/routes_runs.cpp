@@ -63,7 +63,7 @@ void add_run_routes(Router& router, const RouteContext& ctx) {
     if (const auto* p = std::get_if<Problem>(&parsed)) return send_problem(res, *p);
     const auto& run = std::get<ParsedRequest>(parsed);
 
-    const auto est = scenes::estimate(run.params);
+    const auto est = scenes::estimate(run.params, ctx.backend.cost_model());
     if (const auto* be = std::get_if<scenes::BuildError>(&est))
       return send_problem(res, field_problem(422, "Scene cannot be built", {{be->pointer, "", be->message}}));
     const auto& e = std::get<scenes::Estimate>(est);

@@ -58,6 +58,7 @@ int cmd_run(int argc, char** argv) {
     if (!db.empty()) {
       auto store = storage::Store::open(db, store_options());
       SchedulerOptions so;
+      so.probe_cost = false;  // nothing here is estimated
       Scheduler sched(*store, so);
       sched.start();
       const auto id = sched.submit(request);

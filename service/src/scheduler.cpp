@@ -108,6 +108,17 @@ void Scheduler::start() {
   std::lock_guard lock(mu_);
   if (!workers_.empty()) return;
   for (int i = 0; i < options_.workers; ++i) workers_.emplace_back([this] { worker_loop(); });
+  if (options_.probe_cost)
+    cost_probe_ = std::thread([this] {
+      auto m = scenes::probe_cost_model();
+      std::lock_guard cost_lock(cost_mu_);
+      cost_ = m;
+    });
+}
+
+scenes::CostModel Scheduler::cost_model() {
+  std::lock_guard lock(cost_mu_);
+  return cost_ ? *cost_ : scenes::builtin_cost_model();
 }
 
 void Scheduler::begin_stop() {
@@ -124,6 +135,7 @@ void Scheduler::stop() {
     workers.swap(workers_);
   }
   for (auto& w : workers) w.join();
+  if (cost_probe_.joinable()) cost_probe_.join();
 }
 
 std::optional<std::string> Scheduler::submit(const api::ParsedRequest& request) {
@@ -193,9 +205,15 @@ std::int64_t Scheduler::wait_for_event(const std::string& run_id, std::int64_t a
 }
 
 json Scheduler::stats() {
+  bool probed = false;
+  {
+    std::lock_guard lock(cost_mu_);
+    probed = cost_.has_value();
+  }
   std::lock_guard lock(mu_);
   return {{"queued", queue_.size()}, {"running", running_.load()}, {"workers", options_.workers},
-          {"max_queued", options_.max_queued}, {"threads_per_run", options_.threads_per_run}};
+          {"max_queued", options_.max_queued}, {"threads_per_run", options_.threads_per_run},
+          {"cost_model", probed ? "probed" : "builtin"}};
 }
 
 void Scheduler::worker_loop() {

@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "granular/api/backend.hpp"
+#include "granular/scenes/scenario.hpp"
 #include "granular/storage/store.hpp"
 
 namespace granular::service {
@@ -30,6 +31,7 @@ struct SchedulerOptions {
   double progress_seconds = 0.5;       ///< progress event cadence (wall time)
   std::size_t sample_batch = 4096;     ///< samples buffered before a "samples" event
   double chunk_seconds = 0.05;         ///< wall time per advance() call: bounds cancel latency
+  bool probe_cost = true;              ///< calibrate the estimate's cost model at start()
 };
 
 class Scheduler final : public api::Backend {
@@ -56,6 +58,7 @@ class Scheduler final : public api::Backend {
                               std::chrono::milliseconds timeout) override;
   bool stopping() const override { return stopping_.load(); }
   nlohmann::json stats() override;
+  scenes::CostModel cost_model() override;
 
  private:
   struct RunState {
@@ -82,6 +85,12 @@ class Scheduler final : public api::Backend {
   std::deque<std::string> queue_;
   std::unordered_map<std::string, std::shared_ptr<RunState>> runs_;
   std::vector<std::thread> workers_;
+
+  // The cost model probed once at start() on its own thread (about a second of engine
+  // steps), so no request waits for it; dry runs use the built-in rates until it is done.
+  std::mutex cost_mu_;
+  std::optional<scenes::CostModel> cost_;
+  std::thread cost_probe_;
 
   std::mutex ev_mu_;  // newest committed seq per run, for live streams
   std::condition_variable ev_cv_;

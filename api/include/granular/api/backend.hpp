@@ -41,6 +41,9 @@ class Backend {
   virtual bool stopping() const = 0;
   /// Scheduler counters for /health: queued, running, workers.
   virtual nlohmann::json stats() = 0;
+  /// The cost model dry runs and submits estimate with: this machine's once calibrated,
+  /// the built-in rates until then.
+  virtual scenes::CostModel cost_model() { return scenes::builtin_cost_model(); }
 };
 
 }  // namespace granular::api
