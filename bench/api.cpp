@@ -11,6 +11,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <limits>
 #include <string>
 #include <thread>
 #include <vector>
@@ -117,6 +118,9 @@ int bench_api(int argc, char** argv) {
     o.scheduler.max_queued = 100000;
     o.api.max_streams = 32;
     o.api.heartbeat = std::chrono::milliseconds(1000);
+    // The paper presets need more steps than the default --max-steps; a dry run over the
+    // limit is refused only after its estimate, so lift it to time the whole answer.
+    o.api.run_limits.max_steps = std::numeric_limits<std::uint64_t>::max();
     service::Daemon daemon(o);
     const int port = daemon.start();
     httplib::Client c("127.0.0.1", port);
