@@ -222,12 +222,16 @@ class LivePlot {
     setTimeout(() => { this.pending = false; this.draw(); }, 250);
   }
   draw() {
+    if (this.dead) return;
     this.div.dataset.points = String(this.data.length);
     if (!this.data.length) return;
     if (!this.graph) this.graph = new Dygraph(this.div, this.data, this.opts);
     else this.graph.updateOptions({ file: this.data });
   }
-  destroy() { if (this.graph) this.graph.destroy(); }
+  destroy() {
+    this.dead = true;
+    if (this.graph) this.graph.destroy();
+  }
 }
 
 async function seriesPoints(runId, name, maxPoints) {
@@ -442,7 +446,11 @@ async function viewRun(main, id) {
     lastUrl = url;
     snapNote.textContent = "latest saved state";
   };
-  refreshSnapshot();
+  // A picture exists once a state was saved (a checkpoint, or the end of the run); asking
+  // earlier would only answer 404.
+  let hasPicture = !["queued", "running", "interrupted"].includes(run.status);
+  if (hasPicture) refreshSnapshot();
+  else { img.hidden = true; snapNote.textContent = "no picture yet (it appears with the first saved state)"; }
   onLeave(() => { if (lastUrl) URL.revokeObjectURL(lastUrl); });
 
   const dl = el("div", { class: "panel" }, el("h2", { text: "Downloads" }), el("div", { class: "buttons" },
@@ -494,7 +502,7 @@ async function viewRun(main, id) {
     const payload = data.payload || {};
     if (type === "samples") {
       for (const [name, pts] of Object.entries(payload.series || {})) if (plots[name]) plots[name].append(pts);
-      if (Date.now() - lastSnapshot > 3000) { lastSnapshot = Date.now(); refreshSnapshot(); }
+      if (hasPicture && Date.now() - lastSnapshot > 3000) { lastSnapshot = Date.now(); refreshSnapshot(); }
       return;
     }
     addEventRow(data);
@@ -505,11 +513,12 @@ async function viewRun(main, id) {
     } else if (type === "resumed") {
       // The resumed run recomputes what came after its checkpoint.
       for (const p of Object.values(plots)) p.set(p.data.filter((pt) => pt[0] <= (payload.sim_time || 0)));
-    } else if (type === "started" || type === "checkpoint") {
+    } else if (type === "checkpoint") {
+      hasPicture = true;
       refreshSnapshot();
     }
     if (TERMINAL.has(type)) {
-      api("/runs/" + id).then((r) => { run = r; renderProgress(); renderSummary(); refreshSnapshot(); });
+      api("/runs/" + id).then((r) => { run = r; hasPicture = true; renderProgress(); renderSummary(); refreshSnapshot(); });
     }
   };
   streamEvents(`/runs/${id}/events?after=0`, onEvent, controller).catch((err) => {
