@@ -4,6 +4,7 @@
 
 #include "granular/api/api.hpp"
 #include "granular/api/http_pool.hpp"
+#include "granular/api/web.hpp"
 #include "routes.hpp"
 
 namespace granular::api {
@@ -28,6 +29,7 @@ Api::Api(Backend& backend, ApiConfig config)
   detail::add_run_routes(router_, ctx);
   detail::add_event_routes(router_, ctx);
   detail::add_observable_routes(router_, ctx);
+  add_web_routes(router_);
 }
 
 void Api::install(httplib::Server& server) {
@@ -79,7 +81,9 @@ void Api::install(httplib::Server& server) {
 
 void Api::dispatch(const Request& req, Response& res) {
   const auto m = router_.match(req.method, req.path);
-  const bool open_route = req.path == "/health" || req.path == "/openapi.json";
+  // The web app's files carry no data; the page asks for the token and sends it itself.
+  const bool open_route = req.path == "/health" || req.path == "/openapi.json" || req.path == "/" ||
+                          req.path.rfind("/static/", 0) == 0;
   if (!config_.token.empty() && !open_route) {
     const auto auth = req.get_header_value("Authorization");
     const std::string prefix = "Bearer ";

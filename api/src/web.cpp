@@ -40,7 +40,7 @@ void serve(const WebAsset& asset, const httplib::Request& req, httplib::Response
     res.status = 304;
     return;
   }
-  res.set_content(std::string(asset.body), std::string(asset.content_type));
+  res.set_content(std::string(asset.body), std::string(asset.content_type) + "; charset=utf-8");
 }
 
 }  // namespace

@@ -448,7 +448,7 @@ async function viewRun(main, id) {
   };
   // A picture exists once a state was saved (a checkpoint, or the end of the run); asking
   // earlier would only answer 404.
-  let hasPicture = !["queued", "running", "interrupted"].includes(run.status);
+  let hasPicture = run.status === "succeeded";
   if (hasPicture) refreshSnapshot();
   else { img.hidden = true; snapNote.textContent = "no picture yet (it appears with the first saved state)"; }
   onLeave(() => { if (lastUrl) URL.revokeObjectURL(lastUrl); });
@@ -492,6 +492,7 @@ async function viewRun(main, id) {
     await Promise.all(obs.map(async (o) => { plots[o.name].set(await seriesPoints(id, o.name, 2000)); }));
     const ev = await api(`/runs/${id}/events?limit=1000&types=${encodeURIComponent("submitted,started,progress,warning,checkpoint,cancel_requested,completed,failed,cancelled,interrupted,resumed,avalanche")}`);
     for (const e of ev.events) addEventRow(e);
+    if (!hasPicture && ev.events.some((e) => e.type === "checkpoint")) { hasPicture = true; refreshSnapshot(); }
     return;
   }
   // A live run: replay from the start (every sample batch so far), then follow.
@@ -518,7 +519,13 @@ async function viewRun(main, id) {
       refreshSnapshot();
     }
     if (TERMINAL.has(type)) {
-      api("/runs/" + id).then((r) => { run = r; hasPicture = true; renderProgress(); renderSummary(); refreshSnapshot(); });
+      api("/runs/" + id).then((r) => {
+        run = r;
+        renderProgress();
+        renderSummary();
+        if (r.status === "succeeded") hasPicture = true;  // a finished run saves its final state
+        if (hasPicture) refreshSnapshot();
+      });
     }
   };
   streamEvents(`/runs/${id}/events?after=0`, onEvent, controller).catch((err) => {
@@ -653,7 +660,8 @@ async function viewSubmit(main, q) {
     for (const e of form.querySelectorAll(".field-error")) e.textContent = "";
     for (const e of form.querySelectorAll("[aria-invalid]")) e.removeAttribute("aria-invalid");
   };
-  const showErrors = (err) => {
+  // Focus moves to the first bad field only on an explicit action, not while typing.
+  const showErrors = (err, focusFirst) => {
     const problems = (err.problem && err.problem.errors && err.problem.errors.length) ? err.problem.errors
                     : [{ pointer: err.problem && err.problem.pointer, detail: err.message }];
     let first = null, unplaced = [];
@@ -666,10 +674,11 @@ async function viewSubmit(main, q) {
       } else unplaced.push((p.pointer ? p.pointer + ": " : "") + p.detail);
     }
     if (unplaced.length) errorSlot.append(el("div", { class: "error-box", role: "alert", text: unplaced.join("\n") }));
-    if (first) first.focus();
+    if (first && focusFirst) first.focus();
   };
   let estimateSeq = 0;
   const estimate = async (focusErrors) => {
+    if (!form.isConnected) return;  // the view was left (a blur on leaving fires change)
     const mine = ++estimateSeq;
     estimateBox.textContent = "Estimate: computing…";
     try {
@@ -685,8 +694,7 @@ async function viewSubmit(main, q) {
       if (mine !== estimateSeq) return;
       estimateBox.textContent = "Estimate: not available until the parameters are valid.";
       clearErrors();
-      if (err instanceof ApiError) showErrors(err); else errorSlot.append(errorBox(err));
-      if (!focusErrors) document.activeElement && document.activeElement.blur && null;
+      if (err instanceof ApiError) showErrors(err, focusErrors); else errorSlot.append(errorBox(err));
     }
   };
   let debounce = null;
@@ -701,7 +709,7 @@ async function viewSubmit(main, q) {
       location.hash = "#/run/" + r.id;
     } catch (err) {
       clearErrors();
-      if (err instanceof ApiError) showErrors(err); else errorSlot.append(errorBox(err));
+      if (err instanceof ApiError) showErrors(err, true); else errorSlot.append(errorBox(err));
       submitButton.disabled = false;
     }
   });

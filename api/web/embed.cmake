@@ -1,6 +1,7 @@
 # Writes OUT, a C++ source holding the web app's files as byte arrays, so the daemon serves
 # them from its own binary (nothing is read from disk or loaded from elsewhere at run time).
-# Called with -DOUT=... -DFILES="url|content-type|path;..." by api/CMakeLists.txt.
+# Called with -DOUT=... -DFILES="url|content-type|path!..." by api/CMakeLists.txt.
+string(REPLACE "!" ";" FILES "${FILES}")
 set(body "")
 set(table "")
 set(index 0)

@@ -11,7 +11,7 @@ class Router;
 
 struct WebAsset {
   std::string_view path;          ///< URL path, e.g. "/" or "/static/app.js"
-  std::string_view content_type;
+  std::string_view content_type;  ///< without charset: every file is UTF-8 text
   std::string_view body;
 };
 
