@@ -79,6 +79,13 @@ json openapi_document() {
 
   paths["/health"]["get"] = op("getHealth", "Liveness, versions and scheduler counters", json::array(),
                                {{"200", {{"description", "daemon is up"}, {"content", json_content({{"type", "object"}})}}}});
+  const json html = {{"text/html", {{"schema", {{"type", "string"}}}}}};
+  paths["/"]["get"] = op("getWebApp", "The web app: runs table, run pages with live plots, compare, submit (no token needed)",
+                         json::array(), {{"200", {{"description", "the page"}, {"content", html}}}});
+  paths["/static/{file}"]["get"] =
+      op("getWebAsset", "A file of the web app (script, style sheet, plotting library)",
+         json::array({path_param("file", "file name, e.g. app.js")}),
+         {{"200", {{"description", "the file"}}}, {"404", {{"description", "no such file"}}}});
   paths["/openapi.json"]["get"] =
       op("getOpenApi", "This document", json::array(),
          {{"200", {{"description", "OpenAPI 3.1 document"}, {"content", json_content({{"type", "object"}})}}}});
