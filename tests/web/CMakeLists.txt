@@ -1,0 +1,6 @@
+# The web app in headless Chromium (Selenium), against this build's daemon. Screenshots are
+# kept in build/test-artifacts/web. Debian's Python modules belong to /usr/bin/python3.
+add_test(NAME web.browser
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/browser_test.py $<TARGET_FILE:granulard>
+                 ${CMAKE_BINARY_DIR}/test-artifacts/web)
+set_tests_properties(web.browser PROPERTIES LABELS "e2e;browser" TIMEOUT 300)
