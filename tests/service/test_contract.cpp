@@ -3,6 +3,7 @@
 #include <set>
 #include <sstream>
 
+#include "granular/scenes/scenario.hpp"
 #include "harness.hpp"
 
 namespace granular::testing {
@@ -388,7 +389,7 @@ TEST_F(Contract, CancelRunningRunAnd409WhenFinished) {
 TEST_F(Contract, ScenariosHealthAndOpenApi) {
   auto c = client();
   auto all = body_json(c.Get("/scenarios"));
-  ASSERT_EQ(all["scenarios"].size(), 2u);
+  ASSERT_EQ(all["scenarios"].size(), granular::scenes::scene_names().size());  // every registered scene
   auto drum = body_json(c.Get("/scenarios/drum"));
   bool found = false;
   for (const auto& p : drum["parameters"]) {
