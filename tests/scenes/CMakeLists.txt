@@ -6,3 +6,8 @@ gtest_discover_tests(scenes_analysis_test PROPERTIES LABELS "scenes")
 add_executable(scenes_test test_params.cpp test_scenes.cpp)
 target_link_libraries(scenes_test PRIVATE granular::scenes granular::options GTest::gtest_main)
 gtest_discover_tests(scenes_test PROPERTIES LABELS "scenes")
+
+# The silo: its analysis and tiny runs (always), and the Beverloo study (label "long").
+add_executable(scenes_silo_test test_silo.cpp)
+target_link_libraries(scenes_silo_test PRIVATE granular::scenes granular::options GTest::gtest_main)
+gtest_discover_tests(scenes_silo_test PROPERTIES LABELS "scenes")

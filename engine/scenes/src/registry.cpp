@@ -5,7 +5,8 @@
 // One line per scene, in the order GET /scenarios lists them.
 #define GRANULAR_SCENES(X) \
   X(drum)                  \
-  X(heap)
+  X(heap)                  \
+  X(silo)
 
 namespace granular::scenes {
 
