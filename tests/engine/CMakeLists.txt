@@ -9,8 +9,11 @@ add_executable(engine_tests
   test_checkpoint.cpp
   test_friction_history.cpp
   test_gravity.cpp
+  test_checkpoint_fixture.cpp
 )
 target_link_libraries(engine_tests PRIVATE granular::engine granular::options GTest::gtest_main)
+# Checkpoints of an earlier engine, loaded by test_checkpoint_fixture.cpp.
+target_compile_definitions(engine_tests PRIVATE GRANULAR_ENGINE_FIXTURES="${CMAKE_CURRENT_SOURCE_DIR}/fixtures")
 gtest_discover_tests(engine_tests PROPERTIES LABELS "physics" DISCOVERY_TIMEOUT 60)
 
 # Slow validation: re-measure the stability table (run with ctest -L long).
