@@ -1,5 +1,6 @@
 # granular::engine: the MD engine. Eigen and the standard library only.
 add_library(granular_engine
+  src/codec.cpp
   src/integrator.cpp
   src/error_model.cpp
   src/neighbor.cpp

@@ -32,6 +32,7 @@
 #include <emmintrin.h>
 #endif
 
+#include "granular/engine/codec.hpp"
 #include "granular/engine/error_model.hpp"
 #include "granular/engine/force_laws.hpp"
 #include "granular/engine/integrator.hpp"
@@ -55,56 +56,19 @@ std::string fmt(double v) {
   return s.str();
 }
 
-// ---- binary blob helpers ----
-struct Writer {
-  std::vector<std::uint8_t> buf;
-  template <class T>
-  void put(const T& v) {
-    static_assert(std::is_trivially_copyable_v<T>);
-    const auto* p = reinterpret_cast<const std::uint8_t*>(&v);
-    buf.insert(buf.end(), p, p + sizeof(T));
+// GrainInfo has padding bytes; a raw copy would put indeterminate bytes in the blob, so
+// equal states could give unequal blobs. Same layout (ByteReader::vec reads it back), padding zeroed.
+void put_grains(ByteWriter& w, const std::vector<GrainInfo>& v) {
+  w.put<std::uint64_t>(v.size());
+  for (const GrainInfo& g : v) {
+    std::uint8_t image[sizeof(GrainInfo)] = {};
+    std::memcpy(image + offsetof(GrainInfo, id), &g.id, sizeof g.id);
+    std::memcpy(image + offsetof(GrainInfo, composite), &g.composite, sizeof g.composite);
+    std::memcpy(image + offsetof(GrainInfo, first_sphere), &g.first_sphere, sizeof g.first_sphere);
+    std::memcpy(image + offsetof(GrainInfo, sphere_count), &g.sphere_count, sizeof g.sphere_count);
+    w.raw(image, sizeof image);
   }
-  template <class T>
-  void vec(const std::vector<T>& v) {
-    put<std::uint64_t>(v.size());
-    if (v.empty()) return;
-    const auto* p = reinterpret_cast<const std::uint8_t*>(v.data());
-    buf.insert(buf.end(), p, p + v.size() * sizeof(T));
-  }
-  // GrainInfo has padding bytes; a raw copy would put indeterminate bytes in the blob, so
-  // equal states could give unequal blobs. Same layout (Reader copies it back), padding zeroed.
-  void vec(const std::vector<GrainInfo>& v) {
-    put<std::uint64_t>(v.size());
-    for (const GrainInfo& g : v) {
-      std::uint8_t image[sizeof(GrainInfo)] = {};
-      std::memcpy(image + offsetof(GrainInfo, id), &g.id, sizeof g.id);
-      std::memcpy(image + offsetof(GrainInfo, composite), &g.composite, sizeof g.composite);
-      std::memcpy(image + offsetof(GrainInfo, first_sphere), &g.first_sphere, sizeof g.first_sphere);
-      std::memcpy(image + offsetof(GrainInfo, sphere_count), &g.sphere_count, sizeof g.sphere_count);
-      buf.insert(buf.end(), image, image + sizeof image);
-    }
-  }
-};
-struct Reader {
-  std::span<const std::uint8_t> b;
-  std::size_t pos = 0;
-  template <class T>
-  T get() {
-    T v;
-    if (pos + sizeof(T) > b.size()) throw std::runtime_error("checkpoint blob truncated");
-    std::memcpy(&v, b.data() + pos, sizeof(T));
-    pos += sizeof(T);
-    return v;
-  }
-  template <class T>
-  void vec(std::vector<T>& v) {
-    const auto n = get<std::uint64_t>();
-    if (n > (b.size() - pos) / sizeof(T)) throw std::runtime_error("checkpoint blob truncated");
-    v.resize(n);
-    if (n > 0) std::memcpy(v.data(), b.data() + pos, n * sizeof(T));  // data() may be null when empty
-    pos += n * sizeof(T);
-  }
-};
+}
 
 struct HistEntry {  // one Cundall-Strack spring, keyed by the pair's stable ids
   std::uint64_t key;
@@ -1440,7 +1404,7 @@ class SimulationImpl {
   }
 
   // ---- checkpoint ----
-  void write_config(Writer& w) const {
+  void write_config(ByteWriter& w) const {
     const auto& c = cfg;
     w.put(c.contact.Y); w.put(c.contact.gamma); w.put<std::uint8_t>(c.contact.clip_attractive);
     w.put(c.contact.gamma_s); w.put(c.contact.mu); w.put(c.contact.k_t);
@@ -1457,7 +1421,7 @@ class SimulationImpl {
     w.put(c.integrator.tolerance);
     w.put<std::uint64_t>(c.reorder_interval);
   }
-  static SimulationConfig read_config(Reader& rd, std::uint32_t version) {
+  static SimulationConfig read_config(ByteReader& rd, std::uint32_t version) {
     SimulationConfig c;
     c.contact.Y = rd.get<double>(); c.contact.gamma = rd.get<double>(); c.contact.clip_attractive = rd.get<std::uint8_t>() != 0;
     c.contact.gamma_s = rd.get<double>(); c.contact.mu = rd.get<double>(); c.contact.k_t = rd.get<double>();
@@ -1465,14 +1429,14 @@ class SimulationImpl {
     c.gravity.x = rd.get<double>(); c.gravity.y = rd.get<double>();
     c.effects.gravity = rd.get<std::uint8_t>() != 0; c.effects.springs = rd.get<std::uint8_t>() != 0;
     const auto fr = rd.get<std::int32_t>();
-    if (fr < 0 || fr > 2) throw std::runtime_error("checkpoint: bad friction model");
+    if (fr < 0 || fr > 2) rd.fail("bad friction model");
     c.effects.friction = static_cast<FrictionModel>(fr);
     c.effects.rotation = rd.get<std::uint8_t>() != 0; c.effects.moving_walls = rd.get<std::uint8_t>() != 0;
     const auto sc = rd.get<std::int32_t>();
-    if (sc < 0 || sc > 4) throw std::runtime_error("checkpoint: bad scheme");
+    if (sc < 0 || sc > 4) rd.fail("bad scheme");
     c.integrator.scheme = static_cast<Scheme>(sc);
     const auto co = rd.get<std::int32_t>();
-    if (co < 0 || co > 1) throw std::runtime_error("checkpoint: bad corrector");
+    if (co < 0 || co > 1) rd.fail("bad corrector");
     c.integrator.corrector = static_cast<Corrector>(co);
     c.integrator.dt = rd.get<double>(); c.integrator.safety = rd.get<double>();
     c.health.max_overlap_fraction = rd.get<double>(); c.health.max_energy_gain = rd.get<double>();
@@ -1483,14 +1447,12 @@ class SimulationImpl {
   }
 
   std::vector<std::uint8_t> save() const {
-    Writer w;
-    w.put(kMagic);
-    w.put(kBlobVersion);
+    ByteWriter w(kMagic, kBlobVersion);
     write_config(w);
     w.put(dt_); w.put(time_); w.put(step_);
     w.put<std::uint8_t>(prepared); w.put<std::uint8_t>(derivs_ready); w.put<std::uint8_t>(prepared_dirty);
     w.put(next_grain_id); w.put(next_uid);
-    w.vec(grains); w.vec(grain_L);
+    put_grains(w, grains); w.vec(grain_L);
     w.vec(x); w.vec(y); w.vec(vx); w.vec(vy); w.vec(r); w.vec(m);
     for (int k = 0; k < nd; ++k) { w.vec(dx[k]); w.vec(dy[k]); }
     if (rotation()) { w.vec(th); w.vec(om); for (int k = 0; k < nd; ++k) w.vec(dth[k]); }
@@ -1514,16 +1476,14 @@ class SimulationImpl {
     w.put(last_max_ovl); w.put(last_mean_ovl); w.put<std::uint64_t>(last_contacts);
     w.put(last_max_intra_ovl);
     w.vec(user_data);
-    return std::move(w.buf);
+    return std::move(w).take();
   }
 
   std::vector<std::uint8_t> user_data;
 
   static std::unique_ptr<SimulationImpl> load(std::span<const std::uint8_t> blob) {
-    Reader rd{blob};
-    if (rd.get<std::uint32_t>() != kMagic) throw std::runtime_error("checkpoint: wrong magic (not an engine blob)");
-    const auto ver = rd.get<std::uint32_t>();
-    if (ver < 1 || ver > kBlobVersion) throw std::runtime_error("checkpoint: unknown blob version " + std::to_string(ver));
+    ByteReader rd(blob, kMagic, 1, kBlobVersion, "checkpoint");
+    const std::uint32_t ver = rd.version();
     auto s = std::make_unique<SimulationImpl>(read_config(rd, ver));
     s->dt_ = rd.get<double>(); s->time_ = rd.get<double>(); s->step_ = rd.get<std::uint64_t>();
     s->prepared = rd.get<std::uint8_t>() != 0; s->derivs_ready = rd.get<std::uint8_t>() != 0;
@@ -1551,7 +1511,7 @@ class SimulationImpl {
               s->grain_id.size() == N && s->grain_index.size() == N && s->uid.size() == N &&
               s->grain_L.size() == s->grains.size();
     for (int k = 0; k < s->nd; ++k) ok = ok && s->dx[k].size() == N && s->dy[k].size() == N;
-    if (!ok) throw std::runtime_error("checkpoint: inconsistent array sizes");
+    if (!ok) rd.fail("inconsistent array sizes");
     s->inv_m.resize(N);
     s->inv_r.resize(N);
     for (std::size_t i = 0; i < N; ++i) {

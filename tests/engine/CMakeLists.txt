@@ -10,6 +10,7 @@ add_executable(engine_tests
   test_friction_history.cpp
   test_gravity.cpp
   test_checkpoint_fixture.cpp
+  test_codec.cpp
 )
 target_link_libraries(engine_tests PRIVATE granular::engine granular::options GTest::gtest_main)
 # Checkpoints of an earlier engine, loaded by test_checkpoint_fixture.cpp.
