@@ -46,6 +46,7 @@ find_package(Threads REQUIRED)
 
 add_subdirectory(engine)
 add_subdirectory(engine/scenes)
+add_subdirectory(api/plot)
 add_subdirectory(storage)
 add_subdirectory(api)
 add_subdirectory(bench)

@@ -18,7 +18,7 @@ add_library(granular_api
 )
 add_library(granular::api ALIAS granular_api)
 target_include_directories(granular_api PUBLIC include)
-target_link_libraries(granular_api PUBLIC granular::scenes granular::storage granular::options nlohmann_json::nlohmann_json PkgConfig::HTTPLIB Threads::Threads)
+target_link_libraries(granular_api PUBLIC granular::scenes granular::storage granular::options nlohmann_json::nlohmann_json PkgConfig::HTTPLIB Threads::Threads PRIVATE granular::plot)
 
 # The web app's files, built into the daemon. dygraphs comes from Debian (libjs-dygraphs).
 find_file(DYGRAPH_JS dygraph.min.js PATHS /usr/share/javascript/dygraphs NO_DEFAULT_PATH REQUIRED)

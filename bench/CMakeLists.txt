@@ -10,4 +10,4 @@ add_library(granular_bench
 )
 add_library(granular::bench ALIAS granular_bench)
 target_include_directories(granular_bench PUBLIC .)
-target_link_libraries(granular_bench PUBLIC granular::api granular::scenes granular::storage granular::engine granular::options nlohmann_json::nlohmann_json)
+target_link_libraries(granular_bench PUBLIC granular::api granular::plot granular::scenes granular::storage granular::engine granular::options nlohmann_json::nlohmann_json)

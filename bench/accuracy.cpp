@@ -21,7 +21,7 @@
 #include "accuracy_study.hpp"
 #include "accuracy_extra.hpp"
 #include "bench.hpp"
-#include "granular/scenes/svg.hpp"
+#include "granular/plot/svg.hpp"
 
 namespace granular::bench {
 
@@ -80,12 +80,12 @@ void write_file(const std::filesystem::path& p, const std::string& s) {
 
 std::string plot(const std::vector<Row>& rows, const std::string& problem, const std::string& metric,
                  bool measured_cost, const std::string& title, const std::string& xl, const std::string& yl) {
-  scenes::PlotSpec spec;
+  plot::PlotSpec spec;
   spec.title = title;
   spec.x_label = xl;
   spec.y_label = yl;
   spec.log_x = spec.log_y = true;
-  std::map<std::string, scenes::Series> by;
+  std::map<std::string, plot::Series> by;
   std::vector<std::string> order;
   for (const auto& r : rows) {
     if (r.problem != problem || r.metric != metric || !r.ok) continue;
@@ -99,7 +99,7 @@ std::string plot(const std::vector<Row>& rows, const std::string& problem, const
     s.y.push_back(r.error);
   }
   for (const auto& v : order) spec.series.push_back(by[v]);
-  return scenes::render_plot(spec);
+  return plot::render_plot(spec);
 }
 
 }  // namespace

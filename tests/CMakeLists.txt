@@ -2,6 +2,7 @@
 # run on request: ctest -L long), service and end-to-end (label "e2e").
 add_subdirectory(engine)
 add_subdirectory(scenes)
+add_subdirectory(plot)
 add_subdirectory(storage)
 add_subdirectory(api)
 add_subdirectory(service)

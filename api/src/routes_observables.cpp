@@ -6,7 +6,7 @@
 
 #include "granular/api/api.hpp"
 #include "granular/api/request.hpp"
-#include "granular/scenes/svg.hpp"
+#include "granular/plot/svg.hpp"
 #include "routes.hpp"
 
 namespace granular::api::detail {
@@ -200,19 +200,19 @@ void add_observable_routes(Router& router, const RouteContext& ctx) {
     const auto& q = target->query;
     // Plot the bucket means (and the envelope) so the SVG stays small for long runs.
     const auto buckets = ctx.backend.store().series_buckets(p[0], p[1], q.from, q.to, q.max_points.value_or(1000));
-    scenes::Series mean{p[1], {}, {}, {}, false};
+    plot::Series mean{p[1], {}, {}, {}, false};
     for (const auto& b : buckets) {
       if (b.count == 0) continue;
       mean.x.push_back(0.5 * (b.t_start + b.t_end));
       mean.y.push_back(b.mean);
     }
-    scenes::PlotSpec spec;
+    plot::PlotSpec spec;
     spec.title = p[1] + " of run " + p[0] + " (" + target->row.scenario + ", " + target->row.grain_model + ")";
     spec.x_label = "t (T)";
     spec.y_label = target->unit.empty() ? p[1] : p[1] + " (" + target->unit + ")";
     spec.series.push_back(std::move(mean));
     res.status = 200;
-    res.set_content(scenes::render_plot(spec), "image/svg+xml");
+    res.set_content(plot::render_plot(spec), "image/svg+xml");
   });
 
   auto frame_of = [ctx](const Request& req, Response& res, const PathParams& p,
@@ -245,7 +245,8 @@ void add_observable_routes(Router& router, const RouteContext& ctx) {
     if (!frame) return;
     res.status = 200;
     // render_snapshot appends the frame's time to the title.
-    res.set_content(scenes::render_snapshot(*frame, "run " + p[0] + " (" + row->scenario + ", " + row->grain_model + ")"),
+    res.set_content(plot::render_snapshot({frame->t, frame->x, frame->y, frame->radius, frame->grain},
+                                          "run " + p[0] + " (" + row->scenario + ", " + row->grain_model + ")"),
                     "image/svg+xml");
   });
 

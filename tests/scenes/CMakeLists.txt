@@ -1,5 +1,5 @@
-# Scenes tests. analysis/svg are pure; params/scenes link the engine (tiny drum and heap runs).
-add_executable(scenes_analysis_test test_analysis.cpp test_svg.cpp)
+# Scenes tests. analysis is pure; params/scenes link the engine (tiny drum and heap runs).
+add_executable(scenes_analysis_test test_analysis.cpp)
 target_link_libraries(scenes_analysis_test PRIVATE granular::scenes granular::options GTest::gtest_main)
 gtest_discover_tests(scenes_analysis_test PROPERTIES LABELS "scenes")
 

@@ -14,10 +14,13 @@
 #include <thread>
 
 #include "drum/drum.hpp"
-#include "granular/scenes/svg.hpp"
+#include "granular/plot/svg.hpp"
 #include "heap/heap.hpp"
 
 namespace granular::scenes {
+
+using plot::PlotSpec;
+using plot::Series;
 
 double RunOutput::get(const std::string& key, double fallback) const {
   for (const auto& [k, v] : summary)
@@ -451,8 +454,8 @@ int reproduce(const ReproduceOptions& o, std::ostream& log) {
       if (!a.x.empty()) fig2a.series.push_back(a), fig2b.series.push_back(b);
     }
   }
-  write_file(out / "fig2_theta_t.svg", render_plot(fig2a));
-  write_file(out / "fig2_vbar_t.svg", render_plot(fig2b));
+  write_file(out / "fig2_theta_t.svg", plot::render_plot(fig2a));
+  write_file(out / "fig2_vbar_t.svg", plot::render_plot(fig2b));
   write_file(out / "drum_runs.csv", drum_csv.str());
   write_file(out / "drum_timeseries.csv", ts_csv.str());
 
@@ -480,7 +483,7 @@ int reproduce(const ReproduceOptions& o, std::ostream& log) {
       fig3.series.push_back(f);
     }
   }
-  write_file(out / "fig3_theta_omega.svg", render_plot(fig3));
+  write_file(out / "fig3_theta_omega.svg", plot::render_plot(fig3));
   write_file(out / "theta_omega.csv", to_csv.str());
 
   // ---- heap growth ----
@@ -514,7 +517,7 @@ int reproduce(const ReproduceOptions& o, std::ostream& log) {
       phi_change[m].push_back(full - half);
     }
   }
-  write_file(out / "heap_growth.svg", render_plot(hg));
+  write_file(out / "heap_growth.svg", plot::render_plot(hg));
   write_file(out / "heap_growth.csv", hg_csv.str());
 
   // ---- finite platform: heap mass (fig. 4), avalanches (fig. 5) ----
@@ -552,7 +555,7 @@ int reproduce(const ReproduceOptions& o, std::ostream& log) {
     if (lsq.ok) av_lsq[m].push_back(lsq.exponent);
     if (m == GrainModel::composite) sizes_c.insert(sizes_c.end(), sizes.begin(), sizes.end());
   }
-  write_file(out / "fig4_heap_mass.svg", render_plot(fig4));
+  write_file(out / "fig4_heap_mass.svg", plot::render_plot(fig4));
   write_file(out / "heap_mass.csv", hm_csv.str());
   write_file(out / "avalanches.csv", av_csv.str());
   const auto pooled_mle = fit_power_law_mle(sizes_c);
@@ -576,7 +579,7 @@ int reproduce(const ReproduceOptions& o, std::ostream& log) {
       fig5.series.push_back(line(-1.4, "paper: m = -1.4"));
     }
   }
-  write_file(out / "fig5_avalanche_sizes.svg", render_plot(fig5));
+  write_file(out / "fig5_avalanche_sizes.svg", plot::render_plot(fig5));
   write_file(out / "avalanche_histogram.csv", hist_csv.str());
 
   // ---- Phi(S) at constant mass (fig. 6) ----
@@ -605,7 +608,7 @@ int reproduce(const ReproduceOptions& o, std::ostream& log) {
     if (sphere_phi.n > 0)
       fig6.series.push_back({"spheres (Haff-Werner), same grain count", {0.0, kShapeMax}, {sphere_phi.mean, sphere_phi.mean}, {}, false});
   }
-  write_file(out / "fig6_phi_shape.svg", render_plot(fig6));
+  write_file(out / "fig6_phi_shape.svg", plot::render_plot(fig6));
 
   // ---- LAMMPS cross-check ----
   std::map<engine::FrictionModel, std::vector<double>> lmp;
@@ -625,7 +628,7 @@ int reproduce(const ReproduceOptions& o, std::ostream& log) {
     if (r.tag == "theta_omega" && drum_spec(r.params).omega == om0) name = "snapshot_drum_" + model_label(r.params) + ".svg";
     if (r.tag == "heap_growth") name = "snapshot_heap_" + model_label(r.params) + ".svg";
     if (r.tag == "heap_platform") name = "snapshot_platform_" + model_label(r.params) + ".svg";
-    if (!name.empty()) write_file(out / name, render_snapshot(r.final_frame, name));
+    if (!name.empty()) write_file(out / name, plot::render_snapshot({r.final_frame.t, r.final_frame.x, r.final_frame.y, r.final_frame.radius, r.final_frame.grain}, name));
   }
 
   // ---- the table ----

@@ -2,13 +2,14 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <string>
 #include <vector>
 
-#include "granular/scenes/svg.hpp"
+#include "granular/plot/svg.hpp"
 
-using namespace granular::scenes;
+using namespace granular::plot;
 
 namespace {
 // Minimal XML well-formedness check: balanced tags, quoted attributes, and no raw '<' or
@@ -87,12 +88,11 @@ TEST(Svg, EmptyPlotIsWellFormed) {
 }
 
 TEST(Svg, SnapshotDrawsEveryDisk) {
-  Frame f;
-  f.x = {0, 1, 2, 5};
-  f.y = {0, 0, 1, std::numeric_limits<double>::infinity()};
-  f.radius = {0.5, 0.5, 0.5, 0.5};
-  f.grain = {-1, 0, 0, 1};
-  const auto svg = render_snapshot(f, "drum <seed 1>");
+  const std::vector<double> x = {0, 1, 2, 5};
+  const std::vector<double> y = {0, 0, 1, std::numeric_limits<double>::infinity()};
+  const std::vector<double> radius = {0.5, 0.5, 0.5, 0.5};
+  const std::vector<std::int64_t> grain = {-1, 0, 0, 1};
+  const auto svg = render_snapshot({0.0, x, y, radius, grain}, "drum <seed 1>");
   EXPECT_TRUE(well_formed(svg));
   std::size_t n = 0;
   for (std::size_t at = svg.find("<circle"); at != std::string::npos; at = svg.find("<circle", at + 1)) ++n;

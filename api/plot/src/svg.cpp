@@ -1,6 +1,6 @@
 // Minimal SVG writer: every document is built from escaped text and finite numbers only,
 // so the output is always well-formed XML whatever the input (NaN points are skipped).
-#include "granular/scenes/svg.hpp"
+#include "granular/plot/svg.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -8,7 +8,7 @@
 #include <limits>
 #include <sstream>
 
-namespace granular::scenes {
+namespace granular::plot {
 namespace {
 
 std::string esc(std::string_view s) {
@@ -201,7 +201,7 @@ std::string render_plot(const PlotSpec& spec) {
   return o.str();
 }
 
-std::string render_snapshot(const Frame& f, const std::string& title) {
+std::string render_snapshot(const Disks& f, const std::string& title) {
   const std::size_t n = std::min({f.x.size(), f.y.size(), f.radius.size()});
   double xlo = std::numeric_limits<double>::infinity(), xhi = -xlo, ylo = xlo, yhi = -xlo;
   for (std::size_t i = 0; i < n; ++i) {
@@ -238,4 +238,4 @@ std::string render_snapshot(const Frame& f, const std::string& title) {
   return o.str();
 }
 
-}  // namespace granular::scenes
+}  // namespace granular::plot
