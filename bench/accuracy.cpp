@@ -18,9 +18,9 @@
 
 #include <nlohmann/json.hpp>
 
-#include "accuracy_study.hpp"
+#include "granular/bench/accuracy_study.hpp"
 #include "accuracy_extra.hpp"
-#include "bench.hpp"
+#include "granular/bench/bench.hpp"
 #include "granular/plot/svg.hpp"
 
 namespace granular::bench {

@@ -11,7 +11,7 @@
 #include <variant>
 
 #include "accuracy_extra.hpp"
-#include "accuracy_study.hpp"
+#include "granular/bench/accuracy_study.hpp"
 #include "granular/engine/simulation.hpp"
 #include "drum/drum.hpp"
 #include "granular/scenes/analysis.hpp"

@@ -1,5 +1,5 @@
 // Problems of the accuracy study (see accuracy_study.hpp and docs/accuracy.md).
-#include "accuracy_study.hpp"
+#include "granular/bench/accuracy_study.hpp"
 
 #include <algorithm>
 #include <chrono>

@@ -19,8 +19,8 @@
 #include <httplib.h>
 #include <nlohmann/json.hpp>
 
-#include "bench.hpp"
-#include "daemon.hpp"
+#include "granular/bench/bench.hpp"
+#include "granular/service/daemon.hpp"
 #include "granular/engine/simulation.hpp"
 
 namespace granular::bench {

@@ -15,7 +15,7 @@
 #include <thread>
 #include <vector>
 
-#include "bench.hpp"
+#include "granular/bench/bench.hpp"
 #include "granular/storage/inspect.hpp"
 #include "granular/storage/store.hpp"
 

@@ -23,7 +23,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "bench.hpp"
+#include "granular/bench/bench.hpp"
 #include "granular/engine/simulation.hpp"
 
 namespace granular::bench {

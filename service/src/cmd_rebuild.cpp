@@ -9,7 +9,7 @@
 #include <string>
 
 #include "commands.hpp"
-#include "event_types.hpp"
+#include "granular/service/event_types.hpp"
 #include "granular/storage/inspect.hpp"
 #include "granular/storage/store.hpp"
 

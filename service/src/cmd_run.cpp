@@ -8,10 +8,10 @@
 #include <thread>
 
 #include "commands.hpp"
-#include "daemon.hpp"
-#include "event_types.hpp"
 #include "granular/api/request.hpp"
 #include "granular/engine/simulation.hpp"
+#include "granular/service/daemon.hpp"
+#include "granular/service/event_types.hpp"
 
 namespace granular::service {
 

@@ -7,7 +7,7 @@
 #include <exception>
 
 #include "commands.hpp"
-#include "daemon.hpp"
+#include "granular/service/daemon.hpp"
 #include "options.hpp"
 
 namespace granular::service {

@@ -1,11 +1,11 @@
-#include "daemon.hpp"
+#include "granular/service/daemon.hpp"
 
 #include <arpa/inet.h>
 
 #include <chrono>
 #include <stdexcept>
 
-#include "event_types.hpp"
+#include "granular/service/event_types.hpp"
 
 namespace granular::service {
 

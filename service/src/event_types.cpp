@@ -1,6 +1,6 @@
 // The daemon's event-type declarations: the warning the scheduler emits and the scenes'
 // domain events, which are recomputable (a resumed run emits them again) and not fsynced.
-#include "event_types.hpp"
+#include "granular/service/event_types.hpp"
 
 #include "granular/scenes/scenario.hpp"
 

@@ -3,7 +3,7 @@
 #include <cstring>
 #include <string_view>
 
-#include "bench.hpp"
+#include "granular/bench/bench.hpp"
 #include "commands.hpp"
 
 namespace {

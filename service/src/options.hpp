@@ -4,7 +4,7 @@
 #include <optional>
 #include <string>
 
-#include "daemon.hpp"
+#include "granular/service/daemon.hpp"
 
 namespace granular::service {
 

@@ -1,4 +1,4 @@
-#include "scheduler.hpp"
+#include "granular/service/scheduler.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -6,7 +6,7 @@
 #include <cstdio>
 #include <random>
 
-#include "event_types.hpp"
+#include "granular/service/event_types.hpp"
 #include "granular/api/api.hpp"
 #include "granular/engine/simulation.hpp"
 #include "granular/scenes/scenario.hpp"

@@ -5,7 +5,7 @@
 #include <cmath>
 #include <numbers>
 
-#include "accuracy_study.hpp"
+#include "granular/bench/accuracy_study.hpp"
 #include "granular/engine/error_model.hpp"
 #include "granular/engine/integrator.hpp"
 

@@ -15,7 +15,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "daemon.hpp"
+#include "granular/service/daemon.hpp"
 
 namespace granular::testing {
 

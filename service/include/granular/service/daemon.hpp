@@ -10,7 +10,7 @@
 
 #include "granular/api/api.hpp"
 #include "granular/storage/store.hpp"
-#include "scheduler.hpp"
+#include "granular/service/scheduler.hpp"
 
 namespace granular::service {
 
