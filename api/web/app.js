@@ -244,9 +244,6 @@ async function seriesPoints(runId, name, maxPoints) {
 let teardown = [];
 function onLeave(fn) { teardown.push(fn); }
 
-const SORTS = [
-  ["created", "created"], ["status", "status"], ["scenario", "scenario"], ["grain_model", "model"],
-];
 const RESULT_KEYS = { drum: "theta_mean_deg", heap: "phi_deg" };
 
 async function viewRuns(main, q) {
@@ -259,8 +256,7 @@ async function viewRuns(main, q) {
   form.append(
     sel("scenario", "scenario", [["", "any"], ...scenarios.map((s) => [s.name, s.name])]),
     sel("status", "status", [["", "any"], ...["queued", "running", "succeeded", "failed", "cancelled", "interrupted"].map((s) => [s, s])]),
-    sel("grain_model", "grain model", [["", "any"], ["composite", "composite"], ["sphere", "sphere"]]),
-    sel("eq.grains.friction", "friction law", [["", "any"], ["none", "none"], ["haff_werner", "Haff-Werner"], ["cundall_strack", "Cundall-Strack"]]));
+    sel("grain_model", "grain model", [["", "any"], ["composite", "composite"], ["sphere", "sphere"]]));
   // One numeric range over any parameter or summary value.
   const numeric = new Set();
   for (const s of scenarios) for (const p of s.parameters) if (p.type === "number" || p.type === "integer") numeric.add(p.pointer.slice(1).replace(/\//g, "."));
@@ -279,7 +275,7 @@ async function viewRuns(main, q) {
   form.addEventListener("submit", (e) => {
     e.preventDefault();
     const next = {};
-    for (const name of ["scenario", "status", "grain_model", "eq.grains.friction", "page_size"]) {
+    for (const name of ["scenario", "status", "grain_model", "page_size"]) {
       const v = form.querySelector(`[name="${name}"]`).value;
       if (v) next[name] = v;
     }
@@ -287,7 +283,6 @@ async function viewRuns(main, q) {
     const lo = form.querySelector("#flt-min").value.trim(), hi = form.querySelector("#flt-max").value.trim();
     if (f && lo) next["min." + f] = lo;
     if (f && hi) next["max." + f] = hi;
-    if (q.sort) next.sort = q.sort;
     location.hash = "#/runs?" + new URLSearchParams(next).toString();
   });
   main.append(form);
@@ -313,22 +308,13 @@ async function viewRuns(main, q) {
     sessionStorage.setItem("granulard.compare", [...selected].join(","));
   };
   updateCompare();
-  const sortHeader = (key, text) => {
-    const cur = q.sort || "-created";
-    const active = cur.replace(/^-/, "") === key;
-    const next = active && !cur.startsWith("-") ? "-" + key : key;
-    return el("th", { "aria-sort": active ? (cur.startsWith("-") ? "descending" : "ascending") : undefined },
-      el("button", { type: "button", class: "sort", "aria-pressed": active ? "true" : "false",
-        onclick: () => { const n = Object.assign({}, q, { sort: next }); delete n.page_token; location.hash = "#/runs?" + new URLSearchParams(n); } },
-        text + (active ? (cur.startsWith("-") ? " ↓" : " ↑") : "")));
-  };
   const table = el("table", { "aria-label": "runs" },
     el("thead", {}, el("tr", {},
       el("th", {}, el("span", { class: "muted", text: "compare" })),
-      el("th", { text: "run" }), sortHeader("scenario", "scenario"), sortHeader("status", "status"),
-      sortHeader("grain_model", "model"), el("th", { text: "friction" }), el("th", { class: "num", text: "grains" }),
-      el("th", { class: "num", text: "Ω or P" }), sortHeader("summary.result", "result"),
-      el("th", { text: "progress" }), sortHeader("created", "created"))));
+      el("th", { text: "run" }), el("th", { text: "scenario" }), el("th", { text: "status" }),
+      el("th", { text: "model" }), el("th", { text: "friction" }), el("th", { class: "num", text: "grains" }),
+      el("th", { class: "num", text: "Ω or P" }), el("th", { text: "result" }),
+      el("th", { text: "progress" }), el("th", { text: "created" }))));
   const tbody = el("tbody");
   for (const r of list.runs) {
     const p = r.params || {};

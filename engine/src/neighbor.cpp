@@ -73,8 +73,11 @@ void build_neighbor_list(const NeighborInput& in, NeighborList& out, NeighborScr
     }
     return robust_range(tmp, q);
   };
-  auto [x0, x1] = range(false, 0.0);
-  auto [y0, y1] = range(true, 0.0);
+  // Plain variables, not structured bindings: the lambdas below capture them, which clang 14
+  // (the fuzz build) does not allow for bindings.
+  const auto [x_lo, x_hi] = range(false, 0.0);
+  const auto [y_lo, y_hi] = range(true, 0.0);
+  const double x0 = x_lo, x1 = x_hi, y0 = y_lo, y1 = y_hi;
   const double cap = 4.0 * N + 64.0;
   auto ncells = [&](double hx) {
     return (std::floor((x1 - x0) / hx) + 1.0) * (std::floor((y1 - y0) / hx) + 1.0);
