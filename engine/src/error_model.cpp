@@ -1,3 +1,5 @@
+// The measured error model of the schemes on binary collisions (fitted constants and their
+// source run) and the largest dt it allows for a tolerance.
 #include "granular/engine/error_model.hpp"
 
 #include <algorithm>

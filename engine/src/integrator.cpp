@@ -1,6 +1,9 @@
+// Gear corrector coefficients (the cited table) and the scalar oscillator driver of the tests and
+// the stability measurement, on the same scheme interface as the engine's loops.
 #include "granular/engine/integrator.hpp"
 
 #include <cmath>
+#include <type_traits>
 
 namespace granular::engine {
 
@@ -22,28 +25,30 @@ GearCoefficients gear_coefficients(Scheme scheme, Corrector corrector) {
 
 namespace {
 
-template <int V>
-OscillatorState run_gear(const GearCoefficients& gc, double w0, double gamma, double dt,
-                         std::int64_t steps, double x0, double v0, double blowup) {
-  // Exact derivatives at t = 0 from the ODE: d_{k+2} = -w0^2 d_k - gamma d_{k+1}.
+// Starts from the exact derivatives of the ODE at t = 0, d_{k+2} = -w0^2 d_k - gamma d_{k+1}
+// (Verlet: the acceleration d_2; Gear: the scaled r_k = d_k dt^k/k!), then steps.
+template <class I>
+OscillatorState run(const StepConstants& k, double w0, double gamma, std::int64_t steps, double x0, double v0,
+                    double blowup) {
   double d[6] = {x0, v0, 0, 0, 0, 0};
-  for (int k = 2; k < 6; ++k) d[k] = -w0 * w0 * d[k - 2] - gamma * d[k - 1];
+  for (int q = 2; q < 6; ++q) d[q] = -w0 * w0 * d[q - 2] - gamma * d[q - 1];
   double store[4] = {0, 0, 0, 0};
-  double fact = 1.0;
-  double dtk = dt;
-  for (int k = 2; k < V; ++k) {
-    fact *= k;
-    dtk *= dt;
-    store[k - 2] = d[k] * dtk / fact;
+  if constexpr (std::is_same_v<I, VelocityVerlet>) {
+    store[0] = d[2];
+  } else {
+    double fact = 1.0, dtk = k.dt;
+    for (int q = 2; q < I::kStored + 2; ++q) {
+      fact *= q;
+      dtk *= k.dt;
+      store[q - 2] = d[q] * dtk / fact;
+    }
   }
   double* r[4] = {&store[0], &store[1], &store[2], &store[3]};
   double x = x0, v = v0;
-  const double inv_dt = 1.0 / dt, half_dt2 = 0.5 * dt * dt;
   const double scale = w0 > 0 ? w0 : 1.0;
   for (std::int64_t s = 0; s < steps; ++s) {
-    gear_predict<V>(x, v, r, 0, dt, inv_dt);
-    const double a = -w0 * w0 * x - gamma * v;
-    gear_correct<V>(x, v, r, 0, a, half_dt2, inv_dt, gc.c);
+    I::predict(x, v, r, 0, k);
+    I::correct(x, v, r, 0, -w0 * w0 * x - gamma * v, k);
     if (blowup > 0 && !(std::abs(x) + std::abs(v) / scale < blowup)) return {NAN, NAN};
   }
   return {x, v};
@@ -54,25 +59,12 @@ OscillatorState run_gear(const GearCoefficients& gc, double w0, double gamma, do
 OscillatorState integrate_oscillator(Scheme scheme, Corrector corrector, double w0,
                                      double gamma, double dt, std::int64_t steps, double x0,
                                      double v0, double blowup) {
-  const GearCoefficients gc = gear_coefficients(scheme, corrector);
-  switch (scheme) {
-    case Scheme::velocity_verlet: {
-      double x = x0, v = v0, a = -w0 * w0 * x0 - gamma * v0;
-      const double scale = w0 > 0 ? w0 : 1.0;
-      for (std::int64_t s = 0; s < steps; ++s) {
-        verlet_predict(x, v, a, dt);
-        const double a_new = -w0 * w0 * x - gamma * v;
-        verlet_correct(v, a, a_new, dt);
-        if (blowup > 0 && !(std::abs(x) + std::abs(v) / scale < blowup)) return {NAN, NAN};
-      }
-      return {x, v};
-    }
-    case Scheme::gear3: return run_gear<3>(gc, w0, gamma, dt, steps, x0, v0, blowup);
-    case Scheme::gear4: return run_gear<4>(gc, w0, gamma, dt, steps, x0, v0, blowup);
-    case Scheme::gear5: return run_gear<5>(gc, w0, gamma, dt, steps, x0, v0, blowup);
-    case Scheme::gear6: return run_gear<6>(gc, w0, gamma, dt, steps, x0, v0, blowup);
-  }
-  return {x0, v0};
+  const StepConstants k = step_constants(scheme, corrector, dt);
+  OscillatorState out{x0, v0};
+  with_scheme(scheme, [&](auto integrator) {
+    out = run<decltype(integrator)>(k, w0, gamma, steps, x0, v0, blowup);
+  });
+  return out;
 }
 
 }  // namespace granular::engine

@@ -1,3 +1,5 @@
+// Neighbour search: the cell list that builds the Verlet list with skin (big spheres in every
+// cell they reach), its transpose for the gather, and the O(N^2) reference.
 #include "granular/engine/neighbor.hpp"
 
 #include <algorithm>

@@ -1,5 +1,5 @@
-// Names of schemes, friction models and force laws (the API's JSON keywords), the
-// measured stability limits, and the shape value.
+// Names of schemes, friction models and force laws (the API's JSON keywords), the engine
+// version, and the shape value.
 #include <array>
 #include <cmath>
 #include <numbers>
@@ -56,26 +56,6 @@ std::string_view friction_name(FrictionModel model) {
   return "unknown";
 }
 std::span<const ForceLawInfo> force_law_registry() { return kLaws; }
-
-SchemeLimits scheme_limits(Scheme scheme, Corrector corrector) {
-  // Measured by bisection (tests/engine/test_stability.cpp, label "long"; method in
-  // docs/stability.md): largest omega0*dt of an undamped oscillator and gamma*dt of a pure
-  // damper x'' = -gamma x' that stay bounded over 2e4 steps.
-  // default_safety: the fraction of the limit the automatic dt uses. stability() already
-  // scales the pair rates for many-contact modes (x2 damping in packings, x3 in composite
-  // grains); the safety adds a margin of >= 2 against what we measured in dense packings
-  // (docs/stability.md) and keeps a binary collision resolved by >= ~10 steps
-  // (omega0*dt <= ~0.3), which is what makes it smaller for Verlet and Gear 3/4.
-  const bool vel = corrector == Corrector::velocity_dependent;
-  switch (scheme) {
-    case Scheme::velocity_verlet: return {2.0000, 1.0004, 0.15};
-    case Scheme::gear3: return {2.0000, 1.0004, 0.15};
-    case Scheme::gear4: return {1.4146, 0.5460, 0.2};
-    case Scheme::gear5: return {vel ? 0.4302 : 0.4801, 0.3004, 0.3};
-    case Scheme::gear6: return {vel ? 0.5339 : 0.5243, 0.1638, 0.3};
-  }
-  return {};
-}
 
 // Part of every run's parameter hash: bump it when the same request gives other numbers.
 std::string_view engine_version() { return "granular-engine 1.3.0 (blob v3; grains renumbered by cell in scenes; pair kernel with a shorter dependency chain, diagnostics summed per block)"; }

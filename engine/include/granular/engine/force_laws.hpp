@@ -1,4 +1,4 @@
-// Force laws as small value types with pure functions (the pair loop in simulation.cpp
+// Force laws as small value types with pure functions (the pair kernel, pair_kernel.hpp,
 // calls them; tests call them directly). Conventions for a pair (i, j):
 //   n = (x_i - x_j)/|x_i - x_j| (points from j to i), t = (-n_y, n_x),
 //   overlap xi = r_i + r_j - |x_i - x_j|, v = v_i - v_j, v_n = v . n,

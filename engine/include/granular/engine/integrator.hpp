@@ -1,9 +1,9 @@
-// Integrators of the engine: Gear predictor-corrector (3..6 values) and velocity Verlet.
-// The engine's loops call these inline kernels per component; tests and the stability
-// measurement call the same kernels through integrate_oscillator().
+// Integrators of the engine: Gear predictor-corrector (3..6 values) and velocity Verlet behind
+// one interface (Gear<V>, VelocityVerlet) that the engine's loops and integrate_oscillator() use.
 #pragma once
 
 #include <array>
+#include <cstddef>
 #include <cstdint>
 
 #include "granular/engine/simulation.hpp"
@@ -104,6 +104,59 @@ inline void verlet_correct(double& v, double& a_store, double a_new, double dt) 
   v += (a_new - a_store) * (0.5 * dt);
   a_store = a_new;
 }
+
+/// Constants of one step of a scheme (unit of dt: T; c: the Gear corrector coefficients).
+struct StepConstants {
+  double dt = 0.0, inv_dt = 0.0, half_dt2 = 0.0;
+  std::array<double, 6> c{};
+};
+inline StepConstants step_constants(Scheme scheme, Corrector corrector, double dt) {
+  return {dt, 1.0 / dt, 0.5 * dt * dt, gear_coefficients(scheme, corrector).c};
+}
+
+/// The one interface of the schemes, for the loops templated on a scheme: predict and
+/// correct one component (x, v) of entry i in place, given its stored values r[0..kStored).
+/// Gear: r_2..r_{V-1}, scaled (r_k = dt^k/k! d^k x/dt^k).
+template <int V>
+struct Gear {
+  static constexpr int kStored = V - 2;
+  static void predict(double& x, double& v, double* const* r, std::size_t i, const StepConstants& k) {
+    gear_predict<V>(x, v, r, i, k.dt, k.inv_dt);
+  }
+  static void correct(double& x, double& v, double* const* r, std::size_t i, double a, const StepConstants& k) {
+    gear_correct<V>(x, v, r, i, a, k.half_dt2, k.inv_dt, k.c);
+  }
+};
+/// Velocity Verlet: r[0] holds the acceleration of the previous step (not scaled).
+struct VelocityVerlet {
+  static constexpr int kStored = 1;
+  static void predict(double& x, double& v, double* const* r, std::size_t i, const StepConstants& k) {
+    verlet_predict(x, v, r[0][i], k.dt);
+  }
+  static void correct(double& /*x*/, double& v, double* const* r, std::size_t i, double a, const StepConstants& k) {
+    verlet_correct(v, r[0][i], a, k.dt);
+  }
+};
+
+/// Calls f with the scheme's policy (Gear<V>{} or VelocityVerlet{}): the one switch from a
+/// run's Scheme to the templated loops.
+template <class F>
+void with_scheme(Scheme scheme, F&& f) {
+  switch (scheme) {
+    case Scheme::velocity_verlet: f(VelocityVerlet{}); break;
+    case Scheme::gear3: f(Gear<3>{}); break;
+    case Scheme::gear4: f(Gear<4>{}); break;
+    case Scheme::gear5: f(Gear<5>{}); break;
+    case Scheme::gear6: f(Gear<6>{}); break;
+  }
+}
+
+/// Stored value of an acceleration a (r_2 = a dt^2/2 for Gear, a for Verlet): the factor.
+inline double acceleration_scale(Scheme scheme, double dt) {
+  return scheme == Scheme::velocity_verlet ? 1.0 : 0.5 * dt * dt;
+}
+/// Whether the stored values carry powers of dt (Gear) and must be rescaled when dt changes.
+inline bool stored_values_scaled(Scheme scheme) { return scheme != Scheme::velocity_verlet; }
 
 /// Scalar driver: x'' = -omega0^2 x - gamma x', integrated with the engine's kernels.
 struct OscillatorState {

@@ -1,0 +1,143 @@
+// The engine's run object behind Simulation (pimpl): which parts a run holds and which file
+// owns each of its operations. Private to engine/src.
+//
+// Step pipeline (one force evaluation per step; step.cpp):
+//   1. predict positions/velocities (the scheme's predictor), move the walls to t + dt,
+//      rebuild the Verlet list when some sphere moved more than half the skin since the last
+//      build (pair_list.cpp);
+//   2. pair kernel (pair_kernel.hpp): one force per listed pair, written to the pair's slot
+//      (no races);
+//   3. per grain: gather the pair forces of each sphere in partner-index order (the canonical
+//      order that makes results independent of thread count and of when the list was
+//      rebuilt; grain_forces.hpp), add springs and gravity, correct.
+//   2 and 3 run in one pass over blocks of grains (fused_step): a grain is corrected right
+//   after its own rows while its data is in cache, or after a barrier when a row of an
+//   earlier thread still needs its predicted state.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "contact_history.hpp"
+#include "granular/engine/codec.hpp"
+#include "granular/engine/neighbor.hpp"
+#include "granular/engine/simulation.hpp"
+#include "particles.hpp"
+#include "walls.hpp"
+
+namespace granular::engine {
+
+/// Diagnostics of a range of owner rows, summed in pair_rows' fixed order.
+struct RowSums {
+  double diss = 0.0, work = 0.0, ovl = 0.0, ovl_max = 0.0, intra_max = 0.0;
+  std::uint64_t nc = 0;
+};
+
+/// The energy books (unit: M L^2/T^2): cumulative flows and the energy at prepare().
+struct EnergyBooks {
+  double dissipated = 0.0, wall_work = 0.0, inserted = 0.0, removed = 0.0;
+  double E_start = 0.0, E_grav_start = 0.0, E_free_start = 0.0;
+};
+
+class SimulationImpl {
+ public:
+  explicit SimulationImpl(const SimulationConfig& c);
+
+  SimulationConfig cfg;
+  Particles ps;
+  Walls walls;
+
+  // ---- time ----
+  double dt_ = 0.0, time_ = 0.0;
+  std::uint64_t step_ = 0;
+  bool prepared = false;
+  bool derivs_ready = false;    // derivatives scaled for dt_
+  bool prepared_dirty = false;  // bodies changed since prepare(): re-check dt
+
+  // ---- neighbours and pair slots (pair_list.cpp) ----
+  NeighborList nl;
+  NeighborScratch ns;
+  bool nl_valid = false;
+  double skin = 0.0;
+  std::vector<double> bx, by, bwx, bwy;  // positions at the last build
+  std::uint64_t rebuilds = 0;
+  double pred_disp2 = 0.0;  // max squared displacement of the predicted positions since the build
+  std::vector<double> pfx, pfy, pft;  // force on the owner per listed pair; pft only with friction
+  std::vector<double> pair_meff;      // m_eff of each listed pair (unit: M), set at the list build
+  ContactHistory hist;                // only with Cundall-Strack
+
+  // ---- diagnostics of the last step ----
+  std::vector<double> grain_diss;  // per-grain spring dissipation
+  double last_max_ovl = 0.0, last_mean_ovl = 0.0;
+  double last_max_intra_ovl = 0.0;  // corner-centre overlaps inside composite grains
+  std::size_t last_contacts = 0;
+  std::uint64_t reorders = 0;
+
+  EnergyBooks books;
+  std::vector<std::uint8_t> user_data;
+
+  // ---- scratch of the fused step ----
+  std::vector<RowSums> blocks;
+  std::vector<std::vector<std::uint32_t>> deferred, tile_list;
+
+  std::size_t n() const { return ps.n(); }
+  int threads() const { return cfg.threads; }
+  bool rotation() const { return cfg.effects.rotation; }
+  bool friction() const { return cfg.effects.friction != FrictionModel::none; }
+  bool history() const { return cfg.effects.friction == FrictionModel::cundall_strack; }
+  bool moving() const { return cfg.effects.moving_walls; }
+  Vec2 g() const { return cfg.effects.gravity ? cfg.gravity : Vec2{0.0, 0.0}; }
+
+  // ---- building (simulation.cpp) ----
+  void init_derivs(std::size_t i);
+  std::int64_t add_sphere_grain(Vec2 c, Vec2 v, double R, double rho);
+  std::int64_t add_composite_grain(Vec2 c, Vec2 v, double L, double rc, double angle, double rho);
+  std::size_t add_wall_sphere(Vec2 p, double radius, int motion);
+  void remove_grain(std::int64_t id);
+  void grain_added(std::size_t first);
+  StepStatus advance(std::uint64_t steps);
+
+  // ---- memory order (reorder.cpp) ----
+  void reorder();
+
+  // ---- Verlet list and pair slots (pair_list.cpp) ----
+  void harvest_history();
+  void rebuild_list();
+  void ensure_list() {
+    if (!nl_valid) rebuild_list();
+  }
+  bool list_stale() const;
+
+  // ---- forces and the step (step.cpp) ----
+  void forces();  // pair forces alone (the setup pass)
+  void step();
+  void gather_accelerations(std::vector<double>& ax, std::vector<double>& ay, std::vector<double>& al) const;
+
+  // ---- time step (stability.cpp) ----
+  StabilityInfo stability() const;
+  void set_dt(double dt_new);
+  void init_from_forces();
+  std::optional<std::string> prepare();
+  double predicted_error_now() const;
+  bool tolerance_missed() const;
+
+  // ---- energy books and health (energy.cpp) ----
+  double sphere_mech_energy(std::size_t i) const;
+  double contact_energy_of(std::size_t f, std::size_t cnt) const;
+  double grain_spring_energy(std::size_t q) const;
+  EnergyLedger energy_now();
+  std::optional<std::string> health_check(bool energy_check);
+
+  // ---- checkpoint (checkpoint.cpp) ----
+  std::vector<std::uint8_t> save() const;
+  static std::unique_ptr<SimulationImpl> load(std::span<const std::uint8_t> blob);
+};
+
+/// A number for messages (6 significant digits).
+std::string fmt(double v);
+
+}  // namespace granular::engine

@@ -1,0 +1,173 @@
+// Time-step limits: the measured stability table of each scheme, the fastest rates of a run's
+// contacts and springs, and the choice of dt in prepare() (explicit, tolerance or default).
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+#include "granular/engine/error_model.hpp"
+#include "granular/engine/integrator.hpp"
+#include "simulation_impl.hpp"
+
+namespace granular::engine {
+
+namespace {
+constexpr double kCompositeFactor = 3.0;  // mode rate / pair rate in composite grains
+constexpr double kPackingFactor = 2.0;    // damped mode rate / pair rate in dense packings
+}  // namespace
+
+std::string fmt(double v) {
+  std::ostringstream s;
+  s.precision(6);
+  s << v;
+  return s.str();
+}
+
+SchemeLimits scheme_limits(Scheme scheme, Corrector corrector) {
+  // Measured by bisection (tests/engine/test_stability.cpp, label "long"; method in
+  // docs/stability.md): largest omega0*dt of an undamped oscillator and gamma*dt of a pure
+  // damper x'' = -gamma x' that stay bounded over 2e4 steps.
+  // default_safety: the fraction of the limit the automatic dt uses. stability() already
+  // scales the pair rates for many-contact modes (x2 damping in packings, x3 in composite
+  // grains); the safety adds a margin of >= 2 against what we measured in dense packings
+  // (docs/stability.md) and keeps a binary collision resolved by >= ~10 steps
+  // (omega0*dt <= ~0.3), which is what makes it smaller for Verlet and Gear 3/4.
+  const bool vel = corrector == Corrector::velocity_dependent;
+  switch (scheme) {
+    case Scheme::velocity_verlet: return {2.0000, 1.0004, 0.15};
+    case Scheme::gear3: return {2.0000, 1.0004, 0.15};
+    case Scheme::gear4: return {1.4146, 0.5460, 0.2};
+    case Scheme::gear5: return {vel ? 0.4302 : 0.4801, 0.3004, 0.3};
+    case Scheme::gear6: return {vel ? 0.5339 : 0.5243, 0.1638, 0.3};
+  }
+  return {};
+}
+
+StabilityInfo SimulationImpl::stability() const {
+  StabilityInfo s;
+  double m_min = std::numeric_limits<double>::infinity();
+  for (double v : ps.m) m_min = std::min(m_min, v);
+  const double rot_factor = rotation() ? 3.0 : 1.0;  // disks: 1/m + r^2/I = 3/m
+  if (std::isfinite(m_min)) {
+    // The lightest pair: two of the lightest spheres (m_eff = m/2); walls give m_eff = m.
+    const double meff = 0.5 * m_min;
+    s.omega_max = std::sqrt(cfg.contact.Y / meff);
+    if (history()) s.omega_max = std::max(s.omega_max, std::sqrt(rot_factor * cfg.contact.k_t / meff));
+    if (cfg.effects.springs) {
+      bool any = false;
+      double sp_meff = std::numeric_limits<double>::infinity();
+      for (const GrainInfo& gi : ps.grains) {
+        if (!gi.composite) continue;
+        any = true;
+        const std::size_t f = gi.first_sphere;
+        sp_meff = std::min({sp_meff, 0.5 * ps.m[f], ps.m[f] * ps.m[f + 4] / (ps.m[f] + ps.m[f + 4])});
+      }
+      if (any) {
+        // A sphere of a composite grain carries up to 3 springs and a centre contact besides
+        // its outer contacts: the stiffest grain mode has ~3x the pair rate (Gershgorin bound
+        // of the 5-sphere grain; measured: a loaded column of composite grains went unstable
+        // at 0.28-0.36 of the pair-rate limit, docs/stability.md).
+        s.omega_max = std::max(s.omega_max, std::sqrt(kCompositeFactor * std::max(cfg.spring.alpha, cfg.contact.Y) / sp_meff));
+        s.gamma_max = std::max(s.gamma_max, kCompositeFactor * std::max(cfg.spring.gamma_sp, cfg.contact.gamma));
+      }
+    }
+  }
+  // Damped modes of a sphere with several contacts decay faster than one pair: a column of
+  // frictional disks (Gear 6, Haff-Werner) fell into a limit cycle at 0.35 of the pair-rate
+  // limit, i.e. its fastest mode ran at ~2.9x the pair rate (docs/stability.md).
+  s.gamma_max = std::max(s.gamma_max, kPackingFactor * cfg.contact.gamma);
+  if (friction()) s.gamma_max = std::max(s.gamma_max, kPackingFactor * rot_factor * cfg.contact.gamma_s);
+  const SchemeLimits lim = scheme_limits(cfg.integrator.scheme, cfg.integrator.corrector);
+  s.dt_limit = std::numeric_limits<double>::infinity();
+  if (s.omega_max > 0) s.dt_limit = std::min(s.dt_limit, lim.omega_dt / s.omega_max);
+  if (s.gamma_max > 0) s.dt_limit = std::min(s.dt_limit, lim.gamma_dt / s.gamma_max);
+  s.safety = cfg.integrator.safety > 0 ? cfg.integrator.safety : lim.default_safety;
+  s.dt_default = s.dt_limit * s.safety;
+  return s;
+}
+
+void SimulationImpl::set_dt(double dt_new) {
+  if (derivs_ready && dt_new != dt_ && stored_values_scaled(cfg.integrator.scheme)) {
+    // Scaled derivatives r_k carry dt^k: rescale by (dt_new/dt)^k.
+    const double q = dt_new / dt_;
+    double f = q * q;
+    for (int k = 0; k < ps.nd; ++k, f *= q) {
+      for (auto& v : ps.dx[k]) v *= f;
+      for (auto& v : ps.dy[k]) v *= f;
+      if (rotation())
+        for (auto& v : ps.dth[k]) v *= f;
+    }
+  }
+  const bool first = !derivs_ready;
+  dt_ = dt_new;
+  derivs_ready = true;
+  if (first)
+    for (std::size_t i = 0; i < n(); ++i) init_derivs(i);
+}
+
+// Consistent start (Allen & Tildesley: derivatives from the forces at t = 0): evaluate the
+// forces once at the initial state and set r_2 = a dt^2/2 (Verlet: a). Higher derivatives
+// start at zero. A setup pass: friction springs are not advanced, and the dissipation of
+// this evaluation is not booked.
+void SimulationImpl::init_from_forces() {
+  if (n() == 0) return;
+  ensure_list();
+  const std::size_t N = n();
+  if (cfg.effects.springs) grain_diss.resize(ps.grains.size());
+  const std::vector<double> hist_keep = hist.slot;
+  forces();
+  hist.slot = hist_keep;
+  std::vector<double> ax(N), ay(N), al(rotation() ? N : 0);
+  gather_accelerations(ax, ay, al);
+  const double s2 = acceleration_scale(cfg.integrator.scheme, dt_);
+  for (std::size_t i = 0; i < N; ++i) {
+    ps.dx[0][i] = ax[i] * s2;
+    ps.dy[0][i] = ay[i] * s2;
+    if (rotation()) ps.dth[0][i] = al[i] * s2;
+  }
+}
+
+std::optional<std::string> SimulationImpl::prepare() {
+  const StabilityInfo s = stability();
+  const std::string_view sn = scheme_name(cfg.integrator.scheme);
+  double dt_new;
+  if (cfg.integrator.dt > 0.0) {
+    if (cfg.integrator.dt > s.dt_limit) {
+      const SchemeLimits lim = scheme_limits(cfg.integrator.scheme, cfg.integrator.corrector);
+      return "dt = " + fmt(cfg.integrator.dt) + " exceeds the stability limit dt_limit = " + fmt(s.dt_limit) + " of " +
+             std::string(sn) + " (omega_max = " + fmt(s.omega_max) + " 1/T, gamma_max = " + fmt(s.gamma_max) +
+             " 1/T; limits omega*dt < " + fmt(lim.omega_dt) + ", gamma*dt < " + fmt(lim.gamma_dt) + ")";
+    }
+    dt_new = cfg.integrator.dt;
+  } else {
+    if (!std::isfinite(s.dt_default) || !(s.dt_default > 0.0))
+      return std::string("cannot derive dt: no stiffness or damping rate to bound it; set integrator.dt");
+    dt_new = cfg.integrator.tolerance > 0.0
+                 ? dt_for_tolerance(cfg.integrator.scheme, cfg.integrator.corrector, s, cfg.integrator.tolerance).dt
+                 : s.dt_default;
+  }
+  const bool first = !derivs_ready;
+  set_dt(dt_new);
+  if (first) init_from_forces();
+  if (!prepared) {
+    const EnergyLedger e = energy_now();
+    books.E_grav_start = e.gravitational;
+    books.E_free_start = e.kinetic + e.rotational + e.elastic_contact + e.elastic_spring;
+    books.E_start = books.E_grav_start + books.E_free_start;
+  }
+  prepared = true;
+  prepared_dirty = false;
+  return std::nullopt;
+}
+
+double SimulationImpl::predicted_error_now() const {
+  const StabilityInfo s = stability();
+  return predicted_error(error_model(cfg.integrator.scheme, cfg.integrator.corrector), s.omega_max, s.gamma_max, dt_);
+}
+
+// 0.8: dt_for_tolerance aims at 0.8 x the tolerance; re-derive only past the tolerance itself.
+bool SimulationImpl::tolerance_missed() const {
+  return cfg.integrator.dt == 0.0 && cfg.integrator.tolerance > 0.0 && predicted_error_now() > cfg.integrator.tolerance;
+}
+
+}  // namespace granular::engine

@@ -1,0 +1,336 @@
+// The step: predictor over all spheres, then the fused pass of pair forces and per-grain
+// gather + correction over blocks of grains, its ordered diagnostic sums; and the setup force pass.
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <type_traits>
+
+#include <omp.h>
+
+#include "grain_forces.hpp"
+#include "granular/engine/integrator.hpp"
+#include "pair_kernel.hpp"
+#include "simulation_impl.hpp"
+
+namespace granular::engine {
+
+namespace {
+
+// Pointers of the pair kernel, taken once per step (vector indexing inside the loops would
+// reload the data pointers after every store).
+template <class Fr, bool kRot, bool kMoving>
+PairPtrs pair_ptrs(SimulationImpl& s) {
+  Particles& p = s.ps;
+  Walls& w = s.walls;
+  return {s.nl.row_start.data(), s.nl.row_wall.data(), s.nl.partner.data(),
+          s.pfx.data(), s.pfy.data(), Fr::kActive ? s.pft.data() : nullptr, Fr::kHistory ? s.hist.slot.data() : nullptr,
+          s.pair_meff.data(), w.wx.data(), w.wy.data(), w.wr.data(),
+          kMoving ? w.wvx.data() : nullptr, kMoving ? w.wvy.data() : nullptr, kMoving ? w.wspin.data() : nullptr,
+          p.x.data(), p.y.data(), p.vx.data(), p.vy.data(), p.r.data(), p.inv_r.data(),
+          kRot ? p.om.data() : nullptr, p.grain_index.data(), static_cast<std::uint32_t>(s.n())};
+}
+
+law::NormalSpringDashpot normal_law(const SimulationConfig& c) {
+  return {c.contact.Y, c.contact.gamma, c.contact.clip_attractive};
+}
+
+// Calls f with the run's friction law as a value: one instantiation of the pair loop per
+// law, chosen once per step.
+template <class F>
+void with_friction_law(const SimulationConfig& c, F&& f) {
+  switch (c.effects.friction) {
+    case FrictionModel::none: f(law::NoFriction{}); break;
+    case FrictionModel::haff_werner: f(law::HaffWerner{c.contact.gamma_s, c.contact.mu}); break;
+    case FrictionModel::cundall_strack: f(law::CundallStrack{c.contact.k_t, c.contact.gamma_s, c.contact.mu}); break;
+  }
+}
+
+// Calls f with the run's rotation and moving-wall flags as compile-time constants.
+template <class F>
+void with_flags(bool rot, bool mov, F&& f) {
+  if (rot && mov) f(std::true_type{}, std::true_type{});
+  else if (rot) f(std::true_type{}, std::false_type{});
+  else if (mov) f(std::false_type{}, std::true_type{});
+  else f(std::false_type{}, std::false_type{});
+}
+
+GatherPtrs gather_ptrs(const SimulationImpl& s) {
+  return {s.nl.col_start.data(), s.nl.col_entry.data(), s.nl.row_start.data(), s.pfx.data(), s.pfy.data(),
+          s.friction() ? s.pft.data() : nullptr, s.ps.grain_L.data(), s.ps.grains.data(),
+          law::DampedSpring{s.cfg.spring.alpha, s.cfg.spring.gamma_sp}};
+}
+
+// ---- gather + springs + correction, per grain ----
+struct CorrPtrs {
+  GatherPtrs g;
+  StepConstants k;
+  Vec2 gg;
+  double* DX[4];
+  double* DY[4];
+  double* DT[4];
+  double *X, *Y, *VX, *VY, *TH, *OM;
+  const double *IM, *R;
+  double* GD;  // per-grain spring dissipation
+};
+template <bool kRot>
+CorrPtrs corr_ptrs(SimulationImpl& s) {
+  Particles& p = s.ps;
+  CorrPtrs c{gather_ptrs(s), step_constants(s.cfg.integrator.scheme, s.cfg.integrator.corrector, s.dt_), s.g(),
+             {nullptr, nullptr, nullptr, nullptr}, {nullptr, nullptr, nullptr, nullptr}, {nullptr, nullptr, nullptr, nullptr},
+             p.x.data(), p.y.data(), p.vx.data(), p.vy.data(), kRot ? p.th.data() : nullptr, kRot ? p.om.data() : nullptr,
+             p.inv_m.data(), p.r.data(), s.grain_diss.data()};
+  for (int k = 0; k < p.nd; ++k) {
+    c.DX[k] = p.dx[k].data();
+    c.DY[k] = p.dy[k].data();
+    if (kRot) c.DT[k] = p.dth[k].data();
+  }
+  return c;
+}
+
+// Gathers the forces on grain gq (grain_forces.hpp), adds gravity, corrects.
+template <class I, bool kRot, bool kSprings, bool kFric, bool kRound>
+[[gnu::always_inline]] inline void correct_grain(const CorrPtrs& p, std::size_t gq) {
+  double* __restrict X = p.X;
+  double* __restrict Yp = p.Y;
+  double* __restrict VX = p.VX;
+  double* __restrict VY = p.VY;
+  double* __restrict TH = p.TH;
+  double* __restrict OM = p.OM;
+  const double* IM = p.IM;
+  const GrainInfo& gi = p.g.GR[gq];
+  const std::uint32_t f = gi.first_sphere, cnt = kRound ? 1 : gi.sphere_count;
+  // Local copies: stores through the state pointers could alias doubles of `p`.
+  const StepConstants& k = p.k;
+  const double gx = p.gg.x, gy = p.gg.y;
+  double Fx[5], Fy[5], Tq[5];
+  const double diss = grain_forces<kFric, kSprings, kRound>(p.g, gq, X, Yp, VX, VY, IM, k.dt, Fx, Fy, Tq);
+  if constexpr (kSprings) p.GD[gq] = diss;
+  for (std::uint32_t a = 0; a < cnt; ++a) {
+    const std::uint32_t s = f + a;
+    const double ax = Fx[a] * IM[s] + gx, ay = Fy[a] * IM[s] + gy;
+    I::correct(X[s], VX[s], p.DX, s, ax, k);
+    I::correct(Yp[s], VY[s], p.DY, s, ay, k);
+    if constexpr (kRot) {
+      // Torque -r F_t from every contact; disk: I = m r^2/2, so alpha = -2 sum(F_t)/(m r).
+      const double alpha = kFric ? -2.0 * Tq[a] * IM[s] / p.R[s] : 0.0;
+      I::correct(TH[s], OM[s], p.DT, s, alpha, k);
+    }
+  }
+}
+
+// Grains list[0..count) or, without a list, g0..g0+count-1. The local copy of the
+// pointers cannot be reached through the state pointers, so it stays in registers.
+template <class I, bool kRot, bool kSprings, bool kFric, bool kRound>
+void correct_grains(const CorrPtrs& p_in, const std::uint32_t* list, std::size_t g0, std::size_t count) {
+  const CorrPtrs p = p_in;
+  if (list)
+    for (std::size_t q = 0; q < count; ++q) correct_grain<I, kRot, kSprings, kFric, kRound>(p, list[q]);
+  else
+    for (std::size_t q = 0; q < count; ++q) correct_grain<I, kRot, kSprings, kFric, kRound>(p, g0 + q);
+}
+
+// ---- the fused force + correction pass ----
+// Owner i's row holds only partners j > i, so once rows 0..i are done sphere i's force is
+// complete and no later row reads its predicted state: a grain is gathered and corrected
+// right after its own rows, while its slots and state are still in cache (one pass over
+// memory instead of two). Threads take contiguous blocks of grains; a grain that is the
+// partner of a row in an earlier thread's range waits until every thread has finished its
+// rows. Each grain's arithmetic is the same whenever it runs, so results do not depend on
+// the thread count.
+constexpr std::size_t kBlockGrains = 256;  // unit of the diagnostic sums and of the thread split
+// Blocks per tile: the rows of a tile, then its corrections. Short tiles were slower than
+// separate loops (256 grains +8%, 2048 +3.5%; 1e5 disks, one thread): each switch restarts
+// the hardware prefetch streams. 16384 grains (~4 MB of state) still fit the LL.
+constexpr std::size_t kTileBlocks = 64;
+
+template <class Fr, bool kRot, bool kMoving, class I, bool kSprings, bool kRound>
+void fused_step(SimulationImpl& s, const Fr& fr) {
+  const law::NormalSpringDashpot nrm = normal_law(s.cfg);
+  const PairPtrs pp = pair_ptrs<Fr, kRot, kMoving>(s);
+  const CorrPtrs cp = corr_ptrs<kRot>(s);
+  const double dt = s.dt_;
+  const std::size_t G = s.ps.grains.size();
+  const std::size_t NB = (G + kBlockGrains - 1) / kBlockGrains;
+  s.blocks.assign(NB, RowSums{});
+  const int T = s.n() > 2000 ? std::max(1, std::min(s.threads(), static_cast<int>(NB))) : 1;
+  s.deferred.resize(static_cast<std::size_t>(T));
+  s.tile_list.resize(static_cast<std::size_t>(T));
+  RowSums* BS = s.blocks.data();
+  const GrainInfo* GR = s.ps.grains.data();
+  const std::uint32_t* cs = s.nl.col_start.data();
+  const std::uint32_t* ce = s.nl.col_entry.data();
+  const std::uint32_t* rs = s.nl.row_start.data();
+  const auto N = static_cast<std::uint32_t>(s.n());
+  auto& deferred = s.deferred;
+  auto& tile_list = s.tile_list;
+#pragma omp parallel num_threads(T) if (T > 1)
+  {
+    const auto t = static_cast<std::size_t>(omp_get_thread_num());
+    const auto nt = static_cast<std::size_t>(omp_get_num_threads());
+    std::vector<std::uint32_t>& later = deferred[t];
+    later.clear();
+    std::vector<std::uint32_t>& now = tile_list[t];
+    now.resize(kBlockGrains * kTileBlocks);
+    const std::size_t b0 = NB * t / nt, b1 = NB * (t + 1) / nt;
+    if (b0 < b1) {
+      // Slots below this belong to rows of earlier threads.
+      const std::uint32_t slot_lo = rs[GR[b0 * kBlockGrains].first_sphere];
+      for (std::size_t bt = b0; bt < b1; bt += kTileBlocks) {
+        const std::size_t bt1 = std::min(b1, bt + kTileBlocks);
+        for (std::size_t b = bt; b < bt1; ++b) {
+          const std::size_t g0 = b * kBlockGrains, g1 = std::min(G, g0 + kBlockGrains);
+          const std::uint32_t i0 = GR[g0].first_sphere;
+          const std::uint32_t i1 = g1 < G ? GR[g1].first_sphere : N;
+          pair_rows<Fr, kRot, kMoving, kRound>(pp, fr, nrm, dt, i0, i1, BS[b]);
+        }
+        const std::size_t ga = bt * kBlockGrains, ge = std::min(G, bt1 * kBlockGrains);
+        if (t == 0) {  // no earlier rows: nothing waits
+          correct_grains<I, kRot, kSprings, Fr::kActive, kRound>(cp, nullptr, ga, ge - ga);
+          continue;
+        }
+        std::size_t cnt = 0;
+        for (std::size_t gq = ga; gq < ge; ++gq) {
+          const std::uint32_t f = GR[gq].first_sphere, e = f + GR[gq].sphere_count;
+          bool wait = false;
+          for (std::uint32_t sp = f; sp < e; ++sp) wait = wait || (cs[sp] < cs[sp + 1] && ce[cs[sp]] < slot_lo);
+          if (wait) later.push_back(static_cast<std::uint32_t>(gq));
+          else now[cnt++] = static_cast<std::uint32_t>(gq);
+        }
+        correct_grains<I, kRot, kSprings, Fr::kActive, kRound>(cp, now.data(), 0, cnt);
+      }
+    }
+#pragma omp barrier
+    correct_grains<I, kRot, kSprings, Fr::kActive, kRound>(cp, later.data(), 0, later.size());
+  }
+}
+
+template <class I, bool kRot>
+void predict_all(SimulationImpl& s) {
+  Particles& ps = s.ps;
+  const auto N = static_cast<std::int64_t>(s.n());
+  const StepConstants k = step_constants(s.cfg.integrator.scheme, s.cfg.integrator.corrector, s.dt_);
+  double* DX[4] = {nullptr, nullptr, nullptr, nullptr};
+  double* DY[4] = {nullptr, nullptr, nullptr, nullptr};
+  double* DT[4] = {nullptr, nullptr, nullptr, nullptr};
+  for (int q = 0; q < ps.nd; ++q) {
+    DX[q] = ps.dx[q].data();
+    DY[q] = ps.dy[q].data();
+    if (kRot) DT[q] = ps.dth[q].data();
+  }
+  double* __restrict X = ps.x.data();
+  double* __restrict Yp = ps.y.data();
+  double* __restrict VX = ps.vx.data();
+  double* __restrict VY = ps.vy.data();
+  double* __restrict TH = kRot ? ps.th.data() : nullptr;
+  double* __restrict OM = kRot ? ps.om.data() : nullptr;
+  const bool track = s.nl_valid && s.bx.size() == s.n();
+  const double* BX = s.bx.data();
+  const double* BY = s.by.data();
+  double d2max = 0.0;
+  // firstprivate: each thread's own copy of the constants; the shared one is reached through
+  // a pointer that the stores through X, VX, ... could alias, so it was reloaded per sphere.
+#pragma omp parallel for num_threads(s.threads()) schedule(static) firstprivate(k) reduction(max : d2max) if (N > 4096)
+  for (std::int64_t i = 0; i < N; ++i) {
+    const auto q = static_cast<std::size_t>(i);
+    I::predict(X[q], VX[q], DX, q, k);
+    I::predict(Yp[q], VY[q], DY, q, k);
+    if constexpr (kRot) I::predict(TH[q], OM[q], DT, q, k);
+    if (track) {  // displacement of the predicted position since the last list build
+      const double ex = X[q] - BX[q], ey = Yp[q] - BY[q];
+      d2max = std::max(d2max, ex * ex + ey * ey);
+    }
+  }
+  s.pred_disp2 = track ? d2max : std::numeric_limits<double>::infinity();
+}
+
+template <class I>
+void step_with(SimulationImpl& s) {
+  if (s.rotation()) predict_all<I, true>(s);
+  else predict_all<I, false>(s);
+  if (s.moving()) s.walls.advance(s.dt_);
+  if (s.list_stale()) s.rebuild_list();
+  const bool spr = s.cfg.effects.springs;
+  if (spr) s.grain_diss.resize(s.ps.grains.size());
+  // Scenes of round grains alone take a loop with no test for pairs inside a grain (fewer
+  // instantiations: springs imply the general loop).
+  const int shape = spr ? 0 : s.n() == s.ps.grains.size() ? 1 : 2;
+  with_friction_law(s.cfg, [&](const auto& fr) {
+    using Fr = std::decay_t<decltype(fr)>;
+    with_flags(s.rotation(), s.moving(), [&](auto rot, auto mov) {
+      if (shape == 0) fused_step<Fr, decltype(rot)::value, decltype(mov)::value, I, true, false>(s, fr);
+      else if (shape == 1) fused_step<Fr, decltype(rot)::value, decltype(mov)::value, I, false, true>(s, fr);
+      else fused_step<Fr, decltype(rot)::value, decltype(mov)::value, I, false, false>(s, fr);
+    });
+  });
+  // Ordered (serial) sums over fixed blocks of grains: identical for every thread count.
+  double diss = 0.0, work = 0.0, ovl = 0.0, max_ovl = 0.0, max_intra = 0.0;
+  std::uint64_t nc = 0;
+  for (const RowSums& b : s.blocks) {
+    diss += b.diss;
+    work += b.work;
+    ovl += b.ovl;
+    max_ovl = std::max(max_ovl, b.ovl_max);
+    max_intra = std::max(max_intra, b.intra_max);
+    nc += b.nc;
+  }
+  if (spr)
+    for (double v : s.grain_diss) diss += v;
+  s.last_max_ovl = max_ovl;
+  s.last_max_intra_ovl = max_intra;
+  s.books.dissipated += diss;
+  s.books.wall_work += work;
+  s.last_contacts = nc;
+  s.last_mean_ovl = nc ? ovl / static_cast<double>(nc) : 0.0;
+  s.time_ += s.dt_;
+  ++s.step_;
+}
+
+}  // namespace
+
+void SimulationImpl::step() {
+  with_scheme(cfg.integrator.scheme, [&](auto integrator) { step_with<decltype(integrator)>(*this); });
+}
+
+// The pair forces alone (the setup force pass of prepare()): slots and max overlap.
+void SimulationImpl::forces() {
+  with_friction_law(cfg, [&](const auto& fr) {
+    using Fr = std::decay_t<decltype(fr)>;
+    with_flags(rotation(), moving(), [&](auto rot, auto mov) {
+      const PairPtrs p = pair_ptrs<Fr, decltype(rot)::value, decltype(mov)::value>(*this);
+      RowSums sums;
+      pair_rows<Fr, decltype(rot)::value, decltype(mov)::value>(p, fr, normal_law(cfg), dt_, 0, static_cast<std::uint32_t>(n()), sums);
+      last_max_ovl = sums.ovl_max;
+      last_max_intra_ovl = sums.intra_max;
+    });
+  });
+}
+
+// Accelerations (unit: L/T^2, rad/T^2) from the pair slots of the last force pass, springs
+// and gravity, gathered as the step gathers them.
+void SimulationImpl::gather_accelerations(std::vector<double>& ax, std::vector<double>& ay,
+                                          std::vector<double>& al) const {
+  const Vec2 gg = g();
+  const GatherPtrs p = gather_ptrs(*this);
+  const bool fric = friction(), springs = cfg.effects.springs;
+  for (std::size_t q = 0; q < ps.grains.size(); ++q) {
+    double Fx[5] = {0, 0, 0, 0, 0}, Fy[5] = {0, 0, 0, 0, 0}, Tq[5] = {0, 0, 0, 0, 0};
+    auto gather = [&](auto kFric, auto kSprings) {
+      grain_forces<decltype(kFric)::value, decltype(kSprings)::value, false>(p, q, ps.x.data(), ps.y.data(), ps.vx.data(), ps.vy.data(),
+                                               ps.inv_m.data(), dt_, Fx, Fy, Tq);
+    };
+    if (fric && springs) gather(std::true_type{}, std::true_type{});
+    else if (fric) gather(std::true_type{}, std::false_type{});
+    else if (springs) gather(std::false_type{}, std::true_type{});
+    else gather(std::false_type{}, std::false_type{});
+    const GrainInfo& gi = ps.grains[q];
+    for (std::uint32_t a = 0; a < gi.sphere_count; ++a) {
+      const std::uint32_t sI = gi.first_sphere + a;
+      ax[sI] = Fx[a] * ps.inv_m[sI] + gg.x;
+      ay[sI] = Fy[a] * ps.inv_m[sI] + gg.y;
+      if (rotation()) al[sI] = -2.0 * Tq[a] * ps.inv_m[sI] / ps.r[sI];
+    }
+  }
+}
+
+}  // namespace granular::engine
