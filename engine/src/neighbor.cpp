@@ -79,7 +79,7 @@ void build_neighbor_list(const NeighborInput& in, NeighborList& out, NeighborScr
   // (the fuzz build) does not allow for bindings.
   const auto [x_lo, x_hi] = range(false, 0.0);
   const auto [y_lo, y_hi] = range(true, 0.0);
-  const double x0 = x_lo, x1 = x_hi, y0 = y_lo, y1 = y_hi;
+  double x0 = x_lo, x1 = x_hi, y0 = y_lo, y1 = y_hi;  // narrowed below when the box is too big
   const double cap = 4.0 * N + 64.0;
   auto ncells = [&](double hx) {
     return (std::floor((x1 - x0) / hx) + 1.0) * (std::floor((y1 - y0) / hx) + 1.0);
