@@ -50,6 +50,7 @@ add_subdirectory(api/plot)
 add_subdirectory(storage)
 add_subdirectory(api)
 add_subdirectory(bench)
+add_subdirectory(service/studies)
 add_subdirectory(service)
 
 if(GRANULAR_TESTS)

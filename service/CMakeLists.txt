@@ -18,4 +18,4 @@ add_executable(granulard
   src/cmd_rebuild.cpp
   src/cmd_reproduce.cpp
 )
-target_link_libraries(granulard PRIVATE granular::service granular::bench granular::options)
+target_link_libraries(granulard PRIVATE granular::service granular::studies granular::bench granular::options)

@@ -11,10 +11,9 @@ add_library(granular_scenes
   src/checkpoint_v2.cpp
   src/estimate.cpp
   src/analysis.cpp
-  src/sweeps.cpp
   ${scene_folder_sources}
 )
 add_library(granular::scenes ALIAS granular_scenes)
 # The scene folders' headers are included as "drum/drum.hpp", "heap/heap.hpp", ...
 target_include_directories(granular_scenes PUBLIC include ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(granular_scenes PUBLIC granular::engine granular::options PRIVATE granular::plot)
+target_link_libraries(granular_scenes PUBLIC granular::engine granular::options)

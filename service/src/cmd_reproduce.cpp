@@ -1,5 +1,5 @@
 // granulard reproduce [--preset quick|paper] [--seeds N] [--workers N] [--only TAGS] [--dry-run] --out DIR
-// Thin: parses options and calls granular::scenes::reproduce (engine/scenes/src/sweeps.cpp).
+// Thin: parses options and calls granular::studies::reproduce (service/studies).
 #include <cstdio>
 #include <cstdlib>
 #include <iostream>
@@ -7,7 +7,7 @@
 #include <string_view>
 
 #include "commands.hpp"
-#include "granular/scenes/sweeps.hpp"
+#include "granular/studies/sweeps.hpp"
 
 namespace granular::service {
 
@@ -29,7 +29,7 @@ int usage(FILE* out) {
 }  // namespace
 
 int cmd_reproduce(int argc, char** argv) {
-  scenes::ReproduceOptions o;
+  studies::ReproduceOptions o;
   for (int i = 1; i < argc; ++i) {
     const std::string_view a = argv[i];
     auto value = [&](const char* name) -> const char* {
@@ -75,7 +75,7 @@ int cmd_reproduce(int argc, char** argv) {
     return usage(stderr);
   }
   if (o.out_dir.empty()) o.out_dir = ".";
-  return scenes::reproduce(o, std::cout);
+  return studies::reproduce(o, std::cout);
 }
 
 }  // namespace granular::service

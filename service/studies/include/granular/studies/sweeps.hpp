@@ -1,5 +1,6 @@
 // Sweeps and the reproduction of the paper's figures 2-6 and its table of numbers.
-// Used by `granulard reproduce`; standard library only (files written with <fstream>).
+// Used by `granulard reproduce`: the studies layer above the scenes (it runs the worker pool
+// and writes the files; the scenes only compute).
 #pragma once
 
 #include <functional>
@@ -10,26 +11,26 @@
 #include "granular/scenes/analysis.hpp"
 #include "granular/scenes/scenario.hpp"
 
-namespace granular::scenes {
+namespace granular::studies {
 
 /// Everything a finished run leaves for analysis.
 struct RunOutput {
-  ScenarioParams params;
+  scenes::ScenarioParams params;
   std::string tag;  ///< experiment label, e.g. "drum", "theta_omega", "heap_growth"
-  Summary summary;
-  std::vector<Sample> samples;
-  std::vector<DomainEvent> events;
-  Frame final_frame;
+  scenes::Summary summary;
+  std::vector<scenes::Sample> samples;
+  std::vector<scenes::DomainEvent> events;
+  scenes::Frame final_frame;
   std::string error;  ///< build error or engine failure; empty when fine
   double wall_seconds = 0.0;
   double get(const std::string& key, double fallback = 0.0) const;
 };
 
 /// Runs one scene to the end.
-RunOutput run_to_completion(const ScenarioParams& params, const std::string& tag = {});
+RunOutput run_to_completion(const scenes::ScenarioParams& params, const std::string& tag = {});
 
 struct Job {
-  ScenarioParams params;
+  scenes::ScenarioParams params;
   std::string tag;
   double cost = 1.0;  ///< relative cost; the pool starts the dearest jobs first
 };
@@ -41,15 +42,15 @@ std::vector<RunOutput> run_pool(const std::vector<Job>& jobs, int workers,
 // ---- sweeps ----
 struct SweepPoint {
   double x = 0.0;             ///< swept value (Omega, S, ...)
-  MeanSd y;                   ///< over seeds
+  scenes::MeanSd y;           ///< over seeds
   std::vector<double> values; ///< one per seed
 };
 /// Theta against Omega: one job per (Omega, seed). Duration in revolutions is kept, so
 /// every Omega sees the same rotation angle.
-std::vector<Job> theta_omega_jobs(const ScenarioParams& base, const std::vector<double>& omegas, int seeds);
+std::vector<Job> theta_omega_jobs(const scenes::ScenarioParams& base, const std::vector<double>& omegas, int seeds);
 struct ThetaOmegaSweep {
   std::vector<SweepPoint> points;  ///< x = Omega (1/T), y = mean Theta (deg)
-  CriticalFit fit;                 ///< Omega ~ (Theta - Theta_c)^m
+  scenes::CriticalFit fit;         ///< Omega ~ (Theta - Theta_c)^m
 };
 ThetaOmegaSweep theta_omega_analyse(const std::vector<const RunOutput*>& runs);
 
@@ -59,7 +60,7 @@ ThetaOmegaSweep theta_omega_analyse(const std::vector<const RunOutput*>& runs);
 double phi_shape_stiffening(double L_over_r);
 /// Phi against S at constant grain mass: one heap per (L/r, seed), fixed_mass on, every
 /// ratio with Y and alpha times `stiffening` (one material for the whole series).
-std::vector<Job> phi_shape_jobs(const ScenarioParams& base, const std::vector<double>& ratios, int seeds,
+std::vector<Job> phi_shape_jobs(const scenes::ScenarioParams& base, const std::vector<double>& ratios, int seeds,
                                 double stiffening = 1.0);
 struct PhiShapeSweep {
   std::vector<SweepPoint> below, above;  ///< x = S; L/r <= 9.657 and L/r >= 9.657
@@ -86,4 +87,4 @@ std::vector<std::string> experiment_tags();
 /// out_dir. Returns 0 on success, 1 when runs failed, 2 on bad options.
 int reproduce(const ReproduceOptions& options, std::ostream& log);
 
-}  // namespace granular::scenes
+}  // namespace granular::studies

@@ -1,4 +1,4 @@
-#include "granular/scenes/sweeps.hpp"
+#include "granular/studies/sweeps.hpp"
 
 #include <algorithm>
 #include <atomic>
@@ -17,8 +17,9 @@
 #include "granular/plot/svg.hpp"
 #include "heap/heap.hpp"
 
-namespace granular::scenes {
+namespace granular::studies {
 
+using namespace scenes;
 using plot::PlotSpec;
 using plot::Series;
 
@@ -739,4 +740,4 @@ int reproduce(const ReproduceOptions& o, std::ostream& log) {
   return failures ? 1 : 0;
 }
 
-}  // namespace granular::scenes
+}  // namespace granular::studies
