@@ -3,6 +3,7 @@
 add_subdirectory(engine)
 add_subdirectory(scenes)
 add_subdirectory(plot)
+add_subdirectory(studies)
 add_subdirectory(storage)
 add_subdirectory(api)
 add_subdirectory(service)

@@ -7,7 +7,7 @@
 #include <string_view>
 
 #include "commands.hpp"
-#include "granular/studies/sweeps.hpp"
+#include "granular/studies/reproduce.hpp"
 
 namespace granular::service {
 

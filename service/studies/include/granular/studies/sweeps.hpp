@@ -1,45 +1,15 @@
-// Sweeps and the reproduction of the paper's figures 2-6 and its table of numbers.
-// Used by `granulard reproduce`: the studies layer above the scenes (it runs the worker pool
-// and writes the files; the scenes only compute).
+// Sweeps of the paper's figures 3 and 6: the jobs of a sweep over one parameter and the
+// seed means (and the fit) of their results. Used by `granulard reproduce`.
 #pragma once
 
-#include <functional>
-#include <ostream>
-#include <string>
 #include <vector>
 
 #include "granular/scenes/analysis.hpp"
 #include "granular/scenes/scenario.hpp"
+#include "granular/studies/pool.hpp"
 
 namespace granular::studies {
 
-/// Everything a finished run leaves for analysis.
-struct RunOutput {
-  scenes::ScenarioParams params;
-  std::string tag;  ///< experiment label, e.g. "drum", "theta_omega", "heap_growth"
-  scenes::Summary summary;
-  std::vector<scenes::Sample> samples;
-  std::vector<scenes::DomainEvent> events;
-  scenes::Frame final_frame;
-  std::string error;  ///< build error or engine failure; empty when fine
-  double wall_seconds = 0.0;
-  double get(const std::string& key, double fallback = 0.0) const;
-};
-
-/// Runs one scene to the end.
-RunOutput run_to_completion(const scenes::ScenarioParams& params, const std::string& tag = {});
-
-struct Job {
-  scenes::ScenarioParams params;
-  std::string tag;
-  double cost = 1.0;  ///< relative cost; the pool starts the dearest jobs first
-};
-/// Runs `jobs` on `workers` threads (one engine thread each); results in job order.
-/// `on_done` is called (serialised) after each job.
-std::vector<RunOutput> run_pool(const std::vector<Job>& jobs, int workers,
-                                const std::function<void(std::size_t, const RunOutput&)>& on_done = {});
-
-// ---- sweeps ----
 struct SweepPoint {
   double x = 0.0;             ///< swept value (Omega, S, ...)
   scenes::MeanSd y;           ///< over seeds
@@ -69,22 +39,5 @@ struct PhiShapeSweep {
   double phi_max = 0.0, phi_max_sd = 0.0;
 };
 PhiShapeSweep phi_shape_analyse(const std::vector<const RunOutput*>& runs);
-
-// ---- reproduction ----
-struct ReproduceOptions {
-  std::string preset = "quick";  ///< quick | paper
-  int seeds = 3;
-  int workers = 2;
-  std::string out_dir;
-  bool dry_run = false;          ///< print the plan and the estimate only
-  /// Experiments to run (tags: theta_omega, heap_growth, heap_platform, phi_shape,
-  /// phi_shape_paper_y, lammps); empty = all. The report leaves the others empty.
-  std::vector<std::string> only;
-};
-/// The experiment tags of a reproduction, in plan order.
-std::vector<std::string> experiment_tags();
-/// Runs the paper's experiments, writes figures (SVG), raw data (CSV) and results.md into
-/// out_dir. Returns 0 on success, 1 when runs failed, 2 on bad options.
-int reproduce(const ReproduceOptions& options, std::ostream& log);
 
 }  // namespace granular::studies

@@ -1,0 +1,27 @@
+// The reproduction of Pöschel & Buchholtz's figures 2-6 and table (`granulard reproduce`):
+// runs the experiments on a worker pool and writes SVG figures, CSV data and results.md.
+#pragma once
+
+#include <ostream>
+#include <string>
+#include <vector>
+
+namespace granular::studies {
+
+struct ReproduceOptions {
+  std::string preset = "quick";  ///< quick | paper
+  int seeds = 3;
+  int workers = 2;
+  std::string out_dir;
+  bool dry_run = false;          ///< print the plan and the estimate only
+  /// Experiments to run (tags: theta_omega, heap_growth, heap_platform, phi_shape,
+  /// phi_shape_paper_y, lammps); empty = all. The report leaves the others empty.
+  std::vector<std::string> only;
+};
+/// The experiment tags of a reproduction, in plan order.
+std::vector<std::string> experiment_tags();
+/// Runs the paper's experiments, writes figures (SVG), raw data (CSV) and results.md into
+/// out_dir. Returns 0 on success, 1 when runs failed, 2 on bad options.
+int reproduce(const ReproduceOptions& options, std::ostream& log);
+
+}  // namespace granular::studies

@@ -1,0 +1,93 @@
+// The reproduction's report, one function per section: each writes its figures and CSV
+// into the output folder and returns what the results table (results.md) needs.
+#pragma once
+
+#include <filesystem>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "granular/scenes/analysis.hpp"
+#include "granular/studies/reproduce.hpp"
+#include "granular/studies/sweeps.hpp"
+
+namespace granular::studies {
+
+/// The finished runs, looked up by experiment tag (and grain model), in plan order.
+struct Runs {
+  const std::vector<RunOutput>& all;
+  std::vector<const RunOutput*> select(const std::string& tag) const;
+  std::vector<const RunOutput*> select(const std::string& tag, scenes::GrainModel model) const;
+};
+
+// ---- text and files ----
+/// `v` with `prec` decimals (printf %.*f).
+std::string f3(double v, int prec = 3);
+/// "mean ± sd (n=N)", or a note that nothing was measured.
+std::string pm(const scenes::MeanSd& m, int prec = 1);
+/// "composite" or "sphere_<friction law>": the report's name of a run's grain model.
+std::string model_label(const scenes::ScenarioParams& p);
+void write_file(const std::filesystem::path& p, const std::string& s);
+/// The values of one observable in time order; their times into `t` if given.
+std::vector<double> samples_of(const RunOutput& r, const std::string& name, std::vector<double>* t = nullptr);
+/// The values kept under `key`, none if there are none.
+template <class Key>
+const std::vector<double>& values_of(const std::map<Key, std::vector<double>>& by, Key key) {
+  static const std::vector<double> none;
+  const auto it = by.find(key);
+  return it == by.end() ? none : it->second;
+}
+
+// ---- sections ----
+struct DrumFindings {
+  ThetaOmegaSweep composite, sphere;               ///< Theta(Omega) and its fit, per model
+  scenes::MeanSd theta_composite, theta_sphere;    ///< mean Theta at Omega_0 over seeds (deg)
+};
+/// Fig. 2 (Theta(t), v_bar(t) at Omega_0), fig. 3 (Theta(Omega) and the fit) and their CSV.
+DrumFindings report_drum(const Runs& runs, double omega0, const std::filesystem::path& out);
+
+struct HeapGrowthFindings {
+  /// Per run, by grain model: Phi over (0.4, 0.5] and (0.8, 1] of the final count, and
+  /// their difference (deg).
+  std::map<scenes::GrainModel, std::vector<double>> phi_half, phi_full, phi_change;
+};
+/// Heap slope against the grain count on an unbounded plane (heap_growth.svg, .csv).
+HeapGrowthFindings report_heap_growth(const Runs& runs, const std::filesystem::path& out);
+
+struct AvalancheFindings {
+  std::vector<double> sizes_composite;  ///< every composite avalanche's size, seeds pooled
+  /// Per run, by grain model: avalanche count, exponent fits, decades spanned.
+  std::map<scenes::GrainModel, std::vector<double>> counts, mle, lsq, decades;
+  scenes::PowerLawFit pooled_mle, pooled_lsq;  ///< over sizes_composite
+};
+/// Fig. 4 (heap mass on the platform), fig. 5 (avalanche sizes) and their CSV.
+AvalancheFindings report_platform(const Runs& runs, const std::filesystem::path& out);
+
+struct PhiShapeFindings {
+  PhiShapeSweep stiffened, paper_y;  ///< Phi(S) with Y x the thinnest corner's factor, and at the paper's Y
+};
+/// Fig. 6 (Phi(S) at constant grain mass, spheres' Phi as the S -> 0 line) and phi_shape.csv.
+PhiShapeFindings report_phi_shape(const Runs& runs, const HeapGrowthFindings& growth, const std::filesystem::path& out);
+
+/// The LAMMPS cross-check (lammps_check.csv); Theta (deg) per friction law, per run.
+std::map<engine::FrictionModel, std::vector<double>> report_lammps(const Runs& runs, const std::filesystem::path& out);
+
+/// The final state of seed 1 of the drums at Omega_0, the heaps and the platforms.
+void write_snapshots(const Runs& runs, double omega0, const std::filesystem::path& out);
+
+struct Findings {
+  DrumFindings drum;
+  HeapGrowthFindings growth;
+  AvalancheFindings avalanches;
+  PhiShapeFindings phi_shape;
+  std::map<engine::FrictionModel, std::vector<double>> lammps;
+};
+struct RunTotals {
+  int failures = 0;
+  double wall_seconds = 0.0;  ///< of the whole pool
+};
+/// results.md: the paper's numbers beside ours, the checks, the files, the cost.
+std::string results_markdown(const ReproduceOptions& o, const Runs& runs, const RunTotals& totals, double omega0,
+                             const Findings& f);
+
+}  // namespace granular::studies

@@ -1,0 +1,71 @@
+// What every report section shares: the run lookup, number formatting, file output, and
+// the snapshots of the runs' final states.
+#include <cstdio>
+#include <fstream>
+
+#include "drum/drum.hpp"
+#include "granular/plot/svg.hpp"
+#include "report.hpp"
+
+namespace granular::studies {
+
+using namespace scenes;
+
+std::vector<const RunOutput*> Runs::select(const std::string& tag) const {
+  std::vector<const RunOutput*> v;
+  for (const auto& r : all)
+    if (r.tag == tag) v.push_back(&r);
+  return v;
+}
+
+std::vector<const RunOutput*> Runs::select(const std::string& tag, GrainModel model) const {
+  std::vector<const RunOutput*> v;
+  for (const auto* r : select(tag))
+    if (r->params.grains.model == model) v.push_back(r);
+  return v;
+}
+
+std::string f3(double v, int prec) {
+  char b[64];
+  std::snprintf(b, sizeof b, "%.*f", prec, v);
+  return b;
+}
+
+std::string pm(const MeanSd& m, int prec) {
+  if (m.n == 0) return "- (not run or no result)";
+  return f3(m.mean, prec) + " ± " + f3(m.sd, prec) + " (n=" + std::to_string(m.n) + ")";
+}
+
+std::string model_label(const ScenarioParams& p) {
+  if (p.grains.model == GrainModel::composite) return "composite";
+  return "sphere_" + std::string(engine::friction_name(p.grains.friction));
+}
+
+void write_file(const std::filesystem::path& p, const std::string& s) {
+  std::ofstream f(p);
+  f << s;
+}
+
+std::vector<double> samples_of(const RunOutput& r, const std::string& name, std::vector<double>* t) {
+  std::vector<double> v;
+  for (const auto& s : r.samples)
+    if (s.name == name) {
+      v.push_back(s.value);
+      if (t) t->push_back(s.t);
+    }
+  return v;
+}
+
+void write_snapshots(const Runs& runs, double omega0, const std::filesystem::path& out) {
+  for (const auto& r : runs.all) {
+    if (r.params.seed != 1 || r.final_frame.x.empty()) continue;
+    std::string name;
+    if (r.tag == "theta_omega" && drum_spec(r.params).omega == omega0) name = "snapshot_drum_" + model_label(r.params) + ".svg";
+    if (r.tag == "heap_growth") name = "snapshot_heap_" + model_label(r.params) + ".svg";
+    if (r.tag == "heap_platform") name = "snapshot_platform_" + model_label(r.params) + ".svg";
+    const auto& f = r.final_frame;
+    if (!name.empty()) write_file(out / name, plot::render_snapshot({f.t, f.x, f.y, f.radius, f.grain}, name));
+  }
+}
+
+}  // namespace granular::studies

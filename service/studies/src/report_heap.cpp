@@ -1,0 +1,154 @@
+// The heap sections of the report: Phi against the grain count on an unbounded plane,
+// heap mass and avalanches on a platform (figs. 4, 5), Phi(S) at constant grain mass (fig. 6).
+#include <cmath>
+#include <sstream>
+
+#include "granular/plot/svg.hpp"
+#include "heap/heap.hpp"
+#include "plan.hpp"
+#include "report.hpp"
+
+namespace granular::studies {
+
+using namespace scenes;
+using plot::PlotSpec;
+using plot::Series;
+
+HeapGrowthFindings report_heap_growth(const Runs& runs, const std::filesystem::path& out) {
+  std::ostringstream hg_csv;
+  hg_csv << "model,seed,grains_on_platform,phi_deg,phi_err_deg\n";
+  PlotSpec hg{"Heap slope Phi against the number of grains (unbounded plane)", "grains on the plane", "Phi (deg)", {}, false, false, 760, 440};
+  HeapGrowthFindings f;
+  for (const auto* r : runs.select("heap_growth")) {
+    const auto m = r->params.grains.model;
+    std::vector<double> t;
+    // phi samples are recorded at rest; grains_on_platform at the sampling interval:
+    // pair each phi with the latest grain count.
+    const auto phi = samples_of(*r, "phi", &t);
+    std::vector<double> tn;
+    const auto n = samples_of(*r, "grains_on_platform", &tn);
+    Series s{r->params.seed == 1 ? model_label(r->params) : "", {}, {}, {}, false};
+    std::size_t k = 0;
+    for (std::size_t i = 0; i < phi.size(); ++i) {
+      while (k + 1 < tn.size() && tn[k + 1] <= t[i]) ++k;
+      const double ni = tn.empty() ? 0.0 : n[k];
+      hg_csv << model_label(r->params) << ',' << r->params.seed << ',' << ni << ',' << phi[i] << ",\n";
+      s.x.push_back(ni), s.y.push_back(phi[i]);
+    }
+    if (r->params.seed == 1) hg.series.push_back(s);
+    if (r->error.empty() && r->get("phi_grains", 0) > 0) {
+      // Window means (the heap scene's (0.4 .. 0.5] and (0.8 .. 1] of the final count):
+      // single samples jump by several degrees from drop to drop.
+      const double half = r->get("phi_half_mean_deg", r->get("phi_half_deg")), full = r->get("phi_mean_deg", r->get("phi_deg"));
+      f.phi_half[m].push_back(half);
+      f.phi_full[m].push_back(full);
+      f.phi_change[m].push_back(full - half);
+    }
+  }
+  write_file(out / "heap_growth.svg", plot::render_plot(hg));
+  write_file(out / "heap_growth.csv", hg_csv.str());
+  return f;
+}
+
+namespace {
+
+/// Fig. 5 and avalanche_histogram.csv: the pooled composite sizes in log bins, with the
+/// least-squares line and the paper's exponent drawn through the first bin.
+void avalanche_size_figure(const AvalancheFindings& f, const std::filesystem::path& out) {
+  std::ostringstream hist_csv;
+  PlotSpec fig5{"Fig. 5: avalanche size distribution (composite, all seeds pooled)", "N_A (grains)", "h(N_A)", {}, true, true, 760, 460};
+  Series h{"log-binned histogram", {}, {}, {}, true};
+  hist_csv << "lo,hi,centre,count,density\n";
+  for (const auto& b : log_histogram(f.sizes_composite)) {
+    hist_csv << b.lo << ',' << b.hi << ',' << b.centre << ',' << b.count << ',' << b.density << '\n';
+    if (b.count > 0) h.x.push_back(b.centre), h.y.push_back(b.density), h.y_err.push_back(b.density / std::sqrt(b.count));
+  }
+  fig5.series.push_back(h);
+  if (!h.x.empty()) {
+    auto line = [&](double m, const std::string& label) {
+      Series l{label, {}, {}, {}, false};
+      for (double x = 1; x <= h.x.back() * 1.01; x *= 1.2) l.x.push_back(x), l.y.push_back(h.y.front() * std::pow(x / h.x.front(), m));
+      return l;
+    };
+    if (f.pooled_lsq.ok) fig5.series.push_back(line(f.pooled_lsq.exponent, "least squares: m = " + f3(f.pooled_lsq.exponent, 2)));
+    fig5.series.push_back(line(-1.4, "paper: m = -1.4"));
+  }
+  write_file(out / "fig5_avalanche_sizes.svg", plot::render_plot(fig5));
+  write_file(out / "avalanche_histogram.csv", hist_csv.str());
+}
+
+}  // namespace
+
+AvalancheFindings report_platform(const Runs& runs, const std::filesystem::path& out) {
+  std::ostringstream hm_csv, av_csv;
+  hm_csv << "model,seed,t,heap_mass\n";
+  av_csv << "model,seed,t,size_grains,mass\n";
+  const auto platform_runs = runs.select("heap_platform");
+  const double P_used = platform_runs.empty() ? 0.0 : heap_spec(platform_runs.front()->params).platform_length;
+  PlotSpec fig4{"Fig. 4: heap mass on a platform of length P = " + f3(P_used, 0) + " (composite, seed 1)",
+                "t (T)", "m_h (M)", {}, false, false, 760, 440};
+  AvalancheFindings f;
+  for (const auto* r : platform_runs) {
+    const auto m = r->params.grains.model;
+    std::vector<double> t;
+    const auto mh = samples_of(*r, "heap_mass", &t);
+    for (std::size_t i = 0; i < mh.size(); ++i) hm_csv << model_label(r->params) << ',' << r->params.seed << ',' << t[i] << ',' << mh[i] << '\n';
+    if (r->params.seed == 1 && m == GrainModel::composite) fig4.series.push_back({"composite", t, mh, {}, false});
+    std::vector<double> sizes;
+    for (const auto& e : r->events)
+      if (e.type == "avalanche") {
+        double n = 0, mass = 0;
+        for (const auto& [k, v] : e.fields) {
+          if (k == "size_grains") n = v;
+          if (k == "mass") mass = v;
+        }
+        av_csv << model_label(r->params) << ',' << r->params.seed << ',' << e.t << ',' << n << ',' << mass << '\n';
+        sizes.push_back(n);
+      }
+    f.counts[m].push_back(static_cast<double>(sizes.size()));
+    f.decades[m].push_back(decades_spanned(sizes));
+    const auto mle = fit_power_law_mle(sizes);
+    if (mle.ok) f.mle[m].push_back(mle.exponent);
+    const auto lsq = fit_power_law_lsq(sizes);
+    if (lsq.ok) f.lsq[m].push_back(lsq.exponent);
+    if (m == GrainModel::composite) f.sizes_composite.insert(f.sizes_composite.end(), sizes.begin(), sizes.end());
+  }
+  write_file(out / "fig4_heap_mass.svg", plot::render_plot(fig4));
+  write_file(out / "heap_mass.csv", hm_csv.str());
+  write_file(out / "avalanches.csv", av_csv.str());
+  f.pooled_mle = fit_power_law_mle(f.sizes_composite);
+  f.pooled_lsq = fit_power_law_lsq(f.sizes_composite);
+  avalanche_size_figure(f, out);
+  return f;
+}
+
+PhiShapeFindings report_phi_shape(const Runs& runs, const HeapGrowthFindings& growth, const std::filesystem::path& out) {
+  PhiShapeFindings f;
+  f.stiffened = phi_shape_analyse(runs.select("phi_shape"));
+  std::ostringstream psc;
+  psc << "series,Y,L_over_r,S,seed,phi_mean_deg,phi_mean_sd_deg,phi_last_deg,error\n";
+  for (const char* tag : {"phi_shape", "phi_shape_paper_y"})
+    for (const auto* r : runs.select(tag))
+      psc << tag << ',' << r->params.material.Y << ',' << r->params.grains.L_over_r << ',' << shape_value(r->params.grains.L_over_r)
+          << ',' << r->params.seed << ',' << r->get("phi_mean_deg", std::nan("")) << ',' << r->get("phi_mean_sd_deg", std::nan(""))
+          << ',' << r->get("phi_deg", std::nan("")) << ",\"" << r->error << "\"\n";
+  write_file(out / "phi_shape.csv", psc.str());
+  const auto sphere_phi = mean_sd(values_of(growth.phi_half, GrainModel::sphere));
+  f.paper_y = phi_shape_analyse(runs.select("phi_shape_paper_y"));
+  PlotSpec fig6{"Fig. 6: heap slope Phi against the shape value S at constant grain mass", "S", "Phi (deg)", {}, false, false, 760, 460};
+  const std::string material = ", Y x " + f3(phi_shape_stiffening(kThinnestCornerRatio), 0);
+  Series b{"L/r <= 9.657 (paper: circles)" + material, {}, {}, {}, true}, a{"L/r >= 9.657 (paper: +)" + material, {}, {}, {}, true};
+  for (const auto& p : f.stiffened.below) b.x.push_back(p.x), b.y.push_back(p.y.mean), b.y_err.push_back(p.y.sd);
+  for (const auto& p : f.stiffened.above) a.x.push_back(p.x), a.y.push_back(p.y.mean), a.y_err.push_back(p.y.sd);
+  fig6.series.push_back(b);
+  fig6.series.push_back(a);
+  Series py{"paper's Y (thinner corners end on the overlap limit)", {}, {}, {}, true};
+  for (const auto& p : f.paper_y.below) py.x.push_back(p.x), py.y.push_back(p.y.mean), py.y_err.push_back(p.y.sd);
+  if (!py.x.empty()) fig6.series.push_back(py);
+  if (sphere_phi.n > 0)
+    fig6.series.push_back({"spheres (Haff-Werner), same grain count", {0.0, kShapeMax}, {sphere_phi.mean, sphere_phi.mean}, {}, false});
+  write_file(out / "fig6_phi_shape.svg", plot::render_plot(fig6));
+  return f;
+}
+
+}  // namespace granular::studies

@@ -1,0 +1,157 @@
+// results.md: the paper's numbers beside ours, the checks of issue 3 measured, the files
+// written and the cost of every experiment.
+#include <cmath>
+#include <sstream>
+
+#include "plan.hpp"
+#include "report.hpp"
+
+namespace granular::studies {
+
+using namespace scenes;
+
+namespace {
+
+struct SlopeRatio {
+  double value = 0.0, error = 0.0;
+};
+
+/// Composite over sphere drum slope at Omega_0, its error from the two standard errors
+/// (first order).
+SlopeRatio composite_over_sphere(const DrumFindings& d) {
+  const auto& Tc = d.theta_composite;
+  const auto& Ts = d.theta_sphere;
+  SlopeRatio r;
+  r.value = Ts.mean != 0 ? Tc.mean / Ts.mean : std::nan("");
+  r.error = std::fabs(r.value) * std::hypot(Tc.mean != 0 ? Tc.sem / Tc.mean : 0, Ts.mean != 0 ? Ts.sem / Ts.mean : 0);
+  return r;
+}
+
+std::string fit_text(const CriticalFit& fit) {
+  return fit.ok ? f3(fit.m, 2) + " ± " + f3(fit.m_err, 2) + " (Theta_c = " + f3(fit.theta_c, 1) + " ± " + f3(fit.theta_c_err, 1) +
+                      " deg)"
+                : "fit failed: " + fit.reason;
+}
+
+std::string paper_table(const ReproduceOptions& o, const Runs& runs, const RunTotals& totals, double om0, const Findings& f) {
+  const auto ratio = composite_over_sphere(f.drum);
+  const auto& g = f.growth;
+  const auto& av = f.avalanches;
+  const auto& ps = f.phi_shape.stiffened;
+  const auto dC = mean_sd(values_of(g.phi_change, GrainModel::composite)), dS = mean_sd(values_of(g.phi_change, GrainModel::sphere));
+  const auto Pc_half = mean_sd(values_of(g.phi_half, GrainModel::composite)), Pc_full = mean_sd(values_of(g.phi_full, GrainModel::composite));
+  const auto Ps_half = mean_sd(values_of(g.phi_half, GrainModel::sphere)), Ps_full = mean_sd(values_of(g.phi_full, GrainModel::sphere));
+  double phi_sm = std::nan(""), phi_sm_sd = 0;
+  int phi_sm_n = 0;
+  for (const auto& p : ps.below)
+    if (std::fabs(p.x - kShapeMax) < 1e-6) phi_sm = p.y.mean, phi_sm_sd = p.y.sd, phi_sm_n = static_cast<int>(p.y.n);
+  const auto mle_c = mean_sd(values_of(av.mle, GrainModel::composite)), lsq_c = mean_sd(values_of(av.lsq, GrainModel::composite));
+  const auto dec_c = mean_sd(values_of(av.decades, GrainModel::composite));
+  const auto cnt_c = mean_sd(values_of(av.counts, GrainModel::composite)), cnt_s = mean_sd(values_of(av.counts, GrainModel::sphere));
+  const auto l_hw = mean_sd(values_of(f.lammps, engine::FrictionModel::haff_werner));
+  const auto l_cs = mean_sd(values_of(f.lammps, engine::FrictionModel::cundall_strack));
+  const double pooled_decades = decades_spanned(av.sizes_composite);
+
+  // Phi(S) at the paper's Y beside the stiffened series, ratio by ratio.
+  std::string stiffness_rows;
+  const double stiff = phi_shape_stiffening(kThinnestCornerRatio);
+  for (const auto& p : f.phi_shape.paper_y.below) {
+    std::string stiffer = "n/a";
+    for (const auto& q : ps.below)
+      if (std::fabs(q.x - p.x) < 1e-9) stiffer = pm(q.y);
+    stiffness_rows += "| Phi at S = " + f3(p.x, 3) + ", paper's Y / Y x " + f3(stiff, 0) + " (deg) | | | " + pm(p.y) + " / " + stiffer + " |\n";
+  }
+  std::ostringstream md;
+  md << "# Reproduction: preset `" << o.preset << "`, " << o.seeds << " seed(s)\n\n"
+     << "Values are mean ± seed-to-seed standard deviation (n = number of seeds). Runs: " << runs.all.size()
+     << ", failed: " << totals.failures << ", wall time " << f3(totals.wall_seconds / 60.0, 1) << " min on " << o.workers
+     << " worker(s).\n\n"
+     << "| quantity | paper's simulation | experiment cited | ours |\n|---|---|---|---|\n"
+     << "| mean drum slope, composite grains, Omega = " << f3(om0, 5) << " (deg) | 19 | about 27 | " << pm(f.drum.theta_composite) << " |\n"
+     << "| mean drum slope, spheres with Coulomb friction (Haff-Werner) (deg) | 7 | | " << pm(f.drum.theta_sphere) << " |\n"
+     << "| ratio composite / spheres | 2.7 (19/7) | | " << f3(ratio.value, 2) << " ± " << f3(ratio.error, 2) << " |\n"
+     << "| exponent m in Omega ~ (Theta - Theta_c)^m, composite | about 1.25 (stick-slip) | 0.5 ± 0.1 (continuous) | "
+     << fit_text(f.drum.composite.fit) << " |\n"
+     << "| exponent m, spheres | | | " << fit_text(f.drum.sphere.fit) << " |\n"
+     << "| avalanche size exponent, maximum likelihood (per seed) | about -1.4 | -2.5, -2.134 | " << pm(mle_c, 2) << " |\n"
+     << "| avalanche size exponent, least squares on log bins (per seed) | about -1.4 | -2.5, -2.134 | " << pm(lsq_c, 2) << " |\n"
+     << "| avalanche size exponent, pooled seeds: MLE / LSQ | about -1.4 | | "
+     << (av.pooled_mle.ok ? f3(av.pooled_mle.exponent, 2) + " ± " + f3(av.pooled_mle.error, 2) + " (x_min " + f3(av.pooled_mle.x_min, 0) + ")"
+                          : "n/a")
+     << " / " << (av.pooled_lsq.ok ? f3(av.pooled_lsq.exponent, 2) + " ± " + f3(av.pooled_lsq.error, 2) : "n/a") << " |\n"
+     << "| avalanches per run (composite / spheres) | spheres: none | | " << pm(cnt_c, 0) << " / " << pm(cnt_s, 0) << " |\n"
+     << "| decades spanned by avalanche sizes (per seed / pooled) | about 1.5 (fig. 5) | | " << pm(dec_c, 2) << " / "
+     << f3(pooled_decades, 2) << " |\n"
+     << "| heap slope at S = S_m, Y x " << f3(stiff, 0) << " (deg) | 23.1 | about 25 | " << f3(phi_sm, 1) << " ± " << f3(phi_sm_sd, 1) << " (n=" << phi_sm_n
+     << ") |\n"
+     << stiffness_rows
+     << "| S of the steepest heap, Y x " << f3(stiff, 0) << " | S_m = 0.255 | | " << f3(ps.s_at_max, 3) << " (L/r = " << f3(ps.ratio_at_max, 2) << ", Phi = "
+     << f3(ps.phi_max, 1) << " ± " << f3(ps.phi_max_sd, 1) << ") |\n"
+     << "| heap of composite grains: Phi at N/2 -> N (deg) | independent of N | | " << pm(Pc_half) << " -> " << pm(Pc_full)
+     << "; change " << pm(dC) << " |\n"
+     << "| heap of spheres: Phi at N/2 -> N (deg) | falls as the heap grows | | " << pm(Ps_half) << " -> " << pm(Ps_full)
+     << "; change " << pm(dS) << " |\n"
+     << "| LAMMPS cross-check, Haff-Werner drum (deg) | LAMMPS 16.0 ± 0.8 | | " << pm(l_hw) << " |\n"
+     << "| LAMMPS cross-check, Cundall-Strack drum (deg) | LAMMPS 24.1 ± 1.5 | | " << pm(l_cs) << " |\n\n";
+  return md.str();
+}
+
+/// The checks of issue 3, measured, and the list of files.
+std::string issue_checks(const Findings& f) {
+  const auto ratio = composite_over_sphere(f.drum);
+  const auto dC = mean_sd(values_of(f.growth.phi_change, GrainModel::composite));
+  const auto dS = mean_sd(values_of(f.growth.phi_change, GrainModel::sphere));
+  const auto& sizes_c = f.avalanches.sizes_composite;
+  const double pooled_decades = decades_spanned(sizes_c);
+  const auto dec_c = mean_sd(values_of(f.avalanches.decades, GrainModel::composite));
+  const auto& ps = f.phi_shape.stiffened;
+  auto verdict = [](bool ok, bool measured) { return !measured ? "not measured" : ok ? "yes" : "NO"; };
+  const bool c1 = ratio.value >= 1.5;
+  const bool c2a = dC.n > 0 && std::fabs(dC.mean) <= 2.0;
+  const bool c2b = dS.n > 0 && dS.mean < 0.0;
+  const bool c3 = pooled_decades >= 1.5;
+  // "Highest near S_m": the steepest heap is the S_m grain or one of its neighbours in L/r.
+  const bool c4 = ps.ratio_at_max >= 6.0 - 1e-9 && ps.ratio_at_max <= 14.0 + 1e-9;
+  std::ostringstream md;
+  md << "## Checks of issue 3\n\n| check | measured | holds |\n|---|---|---|\n"
+     << "| composite drum slope >= 1.5 x sphere drum slope at the same Omega | ratio " << f3(ratio.value, 2) << " ± " << f3(ratio.error, 2)
+     << " | " << verdict(c1, std::isfinite(ratio.value)) << " |\n"
+     << "| composite heap slope steady within 2 deg as the grain count doubles | change " << pm(dC) << " | " << verdict(c2a, dC.n > 0) << " |\n"
+     << "| sphere heap slope falls as the grain count doubles | change " << pm(dS) << " | " << verdict(c2b, dS.n > 0) << " |\n"
+     << "| avalanche distribution spans >= 1.5 decades | pooled " << f3(pooled_decades, 2) << " decades (per seed " << pm(dec_c, 2)
+     << ") | " << verdict(c3, !sizes_c.empty()) << " |\n"
+     << "| Phi(S) highest near S_m | steepest at S = " << f3(ps.s_at_max, 3) << " (L/r = " << f3(ps.ratio_at_max, 2) << ") | "
+     << verdict(c4, !ps.below.empty() || !ps.above.empty()) << " |\n\n"
+     << "Files: fig2_theta_t.svg, fig2_vbar_t.svg, fig3_theta_omega.svg, fig4_heap_mass.svg, fig5_avalanche_sizes.svg, "
+        "fig6_phi_shape.svg, heap_growth.svg, snapshot_*.svg; CSV: drum_runs, drum_timeseries, theta_omega, heap_growth, "
+        "heap_mass, avalanches, avalanche_histogram, phi_shape, lammps_check.\n";
+  return md.str();
+}
+
+/// Per-experiment cost, for the record.
+std::string cost_table(const Runs& runs) {
+  std::map<std::string, std::pair<double, double>> cost;
+  for (const auto& r : runs.all) {
+    auto& [secs, n] = cost[r.tag + " " + model_label(r.params)];
+    secs += r.wall_seconds;
+    n += 1;
+  }
+  std::ostringstream md;
+  md << "\n## Cost\n\n| experiment | runs | wall s (sum) | dt (T) |\n|---|---|---|---|\n";
+  for (const auto& [k, v] : cost) {
+    double dt = 0;
+    for (const auto& r : runs.all)
+      if (r.tag + " " + model_label(r.params) == k) dt = r.get("dt");
+    md << "| " << k << " | " << v.second << " | " << f3(v.first, 0) << " | " << dt << " |\n";
+  }
+  return md.str();
+}
+
+}  // namespace
+
+std::string results_markdown(const ReproduceOptions& o, const Runs& runs, const RunTotals& totals, double omega0,
+                             const Findings& f) {
+  return paper_table(o, runs, totals, omega0, f) + issue_checks(f) + cost_table(runs);
+}
+
+}  // namespace granular::studies

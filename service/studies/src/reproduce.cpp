@@ -1,0 +1,126 @@
+// `granulard reproduce`: checks the options, prints the plan (and its estimate), runs the
+// plan on the worker pool with a progress line per run, then writes the report's sections.
+#include "granular/studies/reproduce.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <map>
+
+#include "plan.hpp"
+#include "report.hpp"
+
+namespace granular::studies {
+
+using namespace scenes;
+
+namespace {
+
+/// A reason the options cannot run, or empty.
+std::string bad_options(const ReproduceOptions& o) {
+  if (o.preset != "quick" && o.preset != "paper") return "unknown preset '" + o.preset + "' (quick or paper)";
+  if (o.seeds < 1 || o.out_dir.empty()) return "need --seeds >= 1 and --out DIR";
+  const auto tags = experiment_tags();
+  for (const auto& tag : o.only)
+    if (std::find(tags.begin(), tags.end(), tag) == tags.end()) return "unknown experiment '" + tag + "' in --only";
+  return {};
+}
+
+/// Estimates every run: steps from its own parameters, the cost per step measured once per
+/// experiment and model; prints them grouped so, and the total on `o.workers` workers.
+void print_estimate(const Plan& plan, const ReproduceOptions& o, std::ostream& log) {
+  struct PerKey {
+    Estimate first;
+    int runs = 0;
+    double seconds = 0, steps = 0;
+  };
+  std::map<std::string, PerKey> per_key;
+  for (const auto& j : plan.jobs) {
+    const std::string key = j.tag + "/" + model_label(j.params);
+    auto& k = per_key[key];
+    auto e = estimate(j.params, k.runs > 0 ? &k.first : nullptr);
+    if (auto* est = std::get_if<Estimate>(&e)) {
+      if (k.runs == 0) k.first = *est;
+      ++k.runs;
+      k.seconds += est->wall_seconds;
+      k.steps += static_cast<double>(est->steps);
+    } else {
+      log << "  " << key << ": build error " << std::get<BuildError>(e).pointer << "\n";
+    }
+  }
+  const auto readable = [](double secs) {
+    if (secs < 120) return f3(secs, 0) + " s";
+    if (secs < 7200) return f3(secs / 60.0, 1) + " min";
+    return f3(secs / 3600.0, 1) + " h";
+  };
+  double total = 0;
+  for (const auto& [key, k] : per_key) {
+    if (k.runs == 0) continue;
+    log << "  " << key << ": " << k.runs << " runs, dt " << k.first.dt << " T, " << f3(k.steps / k.runs, 0)
+        << " steps, " << k.first.spheres << " spheres (mean over the steps), ~" << readable(k.seconds / k.runs) << " each\n";
+    total += k.seconds;
+  }
+  log << "estimated time: " << f3(total / 3600.0 / std::max(1, o.workers), 1) << " h on " << o.workers
+      << " worker(s) (" << f3(total / 86400.0 / 365.0 / std::max(1, o.workers), 2) << " years)\n";
+  log.flush();
+}
+
+/// Runs the plan on the pool, one progress line per finished run.
+std::vector<RunOutput> run_plan(const Plan& plan, const ReproduceOptions& o, std::ostream& log, RunTotals& totals) {
+  const auto t0 = std::chrono::steady_clock::now();
+  std::size_t finished = 0;
+  auto results = run_pool(plan.jobs, o.workers, [&](std::size_t, const RunOutput& r) {
+    ++finished;
+    const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    log << "  [" << finished << "/" << plan.jobs.size() << " " << f3(el / 60.0, 1) << " min] " << r.tag << " "
+        << model_label(r.params) << " seed " << r.params.seed << ": " << f3(r.wall_seconds, 1) << " s"
+        << (r.error.empty() ? "" : "  FAILED: " + r.error);
+    for (const char* k : {"theta_mean_deg", "phi_deg", "phi_half_deg", "avalanches", "avalanche_max", "grains_removed", "max_overlap",
+                          "rotation_start", "sim_time", "steps"}) {
+      const double v = r.get(k, std::nan(""));
+      if (!std::isnan(v)) log << " " << k << "=" << f3(v, 2);
+    }
+    log << "\n";
+    log.flush();
+  });
+  totals.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  for (const auto& r : results) totals.failures += !r.error.empty();
+  return results;
+}
+
+}  // namespace
+
+int reproduce(const ReproduceOptions& o, std::ostream& log) {
+  if (const auto why = bad_options(o); !why.empty()) {
+    log << "reproduce: " << why << "\n";
+    return 2;
+  }
+  Plan plan = make_plan(o);
+  if (!o.only.empty())
+    std::erase_if(plan.jobs, [&](const Job& j) { return std::find(o.only.begin(), o.only.end(), j.tag) == o.only.end(); });
+  log << "reproduce: preset " << o.preset << ", " << o.seeds << " seed(s), " << plan.jobs.size() << " runs on "
+      << o.workers << " worker(s)\n";
+  if (o.preset == "paper" || o.dry_run) {
+    print_estimate(plan, o, log);
+    if (o.dry_run) return 0;
+  }
+  std::filesystem::create_directories(o.out_dir);
+  const std::filesystem::path out(o.out_dir);
+  RunTotals totals;
+  const auto results = run_plan(plan, o, log, totals);
+  const Runs runs{results};
+  const double om0 = plan.omegas.front();
+  Findings f;
+  f.drum = report_drum(runs, om0, out);
+  f.growth = report_heap_growth(runs, out);
+  f.avalanches = report_platform(runs, out);
+  f.phi_shape = report_phi_shape(runs, f.growth, out);
+  f.lammps = report_lammps(runs, out);
+  write_snapshots(runs, om0, out);
+  const std::string md = results_markdown(o, runs, totals, om0, f);
+  write_file(out / "results.md", md);
+  log << md;
+  return totals.failures ? 1 : 0;
+}
+
+}  // namespace granular::studies
