@@ -9,6 +9,7 @@ add_library(granular_bench
   accuracy_study.cpp
   accuracy_stiff.cpp
   accuracy_effects.cpp
+  stability.cpp
 )
 add_library(granular::bench ALIAS granular_bench)
 target_include_directories(granular_bench PUBLIC include PRIVATE .)

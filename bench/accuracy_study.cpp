@@ -11,6 +11,7 @@
 #include <variant>
 
 #include "granular/engine/integrator.hpp"
+#include "granular/engine/stability_region.hpp"
 #include "drum/drum.hpp"
 #include "granular/scenes/analysis.hpp"
 #include "granular/scenes/scenario.hpp"
@@ -23,13 +24,9 @@ using engine::Simulation;
 using engine::SimulationConfig;
 
 std::vector<Variant> all_variants() {
-  return {{Scheme::velocity_verlet, Corrector::velocity_dependent, "velocity_verlet"},
-          {Scheme::gear3, Corrector::velocity_dependent, "gear3"},
-          {Scheme::gear4, Corrector::velocity_dependent, "gear4"},
-          {Scheme::gear5, Corrector::position_only, "gear5_pos"},
-          {Scheme::gear5, Corrector::velocity_dependent, "gear5_vel"},
-          {Scheme::gear6, Corrector::position_only, "gear6_pos"},
-          {Scheme::gear6, Corrector::velocity_dependent, "gear6_vel"}};
+  std::vector<Variant> out;
+  for (const auto& v : engine::scheme_variants()) out.push_back({v.scheme, v.corrector, std::string(v.name)});
+  return out;
 }
 
 double dt_limit(const Variant& v, double omega, double gamma) {

@@ -13,6 +13,8 @@ add_library(granular_engine
   src/reorder.cpp
   src/simulation.cpp
   src/stability.cpp
+  src/stability_region.cpp
+  src/stability_table.cpp
   src/step.cpp
   src/walls.cpp
 )

@@ -26,6 +26,7 @@ constexpr Command kBenches[] = {
     {"store", granular::bench::bench_store, "event store append and read rates"},
     {"api", granular::bench::bench_api, "HTTP latency with and without live streams"},
     {"accuracy", granular::bench::bench_accuracy, "integrator error against cost"},
+    {"stability", granular::bench::bench_stability, "stable regions of the integrators"},
 };
 
 int usage(FILE* out) {

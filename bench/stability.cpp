@@ -1,0 +1,244 @@
+// `granulard bench stability`: each scheme's stable region on the damped test equation,
+// measured with the engine's kernels, against the table the engine enforces (docs/stability.md).
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "bench.hpp"
+#include "granular/engine/stability_region.hpp"
+#include "granular/scenes/svg.hpp"
+
+namespace granular::bench {
+
+namespace {
+
+using nlohmann::json;
+using namespace granular::engine;
+
+struct Options {
+  int cells = 4000;      // grid cells of gamma*dt up to the pure damper's limit
+  double da = 1e-3;      // scan step of omega*dt
+  bool json_out = false;
+  std::string out, emit_table;
+};
+
+std::string fmt(const char* f, double v) {
+  char b[40];
+  std::snprintf(b, sizeof b, f, v);
+  return b;
+}
+
+// The damping ratios of the tests (zeta = gamma/(2 omega), ray q = 2 zeta).
+constexpr double kZetas[] = {0.0, 0.1, 1.0, 10.0, 70.0};
+
+struct Measured {
+  SchemeVariant var;
+  RegionPolicy policy;
+  CoreProfile core;
+  RegionTable fresh;
+  double seconds = 0.0;
+};
+
+// The region's boundary (first exit along gamma*dt = b) for the figure, on a coarser grid.
+std::vector<std::pair<double, double>> exits(const Measured& m, int points) {
+  std::vector<std::pair<double, double>> out;
+  const double b_end = m.core.gamma_dt_axis;
+  for (int j = 0; j <= points; ++j) {
+    // Denser near b = 0, where Gear 5/6 change fastest.
+    const double b = b_end * std::pow(static_cast<double>(j) / points, 2.0);
+    out.emplace_back(horizontal_exit(m.var.scheme, m.var.corrector, b, m.policy.rho_tolerance, 2.2, 2e-3), b);
+  }
+  return out;
+}
+
+std::string region_svg(const Measured& m, const std::vector<std::pair<double, double>>& ex) {
+  scenes::PlotSpec spec;
+  spec.title = std::string(m.var.name) + ": stable region of x'' + gamma x' + omega^2 x = 0";
+  spec.x_label = "omega dt";
+  spec.y_label = "gamma dt";
+  scenes::Series region{m.policy.strictly_stable ? "region: rho <= 1" : "region: rho <= 1 + 2.5e-9", {}, {}, {}, false};
+  for (const auto& [a, b] : ex) region.x.push_back(a), region.y.push_back(b);
+  scenes::Series core{"enforced (table)", {}, {}, {}, false};
+  const RegionTable& t = region_table(m.var.scheme, m.var.corrector);
+  core.x.push_back(t.omega_dt_axis), core.y.push_back(0.0);
+  for (int k = 0; k < RegionTable::kRays; ++k) {
+    const double a = t.omega_dt[static_cast<std::size_t>(k)], b = region_ray(k) * a;
+    core.x.push_back(a), core.y.push_back(b);
+  }
+  core.x.push_back(0.0), core.y.push_back(t.gamma_dt_axis);
+  const SchemeLimits old = scheme_limits(m.var.scheme, m.var.corrector);
+  scenes::Series rect{"before: the rectangle", {0.0, old.omega_dt, old.omega_dt},
+                      {old.gamma_dt, old.gamma_dt, 0.0}, {}, false};
+  spec.series = {region, core, rect};
+  return scenes::render_plot(spec);
+}
+
+std::string combined_svg(const std::vector<Measured>& ms) {
+  scenes::PlotSpec spec;
+  spec.title = "Enforced regions (log axes): omega dt and gamma dt of the rectangles' corners";
+  spec.x_label = "omega dt";
+  spec.y_label = "gamma dt";
+  spec.log_x = spec.log_y = true;
+  for (const auto& m : ms) {
+    if (m.var.scheme == Scheme::gear3) continue;  // the same as velocity Verlet
+    const RegionTable& t = region_table(m.var.scheme, m.var.corrector);
+    scenes::Series s{std::string(m.var.name), {}, {}, {}, false};
+    for (int k = 0; k < RegionTable::kRays; ++k) {
+      const double a = t.omega_dt[static_cast<std::size_t>(k)];
+      s.x.push_back(a), s.y.push_back(region_ray(k) * a);
+    }
+    spec.series.push_back(s);
+  }
+  return scenes::render_plot(spec);
+}
+
+std::string table_source(const std::vector<Measured>& ms, const Options& o) {
+  std::ostringstream s;
+  s << "// The enforced region of each scheme as stable_dt() reads it (stability_region.hpp); generated\n"
+       "// by `granulard bench stability --emit-table FILE` (--cells "
+    << o.cells << " --da " << o.da << "): do not edit by hand.\n"
+       "#include \"granular/engine/stability_region.hpp\"\n\nnamespace granular::engine {\n\nnamespace {\n\n";
+  const auto same = [](const RegionTable& a, const RegionTable& b) {
+    return a.omega_dt_axis == b.omega_dt_axis && a.gamma_dt_axis == b.gamma_dt_axis && a.omega_dt == b.omega_dt;
+  };
+  bool gear3_is_verlet = false;
+  for (const auto& m : ms) {
+    if (m.var.scheme == Scheme::gear3 && same(m.fresh, ms.front().fresh)) {
+      gear3_is_verlet = true;  // Gear 3 with (0, 1, 1) is velocity Verlet's algebra
+      s << "// gear3: measured the same as velocity_verlet (Gear 3 with c = (0, 1, 1) is its algebra).\n\n";
+      continue;
+    }
+    s << "// " << m.var.name << ": omega*dt on the rays q_k = 10^(-3 + k/64), k = 0..448.\n"
+      << "constexpr RegionTable k_" << m.var.name << "{" << fmt("%.6g", m.fresh.omega_dt_axis) << ", "
+      << fmt("%.6g", m.fresh.gamma_dt_axis) << ", {{";
+    for (int k = 0; k < RegionTable::kRays; ++k) {
+      s << (k % 9 == 0 ? "\n    " : " ") << fmt("%.6g", m.fresh.omega_dt[static_cast<std::size_t>(k)])
+        << (k + 1 < RegionTable::kRays ? "," : "");
+    }
+    s << "}}};\n\n";
+  }
+  s << "}  // namespace\n\nconst RegionTable& region_table(Scheme scheme, Corrector corrector) {\n"
+       "  const bool vel = corrector == Corrector::velocity_dependent;\n"
+       "  switch (scheme) {\n"
+       "    case Scheme::velocity_verlet: return k_velocity_verlet;\n"
+    << "    case Scheme::gear3: return " << (gear3_is_verlet ? "k_velocity_verlet" : "k_gear3") << ";\n"
+       "    case Scheme::gear4: return k_gear4;\n"
+       "    case Scheme::gear5: return vel ? k_gear5_vel : k_gear5_pos;\n"
+       "    case Scheme::gear6: return vel ? k_gear6_vel : k_gear6_pos;\n"
+       "  }\n  return k_gear6_vel;\n}\n\n}  // namespace granular::engine\n";
+  return s.str();
+}
+
+// Largest fraction f with (f omega_lim, f gamma_lim) inside the region: where the old
+// rectangle's diagonal leaves it.
+double diagonal_exit(const Measured& m) {
+  const SchemeLimits old = scheme_limits(m.var.scheme, m.var.corrector);
+  return ray_exit(m.var.scheme, m.var.corrector, old.gamma_dt / old.omega_dt, m.policy.rho_tolerance, 4.0, 1e-3) /
+         old.omega_dt;
+}
+
+json measure_json(const Measured& m) {
+  const RegionTable& t = region_table(m.var.scheme, m.var.corrector);
+  json j = {{"variant", m.var.name}, {"strictly_stable", m.policy.strictly_stable},
+            {"rho_tolerance", m.policy.rho_tolerance}, {"seconds", m.seconds},
+            {"omega_dt_axis", m.fresh.omega_dt_axis}, {"gamma_dt_axis", m.fresh.gamma_dt_axis},
+            {"old_diagonal_exit_fraction", diagonal_exit(m)}};
+  // The committed table against this measurement: on the rays (rounding and grid), and
+  // between them (the conservative interpolation), as enforced/measured.
+  double on_min = 1e9, on_max = 0, mid_min = 1e9, mid_at = 0;
+  for (int k = 0; k < RegionTable::kRays; ++k) {
+    const double meas = core_on_ray(m.core, region_ray(k));
+    const double r = t.omega_dt[static_cast<std::size_t>(k)] / meas;
+    on_min = std::min(on_min, r), on_max = std::max(on_max, r);
+    if (k + 1 < RegionTable::kRays) {
+      const double q = std::sqrt(region_ray(k) * region_ray(k + 1));
+      const double rm = stable_dt(m.var.scheme, m.var.corrector, 1.0, q) / core_on_ray(m.core, q);
+      if (rm < mid_min) mid_min = rm, mid_at = q;
+    }
+  }
+  j["table_over_measured_on_rays"] = {on_min, on_max};
+  j["table_over_measured_between_rays_min"] = mid_min;
+  j["table_over_measured_between_rays_min_at_q"] = mid_at;
+  json rays = json::array();
+  for (double zeta : kZetas) {
+    const double q = 2.0 * zeta;
+    const double enforced = stable_dt(m.var.scheme, m.var.corrector, 1.0, q);
+    const double exit = q > 0 ? ray_exit(m.var.scheme, m.var.corrector, q, m.policy.rho_tolerance, 4.0, 1e-3)
+                              : m.core.a_hat.front();
+    rays.push_back({{"zeta", zeta}, {"omega_dt", enforced}, {"gamma_dt", q * enforced},
+                    {"ray_exit_omega_dt", exit}});
+  }
+  j["zetas"] = rays;
+  json axis = json::array();
+  for (double a : {0.005, 0.01, 0.02, 0.05, 0.1, 0.2})
+    axis.push_back({{"omega_dt", a}, {"rho_minus_1", spectral_radius(m.var.scheme, m.var.corrector, a, 0.0) - 1.0}});
+  j["undamped_axis"] = axis;
+  return j;
+}
+
+void write_file(const std::filesystem::path& p, const std::string& s) {
+  std::ofstream f(p);
+  f << s;
+}
+
+}  // namespace
+
+int bench_stability(int argc, char** argv) {
+  Options o;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--json") o.json_out = true;
+    else if (a == "--cells" && i + 1 < argc) o.cells = std::atoi(argv[++i]);
+    else if (a == "--da" && i + 1 < argc) o.da = std::atof(argv[++i]);
+    else if (a == "--out" && i + 1 < argc) o.out = argv[++i];
+    else if (a == "--emit-table" && i + 1 < argc) o.emit_table = argv[++i];
+    else {
+      std::printf(
+          "usage: granulard bench stability [--cells N] [--da X] [--json] [--out DIR] [--emit-table FILE]\n"
+          "  measures each scheme's stable region on x'' + gamma x' + omega^2 x = 0 (spectral radius of\n"
+          "  the engine's one-step matrix) and compares it with the table stable_dt() enforces\n"
+          "  --cells N        grid cells of gamma*dt up to the pure damper's limit (default 4000)\n"
+          "  --da X           scan step of omega*dt (default 1e-3)\n"
+          "  --out DIR        write region_<scheme>.svg and regions_log.svg into DIR\n"
+          "  --emit-table F   write the measured table as C++ source (engine/src/stability_table.cpp)\n");
+      return a == "--help" || a == "-h" ? 0 : 2;
+    }
+  }
+  if (o.cells < 10 || !(o.da > 0)) {
+    std::fprintf(stderr, "bench stability: --cells >= 10 and --da > 0 required\n");
+    return 2;
+  }
+  std::vector<Measured> ms;
+  json out = json::array();
+  for (const SchemeVariant& v : scheme_variants()) {
+    const auto t0 = std::chrono::steady_clock::now();
+    Measured m{v, region_policy(v.scheme, v.corrector), {}, {}, 0.0};
+    m.core = measure_core(v.scheme, v.corrector, m.policy.rho_tolerance, o.cells, o.da);
+    m.fresh = region_table_from(m.core);
+    m.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    out.push_back(measure_json(m));
+    if (!o.json_out) std::fprintf(stderr, "%s: %.1f s\n", std::string(v.name).c_str(), m.seconds);
+    ms.push_back(std::move(m));
+  }
+  if (!o.emit_table.empty()) write_file(o.emit_table, table_source(ms, o));
+  if (!o.out.empty()) {
+    const std::filesystem::path dir(o.out);
+    std::filesystem::create_directories(dir);
+    for (const auto& m : ms)
+      if (m.var.scheme != Scheme::gear3) write_file(dir / ("region_" + std::string(m.var.name) + ".svg"), region_svg(m, exits(m, 400)));
+    write_file(dir / "regions_log.svg", combined_svg(ms));
+  }
+  std::printf("%s\n", out.dump(o.json_out ? -1 : 1).c_str());
+  return 0;
+}
+
+}  // namespace granular::bench
