@@ -113,8 +113,8 @@ double spectral_radius(Scheme scheme, Corrector corrector, double omega_dt, doub
 }
 
 RegionPolicy region_policy(Scheme scheme, Corrector corrector) {
-  // Measured (docs/stability.md): on the undamped axis rho - 1 grows as ~0.06 (omega dt)^6
-  // for Gear 5 and ~0.003 (omega dt)^8 for Gear 6 with c0 = 3/20, above round-off from
+  // Measured (docs/stability.md): on the undamped axis rho - 1 grows as 0.04-0.06 (omega dt)^6
+  // for Gear 5 and 0.07 (omega dt)^8 for Gear 6 with c0 = 3/20, above round-off from
   // omega dt ~ 0.01-0.02; tests/engine/test_stability_region.cpp checks this split.
   const bool amplifies = scheme == Scheme::gear5 ||
                          (scheme == Scheme::gear6 && corrector == Corrector::position_only);

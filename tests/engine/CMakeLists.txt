@@ -25,7 +25,9 @@ add_executable(engine_stability_tests
   test_stability_engine.cpp
 )
 target_link_libraries(engine_stability_tests PRIVATE granular::engine granular::options GTest::gtest_main)
-gtest_discover_tests(engine_stability_tests PROPERTIES LABELS "physics;no_sanitize" DISCOVERY_TIMEOUT 60)
+# One CTest test (gtest_discover_tests flattens a list of labels).
+add_test(NAME engine_stability_tests COMMAND engine_stability_tests)
+set_tests_properties(engine_stability_tests PROPERTIES LABELS "physics;no_sanitize" TIMEOUT 600)
 
 # Slow validations (run with ctest -L long): re-measure the stability table and the limits,
 # every scheme and damping ratio on the real engine.
