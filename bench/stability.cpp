@@ -13,9 +13,9 @@
 
 #include <nlohmann/json.hpp>
 
-#include "bench.hpp"
+#include "granular/bench/bench.hpp"
 #include "granular/engine/stability_region.hpp"
-#include "granular/scenes/svg.hpp"
+#include "granular/plot/svg.hpp"
 
 namespace granular::bench {
 
@@ -61,13 +61,13 @@ std::vector<std::pair<double, double>> exits(const Measured& m, int points) {
 }
 
 std::string region_svg(const Measured& m, const std::vector<std::pair<double, double>>& ex) {
-  scenes::PlotSpec spec;
+  plot::PlotSpec spec;
   spec.title = std::string(m.var.name) + ": stable region of x'' + gamma x' + omega^2 x = 0";
   spec.x_label = "omega dt";
   spec.y_label = "gamma dt";
-  scenes::Series region{m.policy.strictly_stable ? "region: rho <= 1" : "region: rho <= 1 + 2.5e-9", {}, {}, {}, false};
+  plot::Series region{m.policy.strictly_stable ? "region: rho <= 1" : "region: rho <= 1 + 2.5e-9", {}, {}, {}, false};
   for (const auto& [a, b] : ex) region.x.push_back(a), region.y.push_back(b);
-  scenes::Series core{"enforced (table)", {}, {}, {}, false};
+  plot::Series core{"enforced (table)", {}, {}, {}, false};
   const RegionTable& t = region_table(m.var.scheme, m.var.corrector);
   core.x.push_back(t.omega_dt_axis), core.y.push_back(0.0);
   for (int k = 0; k < RegionTable::kRays; ++k) {
@@ -76,14 +76,14 @@ std::string region_svg(const Measured& m, const std::vector<std::pair<double, do
   }
   core.x.push_back(0.0), core.y.push_back(t.gamma_dt_axis);
   const SchemeLimits old = scheme_limits(m.var.scheme, m.var.corrector);
-  scenes::Series rect{"before: the rectangle", {0.0, old.omega_dt, old.omega_dt},
+  plot::Series rect{"before: the rectangle", {0.0, old.omega_dt, old.omega_dt},
                       {old.gamma_dt, old.gamma_dt, 0.0}, {}, false};
   spec.series = {region, core, rect};
-  return scenes::render_plot(spec);
+  return plot::render_plot(spec);
 }
 
 std::string combined_svg(const std::vector<Measured>& ms) {
-  scenes::PlotSpec spec;
+  plot::PlotSpec spec;
   spec.title = "Enforced regions (log axes): omega dt and gamma dt of the rectangles' corners";
   spec.x_label = "omega dt";
   spec.y_label = "gamma dt";
@@ -91,14 +91,14 @@ std::string combined_svg(const std::vector<Measured>& ms) {
   for (const auto& m : ms) {
     if (m.var.scheme == Scheme::gear3) continue;  // the same as velocity Verlet
     const RegionTable& t = region_table(m.var.scheme, m.var.corrector);
-    scenes::Series s{std::string(m.var.name), {}, {}, {}, false};
+    plot::Series s{std::string(m.var.name), {}, {}, {}, false};
     for (int k = 0; k < RegionTable::kRays; ++k) {
       const double a = t.omega_dt[static_cast<std::size_t>(k)];
       s.x.push_back(a), s.y.push_back(region_ray(k) * a);
     }
     spec.series.push_back(s);
   }
-  return scenes::render_plot(spec);
+  return plot::render_plot(spec);
 }
 
 std::string table_source(const std::vector<Measured>& ms, const Options& o) {
