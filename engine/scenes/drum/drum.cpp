@@ -1,6 +1,8 @@
 // The drum scene's descriptor: its parameters, presets, rules, observables and events, and
 // the hooks that build, restore and estimate its runs (drum_state.cpp).
+#include <algorithm>
 #include <cmath>
+#include <numbers>
 
 #include "drum/drum_state.hpp"
 #include "granular/scenes/checkpoint_v2.hpp"
@@ -36,6 +38,12 @@ class DrumScene final : public SceneOf<DrumState> {
                              "drum: rotation in revolutions after settling (used when sim_time is 0)",
                              [](ScenarioParams& p) -> double& { return p.duration.revolutions; }));
     return t;
+  }
+
+  WallEstimate walls(const ScenarioParams& p) const override {
+    // One ring of touching spheres of mean radius r with their centres on D/2 + r.
+    const double r = std::max(p.grains.size_mean, 1e-300), D = drum_spec(p).diameter;
+    return {std::numbers::pi * (D + 2.0 * r) / (2.0 * r) + 1.0, "/drum/diameter"};
   }
 
   std::string describe(std::string_view pointer) const override {

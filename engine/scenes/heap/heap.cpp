@@ -1,5 +1,7 @@
 // The heap scene's descriptor: its parameters, presets, rules, observables and events, and
 // the hooks that build, restore and estimate its runs (heap_state.cpp).
+#include <algorithm>
+
 #include "granular/scenes/checkpoint_v2.hpp"
 #include "heap/heap_state.hpp"
 
@@ -34,6 +36,15 @@ class HeapScene final : public SceneOf<HeapState> {
                              "of the mean grain): grain losses further apart than this are separate avalanches",
                              [](ScenarioParams& p) -> double& { return heap_spec(p).avalanche_quiet; }));
     return t;
+  }
+
+  WallEstimate walls(const ScenarioParams& p) const override {
+    // One floor of touching spheres of mean radius r along the platform (or the unbounded
+    // plane's stand-in length).
+    const auto& h = heap_spec(p);
+    const double r = std::max(p.grains.size_mean, 1e-300);
+    const double length = h.platform_length > 0 ? h.platform_length : unbounded_plane_length(p.grains);
+    return {length / (2.0 * r) + 2.0, "/heap/platform_length"};
   }
 
   std::string describe(std::string_view pointer) const override {

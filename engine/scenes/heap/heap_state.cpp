@@ -7,15 +7,14 @@
 #include "heap/heap_state.hpp"
 
 namespace granular::scenes {
-namespace {
 
-/// Length of the plane when the platform is unbounded: long enough that a heap spread down
-/// to a 5 degree slope still fits (docs/scenes.md).
 double unbounded_plane_length(const GrainSpec& g) {
   const double ext = 2.0 * bound_radius(g, g.size_mean);
   const double area = static_cast<double>(g.count) * ext * ext * 0.8;
   return std::max(200.0 * g.size_mean, 2.0 * std::sqrt(area / std::tan(5.0 * std::numbers::pi / 180.0)));
 }
+
+namespace {
 
 /// Heap slope assumed for what a finite platform holds (deg); the quick heaps measure
 /// 25-40 deg (docs/reproduction.md).

@@ -11,6 +11,10 @@
 
 namespace granular::scenes {
 
+/// Length of the plane when the platform is unbounded: long enough that a heap spread down
+/// to a 5 degree slope still fits (docs/scenes.md).
+double unbounded_plane_length(const GrainSpec& g);
+
 class HeapState final : public SceneState {
  public:
   std::optional<BuildError> build(RunCore& core);

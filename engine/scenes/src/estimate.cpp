@@ -1,9 +1,12 @@
 // The cost estimate of a run without running it (dt from the built scene, steps from the
-// scene's phases, wall time from a cost model) and the probe that calibrates the cost model.
+// scene's phases, wall time from a cost model), the probe that calibrates the cost model,
+// and the setup cost read from the parameters alone (before anything is built).
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <numbers>
+#include <stdexcept>
 
 #include "granular/scenes/scene.hpp"
 
@@ -145,6 +148,44 @@ std::variant<Estimate, BuildError> estimate(const ScenarioParams& params, const 
   if (!cost_from) return estimate(params, builtin_cost_model());
   const CostRate rate{cost_from->step_seconds, cost_from->sphere_step_seconds};
   return estimate(params, CostModel{rate, rate, rate, rate});
+}
+
+WallEstimate Scene::walls(const ScenarioParams& p) const {
+  // Each of the scene's own lengths as a wall of touching spheres of the mean grain size
+  // (radius size_mean), a ring's circumference counted for safety: pi l / (2 r) + 1.
+  WallEstimate w;
+  const std::string group = "/" + std::string(name()) + "/";
+  const double r = std::max(p.grains.size_mean, 1e-300);
+  double longest = -1.0;
+  for (const auto& info : parameter_table(name())) {
+    if (info.unit != "L" || info.pointer.compare(0, group.size(), group) != 0) continue;
+    const double l = std::get<double>(get_param(p, info));
+    if (!(l >= 0.0)) continue;
+    w.spheres += std::numbers::pi * l / (2.0 * r) + 1.0;
+    if (l > longest) longest = l, w.pointer = info.pointer;
+  }
+  return w;
+}
+
+SetupCost setup_cost(const ScenarioParams& params) {
+  const Scene* scene = find_scene(params.scenario);
+  if (!scene) throw std::invalid_argument("unknown scenario '" + params.scenario + "'");
+  SetupCost c;
+  const auto w = scene->walls(params);
+  c.wall_spheres = w.spheres;
+  c.wall_pointer = w.pointer;
+  c.grain_spheres = static_cast<double>(params.grains.count) * (params.grains.model == GrainModel::composite ? 5.0 : 1.0);
+  c.spheres = c.wall_spheres + c.grain_spheres;
+  // Dry runs timed on the development machine (docs/api.md, "Setup cost"): a drum's build
+  // and estimate grow with the square of its wall spheres (3.1e4 took 2.65 s: 2.75e-9 s a
+  // pair), a heap's linearly (1e6 took 1.83 s); the sum of both rates, rounded up, bounds
+  // every scene.
+  constexpr double kWallPairSeconds = 3e-9, kSphereSeconds = 2e-6;
+  // The peak RSS growth of that heap's dry run was 215 MB for 1e6 spheres; rounded up.
+  constexpr double kBytesPerSphere = 256.0;
+  c.seconds = kWallPairSeconds * c.wall_spheres * c.wall_spheres + kSphereSeconds * c.spheres;
+  c.bytes = kBytesPerSphere * c.spheres;
+  return c;
 }
 
 }  // namespace granular::scenes

@@ -241,6 +241,19 @@ struct Estimate {
   double sphere_step_seconds = 0.0;
 };
 
+/// What building a run would cost, from its parameters alone (nothing is built), so that a
+/// daemon can refuse a run it cannot afford before the placement or an allocation starts.
+struct SetupCost {
+  double wall_spheres = 0.0;
+  std::string wall_pointer;    ///< the field that sets the number of wall spheres
+  double grain_spheres = 0.0;  ///< grains times spheres per grain (5 composite, 1 sphere)
+  double spheres = 0.0;        ///< wall and grain spheres
+  double seconds = 0.0;        ///< wall time of the build and the estimate on one core (bound)
+  double bytes = 0.0;          ///< memory of the built scene (bound)
+};
+/// Throws std::invalid_argument for an unknown scenario.
+SetupCost setup_cost(const ScenarioParams& params);
+
 struct BuildError {
   std::string pointer;   ///< offending parameter
   std::string message;

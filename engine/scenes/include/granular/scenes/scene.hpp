@@ -98,6 +98,12 @@ struct PhaseEstimate {
   double max_spheres = 0.0;   ///< largest number of grain spheres along the run
 };
 
+/// Wall spheres of a scene before it is built, and the field that sets their number.
+struct WallEstimate {
+  double spheres = 0.0;
+  std::string pointer;  ///< e.g. "/drum/diameter"
+};
+
 struct LegacyCheckpointV2;  // granular/scenes/checkpoint_v2.hpp
 
 /// A scene: one static instance per scene, listed in the registry.
@@ -135,6 +141,11 @@ class Scene {
   /// (no engine steps). One that places grains in core.sim (e.g. its first fill grain, when
   /// the build places none) calls core.sim.prepare() after: the estimate's dt is read then.
   virtual PhaseEstimate estimate(RunCore& core, SceneState& state) const = 0;
+  /// About how many wall spheres build() places, from the parameters alone (nothing is
+  /// built: a daemon checks it against its limit first). The default reads the scene's own
+  /// length fields as walls of spheres of the mean grain size; a scene whose walls grow
+  /// with something else (e.g. the fill height) says so here.
+  virtual WallEstimate walls(const ScenarioParams& p) const;
 };
 
 /// The Scene hooks for a scene whose state type `State` has `std::optional<BuildError>
