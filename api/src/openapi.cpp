@@ -79,6 +79,9 @@ json openapi_document() {
 
   paths["/health"]["get"] = op("getHealth", "Liveness, versions and scheduler counters", json::array(),
                                {{"200", {{"description", "daemon is up"}, {"content", json_content({{"type", "object"}})}}}});
+  paths["/limits"]["get"] =
+      op("getLimits", "Every bound this daemon puts on a request: its value, unit, the flag that sets it and the answer beyond it",
+         json::array(), {{"200", {{"description", "the limits"}, {"content", json_content({{"type", "object"}})}}}});
   const json html = {{"text/html", {{"schema", {{"type", "string"}}}}}};
   paths["/"]["get"] = op("getWebApp", "The web app: runs table, run pages with live plots, compare, submit (no token needed)",
                          json::array(), {{"200", {{"description", "the page"}, {"content", html}}}});

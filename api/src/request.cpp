@@ -4,6 +4,7 @@
 #include "granular/api/request.hpp"
 
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <map>
 #include <set>
@@ -326,11 +327,41 @@ std::variant<ParsedRequest, Problem> parse_run_request(std::string_view body, co
   std::vector<Issue> rule_issues;
   for (const auto& e : scenes::validate(params)) rule_issues.push_back({e.pointer, "", e.message});
   if (!rule_issues.empty()) return field_problem(422, "Invalid parameters", std::move(rule_issues));
+  if (auto setup = setup_limit_issues(params, limits); !setup.empty())
+    return field_problem(422, "Limit exceeded", std::move(setup));
 
   ParsedRequest out;
   out.params = params;
   out.resolved = params_to_json(params);
   out.param_hash = param_hash(out.resolved, engine::engine_version());
+  return out;
+}
+
+std::vector<Issue> setup_limit_issues(const scenes::ScenarioParams& params, const RunLimits& limits) {
+  const auto c = scenes::setup_cost(params);
+  std::vector<Issue> out;
+  auto count = [](double v) { return v < 9e18 ? std::to_string(std::llround(v)) : fmt_num(v); };
+  auto secs = [](double v) {
+    char b[32];
+    std::snprintf(b, sizeof b, "%.3g", v);
+    return std::string(b);
+  };
+  // The grains or the walls, whichever makes more of the cost, are what to change.
+  const std::string driver = c.wall_spheres > c.grain_spheres && !c.wall_pointer.empty() ? c.wall_pointer : "/grains/count";
+  if (c.wall_spheres > limits.max_wall_spheres)
+    out.push_back({c.wall_pointer.empty() ? "/grains/size_mean" : c.wall_pointer, "",
+                   "the walls would take about " + count(c.wall_spheres) + " spheres of the mean grain size; this daemon builds at most " +
+                       count(limits.max_wall_spheres) + " (--max-wall-spheres): a smaller " + c.wall_pointer +
+                       " or larger /grains/size_mean"});
+  else if (c.spheres > limits.max_spheres)
+    out.push_back({driver, "", "the scene would hold about " + count(c.spheres) + " spheres (walls and grains); this daemon builds at most " +
+                                   count(limits.max_spheres) + " (--max-spheres)"});
+  else if (c.seconds > limits.max_setup_seconds)
+    out.push_back({driver, "", "building the scene would take about " + secs(c.seconds) + " s; this daemon allows " +
+                                   secs(limits.max_setup_seconds) + " s (--max-setup-seconds)"});
+  else if (c.bytes > limits.max_setup_bytes)
+    out.push_back({driver, "", "the built scene would take about " + count(c.bytes) + " bytes; this daemon allows " +
+                                   count(limits.max_setup_bytes) + " (--max-setup-bytes)"});
   return out;
 }
 

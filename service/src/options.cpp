@@ -1,6 +1,7 @@
 #include "options.hpp"
 
 #include <charconv>
+#include <cmath>
 #include <cstdlib>
 #include <cstring>
 
@@ -17,6 +18,10 @@ const char* const kServeUsage =
     "  --max-body BYTES      request body limit, 413 beyond (default 1048576)\n"
     "  --max-grains N        grains per run (default 20000)\n"
     "  --max-steps N         steps per run (default 200000000)\n"
+    "  --max-wall-spheres N  wall spheres a scene may need (default 20000), checked before building\n"
+    "  --max-spheres N       wall and grain spheres of a scene (default 120000)\n"
+    "  --max-setup-seconds S estimated build time of a scene (default 5)\n"
+    "  --max-setup-bytes B   estimated memory of a built scene (default 256000000)\n"
     "  --max-queued N        queued runs, 429 beyond (default 64)\n"
     "  --max-streams N       live event streams, 503 beyond (default 32)\n"
     "  --checkpoint-steps K  checkpoint every K steps (default 0 = by time only)\n"
@@ -30,6 +35,12 @@ bool parse_num(const char* s, T& out) {
   const auto* end = s + std::strlen(s);
   const auto r = std::from_chars(s, end, out);
   return r.ec == std::errc() && r.ptr == end;
+}
+
+bool parse_positive(const char* s, double& out) {
+  char* end = nullptr;
+  out = std::strtod(s, &end);
+  return end && end != s && *end == '\0' && std::isfinite(out) && out > 0;
 }
 
 }  // namespace
@@ -55,14 +66,15 @@ std::optional<std::string> parse_serve_args(int argc, char** argv, DaemonOptions
     else if (a == "--max-body") ok = parse_num(v, o.api.max_body_bytes) && o.api.max_body_bytes >= 64;
     else if (a == "--max-grains") ok = parse_num(v, o.api.run_limits.max_grains) && o.api.run_limits.max_grains >= 1;
     else if (a == "--max-steps") ok = parse_num(v, o.api.run_limits.max_steps) && o.api.run_limits.max_steps >= 1;
+    else if (a == "--max-wall-spheres") ok = parse_positive(v, o.api.run_limits.max_wall_spheres);
+    else if (a == "--max-spheres") ok = parse_positive(v, o.api.run_limits.max_spheres);
+    else if (a == "--max-setup-seconds") ok = parse_positive(v, o.api.run_limits.max_setup_seconds);
+    else if (a == "--max-setup-bytes") ok = parse_positive(v, o.api.run_limits.max_setup_bytes);
     else if (a == "--max-queued") ok = parse_num(v, o.scheduler.max_queued);
     else if (a == "--max-streams") ok = parse_num(v, o.api.max_streams) && o.api.max_streams >= 0;
     else if (a == "--checkpoint-steps") ok = parse_num(v, o.scheduler.checkpoint_steps);
-    else if (a == "--checkpoint-seconds") {
-      char* end = nullptr;
-      o.scheduler.checkpoint_seconds = std::strtod(v, &end);
-      ok = end && *end == '\0' && o.scheduler.checkpoint_seconds > 0;
-    } else if (a == "--heartbeat-ms") {
+    else if (a == "--checkpoint-seconds") ok = parse_positive(v, o.scheduler.checkpoint_seconds);
+    else if (a == "--heartbeat-ms") {
       long ms = 0;
       ok = parse_num(v, ms) && ms >= 10;
       o.api.heartbeat = std::chrono::milliseconds(ms);

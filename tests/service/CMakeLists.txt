@@ -4,6 +4,7 @@ add_executable(service_test
   test_bad_requests.cpp
   test_streams.cpp
   test_restart.cpp
+  test_limits.cpp
 )
 target_link_libraries(service_test PRIVATE granular::service granular::options GTest::gtest_main)
 # The restart test drives the real binary (SIGTERM, restart, resume).

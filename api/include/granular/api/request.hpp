@@ -7,6 +7,7 @@
 #include <string>
 #include <string_view>
 #include <variant>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -20,7 +21,16 @@ struct RunLimits {
   std::int64_t max_grains = 20000;
   std::uint64_t max_steps = 200'000'000;
   int max_threads = 1;  ///< threads per run the daemon grants
+  // Setup cost, checked from the parameters before anything is built (scenes::setup_cost).
+  double max_wall_spheres = 20000;    ///< --max-wall-spheres
+  double max_spheres = 120000;        ///< --max-spheres: wall and grain spheres
+  double max_setup_seconds = 5.0;     ///< --max-setup-seconds: estimated build time
+  double max_setup_bytes = 256e6;     ///< --max-setup-bytes: estimated memory of the built scene
 };
+
+/// The setup-cost limits a run exceeds, each naming the field that drives it and the limit
+/// (empty when it is affordable).
+std::vector<Issue> setup_limit_issues(const scenes::ScenarioParams& params, const RunLimits& limits);
 
 struct ParsedRequest {
   scenes::ScenarioParams params;
