@@ -4,12 +4,14 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <future>
 #include <random>
 
 #include "granular/service/event_types.hpp"
 #include "granular/api/api.hpp"
 #include "granular/engine/simulation.hpp"
 #include "granular/scenes/scenario.hpp"
+#include "setup_pool.hpp"
 
 namespace granular::service {
 namespace {
@@ -40,9 +42,10 @@ std::string new_run_id() {
 
 Scheduler::Scheduler(storage::Store& store, SchedulerOptions options) : store_(store), options_(options) {
   if (options_.workers < 1) options_.workers = 1;
+  setup_ = std::make_unique<SetupPool>(options_.setup_threads, options_.setup_queue);
 }
 
-Scheduler::~Scheduler() { stop(); }
+Scheduler::~Scheduler() { stop(); }  // setup_ is complete here (setup_pool.hpp)
 
 std::shared_ptr<Scheduler::RunState> Scheduler::track(const std::string& id, std::int64_t version,
                                                       std::int64_t last_seq) {
@@ -121,6 +124,26 @@ scenes::CostModel Scheduler::cost_model() {
   return cost_ ? *cost_ : scenes::builtin_cost_model();
 }
 
+std::optional<std::variant<scenes::Estimate, scenes::BuildError>> Scheduler::estimate(const scenes::ScenarioParams& params) {
+  using Result = std::variant<scenes::Estimate, scenes::BuildError>;
+  auto promise = std::make_shared<std::promise<Result>>();
+  auto future = promise->get_future();
+  const auto cost = cost_model();
+  if (!setup_->post([promise, params, cost] {
+        try {
+          promise->set_value(scenes::estimate(params, cost));
+        } catch (...) {
+          promise->set_exception(std::current_exception());
+        }
+      }))
+    return std::nullopt;
+  try {
+    return future.get();  // bounded: the parameters' setup cost was checked before
+  } catch (const std::future_error&) {
+    return std::nullopt;  // dropped by stop()
+  }
+}
+
 void Scheduler::begin_stop() {
   stopping_ = true;
   cv_.notify_all();
@@ -136,6 +159,7 @@ void Scheduler::stop() {
   }
   for (auto& w : workers) w.join();
   if (cost_probe_.joinable()) cost_probe_.join();
+  setup_->stop();
 }
 
 std::optional<std::string> Scheduler::submit(const api::ParsedRequest& request) {

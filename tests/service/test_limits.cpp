@@ -83,5 +83,21 @@ TEST(Limits, ListedWithTheirFlags) {
   }
 }
 
+TEST(Limits, EstimatesAreBuiltOnTheSetupThreadsWithABoundedQueue) {
+  TempDir dir;
+  auto o = test_options(dir.file("limits.db"));
+  o.scheduler.setup_queue = 0;  // no estimate can wait for a setup thread: every one is refused
+  TestDaemon d(o);
+  auto c = d.client();
+  for (const char* path : {"/runs?dry_run=true", "/runs"}) {
+    auto r = post_json(c, path, tiny_drum());
+    ASSERT_TRUE(r);
+    EXPECT_EQ(r->status, 503) << r->body;
+    EXPECT_TRUE(r->has_header("Retry-After"));
+  }
+  // Checks that need no build still answer at once.
+  EXPECT_EQ(post_json(c, "/runs?dry_run=true", huge_drum())->status, 422);
+}
+
 }  // namespace
 }  // namespace granular::testing

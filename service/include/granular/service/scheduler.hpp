@@ -22,6 +22,8 @@
 
 namespace granular::service {
 
+class SetupPool;
+
 struct SchedulerOptions {
   int workers = 1;
   int threads_per_run = 1;
@@ -32,6 +34,8 @@ struct SchedulerOptions {
   std::size_t sample_batch = 4096;     ///< samples buffered before a "samples" event
   double chunk_seconds = 0.05;         ///< wall time per advance() call: bounds cancel latency
   bool probe_cost = true;              ///< calibrate the estimate's cost model at start()
+  int setup_threads = 2;               ///< scenes built at once for estimates
+  std::size_t setup_queue = 32;        ///< estimates waiting for a setup thread; 503 beyond
 };
 
 class Scheduler final : public api::Backend {
@@ -59,6 +63,7 @@ class Scheduler final : public api::Backend {
   bool stopping() const override { return stopping_.load(); }
   nlohmann::json stats() override;
   scenes::CostModel cost_model() override;
+  std::optional<std::variant<scenes::Estimate, scenes::BuildError>> estimate(const scenes::ScenarioParams& params) override;
 
  private:
   struct RunState {
@@ -91,6 +96,8 @@ class Scheduler final : public api::Backend {
   std::mutex cost_mu_;
   std::optional<scenes::CostModel> cost_;
   std::thread cost_probe_;
+
+  std::unique_ptr<SetupPool> setup_;  // builds for estimates, off the HTTP threads
 
   std::mutex ev_mu_;  // newest committed seq per run, for live streams
   std::condition_variable ev_cv_;
