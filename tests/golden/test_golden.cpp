@@ -193,16 +193,14 @@ TEST(GoldenCheckpoint, CheckpointOfTheRecordedBuildResumesBitForBit) {
     const auto p = params_of(*c);
     const std::string blob_path = fixture_path(std::string(c->name) + ".ckpt");
     const std::string series_path = fixture_path(std::string(c->name) + ".resumed.txt");
-    if (writing()) {
+    // Writing keeps a blob that exists: it is the recorded build's, and what it tests is that
+    // an old checkpoint still restores. Only the expected continuation is regenerated.
+    if (writing() && read_file(blob_path).empty()) {
       auto run = build(p);
       std::ostringstream ignored;
       record(run, ignored, 3000);  // mid-run: past the first phase change in both scenes
       const auto blob = run.checkpoint();
       write_file(blob_path, std::string(blob.begin(), blob.end()));
-      std::ostringstream out;
-      record(run, out, kMaxSteps);
-      write_file(series_path, out.str() + summary_text(run));
-      continue;
     }
     const std::string blob = read_file(blob_path);
     ASSERT_FALSE(blob.empty()) << "missing fixture " << blob_path;
@@ -210,6 +208,10 @@ TEST(GoldenCheckpoint, CheckpointOfTheRecordedBuildResumesBitForBit) {
     auto run = ScenarioRun::restore(p, bytes);
     std::ostringstream out;
     record(run, out, kMaxSteps);
+    if (writing()) {
+      write_file(series_path, out.str() + summary_text(run));
+      continue;
+    }
     expect_same(read_file(series_path), out.str() + summary_text(run), c->name);
   }
   if (writing()) GTEST_SKIP() << "wrote checkpoint fixtures";
