@@ -30,11 +30,7 @@ std::vector<Variant> all_variants() {
 }
 
 double dt_limit(const Variant& v, double omega, double gamma) {
-  const auto lim = engine::scheme_limits(v.scheme, v.corrector);
-  double dt = std::numeric_limits<double>::infinity();
-  if (omega > 0) dt = std::min(dt, lim.omega_dt / omega);
-  if (gamma > 0) dt = std::min(dt, lim.gamma_dt / gamma);
-  return dt;
+  return engine::stable_dt(v.scheme, v.corrector, omega, gamma);  // the region the engine enforces
 }
 
 std::vector<double> dt_grid(const Variant& v, double omega, double gamma, double ratio) {

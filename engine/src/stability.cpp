@@ -7,6 +7,7 @@
 
 #include "granular/engine/error_model.hpp"
 #include "granular/engine/integrator.hpp"
+#include "granular/engine/stability_region.hpp"
 #include "simulation_impl.hpp"
 
 namespace granular::engine {
@@ -27,16 +28,18 @@ SchemeLimits scheme_limits(Scheme scheme, Corrector corrector) {
   // Measured by bisection (tests/engine/test_stability.cpp, label "long"; method in
   // docs/stability.md): largest omega0*dt of an undamped oscillator and gamma*dt of a pure
   // damper x'' = -gamma x' that stay bounded over 2e4 steps.
-  // default_safety: the fraction of the limit the automatic dt uses. stability() already
-  // scales the pair rates for many-contact modes (x2 damping in packings, x3 in composite
-  // grains); the safety adds a margin of >= 2 against what we measured in dense packings
-  // (docs/stability.md) and keeps a binary collision resolved by >= ~10 steps
-  // (omega0*dt <= ~0.3), which is what makes it smaller for Verlet and Gear 3/4.
+  // default_safety: the fraction of the stability limit (stable_dt, the measured region) the
+  // automatic dt uses. stability() already scales the pair rates for many-contact modes (x2
+  // damping in packings, x3 in composite grains); the safety adds a margin of >= 2 against
+  // what we measured in dense packings (docs/stability.md). For Verlet and Gear 3/4 accuracy
+  // sets it: the energy of an undamped gas walks by up to 1.8 % over 1e4 collisions at
+  // omega0*dt = 0.3 (Verlet), 0.8 % at 0.2 and 0.1-0.4 % at 0.15 (Verlet, Gear 3, 6 seeds);
+  // Gear 4 loses 5.7 % at 0.28 and 0.5 % at 0.14 (its error falls as dt^4). Test ElasticGas.
   const bool vel = corrector == Corrector::velocity_dependent;
   switch (scheme) {
-    case Scheme::velocity_verlet: return {2.0000, 1.0004, 0.15};
-    case Scheme::gear3: return {2.0000, 1.0004, 0.15};
-    case Scheme::gear4: return {1.4146, 0.5460, 0.2};
+    case Scheme::velocity_verlet: return {2.0000, 1.0004, 0.075};
+    case Scheme::gear3: return {2.0000, 1.0004, 0.075};
+    case Scheme::gear4: return {1.4146, 0.5460, 0.1};
     case Scheme::gear5: return {vel ? 0.4302 : 0.4801, 0.3004, 0.3};
     case Scheme::gear6: return {vel ? 0.5339 : 0.5243, 0.1638, 0.3};
   }
@@ -77,10 +80,12 @@ StabilityInfo SimulationImpl::stability() const {
   // limit, i.e. its fastest mode ran at ~2.9x the pair rate (docs/stability.md).
   s.gamma_max = std::max(s.gamma_max, kPackingFactor * cfg.contact.gamma);
   if (friction()) s.gamma_max = std::max(s.gamma_max, kPackingFactor * rot_factor * cfg.contact.gamma_s);
+  // The measured stable region, not the rectangle of the two one-dimensional limits: that
+  // rectangle is not inside the region (docs/stability.md). stable_dt keeps the whole
+  // rectangle [0, omega_max dt] x [0, gamma_max dt] inside, so every softer or less damped
+  // contact of the run is stable too.
   const SchemeLimits lim = scheme_limits(cfg.integrator.scheme, cfg.integrator.corrector);
-  s.dt_limit = std::numeric_limits<double>::infinity();
-  if (s.omega_max > 0) s.dt_limit = std::min(s.dt_limit, lim.omega_dt / s.omega_max);
-  if (s.gamma_max > 0) s.dt_limit = std::min(s.dt_limit, lim.gamma_dt / s.gamma_max);
+  s.dt_limit = stable_dt(cfg.integrator.scheme, cfg.integrator.corrector, s.omega_max, s.gamma_max);
   s.safety = cfg.integrator.safety > 0 ? cfg.integrator.safety : lim.default_safety;
   s.dt_default = s.dt_limit * s.safety;
   return s;
@@ -133,10 +138,11 @@ std::optional<std::string> SimulationImpl::prepare() {
   double dt_new;
   if (cfg.integrator.dt > 0.0) {
     if (cfg.integrator.dt > s.dt_limit) {
-      const SchemeLimits lim = scheme_limits(cfg.integrator.scheme, cfg.integrator.corrector);
-      return "dt = " + fmt(cfg.integrator.dt) + " exceeds the stability limit dt_limit = " + fmt(s.dt_limit) + " of " +
+      const double dt = cfg.integrator.dt;
+      return "dt = " + fmt(dt) + " exceeds the stability limit dt_limit = " + fmt(s.dt_limit) + " of " +
              std::string(sn) + " (omega_max = " + fmt(s.omega_max) + " 1/T, gamma_max = " + fmt(s.gamma_max) +
-             " 1/T; limits omega*dt < " + fmt(lim.omega_dt) + ", gamma*dt < " + fmt(lim.gamma_dt) + ")";
+             " 1/T: (omega_max*dt, gamma_max*dt) = (" + fmt(s.omega_max * dt) + ", " + fmt(s.gamma_max * dt) +
+             ") is outside the scheme's measured stable region; see docs/stability.md)";
     }
     dt_new = cfg.integrator.dt;
   } else {

@@ -7,6 +7,7 @@
 #include <random>
 
 #include "granular/engine/simulation.hpp"
+#include "granular/engine/stability_region.hpp"
 #include "helpers.hpp"
 
 using namespace granular::engine;
@@ -365,11 +366,16 @@ TEST(TimeStep, PaperDampingLimitsTheStepNotTheStiffness) {
   Simulation s(c);
   s.add_sphere_grain({0, 0}, {0, 0}, 1.0, 1.0);
   const StabilityInfo st = s.stability();
-  const SchemeLimits L = scheme_limits(Scheme::gear6, Corrector::velocity_dependent);
+  const Scheme g6 = Scheme::gear6;
+  const Corrector vel = Corrector::velocity_dependent;
   // Disks: tangential pair rate 3 gamma_s (1/m + r^2/I = 3/m), x2 for many-contact modes.
   EXPECT_DOUBLE_EQ(st.gamma_max, 2.0 * 3.0 * 3e4);
-  EXPECT_DOUBLE_EQ(st.dt_limit, L.gamma_dt / st.gamma_max);
-  EXPECT_LT(L.gamma_dt / st.gamma_max, L.omega_dt / st.omega_max);
+  // The enforced limit is the measured region at the run's rates ...
+  EXPECT_DOUBLE_EQ(st.dt_limit, stable_dt(g6, vel, st.omega_max, st.gamma_max));
+  // ... and the damping sets it: the pure damper alone gives it to within 1 % (the region's
+  // boundary near the damper axis), the springs alone would allow over 10 times more.
+  EXPECT_NEAR(st.dt_limit, stable_dt(g6, vel, 0.0, st.gamma_max), 0.01 * st.dt_limit);
+  EXPECT_GT(stable_dt(g6, vel, st.omega_max, 0.0), 10.0 * st.dt_limit);
 }
 
 TEST(Effects, OnlyWhatTheSceneAsksForIsComputedAndListed) {

@@ -1,6 +1,7 @@
 // Two-sphere collisions against the analytic spring-dashpot solution (physics.md).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <numbers>
@@ -59,6 +60,14 @@ Measured collide(Scheme scheme, double Y, double gamma, double dt_over_tc) {
   return collide(c);
 }
 
+// The largest dt the engine accepts for the head-on pair, over the contact time.
+double limit_over_tc(Scheme scheme, double Y, double gamma, double t_c) {
+  Simulation probe(head_on_config(scheme, Y, gamma));
+  probe.add_sphere_grain({-1.05, 0.0}, {1.0, 0.0}, 1.0, 1.0);
+  probe.add_sphere_grain({1.05, 0.0}, {-1.0, 0.0}, 1.0, 1.0);
+  return probe.stability().dt_limit / t_c;
+}
+
 class HeadOn : public ::testing::TestWithParam<Scheme> {};
 
 TEST_P(HeadOn, RestitutionAndContactTimeMatchAnalyticAndConverge) {
@@ -66,15 +75,20 @@ TEST_P(HeadOn, RestitutionAndContactTimeMatchAnalyticAndConverge) {
   const double Y = 1e4, gamma = 20.0, meff = std::numbers::pi / 2.0;
   const double w = std::sqrt(Y / meff - gamma * gamma / 4.0);
   const double t_c = std::numbers::pi / w, e = std::exp(-gamma * t_c / 2.0);
+  // dt does not divide t_c (24.37 steps per contact, then halved twice), so the contact
+  // starts and ends at an arbitrary phase of the step grid, as in a real packing; capped at
+  // 0.9 of the scheme's stability limit (Gear 5 must take smaller steps).
+  const double coarsest = std::min(1.0 / 24.37, 0.9 * limit_over_tc(scheme, Y, gamma, t_c));
   double err_e[3], err_t[3];
-  const double frac[3] = {1.0 / 25, 1.0 / 50, 1.0 / 100};
+  const double frac[3] = {coarsest, coarsest / 2, coarsest / 4};
   for (int k = 0; k < 3; ++k) {
     const Measured m = collide(scheme, Y, gamma, frac[k]);
     err_e[k] = std::abs(m.e - e);
     err_t[k] = std::abs(m.t_c - t_c) / t_c;
   }
-  // Accuracy at 100 steps per contact: 0.5% on e and t_c (the force switches on and off
-  // between steps, which bounds every scheme to about first order in dt; see docs/stability.md).
+  // Accuracy at >= 97 steps per contact: 0.5% on e and t_c. The force switches on and off
+  // between steps, an error of order dt/t_c (about 1% at 100 steps if the phase is the worst;
+  // measured 0.09-0.3% on e, below 3e-5 on t_c), which bounds every scheme to about first order (docs/stability.md).
   EXPECT_LT(err_e[2], 5e-3) << scheme_name(scheme);
   EXPECT_LT(err_t[2], 5e-3) << scheme_name(scheme);
   // The error falls as dt halves: at least at first order overall (factor 4 over two halvings,
@@ -82,6 +96,7 @@ TEST_P(HeadOn, RestitutionAndContactTimeMatchAnalyticAndConverge) {
   EXPECT_LT(err_e[2], err_e[0] / 3.2) << err_e[0] << " " << err_e[1] << " " << err_e[2];
   EXPECT_LT(err_t[2], err_t[0] / 3.2 + 1e-6) << err_t[0] << " " << err_t[1] << " " << err_t[2];
   RecordProperty("err_e", std::to_string(err_e[0]) + " " + std::to_string(err_e[1]) + " " + std::to_string(err_e[2]));
+  RecordProperty("err_t", std::to_string(err_t[0]) + " " + std::to_string(err_t[1]) + " " + std::to_string(err_t[2]));
 }
 
 INSTANTIATE_TEST_SUITE_P(AllSchemes, HeadOn,

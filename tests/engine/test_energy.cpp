@@ -112,3 +112,59 @@ TEST(EnergyBooks, InsertionAndRemovalInContactKeepTheResidual) {
 }
 
 }  // namespace
+
+// Issue 14's default-dt check: at the automatic dt an elastic gas keeps its energy within 1 %
+// over 1e4 collisions, for every scheme and corrector. The energy error of a collision is of
+// order dt/t_c with a sign set by the phase of the step grid at contact onset, so over many
+// collisions it walks; the default safety (scheme_limits) was chosen from this walk (at the
+// default dt, worst over 6 seeds 0.4 % for Verlet and Gear 3, 0.5 % for Gear 4) and this test
+// guards it.
+struct VariantCase {
+  Scheme scheme;
+  Corrector corrector;
+};
+class ElasticGas : public ::testing::TestWithParam<VariantCase> {};
+
+TEST_P(ElasticGas, DefaultDtKeepsEnergyWithinOnePercentOverTenThousandCollisions) {
+  SimulationConfig c;
+  c.effects.gravity = false;
+  c.contact.gamma = 0.0;
+  c.integrator.scheme = GetParam().scheme;
+  c.integrator.corrector = GetParam().corrector;
+  Simulation s(c);  // automatic dt
+  add_ring(s, {0, 0}, 20.0, 0.5);
+  std::mt19937_64 rng(99);
+  std::uniform_real_distribution<double> U(-1.0, 1.0);
+  for (int i = 0; i < 12; ++i)
+    for (int j = 0; j < 12; ++j)
+      s.add_sphere_grain({-13.2 + 2.4 * i, -13.2 + 2.4 * j}, {3.0 * U(rng), 3.0 * U(rng)},
+                         0.8 + 0.3 * std::abs(U(rng)), 1.0);
+  ASSERT_FALSE(s.prepare().has_value());
+  ASSERT_EQ(s.dt_source(), "default");
+  const double E0 = mechanical(s.energy());
+  // Collisions counted as increases of the contact count between steps: a lower bound
+  // (two contacts that start and end in the same step would not count).
+  std::size_t contacts = s.contact_count();
+  double collisions = 0.0, worst = 0.0;
+  while (collisions < 1e4) {
+    ASSERT_TRUE(s.advance(1).ok);
+    const std::size_t now = s.contact_count();
+    if (now > contacts) collisions += static_cast<double>(now - contacts);
+    contacts = now;
+    if (s.step_count() % 200 == 0) worst = std::max(worst, std::abs(mechanical(s.energy()) - E0) / E0);
+    ASSERT_LT(s.step_count(), 2000000u) << "too few collisions";
+  }
+  worst = std::max(worst, std::abs(mechanical(s.energy()) - E0) / E0);
+  EXPECT_LT(worst, 0.01) << scheme_name(GetParam().scheme) << " dt " << s.dt();
+  RecordProperty("worst_relative_energy_error", std::to_string(worst));
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    AllVariants, ElasticGas,
+    ::testing::Values(VariantCase{Scheme::velocity_verlet, Corrector::position_only},
+                      VariantCase{Scheme::gear3, Corrector::position_only},
+                      VariantCase{Scheme::gear4, Corrector::position_only},
+                      VariantCase{Scheme::gear5, Corrector::position_only},
+                      VariantCase{Scheme::gear5, Corrector::velocity_dependent},
+                      VariantCase{Scheme::gear6, Corrector::position_only},
+                      VariantCase{Scheme::gear6, Corrector::velocity_dependent}));

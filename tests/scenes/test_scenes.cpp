@@ -271,9 +271,16 @@ TEST(Run, CheckpointContinuationIsBitIdentical) {
     // The drum crosses the settling/rotation switch and the heap several drops in between;
     // the spilling heap is cut just after its first loss, inside the open avalanche.
     const bool spilling = make == tiny_spilling_heap;
-    const std::uint64_t first = spilling ? 58000 : 4001, second = spilling ? 80000 : 9000;
+    std::uint64_t first = 4001;
+    const std::uint64_t second = spilling ? 80000 : 9000;
+    if (spilling) {
+      // Step to just after the first loss (its step count follows the automatic dt).
+      for (first = 0; value(b.summary(), "grains_removed") == 0.0 && first < 400000; first += 500)
+        ASSERT_TRUE(b.advance(500).ok);
+    } else {
+      ASSERT_TRUE(b.advance(first).ok);
+    }
     ASSERT_TRUE(a.advance(first + second).ok);
-    ASSERT_TRUE(b.advance(first).ok);
     if (spilling) {
       const auto sb = b.summary();
       EXPECT_GT(value(sb, "grains_removed"), 0.0);
