@@ -6,6 +6,7 @@ add_library(granular_engine
   src/energy.cpp
   src/error_model.cpp
   src/integrator.cpp
+  src/laws.cpp
   src/neighbor.cpp
   src/pair_list.cpp
   src/particles.cpp

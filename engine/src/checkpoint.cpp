@@ -2,9 +2,11 @@
 // derivatives, walls, friction history, energy books) written and read with codec.hpp.
 //
 // Versions: 1; 2 added integrator.tolerance and the intra-grain overlap; 3 the renumbering
-// interval. Every older version still loads (tests/engine/fixtures holds blobs of engine 1.3.0).
+// interval; 4 the normal law's keyword and own parameters (older blobs: "linear"). Every older version still loads (tests/engine/fixtures holds blobs of engine 1.3.0).
 #include <cstddef>
 #include <cstring>
+#include <stdexcept>
+#include <string>
 
 #include "simulation_impl.hpp"
 
@@ -13,7 +15,7 @@ namespace granular::engine {
 namespace {
 
 constexpr std::uint32_t kMagic = 0x4C4E5247;  // "GRNL"
-constexpr std::uint32_t kBlobVersion = 3;
+constexpr std::uint32_t kBlobVersion = 4;
 
 // GrainInfo has padding bytes; a raw copy would put indeterminate bytes in the blob, so
 // equal states could give unequal blobs. Same layout (ByteReader::vec reads it back), padding zeroed.
@@ -44,6 +46,12 @@ void write_config(ByteWriter& w, const SimulationConfig& c) {
   w.put<std::int32_t>(c.threads);
   w.put(c.integrator.tolerance);
   w.put<std::uint64_t>(c.reorder_interval);
+  w.str(c.contact.normal_law);
+  w.put<std::uint64_t>(c.contact.normal_params.size());
+  for (const auto& [name, value] : c.contact.normal_params) {
+    w.str(name);
+    w.put(value);
+  }
 }
 
 SimulationConfig read_config(ByteReader& rd) {
@@ -68,6 +76,20 @@ SimulationConfig read_config(ByteReader& rd) {
   c.threads = rd.get<std::int32_t>();
   if (rd.version() >= 2) c.integrator.tolerance = rd.get<double>();
   if (rd.version() >= 3) c.reorder_interval = rd.get<std::uint64_t>();
+  if (rd.version() >= 4) {
+    c.contact.normal_law = rd.str();
+    const auto count = rd.get<std::uint64_t>();
+    if (count > 64) rd.fail("bad normal law parameter count");
+    for (std::uint64_t k = 0; k < count; ++k) {
+      std::string name = rd.str();
+      c.contact.normal_params[std::move(name)] = rd.get<double>();
+    }
+    try {
+      (void)resolve_normal_law(c.contact);
+    } catch (const std::invalid_argument& e) {
+      rd.fail(e.what());
+    }
+  }
   return c;
 }
 

@@ -4,7 +4,6 @@
 #include <cmath>
 #include <string>
 
-#include "granular/engine/force_laws.hpp"
 #include "simulation_impl.hpp"
 #include "springs.hpp"
 
@@ -23,24 +22,25 @@ double SimulationImpl::sphere_mech_energy(std::size_t i) const {
 // that appears or vanishes with those spheres. O(N cnt): insertion and removal are rare next
 // to steps.
 double SimulationImpl::contact_energy_of(std::size_t f, std::size_t cnt) const {
-  const law::NormalSpringDashpot nrm{cfg.contact.Y, cfg.contact.gamma, cfg.contact.clip_attractive};
   const auto& x = ps.x;
   const auto& y = ps.y;
   const auto& r = ps.r;
   double e = 0.0;
-  for (std::size_t i = f; i < f + cnt; ++i) {
-    for (std::size_t j = 0; j < n(); ++j) {
-      if (j == i || (j >= f && j < f + cnt && j < i)) continue;
-      const double ex = x[i] - x[j], ey = y[i] - y[j];
-      const double ov = r[i] + r[j] - std::sqrt(ex * ex + ey * ey);
-      if (ov > 0.0) e += nrm.energy(ov);
+  with_normal_law(cfg.contact, normal, [&](const auto& nrm) {
+    for (std::size_t i = f; i < f + cnt; ++i) {
+      for (std::size_t j = 0; j < n(); ++j) {
+        if (j == i || (j >= f && j < f + cnt && j < i)) continue;
+        const double ex = x[i] - x[j], ey = y[i] - y[j];
+        const double ov = r[i] + r[j] - std::sqrt(ex * ex + ey * ey);
+        if (ov > 0.0) e += nrm.energy(ov);
+      }
+      for (std::size_t w = 0; w < walls.size(); ++w) {
+        const double ex = x[i] - walls.wx[w], ey = y[i] - walls.wy[w];
+        const double ov = r[i] + walls.wr[w] - std::sqrt(ex * ex + ey * ey);
+        if (ov > 0.0) e += nrm.energy(ov);
+      }
     }
-    for (std::size_t w = 0; w < walls.size(); ++w) {
-      const double ex = x[i] - walls.wx[w], ey = y[i] - walls.wy[w];
-      const double ov = r[i] + walls.wr[w] - std::sqrt(ex * ex + ey * ey);
-      if (ov > 0.0) e += nrm.energy(ov);
-    }
-  }
+  });
   if (history()) {  // the store is current: callers harvest first
     const law::CundallStrack cs{cfg.contact.k_t, cfg.contact.gamma_s, cfg.contact.mu};
     for (const HistEntry& h : hist.store) {
@@ -71,19 +71,20 @@ EnergyLedger SimulationImpl::energy_now() {
     if (rotation()) e.rotational += 0.25 * m[i] * r[i] * r[i] * ps.om[i] * ps.om[i];
     e.gravitational -= m[i] * (gg.x * x[i] + gg.y * y[i]);
   }
-  const law::NormalSpringDashpot nrm{cfg.contact.Y, cfg.contact.gamma, cfg.contact.clip_attractive};
   const law::CundallStrack cs{cfg.contact.k_t, cfg.contact.gamma_s, cfg.contact.mu};
   const auto nn = static_cast<std::uint32_t>(n());
-  for (std::uint32_t i = 0; i < nn; ++i)
-    for (auto k = nl.row_start[i]; k < nl.row_start[i + 1]; ++k) {
-      const std::uint32_t j = nl.partner[k];
-      const double xj = j < nn ? x[j] : walls.wx[j - nn], yj = j < nn ? y[j] : walls.wy[j - nn];
-      const double rj = j < nn ? r[j] : walls.wr[j - nn];
-      const double ex = x[i] - xj, ey = y[i] - yj;
-      const double ov = r[i] + rj - std::sqrt(ex * ex + ey * ey);  // not hypot: 5x slower
-      if (ov > 0.0) e.elastic_contact += nrm.energy(ov);
-      if (history()) e.elastic_contact += cs.energy(hist.slot[k]);
-    }
+  with_normal_law(cfg.contact, normal, [&](const auto& nrm) {
+    for (std::uint32_t i = 0; i < nn; ++i)
+      for (auto k = nl.row_start[i]; k < nl.row_start[i + 1]; ++k) {
+        const std::uint32_t j = nl.partner[k];
+        const double xj = j < nn ? x[j] : walls.wx[j - nn], yj = j < nn ? y[j] : walls.wy[j - nn];
+        const double rj = j < nn ? r[j] : walls.wr[j - nn];
+        const double ex = x[i] - xj, ey = y[i] - yj;
+        const double ov = r[i] + rj - std::sqrt(ex * ex + ey * ey);  // not hypot: 5x slower
+        if (ov > 0.0) e.elastic_contact += nrm.energy(ov);
+        if (history()) e.elastic_contact += cs.energy(hist.slot[k]);
+      }
+  });
   if (cfg.effects.springs)
     for (std::size_t q = 0; q < ps.grains.size(); ++q)
       if (ps.grains[q].composite) e.elastic_spring += grain_spring_energy(q);

@@ -10,7 +10,7 @@
 #include <emmintrin.h>
 #endif
 
-#include "granular/engine/force_laws.hpp"
+#include "granular/engine/laws/registry.hpp"
 #include "simulation_impl.hpp"
 
 namespace granular::engine {
@@ -27,8 +27,8 @@ struct PairPtrs {
   std::uint32_t nn;
 };
 
-// The contact law of one listed pair, the same for grain-grain and grain-wall pairs:
-// normal spring-dashpot, friction where `fric` (not inside a grain). A pair that does
+// The contact law of one listed pair, the same for grain-grain and grain-wall pairs: the
+// run's normal law Nrm, its tangential law Fr where `fric` (not inside a grain). A pair that does
 // not touch gets zero force; a Cundall-Strack spring of a pair that opened is dropped
 // and its energy booked as dissipated. `spin_i`, `spin_j`: r w of the two partners
 // (zero without rotation). The kernel is bound by each pair's chain of dependent
@@ -39,11 +39,11 @@ struct PairPtrs {
 // where nearly every listed pair touches, also an early exit for pairs apart,
 // branch-free diagnostics and a first pass that lists the touching pairs.
 struct ContactOut {
-  double fx, fy, ft, s, diss, xi_ov, nx, ny;
+  double fx, fy, ft, s, diss, xi_ov, nx, ny, fn;
   bool touch;
 };
-template <class Fr, bool kWall>
-[[gnu::always_inline]] inline ContactOut contact_law(const Fr& fr, const law::NormalSpringDashpot& nrm, double dt,
+template <class Fr, class Nrm, bool kWall>
+[[gnu::always_inline]] inline ContactOut contact_law(const Fr& fr, const Nrm& nrm, double dt,
                                                              double ex, double ey, double rsum, double rvx, double rvy,
                                                              double spin_i, double spin_j, double meff, bool fric,
                                                              double s_old) {
@@ -81,27 +81,26 @@ template <class Fr, bool kWall>
   if (!touch) {
     double lost = 0.0;
     if constexpr (Fr::kHistory) lost = fr.energy(s_old);
-    return {0.0, 0.0, 0.0, 0.0, lost, xi_ov, nx, ny, false};
+    return {0.0, 0.0, 0.0, 0.0, lost, xi_ov, nx, ny, 0.0, false};
   }
-  return {fn * nx - ft * ny, fn * ny + ft * nx, ft, s, diss, xi_ov, nx, ny, true};
+  return {fn * nx - ft * ny, fn * ny + ft * nx, ft, s, diss, xi_ov, nx, ny, fn, true};
 }
 
 #if defined(__SSE2__)
 // Two grain-grain pairs of contact_law at once, in SSE2 lanes: the same operations in
-// the same order (IEEE sqrt and division are exact in either form; max/min/copysign
-// keep std::max/std::min's operand order), so the results are bit for bit the scalar
-// law's. Laws without history only (Cundall-Strack keeps the scalar loop).
+// the same order (IEEE sqrt and division are exact in either form; the laws' force2 keep
+// their scalar operand order), so the results are bit for bit the scalar law's. Only for
+// laws that declare lanes (kLanes) and keep no history.
 struct ContactOut2 {
   __m128d fx, fy, ft, diss, xi_ov;
   int touch;  // bit l: lane l touches
 };
-template <class Fr>
-[[gnu::always_inline]] inline ContactOut2 contact_law2(const Fr& fr, const law::NormalSpringDashpot& nrm, double dt,
-                                                               __m128d ex, __m128d ey, __m128d rsum, __m128d rvx,
-                                                               __m128d rvy, __m128d spin_i, __m128d spin_j,
-                                                               __m128d meff, __m128d fric) {
-  static_assert(!Fr::kHistory);
-  const __m128d sign = _mm_set1_pd(-0.0), zero = _mm_setzero_pd(), vY = _mm_set1_pd(nrm.Y), vdt = _mm_set1_pd(dt);
+template <class Fr, class Nrm>
+[[gnu::always_inline]] inline ContactOut2 contact_law2(const Fr& fr, const Nrm& nrm, double dt, __m128d ex,
+                                                       __m128d ey, __m128d rsum, __m128d rvx, __m128d rvy,
+                                                       __m128d spin_i, __m128d spin_j, __m128d meff, __m128d fric) {
+  static_assert(!Fr::kHistory && Fr::kLanes && Nrm::kLanes);
+  const __m128d sign = _mm_set1_pd(-0.0), zero = _mm_setzero_pd(), vdt = _mm_set1_pd(dt);
   const __m128d d2 = _mm_add_pd(_mm_mul_pd(ex, ex), _mm_mul_pd(ey, ey));
   const __m128d touch = _mm_cmplt_pd(d2, _mm_mul_pd(rsum, rsum));
   const __m128d d = _mm_sqrt_pd(d2);
@@ -109,19 +108,16 @@ template <class Fr>
   const __m128d nx = _mm_mul_pd(ex, inv_d), ny = _mm_mul_pd(ey, inv_d);
   const __m128d xi_ov = _mm_sub_pd(rsum, d);
   const __m128d vn = _mm_mul_pd(_mm_add_pd(_mm_mul_pd(rvx, ex), _mm_mul_pd(rvy, ey)), inv_d);
-  const __m128d y_xi = _mm_mul_pd(vY, xi_ov);
-  __m128d fn = _mm_sub_pd(y_xi, _mm_mul_pd(_mm_mul_pd(_mm_set1_pd(nrm.gamma), meff), vn));
-  if (nrm.clip_attractive) fn = _mm_max_pd(zero, fn);  // std::max(f, 0.0)
-  __m128d diss = _mm_mul_pd(_mm_mul_pd(_mm_sub_pd(y_xi, fn), vn), vdt);
+  __m128d fn, ndiss;
+  nrm.force2(xi_ov, vn, meff, fn, ndiss);
+  __m128d diss = _mm_mul_pd(ndiss, vdt);
   __m128d ft = zero;
   if constexpr (Fr::kActive) {
     const __m128d vt0 = _mm_mul_pd(_mm_add_pd(_mm_mul_pd(_mm_xor_pd(rvx, sign), ey), _mm_mul_pd(rvy, ex)), inv_d);
     const __m128d vt = _mm_sub_pd(vt0, _mm_add_pd(spin_i, spin_j));
-    const __m128d slip = _mm_mul_pd(_mm_mul_pd(_mm_set1_pd(fr.gamma_s), meff), _mm_andnot_pd(sign, vt));
-    const __m128d cap = _mm_mul_pd(_mm_set1_pd(fr.mu), _mm_andnot_pd(sign, fn));
-    const __m128d mag = _mm_min_pd(cap, slip);  // std::min(slip, cap)
-    ft = _mm_or_pd(_mm_andnot_pd(sign, mag), _mm_and_pd(sign, _mm_xor_pd(vt, sign)));  // copysign(mag, -vt)
-    const __m128d fdiss = _mm_mul_pd(_mm_mul_pd(_mm_xor_pd(ft, sign), vt), vdt);
+    __m128d fdiss;
+    fr.force2(vt, meff, fn, ft, fdiss);
+    fdiss = _mm_mul_pd(fdiss, vdt);
     ft = _mm_and_pd(fric, ft);
     diss = _mm_add_pd(diss, _mm_and_pd(fric, fdiss));
   }
@@ -136,18 +132,18 @@ inline constexpr bool kPairLanes = false;
 
 // Owner rows i0..i1-1: a force per listed pair, written to the pair's slot. Grain
 // partners first, then walls (one contact law for both). Grain pairs go two at a time
-// through SSE2 lanes where the law allows it (kPairLanes, no history); a grain pair left
+// through SSE2 lanes where both laws allow it (kPairLanes, kLanes, no history); a grain pair left
 // over at the end of a row waits for the next row's first one. Diagnostics are added to
 // `sums` in slot order, the grain pairs' first, then the walls': so the sums do not
 // depend on which pairs that do not touch are listed (a restored run rebuilds its list
 // at another step).
 // kRound: every grain is one sphere, so no pair lies inside a grain.
-template <class Fr, bool kRot, bool kMoving, bool kRound = false>
-void pair_rows(const PairPtrs& p, const Fr& fr_in, const law::NormalSpringDashpot& nrm_in, double dt,
-                      std::uint32_t i0, std::uint32_t i1, RowSums& sums) {
+template <class Fr, class Nrm, bool kRot, bool kMoving, bool kRound = false>
+void pair_rows(const PairPtrs& p, const Fr& fr_in, const Nrm& nrm_in, double dt, std::uint32_t i0, std::uint32_t i1,
+               RowSums& sums) {
   // Local copies: stores through the slot pointers could alias the laws' doubles.
   const Fr fr = fr_in;
-  const law::NormalSpringDashpot nrm = nrm_in;
+  const Nrm nrm = nrm_in;
   double* __restrict fx = p.fx;
   double* __restrict fy = p.fy;
   double* __restrict ftv = p.ftv;
@@ -187,7 +183,7 @@ void pair_rows(const PairPtrs& p, const Fr& fr_in, const law::NormalSpringDashpo
   auto grain_pair = [&](std::uint32_t k, std::uint32_t i) {
     const std::uint32_t j = pj[k];
     const bool other = kRound || GI[j] != GI[i];  // no friction inside a grain
-    const ContactOut c = contact_law<Fr, false>(fr, nrm, dt, X[i] - X[j], Yp[i] - Yp[j], R[i] + R[j], VX[i] - VX[j],
+    const ContactOut c = contact_law<Fr, Nrm, false>(fr, nrm, dt, X[i] - X[j], Yp[i] - Yp[j], R[i] + R[j], VX[i] - VX[j],
                                                 VY[i] - VY[j], kRot ? R[i] * OM[i] : 0.0, kRot ? R[j] * OM[j] : 0.0,
                                                 ME[k], other, Fr::kHistory ? hs[k] : 0.0);
     store(k, c);
@@ -197,7 +193,7 @@ void pair_rows(const PairPtrs& p, const Fr& fr_in, const law::NormalSpringDashpo
   [[maybe_unused]] bool held = false;  // a grain pair waiting for a second lane
   for (std::uint32_t i = i0; i < i1; ++i) {
     const std::uint32_t kw = rw[i], kend = rs[i + 1];
-    if constexpr (kPairLanes && !Fr::kHistory) {
+    if constexpr (kPairLanes && !Fr::kHistory && Fr::kLanes && Nrm::kLanes) {
 #if defined(__SSE2__)
       for (std::uint32_t k = rs[i]; k < kw; ++k) {
         if (!held) {
@@ -212,7 +208,7 @@ void pair_rows(const PairPtrs& p, const Fr& fr_in, const law::NormalSpringDashpo
         const bool oa = kRound || GI[ja] != GI[ia], ob = kRound || GI[jb] != GI[i];
         const __m128d fric = _mm_castsi128_pd(_mm_set_epi64x(ob ? -1 : 0, oa ? -1 : 0));
         const __m128d zero = _mm_setzero_pd();
-        const ContactOut2 c = contact_law2<Fr>(
+        const ContactOut2 c = contact_law2<Fr, Nrm>(
             fr, nrm, dt, _mm_sub_pd(lanes(X, ia, i), lanes(X, ja, jb)), _mm_sub_pd(lanes(Yp, ia, i), lanes(Yp, ja, jb)),
             _mm_add_pd(lanes(R, ia, i), lanes(R, ja, jb)), _mm_sub_pd(lanes(VX, ia, i), lanes(VX, ja, jb)),
             _mm_sub_pd(lanes(VY, ia, i), lanes(VY, ja, jb)),
@@ -244,7 +240,7 @@ void pair_rows(const PairPtrs& p, const Fr& fr_in, const law::NormalSpringDashpo
         rvy -= WVY[w];
         wspin_w = WS[w];
       }
-      const ContactOut c = contact_law<Fr, true>(fr, nrm, dt, xi - WX[w], yi - WY[w], ri + WR[w], rvx, rvy, spin_i,
+      const ContactOut c = contact_law<Fr, Nrm, true>(fr, nrm, dt, xi - WX[w], yi - WY[w], ri + WR[w], rvx, rvy, spin_i,
                                                  kMoving ? WR[w] * wspin_w : 0.0,  // wall spin = Omega
                                                  ME[k], true, Fr::kHistory ? hs[k] : 0.0);
       store(k, c);

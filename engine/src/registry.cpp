@@ -1,9 +1,11 @@
-// Names of schemes, friction models and force laws (the API's JSON keywords), the engine
-// version, and the shape value.
+// Names of schemes, friction models and force laws (the API's JSON keywords; the contact
+// laws come from their registry), the engine version, and the shape value.
 #include <array>
 #include <cmath>
 #include <numbers>
+#include <vector>
 
+#include "granular/engine/laws/law.hpp"
 #include "granular/engine/simulation.hpp"
 
 namespace granular::engine {
@@ -25,14 +27,19 @@ struct FrictionName {
 constexpr std::array<FrictionName, 3> kFriction{{{FrictionModel::none, "none"},
                                                  {FrictionModel::haff_werner, "haff_werner"},
                                                  {FrictionModel::cundall_strack, "cundall_strack"}}};
-constexpr std::array<ForceLawInfo, 6> kLaws{{
-    {"spring_dashpot", "normal contact Y xi - gamma m_eff v_n (all sphere pairs, walls included)"},
+// Besides the contact laws of the two slots (laws/registry.hpp).
+constexpr std::array<ForceLawInfo, 2> kOtherLaws{{
     {"damped_spring", "intra-grain spring alpha (C - d) - gamma_sp m_eff v_n (8 per composite grain)"},
-    {"haff_werner", "tangential -sign(v_t) min(gamma_s m_eff |v_t|, mu |F_n|) with torque"},
-    {"cundall_strack", "tangential spring k_t s with history plus gamma_s m_eff v_t, capped at mu |F_n|"},
-    {"none", "no tangential force"},
     {"gravity", "uniform acceleration g"},
 }};
+std::vector<ForceLawInfo> all_laws() {
+  std::vector<ForceLawInfo> out;
+  for (const LawInfo& l : normal_laws()) out.push_back({l.effect, l.description});
+  out.push_back(kOtherLaws[0]);
+  for (const LawInfo& l : tangential_laws()) out.push_back({l.effect, l.description});
+  out.push_back(kOtherLaws[1]);
+  return out;
+}
 }  // namespace
 
 std::optional<Scheme> scheme_from_name(std::string_view name) {
@@ -55,10 +62,13 @@ std::string_view friction_name(FrictionModel model) {
     if (f.model == model) return f.name;
   return "unknown";
 }
-std::span<const ForceLawInfo> force_law_registry() { return kLaws; }
+std::span<const ForceLawInfo> force_law_registry() {
+  static const std::vector<ForceLawInfo> laws = all_laws();
+  return laws;
+}
 
 // Part of every run's parameter hash: bump it when the same request gives other numbers.
-std::string_view engine_version() { return "granular-engine 1.3.0 (blob v3; grains renumbered by cell in scenes; pair kernel with a shorter dependency chain, diagnostics summed per block)"; }
+std::string_view engine_version() { return "granular-engine 1.4.0 (blob v4; grains renumbered by cell in scenes; pair kernel with a shorter dependency chain, diagnostics summed per block; contact laws as slots)"; }
 
 double shape_value(double x) {
   // In units of r: L = x.

@@ -16,7 +16,7 @@ namespace {
 constexpr std::uint64_t kHealthInterval = 64;  // steps between energy/finite checks
 }  // namespace
 
-SimulationImpl::SimulationImpl(const SimulationConfig& c) : cfg(c) {
+SimulationImpl::SimulationImpl(const SimulationConfig& c) : cfg(c), normal(resolve_normal_law(c.contact)) {
   if (cfg.threads < 1) cfg.threads = 1;
   if (cfg.effects.friction == FrictionModel::cundall_strack && !(cfg.contact.k_t > 0))
     throw std::invalid_argument("cundall_strack friction needs k_t > 0");
@@ -202,7 +202,7 @@ std::size_t Simulation::neighbor_pairs() const { return impl_->nl.size(); }
 
 std::vector<std::string> Simulation::active_effects() const {
   const auto& e = impl_->cfg.effects;
-  std::vector<std::string> out{"spring_dashpot"};
+  std::vector<std::string> out{std::string(normal_laws()[impl_->normal.index].effect)};
   if (e.gravity) out.emplace_back("gravity");
   if (e.springs) out.emplace_back("damped_spring");
   if (e.friction != FrictionModel::none) out.emplace_back(friction_name(e.friction));

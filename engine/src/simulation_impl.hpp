@@ -26,6 +26,7 @@
 #include "granular/engine/codec.hpp"
 #include "granular/engine/neighbor.hpp"
 #include "granular/engine/simulation.hpp"
+#include "law_dispatch.hpp"
 #include "particles.hpp"
 #include "walls.hpp"
 
@@ -48,6 +49,7 @@ class SimulationImpl {
   explicit SimulationImpl(const SimulationConfig& c);
 
   SimulationConfig cfg;
+  NormalLawChoice normal;  // cfg.contact's normal law, resolved once
   Particles ps;
   Walls walls;
 

@@ -6,7 +6,7 @@
 #include <cstdint>
 #include <numbers>
 
-#include "granular/engine/force_laws.hpp"
+#include "granular/engine/laws/damped_spring.hpp"
 
 namespace granular::engine {
 
@@ -18,7 +18,7 @@ inline double spring_rest_length(int q, double L) { return q < 4 ? L : L / std::
 
 /// Adds the forces of the eight springs of the grain whose spheres start at f (side L) to
 /// Fx, Fy (indexed from the grain's first sphere); returns their dissipation over dt
-/// (unit: M L^2/T^2). The damping uses the pair's m_eff (force_laws.hpp, DampedSpring).
+/// (unit: M L^2/T^2). The damping uses the pair's m_eff (laws/damped_spring.hpp).
 [[gnu::always_inline]] inline double add_spring_forces(const law::DampedSpring& spring, double L, std::uint32_t f,
                                                        const double* X, const double* Y, const double* VX,
                                                        const double* VY, const double* IM, double dt, double (&Fx)[5],

@@ -54,7 +54,8 @@ StabilityInfo SimulationImpl::stability() const {
   if (std::isfinite(m_min)) {
     // The lightest pair: two of the lightest spheres (m_eff = m/2); walls give m_eff = m.
     const double meff = 0.5 * m_min;
-    s.omega_max = std::sqrt(cfg.contact.Y / meff);
+    const LawRates nr = normal_law_rates(cfg.contact, normal, meff);
+    s.omega_max = std::sqrt(nr.k / meff);
     if (history()) s.omega_max = std::max(s.omega_max, std::sqrt(rot_factor * cfg.contact.k_t / meff));
     if (cfg.effects.springs) {
       bool any = false;
@@ -70,15 +71,18 @@ StabilityInfo SimulationImpl::stability() const {
         // its outer contacts: the stiffest grain mode has ~3x the pair rate (Gershgorin bound
         // of the 5-sphere grain; measured: a loaded column of composite grains went unstable
         // at 0.28-0.36 of the pair-rate limit, docs/stability.md).
-        s.omega_max = std::max(s.omega_max, std::sqrt(kCompositeFactor * std::max(cfg.spring.alpha, cfg.contact.Y) / sp_meff));
-        s.gamma_max = std::max(s.gamma_max, kCompositeFactor * std::max(cfg.spring.gamma_sp, cfg.contact.gamma));
+        const LawRates sr = normal_law_rates(cfg.contact, normal, sp_meff);
+        s.omega_max = std::max(s.omega_max, std::sqrt(kCompositeFactor * std::max(cfg.spring.alpha, sr.k) / sp_meff));
+        s.gamma_max = std::max(s.gamma_max, kCompositeFactor * std::max(cfg.spring.gamma_sp, sr.gamma));
       }
     }
   }
   // Damped modes of a sphere with several contacts decay faster than one pair: a column of
   // frictional disks (Gear 6, Haff-Werner) fell into a limit cycle at 0.35 of the pair-rate
   // limit, i.e. its fastest mode ran at ~2.9x the pair rate (docs/stability.md).
-  s.gamma_max = std::max(s.gamma_max, kPackingFactor * cfg.contact.gamma);
+  // Before the first grain: the rate at unit mass (the linear law's depends on no mass).
+  const double meff_light = std::isfinite(m_min) ? 0.5 * m_min : 1.0;
+  s.gamma_max = std::max(s.gamma_max, kPackingFactor * normal_law_rates(cfg.contact, normal, meff_light).gamma);
   if (friction()) s.gamma_max = std::max(s.gamma_max, kPackingFactor * rot_factor * cfg.contact.gamma_s);
   // The measured stable region, not the rectangle of the two one-dimensional limits: that
   // rectangle is not inside the region (docs/stability.md). stable_dt keeps the whole

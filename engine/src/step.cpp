@@ -10,6 +10,7 @@
 
 #include "grain_forces.hpp"
 #include "granular/engine/integrator.hpp"
+#include "law_dispatch.hpp"
 #include "pair_kernel.hpp"
 #include "simulation_impl.hpp"
 
@@ -29,21 +30,6 @@ PairPtrs pair_ptrs(SimulationImpl& s) {
           kMoving ? w.wvx.data() : nullptr, kMoving ? w.wvy.data() : nullptr, kMoving ? w.wspin.data() : nullptr,
           p.x.data(), p.y.data(), p.vx.data(), p.vy.data(), p.r.data(), p.inv_r.data(),
           kRot ? p.om.data() : nullptr, p.grain_index.data(), static_cast<std::uint32_t>(s.n())};
-}
-
-law::NormalSpringDashpot normal_law(const SimulationConfig& c) {
-  return {c.contact.Y, c.contact.gamma, c.contact.clip_attractive};
-}
-
-// Calls f with the run's friction law as a value: one instantiation of the pair loop per
-// law, chosen once per step.
-template <class F>
-void with_friction_law(const SimulationConfig& c, F&& f) {
-  switch (c.effects.friction) {
-    case FrictionModel::none: f(law::NoFriction{}); break;
-    case FrictionModel::haff_werner: f(law::HaffWerner{c.contact.gamma_s, c.contact.mu}); break;
-    case FrictionModel::cundall_strack: f(law::CundallStrack{c.contact.k_t, c.contact.gamma_s, c.contact.mu}); break;
-  }
 }
 
 // Calls f with the run's rotation and moving-wall flags as compile-time constants.
@@ -144,9 +130,8 @@ constexpr std::size_t kBlockGrains = 256;  // unit of the diagnostic sums and of
 // the hardware prefetch streams. 16384 grains (~4 MB of state) still fit the LL.
 constexpr std::size_t kTileBlocks = 64;
 
-template <class Fr, bool kRot, bool kMoving, class I, bool kSprings, bool kRound>
-void fused_step(SimulationImpl& s, const Fr& fr) {
-  const law::NormalSpringDashpot nrm = normal_law(s.cfg);
+template <class Fr, class Nrm, bool kRot, bool kMoving, class I, bool kSprings, bool kRound>
+void fused_step(SimulationImpl& s, const Fr& fr, const Nrm& nrm) {
   const PairPtrs pp = pair_ptrs<Fr, kRot, kMoving>(s);
   const CorrPtrs cp = corr_ptrs<kRot>(s);
   const double dt = s.dt_;
@@ -182,7 +167,7 @@ void fused_step(SimulationImpl& s, const Fr& fr) {
           const std::size_t g0 = b * kBlockGrains, g1 = std::min(G, g0 + kBlockGrains);
           const std::uint32_t i0 = GR[g0].first_sphere;
           const std::uint32_t i1 = g1 < G ? GR[g1].first_sphere : N;
-          pair_rows<Fr, kRot, kMoving, kRound>(pp, fr, nrm, dt, i0, i1, BS[b]);
+          pair_rows<Fr, Nrm, kRot, kMoving, kRound>(pp, fr, nrm, dt, i0, i1, BS[b]);
         }
         const std::size_t ga = bt * kBlockGrains, ge = std::min(G, bt1 * kBlockGrains);
         if (t == 0) {  // no earlier rows: nothing waits
@@ -255,12 +240,14 @@ void step_with(SimulationImpl& s) {
   // Scenes of round grains alone take a loop with no test for pairs inside a grain (fewer
   // instantiations: springs imply the general loop).
   const int shape = spr ? 0 : s.n() == s.ps.grains.size() ? 1 : 2;
-  with_friction_law(s.cfg, [&](const auto& fr) {
+  with_laws(s.cfg, s.normal, [&](const auto& fr, const auto& nrm) {
     using Fr = std::decay_t<decltype(fr)>;
+    using Nrm = std::decay_t<decltype(nrm)>;
     with_flags(s.rotation(), s.moving(), [&](auto rot, auto mov) {
-      if (shape == 0) fused_step<Fr, decltype(rot)::value, decltype(mov)::value, I, true, false>(s, fr);
-      else if (shape == 1) fused_step<Fr, decltype(rot)::value, decltype(mov)::value, I, false, true>(s, fr);
-      else fused_step<Fr, decltype(rot)::value, decltype(mov)::value, I, false, false>(s, fr);
+      constexpr bool kR = decltype(rot)::value, kM = decltype(mov)::value;
+      if (shape == 0) fused_step<Fr, Nrm, kR, kM, I, true, false>(s, fr, nrm);
+      else if (shape == 1) fused_step<Fr, Nrm, kR, kM, I, false, true>(s, fr, nrm);
+      else fused_step<Fr, Nrm, kR, kM, I, false, false>(s, fr, nrm);
     });
   });
   // Ordered (serial) sums over fixed blocks of grains: identical for every thread count.
@@ -294,12 +281,14 @@ void SimulationImpl::step() {
 
 // The pair forces alone (the setup force pass of prepare()): slots and max overlap.
 void SimulationImpl::forces() {
-  with_friction_law(cfg, [&](const auto& fr) {
+  with_laws(cfg, normal, [&](const auto& fr, const auto& nrm) {
     using Fr = std::decay_t<decltype(fr)>;
+    using Nrm = std::decay_t<decltype(nrm)>;
     with_flags(rotation(), moving(), [&](auto rot, auto mov) {
-      const PairPtrs p = pair_ptrs<Fr, decltype(rot)::value, decltype(mov)::value>(*this);
+      constexpr bool kR = decltype(rot)::value, kM = decltype(mov)::value;
+      const PairPtrs p = pair_ptrs<Fr, kR, kM>(*this);
       RowSums sums;
-      pair_rows<Fr, decltype(rot)::value, decltype(mov)::value>(p, fr, normal_law(cfg), dt_, 0, static_cast<std::uint32_t>(n()), sums);
+      pair_rows<Fr, Nrm, kR, kM>(p, fr, nrm, dt_, 0, static_cast<std::uint32_t>(n()), sums);
       last_max_ovl = sums.ovl_max;
       last_max_intra_ovl = sums.intra_max;
     });

@@ -5,6 +5,7 @@
 #include <map>
 #include <stdexcept>
 
+#include "granular/engine/laws/law.hpp"
 #include "granular/scenes/analysis.hpp"
 #include "granular/scenes/scene.hpp"
 
@@ -42,6 +43,44 @@ std::string_view corrector_name(Corrector c) {
 }
 
 constexpr double kMaxSeed = 9007199254740991.0;  // 2^53 - 1: exact in a JSON number
+
+// /material/normal_law and each law's own parameters as /material/<law>/<name>, from the
+// engine's law registry: a new law needs no edit here.
+void normal_law_entries(std::vector<ParamEntry>& t) {
+  std::vector<std::string> names;
+  std::string described;
+  for (const engine::LawInfo& l : engine::normal_laws()) {
+    names.emplace_back(l.name);
+    described += (described.empty() ? "" : "; ") + std::string(l.name) + ": " + std::string(l.description);
+  }
+  {
+    ParamEntry e;
+    e.info = ParamInfo{"/material/normal_law", ParamType::choice, "",
+                       "normal contact law of every sphere pair (" + described + ")", 0, 0, names};
+    e.get = [](const ScenarioParams& p) { return ParamValue{p.material.normal_law}; };
+    e.set = [](ScenarioParams& p, const ParamValue& v) {
+      const auto& s = as_text(v);
+      if (!engine::find_normal_law(s)) throw std::invalid_argument("unknown normal law '" + s + "'");
+      p.material.normal_law = s;
+    };
+    t.push_back(std::move(e));
+  }
+  for (const engine::LawInfo& l : engine::normal_laws())
+    for (const engine::LawParameter& lp : l.parameters) {
+      const std::string key = std::string(l.name) + "/" + std::string(lp.name);
+      const double fallback = lp.default_value;
+      ParamEntry e;
+      e.info = ParamInfo{"/material/" + key, ParamType::number, std::string(lp.unit),
+                         std::string(lp.description) + " (normal_law " + std::string(l.name) + " only)", lp.min, lp.max,
+                         {}};
+      e.get = [key, fallback](const ScenarioParams& p) {
+        const auto it = p.material.normal_params.find(key);
+        return ParamValue{it == p.material.normal_params.end() ? fallback : it->second};
+      };
+      e.set = [key](ScenarioParams& p, const ParamValue& v) { p.material.normal_params[key] = as_number(v); };
+      t.push_back(std::move(e));
+    }
+}
 
 std::vector<ParamEntry> common_entries() {
   std::vector<ParamEntry> t;
@@ -164,6 +203,7 @@ std::vector<ParamEntry> common_entries() {
   t.push_back(boolean_param("/material/clip_attractive",
                       "clip a net attractive normal contact force to zero",
                       [](ScenarioParams& p) -> bool& { return p.material.clip_attractive; }));
+  normal_law_entries(t);
   // ---- duration ----
   t.push_back(number_param("/duration/sim_time", "T", 0.0, 1e9,
                   "simulated time of the run; what it counts and what 0 means is the scene's",

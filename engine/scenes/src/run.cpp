@@ -5,6 +5,7 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "granular/engine/laws/law.hpp"
 #include "granular/scenes/checkpoint_v2.hpp"
 #include "granular/scenes/scene.hpp"
 
@@ -30,6 +31,12 @@ engine::SimulationConfig make_config(const Scene& scene, const ScenarioParams& p
   c.contact.gamma_s = p.material.gamma_s;
   c.contact.mu = p.material.mu;
   c.contact.k_t = p.material.k_t;
+  c.contact.normal_law = p.material.normal_law;
+  if (const engine::LawInfo* law = engine::find_normal_law(p.material.normal_law))
+    for (const engine::LawParameter& lp : law->parameters) {  // the chosen law's own, defaults filled in
+      const auto it = p.material.normal_params.find(std::string(law->name) + "/" + std::string(lp.name));
+      c.contact.normal_params[std::string(lp.name)] = it == p.material.normal_params.end() ? lp.default_value : it->second;
+    }
   c.spring.alpha = p.material.alpha;
   c.spring.gamma_sp = p.material.gamma_sp;
   c.gravity = {0.0, -p.material.g};

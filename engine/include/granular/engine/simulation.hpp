@@ -7,6 +7,8 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <functional>
+#include <map>
 #include <optional>
 #include <span>
 #include <string>
@@ -34,6 +36,11 @@ enum class FrictionModel { none, haff_werner, cundall_strack };
 /// Normal contact and tangential friction coefficients (one law for grain-grain,
 /// intra-grain sphere-sphere and grain-wall contacts).
 struct ContactLaw {
+  /// Normal law by keyword (normal_laws(), laws/registry.hpp). "linear" reads Y and gamma.
+  std::string normal_law = "linear";
+  /// Own parameters of the normal law by name (LawInfo::parameters; unit as declared there);
+  /// a parameter left out takes its default. Unknown names or values out of bounds are refused.
+  std::map<std::string, double, std::less<>> normal_params;
   double Y = 1e4;           ///< normal stiffness Y (unit: M/T^2)
   double gamma = 1.5e4;     ///< normal damping rate gamma, force gamma*m_eff*v_n (unit: 1/T)
   /// Clip a net attractive normal force to zero. Default off: the analytic restitution

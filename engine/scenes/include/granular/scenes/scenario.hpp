@@ -7,6 +7,8 @@
 
 #include <any>
 #include <cstdint>
+#include <functional>
+#include <map>
 #include <memory>
 #include <optional>
 #include <span>
@@ -44,6 +46,10 @@ struct MaterialSpec {
   double k_t = 2.0 / 7.0 * 1e4;
   double g = 9.81;                ///< unit: L/T^2
   bool clip_attractive = false;
+  std::string normal_law = "linear";  ///< engine::normal_laws() keyword
+  /// Own parameters of the normal laws, "law/name" -> value (unit as the law declares);
+  /// absent = the law's default. Only the chosen law's reach the engine.
+  std::map<std::string, double, std::less<>> normal_params;
 };
 
 struct DurationSpec {
