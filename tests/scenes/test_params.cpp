@@ -34,7 +34,8 @@ TEST(Params, TableCoversEveryFieldWithUnitsAndBounds) {
       "/grains/size_min", "/grains/size_max", "/grains/L_over_r", "/grains/shape", "/grains/shape_branch_above",
       "/grains/fixed_mass", "/grains/density", "/grains/friction", "/material/Y", "/material/gamma",
       "/material/alpha", "/material/gamma_sp", "/material/gamma_s", "/material/mu", "/material/k_t",
-      "/material/g", "/material/clip_attractive", "/material/normal_law", "/drum/diameter", "/drum/omega", "/drum/wall_size_sd",
+      "/material/g", "/material/clip_attractive", "/material/normal_law", "/material/hertz/k_n",
+      "/material/hertz/gamma_n", "/material/hertz/v_impact", "/drum/diameter", "/drum/omega", "/drum/wall_size_sd",
       "/drum/settle_max_time", "/drum/settle_ke_per_grain", "/duration/sim_time", "/duration/revolutions",
       "/integrator/scheme", "/integrator/corrector", "/integrator/dt", "/integrator/tolerance",
       "/integrator/safety", "/sampling/interval", "/health/max_overlap"};

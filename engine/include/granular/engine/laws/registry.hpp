@@ -8,6 +8,7 @@
 
 #include "granular/engine/laws/cundall_strack.hpp"
 #include "granular/engine/laws/haff_werner.hpp"
+#include "granular/engine/laws/hertz.hpp"
 #include "granular/engine/laws/no_friction.hpp"
 #include "granular/engine/laws/spring_dashpot.hpp"
 
@@ -26,7 +27,7 @@ struct LawList {
 };
 
 /// Normal slot; the first is the default ("linear").
-using NormalLaws = LawList<NormalSpringDashpot>;
+using NormalLaws = LawList<NormalSpringDashpot, Hertz>;
 /// Tangential slot, in the order of FrictionModel (its values index this list).
 using TangentialLaws = LawList<NoFriction, HaffWerner, CundallStrack>;
 
