@@ -2,6 +2,8 @@
 // scenario from the scene's schema.
 #include "routes.hpp"
 
+#include "granular/engine/stability_region.hpp"
+
 namespace granular::api::detail {
 namespace {
 
@@ -18,6 +20,23 @@ std::string param_type_name(scenes::ParamType t) {
 
 json value_json(const scenes::ParamValue& v) {
   return std::visit([](const auto& x) { return json(x); }, v);
+}
+
+// What each scheme's automatic dt and dt_limit mean: the measured stable region, or for the
+// schemes with no strictly stable region a stated growth per step (docs/stability.md).
+json integrators_json() {
+  json list = json::array();
+  for (const auto& v : engine::scheme_variants()) {
+    const auto policy = engine::region_policy(v.scheme, v.corrector);
+    list.push_back({{"name", v.name},
+                    {"scheme", engine::scheme_name(v.scheme)},
+                    {"corrector", v.corrector == engine::Corrector::velocity_dependent ? "velocity_dependent" : "position_only"},
+                    {"strictly_stable", policy.strictly_stable},
+                    {"enforced_spectral_radius_max", 1.0 + policy.rho_tolerance},
+                    {"growth_per_step_max", policy.strictly_stable ? 0.0 : policy.rho_tolerance},
+                    {"default_safety", engine::scheme_limits(v.scheme, v.corrector).default_safety}});
+  }
+  return list;
 }
 
 json scenario_json(const std::string& s) {
@@ -54,6 +73,7 @@ json scenario_json(const std::string& s) {
           {"parameters", params},
           {"presets", presets},
           {"observables", obs},
+          {"integrators", integrators_json()},
           {"fixed", {{"/scenario", "scenario name"}, {"/preset", "preset name, applied before your fields"},
                      {"/seed", "random seed (non-negative integer)"}}}};
 }

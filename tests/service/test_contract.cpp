@@ -1,5 +1,6 @@
 // The issue-5 contract against a real daemon on an ephemeral port and a real database file.
 #include <regex>
+#include <map>
 #include <set>
 #include <sstream>
 
@@ -404,6 +405,15 @@ TEST_F(Contract, ScenariosHealthAndOpenApi) {
   std::set<std::string> presets;
   for (const auto& p : drum["presets"]) presets.insert(p["name"]);
   EXPECT_TRUE(presets.count("quick"));
+  // Every scheme says whether it has a strictly stable region, and what it enforces if not.
+  std::map<std::string, bool> strict;
+  for (const auto& v : drum["integrators"]) {
+    strict[v["name"]] = v["strictly_stable"];
+    EXPECT_EQ(v["growth_per_step_max"].get<double>() > 0.0, !v["strictly_stable"].get<bool>()) << v.dump();
+  }
+  EXPECT_EQ(strict.size(), 7u);
+  EXPECT_TRUE(strict["velocity_verlet"] && strict["gear4"] && strict["gear6_vel"]);
+  EXPECT_FALSE(strict["gear5_pos"] || strict["gear5_vel"] || strict["gear6_pos"]);
   auto health = c.Get("/health");
   ASSERT_TRUE(health);
   EXPECT_EQ(health->status, 200);
