@@ -121,15 +121,9 @@ std::variant<ScenarioRun, BuildError> ScenarioRun::build(const ScenarioParams& p
 
 ScenarioRun ScenarioRun::restore(const ScenarioParams& params, std::span<const std::uint8_t> blob) {
   const Scene& scene = scene_of(params);
-  CheckpointReader r{blob};
-  if (r.get<std::uint32_t>() != kMagic) throw std::runtime_error("scenes checkpoint: wrong magic");
-  const auto version = r.get<std::uint32_t>();
-  if (version != 2 && version != kVersion)
-    throw std::runtime_error("scenes checkpoint: unknown version " + std::to_string(version));
-  const auto n = r.get<std::uint64_t>();
-  if (n > blob.size() - r.pos) throw std::runtime_error("scenes checkpoint: truncated engine state");
-  auto core = std::make_unique<RunCore>(params, engine::Simulation::load(blob.subspan(r.pos, n)));
-  r.pos += n;
+  CheckpointReader r(blob, kMagic, 2, kVersion, "scenes checkpoint");
+  const auto version = r.version();
+  auto core = std::make_unique<RunCore>(params, engine::Simulation::load(r.bytes()));
   std::unique_ptr<SceneState> state;
   if (version == 2) {
     LegacyCheckpointV2 legacy;
@@ -146,16 +140,12 @@ ScenarioRun ScenarioRun::restore(const ScenarioParams& params, std::span<const s
 }
 
 std::vector<std::uint8_t> ScenarioRun::checkpoint() const {
-  CheckpointWriter w;
-  w.put(kMagic);
-  w.put(kVersion);
-  const auto blob = core_->sim.save();
-  w.put<std::uint64_t>(blob.size());
-  w.out.insert(w.out.end(), blob.begin(), blob.end());
+  CheckpointWriter w(kMagic, kVersion);
+  w.bytes(core_->sim.save());
   w.str(core_->params.scenario);
   save_core(w, *core_);
   scene_->save(w);
-  return std::move(w.out);
+  return std::move(w).take();
 }
 
 engine::StepStatus ScenarioRun::advance(std::uint64_t max_steps) {

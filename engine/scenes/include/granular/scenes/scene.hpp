@@ -11,10 +11,15 @@
 #include <variant>
 #include <vector>
 
-#include "granular/scenes/checkpoint_codec.hpp"
+#include "granular/engine/codec.hpp"
 #include "granular/scenes/scenario.hpp"
 
 namespace granular::scenes {
+
+// The scenes' checkpoint is written with the engine's one codec (magic + version, bounds-checked).
+using CheckpointWriter = engine::ByteWriter;
+using CheckpointReader = engine::ByteReader;
+
 
 // ---- deterministic random numbers (own transforms: std distributions are implementation-defined) ----
 struct Rng {
