@@ -6,6 +6,7 @@ add_library(granular_api
   src/router.cpp
   src/http_pool.cpp
   src/http_util.cpp
+  src/http_gate.cpp
   src/api.cpp
   src/routes_health.cpp
   src/routes_scenarios.cpp

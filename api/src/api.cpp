@@ -1,10 +1,13 @@
 // The Api object: installs the router on a cpp-httplib server (limits, timeouts, the
 // elastic task queue, error and exception handlers) and dispatches with the token check.
+#include <algorithm>
+#include <cctype>
 #include <cstdio>
 
 #include "granular/api/api.hpp"
 #include "granular/api/http_pool.hpp"
 #include "granular/api/web.hpp"
+#include "http_gate.hpp"
 #include "routes.hpp"
 
 namespace granular::api {
@@ -30,6 +33,12 @@ Api::Api(Backend& backend, ApiConfig config)
   detail::add_event_routes(router_, ctx);
   detail::add_observable_routes(router_, ctx);
   add_web_routes(router_);
+  hosts_ = allowed_hosts(config_, "");
+}
+
+void Api::set_address(const std::string& host, int port) {
+  config_.port = port;
+  hosts_ = allowed_hosts(config_, host);
 }
 
 void Api::install(httplib::Server& server) {
@@ -42,15 +51,43 @@ void Api::install(httplib::Server& server) {
   server.set_read_timeout(5, 0);
   server.set_write_timeout(5, 0);
   server.set_tcp_nodelay(true);
+  // Bodies are read here, counted as they arrive (chunked ones too: the library's own
+  // limit only checks Content-Length), and refused past --max-body.
+  auto with_body = [this](const Request& req, Response& res, const httplib::ContentReader& read) {
+    std::string body;
+    bool over = false;
+    const bool ok = read([&](const char* data, std::size_t n) {
+      if (body.size() + n > config_.max_body_bytes) return !(over = true);
+      body.append(data, n);
+      return true;
+    });
+    if (over || res.status == 413) {
+      res.set_header("Connection", "close");
+      return send_problem(res, field_problem(413, "Content Too Large",
+                                             {{"", "", "the request body is larger than this daemon accepts (" +
+                                                           std::to_string(config_.max_body_bytes) + " bytes, --max-body)"}}));
+    }
+    if (!ok) return send_problem(res, field_problem(400, "Bad Request", {{"", "", "the request body could not be read"}}));
+    Request copy = req;
+    copy.body = std::move(body);
+    dispatch(copy, res);
+  };
   server.Get(".*", [this](const Request& q, Response& r) { dispatch(q, r); });
-  server.Post(".*", [this](const Request& q, Response& r) { dispatch(q, r); });
-  server.Put(".*", [this](const Request& q, Response& r) { dispatch(q, r); });
-  server.Patch(".*", [this](const Request& q, Response& r) { dispatch(q, r); });
+  server.Post(".*", with_body);
+  server.Put(".*", with_body);
+  server.Patch(".*", with_body);
   server.Delete(".*", [this](const Request& q, Response& r) { dispatch(q, r); });
   server.Options(".*", [this](const Request& q, Response& r) { dispatch(q, r); });
+  // Before routing and before any body is read: the gate (Host, Origin, media type,
+  // encoding, length). A refused body is left unread, so the connection closes after.
   // `curl -X POST URL` sends no Content-Length; cpp-httplib 0.11.4 would answer 400 before
   // routing. Such a request has an empty body: route it from here.
   server.set_pre_routing_handler([this](const Request& req, Response& res) {
+    if (auto p = gate(req, config_, hosts_)) {
+      res.set_header("Connection", "close");
+      send_problem(res, *p);
+      return httplib::Server::HandlerResponse::Handled;
+    }
     if ((req.method == "POST" || req.method == "PUT" || req.method == "PATCH") && !req.has_header("Content-Length") &&
         !req.has_header("Transfer-Encoding")) {
       dispatch(req, res);
@@ -75,6 +112,7 @@ void Api::install(httplib::Server& server) {
     if (!res.body.empty()) return;
     std::string detail = status_title(res.status);
     if (res.status == 413) detail = "the request body is larger than this daemon accepts (--max-body)";
+    if (res.status == 414) detail = "the request line (method, path and query) is longer than this daemon reads";
     send_problem(res, res.status, status_title(res.status), detail);
   });
 }
@@ -86,8 +124,13 @@ void Api::dispatch(const Request& req, Response& res) {
                           req.path.rfind("/static/", 0) == 0;
   if (!config_.token.empty() && !open_route) {
     const auto auth = req.get_header_value("Authorization");
-    const std::string prefix = "Bearer ";
-    if (auth.compare(0, prefix.size(), prefix) != 0 || !constant_time_equal(auth.substr(prefix.size()), config_.token)) {
+    // The scheme is case-insensitive (RFC 9110 11.1): "bearer" is "Bearer".
+    const std::string prefix = "bearer ";
+    const bool scheme_ok = auth.size() >= prefix.size() &&
+                           std::equal(prefix.begin(), prefix.end(), auth.begin(), [](char a, char b) {
+                             return a == std::tolower(static_cast<unsigned char>(b));
+                           });
+    if (!scheme_ok || !constant_time_equal(auth.substr(prefix.size()), config_.token)) {
       res.set_header("WWW-Authenticate", "Bearer realm=\"granulard\"");
       param_problem(res, 401, "Authorization", "a bearer token is required: Authorization: Bearer <token>");
       return;
@@ -103,15 +146,6 @@ void Api::dispatch(const Request& req, Response& res) {
       send_problem(res, 405, "Method Not Allowed", req.method + " is not allowed here; allowed: " + allow);
     }
     return;
-  }
-  // cpp-httplib merges an x-www-form-urlencoded body (curl -d's default) into params;
-  // only the query string counts as query parameters here.
-  if (req.method == "POST" && req.get_header_value("Content-Type").rfind("application/x-www-form-urlencoded", 0) == 0) {
-    Request copy = req;
-    copy.params.clear();
-    const auto q = req.target.find('?');
-    if (q != std::string::npos) httplib::detail::parse_query_text(req.target.substr(q + 1), copy.params);
-    return m.route->handler(copy, res, m.params);
   }
   m.route->handler(req, res, m.params);
 }

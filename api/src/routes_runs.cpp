@@ -52,13 +52,6 @@ void add_run_routes(Router& router, const RouteContext& ctx) {
       else if (v != "false" && v != "0")
         return param_problem(res, 400, "dry_run", "must be true or false");
     }
-    const auto ctype = req.get_header_value("Content-Type");
-    const auto base = ctype.substr(0, ctype.find(';'));
-    // curl -d sends x-www-form-urlencoded unless told otherwise; the body still has to be JSON.
-    if (!base.empty() && base != kJson && base != "application/x-www-form-urlencoded" &&
-        !(base.size() > 5 && base.compare(base.size() - 5, 5, "+json") == 0))
-      return param_problem(res, 415, "Content-Type", "send the run as application/json");
-
     const auto parsed = parse_run_request(req.body, ctx.config.run_limits);
     if (const auto* p = std::get_if<Problem>(&parsed)) return send_problem(res, *p);
     const auto& run = std::get<ParsedRequest>(parsed);

@@ -42,6 +42,7 @@ int Daemon::start() {
                                " (in use? try --port 0)");
     port_ = options_.port;
   }
+  api_->set_address(options_.host, port_);
   listener_ = std::thread([this] { server_.listen_after_bind(); });
   // 0.11.4 has no wait_until_ready(): poll is_running().
   for (int i = 0; i < 500 && !server_.is_running(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(2));

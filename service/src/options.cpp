@@ -16,6 +16,8 @@ const char* const kServeUsage =
     "  --threads-per-run M   engine threads per run (default 1)\n"
     "  --token T             bearer token required on every route but /health (env GRANULARD_TOKEN)\n"
     "  --max-body BYTES      request body limit, 413 beyond (default 1048576)\n"
+    "  --allow-host NAME[:PORT]  another Host/Origin name to answer for (repeatable; default: only\n"
+    "                        localhost, 127.0.0.1, [::1] and --host, with the daemon's port)\n"
     "  --max-grains N        grains per run (default 20000)\n"
     "  --max-steps N         steps per run (default 200000000)\n"
     "  --max-wall-spheres N  wall spheres a scene may need (default 20000), checked before building\n"
@@ -60,6 +62,7 @@ std::optional<std::string> parse_serve_args(int argc, char** argv, DaemonOptions
     if (a == "--host") o.host = v;
     else if (a == "--db") o.db = v;
     else if (a == "--token") o.api.token = v;
+    else if (a == "--allow-host") o.api.allowed_hosts.emplace_back(v);
     else if (a == "--port") ok = parse_num(v, o.port) && o.port >= 0 && o.port < 65536;
     else if (a == "--workers") ok = parse_num(v, o.scheduler.workers) && o.scheduler.workers >= 1 && o.scheduler.workers <= 256;
     else if (a == "--threads-per-run") ok = parse_num(v, o.scheduler.threads_per_run) && o.scheduler.threads_per_run >= 1 && o.scheduler.threads_per_run <= 64;

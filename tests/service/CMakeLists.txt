@@ -5,6 +5,7 @@ add_executable(service_test
   test_streams.cpp
   test_restart.cpp
   test_limits.cpp
+  test_http_gate.cpp
 )
 target_link_libraries(service_test PRIVATE granular::service granular::options GTest::gtest_main)
 # The restart test drives the real binary (SIGTERM, restart, resume).

@@ -7,6 +7,7 @@
 #include <memory>
 #include <mutex>
 #include <string>
+#include <vector>
 
 #include <httplib.h>
 #include <nlohmann/json.hpp>
@@ -21,6 +22,9 @@ class Api {
   Api(Backend& backend, ApiConfig config);
   /// Routes, handlers, payload limit, timeouts and the elastic task queue.
   void install(httplib::Server& server);
+  /// The address the server is bound to (after binding, before serving): the Host and
+  /// Origin checks accept its names with this port.
+  void set_address(const std::string& host, int port);
   const Router& router() const { return router_; }
   int live_streams() const { return streams_.load(); }
 
@@ -33,6 +37,7 @@ class Api {
   std::atomic<int> streams_{0};
   std::mutex idempotency_mutex_;
   std::chrono::steady_clock::time_point started_;
+  std::vector<std::string> hosts_;  // accepted Host values (http_gate.hpp)
 };
 
 /// The OpenAPI 3.1 document served at /openapi.json (written by hand, checked by a test

@@ -8,6 +8,7 @@
 #include <optional>
 #include <string>
 #include <variant>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -22,6 +23,9 @@ struct ApiConfig {
   int max_streams = 32;                  ///< live SSE streams; beyond: 503 + Retry-After
   std::size_t max_queued = 64;           ///< queued runs; beyond: 429 + Retry-After
   std::string token;                     ///< bearer token; "" = none required
+  int port = 0;                          ///< the port bound (Api::set_address), for the Host check
+  std::vector<std::string> allowed_hosts;  ///< --allow-host: more Host names (NAME or NAME:PORT)
+  bool check_host = true;                ///< Host and Origin must be the daemon's own
   std::chrono::milliseconds heartbeat{15000};  ///< SSE comment line while idle
   std::chrono::milliseconds stream_poll{250};  ///< provider wake-up (bounds stop() latency)
 };
