@@ -22,7 +22,10 @@ Daemon::Daemon(DaemonOptions options) : options_(std::move(options)) {
                              " (beyond loopback) requires a token: --token T or GRANULARD_TOKEN");
   options_.api.max_queued = options_.scheduler.max_queued;
   options_.api.run_limits.max_threads = options_.scheduler.threads_per_run;
-  store_ = storage::Store::open(options_.db, store_options());
+  auto so = store_options();
+  so.busy_timeout_ms = options_.busy_timeout_ms;
+  options_.scheduler.busy_timeout_ms = options_.busy_timeout_ms;
+  store_ = storage::Store::open(options_.db, so);
   scheduler_ = std::make_unique<Scheduler>(*store_, options_.scheduler);
   scheduler_->recover();
   scheduler_->start();

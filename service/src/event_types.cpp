@@ -22,6 +22,10 @@ std::vector<storage::EventType> declared_event_types() {
   std::vector<storage::EventType> out;
   out.push_back({"warning", "something the run reported that needs no action (a domain event no scene declares)",
                  {"running"}, "", false, storage::Projection::none, {}, {}});
+  out.push_back({"checkpoint_skipped",
+                 "a kept checkpoint failed its checksum or did not restore; the run resumes from an older one "
+                 "(or starts over)",
+                 {"interrupted"}, "", true, storage::Projection::none, {}, {}});
   for (const auto& info : scenes::domain_event_types()) {
     storage::EventType t{info.type, info.description, {"running"}, "", false, storage::Projection::none, {}, {}};
     for (const auto& r : kRowTables)

@@ -26,6 +26,8 @@ const char* const kServeUsage =
     "  --max-setup-bytes B   estimated memory of a built scene (default 256000000)\n"
     "  --max-queued N        queued runs, 429 beyond (default 64)\n"
     "  --max-streams N       live event streams, 503 beyond (default 32)\n"
+    "  --busy-timeout S      seconds a write waits for a database lock held by another process,\n"
+    "                        retried with backoff, before the run fails (default 60)\n"
     "  --checkpoint-steps K  checkpoint every K steps (default 0 = by time only)\n"
     "  --checkpoint-seconds T  checkpoint every T s of wall time (default 30)\n"
     "  --heartbeat-ms MS     SSE heartbeat while idle (default 15000)\n";
@@ -76,7 +78,11 @@ std::optional<std::string> parse_serve_args(int argc, char** argv, DaemonOptions
     else if (a == "--max-queued") ok = parse_num(v, o.scheduler.max_queued);
     else if (a == "--max-streams") ok = parse_num(v, o.api.max_streams) && o.api.max_streams >= 0;
     else if (a == "--checkpoint-steps") ok = parse_num(v, o.scheduler.checkpoint_steps);
-    else if (a == "--checkpoint-seconds") ok = parse_positive(v, o.scheduler.checkpoint_seconds);
+    else if (a == "--busy-timeout") {
+      double s = 0;
+      ok = parse_positive(v, s) && s <= 86400;
+      o.busy_timeout_ms = static_cast<int>(s * 1000);
+    } else if (a == "--checkpoint-seconds") ok = parse_positive(v, o.scheduler.checkpoint_seconds);
     else if (a == "--heartbeat-ms") {
       long ms = 0;
       ok = parse_num(v, ms) && ms >= 10;

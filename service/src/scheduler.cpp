@@ -256,6 +256,26 @@ void Scheduler::worker_loop() {
     ++running_;
     try {
       execute(id, st);
+    } catch (const storage::BusyError& e) {
+      // Another process held the database's write lock through every retry.
+      std::fprintf(stderr, "granulard: run %s: %s\n", id.c_str(), e.what());
+      char limit[32];
+      std::snprintf(limit, sizeof limit, "%g", options_.busy_timeout_ms / 1000.0);
+      const std::string reason = "the database stayed locked by another process (its write lock) for longer than "
+                                 "--busy-timeout (" + std::string(limit) + " s): " + e.what();
+      // Recording it needs the same lock: keep trying (each try waits --busy-timeout) until
+      // the other process lets go or the daemon stops, so the run does not stay "running".
+      for (;;) {
+        try {
+          append(*st, id, "failed", json{{"reason", reason}}.dump());
+          break;
+        } catch (const storage::BusyError&) {
+          if (stopping_) break;
+        } catch (const std::exception& e2) {
+          std::fprintf(stderr, "granulard: run %s: could not record the failure: %s\n", id.c_str(), e2.what());
+          break;
+        }
+      }
     } catch (const std::exception& e) {
       std::fprintf(stderr, "granulard: run %s: internal error: %s\n", id.c_str(), e.what());
       try {
@@ -268,6 +288,15 @@ void Scheduler::worker_loop() {
     std::lock_guard lock(mu_);
     runs_.erase(id);
   }
+}
+
+void Scheduler::skipped_checkpoint(RunState& st, const std::string& id, int back, std::int64_t step,
+                                   const std::string& reason) {
+  std::fprintf(stderr, "granulard: run %s: checkpoint %d back unusable (%s); trying the one before\n", id.c_str(), back,
+               reason.c_str());
+  json payload = {{"back", back}, {"reason", reason.substr(0, 300)}};
+  if (step >= 0) payload["step"] = step;
+  append(st, id, "checkpoint_skipped", payload.dump());
 }
 
 void Scheduler::execute(const std::string& id, const std::shared_ptr<RunState>& st) {
@@ -283,14 +312,25 @@ void Scheduler::execute(const std::string& id, const std::shared_ptr<RunState>& 
 
   std::optional<scenes::ScenarioRun> run;
   if (row->status == "interrupted") {
-    if (auto cp = store_.latest_checkpoint(id)) {
+    // The newest usable checkpoint: one that fails its checksum or does not restore is
+    // recorded as skipped and the one before it is tried; with none left, start over.
+    for (int back = 0; !run; ++back) {
+      std::optional<storage::Checkpoint> cp;
+      try {
+        cp = store_.checkpoint_back(id, back);
+      } catch (const storage::CorruptCheckpointError& e) {
+        skipped_checkpoint(*st, id, back, -1, e.what());
+        continue;
+      }
+      if (!cp) break;
       try {
         run.emplace(scenes::ScenarioRun::restore(params, cp->blob));
-        append(*st, id, "resumed", json{{"step", cp->step}, {"sim_time", cp->sim_time}}.dump());
       } catch (const std::exception& e) {
-        std::fprintf(stderr, "granulard: run %s: checkpoint unusable (%s); starting over\n", id.c_str(), e.what());
+        skipped_checkpoint(*st, id, back, cp->step, e.what());
         run.reset();
+        continue;
       }
+      append(*st, id, "resumed", json{{"step", cp->step}, {"sim_time", cp->sim_time}}.dump());
     }
     if (!run) wall_before = 0.0;
   }

@@ -12,6 +12,7 @@ void throw_sqlite(sqlite3* db, int rc, std::string_view what) {
   msg += ": ";
   msg += db ? sqlite3_errmsg(db) : sqlite3_errstr(rc);
   if ((rc & 0xff) == SQLITE_CONSTRAINT) throw ConflictError(msg);
+  if ((rc & 0xff) == SQLITE_BUSY) throw BusyError(msg);
   throw StoreError(msg);
 }
 
@@ -41,6 +42,7 @@ void Conn::exec(std::string_view sql) {
     std::string msg = err ? err : sqlite3_errstr(rc);
     sqlite3_free(err);
     if ((rc & 0xff) == SQLITE_CONSTRAINT) throw ConflictError("sqlite: " + msg);
+    if ((rc & 0xff) == SQLITE_BUSY) throw BusyError("sqlite: " + msg + " (in: " + text.substr(0, 80) + ")");
     throw StoreError("sqlite: " + msg + " (in: " + text.substr(0, 80) + ")");
   }
 }

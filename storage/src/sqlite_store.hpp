@@ -45,6 +45,7 @@ class SqliteStore final : public Store {
   EventRecord put_checkpoint(const std::string& run_id, std::int64_t expected_version,
                              const Checkpoint& checkpoint) override;
   std::optional<Checkpoint> latest_checkpoint(const std::string& run_id) override;
+  std::optional<Checkpoint> checkpoint_back(const std::string& run_id, int n) override;
   std::optional<Checkpoint> checkpoint_nearest(const std::string& run_id, double sim_time) override;
 
   // runs and idempotency keys (store_runs.cpp)

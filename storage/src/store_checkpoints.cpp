@@ -54,6 +54,13 @@ std::optional<Checkpoint> SqliteStore::latest_checkpoint(const std::string& run_
       run_id, 0.0);
 }
 
+std::optional<Checkpoint> SqliteStore::checkpoint_back(const std::string& run_id, int n) {
+  return read_checkpoint(
+      "SELECT c.run_id, c.step, c.sim_time, c.blob, e.payload ->> '$.fnv1a64' FROM checkpoints c "
+      "JOIN events e ON e.seq = c.seq WHERE c.run_id = ?1 ORDER BY c.seq DESC LIMIT 1 OFFSET CAST(?2 AS INTEGER)",
+      run_id, static_cast<double>(std::max(0, n)));
+}
+
 std::optional<Checkpoint> SqliteStore::checkpoint_nearest(const std::string& run_id, double sim_time) {
   return read_checkpoint(
       "SELECT c.run_id, c.step, c.sim_time, c.blob, e.payload ->> '$.fnv1a64' FROM checkpoints c "
@@ -74,7 +81,7 @@ std::optional<Checkpoint> SqliteStore::read_checkpoint(const char* sql, const st
   const auto blob = q.blob(3);
   cp.blob.assign(blob.begin(), blob.end());
   if (q.text(4) != hex64(fnv1a64(cp.blob)))
-    throw StoreError("checkpoint of run '" + run_id + "' at step " + std::to_string(cp.step) +
+    throw CorruptCheckpointError("checkpoint of run '" + run_id + "' at step " + std::to_string(cp.step) +
                      " does not match the checksum in its event");
   return cp;
 }

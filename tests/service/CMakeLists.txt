@@ -6,8 +6,9 @@ add_executable(service_test
   test_restart.cpp
   test_limits.cpp
   test_http_gate.cpp
+  test_store_faults.cpp
 )
-target_link_libraries(service_test PRIVATE granular::service granular::options GTest::gtest_main)
+target_link_libraries(service_test PRIVATE granular::service granular::options SQLite::SQLite3 GTest::gtest_main)
 # The restart test drives the real binary (SIGTERM, restart, resume).
 target_compile_definitions(service_test PRIVATE GRANULARD_BIN="$<TARGET_FILE:granulard>")
 add_dependencies(service_test granulard)

@@ -19,6 +19,7 @@ struct DaemonOptions {
   int port = 8080;  ///< 0 = any free port (see Daemon::port())
   std::string db = "granulard.db";
   SchedulerOptions scheduler;
+  int busy_timeout_ms = 60000;  ///< --busy-timeout: a write waits this long for another process's lock
   api::ApiConfig api;
 };
 

@@ -34,6 +34,7 @@ struct SchedulerOptions {
   std::size_t sample_batch = 4096;     ///< samples buffered before a "samples" event
   double chunk_seconds = 0.05;         ///< wall time per advance() call: bounds cancel latency
   bool probe_cost = true;              ///< calibrate the estimate's cost model at start()
+  int busy_timeout_ms = 60000;         ///< the store's, named in a run's failure when it ran out
   int setup_threads = 2;               ///< scenes built at once for estimates
   std::size_t setup_queue = 32;        ///< estimates waiting for a setup thread; 503 beyond
 };
@@ -79,6 +80,8 @@ class Scheduler final : public api::Backend {
   void committed(const std::string& id, std::int64_t seq);
   void worker_loop();
   void execute(const std::string& id, const std::shared_ptr<RunState>& st);
+  /// Records a kept checkpoint (`back` places before the newest) that could not be resumed.
+  void skipped_checkpoint(RunState& st, const std::string& id, int back, std::int64_t step, const std::string& reason);
 
   storage::Store& store_;
   SchedulerOptions options_;

@@ -45,6 +45,17 @@ class ConflictError : public StoreError {
  public:
   using StoreError::StoreError;
 };
+/// The database stayed locked by another connection (another process) for longer than
+/// StoreOptions::busy_timeout_ms, through SQLite's retries with backoff.
+class BusyError : public StoreError {
+ public:
+  using StoreError::StoreError;
+};
+/// A stored checkpoint whose blob does not match the checksum in its event.
+class CorruptCheckpointError : public StoreError {
+ public:
+  using StoreError::StoreError;
+};
 /// Request refused before touching the database: unknown event type, malformed payload,
 /// non-finite sample, bad page token or range key. Maps to HTTP 400/422, not 500.
 class InvalidInputError : public StoreError {
@@ -53,7 +64,9 @@ class InvalidInputError : public StoreError {
 };
 
 struct StoreOptions {
-  int busy_timeout_ms = 5000;
+  /// How long a write waits for a lock another connection holds, retried with SQLite's
+  /// backoff (1 ms growing to 100 ms between tries), before it fails with BusyError.
+  int busy_timeout_ms = 60000;
   int checkpoints_kept = 3;
   /// Event types beyond the run lifecycle, declared by the parts that emit them (the
   /// service's own and the scenes' domain events). A rebuild projects what they declare.
@@ -176,6 +189,9 @@ class Store {
                                              std::optional<double> from,
                                              std::optional<double> to, int buckets) = 0;
   virtual std::optional<Checkpoint> latest_checkpoint(const std::string& run_id) = 0;
+  /// The kept checkpoint `n` places before the newest (0 = the newest); nullopt past the
+  /// oldest kept. Throws StoreError when its blob does not match its checksum.
+  virtual std::optional<Checkpoint> checkpoint_back(const std::string& run_id, int n) = 0;
   /// The kept checkpoint with sim_time closest to `sim_time` (ties: the later one).
   virtual std::optional<Checkpoint> checkpoint_nearest(const std::string& run_id,
                                                        double sim_time) = 0;
