@@ -4,8 +4,11 @@
 #include "granular/api/request.hpp"
 
 #include <cmath>
+#include <algorithm>
 #include <cstdio>
+#include <functional>
 #include <limits>
+#include <optional>
 #include <map>
 #include <set>
 
@@ -133,10 +136,9 @@ struct Walker {
                                            " belongs to another scenario"});
       } else {
         auto known = children(prefix);
-        if (depth == 0) {
-          known.push_back(std::string(kScenarioField));
-          known.push_back(std::string(kPresetField));
-        }
+        if (depth == 0)
+          for (const auto f : {kScenarioField, kPresetField})
+            if (std::find(known.begin(), known.end(), f) == known.end()) known.emplace_back(f);
         structural.push_back({ptr, "", "unknown field " + quote(key) + "; known here: " + join(known)});
       }
     }
@@ -159,7 +161,8 @@ struct Walker {
           values.push_back({ptr, "", "out of bounds: " + fmt_num(d) + " not in " + bounds_text(info)});
           return;
         }
-        scenes::set_param(params, info, scenes::ParamValue{d});
+        // -0.0 is 0: the same run, so the same canonical JSON and hash.
+        scenes::set_param(params, info, scenes::ParamValue{d == 0.0 ? 0.0 : d});
         break;
       }
       case ParamType::integer: {
@@ -230,6 +233,33 @@ struct Walker {
   }
 };
 
+/// Finds the first key given twice in one object while the body is parsed (JSON allows it
+/// and the library keeps the last; a request that says two things is refused instead).
+struct DuplicateKeys {
+  std::vector<std::string> pointers;  // of each open object or array
+  std::vector<bool> is_object;
+  std::vector<std::set<std::string>> seen;
+  std::string last_key;
+  std::optional<std::string> duplicate;
+
+  bool operator()(int, json::parse_event_t event, json& parsed) {
+    using E = json::parse_event_t;
+    if (event == E::object_start || event == E::array_start) {
+      std::string ptr;
+      if (!pointers.empty()) ptr = pointers.back() + "/" + (is_object.back() ? escape_token(last_key) : std::string("-"));
+      pointers.push_back(std::move(ptr));
+      is_object.push_back(event == E::object_start);
+      seen.emplace_back();
+    } else if (event == E::object_end || event == E::array_end) {
+      if (!pointers.empty()) pointers.pop_back(), is_object.pop_back(), seen.pop_back();
+    } else if (event == E::key && !seen.empty()) {
+      last_key = parsed.is_string() ? parsed.get<std::string>() : std::string();
+      if (!seen.back().insert(last_key).second && !duplicate) duplicate = pointers.back() + "/" + escape_token(last_key);
+    }
+    return true;
+  }
+};
+
 std::map<std::string, const scenes::ParamInfo*> table_map(std::string_view s) {
   std::map<std::string, const scenes::ParamInfo*> m;
   for (const auto& info : scenes::parameter_table(s)) m[info.pointer] = &info;
@@ -256,8 +286,9 @@ json value_to_json(const scenes::ParamValue& v) {
 
 std::variant<ParsedRequest, Problem> parse_run_request(std::string_view body, const RunLimits& limits) {
   json doc;
+  DuplicateKeys dup;
   try {
-    doc = json::parse(body.begin(), body.end());
+    doc = json::parse(body.begin(), body.end(), std::ref(dup));
   } catch (const json::parse_error& e) {
     // Our own words and the byte offset; the library's message is not for users.
     return field_problem(400, "Malformed JSON",
@@ -267,6 +298,8 @@ std::variant<ParsedRequest, Problem> parse_run_request(std::string_view body, co
   }
   if (!doc.is_object())
     return field_problem(400, "Invalid request", {{"", "", "the body must be a JSON object, got " + type_name(doc)}});
+  if (dup.duplicate)
+    return field_problem(400, "Invalid request", {{*dup.duplicate, "", "given more than once; each field may appear once"}});
 
   const auto scen_it = doc.find(std::string(kScenarioField));
   if (scen_it == doc.end())
@@ -301,7 +334,7 @@ std::variant<ParsedRequest, Problem> parse_run_request(std::string_view body, co
   }
   params.scenario = scenario;
   params.preset = preset_name;
-  params.threads = limits.max_threads;
+  params.threads = limits.default_threads > 0 ? limits.default_threads : limits.max_threads;
 
   const auto table = table_map(scenario);
   std::set<std::string> other_groups;
@@ -321,7 +354,7 @@ std::variant<ParsedRequest, Problem> parse_run_request(std::string_view body, co
                                                      " grains per run, got " + std::to_string(params.grains.count)});
   if (w.given.count("/threads") && params.threads > limits.max_threads)
     limit_issues.push_back({"/threads", "", "this daemon grants at most " + std::to_string(limits.max_threads) +
-                                                " threads per run (--threads-per-run)"});
+                                                " threads per run (" + limits.threads_source + ")"});
   if (!limit_issues.empty()) return field_problem(422, "Limit exceeded", std::move(limit_issues));
 
   std::vector<Issue> rule_issues;

@@ -68,17 +68,24 @@ void add_run_routes(Router& router, const RouteContext& ctx) {
       return send_problem(res, field_problem(422, "Scene cannot be built", {{be->pointer, "", be->message}}));
     const auto& e = std::get<scenes::Estimate>(est);
     if (e.steps > ctx.config.run_limits.max_steps) {
-      // A tolerance-chosen dt is what makes the steps; name it then, not the duration.
+      // What makes the steps is named: a dt given explicitly or chosen by a tolerance when
+      // it is far below the stability limit, else the duration.
       const bool by_tolerance = e.dt_source == "tolerance";
+      const bool by_dt = e.dt_source == "explicit" && e.dt_limit > 0 && e.dt < 0.01 * e.dt_limit;
       char dt_text[32];
       std::snprintf(dt_text, sizeof dt_text, "%.3g", e.dt);
+      const std::string field = by_tolerance ? "/integrator/tolerance" : by_dt ? "/integrator/dt" : "/duration/sim_time";
+      const std::string remedy = by_tolerance ? " (loosen the tolerance, shorten the duration or raise --max-steps)"
+                                 : by_dt      ? " (a larger dt, a shorter duration or a higher --max-steps)"
+                                              : " (shorten the duration or raise --max-steps)";
       return send_problem(res, field_problem(422, "Limit exceeded",
-                                             {{by_tolerance ? "/integrator/tolerance" : "/duration/sim_time", "",
+                                             {{field, "",
                                                "the run would take " + std::to_string(e.steps) + " steps" +
-                                                   (by_tolerance ? std::string(" at the dt = ") + dt_text + " this tolerance needs" : "") +
+                                                   (by_tolerance ? std::string(" at the dt = ") + dt_text + " this tolerance needs"
+                                                    : by_dt      ? std::string(" at dt = ") + dt_text
+                                                                 : std::string()) +
                                                    "; this daemon accepts at most " + std::to_string(ctx.config.run_limits.max_steps) +
-                                                   (by_tolerance ? " (loosen the tolerance, shorten the duration or raise --max-steps)"
-                                                                 : " (shorten the duration or raise --max-steps)")}}));
+                                                   remedy}}));
     }
     json estimate = {{"dt", e.dt},
                      {"dt_limit", e.dt_limit},

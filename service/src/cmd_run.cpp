@@ -1,6 +1,7 @@
 // granulard run SCENE.json [--db FILE]: one run offline. With --db it is recorded like a
 // daemon run (events, samples, checkpoints); without, it runs in memory. Prints the
 // summary JSON on stdout; exit 0 when the run succeeded, 1 when it failed, 2 on bad input.
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <fstream>
@@ -47,6 +48,12 @@ int cmd_run(int argc, char** argv) {
   buf << in.rdbuf();
   api::RunLimits limits;
   limits.max_grains = 1 << 30;
+  // Offline the machine is the user's own: its cores are the thread limit (one by default),
+  // and no setup bound stands between a user and the scene they asked for.
+  limits.max_threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  limits.default_threads = 1;
+  limits.threads_source = "the cores of this machine";
+  limits.max_wall_spheres = limits.max_spheres = limits.max_setup_seconds = limits.max_setup_bytes = 1e300;
   const auto parsed = api::parse_run_request(buf.str(), limits);
   if (const auto* p = std::get_if<api::Problem>(&parsed)) {
     std::fprintf(stderr, "granulard run: %s: %s\n", scene.c_str(), p->detail.c_str());

@@ -104,6 +104,52 @@ TEST(Request, LimitsApply) {
   EXPECT_EQ(std::get<Problem>(r).errors[0].pointer, "/grains/count");
 }
 
+TEST(Request, NegativeZeroIsZero) {
+  // Issue 18.9: dt -0.0 and 0 hashed differently although they are the same run.
+  const auto a = parse_run_request(R"({"scenario":"drum","integrator":{"dt":0}})", kLimits);
+  const auto b = parse_run_request(R"({"scenario":"drum","integrator":{"dt":-0.0}})", kLimits);
+  ASSERT_TRUE(std::holds_alternative<ParsedRequest>(a));
+  ASSERT_TRUE(std::holds_alternative<ParsedRequest>(b));
+  EXPECT_EQ(std::get<ParsedRequest>(a).param_hash, std::get<ParsedRequest>(b).param_hash);
+  EXPECT_EQ(std::get<ParsedRequest>(a).resolved.dump(), std::get<ParsedRequest>(b).resolved.dump());
+}
+
+TEST(Request, DuplicateKeysAreRefusedWithTheirPointer) {
+  auto p = bad(R"({"scenario":"drum","seed":1,"seed":2})");
+  EXPECT_EQ(p.status, 400);
+  ASSERT_FALSE(p.errors.empty());
+  EXPECT_EQ(p.errors[0].pointer, "/seed");
+  p = bad(R"({"scenario":"drum","drum":{"omega":0.1},"grains":{"count":5,"count":6}})");
+  ASSERT_FALSE(p.errors.empty());
+  EXPECT_EQ(p.errors[0].pointer, "/grains/count");
+  // The same key in two objects is no duplicate.
+  ok(json::parse(R"({"scenario":"drum","grains":{"count":5},"drum":{"diameter":80}})"));
+}
+
+TEST(Request, UnknownFieldListsEachKnownNameOnce) {
+  const auto p = bad(R"({"scenario":"drum","bogus":1})");
+  ASSERT_FALSE(p.errors.empty());
+  const auto& d = p.errors[0].detail;
+  const auto first = d.find("preset");
+  ASSERT_NE(first, std::string::npos) << d;
+  EXPECT_EQ(d.find("preset", first + 1), std::string::npos) << d;
+}
+
+TEST(Request, OfflineThreadsAreBoundByTheCoresNotADaemonFlag) {
+  RunLimits offline;
+  offline.max_threads = 2;
+  offline.default_threads = 1;
+  offline.threads_source = "the cores of this machine";
+  auto r = parse_run_request(R"({"scenario":"drum","threads":2})", offline);
+  ASSERT_TRUE(std::holds_alternative<ParsedRequest>(r));
+  EXPECT_EQ(std::get<ParsedRequest>(r).params.threads, 2);
+  r = parse_run_request(R"({"scenario":"drum"})", offline);
+  EXPECT_EQ(std::get<ParsedRequest>(r).params.threads, 1);
+  r = parse_run_request(R"({"scenario":"drum","threads":3})", offline);
+  ASSERT_TRUE(std::holds_alternative<Problem>(r));
+  EXPECT_EQ(std::get<Problem>(r).errors[0].detail.find("--threads-per-run"), std::string::npos);
+}
+
 TEST(Request, IntegralFloatAcceptedForIntegers) {
   const auto r = ok({{"scenario", "drum"}, {"grains", {{"count", 30.0}}}});
   EXPECT_EQ(r.params.grains.count, 30);

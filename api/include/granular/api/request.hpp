@@ -21,6 +21,8 @@ struct RunLimits {
   std::int64_t max_grains = 20000;
   std::uint64_t max_steps = 200'000'000;
   int max_threads = 1;  ///< threads per run the daemon grants
+  int default_threads = 0;  ///< threads when the request names none; 0 = max_threads
+  std::string threads_source = "--threads-per-run";  ///< what sets max_threads, for the 422
   // Setup cost, checked from the parameters before anything is built (scenes::setup_cost).
   double max_wall_spheres = 20000;    ///< --max-wall-spheres
   double max_spheres = 120000;        ///< --max-spheres: wall and grain spheres
