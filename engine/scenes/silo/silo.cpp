@@ -5,18 +5,6 @@
 namespace granular::scenes {
 namespace {
 
-ParamEntry integer_entry(std::string pointer, double lo, double hi, std::string description,
-                         std::int64_t& (*field)(ScenarioParams&)) {
-  ParamEntry e;
-  e.info.pointer = std::move(pointer);
-  e.info.type = ParamType::integer;
-  e.info.description = std::move(description);
-  e.info.min = lo, e.info.max = hi;
-  e.get = [field](const ScenarioParams& p) { return ParamValue(field(const_cast<ScenarioParams&>(p))); };
-  e.set = [field](ScenarioParams& p, const ParamValue& v) { field(p) = std::get<std::int64_t>(v); };
-  return e;
-}
-
 class SiloScene final : public SceneOf<SiloState> {
  public:
   std::string_view name() const override { return "silo"; }
@@ -56,7 +44,7 @@ class SiloScene final : public SceneOf<SiloState> {
     t.push_back(number_param("/silo/transient", "T", 0.0, 1e6,
                              "the steady flow-rate window starts this long after the gate opens",
                              [](ScenarioParams& p) -> double& { return silo_spec(p).transient; }));
-    t.push_back(integer_entry("/silo/blocks", 2, 1e4,
+    t.push_back(integer_param("/silo/blocks", "", 2, 1e4,
                               "equal blocks of the window whose rates give the flow rate's error (their standard "
                               "deviation over sqrt(blocks))",
                               [](ScenarioParams& p) -> std::int64_t& { return silo_spec(p).blocks; }));

@@ -169,13 +169,7 @@ bool SiloState::put_on_top(RunCore& core, double size) {
               "/silo/width");
     return false;
   }
-  if (g.model == GrainModel::sphere) {
-    sim.add_sphere_grain({x, y}, v, size, g.density);
-  } else {
-    const double ratio = ratio_of(g);
-    const double rho = g.density * (g.fixed_mass ? fixed_mass_density_factor(ratio) : 1.0);
-    sim.add_composite_grain({x, y}, v, size, size / ratio, angle, rho);
-  }
+  add_grain(sim, g, {x, y}, size, angle, v);
   return true;
 }
 
