@@ -70,11 +70,12 @@ class SiloScene final : public SceneOf<SiloState> {
       return true;
     }
     if (name == "quick") {
-      // Stiffer contacts than the quick drum (Y = alpha = 4e4, not 1e4): in a bed 40-100 L
-      // deep a composite grain's corner sphere is pressed past the 0.8 overlap limit at 1e4
-      // (docs/scenes.md, "Silo"). dt is set by the damping, so it costs no steps.
-      p.material.Y = 4e4;
-      p.material.alpha = 4e4;
+      // Stiffer contacts than the quick drum (Y = alpha = 1e5, not 1e4): in a bed 40-100 L
+      // deep a composite grain's corner sphere is pressed past the 0.8 overlap limit at 1e4,
+      // and at 4e4 the discharge reached 0.61 (docs/scenes.md, "Silo"). dt is set by the
+      // damping, so it costs no steps.
+      p.material.Y = 1e5;
+      p.material.alpha = 1e5;
       p.grains.count = 400;
       s.width = 80.0;
       s.orifice = 24.0;  // 8 L: composite grains clog at 16 (docs/scenes.md)
@@ -88,7 +89,7 @@ class SiloScene final : public SceneOf<SiloState> {
   std::string preset_description(std::string_view name) const override {
     if (name == "paper") return "silo: 600 grains in W = 260, D_o = 30, 50 T of discharge (the paper has no silo)";
     if (name == "quick")
-      return "silo: 400 grains in W = 80, D_o = 24, 40 T of discharge; Y = alpha = 4e4 (a deep bed, see "
+      return "silo: 400 grains in W = 80, D_o = 24, 40 T of discharge; Y = alpha = 1e5 (a deep bed, see "
              "docs/scenes.md)";
     return {};
   }
