@@ -179,6 +179,7 @@ Outcome run_to_end(ScenarioRun& run, std::uint64_t chunk = 5000) {
       break;
     }
   }
+  if (const auto st = run.advance(0); o.failure.empty() && !st.ok) o.failure = st.reason;
   o.summary = run.summary();
   return o;
 }

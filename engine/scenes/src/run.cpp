@@ -176,6 +176,9 @@ engine::StepStatus ScenarioRun::advance(std::uint64_t max_steps) {
     if (now % c.sample_every == 0) scene_->sample(c);
   }
   c.wall_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  // A scene's rules may end the run with core.fail() between steps (a drum with no room to
+  // pour, a silo full to its walls): the engine's status was ok, the run's is not.
+  if (!c.failure.empty()) status = {false, c.failure};
   return status;
 }
 
