@@ -349,6 +349,23 @@ TEST(SiloRun, CompositeGrainsFillAndFlow) {
   EXPECT_DOUBLE_EQ(summary_value(o.summary, "grain_width_d"), 3.0);  // L ~ N(3,1) on [1,5]: mean 3
 }
 
+TEST(SiloParams, SetupCostCountsTheWallsTheFillMakesTall) {
+  // The estimate from the parameters alone against the walls build() places, for a tiny
+  // silo of spheres and the quick preset's composite grains (walls ~3x taller than the
+  // floor is wide). Random radii of relative sd 0.3 (truncated at +-2 sd) put a column's
+  // count within a few % of length / (2 mean) over tens of spheres: 15 % covers it.
+  auto tall = *preset("silo", "quick");
+  for (const auto& p : {tiny_silo(), tall}) {
+    const auto cost = setup_cost(p);
+    auto built = ScenarioRun::build(p);
+    ASSERT_TRUE(std::holds_alternative<ScenarioRun>(built));
+    const auto placed = static_cast<double>(std::get<ScenarioRun>(built).simulation().wall_sphere_count());
+    EXPECT_NEAR(cost.wall_spheres, placed, 0.15 * placed) << "width " << silo_spec(p).width;
+    // The side walls outnumber the floor: the grain count is what makes them many.
+    EXPECT_EQ(cost.wall_pointer, "/grains/count");
+  }
+}
+
 TEST(SiloParams, RulesNameTheField) {
   const auto first_error = [](const ScenarioParams& p) {
     const auto errors = validate(p);

@@ -1,5 +1,8 @@
 // The silo scene's descriptor: its parameters, presets, rules, observables and events, and
 // the hooks that build, restore and estimate its runs (silo_state.cpp).
+#include <algorithm>
+#include <cmath>
+
 #include "silo/silo_state.hpp"
 
 namespace granular::scenes {
@@ -49,6 +52,17 @@ class SiloScene final : public SceneOf<SiloState> {
                               "deviation over sqrt(blocks))",
                               [](ScenarioParams& p) -> std::int64_t& { return silo_spec(p).blocks; }));
     return t;
+  }
+
+  WallEstimate walls(const ScenarioParams& p) const override {
+    // Touching spheres of mean radius r: the floor from the orifice's rims to the side
+    // walls, two side columns as tall as the fill makes them (silo_wall_top), the gate.
+    const auto& s = silo_spec(p);
+    const double r = std::max(p.grains.size_mean, 1e-300);
+    const double floor = std::max(0.0, s.width - s.orifice) / (2.0 * r) + 2.0;
+    const double sides = 2.0 * (silo_wall_top(p) / (2.0 * r) + 2.0);
+    const double gate = std::ceil(s.orifice / (2.0 * r));
+    return {floor + sides + gate, sides > floor ? "/grains/count" : "/silo/width"};
   }
 
   std::string describe(std::string_view pointer) const override {

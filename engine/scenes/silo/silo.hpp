@@ -24,6 +24,10 @@ struct SiloSpec {
 /// truncated size distribution (unit: L).
 double silo_grain_width(const GrainSpec& g);
 
+/// Height of the side walls above the floor's centre line: twice the fill stacked loosely
+/// (unit: L).
+double silo_wall_top(const ScenarioParams& p);
+
 inline SiloSpec& silo_spec(ScenarioParams& p) { return p.scene.get<SiloSpec>(); }
 inline const SiloSpec& silo_spec(const ScenarioParams& p) { return p.scene.get<SiloSpec>(); }
 

@@ -52,6 +52,16 @@ double wall_radius(Rng& rng, double mean, double rel_sd) {
 
 }  // namespace
 
+double silo_wall_top(const ScenarioParams& p) {
+  // Walls twice as tall as the fill stacked in boxes of half-side half_extent (a loose
+  // packing): room for a rough top and for the grains put back on it. Wall spheres that no
+  // grain comes near cost next to nothing.
+  const auto& g = p.grains;
+  const auto m = truncated_normal_moments(g.size_mean, g.size_sd, g.size_min, g.size_max);
+  const double box = 2.0 * half_extent(g, 1.0);
+  return 2.0 * static_cast<double>(g.count) * box * box * m.mean_square / silo_spec(p).width + 6.0 * g.size_max;
+}
+
 double silo_grain_width(const GrainSpec& g) {
   const double mean = truncated_normal_moments(g.size_mean, g.size_sd, g.size_min, g.size_max).mean;
   return g.model == GrainModel::composite ? mean : 2.0 * mean;
@@ -76,12 +86,7 @@ std::optional<BuildError> SiloState::build(RunCore& core) {
   // that a grain has settled before the next lands on it (docs/scenes.md).
   fill_rate = s.fill_rate > 0 ? s.fill_rate : 0.5 * (s.width / d) / std::sqrt(d / P.material.g);
   v_support = std::sqrt(P.material.g * d);
-  // Walls twice as tall as the fill stacked in boxes of half-side half_extent (a loose
-  // packing): room for a rough top and for the grains put back on it. Wall spheres that no
-  // grain comes near cost next to nothing.
-  const auto m = truncated_normal_moments(g.size_mean, g.size_sd, g.size_min, g.size_max);
-  const double box = 2.0 * half_extent(g, 1.0);
-  wall_top = 2.0 * static_cast<double>(g.count) * box * box * m.mean_square / s.width + 6.0 * g.size_max;
+  wall_top = silo_wall_top(P);
   // A grain whose centre is this far below the floor's centre line touches no wall sphere
   // and no grain still in the silo (it may touch one falling out just above it).
   const double wall_max = g.size_mean * (1.0 + 2.0 * s.wall_size_sd);
