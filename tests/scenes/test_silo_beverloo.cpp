@@ -2,8 +2,9 @@
 // per grain model, fitted with W = C (D_o - k d)^(3/2); prints the table, the fit and a
 // blocking check of the errors, and with GRANULAR_SILO_STUDY_DIR set writes beverloo.csv
 // and beverloo.svg there (docs/silo/, docs/scenes.md "Beverloo's law"). With
-// GRANULAR_SILO_STUDY_FROM set to such a CSV the rates are read from it, not run: the fit,
-// its checks and the figure are redone from the table in a second.
+// GRANULAR_SILO_STUDY_FROM set to such a CSV the orifices it has are read from it, only the
+// others run: the fit, its checks and the figure are redone from the table, and a study
+// grows by one orifice at the cost of one run.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -109,6 +110,13 @@ Point run_point(const ScenarioParams& p) {
   return pt;
 }
 
+/// A failure message as one CSV field (no commas, no line breaks).
+std::string unquoted(std::string s) {
+  for (char& c : s)
+    if (c == ',' || c == '\n') c = ';';
+  return s;
+}
+
 /// The points of a table written by write_outputs, by (model, D_o/d rounded to 1e-6).
 using Table = std::map<std::pair<std::string, long long>, Point>;
 long long orifice_key(double orifice_over_d) { return std::llround(orifice_over_d * 1e6); }
@@ -128,6 +136,7 @@ Table read_table(const std::string& path) {
     pt.orifice = num(f[2]), pt.rate = num(f[4]), pt.error = num(f[5]), pt.window = num(f[6]);
     pt.grains = num(f[7]), pt.clogs = num(f[8]), pt.max_overlap = num(f[9]), pt.wall_seconds = NAN;
     pt.blocked_errors.assign(std::size(kBlockings), NAN);
+    if (f.size() > 16) pt.failure = f[16];
     t[{f[0], orifice_key(num(f[3]))}] = pt;
   }
   return t;
@@ -177,17 +186,10 @@ void run_study(const Study& st) {
   const Table table = from ? read_table(from) : Table{};
   // One run at a time, one engine thread each (the engine's results do not depend on it).
   for (double x : st.orifice_over_d) {
-    Point pt;
-    if (from) {
-      const auto it = table.find({st.name, orifice_key(x)});
-      if (it == table.end()) {
-        ADD_FAILURE() << st.name << " D_o/d = " << x << " is not in " << from;
-        continue;
-      }
-      pt = it->second;
-    } else {
-      pt = run_point(study_silo(st.model, st.width, st.count, x * d, st.discharge, st.transient));
-    }
+    const auto it = table.find({st.name, orifice_key(x)});
+    const Point pt = it != table.end()
+                         ? it->second
+                         : run_point(study_silo(st.model, st.width, st.count, x * d, st.discharge, st.transient));
     std::printf("  %5.2f  %8.3f  %8.3f  %9.3f  %10.2f  %6.0f  %5.0f  %11.3f  %8.0f ", pt.orifice / d, pt.orifice, pt.rate,
                 pt.error, pt.window, pt.grains, pt.clogs, pt.max_overlap, pt.wall_seconds);
     for (double e : pt.blocked_errors) std::printf(" %.2f", e);
@@ -217,8 +219,8 @@ void run_study(const Study& st) {
     EXPECT_LT(fit.chi2, fit.dof + 3.0 * std::sqrt(2.0 * fit.dof));
     // k of order 1.5 for disks in published 2D work (physics.md); the issue asks for 1..3:
     // k within 2 of its errors of [1, 3], and an error small enough for that to say
-    // something. (The composite grains' k comes out at 3.24 +- 0.43: above 3, within its
-    // error of it; docs/scenes.md.)
+    // something. (The composite grains fail the chi2 check: 14.0 for 3 dof with their
+    // 10-block errors; docs/scenes.md, "Beverloo's law".)
     EXPECT_LT(fit.k_err, 0.75);
     EXPECT_GT(fit.k + 2.0 * fit.k_err, 1.0);
     EXPECT_LT(fit.k - 2.0 * fit.k_err, 3.0);
@@ -232,7 +234,7 @@ void write_outputs(const std::string& dir, const std::vector<Result>& all) {
   namespace plot = granular::plot;
   std::ofstream csv(dir + "/beverloo.csv");
   csv.precision(10);  // enough for GRANULAR_SILO_STUDY_FROM to redo the fit to ~1e-9
-  csv << "model,d,orifice,orifice_over_d,rate,rate_err,window,grains,clogs,max_overlap,C,C_err,k,k_err,chi2,dof\n";
+  csv << "model,d,orifice,orifice_over_d,rate,rate_err,window,grains,clogs,max_overlap,C,C_err,k,k_err,chi2,dof,failure\n";
   plot::PlotSpec spec;
   spec.title = "Beverloo's law in the silo, exponent 3/2: (W/C)^(2/3) / d = D_o / d - k";
   spec.x_label = "D_o / d";
@@ -249,8 +251,9 @@ void write_outputs(const std::string& dir, const std::vector<Result>& all) {
     for (const auto& pt : r.points) {
       csv << r.study->name << ',' << r.d << ',' << pt.orifice << ',' << pt.orifice / r.d << ',' << pt.rate << ','
           << pt.error << ',' << pt.window << ',' << pt.grains << ',' << pt.clogs << ',' << pt.max_overlap << ',' << f.C
-          << ',' << f.C_err << ',' << f.k << ',' << f.k_err << ',' << f.chi2 << ',' << f.dof << '\n';
-      if (!f.ok || !(pt.rate > 0) || pt.window < kMinWindow) continue;
+          << ',' << f.C_err << ',' << f.k << ',' << f.k_err << ',' << f.chi2 << ',' << f.dof << ','
+          << unquoted(pt.failure) << '\n';
+      if (!f.ok || !(pt.rate > 0) || pt.window < kMinWindow || !pt.failure.empty()) continue;
       const double y = std::pow(pt.rate / f.C, 2.0 / 3.0) / r.d;
       pts.x.push_back(pt.orifice / r.d), pts.y.push_back(y), pts.y_err.push_back(2.0 / 3.0 * y * pt.error / pt.rate);
       x_max = std::max(x_max, pt.orifice / r.d);
@@ -277,11 +280,13 @@ class StudyOutput : public ::testing::Environment {
 };
 const auto* const kOutput = ::testing::AddGlobalTestEnvironment(new StudyOutput);
 
-// Orifices from where clogs stop cutting the window short up to W/D_o ~ 4 (at W/D_o = 3.5
-// the crater over a wide orifice moves faster than sqrt(g d) and recycled grains pile up at
-// the walls until the silo is full); a bed ~1.5 D_o deep at the largest.
+// Orifices from where clogs stop cutting the window short up to W/D_o ~ 4.6: over a wider
+// orifice the crater moves faster than sqrt(g d), recycled grains are put only beside it,
+// pile up at the walls and fill the silo to their top (spheres through 10 d in W = 100, the
+// run's end after 31 T of discharge; through 12 d after 16 T). A bed ~1.5 D_o deep at the
+// largest.
 TEST(SiloBeverloo, SpheresFollowTheLawWithExponentThreeHalves) {
-  static const Study spheres{GrainModel::sphere, "spheres", 100.0, 750, {5, 6, 7, 8, 9, 10}, 50.0, 10.0};
+  static const Study spheres{GrainModel::sphere, "spheres", 100.0, 750, {4.5, 5, 6, 7, 8, 9}, 50.0, 10.0};
   run_study(spheres);
 }
 

@@ -76,8 +76,8 @@ TEST(SiloBeverlooCheck, TwoOrificesPutKBetweenOneAndThree) {
   const double k_err = (kD2 - kD1) / ((1.0 - r) * (1.0 - r)) * r_err;
   std::printf("W(%g d) = %.2f +- %.2f, W(%g d) = %.2f +- %.2f M/T: k = %.3f +- %.3f\n", kD1, a.rate, a.error, kD2, b.rate,
               b.error, k, k_err);
-  // The check has teeth only while the errors are small (k = 1.55 +- 0.56 when written):
-  // W proportional to D_o would give k = -2.8 and fail, as would any k above ~4. Two
+  // The check has teeth only while the errors are small (k = 0.81 +- 0.40 when written):
+  // W proportional to D_o would give k = -2.8 and fail, as would any k above ~3.8. Two
   // widths cannot test the exponent; the long test's six can.
   EXPECT_LT(k_err, 0.75);
   // k in [1, 3] within 2 errors (the long test fits it over six orifices, docs/scenes.md).
