@@ -13,6 +13,18 @@ using granular::engine::testing::mechanical;
 
 namespace {
 
+// 144 disks with random velocities in a ring of wall spheres (radius 20), no gravity.
+void fill_gas(Simulation& s) {
+  add_ring(s, {0, 0}, 20.0, 0.5);
+  std::mt19937_64 rng(99);
+  std::uniform_real_distribution<double> U(-1.0, 1.0);
+  for (int i = 0; i < 12; ++i)
+    for (int j = 0; j < 12; ++j) {
+      const double x = -13.2 + 2.4 * i, y = -13.2 + 2.4 * j;
+      s.add_sphere_grain({x, y}, {3.0 * U(rng), 3.0 * U(rng)}, 0.8 + 0.3 * std::abs(U(rng)), 1.0);
+    }
+}
+
 Simulation gas(Scheme scheme, double gamma, double dt_factor) {
   SimulationConfig c;
   c.effects.gravity = false;
@@ -22,14 +34,7 @@ Simulation gas(Scheme scheme, double gamma, double dt_factor) {
   probe.add_sphere_grain({0, 0}, {0, 0}, 0.8, 1.0);
   c.integrator.dt = probe.stability().dt_default * dt_factor;
   Simulation s(c);
-  add_ring(s, {0, 0}, 20.0, 0.5);
-  std::mt19937_64 rng(99);
-  std::uniform_real_distribution<double> U(-1.0, 1.0);
-  for (int i = 0; i < 12; ++i)
-    for (int j = 0; j < 12; ++j) {
-      const double x = -13.2 + 2.4 * i, y = -13.2 + 2.4 * j;
-      s.add_sphere_grain({x, y}, {3.0 * U(rng), 3.0 * U(rng)}, 0.8 + 0.3 * std::abs(U(rng)), 1.0);
-    }
+  fill_gas(s);
   EXPECT_FALSE(s.prepare().has_value());
   return s;
 }
@@ -132,13 +137,7 @@ TEST_P(ElasticGas, DefaultDtKeepsEnergyWithinOnePercentOverTenThousandCollisions
   c.integrator.scheme = GetParam().scheme;
   c.integrator.corrector = GetParam().corrector;
   Simulation s(c);  // automatic dt
-  add_ring(s, {0, 0}, 20.0, 0.5);
-  std::mt19937_64 rng(99);
-  std::uniform_real_distribution<double> U(-1.0, 1.0);
-  for (int i = 0; i < 12; ++i)
-    for (int j = 0; j < 12; ++j)
-      s.add_sphere_grain({-13.2 + 2.4 * i, -13.2 + 2.4 * j}, {3.0 * U(rng), 3.0 * U(rng)},
-                         0.8 + 0.3 * std::abs(U(rng)), 1.0);
+  fill_gas(s);
   ASSERT_FALSE(s.prepare().has_value());
   ASSERT_EQ(s.dt_source(), "default");
   const double E0 = mechanical(s.energy());
