@@ -84,7 +84,7 @@ std::string region_svg(const Measured& m, const std::vector<std::pair<double, do
 
 std::string combined_svg(const std::vector<Measured>& ms) {
   plot::PlotSpec spec;
-  spec.title = "Enforced regions (log axes): omega dt and gamma dt of the rectangles' corners";
+  spec.title = "Enforced stable regions (log axes): their boundaries in (omega dt, gamma dt)";
   spec.x_label = "omega dt";
   spec.y_label = "gamma dt";
   spec.log_x = spec.log_y = true;

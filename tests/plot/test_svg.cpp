@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <limits>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "granular/plot/svg.hpp"
@@ -97,4 +98,61 @@ TEST(Svg, SnapshotDrawsEveryDisk) {
   std::size_t n = 0;
   for (std::size_t at = svg.find("<circle"); at != std::string::npos; at = svg.find("<circle", at + 1)) ++n;
   EXPECT_EQ(n, 3u);  // the non-finite disk is skipped
+}
+
+namespace {
+/// The x and y attributes of the legend's box (the only rect with a fill-opacity).
+std::pair<double, double> legend_corner(const std::string& svg) {
+  const std::size_t at = svg.rfind("<rect x=\"");
+  EXPECT_NE(at, std::string::npos);
+  const std::string tag = svg.substr(at, svg.find('>', at) - at);
+  EXPECT_NE(tag.find("fill-opacity"), std::string::npos);
+  auto attr = [&](const char* name) {
+    const std::size_t p = tag.find(std::string(" ") + name + "=\"") + std::char_traits<char>::length(name) + 3;
+    return std::stod(tag.substr(p));
+  };
+  return {attr("x"), attr("y")};
+}
+}  // namespace
+
+TEST(Svg, LegendAvoidsTheData) {
+  // A rising line fills the top-right and bottom-left corners; the legend must go to one
+  // of the free ones (top left: the first free corner in the writer's order).
+  PlotSpec p;
+  p.series.push_back({"rising", {0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10}, {0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10}, {}, false});
+  const auto [x, y] = legend_corner(render_plot(p));
+  EXPECT_LT(x, p.width / 2.0);
+  EXPECT_LT(y, p.height / 2.0);
+  // A falling line leaves top right free: the default corner.
+  PlotSpec q;
+  q.series.push_back({"falling", {0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10}, {10, 9, 8, 7, 6, 5, 4, 3, 2, 1, 0}, {}, false});
+  const auto [qx, qy] = legend_corner(render_plot(q));
+  EXPECT_GT(qx, q.width / 2.0);
+  EXPECT_LT(qy, q.height / 2.0);
+}
+
+TEST(Svg, LegendFitsItsLongestLabel) {
+  // 7 px per character at 12 px sans-serif bounds its drawn width from above for ASCII;
+  // the box must stay inside the plot whatever the label length.
+  PlotSpec p;
+  p.series.push_back({std::string(120, 'w'), {0, 1}, {1, 0}, {}, false});
+  const auto svg = render_plot(p);
+  const auto [x, y] = legend_corner(svg);
+  EXPECT_GE(x, 78.0);  // the left margin: the box starts inside the plot area
+  EXPECT_TRUE(well_formed(svg));
+}
+
+TEST(Svg, SeriesCanShareAColour) {
+  PlotSpec p;
+  p.series.push_back({"points", {0, 1}, {0, 1}, {}, true});
+  Series fit{"", {0, 1}, {0, 1}, {}, false};
+  fit.colour = 0;
+  fit.dashed = true;
+  p.series.push_back(fit);
+  const auto svg = render_plot(p);
+  const std::size_t line = svg.find("<polyline");
+  ASSERT_NE(line, std::string::npos);
+  const std::string tag = svg.substr(line, svg.find('>', line) - line);
+  EXPECT_NE(tag.find("#1f77b4"), std::string::npos);  // palette entry 0, not entry 1
+  EXPECT_NE(tag.find("stroke-dasharray"), std::string::npos);
 }

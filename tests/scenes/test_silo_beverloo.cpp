@@ -239,14 +239,13 @@ void write_outputs(const std::string& dir, const std::vector<Result>& all) {
   spec.title = "Beverloo's law in the silo, exponent 3/2: (W/C)^(2/3) / d = D_o / d - k";
   spec.x_label = "D_o / d";
   spec.y_label = "(W / C)^(2/3) / d";
-  double y_max = 0, x_lo = INFINITY;
   for (const auto& r : all) {
     const auto& f = r.fit;
     plot::Series pts, line;
     pts.markers = true;
     char label[96];
     std::snprintf(label, sizeof label, "%s: k = %.2f +- %.2f", r.study->name, f.k, f.k_err);
-    pts.label = label;  // the fitted line, one colour on, has none: the legend stays small
+    pts.label = label;  // the fitted line, in its points' colour, has none: the legend stays small
     double x_max = 0;
     for (const auto& pt : r.points) {
       csv << r.study->name << ',' << r.d << ',' << pt.orifice << ',' << pt.orifice / r.d << ',' << pt.rate << ','
@@ -260,14 +259,9 @@ void write_outputs(const std::string& dir, const std::vector<Result>& all) {
     }
     if (!f.ok) continue;
     line.x = {f.k, x_max * 1.05}, line.y = {0.0, x_max * 1.05 - f.k};
-    y_max = std::max(y_max, line.y[1]), x_lo = std::min(x_lo, f.k);
+    line.colour = static_cast<int>(spec.series.size());
     spec.series.push_back(pts), spec.series.push_back(line);
   }
-  // Headroom for the legend (top right, where the lines end): an unlabelled one-point
-  // line, which draws nothing, 25 % above the highest value.
-  plot::Series room;
-  room.x = {x_lo}, room.y = {1.25 * y_max};
-  if (y_max > 0) spec.series.push_back(room);
   std::ofstream(dir + "/beverloo.svg") << plot::render_plot(spec);
 }
 

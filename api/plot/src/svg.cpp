@@ -7,6 +7,8 @@
 #include <cstdio>
 #include <limits>
 #include <sstream>
+#include <string_view>
+#include <utility>
 
 namespace granular::plot {
 namespace {
@@ -47,6 +49,20 @@ std::string tick_label(double v) {
 constexpr const char* kColours[] = {"#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd",
                                     "#8c564b", "#e377c2", "#7f7f7f", "#bcbd22", "#17becf"};
 
+const char* colour_of(const Series& s, std::size_t position) {
+  const std::size_t k = s.colour >= 0 ? static_cast<std::size_t>(s.colour) : position;
+  return kColours[k % std::size(kColours)];
+}
+
+const char* dash(const Series& s) { return s.dashed ? " stroke-dasharray=\"6,4\"" : ""; }
+
+/// Characters as drawn: UTF-8 continuation bytes do not count (e.g. "±", "Θ").
+std::size_t display_width(std::string_view s) {
+  return static_cast<std::size_t>(std::count_if(s.begin(), s.end(), [](char c) {
+    return (static_cast<unsigned char>(c) & 0xC0) != 0x80;
+  }));
+}
+
 struct Axis {
   bool log = false;
   double lo = 0, hi = 1;
@@ -57,8 +73,10 @@ struct Axis {
 void fit_range(Axis& a, double lo, double hi) {
   if (!(lo <= hi)) lo = a.log ? 1 : 0, hi = a.log ? 10 : 1;
   if (a.log) {
-    lo = std::floor(std::log10(lo));
-    hi = std::ceil(std::log10(hi));
+    // Whole decades, but never with data on the frame: a curve at exactly 10^k would
+    // hide under it.
+    lo = std::min(std::floor(std::log10(lo)), std::log10(lo) - 0.1);
+    hi = std::max(std::ceil(std::log10(hi)), std::log10(hi) + 0.1);
     if (hi <= lo) hi = lo + 1;
   } else {
     if (hi == lo) {
@@ -145,13 +163,14 @@ std::string render_plot(const PlotSpec& spec) {
     << "\" viewBox=\"" << num(ml) << ' ' << num(mt) << ' ' << num(pw) << ' ' << num(ph) << "\" overflow=\"hidden\">\n";
   for (std::size_t k = 0; k < spec.series.size(); ++k) {
     const auto& s = spec.series[k];
-    const char* colour = kColours[k % std::size(kColours)];
+    const char* colour = colour_of(s, k);
     const std::size_t n = std::min(s.x.size(), s.y.size());
     if (!s.markers) {
       std::string pts;
       auto flush = [&] {
         if (!pts.empty())
-          o << "<polyline fill=\"none\" stroke=\"" << colour << "\" stroke-width=\"1.5\" points=\"" << pts << "\"/>\n";
+          o << "<polyline fill=\"none\" stroke=\"" << colour << "\" stroke-width=\"1.5\"" << dash(s) << " points=\""
+            << pts << "\"/>\n";
         pts.clear();
       };
       for (std::size_t i = 0; i < n; ++i) {
@@ -182,20 +201,77 @@ std::string render_plot(const PlotSpec& spec) {
     }
   }
   o << "</svg>\n";
-  // Legend, top right inside the plot area.
-  double ly = mt + 14;
-  for (std::size_t k = 0; k < spec.series.size(); ++k) {
-    if (spec.series[k].label.empty()) continue;
-    const char* colour = kColours[k % std::size(kColours)];
-    const double lx = ml + pw - 190;
-    if (spec.series[k].markers)
-      o << "<circle cx=\"" << num(lx + 10) << "\" cy=\"" << num(ly - 4) << "\" r=\"3.5\" fill=\"none\" stroke=\""
-        << colour << "\" stroke-width=\"1.5\"/>\n";
-    else
-      o << "<line x1=\"" << num(lx) << "\" y1=\"" << num(ly - 4) << "\" x2=\"" << num(lx + 20) << "\" y2=\""
-        << num(ly - 4) << "\" stroke=\"" << colour << "\" stroke-width=\"2\"/>\n";
-    o << "<text x=\"" << num(lx + 26) << "\" y=\"" << num(ly) << "\">" << esc(spec.series[k].label) << "</text>\n";
-    ly += 16;
+  // Legend inside the plot area, sized to its longest label, in the corner that hides the
+  // fewest drawn points (top right when several are equally free), on a translucent box.
+  std::size_t labelled = 0, longest = 0;
+  for (const auto& s : spec.series)
+    if (!s.label.empty()) ++labelled, longest = std::max(longest, display_width(s.label));
+  if (labelled > 0) {
+    const double inset = 6;
+    // Wider than the plot only for absurd labels: then the text runs over, the box does not.
+    const double lw = std::min(36 + 7.0 * static_cast<double>(longest), pw - 2 * inset);
+    const double lh = 16.0 * static_cast<double>(labelled) + 8;
+    const std::pair<double, double> corners[] = {{ml + pw - inset - lw, mt + inset},
+                                                 {ml + inset, mt + inset},
+                                                 {ml + pw - inset - lw, mt + ph - inset - lh},
+                                                 {ml + inset, mt + ph - inset - lh}};
+    auto hidden = [&](double bx, double by) {
+      std::size_t count = 0;
+      auto inside = [&](double X, double Y) { return X >= bx && X <= bx + lw && Y >= by && Y <= by + lh; };
+      for (const auto& s : spec.series) {
+        const std::size_t n = std::min(s.x.size(), s.y.size());
+        bool have_prev = false;
+        double X0 = 0, Y0 = 0;
+        for (std::size_t i = 0; i < n; ++i) {
+          if (!ax.valid(s.x[i]) || !ay.valid(s.y[i])) {
+            have_prev = false;
+            continue;
+          }
+          const double X = px(s.x[i]), Y = py(s.y[i]);
+          count += inside(X, Y);
+          if (i < s.y_err.size() && std::isfinite(s.y_err[i]) && s.y_err[i] != 0.0) {
+            // Error bars hide it as well: sample the bar's drawn extent.
+            const double e = std::fabs(s.y_err[i]);
+            const double lo = ay.valid(s.y[i] - e) ? py(s.y[i] - e) : mt + ph, hi = py(s.y[i] + e);
+            const int steps = std::min(64, static_cast<int>((lo - hi) / 4.0));
+            for (int k = 1; k < steps; ++k) count += inside(X, hi + (lo - hi) * k / steps);
+          }
+          // A line hides the legend along its segments too: sample them every few pixels.
+          if (!s.markers && have_prev) {
+            const int steps = std::min(64, static_cast<int>(std::hypot(X - X0, Y - Y0) / 4.0));
+            for (int k = 1; k < steps; ++k) {
+              const double f = static_cast<double>(k) / steps;
+              count += inside(X0 + f * (X - X0), Y0 + f * (Y - Y0));
+            }
+          }
+          X0 = X, Y0 = Y, have_prev = true;
+        }
+      }
+      return count;
+    };
+    auto [bx, by] = corners[0];
+    std::size_t best = hidden(bx, by);
+    for (const auto& [cx, cy] : corners) {
+      const std::size_t h = hidden(cx, cy);
+      if (h < best) best = h, bx = cx, by = cy;
+    }
+    o << "<rect x=\"" << num(bx) << "\" y=\"" << num(by) << "\" width=\"" << num(lw) << "\" height=\"" << num(lh)
+      << "\" fill=\"white\" fill-opacity=\"0.85\" stroke=\"#c0c0c0\"/>\n";
+    double ly = by + 18;
+    const double lx = bx + 8;
+    for (std::size_t k = 0; k < spec.series.size(); ++k) {
+      const auto& s = spec.series[k];
+      if (s.label.empty()) continue;
+      const char* colour = colour_of(s, k);
+      if (s.markers)
+        o << "<circle cx=\"" << num(lx + 10) << "\" cy=\"" << num(ly - 4) << "\" r=\"3.5\" fill=\"none\" stroke=\""
+          << colour << "\" stroke-width=\"1.5\"/>\n";
+      else
+        o << "<line x1=\"" << num(lx) << "\" y1=\"" << num(ly - 4) << "\" x2=\"" << num(lx + 20) << "\" y2=\""
+          << num(ly - 4) << "\" stroke=\"" << colour << "\" stroke-width=\"2\"" << dash(s) << "/>\n";
+      o << "<text x=\"" << num(lx + 26) << "\" y=\"" << num(ly) << "\">" << esc(s.label) << "</text>\n";
+      ly += 16;
+    }
   }
   o << "</svg>\n";
   return o.str();

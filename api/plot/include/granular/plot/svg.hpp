@@ -14,6 +14,8 @@ struct Series {
   std::vector<double> x, y;
   std::vector<double> y_err;  ///< optional error bars (same length as y, or empty)
   bool markers = false;       ///< points instead of a line
+  int colour = -1;            ///< palette index; -1: the series' position (a fit can share its points' colour)
+  bool dashed = false;        ///< dashed line, e.g. a fit drawn in its data's colour
 };
 
 struct PlotSpec {
