@@ -27,6 +27,7 @@ constexpr Command kBenches[] = {
     {"api", granular::bench::bench_api, "HTTP latency with and without live streams"},
     {"accuracy", granular::bench::bench_accuracy, "integrator error against cost"},
     {"stability", granular::bench::bench_stability, "stable regions of the integrators"},
+    {"peers", granular::bench::bench_peers, "granulard against LAMMPS on the same drum"},
 };
 
 int usage(FILE* out) {
