@@ -4,7 +4,6 @@
 add_library(granular_service
   src/event_types.cpp
   src/scheduler.cpp
-  src/setup_pool.cpp
   src/daemon.cpp
 )
 add_library(granular::service ALIAS granular_service)

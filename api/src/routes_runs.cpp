@@ -56,14 +56,8 @@ void add_run_routes(Router& router, const RouteContext& ctx) {
     if (const auto* p = std::get_if<Problem>(&parsed)) return send_problem(res, *p);
     const auto& run = std::get<ParsedRequest>(parsed);
 
-    const auto built = ctx.backend.estimate(run.params);
-    if (!built) {
-      res.set_header("Retry-After", "5");
-      return send_problem(res, problem(503, "Service Unavailable",
-                                       ctx.backend.stopping() ? "the daemon is stopping"
-                                                              : "every setup thread is busy building scenes; retry later"));
-    }
-    const auto& est = *built;
+    // From the parameters alone, here: the scene is built once, by the worker that runs it.
+    const auto est = ctx.backend.estimate(run);
     if (const auto* be = std::get_if<scenes::BuildError>(&est))
       return send_problem(res, field_problem(422, "Scene cannot be built", {{be->pointer, "", be->message}}));
     const auto& e = std::get<scenes::Estimate>(est);

@@ -4,14 +4,12 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <future>
 #include <random>
 
 #include "granular/service/event_types.hpp"
 #include "granular/api/api.hpp"
 #include "granular/engine/simulation.hpp"
 #include "granular/scenes/scenario.hpp"
-#include "setup_pool.hpp"
 
 namespace granular::service {
 namespace {
@@ -42,10 +40,9 @@ std::string new_run_id() {
 
 Scheduler::Scheduler(storage::Store& store, SchedulerOptions options) : store_(store), options_(options) {
   if (options_.workers < 1) options_.workers = 1;
-  setup_ = std::make_unique<SetupPool>(options_.setup_threads, options_.setup_queue);
 }
 
-Scheduler::~Scheduler() { stop(); }  // setup_ is complete here (setup_pool.hpp)
+Scheduler::~Scheduler() { stop(); }
 
 std::shared_ptr<Scheduler::RunState> Scheduler::track(const std::string& id, std::int64_t version,
                                                       std::int64_t last_seq) {
@@ -124,28 +121,12 @@ scenes::CostModel Scheduler::cost_model() {
   return cost_ ? *cost_ : scenes::builtin_cost_model();
 }
 
-std::optional<std::variant<scenes::Estimate, scenes::BuildError>> Scheduler::estimate(const scenes::ScenarioParams& params) {
-  using Result = std::variant<scenes::Estimate, scenes::BuildError>;
-  auto promise = std::make_shared<std::promise<Result>>();
-  auto future = promise->get_future();
-  const auto cost = cost_model();
-  if (!setup_->post([promise, params, cost] {
-        try {
-          promise->set_value(scenes::estimate(params, cost));
-        } catch (...) {
-          promise->set_exception(std::current_exception());
-        }
-      }))
-    return std::nullopt;
-  try {
-    return future.get();  // bounded: the parameters' setup cost was checked before
-  } catch (const std::future_error&) {
-    return std::nullopt;  // dropped by stop()
-  }
-}
-
 void Scheduler::begin_stop() {
   stopping_ = true;
+  {
+    std::lock_guard lock(mu_);
+    for (auto& [id, st] : runs_) st->stop_build = true;  // a scene being built stops placing
+  }
   cv_.notify_all();
   ev_cv_.notify_all();
 }
@@ -159,7 +140,6 @@ void Scheduler::stop() {
   }
   for (auto& w : workers) w.join();
   if (cost_probe_.joinable()) cost_probe_.join();
-  setup_->stop();
 }
 
 std::optional<std::string> Scheduler::submit(const api::ParsedRequest& request) {
@@ -207,6 +187,7 @@ api::CancelOutcome Scheduler::cancel(const std::string& run_id) {
   const auto row = store_.run(run_id);
   if (!row) return api::CancelOutcome::not_found;
   if (api::is_terminal_status(row->status)) return api::CancelOutcome::already_terminal;
+  st->stop_build = true;
   if (!st->cancel.exchange(true)) {
     const auto rec = store_.append(run_id, st->version, "cancel_requested", json{{"source", "api"}}.dump());
     st->version = rec.version;
@@ -335,8 +316,15 @@ void Scheduler::execute(const std::string& id, const std::shared_ptr<RunState>& 
     if (!run) wall_before = 0.0;
   }
   if (!run) {
-    auto built = scenes::ScenarioRun::build(params);
+    // The scene is built here, once (the submit estimated it from the parameters alone);
+    // cancel() and begin_stop() stop its placement loops through stop_build.
+    auto built = scenes::ScenarioRun::build(params, &st->stop_build);
     if (auto* err = std::get_if<scenes::BuildError>(&built)) {
+      if (err->message == scenes::kBuildCancelled) {
+        if (st->cancel)
+          append(*st, id, "cancelled", json{{"reason", "cancelled by request while the scene was built"}}.dump());
+        return;  // stopping: the run is still queued in the store and starts again next time
+      }
       append(*st, id, "failed", json{{"reason", err->message}, {"pointer", err->pointer}}.dump());
       return;
     }

@@ -83,20 +83,25 @@ TEST(Limits, ListedWithTheirFlags) {
   }
 }
 
-TEST(Limits, EstimatesAreBuiltOnTheSetupThreadsWithABoundedQueue) {
+// The estimate is read from the parameters (nothing is built on the request path, so there
+// is no setup queue to be full: no 503), and checks that need no construction (the setup
+// bounds, whether the grains fit by area) answer 422 at once.
+TEST(Limits, EstimatesNeedNoSceneBuild) {
   TempDir dir;
   auto o = test_options(dir.file("limits.db"));
-  o.scheduler.setup_queue = 0;  // no estimate can wait for a setup thread: every one is refused
   TestDaemon d(o);
   auto c = d.client();
-  for (const char* path : {"/runs?dry_run=true", "/runs"}) {
-    auto r = post_json(c, path, tiny_drum());
-    ASSERT_TRUE(r);
-    EXPECT_EQ(r->status, 503) << r->body;
-    EXPECT_TRUE(r->has_header("Retry-After"));
-  }
-  // Checks that need no build still answer at once.
+  auto r = post_json(c, "/runs?dry_run=true", tiny_drum());
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 200) << r->body;
+  EXPECT_GT(body_json(r)["estimate"]["steps"].get<std::int64_t>(), 0);
   EXPECT_EQ(post_json(c, "/runs?dry_run=true", huge_drum())->status, 422);
+  auto crowded = tiny_drum();
+  crowded["grains"]["count"] = 3000;  // far more than the drum's area holds
+  r = post_json(c, "/runs?dry_run=true", crowded);
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 422) << r->body;
+  EXPECT_EQ(body_json(r).value("pointer", ""), "/grains/count");
 }
 
 }  // namespace

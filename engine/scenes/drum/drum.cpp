@@ -90,6 +90,20 @@ class DrumScene final : public SceneOf<DrumState> {
     if (d.diameter < 4.0 * (g.size_max + wall_mean))
       errors.push_back({"/drum/diameter", "is " + fmt_num(d.diameter, 10) + "; accepted: >= 4 (size_max + size_mean) = " +
                                               fmt_num(4.0 * (g.size_max + wall_mean), 10) + " L"});
+    // Whether the grains fit, as an area bound (no placement): build() puts every grain in
+    // its own square of side 2 half_extent(size), the squares disjoint and inside the disk
+    // of radius D/2 - gap (rows within the chord at their far edge). So fitting needs
+    // count (2 half_extent(size_lo))^2 <= pi (D/2 - gap)^2, size_lo the smallest size drawn:
+    // a packing fraction of at most 1 for those squares. A request refused here cannot fit;
+    // one that passes may still not fit its drawn sizes, which build() checks exactly.
+    const double gap = 0.02 * g.size_mean, R_in = d.diameter / 2 - gap;
+    const double side = 2 * half_extent(g, g.size_sd > 0.0 ? g.size_min : g.size_mean);
+    const double most = R_in > 0 ? std::floor(std::numbers::pi * R_in * R_in / (side * side)) : 0.0;
+    if (static_cast<double>(g.count) > most)
+      errors.push_back({"/grains/count", "is " + std::to_string(g.count) + "; at most " + fmt_num(most, 10) +
+                                             " grains fit in a drum of diameter " + fmt_num(d.diameter) +
+                                             " when placed without overlap (by area); accepted: fewer grains or a "
+                                             "larger /drum/diameter"});
   }
 
   std::vector<ObservableInfo> observables() const override {

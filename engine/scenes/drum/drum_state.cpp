@@ -18,12 +18,18 @@ double rotation_time(const ScenarioParams& P) {
 
 }  // namespace
 
+double DrumState::row_wait_of(const ScenarioParams& P) {
+  // A row falls about its own height 2 h_max; wait twice that fall time between rows.
+  const double h_max = half_extent(P.grains, P.grains.size_max);
+  return P.material.g > 0 ? 2.0 * std::sqrt(2.0 * 2.0 * h_max / P.material.g) : 0.0;
+}
+
 std::optional<BuildError> DrumState::build(RunCore& core) {
   const auto& P = core.params;
   const auto& g = P.grains;
   const auto& d = drum_spec(P);
   wall_motion = core.sim.add_wall_motion({{0.0, 0.0}, 0.0});  // at rest while settling
-  build_ring(core.sim, core.rng, d.diameter, g.size_mean, d.wall_size_sd, wall_motion);
+  build_ring(core.sim, core.rng, d.diameter, g.size_mean, d.wall_size_sd, wall_motion, core.cancel);
   // Grains are poured in rows, each grain in its own axis-aligned box (half-side
   // half_extent(), composite grains tilted by at most 0.1 rad), boxes a small gap apart,
   // so no two bodies overlap. Capacity check first: every grain must fit with the rows
@@ -38,6 +44,7 @@ std::optional<BuildError> DrumState::build(RunCore& core) {
   std::size_t fit = 0;
   double y_bottom = -R_in;
   while (fit < pending_sizes.size() && y_bottom + 2 * h_max <= R_in) {
+    check_cancel(core.cancel);
     const double y_far = std::max(std::fabs(y_bottom), std::fabs(y_bottom + 2 * h_max));
     const double half_chord = std::sqrt(std::max(0.0, R_in * R_in - y_far * y_far));
     double x = -half_chord, row_h = 0;
@@ -56,8 +63,7 @@ std::optional<BuildError> DrumState::build(RunCore& core) {
                                            " when placed without overlap; accepted: fewer grains or a larger "
                                            "/drum/diameter"};
   phase_ = Phase::settling;
-  // A row falls about its own height 2 h_max; wait twice that fall time between rows.
-  row_wait = P.material.g > 0 ? 2.0 * std::sqrt(2.0 * 2.0 * h_max / P.material.g) : 0.0;
+  row_wait = row_wait_of(P);
   pour_row(core, -R_in);
   return std::nullopt;
 }
@@ -198,34 +204,43 @@ void DrumState::load(CheckpointReader& r) {
   theta_t = r.vec<double>(), theta_v = r.vec<double>(), vbar_v = r.vec<double>();
 }
 
-PhaseEstimate DrumState::estimate(RunCore& core) {
-  const auto& P = core.params;
-  const auto& sim = core.sim;
-  const double dt = sim.dt();
-  const double check = static_cast<double>(core.check_every) * dt;  // the scene's rules act on checks
+PhaseEstimate DrumState::estimate(const ScenarioParams& P, const EstimateClock& clock) {
+  const auto& g = P.grains;
+  const double dt = clock.dt;
+  const double check = static_cast<double>(clock.check_every) * dt;  // the scene's rules act on checks
   const auto round_up = [&](double t) { return std::ceil(t / check - 1e-9) * check; };
-  // Pour every row now, each just above the last (the capacity check's layout); the real
-  // run pours one every row_wait. Into a copy of the scene as built whose engine is not
-  // prepared: a prepared engine books the contact energy of an inserted grain, O(spheres)
-  // each, which would make a dry run of the paper's drum take 0.1 s. The copy draws the
-  // same numbers, so it pours the same rows.
-  RunCore scratch(core.params, engine::Simulation(sim.config()));
-  DrumState copy;
-  copy.build(scratch);
-  double rows = 1;
-  while (copy.next_pending < copy.pending_sizes.size() && copy.pour_next_row(scratch) > 0) ++rows;
+  // The rows pour_row() places, with every grain at size_mean: each row as wide as the chord
+  // at its far edge (2 h_max above its bottom), the first raised in steps of 0.1 h_max until
+  // it holds a grain, each next one a mean grain's height above the last. The real run
+  // pours one every row_wait onto a bed that settles lower, so it may pour a row or two
+  // more (tests/scenes/test_scenes.cpp, Estimate).
+  const double gap = 0.02 * g.size_mean;
+  const double R_in = drum_spec(P).diameter / 2 - gap;
+  const double h_max = half_extent(g, g.size_max);
+  const double box = 2 * half_extent(g, g.size_mean);
+  const double n = static_cast<double>(g.count);
+  double rows = 0, placed = 0;
+  for (double y = -R_in; placed < n && y + 2 * h_max <= R_in;) {
+    const double y_far = std::max(std::fabs(y), std::fabs(y + 2 * h_max));
+    const double chord = 2 * std::sqrt(std::max(0.0, R_in * R_in - y_far * y_far));
+    const double per_row = std::floor((chord + gap) / (box + gap));
+    if (per_row < 1) {  // the bottom of a circle holds nothing
+      y += 0.1 * h_max;
+      continue;
+    }
+    placed += per_row, ++rows;
+    y += box + gap;
+  }
   // A bed that leaves no room for the rest (the run would fail there): rows in proportion.
-  double rows_all = rows;
-  if (copy.next_pending < copy.pending_sizes.size() && copy.next_pending > 0)
-    rows_all = std::ceil(rows * static_cast<double>(copy.pending_sizes.size()) / static_cast<double>(copy.next_pending));
-  const double pour = (rows_all - 1) * row_wait;
+  const double rows_all = placed >= n || placed <= 0 ? std::max(1.0, rows) : std::ceil(rows * n / placed);
+  const double pour = (rows_all - 1) * row_wait_of(P);
   const double rot = P.duration.sim_time > 0 ? P.duration.sim_time
                                              : P.duration.revolutions * 2 * std::numbers::pi / std::max(1e-300, drum_spec(P).omega);
   PhaseEstimate e;
   // Settling: the cap settle_max_time after the last row (the kinetic-energy rule may end
   // it earlier), then the rotation.
   e.sim_time = round_up(round_up(round_up(pour) + drum_spec(P).settle_max_time) + rot);
-  e.max_spheres = static_cast<double>(P.grains.count) * (P.grains.model == GrainModel::composite ? 5.0 : 1.0);
+  e.max_spheres = n * (g.model == GrainModel::composite ? 5.0 : 1.0);
   e.steps = std::ceil(e.sim_time / dt);
   const double pour_steps = std::min(e.steps, pour / dt);
   e.sphere_steps = pour_steps * 0.5 * e.max_spheres + (e.steps - pour_steps) * e.max_spheres;  // rows fill the drum linearly

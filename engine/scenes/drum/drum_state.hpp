@@ -25,8 +25,10 @@ class DrumState final : public SceneState {
   /// Theta and v_bar over the second half of the rotation (the first builds the slope up).
   void summarize(const RunCore& core, Summary& out) const override;
   void load(CheckpointReader& r);
-  /// Steps and spheres of the whole run: pours every row now (placement, no steps).
-  PhaseEstimate estimate(RunCore& core);
+  /// Steps and spheres of the whole run from the parameters (the rows at the mean size).
+  static PhaseEstimate estimate(const ScenarioParams& P, const EstimateClock& clock);
+  /// Wait between rows: twice the fall time of a row's height (unit: T).
+  static double row_wait_of(const ScenarioParams& P);
 
   Phase phase_ = Phase::settling;
   int wall_motion = -1;

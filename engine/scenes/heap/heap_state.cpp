@@ -37,7 +37,7 @@ std::optional<BuildError> HeapState::build(RunCore& core) {
   const auto& g = P.grains;
   const auto& h = heap_spec(P);
   const double length = h.platform_length > 0 ? h.platform_length : unbounded_plane_length(g);
-  base_y = build_floor(core.sim, core.rng, length, g.size_mean, h.wall_size_sd);  // mean top of the plane spheres
+  base_y = build_floor(core.sim, core.rng, length, g.size_mean, h.wall_size_sd, core.cancel);  // mean top of the plane spheres
   plane_lo = -length / 2;
   plane_hi = length / 2;
   remove_below = -2.0 * g.size_max;
@@ -259,13 +259,12 @@ void HeapState::load(CheckpointReader& r) {
   phi_n = r.vec<double>(), phi_deg = r.vec<double>(), phi_err = r.vec<double>(), next_phi_time = r.get<double>();
 }
 
-PhaseEstimate HeapState::estimate(RunCore& core) const {
-  const auto& P = core.params;
+PhaseEstimate HeapState::estimate(const ScenarioParams& P, const EstimateClock& clock) {
   const auto& g = P.grains;
   const auto& h = heap_spec(P);
   const double per_grain = g.model == GrainModel::composite ? 5.0 : 1.0;
-  const double dt = core.sim.dt();
-  const double check = static_cast<double>(core.check_every) * dt;  // the scene's rules act on checks
+  const double dt = clock.dt;
+  const double check = static_cast<double>(clock.check_every) * dt;  // the scene's rules act on checks
   const auto round_up = [&](double t) { return std::ceil(t / check - 1e-9) * check; };
   // Drops: the settle rule (check()) drops the next grain at the first check after
   // min_fall_time at which no grain is faster than v_max, or after max_wait. On a growing

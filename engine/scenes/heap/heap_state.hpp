@@ -29,7 +29,7 @@ class HeapState final : public SceneState {
   void save(CheckpointWriter& w) const override;
   void load(CheckpointReader& r);
   /// Steps and spheres of the whole run from the drop rule and what the platform holds.
-  PhaseEstimate estimate(RunCore& core) const;
+  static PhaseEstimate estimate(const ScenarioParams& P, const EstimateClock& clock);
 
   double plane_lo = 0, plane_hi = 0, base_y = 0, remove_below = 0;
   std::int64_t dropped = 0, removed = 0;

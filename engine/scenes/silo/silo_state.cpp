@@ -76,15 +76,21 @@ std::string_view SiloState::phase() const {
   return "discharging";
 }
 
+double SiloState::fill_rate_of(const ScenarioParams& P) {
+  // One layer of grains (W/d of them) every two grain-fall times sqrt(d/g): slow enough
+  // that a grain has settled before the next lands on it (docs/scenes.md).
+  const auto& s = silo_spec(P);
+  const double d = silo_grain_width(P.grains);
+  return s.fill_rate > 0 ? s.fill_rate : 0.5 * (s.width / d) / std::sqrt(d / P.material.g);
+}
+
 std::optional<BuildError> SiloState::build(RunCore& core) {
   const auto& P = core.params;
   const auto& g = P.grains;
   const auto& s = silo_spec(P);
   const double d = silo_grain_width(g);
   half_width = s.width / 2;
-  // One layer of grains (W/d of them) every two grain-fall times sqrt(d/g): slow enough
-  // that a grain has settled before the next lands on it (docs/scenes.md).
-  fill_rate = s.fill_rate > 0 ? s.fill_rate : 0.5 * (s.width / d) / std::sqrt(d / P.material.g);
+  fill_rate = fill_rate_of(P);
   v_support = std::sqrt(P.material.g * d);
   wall_top = silo_wall_top(P);
   // A grain whose centre is this far below the floor's centre line touches no wall sphere
@@ -95,7 +101,7 @@ std::optional<BuildError> SiloState::build(RunCore& core) {
   pending.resize(static_cast<std::size_t>(g.count));
   for (auto& v : pending) v = draw_size(core.rng, g);
   // The smallest grain goes in first: the engine derives dt from the bodies present, so the
-  // dt of the built scene (the estimate's) is already the run's.
+  // dt of the built scene is already the run's (later grains are no lighter).
   if (!pending.empty()) std::swap(pending.front(), *std::min_element(pending.begin(), pending.end()));
   clog.clog_time = s.clog_time;
   place_pending(core);
@@ -115,6 +121,7 @@ void SiloState::build_walls(RunCore& core) {
     double x = D / 2 + r;
     sim.add_wall_sphere({side * x, 0.0}, r);
     while (x + r < half_width) {
+      check_cancel(core.cancel);
       const double next = wall_radius(core.rng, mean, rel);
       x += r + next;
       r = next;
@@ -126,6 +133,7 @@ void SiloState::build_walls(RunCore& core) {
     double r = wall_radius(core.rng, mean, rel), y = 0.0;
     sim.add_wall_sphere({side * (half_width + r), y}, r);
     while (y < wall_top) {
+      check_cancel(core.cancel);
       const double next = wall_radius(core.rng, mean, rel);
       const double dx = next - r;  // centres at W/2 + r: horizontal offset of neighbours
       y += std::sqrt(std::max(0.0, (r + next) * (r + next) - dx * dx));
@@ -382,14 +390,13 @@ void SiloState::load(CheckpointReader& r) {
   clogs = r.get<std::int64_t>(), first_clog = r.get<double>(), clogged_time = r.get<double>();
 }
 
-PhaseEstimate SiloState::estimate(const RunCore& core) const {
-  const auto& P = core.params;
+PhaseEstimate SiloState::estimate(const ScenarioParams& P, const EstimateClock& clock) {
   const auto& g = P.grains;
   const auto& s = silo_spec(P);
   const double per_grain = g.model == GrainModel::composite ? 5.0 : 1.0;
-  const double dt = core.sim.dt();
+  const double dt = clock.dt;
   const double n = static_cast<double>(g.count) * per_grain;
-  const double fill = static_cast<double>(g.count) / fill_rate;
+  const double fill = static_cast<double>(g.count) / fill_rate_of(P);
   double discharge = P.duration.sim_time;
   if (!(discharge > 0)) {
     // A silo that drains: its mass over Beverloo's rate with C = 0.6, k = 1.5 and a bulk

@@ -17,16 +17,24 @@ class SiloState final : public SceneState {
   enum class Phase : std::uint8_t { filling, settling, discharging };
 
   std::optional<BuildError> build(RunCore& core);
-  std::string_view phase() const override;
+  std::string_view phase() const override;  ///< filling, settling, discharging
+  /// Removes the grains that left, places pending ones, opens the gate once settled, moves
+  /// it, polls for clogs; ends sim_time after the gate opened (or at a clog, end_on_clog).
   void check(RunCore& core) override;
+  /// Discharged mass, flow rate since the last sample, grains in the silo, kinetic energy, contacts.
   void sample(RunCore& core) override;
+  /// Fraction of sim_time_end: fill, settling cap and discharge before the gate opens, then
+  /// the discharge (sim_time, else clog_time) after it.
   void progress(const RunCore& core, Progress& p) const override;
+  /// Grain width, fill rate, gate time, discharged grains and mass, clogs, the flow rate.
   void summarize(const RunCore& core, Summary& out) const override;
   void save(CheckpointWriter& w) const override;
   void load(CheckpointReader& r);
   /// Steps and spheres of the whole run from the fill rate, the settling cap and the
   /// discharge time (or, for a silo that drains, a Beverloo guess of it).
-  PhaseEstimate estimate(const RunCore& core) const;
+  static PhaseEstimate estimate(const ScenarioParams& P, const EstimateClock& clock);
+  /// Grains let in per unit time while filling: /silo/fill_rate, else one layer per two fall times (unit: 1/T).
+  static double fill_rate_of(const ScenarioParams& P);
 
  private:
   void build_walls(RunCore& core);

@@ -1,6 +1,6 @@
-// The cost estimate of a run without running it (dt from the built scene, steps from the
-// scene's phases, wall time from a cost model), the probe that calibrates the cost model,
-// and the setup cost read from the parameters alone (before anything is built).
+// The cost estimate of a run from its parameters alone (dt by the engine's rule on the
+// lightest grain, steps from the scene's phases, wall time from a cost model), the probe
+// that calibrates the cost model, and the setup cost (before anything is built).
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -12,6 +12,10 @@
 
 namespace granular::scenes {
 namespace {
+
+// Bytes a checkpoint takes per sphere (grain or wall), rounded up from the largest measured
+// (tests/scenes/test_estimate.cpp: every preset of every scene, both grain models).
+constexpr double kCheckpointSphereBytes = 400.0;
 
 /// Wall seconds per step of `sim` (median of three timed stretches after a few warm-up
 /// steps); about 1e6 sphere-steps in all, at least 30 and at most 600 steps.
@@ -110,20 +114,30 @@ CostModel probe_cost_model() {
 }
 
 std::variant<Estimate, BuildError> estimate(const ScenarioParams& params, const CostModel& cost) {
-  auto built = ScenarioRun::build(params);
-  if (auto* e = std::get_if<BuildError>(&built)) return *e;
-  auto& run = std::get<ScenarioRun>(built);
-  RunCore& core = *run.core_;
-  const auto& sim = core.sim;
-  // The scene's phases first: a scene that places grains for its estimate prepares the
-  // engine again (Scene::estimate), and the dt read below is then that of those grains.
-  const auto phases = find_scene(params.scenario)->estimate(core, *run.scene_);
+  const auto errors = validate(params);
+  if (!errors.empty()) return BuildError{errors.front().pointer, errors.front().message};
+  return estimate_validated(params, cost);
+}
+
+std::variant<Estimate, BuildError> estimate_validated(const ScenarioParams& params, const CostModel& cost) {
+  const Scene& scene = *find_scene(params.scenario);
+  // dt by prepare()'s own rule on one grain of the lightest size the run can hold, alone in
+  // an engine of the run's configuration: stability() reads only the lightest sphere mass
+  // and (composite grains) the lightest spring pair, so this is the dt of a built scene
+  // whose lightest grain has that size, and never above the dt of any built scene (a
+  // lighter grain than size_min is never drawn). O(1): no wall, no placement.
+  const auto& g = params.grains;
+  engine::Simulation probe(make_config(scene, params));
+  add_grain(probe, g, {0.0, 0.0}, g.size_sd > 0.0 ? g.size_min : g.size_mean, 0.0);
+  if (auto msg = probe.prepare()) return BuildError{"/integrator/dt", *msg};
   Estimate est;
-  est.dt = sim.dt();
-  est.dt_limit = sim.stability().dt_limit;
-  est.dt_source = std::string(sim.dt_source());
+  est.dt = probe.dt();
+  est.dt_limit = probe.stability().dt_limit;
+  est.dt_source = std::string(probe.dt_source());
   est.tolerance = params.integrator.tolerance;
-  est.predicted_error = sim.predicted_error();
+  est.predicted_error = probe.predicted_error();
+  const EstimateClock clock{est.dt, steps_for(std::min(0.02, params.sampling.interval), est.dt)};
+  const auto phases = scene.estimate(params, clock);
   const CostRate rate = cost.rate(params.grains.model, params.integrator.scheme);
   est.sim_time = phases.sim_time;
   // A cast of a double at or beyond 2^64 is undefined (and reads 0 on x86-64, which would
@@ -134,13 +148,10 @@ std::variant<Estimate, BuildError> estimate(const ScenarioParams& params, const 
   est.step_seconds = rate.step_seconds;
   est.sphere_step_seconds = rate.sphere_step_seconds;
   est.wall_seconds = steps * rate.step_seconds + phases.sphere_steps * rate.sphere_step_seconds;
-  // Memory: the checkpoint of the scene as built with its bytes per body (grain or wall
-  // sphere) for every grain sphere still to come, three times over (the state, its
-  // checkpoint, the stored copy).
-  const double n_now = static_cast<double>(sim.sphere_count());
-  const double bytes = static_cast<double>(run.checkpoint().size());
-  const double per_body = bytes / std::max(1.0, n_now + static_cast<double>(sim.wall_sphere_count()));
-  est.memory_bytes = static_cast<std::size_t>(3 * (bytes + per_body * std::max(0.0, phases.max_spheres - n_now)));
+  // Memory: the checkpoint of the fullest scene, at the bytes per sphere a checkpoint takes
+  // (kCheckpointSphereBytes), three times over (the state, its checkpoint, the stored copy).
+  const double bodies = phases.max_spheres + scene.walls(params).spheres;
+  est.memory_bytes = static_cast<std::size_t>(3 * kCheckpointSphereBytes * bodies);
   return est;
 }
 

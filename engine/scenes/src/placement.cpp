@@ -47,9 +47,11 @@ double Rng::truncated(double mean, double sd, double lo, double hi) {
   return std::clamp(mean, lo, hi);  // unreachable for validated windows
 }
 
-std::uint64_t RunCore::steps_for(double t) const {
-  return std::max<std::uint64_t>(1, static_cast<std::uint64_t>(std::llround(t / sim.dt())));
+std::uint64_t steps_for(double t, double dt) {
+  return std::max<std::uint64_t>(1, static_cast<std::uint64_t>(std::llround(t / dt)));
 }
+
+std::uint64_t RunCore::steps_for(double t) const { return scenes::steps_for(t, sim.dt()); }
 
 double ratio_of(const GrainSpec& g) { return g.shape > 0.0 ? ratio_from_shape(g.shape, g.shape_branch_above) : g.L_over_r; }
 
@@ -80,7 +82,8 @@ std::int64_t add_grain(engine::Simulation& sim, const GrainSpec& g, Vec2 at, dou
   return sim.add_composite_grain(at, v, size, size / x, angle, rho);
 }
 
-void build_ring(engine::Simulation& sim, Rng& rng, double D, double mean, double rel_sd, int motion) {
+void build_ring(engine::Simulation& sim, Rng& rng, double D, double mean, double rel_sd, int motion,
+                const std::atomic<bool>* cancel) {
   const double sd = rel_sd * mean, lo = mean - 2 * sd, hi = mean + 2 * sd;
   std::vector<double> radii, angles;
   double a = 0;
@@ -88,6 +91,7 @@ void build_ring(engine::Simulation& sim, Rng& rng, double D, double mean, double
   radii.push_back(prev);
   angles.push_back(0);
   while (true) {
+    if (radii.size() % 1024 == 0) check_cancel(cancel);
     const double r = rng.truncated(mean, sd, lo, hi);
     // Angle between neighbouring centres at distances D/2 + r_i from the centre that puts
     // the two disks in contact (law of cosines).
@@ -110,7 +114,8 @@ void build_ring(engine::Simulation& sim, Rng& rng, double D, double mean, double
   }
 }
 
-double build_floor(engine::Simulation& sim, Rng& rng, double length, double mean, double rel_sd) {
+double build_floor(engine::Simulation& sim, Rng& rng, double length, double mean, double rel_sd,
+                   const std::atomic<bool>* cancel) {
   const double sd = rel_sd * mean;
   // Centres at y = r: neighbours touch at horizontal distance 2 sqrt(r_i r_j).
   double x = -length / 2;
@@ -120,6 +125,7 @@ double build_floor(engine::Simulation& sim, Rng& rng, double length, double mean
   sim.add_wall_sphere({x, r_prev}, r_prev, -1);
   top_sum += 2 * r_prev, ++n;
   while (x < length / 2) {
+    if (n % 1024 == 0) check_cancel(cancel);
     const double r = rng.truncated(mean, sd, mean - 2 * sd, mean + 2 * sd);
     x += 2 * std::sqrt(r * r_prev);
     if (x > length / 2 + r) break;

@@ -23,6 +23,8 @@ const Scene& scene_of(const ScenarioParams& p) {
   return *s;
 }
 
+}  // namespace
+
 engine::SimulationConfig make_config(const Scene& scene, const ScenarioParams& p) {
   engine::SimulationConfig c;
   c.contact.Y = p.material.Y;
@@ -58,6 +60,8 @@ engine::SimulationConfig make_config(const Scene& scene, const ScenarioParams& p
   scene.configure(p, c);
   return c;
 }
+
+namespace {
 
 void save_core(CheckpointWriter& w, const RunCore& c) {
   for (auto v : c.rng.s) w.put(v);
@@ -103,12 +107,19 @@ ScenarioRun::ScenarioRun(ScenarioRun&&) noexcept = default;
 ScenarioRun& ScenarioRun::operator=(ScenarioRun&&) noexcept = default;
 ScenarioRun::~ScenarioRun() = default;
 
-std::variant<ScenarioRun, BuildError> ScenarioRun::build(const ScenarioParams& params) {
+std::variant<ScenarioRun, BuildError> ScenarioRun::build(const ScenarioParams& params, const std::atomic<bool>* cancel) {
   const auto errors = validate(params);
   if (!errors.empty()) return BuildError{errors.front().pointer, errors.front().message};
   const Scene& scene = scene_of(params);
   auto core = std::make_unique<RunCore>(params, engine::Simulation(make_config(scene, params)));
-  auto built = scene.build(*core);
+  core->cancel = cancel;
+  std::variant<std::unique_ptr<SceneState>, BuildError> built;
+  try {
+    built = scene.build(*core);
+  } catch (const BuildCancelled&) {
+    return BuildError{"", kBuildCancelled};
+  }
+  core->cancel = nullptr;  // the pointer is the caller's: not kept past the build
   if (auto* e = std::get_if<BuildError>(&built)) return *e;
   auto state = std::move(std::get<std::unique_ptr<SceneState>>(built));
   if (auto msg = core->sim.prepare()) return BuildError{"/integrator/dt", *msg};

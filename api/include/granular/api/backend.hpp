@@ -49,11 +49,10 @@ class Backend {
   /// The cost model dry runs and submits estimate with: this machine's once calibrated,
   /// the built-in rates until then.
   virtual scenes::CostModel cost_model() { return scenes::builtin_cost_model(); }
-  /// The run's estimate (its scene built for dt and phases). The daemon builds on its setup
-  /// threads, not the caller's; nullopt when it cannot take the build now (queue full or
-  /// stopping: the request answers 503). This default builds on the caller's thread.
-  virtual std::optional<std::variant<scenes::Estimate, scenes::BuildError>> estimate(const scenes::ScenarioParams& params) {
-    return scenes::estimate(params, cost_model());
+  /// The estimate of a parsed (so validated) request from its parameters alone: nothing is
+  /// built, no engine step, at this backend's cost model; microseconds, on the caller's thread.
+  std::variant<scenes::Estimate, scenes::BuildError> estimate(const ParsedRequest& request) {
+    return scenes::estimate_validated(request.params, cost_model());
   }
 };
 

@@ -22,8 +22,6 @@
 
 namespace granular::service {
 
-class SetupPool;
-
 struct SchedulerOptions {
   int workers = 1;
   int threads_per_run = 1;
@@ -35,8 +33,6 @@ struct SchedulerOptions {
   double chunk_seconds = 0.05;         ///< wall time per advance() call: bounds cancel latency
   bool probe_cost = true;              ///< calibrate the estimate's cost model at start()
   int busy_timeout_ms = 60000;         ///< the store's, named in a run's failure when it ran out
-  int setup_threads = 2;               ///< scenes built at once for estimates
-  std::size_t setup_queue = 32;        ///< estimates waiting for a setup thread; 503 beyond
 };
 
 class Scheduler final : public api::Backend {
@@ -64,13 +60,13 @@ class Scheduler final : public api::Backend {
   bool stopping() const override { return stopping_.load(); }
   nlohmann::json stats() override;
   scenes::CostModel cost_model() override;
-  std::optional<std::variant<scenes::Estimate, scenes::BuildError>> estimate(const scenes::ScenarioParams& params) override;
 
  private:
   struct RunState {
     std::mutex m;              // serialises appends of this run
     std::int64_t version = 0;  // expected version for the next append
     std::atomic<bool> cancel{false};
+    std::atomic<bool> stop_build{false};  // cancel or shutdown: read by the scene's placement loops
     bool running = false;
   };
 
@@ -99,8 +95,6 @@ class Scheduler final : public api::Backend {
   std::mutex cost_mu_;
   std::optional<scenes::CostModel> cost_;
   std::thread cost_probe_;
-
-  std::unique_ptr<SetupPool> setup_;  // builds for estimates, off the HTTP threads
 
   std::mutex ev_mu_;  // newest committed seq per run, for live streams
   std::condition_variable ev_cv_;

@@ -6,6 +6,7 @@
 #pragma once
 
 #include <any>
+#include <atomic>
 #include <cstdint>
 #include <functional>
 #include <map>
@@ -264,6 +265,8 @@ struct BuildError {
   std::string pointer;   ///< offending parameter
   std::string message;
 };
+/// BuildError::message of a build stopped by its `cancel` flag (pointer "").
+inline constexpr const char* kBuildCancelled = "cancelled while the scene was built";
 
 /// Summary values of a run (name -> value), e.g. theta_mean_deg, phi_deg, dt, steps.
 using Summary = std::vector<std::pair<std::string, double>>;
@@ -274,7 +277,10 @@ class SceneState;
 class ScenarioRun {
  public:
   /// Builds the scene (placement, walls) and prepares the engine. Errors name a field.
-  static std::variant<ScenarioRun, BuildError> build(const ScenarioParams& params);
+  /// `cancel` (may be null), read by the placement loops while the build runs: when it turns
+  /// true the build stops with BuildError{"", kBuildCancelled} (scene.hpp).
+  static std::variant<ScenarioRun, BuildError> build(const ScenarioParams& params,
+                                                     const std::atomic<bool>* cancel = nullptr);
   /// Restores a run from checkpoint() output (or a version-2 one), for the same params.
   static ScenarioRun restore(const ScenarioParams& params, std::span<const std::uint8_t> blob);
 
@@ -296,17 +302,22 @@ class ScenarioRun {
 
  private:
   ScenarioRun(std::unique_ptr<RunCore> core, std::unique_ptr<SceneState> scene);
-  friend std::variant<Estimate, BuildError> estimate(const ScenarioParams& params, const CostModel& cost);
   std::unique_ptr<RunCore> core_;
   std::unique_ptr<SceneState> scene_;
 };
 
-/// dt, steps, wall time and memory a run would need, without running a step. The scene is
-/// built (placement only) for its dt; steps and sim_time follow the scene's own phases
-/// (drum: pouring, settling cap, rotation; heap: per drop the settle rule's fall time, or
-/// max_wait when the heap does not come to rest; docs/scenes.md); wall_seconds applies the
-/// cost model's rate for the grain model over the spheres present along the run.
+/// dt, steps, wall time and memory a run would need, from its parameters alone: nothing is
+/// built and no engine step runs (microseconds; a dry run answers on the HTTP thread).
+/// dt is prepare()'s rule applied to the lightest grain the run can hold (one grain of
+/// size_min, or size_mean when size_sd = 0): the built run's first dt when its lightest
+/// grain has that size, else up to that much larger (docs/scenes.md, "Estimate"). Steps and
+/// sim_time follow the scene's own phases (drum: pouring, settling cap, rotation; heap: per
+/// drop the settle rule's fall time, or max_wait when the heap does not come to rest);
+/// wall_seconds applies the cost model's rate for the grain model over the spheres present
+/// along the run.
 std::variant<Estimate, BuildError> estimate(const ScenarioParams& params, const CostModel& cost);
+/// estimate() of parameters that validate() accepted already (a parsed request): not again.
+std::variant<Estimate, BuildError> estimate_validated(const ScenarioParams& params, const CostModel& cost);
 /// The same with the rates of `cost_from` (an estimate of a scene with the same grains), or
 /// the built-in cost model when null.
 std::variant<Estimate, BuildError> estimate(const ScenarioParams& params, const Estimate* cost_from = nullptr);

@@ -3,6 +3,7 @@
 // A scene is one folder under engine/scenes/ plus one line in src/registry.cpp (docs/scenes.md).
 #pragma once
 
+#include <atomic>
 #include <cmath>
 #include <functional>
 #include <memory>
@@ -63,6 +64,9 @@ struct RunCore {
   std::vector<Sample> samples;
   std::vector<DomainEvent> events;
 
+  /// Set while the scene is built on a worker: the placement loops stop when it turns true.
+  const std::atomic<bool>* cancel = nullptr;
+
   RunCore(const ScenarioParams& p, engine::Simulation s) : params(p), sim(std::move(s)), rng(p.seed) {}
   /// Steps for `t` of simulated time at the run's dt, at least 1.
   std::uint64_t steps_for(double t) const;
@@ -93,6 +97,13 @@ class SceneState {
   virtual void summarize(const RunCore& core, Summary& out) const = 0;
   /// The state restore() reads back, after the common part of the checkpoint.
   virtual void save(CheckpointWriter& w) const = 0;
+};
+
+/// What the estimate knows before anything is built: the run's dt (prepare()'s rule on the
+/// lightest grain the run can hold) and the check cadence it gives (RunCore::check_every).
+struct EstimateClock {
+  double dt = 0.0;  ///< unit: T
+  std::uint64_t check_every = 1;
 };
 
 /// What the scene's phases give the estimate (the common code adds dt, wall time, memory).
@@ -142,10 +153,9 @@ class Scene {
   /// A version-2 checkpoint's scene state (drum and heap shared one layout then); null for
   /// scenes that came later.
   virtual std::unique_ptr<SceneState> restore_v2(const LegacyCheckpointV2&) const { return nullptr; }
-  /// Steps and spheres along the run from the scene's phases, on the built, prepared scene
-  /// (no engine steps). One that places grains in core.sim (e.g. its first fill grain, when
-  /// the build places none) calls core.sim.prepare() after: the estimate's dt is read then.
-  virtual PhaseEstimate estimate(RunCore& core, SceneState& state) const = 0;
+  /// Steps and spheres along the run from the scene's phases, from the parameters and the
+  /// run's clock alone: nothing is built (a dry run answers on the HTTP thread).
+  virtual PhaseEstimate estimate(const ScenarioParams& p, const EstimateClock& clock) const = 0;
   /// About how many wall spheres build() places, from the parameters alone (nothing is
   /// built: a daemon checks it against its limit first). The default reads the scene's own
   /// length fields as walls of spheres of the mean grain size; a scene whose walls grow
@@ -154,7 +164,8 @@ class Scene {
 };
 
 /// The Scene hooks for a scene whose state type `State` has `std::optional<BuildError>
-/// build(RunCore&)`, `void load(CheckpointReader&)` and `PhaseEstimate estimate(RunCore&)`.
+/// build(RunCore&)`, `void load(CheckpointReader&)` and `static PhaseEstimate
+/// estimate(const ScenarioParams&, const EstimateClock&)`.
 template <class State>
 class SceneOf : public Scene {
  public:
@@ -168,12 +179,23 @@ class SceneOf : public Scene {
     s->load(r);
     return s;
   }
-  PhaseEstimate estimate(RunCore& core, SceneState& state) const override {
-    return static_cast<State&>(state).estimate(core);
+  PhaseEstimate estimate(const ScenarioParams& p, const EstimateClock& clock) const override {
+    return State::estimate(p, clock);
   }
 };
 
 // ---- shared helpers for scenes ----
+/// The engine configuration of a run of `scene` (common fields, then Scene::configure).
+engine::SimulationConfig make_config(const Scene& scene, const ScenarioParams& p);
+/// Steps for `t` of simulated time at `dt`, at least 1 (RunCore::steps_for at the run's dt).
+std::uint64_t steps_for(double t, double dt);
+/// Thrown by the placement loops when RunCore::cancel turns true; ScenarioRun::build
+/// answers it as BuildError{"", kBuildCancelled}.
+struct BuildCancelled {};
+/// Throws BuildCancelled when `cancel` is set and true (cheap: one relaxed load).
+inline void check_cancel(const std::atomic<bool>* cancel) {
+  if (cancel && cancel->load(std::memory_order_relaxed)) throw BuildCancelled{};
+}
 /// L/r actually used by composite grains (from S when S is given).
 double ratio_of(const GrainSpec& g);
 /// Radius of the disk around a grain's centre that contains all of it (unit: L).
@@ -191,10 +213,12 @@ std::int64_t add_grain(engine::Simulation& sim, const GrainSpec& g, engine::Vec2
                        engine::Vec2 v = {0.0, 0.0});
 /// Ring of touching wall spheres whose innermost points lie on the circle of diameter D
 /// about the origin; radii ~ N(mean, rel_sd mean) truncated at +-2 sd.
-void build_ring(engine::Simulation& sim, Rng& rng, double D, double mean, double rel_sd, int motion);
+void build_ring(engine::Simulation& sim, Rng& rng, double D, double mean, double rel_sd, int motion,
+                const std::atomic<bool>* cancel = nullptr);
 /// Chain of touching fixed spheres resting on y = 0 over [-length/2, length/2]; returns
 /// the mean height of their tops (unit: L).
-double build_floor(engine::Simulation& sim, Rng& rng, double length, double mean, double rel_sd);
+double build_floor(engine::Simulation& sim, Rng& rng, double length, double mean, double rel_sd,
+                   const std::atomic<bool>* cancel = nullptr);
 
 /// Per-grain centre of mass, velocity and mass (grains of zero mass skipped).
 struct GrainState {

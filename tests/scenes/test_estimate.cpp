@@ -1,0 +1,94 @@
+// The estimate from the parameters alone against the built scene: the same dt as the
+// engine's prepare() on the built scene (every preset of every scene), and the drum's
+// area bound on the grains, which refuses no request that fits.
+#include <gtest/gtest.h>
+
+#include <string>
+
+#include "drum/drum.hpp"
+#include "granular/scenes/scenario.hpp"
+
+using namespace granular::scenes;
+
+namespace {
+
+ScenarioRun must_build(const ScenarioParams& p) {
+  auto b = ScenarioRun::build(p);
+  if (auto* e = std::get_if<BuildError>(&b)) ADD_FAILURE() << e->pointer << ": " << e->message;
+  return std::move(std::get<ScenarioRun>(b));
+}
+
+Estimate must_estimate(const ScenarioParams& p) {
+  auto e = estimate(p);
+  if (auto* b = std::get_if<BuildError>(&e)) ADD_FAILURE() << b->pointer << ": " << b->message;
+  return std::get<Estimate>(e);
+}
+
+// Equal grains (size_sd = 0): the built scene's lightest grain has the estimate's size, so
+// dt, its limit, its source and the predicted error are prepare()'s to the bit; also with
+// a tolerance and with an explicit dt. With the presets' size distributions the built
+// scene's lightest grain is heavier than size_min, so its dt is at least the estimate's
+// (the estimate never promises a larger dt than the run takes).
+TEST(EstimateDt, MatchesTheBuiltSceneForEveryPresetOfEveryScene) {
+  for (const auto& scene : scene_names())
+    for (const auto& name : preset_names()) {
+      SCOPED_TRACE(scene + " " + name);
+      auto p = *preset(scene, name);
+      {
+        const auto est = must_estimate(p);
+        auto run = must_build(p);
+        const auto& sim = run.simulation();
+        EXPECT_LE(est.dt, sim.dt());
+        EXPECT_EQ(est.dt_source, std::string(sim.dt_source()));
+        EXPECT_GE(est.memory_bytes, run.checkpoint().size());
+        std::printf("%s %s: estimate dt %.6g, built dt %.6g (ratio %.4f)\n", scene.c_str(), name.c_str(), est.dt,
+                    sim.dt(), est.dt / sim.dt());
+      }
+      p.grains.size_sd = 0.0;
+      for (const double tol : {0.0, 1e-3}) {
+        p.integrator.tolerance = tol;
+        const auto est = must_estimate(p);
+        auto run = must_build(p);
+        const auto& sim = run.simulation();
+        EXPECT_EQ(est.dt, sim.dt()) << "tolerance " << tol;
+        EXPECT_EQ(est.dt_limit, sim.stability().dt_limit);
+        EXPECT_EQ(est.dt_source, std::string(sim.dt_source()));
+        EXPECT_EQ(est.predicted_error, sim.predicted_error());
+      }
+      p.integrator.tolerance = 0.0;
+      p.integrator.dt = 0.5 * must_estimate(p).dt_limit;
+      EXPECT_EQ(must_estimate(p).dt, must_build(p).simulation().dt());
+    }
+}
+
+// The area bound refuses only what cannot fit: for a count one above the largest it accepts,
+// the build's exact placement (the same draws for the first grains) holds fewer grains still.
+TEST(GrainsFit, AreaBoundRefusesNothingThatFits) {
+  for (const auto model : {GrainModel::composite, GrainModel::sphere})
+    for (const double sd : {0.0, 1.0}) {
+      auto p = *preset("drum", "quick");
+      use_model(p, model);
+      p.grains.size_sd = sd;
+      drum_spec(p).diameter = 40.0;
+      // The largest count validate() accepts, by bisection.
+      int lo = 1, hi = 100000;
+      while (hi - lo > 1) {
+        p.grains.count = (lo + hi) / 2;
+        (validate(p).empty() ? lo : hi) = p.grains.count;
+      }
+      p.grains.count = hi;
+      const auto refused = validate(p);
+      ASSERT_FALSE(refused.empty());
+      EXPECT_EQ(refused.front().pointer, "/grains/count");
+      p.grains.count = lo;  // accepted by the bound; the build's layout holds fewer
+      auto b = ScenarioRun::build(p);
+      ASSERT_TRUE(std::holds_alternative<BuildError>(b)) << "model " << int(model) << " sd " << sd;
+      const auto& e = std::get<BuildError>(b);
+      EXPECT_EQ(e.pointer, "/grains/count");
+      const auto only = e.message.find("only ");
+      ASSERT_NE(only, std::string::npos) << e.message;
+      EXPECT_LT(std::stoll(e.message.substr(only + 5)), hi) << e.message;
+    }
+}
+
+}  // namespace
