@@ -171,17 +171,20 @@ int bench_api(int argc, char** argv) {
     const double submit_s = since_ms(t_submit) / 1000.0;
     for (const auto& id : submitted) c.Post(("/runs/" + id + "/cancel").c_str());
 
-    // Dry runs of the paper presets (the estimate runs no engine step: target p99 < 50 ms).
+    // Dry runs of the paper presets (the estimate reads the parameters; nothing is built, no
+    // engine step: target p99 < 50 ms), as many as --requests so the p99 is a 99th percentile.
     json dry;
-    for (const char* scenario : {"drum", "heap"}) {
+    bool dry_met = true;
+    for (const char* scenario : {"drum", "heap", "silo"}) {
       const std::string body = json{{"scenario", scenario}, {"preset", "paper"}}.dump();
       std::vector<double> ms;
-      for (int i = 0; i < std::max(20, requests / 10); ++i) {
+      for (int i = 0; i < std::max(100, requests); ++i) {
         const auto t0 = Clock::now();
         auto r = c.Post("/runs?dry_run=true", body, "application/json");
         if (r && r->status == 200) ms.push_back(since_ms(t0));
       }
       dry[scenario] = stats_ms(ms);
+      dry_met = dry_met && dry[scenario].value("p99", 1e9) < 50.0;
     }
 
     // Observable fetches over a 1e5-sample series.
@@ -209,7 +212,7 @@ int bench_api(int argc, char** argv) {
            {"target", {{"p99_ms_with_32_streams", 5.0},
                        {"met", s32j.contains("p99") && s32j["p99"].get<double>() < 5.0 && live_streams == 32},
                        {"dry_run_p99_ms", 50.0},
-                       {"dry_run_met", dry["drum"].value("p99", 1e9) < 50.0 && dry["heap"].value("p99", 1e9) < 50.0}}},
+                       {"dry_run_met", dry_met}}},
            {"hardware_concurrency", std::thread::hardware_concurrency()},
            {"engine_version", std::string(engine::engine_version())}};
   } catch (const std::exception& e) {
@@ -226,9 +229,10 @@ int bench_api(int argc, char** argv) {
                 l["streams_0"].value("p50", 0.0), l["streams_0"].value("p99", 0.0), l["streams_32"].value("p50", 0.0),
                 l["streams_32"].value("p99", 0.0), out["live_streams"].get<int>());
     std::printf("submit: %.1f runs/s\n", out["submit"]["per_second"].get<double>());
-    std::printf("dry run, paper preset p50/p99: drum %.2f/%.2f ms, heap %.2f/%.2f ms\n",
-                out["dry_run_paper_ms"]["drum"].value("p50", 0.0), out["dry_run_paper_ms"]["drum"].value("p99", 0.0),
-                out["dry_run_paper_ms"]["heap"].value("p50", 0.0), out["dry_run_paper_ms"]["heap"].value("p99", 0.0));
+    const auto& d = out["dry_run_paper_ms"];
+    std::printf("dry run, paper preset p50/p99: drum %.2f/%.2f ms, heap %.2f/%.2f ms, silo %.2f/%.2f ms\n",
+                d["drum"].value("p50", 0.0), d["drum"].value("p99", 0.0), d["heap"].value("p50", 0.0),
+                d["heap"].value("p99", 0.0), d["silo"].value("p50", 0.0), d["silo"].value("p99", 0.0));
     const auto& f = out["observable_fetch_ms"];
     std::printf("observable (1e5 samples): downsampled to 1000 p50 %.2f ms, raw CSV p50 %.1f ms\n",
                 f["downsampled_1000_json"].value("p50", 0.0), f["raw_csv"].value("p50", 0.0));
