@@ -54,6 +54,20 @@ struct Result {
 
 // Settles a freshly built packing with the walls at rest: untimed, a fixed number of
 // steps (a few contact times and one damping time 2/gamma).
+// The timed scenes' engine: the kernel a drum uses (moving walls, at rest unless the scene
+// turns them), damping 20, and either frictional disks (Haff-Werner, rotating) or
+// composite grains (springs).
+SimulationConfig timed_config(Scheme scheme, bool composite) {
+  SimulationConfig c;
+  c.integrator.scheme = scheme;
+  c.effects.moving_walls = true;
+  c.effects.springs = composite;
+  if (!composite) c.effects.friction = FrictionModel::haff_werner, c.effects.rotation = true;
+  c.contact.gamma = 20.0;
+  (composite ? c.spring.gamma_sp : c.contact.gamma_s) = 20.0;
+  return c;
+}
+
 void settle(Simulation& s, std::uint64_t steps) {
   s.set_threads(2);
   const auto st = s.advance(steps);
@@ -109,13 +123,7 @@ constexpr double kG = 9.81;
 // slid apart: Haff-Werner friction has no static part). Rows are compressed to the static
 // overlap under the weight above: ~3 contacts per sphere at every size.
 Simulation sphere_packing(std::size_t n, std::uint64_t settle_steps, bool shuffled) {
-  SimulationConfig c;
-  c.integrator.scheme = Scheme::velocity_verlet;
-  c.effects.friction = FrictionModel::haff_werner;
-  c.effects.rotation = true;
-  c.effects.moving_walls = true;  // the kernel a drum uses (walls at rest here)
-  c.contact.gamma = 20.0;
-  c.contact.gamma_s = 20.0;
+  SimulationConfig c = timed_config(Scheme::velocity_verlet, false);
   c.integrator.dt = 4e-4;  // as the LAMMPS reference
   c.health.max_overlap_fraction = 1.0;  // a timing run
   c.reorder_interval = reorder_interval;
@@ -165,12 +173,7 @@ Simulation sphere_packing(std::size_t n, std::uint64_t settle_steps, bool shuffl
 // frictionless stacks hold ~0.8 for ~1500 steps, then columns start to buckle (a
 // brick-laid variant lost its contacts sooner): each row gets a fresh packing.
 Simulation composite_packing(std::size_t n_spheres, std::uint64_t settle_steps, bool shuffled) {
-  SimulationConfig c;
-  c.integrator.scheme = Scheme::gear6;
-  c.effects.springs = true;
-  c.effects.moving_walls = true;  // the kernel a drum uses (walls at rest here)
-  c.contact.gamma = 20.0;
-  c.spring.gamma_sp = 20.0;
+  SimulationConfig c = timed_config(Scheme::gear6, true);
   c.health.max_overlap_fraction = 1.0;  // a timing run
   c.reorder_interval = reorder_interval;
   const std::size_t grains = std::max<std::size_t>(1, n_spheres / 5);
@@ -216,15 +219,9 @@ Simulation composite_packing(std::size_t n_spheres, std::uint64_t settle_steps, 
 // same law, Y = 1e4, gamma = 20, Haff-Werner gamma_t = 20, mu = 0.5, dt = 4e-4, settled
 // 20 s at rest, timed while rotating clockwise at 0.02.
 Simulation lammps_drum() {
-  SimulationConfig c;
-  c.integrator.scheme = Scheme::velocity_verlet;
+  SimulationConfig c = timed_config(Scheme::velocity_verlet, false);
   c.integrator.dt = 4e-4;
-  c.effects.friction = FrictionModel::haff_werner;
-  c.effects.rotation = true;
-  c.effects.moving_walls = true;
   c.contact.Y = 1e4;
-  c.contact.gamma = 20.0;
-  c.contact.gamma_s = 20.0;
   c.contact.mu = 0.5;
   Simulation s(c);
   std::mt19937_64 rng(1);

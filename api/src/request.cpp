@@ -146,21 +146,19 @@ struct Walker {
 
   void leaf(const scenes::ParamInfo& info, const json& v, const std::string& ptr) {
     using scenes::ParamType;
+    // Each refusal names the field: a wrong JSON type is structural (400), a wrong value of
+    // the right type is a value issue (422); a case ends with `return wrong_type(...)`.
+    const auto wrong_type = [&](const std::string& expected) {
+      structural.push_back({ptr, "", "must be " + expected + ", got " + type_name(v)});
+    };
+    const auto bad_value = [&](const std::string& message) { values.push_back({ptr, "", message}); };
     switch (info.type) {
       case ParamType::number: {
-        if (!v.is_number()) {
-          structural.push_back({ptr, "", "must be a number, got " + type_name(v)});
-          return;
-        }
+        if (!v.is_number()) return wrong_type("a number");
         const double d = v.get<double>();
-        if (!std::isfinite(d)) {
-          values.push_back({ptr, "", "must be a finite number"});
-          return;
-        }
-        if (has_bounds(info) && (d < info.min || d > info.max)) {
-          values.push_back({ptr, "", "out of bounds: " + fmt_num(d) + " not in " + bounds_text(info)});
-          return;
-        }
+        if (!std::isfinite(d)) return bad_value("must be a finite number");
+        if (has_bounds(info) && (d < info.min || d > info.max))
+          return bad_value("out of bounds: " + fmt_num(d) + " not in " + bounds_text(info));
         // -0.0 is 0: the same run, so the same canonical JSON and hash.
         scenes::set_param(params, info, scenes::ParamValue{d == 0.0 ? 0.0 : d});
         break;
@@ -169,10 +167,7 @@ struct Walker {
         std::int64_t n = 0;
         if (v.is_number_unsigned()) {
           const auto u = v.get<std::uint64_t>();
-          if (u > static_cast<std::uint64_t>(kMaxInt64)) {
-            values.push_back({ptr, "", "integer too large"});
-            return;
-          }
+          if (u > static_cast<std::uint64_t>(kMaxInt64)) return bad_value("integer too large");
           n = static_cast<std::int64_t>(u);
         } else if (v.is_number_integer()) {
           n = v.get<std::int64_t>();
@@ -185,47 +180,28 @@ struct Walker {
           }
           n = static_cast<std::int64_t>(d);
         } else {
-          structural.push_back({ptr, "", "must be an integer, got " + type_name(v)});
-          return;
+          return wrong_type("an integer");
         }
-        if (has_bounds(info) && (double(n) < info.min || double(n) > info.max)) {
-          values.push_back({ptr, "", "out of bounds: " + std::to_string(n) + " not in " + bounds_text(info)});
-          return;
-        }
+        if (has_bounds(info) && (double(n) < info.min || double(n) > info.max))
+          return bad_value("out of bounds: " + std::to_string(n) + " not in " + bounds_text(info));
         scenes::set_param(params, info, scenes::ParamValue{n});
         break;
       }
       case ParamType::boolean:
-        if (!v.is_boolean()) {
-          structural.push_back({ptr, "", "must be true or false, got " + type_name(v)});
-          return;
-        }
+        if (!v.is_boolean()) return wrong_type("true or false");
         scenes::set_param(params, info, scenes::ParamValue{v.get<bool>()});
         break;
       case ParamType::choice: {
-        if (!v.is_string()) {
-          structural.push_back({ptr, "", "must be one of " + join(info.choices) + ", got " + type_name(v)});
-          return;
-        }
+        if (!v.is_string()) return wrong_type("one of " + join(info.choices));
         const auto s = v.get<std::string>();
-        bool ok = false;
-        for (const auto& c : info.choices) ok = ok || c == s;
-        if (!ok) {
-          values.push_back({ptr, "", "unknown value " + quote(s) + "; one of " + join(info.choices)});
-          return;
-        }
+        if (std::find(info.choices.begin(), info.choices.end(), s) == info.choices.end())
+          return bad_value("unknown value " + quote(s) + "; one of " + join(info.choices));
         scenes::set_param(params, info, scenes::ParamValue{s});
         break;
       }
       case ParamType::text:
-        if (!v.is_string()) {
-          structural.push_back({ptr, "", "must be a string, got " + type_name(v)});
-          return;
-        }
-        if (v.get_ref<const std::string&>().size() > 200) {
-          values.push_back({ptr, "", "longer than 200 characters"});
-          return;
-        }
+        if (!v.is_string()) return wrong_type("a string");
+        if (v.get_ref<const std::string&>().size() > 200) return bad_value("longer than 200 characters");
         scenes::set_param(params, info, scenes::ParamValue{v.get<std::string>()});
         break;
     }

@@ -3,6 +3,7 @@
 #include <array>
 #include <cmath>
 #include <numbers>
+#include <optional>
 #include <vector>
 
 #include "granular/engine/laws/law.hpp"
@@ -32,6 +33,21 @@ constexpr std::array<ForceLawInfo, 2> kOtherLaws{{
     {"damped_spring", "intra-grain spring alpha (C - d) - gamma_sp m_eff v_n (8 per composite grain)"},
     {"gravity", "uniform acceleration g"},
 }};
+// The keyword of `value` in a table of rows {value member `key`, name}, or "unknown"; and
+// the value of a keyword.
+template <class Table, class Key, class V>
+std::string_view name_of(const Table& table, Key key, V value) {
+  for (const auto& row : table)
+    if (row.*key == value) return row.name;
+  return "unknown";
+}
+template <class Table, class Row, class V>
+std::optional<V> value_named(const Table& table, V Row::*key, std::string_view name) {
+  for (const auto& row : table)
+    if (row.name == name) return row.*key;
+  return std::nullopt;
+}
+
 std::vector<ForceLawInfo> all_laws() {
   std::vector<ForceLawInfo> out;
   for (const LawInfo& l : normal_laws()) out.push_back({l.effect, l.description});
@@ -42,26 +58,12 @@ std::vector<ForceLawInfo> all_laws() {
 }
 }  // namespace
 
-std::optional<Scheme> scheme_from_name(std::string_view name) {
-  for (const auto& s : kSchemes)
-    if (s.name == name) return s.scheme;
-  return std::nullopt;
-}
-std::string_view scheme_name(Scheme scheme) {
-  for (const auto& s : kSchemes)
-    if (s.scheme == scheme) return s.name;
-  return "unknown";
-}
+std::optional<Scheme> scheme_from_name(std::string_view name) { return value_named(kSchemes, &SchemeName::scheme, name); }
+std::string_view scheme_name(Scheme scheme) { return name_of(kSchemes, &SchemeName::scheme, scheme); }
 std::optional<FrictionModel> friction_from_name(std::string_view name) {
-  for (const auto& f : kFriction)
-    if (f.name == name) return f.model;
-  return std::nullopt;
+  return value_named(kFriction, &FrictionName::model, name);
 }
-std::string_view friction_name(FrictionModel model) {
-  for (const auto& f : kFriction)
-    if (f.model == model) return f.name;
-  return "unknown";
-}
+std::string_view friction_name(FrictionModel model) { return name_of(kFriction, &FrictionName::model, model); }
 std::span<const ForceLawInfo> force_law_registry() {
   static const std::vector<ForceLawInfo> laws = all_laws();
   return laws;

@@ -8,6 +8,7 @@
 #include <memory>
 #include <span>
 #include <string>
+#include <vector>
 #include <string_view>
 #include <unordered_map>
 
@@ -70,6 +71,12 @@ class Query {
   std::int64_t int64(int col) const { return sqlite3_column_int64(stmt_, col); }
   double real(int col) const { return sqlite3_column_double(stmt_, col); }
   std::string text(int col) const;
+  /// Steps through every row: the first column of each as text.
+  std::vector<std::string> first_texts() {
+    std::vector<std::string> out;
+    while (step()) out.push_back(text(0));
+    return out;
+  }
   std::span<const std::uint8_t> blob(int col) const;
   sqlite3_stmt* raw() const { return stmt_; }
 

@@ -77,21 +77,17 @@ constexpr const char* kRunColumns =
     "failure_reason, param_hash, version, last_seq, created_ms, updated_ms, cancel_requested";
 
 RunRow read_run(const Query& q) {
+  // In kRunColumns' order: nine text columns, four integers, the cancel flag.
+  static constexpr std::string RunRow::*kTexts[] = {&RunRow::id,       &RunRow::scenario, &RunRow::status,
+                                                    &RunRow::grain_model, &RunRow::params, &RunRow::progress,
+                                                    &RunRow::summary,  &RunRow::failure_reason, &RunRow::param_hash};
+  static constexpr std::int64_t RunRow::*kInts[] = {&RunRow::version, &RunRow::last_seq, &RunRow::created_ms,
+                                                    &RunRow::updated_ms};
   RunRow r;
-  r.id = q.text(0);
-  r.scenario = q.text(1);
-  r.status = q.text(2);
-  r.grain_model = q.text(3);
-  r.params = q.text(4);
-  r.progress = q.text(5);
-  r.summary = q.text(6);
-  r.failure_reason = q.text(7);
-  r.param_hash = q.text(8);
-  r.version = q.int64(9);
-  r.last_seq = q.int64(10);
-  r.created_ms = q.int64(11);
-  r.updated_ms = q.int64(12);
-  r.cancel_requested = q.int64(13) != 0;
+  int col = 0;
+  for (auto field : kTexts) r.*field = q.text(col++);
+  for (auto field : kInts) r.*field = q.int64(col++);
+  r.cancel_requested = q.int64(col) != 0;
   return r;
 }
 
@@ -165,9 +161,7 @@ std::vector<std::string> SqliteStore::runs_with_status(const std::string& status
   auto lease = reader();
   auto q = lease->query("SELECT id FROM runs WHERE status = ?1 ORDER BY created_ms, id");
   q.bind(1, status);
-  std::vector<std::string> out;
-  while (q.step()) out.push_back(q.text(0));
-  return out;
+  return q.first_texts();
 }
 
 std::optional<std::pair<std::string, std::string>> SqliteStore::idempotency(const std::string& key) {

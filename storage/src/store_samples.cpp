@@ -85,9 +85,7 @@ std::vector<std::string> SqliteStore::observable_names(const std::string& run_id
   auto lease = reader();
   auto q = lease->query("SELECT name FROM series WHERE run_id = ?1 ORDER BY id");
   q.bind(1, run_id);
-  std::vector<std::string> out;
-  while (q.step()) out.push_back(q.text(0));
-  return out;
+  return q.first_texts();
 }
 
 std::vector<SamplePoint> SqliteStore::series(const std::string& run_id, const std::string& name,
