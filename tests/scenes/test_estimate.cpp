@@ -3,6 +3,7 @@
 // area bound on the grains, which refuses no request that fits.
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <string>
 
 #include "drum/drum.hpp"
@@ -89,6 +90,28 @@ TEST(GrainsFit, AreaBoundRefusesNothingThatFits) {
       ASSERT_NE(only, std::string::npos) << e.message;
       EXPECT_LT(std::stoll(e.message.substr(only + 5)), hi) << e.message;
     }
+}
+
+}  // namespace
+
+namespace {
+
+// A build whose cancel flag is set stops in its placement loops (walls, the drum's capacity
+// check) with kBuildCancelled and no pointer; a flag that stays false changes nothing.
+TEST(BuildCancel, EveryScenesPlacementStopsOnTheFlag) {
+  for (const auto& scene : scene_names()) {
+    SCOPED_TRACE(scene);
+    const auto p = *preset(scene, "quick");
+    std::atomic<bool> stop{true};
+    auto b = ScenarioRun::build(p, &stop);
+    ASSERT_TRUE(std::holds_alternative<BuildError>(b));
+    EXPECT_EQ(std::get<BuildError>(b).message, kBuildCancelled);
+    EXPECT_EQ(std::get<BuildError>(b).pointer, "");
+    stop = false;
+    auto run = ScenarioRun::build(p, &stop);
+    ASSERT_TRUE(std::holds_alternative<ScenarioRun>(run));
+    EXPECT_EQ(std::get<ScenarioRun>(run).checkpoint(), std::get<ScenarioRun>(ScenarioRun::build(p)).checkpoint());
+  }
 }
 
 }  // namespace

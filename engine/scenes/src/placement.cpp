@@ -91,7 +91,7 @@ void build_ring(engine::Simulation& sim, Rng& rng, double D, double mean, double
   radii.push_back(prev);
   angles.push_back(0);
   while (true) {
-    if (radii.size() % 1024 == 0) check_cancel(cancel);
+    if (radii.size() % 1024 == 1) check_cancel(cancel);  // the first time round, then every 1024
     const double r = rng.truncated(mean, sd, lo, hi);
     // Angle between neighbouring centres at distances D/2 + r_i from the centre that puts
     // the two disks in contact (law of cosines).
@@ -125,7 +125,7 @@ double build_floor(engine::Simulation& sim, Rng& rng, double length, double mean
   sim.add_wall_sphere({x, r_prev}, r_prev, -1);
   top_sum += 2 * r_prev, ++n;
   while (x < length / 2) {
-    if (n % 1024 == 0) check_cancel(cancel);
+    if (n % 1024 == 1) check_cancel(cancel);  // the first time round, then every 1024
     const double r = rng.truncated(mean, sd, mean - 2 * sd, mean + 2 * sd);
     x += 2 * std::sqrt(r * r_prev);
     if (x > length / 2 + r) break;
