@@ -31,17 +31,14 @@
 
 #include "granular/bench/bench.hpp"
 #include "granular/engine/simulation.hpp"
+#include "cli.hpp"
 
 namespace granular::bench {
 
 namespace {
 
-using engine::FrictionModel;
-using engine::Scheme;
-using engine::Simulation;
-using engine::SimulationConfig;
-
 namespace fs = std::filesystem;
+using engine::FrictionModel;
 
 // The LAMMPS reference drum's material and protocol (reference/lammps_drum/README.md):
 // Y = 1e4, gamma = gamma_t = 20, mu = 0.5, Cundall-Strack k_t = 2/7 Y, dt = 4e-4, g = 9.81,
@@ -176,8 +173,8 @@ struct Run {
 double theta_deg(double cx, double cy) { return std::atan2(-cx, -cy) * 180.0 / std::numbers::pi; }
 
 Run run_granulard(const Scene& sc, const Geometry& g) {
-  SimulationConfig c;
-  c.integrator.scheme = Scheme::velocity_verlet;
+  engine::SimulationConfig c;
+  c.integrator.scheme = engine::Scheme::velocity_verlet;
   c.integrator.dt = kDt;
   c.effects.friction = sc.friction;
   c.effects.rotation = true;
@@ -193,7 +190,7 @@ Run run_granulard(const Scene& sc, const Geometry& g) {
   // radius at rest and ~0.5 while it settles (underdamped, zeta ~0.1): LAMMPS has no such
   // check, so the engine's health stop is moved out of the way, as in bench throughput.
   c.health.max_overlap_fraction = 0.95;
-  Simulation s(c);
+  engine::Simulation s(c);
   const int motion = s.add_wall_motion({{0.0, 0.0}, 0.0});
   for (const Disk& d : g.walls) s.add_wall_sphere({d.x, d.y}, d.r, motion);
   for (const Disk& d : g.grains) s.add_sphere_grain({d.x, d.y}, {0.0, 0.0}, d.r, 1.0);
@@ -362,27 +359,15 @@ int bench_peers(int argc, char** argv) {
                  "  drum5000_haff_werner, drum5000_cundall_strack (5000 disks, D = 200, 10 T turning); default all.\n"
                  "  --keep DIR leaves the LAMMPS inputs, data and logs there (one folder per scene and seed).\n");
   };
-  for (int i = 1; i < argc; ++i) {
-    auto value = [&]() -> const char* { return i + 1 < argc ? argv[++i] : nullptr; };
-    const char* a = argv[i];
-    const char* v = nullptr;
-    if (std::strcmp(a, "--json") == 0) {
-      json = true;
-    } else if (std::strcmp(a, "--seeds") == 0 && (v = value())) {
-      seeds = std::atoi(v);
-    } else if (std::strcmp(a, "--scene") == 0 && (v = value())) {
-      only = v;
-    } else if (std::strcmp(a, "--lmp") == 0 && (v = value())) {
-      lmp_name = v;
-    } else if (std::strcmp(a, "--keep") == 0 && (v = value())) {
-      keep = v;
-    } else {
-      const bool help = std::strcmp(a, "--help") == 0 || std::strcmp(a, "-h") == 0;
-      if (!help) std::fprintf(stderr, "granulard bench peers: unknown or incomplete option '%s'\n", a);
-      usage(help ? stdout : stderr);
-      return help ? 0 : 2;
-    }
-  }
+  auto text = [](std::string& into) { return [&into](const char* v) { return into = v, true; }; };
+  if (auto stop = parse_cli(argc, argv, "peers",
+                            {{"--json", [&](const char*) { return json = true; }, true},
+                             {"--seeds", [&](const char* v) { return seeds = std::atoi(v), true; }},
+                             {"--scene", text(only)},
+                             {"--lmp", text(lmp_name)},
+                             {"--keep", text(keep)}},
+                            usage))
+    return *stop;
   if (seeds < 3 || seeds > 100) {
     std::fprintf(stderr, "granulard bench peers: --seeds must be 3..100 (a slope's scatter needs 3)\n");
     return 2;

@@ -25,6 +25,7 @@
 
 #include "granular/bench/bench.hpp"
 #include "granular/engine/simulation.hpp"
+#include "cli.hpp"
 
 namespace granular::bench {
 
@@ -284,38 +285,27 @@ int bench_throughput(int argc, char** argv) {
                  "  well-mixed drum tends to, against the lattice order of the default (--order lattice).\n"
                  "  --reorder K renumbers the grains by cell every K steps (engine reorder_interval).\n");
   };
-  for (int i = 1; i < argc; ++i) {
-    auto value = [&]() -> const char* { return i + 1 < argc ? argv[++i] : nullptr; };
-    const char* a = argv[i];
-    const char* v = nullptr;
-    if (std::strcmp(a, "--json") == 0) {
-      json = true;
-    } else if (std::strcmp(a, "--max-spheres") == 0 && (v = value())) {
-      max_spheres = std::atof(v);
-    } else if (std::strcmp(a, "--min-spheres") == 0 && (v = value())) {
-      min_spheres = std::atof(v);
-    } else if (std::strcmp(a, "--seconds") == 0 && (v = value())) {
-      seconds = std::atof(v);
-    } else if (std::strcmp(a, "--steps") == 0 && (v = value())) {
-      fixed_steps = static_cast<std::uint64_t>(std::max(0.0, std::atof(v)));
-    } else if (std::strcmp(a, "--settle") == 0 && (v = value())) {
-      settle_steps = static_cast<std::uint64_t>(std::max(0.0, std::atof(v)));
-    } else if (std::strcmp(a, "--threads") == 0 && (v = value())) {
-      only_threads = std::atoi(v);
-    } else if (std::strcmp(a, "--scene") == 0 && (v = value())) {
-      only_scene = v;
-    } else if (std::strcmp(a, "--order") == 0 && (v = value()) &&
-               (std::strcmp(v, "lattice") == 0 || std::strcmp(v, "shuffled") == 0)) {
-      shuffled = std::strcmp(v, "shuffled") == 0;
-    } else if (std::strcmp(a, "--reorder") == 0 && (v = value())) {
-      reorder_interval = static_cast<std::uint64_t>(std::max(0.0, std::atof(v)));
-    } else {
-      const bool help = std::strcmp(a, "--help") == 0 || std::strcmp(a, "-h") == 0;
-      if (!help) std::fprintf(stderr, "granulard bench throughput: unknown or incomplete option '%s'\n", a);
-      usage(help ? stdout : stderr);
-      return help ? 0 : 2;
-    }
-  }
+  auto count = [](std::uint64_t& into) {
+    return [&into](const char* v) { return into = static_cast<std::uint64_t>(std::max(0.0, std::atof(v))), true; };
+  };
+  auto real = [](double& into) { return [&into](const char* v) { return into = std::atof(v), true; }; };
+  if (auto stop = parse_cli(argc, argv, "throughput",
+                            {{"--json", [&](const char*) { return json = true; }, true},
+                             {"--max-spheres", real(max_spheres)},
+                             {"--min-spheres", real(min_spheres)},
+                             {"--seconds", real(seconds)},
+                             {"--steps", count(fixed_steps)},
+                             {"--settle", count(settle_steps)},
+                             {"--threads", [&](const char* v) { return only_threads = std::atoi(v), true; }},
+                             {"--scene", [&](const char* v) { return only_scene = v, true; }},
+                             {"--order",
+                              [&](const char* v) {
+                                shuffled = std::strcmp(v, "shuffled") == 0;
+                                return shuffled || std::strcmp(v, "lattice") == 0;
+                              }},
+                             {"--reorder", count(reorder_interval)}},
+                            usage))
+    return *stop;
   if (!only_scene.empty() && only_scene != "lammps_drum_300" && only_scene != "frictional_spheres" &&
       only_scene != "composite_grains") {
     std::fprintf(stderr, "granulard bench throughput: unknown scene '%s'\n", only_scene.c_str());
