@@ -13,7 +13,10 @@ add_library(granular_api
   src/routes_runs.cpp
   src/routes_events.cpp
   src/routes_observables.cpp
+  src/routes_frames.cpp
+  src/trajectory_format.cpp
   src/openapi.cpp
+  src/openapi_frames.cpp
   src/web.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/web_assets.cpp
 )
@@ -29,6 +32,10 @@ set(web_dir ${CMAKE_CURRENT_SOURCE_DIR}/web)
 set(web_files
   "/|text/html|${web_dir}/index.html"
   "/static/app.js|text/javascript|${web_dir}/app.js"
+  "/static/runs.js|text/javascript|${web_dir}/runs.js"
+  "/static/frames.js|text/javascript|${web_dir}/frames.js"
+  "/static/run.js|text/javascript|${web_dir}/run.js"
+  "/static/submit.js|text/javascript|${web_dir}/submit.js"
   "/static/app.css|text/css|${web_dir}/app.css"
   "/static/dygraph.min.js|text/javascript|${DYGRAPH_JS}"
   "/static/dygraph.min.css|text/css|${DYGRAPH_CSS}")
@@ -37,6 +44,6 @@ add_custom_command(
   OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/web_assets.cpp
   COMMAND ${CMAKE_COMMAND} -DOUT=${CMAKE_CURRENT_BINARY_DIR}/web_assets.cpp -DFILES=${web_files_arg}
           -P ${web_dir}/embed.cmake
-  DEPENDS ${web_dir}/index.html ${web_dir}/app.js ${web_dir}/app.css ${DYGRAPH_JS} ${DYGRAPH_CSS} ${web_dir}/embed.cmake
+  DEPENDS ${web_dir}/index.html ${web_dir}/app.js ${web_dir}/runs.js ${web_dir}/frames.js ${web_dir}/run.js ${web_dir}/submit.js ${web_dir}/app.css ${DYGRAPH_JS} ${DYGRAPH_CSS} ${web_dir}/embed.cmake
   COMMENT "Embedding the web app"
   VERBATIM)

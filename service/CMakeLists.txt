@@ -4,6 +4,7 @@
 add_library(granular_service
   src/event_types.cpp
   src/scheduler.cpp
+  src/frames.cpp
   src/setup_pool.cpp
   src/daemon.cpp
 )

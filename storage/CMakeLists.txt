@@ -24,6 +24,7 @@ add_library(granular_storage
   src/store_runs.cpp
   src/store_samples.cpp
   src/store_checkpoints.cpp
+  src/store_frames.cpp
   src/inspect.cpp
 )
 add_library(granular::storage ALIAS granular_storage)

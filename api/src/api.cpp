@@ -32,6 +32,7 @@ Api::Api(Backend& backend, ApiConfig config)
   detail::add_run_routes(router_, ctx);
   detail::add_event_routes(router_, ctx);
   detail::add_observable_routes(router_, ctx);
+  detail::add_frame_routes(router_, ctx);
   add_web_routes(router_);
   hosts_ = allowed_hosts(config_, "");
 }

@@ -3,6 +3,7 @@
 #include "granular/api/api.hpp"
 #include "granular/engine/simulation.hpp"
 #include "granular/scenes/scenario.hpp"
+#include "routes.hpp"
 
 namespace granular::api {
 namespace {
@@ -117,6 +118,15 @@ json openapi_document() {
       json::array({query("scenario", "string", "drum or heap"),
                    query("status", "string", "queued, running, succeeded, failed, cancelled, interrupted"),
                    query("grain_model", "string", "composite or sphere"),
+                   query("sort", "string",
+                         "sort key, - first for descending: created (default -created), updated, status, scenario, "
+                         "grain_model, a dotted parameter path (drum.omega), summary.<name>, progress.fraction; "
+                         "runs without the value come last; a sorted listing pages by offset"),
+                   {{"name", "{choice parameter}"}, {"in", "query"}, {"required", false},
+                    {"description", "equality on a choice or boolean parameter by dotted path, e.g. "
+                                    "grains.friction=haff_werner, integrator.scheme=gear6, material.normal_law=hertz; "
+                                    "a value the parameter cannot take is 400"},
+                    {"schema", {{"type", "string"}}}},
                    query("page_size", "integer", "1..500, default 50"),
                    query("page_token", "string", "next_page_token of the previous page"),
                    {{"name", "min.{param}"}, {"in", "query"}, {"required", false},
@@ -176,6 +186,7 @@ json openapi_document() {
          json::array({run_id, t_param}),
          merge({{"200", {{"description", "extended XYZ"}, {"content", {{"chemical/x-xyz", {{"schema", {{"type", "string"}}}}}}}}}},
                errors({400, 401, 404})));
+  detail::add_frame_paths(paths, run_id);
 
   const json number = {{"type", "number"}};
   const json schemas = {

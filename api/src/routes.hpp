@@ -41,6 +41,8 @@ std::optional<std::int64_t> parse_int(const std::string& s);
 /// 17 significant digits: CSV and XYZ numbers that read back exactly.
 std::string fmt17(double v);
 std::string join_names(const std::vector<std::string>& names);
+/// ?from= and ?to= (simulated time, inclusive) when given; false after answering 400 naming the bad one.
+bool parse_time_bounds(const Request& req, Response& res, std::optional<double>& from, std::optional<double>& to);
 /// Query parameters not named in `allowed` are refused (400), so typos do not silently do nothing.
 bool check_query(const Request& req, Response& res, std::initializer_list<std::string_view> allowed);
 
@@ -61,5 +63,11 @@ void add_scenario_routes(Router& router, const RouteContext& ctx);    // /scenar
 void add_run_routes(Router& router, const RouteContext& ctx);         // /runs, /runs/{id}, cancel
 void add_event_routes(Router& router, const RouteContext& ctx);       // /runs/{id}/events (JSON, SSE)
 void add_observable_routes(Router& router, const RouteContext& ctx);  // observables, plots, snapshots
+void add_frame_routes(Router& router, const RouteContext& ctx);       // live frame, trajectory (routes_frames.cpp)
+void add_frame_paths(json& paths, const json& run_id);                // their OpenAPI entries (openapi_frames.cpp)
+/// Adds the trajectory's frames and bytes to a submit's estimate; a problem naming
+/// /output/trajectory_interval when they pass --max-trajectory-bytes.
+std::optional<Problem> trajectory_estimate(const scenes::ScenarioParams& params, const scenes::Estimate& e,
+                                           double max_bytes, json& estimate);
 
 }  // namespace granular::api::detail

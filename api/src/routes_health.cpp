@@ -36,6 +36,7 @@ void add_health_routes(Router& router, const RouteContext& ctx) {
         {"max_spheres", limit(r.max_spheres, "--max-spheres", "spheres", "422 /grains/count or the scene's length field")},
         {"max_setup_seconds", limit(r.max_setup_seconds, "--max-setup-seconds", "s", "422 /grains/count or the scene's length field")},
         {"max_setup_bytes", limit(r.max_setup_bytes, "--max-setup-bytes", "bytes", "422 /grains/count or the scene's length field")},
+        {"max_trajectory_bytes", limit(c.max_trajectory_bytes, "--max-trajectory-bytes", "bytes", "422 /output/trajectory_interval")},
         {"max_queued", limit(c.max_queued, "--max-queued", "runs", "429")},
         {"max_streams", limit(c.max_streams, "--max-streams", "streams", "503")}};
     send_json(res, 200, j);

@@ -34,15 +34,7 @@ bool parse_observable_query(const Request& req, Response& res, ObservableQuery& 
   if (allow_format ? !check_query(req, res, {"from", "to", "max_points", "format"})
                    : !check_query(req, res, {"from", "to", "max_points"}))
     return false;
-  for (const char* key : {"from", "to"}) {
-    if (!req.has_param(key)) continue;
-    const auto v = parse_double(req.get_param_value(key));
-    if (!v) {
-      param_problem(res, 400, key, "must be a finite number (simulated time, unit T)");
-      return false;
-    }
-    (std::string_view(key) == "from" ? q.from : q.to) = *v;
-  }
+  if (!parse_time_bounds(req, res, q.from, q.to)) return false;
   if (q.from && q.to && *q.from > *q.to) {
     param_problem(res, 400, "from", "must not be greater than 'to'");
     return false;

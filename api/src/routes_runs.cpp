@@ -1,7 +1,9 @@
 // The runs resource: POST /runs (submit or dry run), GET /runs (filtered, paginated),
 // GET /runs/{id} (ETag), POST /runs/{id}/cancel; and the run's JSON form.
 #include <algorithm>
+#include <cctype>
 #include <cstdio>
+#include <map>
 #include <set>
 
 #include "granular/api/api.hpp"
@@ -34,6 +36,8 @@ json run_to_json(const storage::RunRow& row) {
               {"events", "/runs/" + row.id + "/events"},
               {"observables", "/runs/" + row.id + "/observables"},
               {"snapshot", "/runs/" + row.id + "/snapshot.svg"},
+              {"frame", "/runs/" + row.id + "/frame.json"},
+              {"trajectory", "/runs/" + row.id + "/trajectory"},
               {"cancel", "/runs/" + row.id + "/cancel"}}}};
   if (!row.failure_reason.empty()) j["failure_reason"] = row.failure_reason;
   return j;
@@ -97,6 +101,8 @@ void add_run_routes(Router& router, const RouteContext& ctx) {
                      {"wall_seconds", e.wall_seconds},
                      {"memory_bytes", e.memory_bytes}};
     if (e.tolerance > 0) estimate["tolerance"] = e.tolerance;
+    if (auto too_big = trajectory_estimate(run.params, e, ctx.config.max_trajectory_bytes, estimate))
+      return send_problem(res, *too_big);
     const auto identical = ctx.backend.store().find_by_hash(run.param_hash);
 
     if (dry) {
@@ -151,11 +157,14 @@ void add_run_routes(Router& router, const RouteContext& ctx) {
   router.add("GET", "/runs", [ctx](const Request& req, Response& res, const PathParams&) {
     storage::RunFilter f;
     std::set<std::string> param_keys;
+    std::map<std::string, std::set<std::string>> choice_keys;  // dotted path -> values any scene allows
     for (const auto& s : scenes::scene_names())
       for (const auto& info : scenes::parameter_table(s)) {
         std::string dotted = info.pointer.substr(1);
         std::replace(dotted.begin(), dotted.end(), '/', '.');
-        param_keys.insert(dotted);
+        if (info.type == scenes::ParamType::number || info.type == scenes::ParamType::integer) param_keys.insert(dotted);
+        if (info.type == scenes::ParamType::choice) choice_keys[dotted].insert(info.choices.begin(), info.choices.end());
+        if (info.type == scenes::ParamType::boolean) choice_keys[dotted].insert({"true", "false"});
       }
     param_keys.insert("seed");
     for (const auto& [key, value] : req.params) {
@@ -172,6 +181,24 @@ void add_run_routes(Router& router, const RouteContext& ctx) {
       } else if (key == "grain_model") {
         if (value != "composite" && value != "sphere") return param_problem(res, 400, key, "must be composite or sphere");
         f.grain_model = value;
+      } else if (key == "sort") {
+        const bool desc = !value.empty() && value[0] == '-';
+        const std::string k = desc ? value.substr(1) : value;
+        static const std::set<std::string> columns = {"created", "updated", "status", "scenario", "grain_model"};
+        const bool summary = k.rfind("summary.", 0) == 0 && k.size() > 8 && k.size() < 72 &&
+                             std::all_of(k.begin() + 8, k.end(), [](char c) { return std::isalnum(static_cast<unsigned char>(c)) || c == '_'; });
+        if (columns.count(k) || summary || k == "progress.fraction" || k == "progress.sim_time") f.sort = k;
+        else if (param_keys.count(k) || choice_keys.count(k)) f.sort = "$." + k;
+        else
+          return param_problem(res, 400, key, "unknown sort key '" + k.substr(0, 60) +
+                                                  "'; use created, updated, status, scenario, grain_model, a dotted parameter path "
+                                                  "(drum.omega), summary.<name> or progress.fraction, with a leading - for descending");
+        f.descending = desc;
+      } else if (const auto choice = choice_keys.find(key); choice != choice_keys.end()) {
+        if (!choice->second.count(value))
+          return param_problem(res, 400, key, "must be one of " + join_names({choice->second.begin(), choice->second.end()}));
+        if (value == "true" || value == "false") f.equals.push_back({"$." + key, "", value == "true" ? 1.0 : 0.0});
+        else f.equals.push_back({"$." + key, value, std::nullopt});
       } else if (key == "page_size") {
         const auto n = parse_int(value);
         if (!n || *n < 1 || *n > 500) return param_problem(res, 400, key, "must be an integer in [1, 500]");
@@ -205,7 +232,8 @@ void add_run_routes(Router& router, const RouteContext& ctx) {
         (key[1] == 'i' ? it->min : it->max) = *v;
       } else {
         return param_problem(res, 400, key,
-                             "unknown query parameter; accepted: scenario, status, grain_model, page_size, page_token, "
+                             "unknown query parameter; accepted: scenario, status, grain_model, sort, page_size, page_token, "
+                             "a choice parameter by dotted path (grains.friction=haff_werner), "
                              "min.<param>, max.<param>, min.summary.<name>, max.summary.<name>");
       }
     }

@@ -21,6 +21,7 @@ Daemon::Daemon(DaemonOptions options) : options_(std::move(options)) {
     throw std::runtime_error("binding to " + options_.host +
                              " (beyond loopback) requires a token: --token T or GRANULARD_TOKEN");
   options_.api.max_queued = options_.scheduler.max_queued;
+  options_.scheduler.max_trajectory_bytes = options_.api.max_trajectory_bytes;
   options_.api.run_limits.max_threads = options_.scheduler.threads_per_run;
   auto so = store_options();
   so.busy_timeout_ms = options_.busy_timeout_ms;

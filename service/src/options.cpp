@@ -24,6 +24,7 @@ const char* const kServeUsage =
     "  --max-spheres N       wall and grain spheres of a scene (default 120000)\n"
     "  --max-setup-seconds S estimated build time of a scene (default 5)\n"
     "  --max-setup-bytes B   estimated memory of a built scene (default 256000000)\n"
+    "  --max-trajectory-bytes B  stored trajectory frames of a run (default 256000000; 422 beyond)\n"
     "  --max-queued N        queued runs, 429 beyond (default 64)\n"
     "  --max-streams N       live event streams, 503 beyond (default 32)\n"
     "  --busy-timeout S      seconds a write waits for a database lock held by another process,\n"
@@ -75,6 +76,7 @@ std::optional<std::string> parse_serve_args(int argc, char** argv, DaemonOptions
     else if (a == "--max-spheres") ok = parse_positive(v, o.api.run_limits.max_spheres);
     else if (a == "--max-setup-seconds") ok = parse_positive(v, o.api.run_limits.max_setup_seconds);
     else if (a == "--max-setup-bytes") ok = parse_positive(v, o.api.run_limits.max_setup_bytes);
+    else if (a == "--max-trajectory-bytes") ok = parse_positive(v, o.api.max_trajectory_bytes);
     else if (a == "--max-queued") ok = parse_num(v, o.scheduler.max_queued);
     else if (a == "--max-streams") ok = parse_num(v, o.api.max_streams) && o.api.max_streams >= 0;
     else if (a == "--checkpoint-steps") ok = parse_num(v, o.scheduler.checkpoint_steps);

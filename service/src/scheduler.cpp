@@ -11,6 +11,7 @@
 #include "granular/api/api.hpp"
 #include "granular/engine/simulation.hpp"
 #include "granular/scenes/scenario.hpp"
+#include "frames.hpp"
 #include "setup_pool.hpp"
 
 namespace granular::service {
@@ -43,6 +44,11 @@ std::string new_run_id() {
 Scheduler::Scheduler(storage::Store& store, SchedulerOptions options) : store_(store), options_(options) {
   if (options_.workers < 1) options_.workers = 1;
   setup_ = std::make_unique<SetupPool>(options_.setup_threads, options_.setup_queue);
+  live_ = std::make_unique<LiveFrames>();
+}
+
+std::shared_ptr<const scenes::Frame> Scheduler::live_frame(const std::string& run_id, bool& running) {
+  return live_->get(run_id, running);
 }
 
 Scheduler::~Scheduler() { stop(); }  // setup_ is complete here (setup_pool.hpp)
@@ -285,6 +291,7 @@ void Scheduler::worker_loop() {
       }
     }
     --running_;
+    live_->retire(id);
     std::lock_guard lock(mu_);
     runs_.erase(id);
   }
@@ -330,6 +337,7 @@ void Scheduler::execute(const std::string& id, const std::shared_ptr<RunState>& 
         run.reset();
         continue;
       }
+      store_.discard_frames_after(id, cp->step);  // the resumed run records them again
       append(*st, id, "resumed", json{{"step", cp->step}, {"sim_time", cp->sim_time}}.dump());
     }
     if (!run) wall_before = 0.0;
@@ -341,6 +349,7 @@ void Scheduler::execute(const std::string& id, const std::shared_ptr<RunState>& 
       return;
     }
     run.emplace(std::move(std::get<scenes::ScenarioRun>(built)));
+    store_.discard_frames_after(id, -1);  // a run started over keeps no frame of before
     const auto& sim = run->simulation();
     append(*st, id, "started",
            json{{"dt", sim.dt()}, {"spheres", sim.sphere_count()}, {"threads", params.threads},
@@ -349,6 +358,8 @@ void Scheduler::execute(const std::string& id, const std::shared_ptr<RunState>& 
   }
 
   std::vector<storage::SampleRow> buffer;
+  double trajectory_bytes = static_cast<double>(store_.trajectory_info(id).bytes);
+  bool trajectory_full = false;
   auto flush = [&] {
     if (buffer.empty()) return;
     std::lock_guard lock(st->m);
@@ -372,6 +383,31 @@ void Scheduler::execute(const std::string& id, const std::shared_ptr<RunState>& 
       }
     }
     if (buffer.size() >= options_.sample_batch) flush();
+    if (auto frames = run->drain_frames(); !frames.empty() && !trajectory_full) {
+      // The submit was refused if its estimate passed the limit; a run whose frames come
+      // out larger than estimated (a heap that waits longer) stops recording at it.
+      std::vector<storage::TrajectoryFrame> stored;
+      for (auto& f : frames) {
+        trajectory_bytes += static_cast<double>(f.x.size()) * storage::kTrajectoryBytesPerSphere;
+        if (trajectory_bytes > options_.max_trajectory_bytes) {
+          trajectory_full = true;
+          append(*st, id, "warning", json{{"type", "trajectory_limit"}, {"t", f.t},
+                                         {"reason", "the trajectory reached --max-trajectory-bytes; later frames are not recorded"}}.dump());
+          break;
+        }
+        stored.push_back(stored_frame(std::move(f)));
+      }
+      store_.put_frames(id, stored);
+    }
+  };
+  // The live frame at the sampling interval of simulated time (at most once per chunk).
+  const double live_interval = params.sampling.interval;
+  double next_live = -1.0;
+  auto publish_live = [&] {
+    const double t = run->simulation().time();
+    if (t < next_live) return;
+    live_->publish(id, run->frame());
+    next_live = (std::floor(t / live_interval) + 1.0) * live_interval;
   };
   auto checkpoint = [&] {
     flush();  // samples up to the checkpoint must be stored before it
@@ -414,6 +450,7 @@ void Scheduler::execute(const std::string& id, const std::shared_ptr<RunState>& 
   std::uint64_t chunk = 20;
   std::string phase = run->progress().phase;
   progress();
+  publish_live();
   for (;;) {
     if (st->cancel) {
       collect();
@@ -442,6 +479,7 @@ void Scheduler::execute(const std::string& id, const std::shared_ptr<RunState>& 
     else if (took > options_.chunk_seconds * 2 && chunk > 1)
       chunk /= 2;
     collect();
+    publish_live();
     if (!status.ok) {
       flush();
       append(*st, id, "failed", json{{"reason", status.reason}, {"step", run->progress().step}}.dump());

@@ -48,6 +48,14 @@ class SqliteStore final : public Store {
   std::optional<Checkpoint> checkpoint_back(const std::string& run_id, int n) override;
   std::optional<Checkpoint> checkpoint_nearest(const std::string& run_id, double sim_time) override;
 
+  // trajectory frames (store_frames.cpp)
+  void put_frames(const std::string& run_id, const std::vector<TrajectoryFrame>& frames) override;
+  void discard_frames_after(const std::string& run_id, std::int64_t step) override;
+  std::vector<TrajectoryFrame> frames(const std::string& run_id, std::int64_t after_step, int limit, double t_from,
+                                      double t_to) override;
+  TrajectoryInfo trajectory_info(const std::string& run_id) override;
+  std::optional<TrajectoryFrame> frame_at(const std::string& run_id, std::int64_t index) override;
+
   // runs and idempotency keys (store_runs.cpp)
   std::optional<RunRow> run(const std::string& run_id) override;
   RunPage list_runs(const RunFilter& filter) override;

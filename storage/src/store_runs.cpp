@@ -105,6 +105,29 @@ std::optional<RunRow> SqliteStore::run(const std::string& run_id) {
   return read_run(q);
 }
 
+namespace {
+
+// A sorted listing's token: "~" and the offset of its next page, hex like the key tokens.
+std::string encode_offset(std::int64_t offset) { return encode_token(offset, "~"); }
+std::optional<std::int64_t> decode_offset(const std::string& token) {
+  if (token.empty()) return 0;
+  const auto [offset, tag] = decode_token(token);
+  if (tag != "~" || offset < 0) return std::nullopt;
+  return offset;
+}
+
+// The ORDER BY expression of a sort key (its JSON path bound as `path` when it has one).
+std::string sort_expression(const std::string& key, std::string& path) {
+  if (key == "created") return "created_ms";
+  if (key == "updated") return "updated_ms";
+  if (key == "status" || key == "scenario" || key == "grain_model") return key;
+  const auto [column, p] = parse_range_key(key);
+  path = p;
+  return "json_extract(" + column + ", ?S)";
+}
+
+}  // namespace
+
 RunPage SqliteStore::list_runs(const RunFilter& f) {
   const int page_size = std::clamp(f.page_size, 1, 1000);
   std::string sql = std::string("SELECT ") + kRunColumns + " FROM runs WHERE 1";
@@ -128,14 +151,41 @@ RunPage SqliteStore::list_runs(const RunFilter& f) {
     if (r.min) add("json_extract(" + column + ", " + p + ") >= " + param(), *r.min);
     if (r.max) add("json_extract(" + column + ", " + p + ") <= " + param(), *r.max);
   }
-  if (!f.page_token.empty()) {
+  for (const auto& e : f.equals) {
+    const auto [column, path] = parse_range_key(e.key);
+    const std::string p = param();
+    binds.push_back([path = path](Query& q, int i) { q.bind(i, path); });
+    if (e.number) add("json_extract(" + column + ", " + p + ") = " + param(), *e.number);
+    else add("json_extract(" + column + ", " + p + ") = " + param(), e.text);
+  }
+  const bool keyset = f.sort.empty() || (f.sort == "created" && f.descending);
+  std::int64_t offset = 0;
+  if (keyset && !f.page_token.empty()) {
     const auto [created, id] = decode_token(f.page_token);
+    if (id == "~") throw InvalidInputError("invalid page_token");
     const std::string pc = param();
     const std::string pi = "?" + std::to_string(binds.size() + 2);
     add("(created_ms < " + pc + " OR (created_ms = " + pc + " AND id < " + pi + "))", created);
     binds.push_back([id = id](Query& q, int i) { q.bind(i, id); });
+  } else if (!keyset) {
+    const auto o = decode_offset(f.page_token);
+    if (!o) throw InvalidInputError("invalid page_token");
+    offset = *o;
   }
-  sql += " ORDER BY created_ms DESC, id DESC LIMIT " + std::to_string(page_size + 1);
+  if (keyset) {
+    sql += " ORDER BY created_ms DESC, id DESC LIMIT " + std::to_string(page_size + 1);
+  } else {
+    std::string path;
+    std::string expr = sort_expression(f.sort, path);
+    if (!path.empty()) {
+      const std::string p = param();
+      expr.replace(expr.find("?S"), 2, p);
+      binds.push_back([path](Query& q, int i) { q.bind(i, path); });
+    }
+    const char* dir = f.descending ? " DESC" : " ASC";
+    sql += " ORDER BY (" + expr + ") IS NULL, " + expr + dir + ", created_ms DESC, id DESC LIMIT " +
+           std::to_string(page_size + 1) + " OFFSET " + std::to_string(offset);
+  }
 
   auto lease = reader();
   auto q = lease->query_once(sql);
@@ -144,7 +194,8 @@ RunPage SqliteStore::list_runs(const RunFilter& f) {
   while (q.step()) page.runs.push_back(read_run(q));
   if (page.runs.size() > static_cast<std::size_t>(page_size)) {
     page.runs.pop_back();
-    page.next_page_token = encode_token(page.runs.back().created_ms, page.runs.back().id);
+    page.next_page_token = keyset ? encode_token(page.runs.back().created_ms, page.runs.back().id)
+                                  : encode_offset(offset + page_size);
   }
   return page;
 }

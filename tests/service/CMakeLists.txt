@@ -7,6 +7,7 @@ add_executable(service_test
   test_limits.cpp
   test_http_gate.cpp
   test_store_faults.cpp
+  test_frames.cpp
 )
 target_link_libraries(service_test PRIVATE granular::service granular::options SQLite::SQLite3 GTest::gtest_main)
 # The restart test drives the real binary (SIGTERM, restart, resume).

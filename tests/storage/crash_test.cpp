@@ -169,7 +169,7 @@ std::int64_t verify_after_kill(const std::string& path, const std::vector<Commit
     // Killed before the first migration committed: an empty file, which opens fine.
     sqlite3_close(db);
     EXPECT_TRUE(committed.empty());
-    EXPECT_EQ(Store::open(path)->schema_version(), 2);
+    EXPECT_EQ(Store::open(path)->schema_version(), 3);
     return 0;
   }
   const std::int64_t events = scalar(db, "SELECT count(*) FROM events");

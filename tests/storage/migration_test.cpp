@@ -81,8 +81,8 @@ TEST(Migration, V1DatabaseIsMigratedAndKeepsItsRuns) {
   TempDb db;
   make_v1_database(db.path());
   auto store = Store::open(db.path());
-  EXPECT_EQ(store->schema_version(), 2);
-  EXPECT_EQ(user_version(db.path()), 2);
+  EXPECT_EQ(store->schema_version(), 3);
+  EXPECT_EQ(user_version(db.path()), 3);
   const auto r = store->run("old");
   ASSERT_TRUE(r);
   EXPECT_EQ(r->status, "running");
@@ -103,7 +103,7 @@ TEST(Migration, V1DatabaseIsMigratedAndKeepsItsRuns) {
   EXPECT_EQ(dump_projections(db.path()), live);
   // Re-opening a migrated file migrates nothing more.
   store.reset();
-  EXPECT_EQ(Store::open(db.path())->schema_version(), 2);
+  EXPECT_EQ(Store::open(db.path())->schema_version(), 3);
 }
 
 TEST(Migration, NewerDatabaseIsRefusedNamingBothVersions) {
@@ -120,7 +120,7 @@ TEST(Migration, NewerDatabaseIsRefusedNamingBothVersions) {
   } catch (const StoreError& e) {
     const std::string msg = e.what();
     EXPECT_NE(msg.find("schema version 7"), std::string::npos) << msg;
-    EXPECT_NE(msg.find("schema version 2"), std::string::npos) << msg;
+    EXPECT_NE(msg.find("schema version 3"), std::string::npos) << msg;
     EXPECT_NE(msg.find("newer"), std::string::npos) << msg;
   }
   EXPECT_EQ(user_version(db.path()), 7);  // left untouched

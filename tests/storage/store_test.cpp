@@ -37,7 +37,7 @@ class StoreTest : public ::testing::Test {
 };
 
 TEST_F(StoreTest, FreshDatabaseHasLatestSchemaInWalMode) {
-  EXPECT_EQ(store_->schema_version(), 2);
+  EXPECT_EQ(store_->schema_version(), 3);
   sqlite3* raw = nullptr;
   ASSERT_EQ(sqlite3_open(db_.path().c_str(), &raw), SQLITE_OK);
   sqlite3_stmt* st = nullptr;

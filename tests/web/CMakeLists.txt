@@ -4,3 +4,9 @@ add_test(NAME web.browser
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/browser_test.py $<TARGET_FILE:granulard>
                  ${CMAKE_BINARY_DIR}/test-artifacts/web)
 set_tests_properties(web.browser PROPERTIES LABELS "e2e;browser" TIMEOUT 300)
+
+# Trajectories read back by ASE (extended XYZ) and MDAnalysis (LAMMPS dump), Debian's packages.
+add_test(NAME web.readers
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/readers_test.py $<TARGET_FILE:granulard>
+                 ${CMAKE_BINARY_DIR}/test-artifacts/readers)
+set_tests_properties(web.readers PROPERTIES LABELS "e2e;readers" TIMEOUT 300)

@@ -248,6 +248,9 @@ std::vector<ParamEntry> common_entries() {
   // ---- sampling ----
   t.push_back(number_param("/sampling/interval", "T", 1e-6, 1e6, "observable sampling interval",
                   [](ScenarioParams& p) -> double& { return p.sampling.interval; }));
+  t.push_back(number_param("/output/trajectory_interval", "T", 0.0, 1e6,
+                  "simulated time between recorded trajectory frames (GET /runs/{id}/trajectory.xyz, .lammpstrj); 0 = no trajectory",
+                  [](ScenarioParams& p) -> double& { return p.output.trajectory_interval; }));
   t.push_back(number_param("/health/max_overlap", "", 0.01, 0.95,
                   "the run fails when any overlap exceeds this fraction of the smaller radius",
                   [](ScenarioParams& p) -> double& { return p.health.max_overlap; }));
@@ -276,7 +279,7 @@ SceneTable make_table(const Scene& scene) {
     if (auto text = scene.describe(e.info.pointer); !text.empty()) e.info.description = std::move(text);
   const auto own = scene.parameters();
   static const std::vector<std::string> head = {"", "grains", "material"};
-  static const std::vector<std::string> tail = {"duration", "integrator", "sampling", "health"};
+  static const std::vector<std::string> tail = {"duration", "integrator", "sampling", "output", "health"};
   SceneTable t;
   const auto add_group = [&](const std::string& g) {
     for (const auto& e : common)

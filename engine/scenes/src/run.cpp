@@ -84,6 +84,43 @@ void load_core(CheckpointReader& r, RunCore& c) {
   read_run_buffers(r, c);
 }
 
+// Trajectory frames fall on check steps, like samples, so taking them changes no step.
+void set_frame_every(RunCore& c) {
+  const double interval = c.params.output.trajectory_interval;
+  c.frame_every = interval > 0 ? std::max<std::uint64_t>(1, c.steps_for(interval) / c.check_every) * c.check_every : 0;
+}
+
+Frame frame_of(const engine::Simulation& sim) {
+  Frame f;
+  f.t = sim.time();
+  f.step = sim.step_count();
+  const auto X = sim.x(), Y = sim.y(), VX = sim.vx(), VY = sim.vy(), R = sim.radius(), W = sim.omega();
+  const auto G = sim.grain_of();
+  const auto WX = sim.wall_x(), WY = sim.wall_y(), WR = sim.wall_radius();
+  bool walls_inside = false;
+  for (std::size_t i = 0; i < G.size() && !walls_inside; ++i) walls_inside = G[i] < 0;
+  const std::size_t n = X.size() + (walls_inside ? 0 : WX.size());
+  for (auto* v : {&f.x, &f.y, &f.vx, &f.vy, &f.radius, &f.wz}) v->reserve(n);
+  f.grain.reserve(n), f.kind.reserve(n);
+  for (std::size_t i = 0; i < X.size(); ++i) {
+    f.x.push_back(X[i]), f.y.push_back(Y[i]), f.vx.push_back(VX[i]), f.vy.push_back(VY[i]);
+    f.radius.push_back(R[i]);
+    f.wz.push_back(i < W.size() ? W[i] : 0.0);
+    const std::int64_t g = i < G.size() ? G[i] : 0;
+    f.grain.push_back(g);
+    f.kind.push_back(g < 0 ? SphereKind::wall : SphereKind::grain);
+  }
+  if (!walls_inside) {
+    for (std::size_t i = 0; i < WX.size(); ++i) {
+      f.x.push_back(WX[i]), f.y.push_back(WY[i]), f.vx.push_back(0), f.vy.push_back(0), f.wz.push_back(0);
+      f.radius.push_back(WR[i]);
+      f.grain.push_back(-1);
+      f.kind.push_back(SphereKind::wall);
+    }
+  }
+  return f;
+}
+
 }  // namespace
 
 void read_run_buffers(CheckpointReader& r, RunCore& c) {
@@ -116,6 +153,8 @@ std::variant<ScenarioRun, BuildError> ScenarioRun::build(const ScenarioParams& p
   core->sample_every = core->steps_for(params.sampling.interval);
   core->sample_every = std::max<std::uint64_t>(1, core->sample_every / core->check_every) * core->check_every;
   state->sample(*core);
+  set_frame_every(*core);
+  if (core->frame_every > 0) core->frames.push_back(frame_of(core->sim));
   return ScenarioRun(std::move(core), std::move(state));
 }
 
@@ -136,6 +175,7 @@ ScenarioRun ScenarioRun::restore(const ScenarioParams& params, std::span<const s
     load_core(r, *core);
     state = scene.restore(*core, r);
   }
+  set_frame_every(*core);
   return ScenarioRun(std::move(core), std::move(state));
 }
 
@@ -174,6 +214,7 @@ engine::StepStatus ScenarioRun::advance(std::uint64_t max_steps) {
       scene_->check(c);
     }
     if (now % c.sample_every == 0) scene_->sample(c);
+    if (c.frame_every > 0 && now % c.frame_every == 0) c.frames.push_back(frame_of(c.sim));
   }
   c.wall_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   // A scene's rules may end the run with core.fail() between steps (a drum with no room to
@@ -197,6 +238,8 @@ Progress ScenarioRun::progress() const {
 
 std::vector<Sample> ScenarioRun::drain_samples() { return std::exchange(core_->samples, {}); }
 std::vector<DomainEvent> ScenarioRun::drain_events() { return std::exchange(core_->events, {}); }
+std::vector<Frame> ScenarioRun::drain_frames() { return std::exchange(core_->frames, {}); }
+std::uint64_t ScenarioRun::frame_every() const { return core_->frame_every; }
 
 Summary ScenarioRun::summary() const {
   const auto& c = *core_;
@@ -230,30 +273,7 @@ Summary ScenarioRun::summary() const {
   return out;
 }
 
-Frame ScenarioRun::frame() const {
-  const auto& sim = core_->sim;
-  Frame f;
-  f.t = sim.time();
-  const auto X = sim.x(), Y = sim.y(), VX = sim.vx(), VY = sim.vy(), R = sim.radius();
-  const auto G = sim.grain_of();
-  bool walls_inside = false;
-  for (std::size_t i = 0; i < X.size(); ++i) {
-    f.x.push_back(X[i]), f.y.push_back(Y[i]), f.vx.push_back(VX[i]), f.vy.push_back(VY[i]);
-    f.radius.push_back(R[i]);
-    const std::int64_t g = i < G.size() ? G[i] : 0;
-    f.grain.push_back(g);
-    walls_inside = walls_inside || g < 0;
-  }
-  if (!walls_inside) {
-    const auto WX = sim.wall_x(), WY = sim.wall_y(), WR = sim.wall_radius();
-    for (std::size_t i = 0; i < WX.size(); ++i) {
-      f.x.push_back(WX[i]), f.y.push_back(WY[i]), f.vx.push_back(0), f.vy.push_back(0);
-      f.radius.push_back(WR[i]);
-      f.grain.push_back(-1);
-    }
-  }
-  return f;
-}
+Frame ScenarioRun::frame() const { return frame_of(core_->sim); }
 
 const engine::Simulation& ScenarioRun::simulation() const { return core_->sim; }
 const ScenarioParams& ScenarioRun::params() const { return core_->params; }

@@ -28,6 +28,7 @@ struct ApiConfig {
   bool check_host = true;                ///< Host and Origin must be the daemon's own
   std::chrono::milliseconds heartbeat{15000};  ///< SSE comment line while idle
   std::chrono::milliseconds stream_poll{250};  ///< provider wake-up (bounds stop() latency)
+  double max_trajectory_bytes = 256e6;   ///< --max-trajectory-bytes: a run's stored frames (422 beyond)
 };
 
 enum class CancelOutcome { requested, already_terminal, not_found };
@@ -54,6 +55,12 @@ class Backend {
   /// stopping: the request answers 503). This default builds on the caller's thread.
   virtual std::optional<std::variant<scenes::Estimate, scenes::BuildError>> estimate(const scenes::ScenarioParams& params) {
     return scenes::estimate(params, cost_model());
+  }
+  /// The latest frame of a running run, taken at its sampling interval (running = true), or
+  /// the last one of a run that ended lately (running = false); null when there is none.
+  virtual std::shared_ptr<const scenes::Frame> live_frame(const std::string& /*run_id*/, bool& running) {
+    running = false;
+    return nullptr;
   }
 };
 

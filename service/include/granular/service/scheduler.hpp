@@ -23,6 +23,7 @@
 namespace granular::service {
 
 class SetupPool;
+class LiveFrames;
 
 struct SchedulerOptions {
   int workers = 1;
@@ -37,6 +38,7 @@ struct SchedulerOptions {
   int busy_timeout_ms = 60000;         ///< the store's, named in a run's failure when it ran out
   int setup_threads = 2;               ///< scenes built at once for estimates
   std::size_t setup_queue = 32;        ///< estimates waiting for a setup thread; 503 beyond
+  double max_trajectory_bytes = 256e6; ///< a run stops recording frames here (submits are refused before)
 };
 
 class Scheduler final : public api::Backend {
@@ -65,6 +67,7 @@ class Scheduler final : public api::Backend {
   nlohmann::json stats() override;
   scenes::CostModel cost_model() override;
   std::optional<std::variant<scenes::Estimate, scenes::BuildError>> estimate(const scenes::ScenarioParams& params) override;
+  std::shared_ptr<const scenes::Frame> live_frame(const std::string& run_id, bool& running) override;
 
  private:
   struct RunState {
@@ -100,6 +103,7 @@ class Scheduler final : public api::Backend {
   std::optional<scenes::CostModel> cost_;
   std::thread cost_probe_;
 
+  std::unique_ptr<LiveFrames> live_;  // one frame per running run (frames.hpp)
   std::unique_ptr<SetupPool> setup_;  // builds for estimates, off the HTTP threads
 
   std::mutex ev_mu_;  // newest committed seq per run, for live streams

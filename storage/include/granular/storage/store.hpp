@@ -110,6 +110,20 @@ struct RunFilter {
     std::optional<double> min, max;
   };
   std::vector<Range> ranges;
+  /// Equality on resolved parameters: JSON path ("$.grains.friction") and the value, as
+  /// text or a number (a boolean is 1 or 0).
+  struct Equal {
+    std::string key;
+    std::string text;
+    std::optional<double> number;
+  };
+  std::vector<Equal> equals;
+  /// Sort key: "" or "created" (the default, newest first), "updated", "status",
+  /// "scenario", "grain_model", or a range key ("$.drum.omega", "summary.theta_mean_deg",
+  /// "progress.fraction"); rows without the value come last. A sorted listing pages by
+  /// offset (its page token says so), the default one by key.
+  std::string sort;
+  bool descending = true;
   int page_size = 50;
   std::string page_token;      ///< opaque; "" = first page
 };
@@ -141,6 +155,24 @@ struct Checkpoint {
   std::vector<std::uint8_t> blob;
 };
 
+/// One trajectory frame: per sphere its position, velocity, angular velocity (rad/T), radius,
+/// grain (-1 for a wall sphere) and kind (0 grain sphere, 1 wall sphere); all arrays one
+/// entry per sphere. The count may change from frame to frame (a heap grows).
+struct TrajectoryFrame {
+  std::int64_t step = 0;
+  double t = 0.0;
+  std::vector<double> x, y, vx, vy, wz, radius;
+  std::vector<std::int64_t> grain;
+  std::vector<std::uint8_t> kind;
+};
+struct TrajectoryInfo {
+  std::int64_t frames = 0;
+  std::int64_t bytes = 0;        ///< stored size of the frames' data
+  std::int64_t max_spheres = 0;
+};
+/// Stored bytes per sphere of a frame (the daemon's trajectory limit counts these).
+inline constexpr int kTrajectoryBytesPerSphere = 53;
+
 class Store {
  public:
   /// Opens or creates the database, migrating older schemas. Throws StoreError for a
@@ -169,7 +201,20 @@ class Store {
   virtual EventRecord put_checkpoint(const std::string& run_id, std::int64_t expected_version,
                                      const Checkpoint& checkpoint) = 0;
 
+  /// Stores trajectory frames (steps increasing, beyond any stored one of the run; a frame
+  /// whose step is stored already is replaced). synchronous=NORMAL, like samples.
+  virtual void put_frames(const std::string& run_id, const std::vector<TrajectoryFrame>& frames) = 0;
+  /// Drops the run's frames after `step` (all for step < 0): what a resumed run recomputes.
+  virtual void discard_frames_after(const std::string& run_id, std::int64_t step) = 0;
+
   // ---- reads: each reader thread uses its own connection ----
+  /// At most `limit` frames with step > after_step and t_from <= t <= t_to, by step (paged
+  /// reads for streaming).
+  virtual std::vector<TrajectoryFrame> frames(const std::string& run_id, std::int64_t after_step, int limit,
+                                              double t_from, double t_to) = 0;
+  virtual TrajectoryInfo trajectory_info(const std::string& run_id) = 0;
+  /// The run's frame number `index` (0 = the first), in step order.
+  virtual std::optional<TrajectoryFrame> frame_at(const std::string& run_id, std::int64_t index) = 0;
   virtual std::optional<RunRow> run(const std::string& run_id) = 0;
   virtual RunPage list_runs(const RunFilter& filter) = 0;
   /// Events of a run with seq > after_seq in seq order; run_id "" reads all runs;

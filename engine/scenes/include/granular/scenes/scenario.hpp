@@ -70,6 +70,11 @@ struct SamplingSpec {
   double interval = 0.1;          ///< observable sampling interval (unit: T)
 };
 
+/// What a run records beyond its observables.
+struct OutputSpec {
+  double trajectory_interval = 0.0;  ///< simulated time between trajectory frames (unit: T); 0 = none
+};
+
 struct HealthSpec {
   /// Largest overlap / smaller radius before the run fails (the engine's check). The
   /// presets raise it to 0.8: with rho = 1, g = 9.81 and Y = 1e4 a corner sphere under a
@@ -110,6 +115,7 @@ struct ScenarioParams {
   DurationSpec duration;
   IntegratorSpec integrator;
   SamplingSpec sampling;
+  OutputSpec output;
   HealthSpec health;
   SceneBlock scene;               ///< the scenario's own fields (its table's /<scenario>/...)
 };
@@ -202,11 +208,18 @@ struct Progress {
   double fraction = 0.0;      ///< 0..1
 };
 
-/// A frame for snapshots (SVG, extended XYZ).
+/// What a sphere of a frame belongs to.
+enum class SphereKind : std::uint8_t { grain = 0, wall = 1 };
+
+/// A frame for snapshots and trajectories (SVG, extended XYZ, LAMMPS dump): one entry per
+/// sphere in each array, grains' spheres first, then the wall spheres.
 struct Frame {
   double t = 0.0;
+  std::uint64_t step = 0;
   std::vector<double> x, y, vx, vy, radius;
+  std::vector<double> wz;            ///< angular velocity (unit: 1/T), 0 where rotation is off
   std::vector<std::int64_t> grain;   ///< -1 for walls
+  std::vector<SphereKind> kind;
 };
 
 // ---- cost estimate ----
@@ -284,6 +297,11 @@ class ScenarioRun {
   Progress progress() const;
   std::vector<Sample> drain_samples();
   std::vector<DomainEvent> drain_events();
+  /// Trajectory frames taken every /output/trajectory_interval since the last drain (none
+  /// when the interval is 0); like samples, drain them before checkpoint().
+  std::vector<Frame> drain_frames();
+  /// Steps between trajectory frames (0 = none).
+  std::uint64_t frame_every() const;
   Summary summary() const;
   std::vector<std::uint8_t> checkpoint() const;
   Frame frame() const;

@@ -62,6 +62,8 @@ struct RunCore {
   std::uint64_t steps_run = 0;
   std::vector<Sample> samples;
   std::vector<DomainEvent> events;
+  std::uint64_t frame_every = 0;  ///< steps between trajectory frames, a multiple of check_every; 0 = none
+  std::vector<Frame> frames;
 
   RunCore(const ScenarioParams& p, engine::Simulation s) : params(p), sim(std::move(s)), rng(p.seed) {}
   /// Steps for `t` of simulated time at the run's dt, at least 1.
