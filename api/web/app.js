@@ -196,6 +196,12 @@ function alertLive(msg) {
 }
 
 // ---------- plots ----------
+// The y axis has room for about 22 characters; the plot's heading names it in full.
+function axisLabel(name, unit) {
+  const full = unit ? name + " (" + unit + ")" : name;
+  return full.length <= 22 || !unit ? full : unit;
+}
+
 // One Dygraph per series; points arrive in batches and redraws are throttled.
 class LivePlot {
   constructor(container, name, unit, opts) {
@@ -206,7 +212,7 @@ class LivePlot {
     container.append(this.div);
     this.graph = null;
     this.opts = Object.assign({
-      labels: ["t", name], xlabel: "t (T)", ylabel: unit ? name + " (" + unit + ")" : name,
+      labels: ["t", name], xlabel: "t (T)", ylabel: axisLabel(name, unit),
       drawPoints: false, strokeWidth: 1.2, legend: "follow", labelsKMB: false, colors: ["#1f5fa8"],
     }, opts || {});
   }

@@ -169,10 +169,13 @@ async function viewCompare(main, q) {
     series.forEach((pts, k) => { for (const [t, v] of pts) { if (!byT.has(t)) byT.set(t, new Array(ids.length).fill(null)); byT.get(t)[k] = v; } });
     const rows = [...byT.entries()].sort((a, b) => a[0] - b[0]).map(([t, vs]) => [t, ...vs]);
     const div = el("div", { class: "plot", style: "height: 360px", role: "img", "aria-label": "overlay of " + name });
-    plotPanel.append(div);
+    const legend = el("div", { class: "legend-list" });
+    plotPanel.append(div, legend);
     if (rows.length) {
-      const g = new Dygraph(div, rows, { labels: ["t", ...ids], xlabel: "t (T)", ylabel: unit ? name + " (" + unit + ")" : name,
-        connectSeparatedPoints: true, strokeWidth: 1.2, legend: "always", colors: colors.slice(0, ids.length), labelsSeparateLines: true });
+      // The legend below the plot, so it never covers a line.
+      const g = new Dygraph(div, rows, { labels: ["t", ...ids], xlabel: "t (T)", ylabel: axisLabel(name, unit),
+        connectSeparatedPoints: true, strokeWidth: 1.2, legend: "always", labelsDiv: legend, colors: colors.slice(0, ids.length),
+        labelsSeparateLines: false });
       onLeave(() => g.destroy());
     } else plotPanel.append(el("p", { class: "muted", text: "No samples yet." }));
   }

@@ -47,8 +47,10 @@ def main():
         time.sleep(0.5)
         d.save_screenshot(os.path.join(OUT, "run_live.png"))
 
-        d.get(url + "/#/runs?sort=-drum.omega")
+        d.get(url + "/#/runs?sort=status")
         wait.until(EC.presence_of_element_located((By.CSS_SELECTOR, 'tr[data-run="%s"]' % live)))
+        for run_id in drums[:2]:
+            d.find_element(By.CSS_SELECTOR, 'tr[data-run="%s"] input[type=checkbox]' % run_id).click()
         time.sleep(0.3)
         d.save_screenshot(os.path.join(OUT, "runs.png"))
 
