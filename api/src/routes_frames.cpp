@@ -84,16 +84,19 @@ std::optional<Problem> trajectory_estimate(const scenes::ScenarioParams& params,
     estimate["trajectory"] = {{"frames", 0}, {"bytes", 0}};
     return std::nullopt;
   }
-  // A frame at t = 0 and one per interval after it; spheres is the mean over the run.
+  // A frame at t = 0 and one per interval after it (the frames fall on check steps, up to
+  // 0.02 T earlier each: a few more); per frame the estimate's mean moving spheres and the
+  // wall spheres, which a frame carries too.
   const double frames = std::floor(e.sim_time / interval + 1e-9) + 1.0;
-  const double bytes = frames * static_cast<double>(e.spheres) * storage::kTrajectoryBytesPerSphere;
-  estimate["trajectory"] = {{"frames", frames}, {"bytes", bytes}, {"interval", interval}};
+  const double spheres = static_cast<double>(e.spheres) + scenes::setup_cost(params).wall_spheres;
+  const double bytes = frames * spheres * storage::kTrajectoryBytesPerSphere;
+  estimate["trajectory"] = {{"frames", frames}, {"bytes", std::round(bytes)}, {"interval", interval}, {"spheres", std::round(spheres)}};
   if (bytes <= max_bytes) return std::nullopt;
   char text[320];
   std::snprintf(text, sizeof text,
-                "the trajectory would be %.0f frames of about %zu spheres, %.3g bytes; this daemon stores at most %.3g "
+                "the trajectory would be %.0f frames of about %.0f spheres, %.3g bytes; this daemon stores at most %.3g "
                 "bytes per run (--max-trajectory-bytes): raise the interval or shorten the run",
-                frames, e.spheres, bytes, max_bytes);
+                frames, spheres, bytes, max_bytes);
   return field_problem(422, "Limit exceeded", {{"/output/trajectory_interval", "", text}});
 }
 
