@@ -22,6 +22,8 @@
 
 namespace granular::service {
 
+class LiveFrames;
+
 struct SchedulerOptions {
   int workers = 1;
   int threads_per_run = 1;
@@ -33,6 +35,7 @@ struct SchedulerOptions {
   double chunk_seconds = 0.05;         ///< wall time per advance() call: bounds cancel latency
   bool probe_cost = true;              ///< calibrate the estimate's cost model at start()
   int busy_timeout_ms = 60000;         ///< the store's, named in a run's failure when it ran out
+  double max_trajectory_bytes = 256e6; ///< a run stops recording frames here (submits are refused before)
 };
 
 class Scheduler final : public api::Backend {
@@ -60,6 +63,7 @@ class Scheduler final : public api::Backend {
   bool stopping() const override { return stopping_.load(); }
   nlohmann::json stats() override;
   scenes::CostModel cost_model() override;
+  std::shared_ptr<const scenes::Frame> live_frame(const std::string& run_id, bool& running) override;
 
  private:
   struct RunState {
@@ -95,6 +99,8 @@ class Scheduler final : public api::Backend {
   std::mutex cost_mu_;
   std::optional<scenes::CostModel> cost_;
   std::thread cost_probe_;
+
+  std::unique_ptr<LiveFrames> live_;  // one frame per running run (frames.hpp)
 
   std::mutex ev_mu_;  // newest committed seq per run, for live streams
   std::condition_variable ev_cv_;

@@ -63,6 +63,8 @@ struct RunCore {
   std::uint64_t steps_run = 0;
   std::vector<Sample> samples;
   std::vector<DomainEvent> events;
+  std::uint64_t frame_every = 0;  ///< steps between trajectory frames, a multiple of check_every; 0 = none
+  std::vector<Frame> frames;
 
   /// Set while the scene is built on a worker: the placement loops stop when it turns true.
   const std::atomic<bool>* cancel = nullptr;
