@@ -134,6 +134,7 @@ std::string table_source(const std::vector<Measured>& ms, const Options& o) {
        "    case Scheme::gear4: return k_gear4;\n"
        "    case Scheme::gear5: return vel ? k_gear5_vel : k_gear5_pos;\n"
        "    case Scheme::gear6: return vel ? k_gear6_vel : k_gear6_pos;\n"
+       "    case Scheme::implicit_damping: return k_implicit_damping;\n"
        "  }\n  return k_gear6_vel;\n}\n\n}  // namespace granular::engine\n";
   return s.str();
 }

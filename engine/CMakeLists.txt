@@ -17,6 +17,7 @@ add_library(granular_engine
   src/stability_region.cpp
   src/stability_table.cpp
   src/step.cpp
+  src/implicit_step.cpp
   src/walls.cpp
 )
 add_library(granular::engine ALIAS granular_engine)

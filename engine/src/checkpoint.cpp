@@ -66,7 +66,7 @@ SimulationConfig read_config(ByteReader& rd) {
   c.effects.friction = static_cast<FrictionModel>(fr);
   c.effects.rotation = rd.get<std::uint8_t>() != 0; c.effects.moving_walls = rd.get<std::uint8_t>() != 0;
   const auto sc = rd.get<std::int32_t>();
-  if (sc < 0 || sc > 4) rd.fail("bad scheme");
+  if (sc < 0 || sc > 5) rd.fail("bad scheme");
   c.integrator.scheme = static_cast<Scheme>(sc);
   const auto co = rd.get<std::int32_t>();
   if (co < 0 || co > 1) rd.fail("bad corrector");

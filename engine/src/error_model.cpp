@@ -48,6 +48,7 @@ ErrorModel error_model(Scheme scheme, Corrector corrector) {
     case Scheme::gear4: f = &kGear4; break;
     case Scheme::gear5: f = vel ? &kGear5Vel : &kGear5Pos; break;
     case Scheme::gear6: f = vel ? &kGear6Vel : &kGear6Pos; break;
+    case Scheme::implicit_damping: break;  // not fitted: prepare() refuses a tolerance with it
   }
   if (f) {
     m.stiffness = {f->Cw, f->pw};

@@ -12,6 +12,7 @@ GearCoefficients gear_coefficients(Scheme scheme, Corrector corrector) {
   // Table E.2 of Allen & Tildesley (see integrator.hpp for the full citation).
   switch (scheme) {
     case Scheme::velocity_verlet: return {0, {}};
+    case Scheme::implicit_damping: return {0, {}};
     case Scheme::gear3: return {3, {0.0, 1.0, 1.0, 0.0, 0.0, 0.0}};
     case Scheme::gear4: return {4, {1.0 / 6.0, 5.0 / 6.0, 1.0, 1.0 / 3.0, 0.0, 0.0}};
     case Scheme::gear5:
@@ -61,6 +62,14 @@ OscillatorState integrate_oscillator(Scheme scheme, Corrector corrector, double 
                                      double v0, double blowup) {
   const StepConstants k = step_constants(scheme, corrector, dt);
   OscillatorState out{x0, v0};
+  if (scheme == Scheme::implicit_damping) {
+    const double scale = w0 > 0 ? w0 : 1.0;
+    for (std::int64_t s = 0; s < steps; ++s) {
+      implicit_oscillator_step(out.x, out.v, w0, gamma, dt);
+      if (blowup > 0 && !(std::abs(out.x) + std::abs(out.v) / scale < blowup)) return {NAN, NAN};
+    }
+    return out;
+  }
   with_scheme(scheme, [&](auto integrator) {
     out = run<decltype(integrator)>(k, w0, gamma, steps, x0, v0, blowup);
   });

@@ -15,11 +15,12 @@ struct SchemeName {
   Scheme scheme;
   std::string_view name;
 };
-constexpr std::array<SchemeName, 5> kSchemes{{{Scheme::velocity_verlet, "velocity_verlet"},
+constexpr std::array<SchemeName, 6> kSchemes{{{Scheme::velocity_verlet, "velocity_verlet"},
                                               {Scheme::gear3, "gear3"},
                                               {Scheme::gear4, "gear4"},
                                               {Scheme::gear5, "gear5"},
-                                              {Scheme::gear6, "gear6"}}};
+                                              {Scheme::gear6, "gear6"},
+                                              {Scheme::implicit_damping, "implicit_damping"}}};
 struct FrictionName {
   FrictionModel model;
   std::string_view name;

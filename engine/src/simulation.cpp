@@ -20,6 +20,14 @@ SimulationImpl::SimulationImpl(const SimulationConfig& c) : cfg(c), normal(resol
   if (cfg.threads < 1) cfg.threads = 1;
   if (cfg.effects.friction == FrictionModel::cundall_strack && !(cfg.contact.k_t > 0))
     throw std::invalid_argument("cundall_strack friction needs k_t > 0");
+  if (cfg.integrator.scheme == Scheme::implicit_damping) {
+    // Not yet in its solve (docs/implicit.md): the friction spring's history and the clipped
+    // normal force would need their own nonlinear treatment.
+    if (cfg.effects.friction == FrictionModel::cundall_strack)
+      throw std::invalid_argument("implicit_damping does not support cundall_strack friction yet (use haff_werner or an explicit scheme)");
+    if (cfg.contact.clip_attractive)
+      throw std::invalid_argument("implicit_damping does not support clip_attractive yet");
+  }
   ps.nd = scheme_values(cfg.integrator.scheme) - 2;
   ps.rotation = cfg.effects.rotation;
   walls.moving = cfg.effects.moving_walls;
@@ -28,6 +36,7 @@ SimulationImpl::SimulationImpl(const SimulationConfig& c) : cfg(c), normal(resol
 // Derivatives of a sphere added now: free fall (r_2 = g dt^2/2, or a = g), higher zero.
 void SimulationImpl::init_derivs(std::size_t i) {
   const Vec2 gg = g();
+  if (ps.nd == 0) return;  // implicit_damping: nothing stored
   const double s = derivs_ready ? acceleration_scale(cfg.integrator.scheme, dt_) : 0.0;
   ps.dx[0][i] = gg.x * s;
   ps.dy[0][i] = gg.y * s;
@@ -198,6 +207,7 @@ double Simulation::mean_overlap_fraction() const { return impl_->last_mean_ovl; 
 double Simulation::max_intra_grain_overlap_fraction() const { return impl_->last_max_intra_ovl; }
 std::size_t Simulation::neighbor_rebuilds() const { return impl_->rebuilds; }
 std::size_t Simulation::reorders() const { return impl_->reorders; }
+SolverStats Simulation::solver_stats() const { return impl_->solver; }
 std::size_t Simulation::neighbor_pairs() const { return impl_->nl.size(); }
 
 std::vector<std::string> Simulation::active_effects() const {

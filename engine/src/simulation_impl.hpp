@@ -82,6 +82,16 @@ class SimulationImpl {
   EnergyBooks books;
   std::vector<std::uint8_t> user_data;
 
+  // ---- implicit_damping (implicit_step.cpp): scratch per listed pair, per sphere, per spring ----
+  struct ImplicitScratch {
+    std::vector<double> nx, ny, cn, ct, ct0, fel, wn, wt, fdx, fdy, fdt;  // per pair slot
+    std::vector<double> ox, oy, ou, sx, sy, su, bx, by, bu, rx, ry, ru, zx, zy, zu, px, py, pu, qx, qy, qu,
+        dx, dy, du;                                                     // per sphere
+    std::vector<double> snx, sny, sc, sfel;                             // per spring (8 per grain)
+    std::vector<double> part;                                           // per block of grains
+  } imp;
+  SolverStats solver;
+
   // ---- scratch of the fused step ----
   std::vector<RowSums> blocks;
   std::vector<std::vector<std::uint32_t>> deferred, tile_list;
@@ -117,6 +127,7 @@ class SimulationImpl {
   // ---- forces and the step (step.cpp) ----
   void forces();  // pair forces alone (the setup pass)
   void step();
+  void implicit_step();  // implicit_step.cpp
   void gather_accelerations(std::vector<double>& ax, std::vector<double>& ay, std::vector<double>& al) const;
 
   // ---- time step (stability.cpp) ----

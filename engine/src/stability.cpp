@@ -42,6 +42,10 @@ SchemeLimits scheme_limits(Scheme scheme, Corrector corrector) {
     case Scheme::gear4: return {1.4146, 0.5460, 0.1};
     case Scheme::gear5: return {vel ? 0.4302 : 0.4801, 0.3004, 0.3};
     case Scheme::gear6: return {vel ? 0.5339 : 0.5243, 0.1638, 0.3};
+    // Stable for (omega dt)^2 <= 4 + 2 gamma dt (docs/implicit.md): the springs alone bound
+    // dt, a pure damper never does. Safety as velocity Verlet's: on elastic contacts it is
+    // the same algebra (position Verlet), and the accuracy of elastic collisions sets it.
+    case Scheme::implicit_damping: return {2.0000, std::numeric_limits<double>::infinity(), 0.075};
   }
   return {};
 }
@@ -119,7 +123,7 @@ void SimulationImpl::set_dt(double dt_new) {
 // start at zero. A setup pass: friction springs are not advanced, and the dissipation of
 // this evaluation is not booked.
 void SimulationImpl::init_from_forces() {
-  if (n() == 0) return;
+  if (n() == 0 || ps.nd == 0) return;  // implicit_damping stores no derivative
   ensure_list();
   const std::size_t N = n();
   if (cfg.effects.springs) grain_diss.resize(ps.grains.size());
@@ -140,6 +144,9 @@ std::optional<std::string> SimulationImpl::prepare() {
   const StabilityInfo s = stability();
   const std::string_view sn = scheme_name(cfg.integrator.scheme);
   double dt_new;
+  if (cfg.integrator.scheme == Scheme::implicit_damping && cfg.integrator.tolerance > 0.0 && cfg.integrator.dt == 0.0)
+    return std::string("integrator.tolerance is not available with implicit_damping (its collision error model is not "
+                       "fitted); set integrator.dt or integrator.safety");
   if (cfg.integrator.dt > 0.0) {
     if (cfg.integrator.dt > s.dt_limit) {
       const double dt = cfg.integrator.dt;

@@ -20,7 +20,8 @@ std::span<const SchemeVariant> scheme_variants() {
       {Scheme::gear5, Corrector::position_only, "gear5_pos"},
       {Scheme::gear5, Corrector::velocity_dependent, "gear5_vel"},
       {Scheme::gear6, Corrector::position_only, "gear6_pos"},
-      {Scheme::gear6, Corrector::velocity_dependent, "gear6_vel"}};
+      {Scheme::gear6, Corrector::velocity_dependent, "gear6_vel"},
+      {Scheme::implicit_damping, Corrector::velocity_dependent, "implicit_damping"}};
   return kVariants;
 }
 
@@ -55,6 +56,7 @@ void TestEquation::step(std::array<double, 6>& s) const {
     case Scheme::gear4: return gear_step<4>(s, c_, omega_, gamma_, dt_);
     case Scheme::gear5: return gear_step<5>(s, c_, omega_, gamma_, dt_);
     case Scheme::gear6: return gear_step<6>(s, c_, omega_, gamma_, dt_);
+    case Scheme::implicit_damping: return implicit_oscillator_step(s[0], s[1], omega_, gamma_, dt_);
   }
 }
 
@@ -67,6 +69,7 @@ std::array<double, 6> TestEquation::start(double x0, double v0) const {
     s[2] = d[2];
     return s;
   }
+  if (scheme_ == Scheme::implicit_damping) return s;  // x and v alone
   double fact = 1.0, dtk = dt_;  // as integrate_oscillator(), so that both runs agree bit for bit
   for (int k = 2; k < size_; ++k) {
     fact *= k;
@@ -105,6 +108,7 @@ double radius_of(const std::vector<double>& m) {
 double spectral_radius(Scheme scheme, Corrector corrector, double omega_dt, double gamma_dt) {
   const std::vector<double> m = one_step_matrix(scheme, corrector, omega_dt, gamma_dt);
   switch (scheme_values(scheme)) {
+    case 2: return radius_of<2>(m);
     case 3: return radius_of<3>(m);
     case 4: return radius_of<4>(m);
     case 5: return radius_of<5>(m);
@@ -195,6 +199,13 @@ double ray_exit(Scheme scheme, Corrector corrector, double q, double tol, double
   return s_cap;
 }
 
+namespace {
+// Every explicit scheme's pure damper leaves the region below gamma dt = 1.01; the linear scan
+// stops at 10, and a scheme still inside there is searched by doubling up to the cap.
+constexpr double kDamperScanEnd = 10.0;
+constexpr double kDamperAxisCap = 1e6;
+}  // namespace
+
 CoreProfile measure_core(Scheme scheme, Corrector corrector, double tol, int cells, double da) {
   CoreProfile core;
   // The pure damper's limit bounds the grid: past it (0, b) is outside and a_hat = 0.
@@ -202,8 +213,15 @@ CoreProfile measure_core(Scheme scheme, Corrector corrector, double tol, int cel
     return !(spectral_radius(scheme, corrector, 0.0, b) <= 1.0 + tol);
   };
   double b = 0.0;
-  while (!outside_axis(b + 0.01)) b += 0.01;
-  core.gamma_dt_axis = bisect_exit(outside_axis, b, b + 0.01);
+  while (!outside_axis(b + 0.01) && b < kDamperScanEnd) b += 0.01;
+  if (b < kDamperScanEnd) {
+    core.gamma_dt_axis = bisect_exit(outside_axis, b, b + 0.01);
+  } else {
+    // No exit in the scan (implicit_damping): doublings up to kDamperAxisCap, which stands for
+    // "no exit found" (a table then bounds gamma*dt only there, far beyond any ray's corner).
+    while (b < kDamperAxisCap && !outside_axis(std::min(2.0 * b, kDamperAxisCap))) b = std::min(2.0 * b, kDamperAxisCap);
+    core.gamma_dt_axis = b >= kDamperAxisCap ? kDamperAxisCap : bisect_exit(outside_axis, b, 2.0 * b);
+  }
   core.db = core.gamma_dt_axis / cells;
   // An exit beyond the running minimum does not move a_hat: scan only up to it (and a bit
   // further, so that a_hat(0) itself is measured rather than capped).

@@ -276,6 +276,7 @@ void step_with(SimulationImpl& s) {
 }  // namespace
 
 void SimulationImpl::step() {
+  if (cfg.integrator.scheme == Scheme::implicit_damping) return implicit_step();
   with_scheme(cfg.integrator.scheme, [&](auto integrator) { step_with<decltype(integrator)>(*this); });
 }
 

@@ -14,6 +14,7 @@ add_executable(engine_tests
   test_stability_region.cpp
   test_laws.cpp
   test_hertz.cpp
+  test_implicit.cpp
 )
 target_link_libraries(engine_tests PRIVATE granular::engine granular::options GTest::gtest_main)
 # Checkpoints of an earlier engine, loaded by test_checkpoint_fixture.cpp.

@@ -101,7 +101,7 @@ TEST_P(HeadOn, RestitutionAndContactTimeMatchAnalyticAndConverge) {
 
 INSTANTIATE_TEST_SUITE_P(AllSchemes, HeadOn,
                          ::testing::Values(Scheme::velocity_verlet, Scheme::gear3, Scheme::gear4,
-                                           Scheme::gear5, Scheme::gear6));
+                                           Scheme::gear5, Scheme::gear6, Scheme::implicit_damping));
 
 // Damped collisions never gain mechanical energy: random masses, radii, oblique impacts,
 // both friction models, clipping on and off, damping from weak to the paper's overdamped.

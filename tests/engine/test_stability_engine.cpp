@@ -39,8 +39,10 @@ std::vector<Case> cases() {
     for (double zeta : {0.0, 0.1, 1.0, 10.0, 70.0}) out.push_back({v, zeta});
 #else
   // Verlet near its undamped limit, the growth budget of a scheme with no strictly stable
-  // region (gear5_vel, zeta = 0), the paper's overdamping on its scheme; the long suite runs all 35.
-  out = {{kVariants[0], 0.1}, {kVariants[4], 0.0}, {kVariants[6], 70.0}};
+  // region (gear5_vel, zeta = 0), the paper's overdamping on its scheme and on implicit_damping,
+  // whose limit is the springs' alone (omega dt = 1.9 there, gamma dt = 266); the long suite
+  // runs all 40.
+  out = {{kVariants[0], 0.1}, {kVariants[4], 0.0}, {kVariants[6], 70.0}, {kVariants[7], 70.0}};
 #endif
   return out;
 }

@@ -60,7 +60,7 @@ TEST(Params, TableCoversEveryFieldWithUnitsAndBounds) {
   EXPECT_EQ(info("drum", "/drum/omega").unit, "1/T");
   EXPECT_EQ(info("drum", "/material/Y").unit, "M/T^2");
   EXPECT_EQ(info("drum", "/integrator/scheme").choices,
-            (std::vector<std::string>{"velocity_verlet", "gear3", "gear4", "gear5", "gear6"}));
+            (std::vector<std::string>{"velocity_verlet", "gear3", "gear4", "gear5", "gear6", "implicit_damping"}));
 }
 
 TEST(Params, DefaultsAreThePapersValuesAndInsideTheBounds) {

@@ -91,6 +91,7 @@ CostRate CostModel::rate(GrainModel model, engine::Scheme scheme) const {
       return {0.5 * (low.step_seconds + high.step_seconds), 0.5 * (low.sphere_step_seconds + high.sphere_step_seconds)};
     case engine::Scheme::gear5:
     case engine::Scheme::gear6: return high;
+    case engine::Scheme::implicit_damping: return high;  // placeholder until measured (below)
   }
   return high;
 }

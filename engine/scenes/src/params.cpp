@@ -213,11 +213,11 @@ std::vector<ParamEntry> common_entries() {
     ParamEntry e;
     e.info = ParamInfo{"/integrator/scheme", ParamType::choice, "",
                        "time integration scheme (the paper: gear6, a six-value Gear predictor-corrector)",
-                       0, 0, {"velocity_verlet", "gear3", "gear4", "gear5", "gear6"}};
+                       0, 0, {"velocity_verlet", "gear3", "gear4", "gear5", "gear6", "implicit_damping"}};
     e.get = [](const ScenarioParams& p) { return ParamValue{std::string(engine::scheme_name(p.integrator.scheme))}; };
     e.set = [](ScenarioParams& p, const ParamValue& v) {
       const auto s = engine::scheme_from_name(as_text(v));
-      if (!s) throw std::invalid_argument("expected velocity_verlet, gear3, gear4, gear5 or gear6");
+      if (!s) throw std::invalid_argument("expected velocity_verlet, gear3, gear4, gear5, gear6 or implicit_damping");
       p.integrator.scheme = *s;
     };
     t.push_back(std::move(e));

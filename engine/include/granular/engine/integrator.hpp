@@ -5,6 +5,7 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <stdexcept>
 
 #include "granular/engine/simulation.hpp"
 
@@ -36,6 +37,7 @@ constexpr int scheme_values(Scheme s) {
     case Scheme::gear4: return 4;
     case Scheme::gear5: return 5;
     case Scheme::gear6: return 6;
+    case Scheme::implicit_damping: return 2;  // x, v: nothing stored beyond the state
   }
   return 0;
 }
@@ -48,6 +50,7 @@ constexpr int scheme_order(Scheme s) {
     case Scheme::gear4: return 3;
     case Scheme::gear5: return 4;
     case Scheme::gear6: return 5;
+    case Scheme::implicit_damping: return 1;  // 2 on the springs, 1 on the damping (backward Euler)
   }
   return 0;
 }
@@ -148,15 +151,29 @@ void with_scheme(Scheme scheme, F&& f) {
     case Scheme::gear4: f(Gear<4>{}); break;
     case Scheme::gear5: f(Gear<5>{}); break;
     case Scheme::gear6: f(Gear<6>{}); break;
+    case Scheme::implicit_damping: throw std::logic_error("implicit_damping is not a predictor-corrector");
   }
+}
+
+/// One step of implicit_damping on x'' = -omega^2 x - gamma x' (unit mass), the engine's
+/// arithmetic (implicit_step.cpp): half drift, the damping solved for the end velocity v*,
+/// the kick with the forces at v*, half drift.
+inline void implicit_oscillator_step(double& x, double& v, double omega, double gamma, double dt) {
+  const double xm = x + 0.5 * dt * v;
+  const double f_el = -omega * omega * xm;
+  const double vs = (v + dt * f_el) / (1.0 + dt * gamma);
+  v = v + dt * (f_el - gamma * vs);
+  x = xm + 0.5 * dt * v;
 }
 
 /// Stored value of an acceleration a (r_2 = a dt^2/2 for Gear, a for Verlet): the factor.
 inline double acceleration_scale(Scheme scheme, double dt) {
-  return scheme == Scheme::velocity_verlet ? 1.0 : 0.5 * dt * dt;
+  return scheme == Scheme::velocity_verlet || scheme == Scheme::implicit_damping ? 1.0 : 0.5 * dt * dt;
 }
 /// Whether the stored values carry powers of dt (Gear) and must be rescaled when dt changes.
-inline bool stored_values_scaled(Scheme scheme) { return scheme != Scheme::velocity_verlet; }
+inline bool stored_values_scaled(Scheme scheme) {
+  return scheme != Scheme::velocity_verlet && scheme != Scheme::implicit_damping;
+}
 
 /// Scalar driver: x'' = -omega0^2 x - gamma x', integrated with the engine's kernels.
 struct OscillatorState {

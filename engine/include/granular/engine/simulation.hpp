@@ -23,7 +23,11 @@ struct Vec2 {
 };
 
 /// Integration scheme, chosen by name (see scheme_from_name / scheme_name).
-enum class Scheme { velocity_verlet, gear3, gear4, gear5, gear6 };
+/// implicit_damping: the conservative forces (springs, gravity) step explicitly (position
+/// Verlet: half drift, kick, half drift), every velocity-linear dissipative force (dashpots,
+/// Haff-Werner's viscous branch with its Coulomb cap) is solved implicitly for the
+/// end-of-step velocity, so dt is bounded by the springs alone (docs/implicit.md).
+enum class Scheme { velocity_verlet, gear3, gear4, gear5, gear6, implicit_damping };
 
 /// First corrector coefficient of the 5- and 6-value Gear schemes:
 /// position_only = Allen & Tildesley's values for forces depending on position only
@@ -139,6 +143,18 @@ struct GrainInfo {
   std::uint32_t sphere_count = 0;
 };
 
+/// Work of the implicit_damping scheme's solver (conjugate gradients on the damping system,
+/// an outer fixed point on Haff-Werner's capped contacts), since the object was made or
+/// loaded (diagnostic; not checkpointed). All zero for the other schemes.
+struct SolverStats {
+  std::uint64_t steps = 0;
+  std::uint64_t cg_iterations = 0;   ///< total over all steps and outer iterations
+  std::uint64_t cg_max_per_step = 0; ///< largest count of one step
+  std::uint64_t outer_max_per_step = 0;  ///< largest count of solves of one step (1 without friction)
+  std::uint64_t unconverged_solves = 0;  ///< solves that stopped at the iteration bound
+  double residual_max = 0.0;  ///< largest final relative residual sqrt(r.D^-1 r / r0.D^-1 r0) of a step's last solve
+};
+
 /// Outcome of advance(): ok, or the reason the run ended.
 struct StepStatus {
   bool ok = true;
@@ -231,6 +247,7 @@ class Simulation {
   std::size_t neighbor_rebuilds() const;  ///< Verlet-list rebuilds so far (diagnostic)
   std::size_t reorders() const;           ///< renumberings by reorder_interval in this object (diagnostic; not checkpointed)
   std::size_t neighbor_pairs() const;     ///< pairs in the current Verlet list (diagnostic)
+  SolverStats solver_stats() const;       ///< implicit_damping's solver work (diagnostic)
 
   /// Opaque bytes stored in the checkpoint with the state (e.g. a scene's RNG state; the
   /// engine itself draws no random numbers).

@@ -12,9 +12,10 @@
 
 namespace granular::engine {
 
-/// The seven integrators the engine distinguishes: velocity Verlet, Gear 3, Gear 4 (one
-/// corrector each) and Gear 5, Gear 6 with either corrector; names as the accuracy study
-/// spells them (velocity_verlet, gear3, gear4, gear5_pos, gear5_vel, gear6_pos, gear6_vel).
+/// The eight integrators the engine distinguishes: velocity Verlet, Gear 3, Gear 4 (one
+/// corrector each), Gear 5, Gear 6 with either corrector, and implicit_damping; names as the
+/// accuracy study spells them (velocity_verlet, gear3, gear4, gear5_pos, gear5_vel, gear6_pos,
+/// gear6_vel, implicit_damping).
 struct SchemeVariant {
   Scheme scheme;
   Corrector corrector;
@@ -25,11 +26,12 @@ std::span<const SchemeVariant> scheme_variants();
 /// The test equation stepped with the engine's kernels (integrator.hpp): the force is evaluated
 /// at the predicted state, the damping at the predicted velocity, as the pair kernel does.
 /// State: s[0] = x, s[1] = v (unscaled), then the scheme's stored values: Gear r_2..r_{V-1}
-/// (scaled, r_k = dt^k/k! x^(k)); velocity Verlet the stored acceleration a.
+/// (scaled, r_k = dt^k/k! x^(k)); velocity Verlet the stored acceleration a; implicit_damping
+/// none (its damping is solved at the end-of-step velocity, implicit_oscillator_step()).
 class TestEquation {
  public:
   TestEquation(Scheme scheme, Corrector corrector, double omega, double gamma, double dt);
-  /// Number of state values (Gear: V; velocity Verlet: 3).
+  /// Number of state values (Gear: V; velocity Verlet: 3; implicit_damping: 2).
   int size() const { return size_; }
   void step(std::array<double, 6>& s) const;
   /// State at t = 0 from (x0, v0) with the derivatives of the exact solution (as

@@ -53,6 +53,8 @@ struct Hertz {
     const double f = std::sqrt(std::max(xi, 0.0)) * (k_n * xi - gamma_n * m_eff * v_n);
     return clip_attractive ? std::max(f, 0.0) : f;
   }
+  /// Coefficient c of the damping force -c v_n (unit: M/T), for implicit_damping's solve.
+  double damping(double xi, double m_eff) const { return std::sqrt(std::max(xi, 0.0)) * gamma_n * m_eff; }
   /// Elastic energy 2/5 k_n xi^{5/2}.
   double energy(double xi) const { return 0.4 * k_n * xi * xi * std::sqrt(std::max(xi, 0.0)); }
   /// (F_elastic - F) * d(xi)/dt with d(xi)/dt = -v_n; >= 0, also when clipped.

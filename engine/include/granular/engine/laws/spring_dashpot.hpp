@@ -33,6 +33,8 @@ struct NormalSpringDashpot {
     return clip_attractive ? std::max(f, 0.0) : f;
   }
   double energy(double xi) const { return 0.5 * Y * xi * xi; }
+  /// Coefficient c of the damping force -c v_n (unit: M/T), for implicit_damping's solve.
+  double damping(double /*xi*/, double m_eff) const { return gamma * m_eff; }
   /// Rate of dissipation (F_elastic - F) * d(xi)/dt with d(xi)/dt = -v_n; >= 0, also when clipped.
   double dissipation_rate(double xi, double v_n, double f_n) const { return (Y * xi - f_n) * v_n; }
   /// The same stiffness and damping rate at every overlap and mass.

@@ -1,0 +1,540 @@
+// The implicit_damping step (docs/implicit.md): position Verlet for the conservative forces with
+// every velocity-linear dissipative force solved implicitly for the end-of-step velocity.
+//
+//   x_m = x + dt/2 v                                   (half drift; walls to t + dt/2)
+//   (M + dt C(x_m)) v* = M v + dt F_el(x_m) + dt M g    (C: dashpots, Haff-Werner's viscous
+//                                                       branch; Jacobi-preconditioned CG)
+//   F = F_el(x_m) + F_damp(x_m, v*)                     (the contact laws at v*: Haff-Werner capped)
+//   v' = v + dt M^-1 F,  x' = x_m + dt/2 v'             (kick with pair forces, half drift)
+//
+// The kick applies the solved forces pairwise, so momentum is conserved to round-off however
+// far the solve converged; v' = v* when it converged and no cap is active. The capped
+// Haff-Werner contacts take the secant coefficient c = mu |F_n| / |v_t| (an outer fixed point,
+// at most kMaxOuter solves): the system stays symmetric positive definite, and the final force
+// is the law itself at v*. Dissipation is booked as the work of the damping forces on the
+// mean velocity (v + v')/2, which closes the books up to the midpoint rule's error on the
+// elastic forces. Every loop runs over fixed blocks of grains and every sum is ordered by
+// block, so results do not depend on the thread count; nothing is stored across steps.
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <type_traits>
+
+#include "grain_forces.hpp"
+#include "law_dispatch.hpp"
+#include "simulation_impl.hpp"
+
+namespace granular::engine {
+
+namespace {
+
+constexpr std::size_t kBlock = 256;  // grains per block: the unit of the ordered sums and of the thread split
+constexpr int kMaxCg = 100;          // CG iterations per solve (bound; counted in SolverStats)
+constexpr int kMaxOuter = 4;         // solves per step on Haff-Werner's capped set
+// Relative preconditioned residual that ends a solve, against the step's first residual: the
+// kick applies the pair forces at v*, so an inexact v* costs neither momentum nor the books'
+// closure, only an error of this size in the damping forces.
+constexpr double kCgTol = 1e-6;
+constexpr double kCapTol = 1e-2;     // relative change of a secant coefficient that asks for another solve
+
+struct Ctx {
+  SimulationImpl& s;
+  std::size_t G, NB;
+  int T;
+  double dt;
+  const GrainInfo* GR;
+  const std::uint32_t *rs, *rw, *pj, *cs, *ce;
+  std::uint32_t N;
+  // Sphere range of block b.
+  std::uint32_t first(std::size_t b) const { return GR[b * kBlock].first_sphere; }
+  std::uint32_t last(std::size_t b) const {
+    const std::size_t g1 = std::min(G, (b + 1) * kBlock);
+    return g1 < G ? GR[g1].first_sphere : N;
+  }
+};
+
+// Calls f(b) for every block, on T threads; each block's work is the same on any thread.
+template <class F>
+void blocks(const Ctx& c, F&& f) {
+  const auto NB = static_cast<std::int64_t>(c.NB);
+#pragma omp parallel for num_threads(c.T) schedule(static) if (c.T > 1)
+  for (std::int64_t b = 0; b < NB; ++b) f(static_cast<std::size_t>(b));
+}
+
+// Sum of the per-block partials in block order.
+double ordered_sum(const std::vector<double>& part) {
+  double t = 0.0;
+  for (double v : part) t += v;
+  return t;
+}
+
+GatherPtrs slot_gather(const Ctx& c, const double* fx, const double* fy, const double* ft) {
+  const SimulationImpl& s = c.s;
+  return {c.cs, c.ce, c.rs, fx, fy, ft, s.ps.grain_L.data(), c.GR, law::DampedSpring{s.cfg.spring.alpha, s.cfg.spring.gamma_sp}};
+}
+
+// Relative normal and tangential velocity of slot k (owner i) for the velocity field (X, Y, U)
+// (U = r w, zero without rotation); walls take the constant parts wn, wt out (they are in b).
+template <bool kRot>
+inline void rel(const Ctx& c, const SimulationImpl::ImplicitScratch& m, std::uint32_t i, std::uint32_t k, const double* X,
+                const double* Y, const double* U, double& rn, double& rt) {
+  const double nx = m.nx[k], ny = m.ny[k];
+  double dx = X[i], dy = Y[i], u = kRot ? U[i] : 0.0;
+  if (k < c.rw[i]) {
+    const std::uint32_t j = c.pj[k];
+    dx -= X[j];
+    dy -= Y[j];
+    if constexpr (kRot) u += U[j];
+  }
+  rn = dx * nx + dy * ny;
+  rt = -dx * ny + dy * nx - u;
+}
+
+// ---- A p = M p - dt F_damp(p) and p.A p (per-block partials) ----
+template <bool kFric, bool kRot>
+double apply(const Ctx& c, const double* PX, const double* PY, const double* PU, double* QX, double* QY, double* QU) {
+  auto& m = c.s.imp;
+  const double dt = c.dt;
+  const double* IM = c.s.ps.inv_m.data();
+  blocks(c, [&](std::size_t b) {
+    for (std::uint32_t i = c.first(b); i < c.last(b); ++i)
+      for (std::uint32_t k = c.rs[i]; k < c.rs[i + 1]; ++k) {
+        double rn, rt;
+        rel<kRot>(c, m, i, k, PX, PY, PU, rn, rt);
+        const double fn = -m.cn[k] * rn, ft = kFric ? -m.ct[k] * rt : 0.0;
+        m.fdx[k] = fn * m.nx[k] - ft * m.ny[k];
+        m.fdy[k] = fn * m.ny[k] + ft * m.nx[k];
+        if constexpr (kFric) m.fdt[k] = ft;
+      }
+  });
+  const GatherPtrs gp = slot_gather(c, m.fdx.data(), m.fdy.data(), kFric ? m.fdt.data() : nullptr);
+  blocks(c, [&](std::size_t b) {
+    double pq = 0.0;
+    const std::size_t g1 = std::min(c.G, (b + 1) * kBlock);
+    for (std::size_t q = b * kBlock; q < g1; ++q) {
+      double Fx[5], Fy[5], Tq[5];
+      grain_forces<kFric, false, false>(gp, q, nullptr, nullptr, nullptr, nullptr, nullptr, dt, Fx, Fy, Tq);
+      const GrainInfo& gi = c.GR[q];
+      const std::uint32_t f = gi.first_sphere;
+      if (gi.composite && c.s.cfg.effects.springs)
+        for (int sp = 0; sp < 8; ++sp) {
+          const std::size_t e = 8 * q + static_cast<std::size_t>(sp);
+          const std::uint32_t a = static_cast<std::uint32_t>(kSpringPairs[sp][0]), bb = static_cast<std::uint32_t>(kSpringPairs[sp][1]);
+          const double rn = (PX[f + a] - PX[f + bb]) * m.snx[e] + (PY[f + a] - PY[f + bb]) * m.sny[e];
+          const double fs = -m.sc[e] * rn;
+          Fx[a] += fs * m.snx[e];
+          Fy[a] += fs * m.sny[e];
+          Fx[bb] -= fs * m.snx[e];
+          Fy[bb] -= fs * m.sny[e];
+        }
+      for (std::uint32_t a = 0; a < gi.sphere_count; ++a) {
+        const std::uint32_t i = f + a;
+        const double mi = 1.0 / IM[i];
+        QX[i] = mi * PX[i] - dt * Fx[a];
+        QY[i] = mi * PY[i] - dt * Fy[a];
+        pq += PX[i] * QX[i] + PY[i] * QY[i];
+        if constexpr (kRot) {
+          QU[i] = 0.5 * mi * PU[i] + dt * (kFric ? Tq[a] : 0.0);  // torque -r F_t on u = r w, "mass" m/2
+          pq += PU[i] * QU[i];
+        }
+      }
+    }
+    m.part[b] = pq;
+  });
+  return ordered_sum(m.part);
+}
+
+// Jacobi-preconditioned conjugate gradients from the current m.s{x,y,u}; returns the iterations.
+// rz_ref: the step's first residual (set by the first solve, 0 on entry), which the later
+// solves of the outer fixed point are measured against.
+template <bool kFric, bool kRot>
+int solve(const Ctx& c, double& rel_res, double& rz_ref) {
+  auto& m = c.s.imp;
+  apply<kFric, kRot>(c, m.sx.data(), m.sy.data(), m.su.data(), m.qx.data(), m.qy.data(), m.qu.data());
+  auto per_sphere = [&](auto&& f) {
+    blocks(c, [&](std::size_t b) {
+      double acc = 0.0;
+      for (std::uint32_t i = c.first(b); i < c.last(b); ++i) acc += f(i);
+      m.part[b] = acc;
+    });
+    return ordered_sum(m.part);
+  };
+  double rz = per_sphere([&](std::uint32_t i) {
+    m.rx[i] = m.bx[i] - m.qx[i];
+    m.ry[i] = m.by[i] - m.qy[i];
+    m.px[i] = m.zx[i] = m.rx[i] * m.dx[i];
+    m.py[i] = m.zy[i] = m.ry[i] * m.dy[i];
+    double v = m.rx[i] * m.zx[i] + m.ry[i] * m.zy[i];
+    if constexpr (kRot) {
+      m.ru[i] = m.bu[i] - m.qu[i];
+      m.pu[i] = m.zu[i] = m.ru[i] * m.du[i];
+      v += m.ru[i] * m.zu[i];
+    }
+    return v;
+  });
+  // Round-off floor: the right-hand side's own size in the same norm.
+  const double bb = per_sphere([&](std::uint32_t i) {
+    double v = m.bx[i] * m.bx[i] * m.dx[i] + m.by[i] * m.by[i] * m.dy[i];
+    if constexpr (kRot) v += m.bu[i] * m.bu[i] * m.du[i];
+    return v;
+  });
+  if (!(rz_ref > 0.0)) rz_ref = rz;
+  const double rz0 = rz_ref, stop = std::max(kCgTol * kCgTol * rz0, 1e-30 * bb);
+  int it = 0;
+  while (rz > stop && it < kMaxCg) {
+    const double pq = apply<kFric, kRot>(c, m.px.data(), m.py.data(), m.pu.data(), m.qx.data(), m.qy.data(), m.qu.data());
+    if (!(pq > 0.0)) break;
+    const double alpha = rz / pq;
+    const double rz_new = per_sphere([&](std::uint32_t i) {
+      m.sx[i] += alpha * m.px[i];
+      m.sy[i] += alpha * m.py[i];
+      m.rx[i] -= alpha * m.qx[i];
+      m.ry[i] -= alpha * m.qy[i];
+      m.zx[i] = m.rx[i] * m.dx[i];
+      m.zy[i] = m.ry[i] * m.dy[i];
+      double v = m.rx[i] * m.zx[i] + m.ry[i] * m.zy[i];
+      if constexpr (kRot) {
+        m.su[i] += alpha * m.pu[i];
+        m.ru[i] -= alpha * m.qu[i];
+        m.zu[i] = m.ru[i] * m.du[i];
+        v += m.ru[i] * m.zu[i];
+      }
+      return v;
+    });
+    const double beta = rz_new / rz;
+    rz = rz_new;
+    ++it;
+    if (rz <= stop) break;
+    blocks(c, [&](std::size_t b) {
+      for (std::uint32_t i = c.first(b); i < c.last(b); ++i) {
+        m.px[i] = m.zx[i] + beta * m.px[i];
+        m.py[i] = m.zy[i] + beta * m.py[i];
+        if constexpr (kRot) m.pu[i] = m.zu[i] + beta * m.pu[i];
+      }
+    });
+  }
+  rel_res = rz0 > 0.0 ? std::sqrt(rz / rz0) : 0.0;
+  return it;
+}
+
+// Right-hand side b = M v + dt (F_el + M g + the walls' constant damping parts) and the
+// inverse diagonal of A, for the current coefficients.
+template <bool kFric, bool kRot>
+void assemble(const Ctx& c) {
+  auto& m = c.s.imp;
+  const double dt = c.dt;
+  const Particles& ps = c.s.ps;
+  const Vec2 gg = c.s.g();
+  blocks(c, [&](std::size_t b) {
+    for (std::uint32_t i = c.first(b); i < c.last(b); ++i)
+      for (std::uint32_t k = c.rs[i]; k < c.rs[i + 1]; ++k) {
+        // The explicit force on the owner: elastic, plus c (v_wall . n) n + c_t (v_wall . t) t at a wall.
+        const double fn = m.fel[k] + m.cn[k] * m.wn[k], ft = kFric ? m.ct[k] * m.wt[k] : 0.0;
+        m.fdx[k] = fn * m.nx[k] - ft * m.ny[k];
+        m.fdy[k] = fn * m.ny[k] + ft * m.nx[k];
+        if constexpr (kFric) m.fdt[k] = ft;
+      }
+  });
+  const GatherPtrs gp = slot_gather(c, m.fdx.data(), m.fdy.data(), kFric ? m.fdt.data() : nullptr);
+  blocks(c, [&](std::size_t b) {
+    const std::size_t g1 = std::min(c.G, (b + 1) * kBlock);
+    for (std::size_t q = b * kBlock; q < g1; ++q) {
+      double Fx[5], Fy[5], Tq[5], Dx[5] = {0, 0, 0, 0, 0}, Dy[5] = {0, 0, 0, 0, 0}, Du[5] = {0, 0, 0, 0, 0};
+      grain_forces<kFric, false, false>(gp, q, nullptr, nullptr, nullptr, nullptr, nullptr, dt, Fx, Fy, Tq);
+      const GrainInfo& gi = c.GR[q];
+      const std::uint32_t f = gi.first_sphere;
+      for (std::uint32_t a = 0; a < gi.sphere_count; ++a) {  // diagonal: every slot of the sphere counts with +
+        const std::uint32_t i = f + a;
+        auto add = [&](std::uint32_t k) {
+          const double nx2 = m.nx[k] * m.nx[k], ny2 = m.ny[k] * m.ny[k];
+          Dx[a] += m.cn[k] * nx2 + (kFric ? m.ct[k] * ny2 : 0.0);
+          Dy[a] += m.cn[k] * ny2 + (kFric ? m.ct[k] * nx2 : 0.0);
+          if constexpr (kFric) Du[a] += m.ct[k];
+        };
+        for (std::uint32_t e = c.cs[i]; e < c.cs[i + 1]; ++e) add(c.ce[e]);
+        for (std::uint32_t k = c.rs[i]; k < c.rs[i + 1]; ++k) add(k);
+      }
+      if (gi.composite && c.s.cfg.effects.springs)
+        for (int sp = 0; sp < 8; ++sp) {
+          const std::size_t e = 8 * q + static_cast<std::size_t>(sp);
+          const std::uint32_t a = static_cast<std::uint32_t>(kSpringPairs[sp][0]), bb = static_cast<std::uint32_t>(kSpringPairs[sp][1]);
+          const double nx = m.snx[e], ny = m.sny[e];
+          Fx[a] += m.sfel[e] * nx;
+          Fy[a] += m.sfel[e] * ny;
+          Fx[bb] -= m.sfel[e] * nx;
+          Fy[bb] -= m.sfel[e] * ny;
+          Dx[a] += m.sc[e] * nx * nx;
+          Dy[a] += m.sc[e] * ny * ny;
+          Dx[bb] += m.sc[e] * nx * nx;
+          Dy[bb] += m.sc[e] * ny * ny;
+        }
+      for (std::uint32_t a = 0; a < gi.sphere_count; ++a) {
+        const std::uint32_t i = f + a;
+        const double mi = ps.m[i];
+        m.bx[i] = mi * m.ox[i] + dt * (Fx[a] + mi * gg.x);
+        m.by[i] = mi * m.oy[i] + dt * (Fy[a] + mi * gg.y);
+        m.dx[i] = 1.0 / (mi + dt * Dx[a]);
+        m.dy[i] = 1.0 / (mi + dt * Dy[a]);
+        if constexpr (kRot) {
+          m.bu[i] = 0.5 * mi * m.ou[i] - dt * (kFric ? Tq[a] : 0.0);
+          m.du[i] = 1.0 / (0.5 * mi + dt * Du[a]);
+        }
+      }
+    }
+  });
+}
+
+template <class Nrm, bool kFric, bool kRot>
+void implicit_step_with(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw) {
+  Particles& ps = s.ps;
+  auto& m = s.imp;
+  const double dt = s.dt_, h = 0.5 * dt;
+  const auto N = static_cast<std::uint32_t>(s.n());
+  const std::size_t G = ps.grains.size();
+  const int T = s.n() > 2000 ? std::max(1, s.threads()) : 1;
+
+  // ---- half drift; the old velocities kept for the kick and the books ----
+  m.ox.resize(N), m.oy.resize(N), m.ou.resize(kRot ? N : 0);
+  const bool track = s.nl_valid && s.bx.size() == s.n();
+  double d2max = 0.0;
+  for (std::uint32_t i = 0; i < N; ++i) {
+    m.ox[i] = ps.vx[i];
+    m.oy[i] = ps.vy[i];
+    ps.x[i] += h * ps.vx[i];
+    ps.y[i] += h * ps.vy[i];
+    if constexpr (kRot) {
+      m.ou[i] = ps.r[i] * ps.om[i];
+      ps.th[i] += h * ps.om[i];
+    }
+    if (track) {
+      const double ex = ps.x[i] - s.bx[i], ey = ps.y[i] - s.by[i];
+      d2max = std::max(d2max, ex * ex + ey * ey);
+    }
+  }
+  s.pred_disp2 = track ? d2max : std::numeric_limits<double>::infinity();
+  if (s.moving()) s.walls.advance(h);
+  if (s.list_stale()) s.rebuild_list();
+
+  const std::size_t P = s.nl.size();
+  for (auto* v : {&m.nx, &m.ny, &m.cn, &m.ct, &m.ct0, &m.fel, &m.wn, &m.wt, &m.fdx, &m.fdy}) v->resize(P);
+  m.fdt.resize(kFric ? P : 0);
+  for (auto* v : {&m.sx, &m.sy, &m.bx, &m.by, &m.rx, &m.ry, &m.zx, &m.zy, &m.px, &m.py, &m.qx, &m.qy, &m.dx, &m.dy})
+    v->resize(N);
+  for (auto* v : {&m.su, &m.bu, &m.ru, &m.zu, &m.pu, &m.qu, &m.du}) v->resize(kRot ? N : 0);
+  const bool springs = s.cfg.effects.springs;
+  for (auto* v : {&m.snx, &m.sny, &m.sc, &m.sfel}) v->resize(springs ? 8 * G : 0);
+  const std::size_t NB = (G + kBlock - 1) / kBlock;
+  m.part.resize(NB);
+  s.blocks.assign(NB, RowSums{});
+  const Ctx c{s, G, NB, T, dt, ps.grains.data(), s.nl.row_start.data(), s.nl.row_wall.data(), s.nl.partner.data(),
+              s.nl.col_start.data(), s.nl.col_entry.data(), N};
+
+  // ---- geometry and coefficients at x_m (and the diagnostics of the step) ----
+  const Walls& w = s.walls;
+  const bool mov = s.moving();
+  blocks(c, [&](std::size_t b) {
+    RowSums acc;
+    for (std::uint32_t i = c.first(b); i < c.last(b); ++i)
+      for (std::uint32_t k = c.rs[i]; k < c.rs[i + 1]; ++k) {
+        const bool wall = k >= c.rw[i];
+        const std::uint32_t j = c.pj[k], wi = j - N;
+        const double xj = wall ? w.wx[wi] : ps.x[j], yj = wall ? w.wy[wi] : ps.y[j];
+        const double rsum = ps.r[i] + (wall ? w.wr[wi] : ps.r[j]);
+        const double ex = ps.x[i] - xj, ey = ps.y[i] - yj, d2 = ex * ex + ey * ey;
+        const bool touch = d2 < rsum * rsum;
+        const double d = std::sqrt(d2), inv_d = d * (1.0 / std::max(d2, 1e-300));
+        const double nx = ex * inv_d, ny = ey * inv_d, xi = rsum - d, meff = s.pair_meff[k];
+        const bool other = wall || ps.grain_index[j] != ps.grain_index[i];
+        m.nx[k] = nx;
+        m.ny[k] = ny;
+        m.fel[k] = touch ? nrm.force(xi, 0.0, meff) : 0.0;
+        m.cn[k] = touch ? nrm.damping(xi, meff) : 0.0;
+        m.ct[k] = m.ct0[k] = touch && other && kFric ? hw.gamma_s * meff : 0.0;
+        m.wn[k] = m.wt[k] = 0.0;
+        if (wall && mov && touch) {
+          m.wn[k] = w.wvx[wi] * nx + w.wvy[wi] * ny;
+          m.wt[k] = -w.wvx[wi] * ny + w.wvy[wi] * nx + w.wspin[wi] * w.wr[wi];
+        }
+        if (!touch) continue;
+        const double frac = xi * std::max(ps.inv_r[i], wall ? 1.0 / w.wr[wi] : ps.inv_r[j]);
+        if (other) {
+          acc.ovl_max = std::max(acc.ovl_max, frac);
+          acc.ovl += frac;
+          ++acc.nc;
+        } else {
+          acc.intra_max = std::max(acc.intra_max, frac);
+        }
+      }
+    if (springs) {
+      const std::size_t g1 = std::min(G, (b + 1) * kBlock);
+      for (std::size_t q = b * kBlock; q < g1; ++q) {
+        if (!ps.grains[q].composite) continue;
+        const std::uint32_t f = ps.grains[q].first_sphere;
+        for (int sp = 0; sp < 8; ++sp) {
+          const std::size_t e = 8 * q + static_cast<std::size_t>(sp);
+          const std::uint32_t ia = f + static_cast<std::uint32_t>(kSpringPairs[sp][0]), ib = f + static_cast<std::uint32_t>(kSpringPairs[sp][1]);
+          const double ex = ps.x[ia] - ps.x[ib], ey = ps.y[ia] - ps.y[ib], d = std::sqrt(ex * ex + ey * ey);
+          const double inv_d = d > 0.0 ? 1.0 / d : 0.0;
+          m.snx[e] = ex * inv_d;
+          m.sny[e] = ey * inv_d;
+          m.sfel[e] = s.cfg.spring.alpha * (spring_rest_length(sp, ps.grain_L[q]) - d);
+          m.sc[e] = s.cfg.spring.gamma_sp / (ps.inv_m[ia] + ps.inv_m[ib]);
+        }
+      }
+    }
+    s.blocks[b] = acc;
+  });
+
+  // ---- the solve: v* from v, outer fixed point on the capped Haff-Werner contacts ----
+  for (std::uint32_t i = 0; i < N; ++i) {
+    m.sx[i] = m.ox[i];
+    m.sy[i] = m.oy[i];
+    if constexpr (kRot) m.su[i] = m.ou[i];
+  }
+  int cg = 0, outer = 0;
+  double res = 0.0, rz_ref = 0.0;
+  bool unconverged = false;
+  for (;;) {
+    assemble<kFric, kRot>(c);
+    const int it = solve<kFric, kRot>(c, res, rz_ref);
+    cg += it;
+    ++outer;
+    unconverged = unconverged || it >= kMaxCg;
+    if (!kFric || outer >= kMaxOuter) break;
+    // Secant coefficient of each slot: gamma_s m_eff, or mu |F_n| / |v_t| where that is smaller.
+    blocks(c, [&](std::size_t b) {
+      double changed = 0.0;
+      for (std::uint32_t i = c.first(b); i < c.last(b); ++i)
+        for (std::uint32_t k = c.rs[i]; k < c.rs[i + 1]; ++k) {
+          if (!(m.ct0[k] > 0.0)) continue;
+          double rn, rt;
+          rel<kRot>(c, m, i, k, m.sx.data(), m.sy.data(), m.su.data(), rn, rt);
+          rn -= m.wn[k];
+          rt -= m.wt[k];
+          const double cap = hw.mu * std::abs(m.fel[k] - m.cn[k] * rn);
+          const double cnew = m.ct0[k] * std::abs(rt) > cap ? cap / std::abs(rt) : m.ct0[k];
+          if (std::abs(cnew - m.ct[k]) > kCapTol * m.ct[k]) changed = 1.0;
+          m.ct[k] = cnew;
+        }
+      m.part[b] = changed;
+    });
+    if (ordered_sum(m.part) == 0.0) break;
+  }
+  SolverStats& st = s.solver;
+  ++st.steps;
+  st.cg_iterations += static_cast<std::uint64_t>(cg);
+  st.cg_max_per_step = std::max(st.cg_max_per_step, static_cast<std::uint64_t>(cg));
+  st.outer_max_per_step = std::max(st.outer_max_per_step, static_cast<std::uint64_t>(outer));
+  st.unconverged_solves += unconverged ? 1 : 0;
+  st.residual_max = std::max(st.residual_max, res);
+
+  // ---- the contact laws at v* into the pair slots; the kick; the half drift ----
+  blocks(c, [&](std::size_t b) {
+    for (std::uint32_t i = c.first(b); i < c.last(b); ++i)
+      for (std::uint32_t k = c.rs[i]; k < c.rs[i + 1]; ++k) {
+        double rn, rt;
+        rel<kRot>(c, m, i, k, m.sx.data(), m.sy.data(), m.su.data(), rn, rt);
+        const double fn = m.fel[k] - m.cn[k] * (rn - m.wn[k]);
+        const double ft = kFric && m.ct0[k] > 0.0 ? hw.force(rt - m.wt[k], s.pair_meff[k], fn) : 0.0;
+        s.pfx[k] = fn * m.nx[k] - ft * m.ny[k];
+        s.pfy[k] = fn * m.ny[k] + ft * m.nx[k];
+        if constexpr (kFric) s.pft[k] = ft;
+        m.fdx[k] = fn - m.fel[k];  // the normal damping force, for the books
+        if constexpr (kFric) m.fdt[k] = ft;
+      }
+  });
+  const GatherPtrs gp = slot_gather(c, s.pfx.data(), s.pfy.data(), kFric ? s.pft.data() : nullptr);
+  const Vec2 gg = s.g();
+  blocks(c, [&](std::size_t b) {
+    const std::size_t g1 = std::min(G, (b + 1) * kBlock);
+    for (std::size_t q = b * kBlock; q < g1; ++q) {
+      double Fx[5], Fy[5], Tq[5];
+      // The springs at (x_m, v*): alpha (C - d) - gamma_sp m_eff v_n.
+      grain_forces<kFric, true, false>(gp, q, ps.x.data(), ps.y.data(), m.sx.data(), m.sy.data(), ps.inv_m.data(), dt, Fx,
+                                      Fy, Tq);
+      const GrainInfo& gi = ps.grains[q];
+      for (std::uint32_t a = 0; a < gi.sphere_count; ++a) {
+        const std::uint32_t i = gi.first_sphere + a;
+        ps.vx[i] += (Fx[a] * ps.inv_m[i] + gg.x) * dt;
+        ps.vy[i] += (Fy[a] * ps.inv_m[i] + gg.y) * dt;
+        ps.x[i] += h * ps.vx[i];
+        ps.y[i] += h * ps.vy[i];
+        if constexpr (kRot) {
+          ps.om[i] += (kFric ? -2.0 * Tq[a] * ps.inv_m[i] / ps.r[i] : 0.0) * dt;
+          ps.th[i] += h * ps.om[i];
+        }
+      }
+    }
+  });
+  if (mov) s.walls.advance(h);
+
+  // ---- books: the damping forces' work on the mean velocity (v + v')/2; the walls' work ----
+  const double* VX = ps.vx.data();
+  const double* VY = ps.vy.data();
+  std::vector<double>& mu_new = m.qu;  // r w' per sphere (the CG's scratch is free now)
+  if constexpr (kRot)
+    for (std::uint32_t i = 0; i < N; ++i) mu_new[i] = ps.r[i] * ps.om[i];
+  blocks(c, [&](std::size_t b) {
+    double diss = 0.0, work = 0.0;
+    for (std::uint32_t i = c.first(b); i < c.last(b); ++i)
+      for (std::uint32_t k = c.rs[i]; k < c.rs[i + 1]; ++k) {
+        if (!(m.cn[k] > 0.0) && !(m.fel[k] != 0.0)) continue;
+        double rn0, rt0, rn1, rt1;
+        rel<kRot>(c, m, i, k, m.ox.data(), m.oy.data(), m.ou.data(), rn0, rt0);
+        rel<kRot>(c, m, i, k, VX, VY, mu_new.data(), rn1, rt1);
+        const double ft = kFric ? m.fdt[k] : 0.0;
+        diss -= dt * (m.fdx[k] * (0.5 * (rn0 + rn1) - m.wn[k]) + ft * (0.5 * (rt0 + rt1) - m.wt[k]));
+        if (k >= c.rw[i]) work += dt * ((m.fdx[k] + m.fel[k]) * m.wn[k] + ft * m.wt[k]);
+      }
+    if (springs) {
+      const std::size_t g1 = std::min(G, (b + 1) * kBlock);
+      for (std::size_t q = b * kBlock; q < g1; ++q) {
+        if (!ps.grains[q].composite) continue;
+        const std::uint32_t f = ps.grains[q].first_sphere;
+        for (int sp = 0; sp < 8; ++sp) {
+          const std::size_t e = 8 * q + static_cast<std::size_t>(sp);
+          const std::uint32_t ia = f + static_cast<std::uint32_t>(kSpringPairs[sp][0]), ib = f + static_cast<std::uint32_t>(kSpringPairs[sp][1]);
+          auto rn = [&](const double* X, const double* Y) { return (X[ia] - X[ib]) * m.snx[e] + (Y[ia] - Y[ib]) * m.sny[e]; };
+          diss += dt * m.sc[e] * rn(m.sx.data(), m.sy.data()) * 0.5 * (rn(m.ox.data(), m.oy.data()) + rn(VX, VY));
+        }
+      }
+    }
+    s.blocks[b].diss = diss;
+    s.blocks[b].work = work;
+  });
+}
+
+}  // namespace
+
+void SimulationImpl::implicit_step() {
+  const law::HaffWerner hw{cfg.contact.gamma_s, cfg.contact.mu};
+  const bool fric = cfg.effects.friction == FrictionModel::haff_werner;
+  with_normal_law(cfg.contact, normal, [&](const auto& nrm) {
+    using Nrm = std::decay_t<decltype(nrm)>;
+    if (fric && rotation()) implicit_step_with<Nrm, true, true>(*this, nrm, hw);
+    else if (fric) implicit_step_with<Nrm, true, false>(*this, nrm, hw);
+    else if (rotation()) implicit_step_with<Nrm, false, true>(*this, nrm, hw);
+    else implicit_step_with<Nrm, false, false>(*this, nrm, hw);
+  });
+  double diss = 0.0, work = 0.0, ovl = 0.0, max_ovl = 0.0, max_intra = 0.0;
+  std::uint64_t nc = 0;
+  for (const RowSums& b : blocks) {
+    diss += b.diss;
+    work += b.work;
+    ovl += b.ovl;
+    max_ovl = std::max(max_ovl, b.ovl_max);
+    max_intra = std::max(max_intra, b.intra_max);
+    nc += b.nc;
+  }
+  last_max_ovl = max_ovl;
+  last_max_intra_ovl = max_intra;
+  books.dissipated += diss;
+  books.wall_work += work;
+  last_contacts = nc;
+  last_mean_ovl = nc ? ovl / static_cast<double>(nc) : 0.0;
+  time_ += dt_;
+  ++step_;
+}
+
+}  // namespace granular::engine

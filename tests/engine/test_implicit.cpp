@@ -1,0 +1,304 @@
+// implicit_damping (docs/implicit.md): the damped pair against its analytic solution, momentum,
+// the energy books, Haff-Werner's Coulomb cap, checkpoint and thread-count bit identity.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <array>
+#include <cstdio>
+#include <cstring>
+#include <cmath>
+#include <numbers>
+#include <random>
+#include <vector>
+
+#include "granular/engine/simulation.hpp"
+#include "granular/engine/stability_region.hpp"
+#include "helpers.hpp"
+
+using namespace granular::engine;
+using granular::engine::testing::add_box;
+using granular::engine::testing::add_ring;
+using granular::engine::testing::mechanical;
+using granular::engine::testing::same_state;
+
+namespace {
+
+constexpr Scheme kImp = Scheme::implicit_damping;
+
+// Exact x(t) of x'' + G x' + w^2 x = 0 from (x0, 0).
+double exact(double w, double G, double x0, double t) {
+  const double z = G / (2.0 * w);
+  if (z < 1.0 - 1e-9) {
+    const double wd = w * std::sqrt(1.0 - z * z);
+    return x0 * std::exp(-0.5 * G * t) * (std::cos(wd * t) + 0.5 * G / wd * std::sin(wd * t));
+  }
+  if (z < 1.0 + 1e-9) return x0 * std::exp(-w * t) * (1.0 + w * t);
+  const double s = w * std::sqrt(z * z - 1.0), l1 = -0.5 * G + s, l2 = -0.5 * G - s;
+  return x0 * (l2 * std::exp(l1 * t) - l1 * std::exp(l2 * t)) / (l2 - l1);
+}
+
+// The disk of test_stability_engine.cpp: R = 1, rho = 1 between two wall disks, both contacts
+// compressed by xi0, displaced by u0: x'' + 2 gamma x' + (2Y/m) x = 0 while |x| < xi0.
+// Largest |x - exact| / u0 over the time `periods` / omega.
+double pair_error(double zeta, double omega_dt, double span) {
+  constexpr double kY = 1e4, kXi0 = 0.01, kU0 = 0.5 * kXi0;
+  const double m = std::numbers::pi, w = std::sqrt(2.0 * kY / m), G = 2.0 * zeta * w;
+  SimulationConfig c;
+  c.effects.gravity = false;
+  c.contact.Y = kY;
+  c.contact.gamma = 0.5 * G;
+  c.integrator.scheme = kImp;
+  c.integrator.dt = omega_dt / w;
+  Simulation s(c);
+  s.add_wall_sphere({-(2.0 - kXi0), 0.0}, 1.0);
+  s.add_wall_sphere({2.0 - kXi0, 0.0}, 1.0);
+  s.add_sphere_grain({kU0, 0.0}, {0.0, 0.0}, 1.0, 1.0);
+  EXPECT_FALSE(s.prepare().has_value());
+  double worst = 0.0;
+  const auto steps = static_cast<std::uint64_t>(span / omega_dt);
+  for (std::uint64_t k = 0; k < steps; ++k) {
+    EXPECT_TRUE(s.advance(1).ok);
+    worst = std::max(worst, std::abs(s.x()[0] - exact(w, G, kU0, s.time())) / kU0);
+  }
+  return worst;
+}
+
+TEST(ImplicitDamping, DampedPairFollowsTheAnalyticSolutionAtEveryDampingRatio) {
+  // Over 20/omega (ζ <= 1: three periods; ζ = 10, 70: the creep mode, rate ~omega/(2ζ), decays by
+  // 1/e and 1/7). The scheme is position Verlet on the spring (phase error (omega dt)^2/24 per
+  // radian) and backward Euler on the damper (error ~ G dt/2 relative, per unit G t): at
+  // omega dt = 0.02 both stay below 1e-2 of u0 here; at ζ = 10, 70 the creep mode's relative
+  // rate error is (omega dt)/(2ζ)-small and the fast mode is gone in a step. Halving dt must
+  // shrink the error by >= 1.8x (first order at least, second without damping).
+  for (double zeta : {0.0, 0.1, 1.0, 10.0, 70.0}) {
+    const double e1 = pair_error(zeta, 0.04, 20.0), e2 = pair_error(zeta, 0.02, 20.0);
+    EXPECT_LT(e2, 1e-2) << "zeta " << zeta;
+    EXPECT_GT(e1 / e2, 1.8) << "zeta " << zeta << ": " << e1 << " " << e2;
+    std::printf("zeta %-4g max |x - exact|/u0: %.3e (omega dt 0.04), %.3e (0.02)\n", zeta, e1, e2);
+  }
+}
+
+TEST(ImplicitDamping, LimitIsTheSpringsAloneAtAnyDamping) {
+  // (omega dt)^2 <= 4 + 2 gamma dt: the undamped axis binds, 2/omega for every gamma.
+  for (double q : {0.0, 0.01, 1.0, 140.0, 5000.0}) {
+    EXPECT_NEAR(stable_dt(kImp, Corrector::velocity_dependent, 1.0, q) , 2.0, 2e-5) << q;
+    EXPECT_LE(spectral_radius(kImp, Corrector::velocity_dependent, 1.999, 1.999 * q), 1.0 + kRoundoffTolerance) << q;
+  }
+  EXPECT_GT(spectral_radius(kImp, Corrector::velocity_dependent, 2.01, 0.0), 1.0 + 1e-3);
+  // The measured boundary where damping is present: just inside and just outside a^2 = 4 + 2b.
+  for (double b : {0.5, 10.0, 300.0}) {
+    const double a = std::sqrt(4.0 + 2.0 * b);
+    EXPECT_LE(spectral_radius(kImp, Corrector::velocity_dependent, 0.999 * a, b), 1.0 + kRoundoffTolerance) << b;
+    EXPECT_GT(spectral_radius(kImp, Corrector::velocity_dependent, 1.001 * a, b), 1.0 + 1e-6) << b;
+  }
+}
+
+// Disks in free space (no walls, no gravity), random velocities, damped and frictional.
+Simulation cloud(int threads, double gamma, FrictionModel fr, int n_side = 12) {
+  SimulationConfig c;
+  c.effects.gravity = false;
+  c.effects.friction = fr;
+  c.effects.rotation = fr != FrictionModel::none;
+  c.contact.gamma = gamma;
+  c.contact.gamma_s = 3e4;
+  c.integrator.scheme = kImp;
+  c.threads = threads;
+  Simulation s(c);
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> U(-1.0, 1.0);
+  for (int i = 0; i < n_side; ++i)
+    for (int j = 0; j < n_side; ++j)
+      s.add_sphere_grain({2.05 * i, 2.05 * j}, {2.0 * U(rng), 2.0 * U(rng)}, 0.8 + 0.2 * std::abs(U(rng)), 1.0);
+  EXPECT_FALSE(s.prepare().has_value());
+  return s;
+}
+
+TEST(ImplicitDamping, MomentumConservedToRoundOffInACollisionalGas) {
+  // The solve only sets the pair forces; the kick applies them pairwise, so the momentum
+  // moves by round-off (1e-13 of the momentum scale sum m|v|) whatever the solver's residual.
+  for (FrictionModel fr : {FrictionModel::none, FrictionModel::haff_werner}) {
+    Simulation s = cloud(1, 1.5e4, fr);
+    auto momentum = [&] {
+      double px = 0.0, py = 0.0, scale = 0.0;
+      for (std::size_t i = 0; i < s.sphere_count(); ++i) {
+        px += s.mass()[i] * s.vx()[i];
+        py += s.mass()[i] * s.vy()[i];
+        scale += s.mass()[i] * std::hypot(s.vx()[i], s.vy()[i]);
+      }
+      return std::array<double, 3>{px, py, scale};
+    };
+    const auto p0 = momentum();
+    ASSERT_TRUE(s.advance(3000).ok);
+    const auto p1 = momentum();
+    EXPECT_GT(s.solver_stats().cg_iterations, 0u);
+    EXPECT_NEAR(p1[0], p0[0], 1e-13 * p0[2]) << friction_name(fr);
+    EXPECT_NEAR(p1[1], p0[1], 1e-13 * p0[2]) << friction_name(fr);
+    EXPECT_LT(p1[2], 0.9 * p0[2]);  // collisions happened and damped the motion
+  }
+}
+
+TEST(ImplicitDamping, EnergyBooksCloseOnADampedCollisionalScene) {
+  // Disks rained into a box under gravity, the paper's overdamped normal contact and
+  // Haff-Werner friction. Dissipation is booked as the damping forces' work on the mean
+  // velocity (v + v')/2, which is what the kick changes the kinetic energy by, exactly; what
+  // is left is the midpoint rule on the elastic forces: per contact onset at most the
+  // elastic energy of the half-step overlap, Y (v dt/2)^2/2 against the m v^2/2 of the
+  // impact, i.e. (omega dt)^2/8 = 0.3 % of it at the default omega dt = 0.15. The books
+  // close to below 1 % of the energy moved at the default dt and 4x better at dt/2.
+  for (double f : {1.0, 0.5}) {
+    SimulationConfig c;
+    c.effects.friction = FrictionModel::haff_werner;
+    c.effects.rotation = true;
+    c.integrator.scheme = kImp;
+    Simulation probe(c);
+    probe.add_sphere_grain({0, 0}, {0, 0}, 0.8, 1.0);
+    c.integrator.dt = probe.stability().dt_default * f;
+    Simulation s(c);
+    add_box(s, 0.0, 20.0, 0.0, 40.0, 0.5);
+    std::mt19937_64 rng(3);
+    std::uniform_real_distribution<double> U(-1.0, 1.0);
+    for (int k = 0; k < 60; ++k)
+      s.add_sphere_grain({1.2 + 2.4 * (k % 8), 2.0 + 2.4 * (k / 8)}, {U(rng), U(rng)}, 0.8 + 0.2 * std::abs(U(rng)), 1.0);
+    ASSERT_FALSE(s.prepare().has_value());
+    double worst = 0.0;
+    for (int k = 0; k < 40; ++k) {
+      ASSERT_TRUE(s.advance(static_cast<std::uint64_t>(0.05 / s.dt())).ok);
+      const EnergyLedger e = s.energy();
+      worst = std::max(worst, std::abs(e.residual) / e.moved);
+    }
+    const EnergyLedger e = s.energy();
+    EXPECT_GT(e.dissipated, 0.3 * e.moved);  // most of the fall was dissipated
+    EXPECT_LT(worst, f == 1.0 ? 1e-2 : 2.5e-3) << "dt factor " << f;
+    std::printf("dt factor %g: worst |residual|/moved %.3e, dissipated/moved %.3f, CG %llu its over %llu steps (max %llu/step, outer max %llu)\n", f,
+                worst, e.dissipated / e.moved, static_cast<unsigned long long>(s.solver_stats().cg_iterations),
+                static_cast<unsigned long long>(s.solver_stats().steps),
+                static_cast<unsigned long long>(s.solver_stats().cg_max_per_step),
+                static_cast<unsigned long long>(s.solver_stats().outer_max_per_step));
+  }
+}
+
+TEST(ImplicitDamping, CoulombCapHoldsOnASlidingDisk) {
+  // A disk (R = 1, rho = 1) resting on a flat floor (one wall disk of radius 1e4) at its
+  // static overlap m g / Y, sliding at u0 = 1 without spin. With the paper's gamma_s = 3e4
+  // the viscous force gamma_s m |v_t| would be ~1e4 times the weight: the cap mu m g must hold
+  // exactly. Sliding decelerates the centre by mu g and spins it up by 2 mu g / R until
+  // v_t = 0 at u = 2 u0/3 (physics.md), reached at t* = u0/(3 mu g). Without rotation the
+  // disk slides to rest at t = u0/(mu g). Tolerances: 1 % (the capped fixed point is
+  // converged to kCapTol = 1e-3 per step and the overdamped normal contact settles by
+  // O(gamma dt) of the overlap).
+  constexpr double kR = 1e4, kMu = 0.5, kG = 9.81, kU0 = 1.0;
+  for (bool rot : {true, false}) {
+    SimulationConfig c;
+    c.effects.friction = FrictionModel::haff_werner;
+    c.effects.rotation = rot;
+    c.contact.mu = kMu;
+    c.integrator.scheme = kImp;
+    c.integrator.dt = 2e-4;
+    Simulation s(c);
+    s.add_wall_sphere({0.0, -kR}, kR);
+    const double m = std::numbers::pi, xi0 = m * kG / c.contact.Y;
+    s.add_sphere_grain({0.0, 1.0 - xi0}, {kU0, 0.0}, 1.0, 1.0);
+    ASSERT_FALSE(s.prepare().has_value());
+    const double t_mid = 0.5 * kU0 / (3.0 * kMu * kG);
+    ASSERT_TRUE(s.advance(static_cast<std::uint64_t>(t_mid / s.dt())).ok);
+    const double decel = (kU0 - s.vx()[0]) / s.time();
+    EXPECT_NEAR(decel, kMu * kG, 1e-2 * kMu * kG) << "rotation " << rot;
+    if (rot) {
+      EXPECT_NEAR(s.omega()[0], -2.0 * kMu * kG * s.time(), 1e-2 * 2.0 * kMu * kG * s.time());
+      ASSERT_TRUE(s.advance(static_cast<std::uint64_t>(4.0 * t_mid / s.dt())).ok);
+      EXPECT_NEAR(s.vx()[0], 2.0 * kU0 / 3.0, 1e-2 * kU0);
+      EXPECT_NEAR(s.vx()[0], -s.omega()[0], 1e-3 * kU0);  // rolling: v_t = 0
+    }
+    EXPECT_LE(s.solver_stats().unconverged_solves, 0u);
+  }
+}
+
+// Composite and round grains with Haff-Werner friction and rotation in a rotating drum,
+// insertion and removal: everything the scheme supports at once.
+Simulation busy(int threads, int grains_side) {
+  SimulationConfig c;
+  c.integrator.scheme = kImp;
+  c.threads = threads;
+  c.effects.springs = true;
+  c.effects.friction = FrictionModel::haff_werner;
+  c.effects.rotation = true;
+  c.effects.moving_walls = true;
+  c.integrator.safety = 0.5;  // the paper's material (the defaults) at a large step
+  Simulation s(c);
+  constexpr double kSpacing = 4.2;  // composite grains reach 1.92 from their centre
+  const double R = 0.75 * kSpacing * grains_side;
+  const int motion = s.add_wall_motion({{0.0, 0.0}, -0.5});
+  add_ring(s, {0.0, 0.0}, R, 0.5, motion);
+  for (int i = 0; i < grains_side; ++i)
+    for (int j = 0; j < grains_side; ++j) {
+      const double x = kSpacing * (i - 0.5 * (grains_side - 1)), y = kSpacing * (j - 0.5 * (grains_side - 1));
+      if (std::hypot(x, y) > R - 2.5) continue;
+      // Thrown at each other (alternate rows up and down), so that contacts form in a few steps.
+      const double vy = j % 2 ? -4.0 : 4.0;
+      if ((i + j) % 3 == 0) s.add_sphere_grain({x, y}, {0.1, vy}, 0.9, 1.0);
+      else s.add_composite_grain({x, y}, {0.0, vy}, 2.0, 0.5, 0.3 * (i + j), 1.0);
+    }
+  EXPECT_FALSE(s.prepare().has_value());
+  return s;
+}
+
+void run_events(Simulation& s, std::uint64_t from, std::uint64_t to) {
+  for (std::uint64_t k = from; k < to; ++k) {
+    if (k == 100) s.remove_grain(3);
+    if (k == 150) s.add_sphere_grain({0.3, 2.0}, {0.0, -1.0}, 0.5, 1.0);
+    const StepStatus st = s.advance(1);
+    ASSERT_TRUE(st.ok) << st.reason;
+  }
+}
+
+TEST(ImplicitDamping, CheckpointAndResumeBitForBit) {
+  const std::uint64_t N = 400;
+  Simulation a = busy(1, 6);
+  run_events(a, 0, N);
+  for (std::uint64_t k : {std::uint64_t{50}, std::uint64_t{120}, std::uint64_t{300}}) {
+    Simulation b = busy(1, 6);
+    run_events(b, 0, k);
+    Simulation c = Simulation::load(b.save());
+    run_events(c, k, N);
+    EXPECT_TRUE(same_state(a, c)) << "k = " << k;
+    const EnergyLedger ea = a.energy(), ec = c.energy();
+    EXPECT_EQ(std::memcmp(&ea, &ec, sizeof(EnergyLedger)), 0) << "k = " << k;
+    EXPECT_TRUE(a.save() == c.save()) << "k = " << k;
+  }
+}
+
+TEST(ImplicitDamping, SameResultOnOneTwoAndThreeThreads) {
+  // Above 2000 spheres, where every loop of the step and the solver goes parallel; CG's
+  // dot products are summed per block of grains in block order.
+  Simulation a = busy(1, 30), b = busy(2, 30), c = busy(3, 30);
+  ASSERT_GT(a.sphere_count(), 2000u);
+  for (Simulation* s : {&a, &b, &c}) ASSERT_TRUE(s->advance(120).ok);
+  std::printf("%zu spheres, %zu contacts, CG %llu iterations in 120 steps\n", a.sphere_count(), a.contact_count(),
+              static_cast<unsigned long long>(a.solver_stats().cg_iterations));
+  EXPECT_GT(a.contact_count(), 300u);
+  EXPECT_TRUE(same_state(a, b));
+  EXPECT_TRUE(same_state(a, c));
+  EXPECT_EQ(a.energy().dissipated, b.energy().dissipated);
+  EXPECT_EQ(a.energy().dissipated, c.energy().dissipated);
+  EXPECT_EQ(a.solver_stats().cg_iterations, b.solver_stats().cg_iterations);
+}
+
+TEST(ImplicitDamping, RefusesWhatItsSolveDoesNotCover) {
+  SimulationConfig c;
+  c.integrator.scheme = kImp;
+  c.effects.friction = FrictionModel::cundall_strack;
+  c.effects.rotation = true;
+  EXPECT_THROW(Simulation{c}, std::invalid_argument);
+  c.effects.friction = FrictionModel::none;
+  c.contact.clip_attractive = true;
+  EXPECT_THROW(Simulation{c}, std::invalid_argument);
+  c.contact.clip_attractive = false;
+  c.integrator.tolerance = 1e-3;
+  Simulation s(c);
+  s.add_sphere_grain({0, 0}, {0, 0}, 1.0, 1.0);
+  const auto err = s.prepare();
+  ASSERT_TRUE(err.has_value());
+  EXPECT_NE(err->find("tolerance"), std::string::npos);
+}
+
+}  // namespace
