@@ -3,7 +3,7 @@
 //
 //   x_m = x + dt/2 v                                   (half drift; walls to t + dt/2)
 //   (M + dt C(x_m)) v* = M v + dt F_el(x_m) + dt M g    (C: dashpots, Haff-Werner's viscous
-//                                                       branch; Jacobi-preconditioned CG)
+//                                                       branch; CG, grain-block preconditioner)
 //   F = F_el(x_m) + F_damp(x_m, v*)                     (the contact laws at v*: Haff-Werner capped)
 //   v' = v + dt M^-1 F,  x' = x_m + dt/2 v'             (kick with pair forces, half drift)
 //
@@ -20,6 +20,9 @@
 #include <cstdint>
 #include <limits>
 #include <type_traits>
+
+#include <Eigen/Cholesky>
+#include <Eigen/Dense>
 
 #include "grain_forces.hpp"
 #include "law_dispatch.hpp"
@@ -145,7 +148,8 @@ double apply(const Ctx& c, const double* PX, const double* PY, const double* PU,
   return ordered_sum(m.part);
 }
 
-// Jacobi-preconditioned conjugate gradients from the current m.s{x,y,u}; returns the iterations.
+// Conjugate gradients with the grain-block preconditioner from the current m.s{x,y,u}; returns
+// the iterations.
 // rz_ref: the step's first residual (set by the first solve, 0 on entry), which the later
 // solves of the outer fixed point are measured against.
 template <bool kFric, bool kRot>
@@ -160,20 +164,20 @@ int solve(const Ctx& c, double& rel_res, double& rz_ref) {
     });
     return ordered_sum(m.part);
   };
-  double rz = per_sphere([&](std::uint32_t i) {
+  per_sphere([&](std::uint32_t i) {
     m.rx[i] = m.bx[i] - m.qx[i];
     m.ry[i] = m.by[i] - m.qy[i];
-    m.px[i] = m.zx[i] = m.rx[i] * m.dx[i];
-    m.py[i] = m.zy[i] = m.ry[i] * m.dy[i];
-    double v = m.rx[i] * m.zx[i] + m.ry[i] * m.zy[i];
-    if constexpr (kRot) {
-      m.ru[i] = m.bu[i] - m.qu[i];
-      m.pu[i] = m.zu[i] = m.ru[i] * m.du[i];
-      v += m.ru[i] * m.zu[i];
-    }
-    return v;
+    if constexpr (kRot) m.ru[i] = m.bu[i] - m.qu[i];
+    return 0.0;
   });
-  // Round-off floor: the right-hand side's own size in the same norm.
+  double rz = precondition<kRot>(c);
+  per_sphere([&](std::uint32_t i) {
+    m.px[i] = m.zx[i];
+    m.py[i] = m.zy[i];
+    if constexpr (kRot) m.pu[i] = m.zu[i];
+    return 0.0;
+  });
+  // Round-off floor: the right-hand side's own size in the Jacobi norm.
   const double bb = per_sphere([&](std::uint32_t i) {
     double v = m.bx[i] * m.bx[i] * m.dx[i] + m.by[i] * m.by[i] * m.dy[i];
     if constexpr (kRot) v += m.bu[i] * m.bu[i] * m.du[i];
@@ -186,22 +190,18 @@ int solve(const Ctx& c, double& rel_res, double& rz_ref) {
     const double pq = apply<kFric, kRot>(c, m.px.data(), m.py.data(), m.pu.data(), m.qx.data(), m.qy.data(), m.qu.data());
     if (!(pq > 0.0)) break;
     const double alpha = rz / pq;
-    const double rz_new = per_sphere([&](std::uint32_t i) {
+    per_sphere([&](std::uint32_t i) {
       m.sx[i] += alpha * m.px[i];
       m.sy[i] += alpha * m.py[i];
       m.rx[i] -= alpha * m.qx[i];
       m.ry[i] -= alpha * m.qy[i];
-      m.zx[i] = m.rx[i] * m.dx[i];
-      m.zy[i] = m.ry[i] * m.dy[i];
-      double v = m.rx[i] * m.zx[i] + m.ry[i] * m.zy[i];
       if constexpr (kRot) {
         m.su[i] += alpha * m.pu[i];
         m.ru[i] -= alpha * m.qu[i];
-        m.zu[i] = m.ru[i] * m.du[i];
-        v += m.ru[i] * m.zu[i];
       }
-      return v;
+      return 0.0;
     });
+    const double rz_new = precondition<kRot>(c);
     const double beta = rz_new / rz;
     rz = rz_new;
     ++it;
@@ -216,6 +216,111 @@ int solve(const Ctx& c, double& rel_res, double& rz_ref) {
   }
   rel_res = rz0 > 0.0 ? std::sqrt(rz / rz0) : 0.0;
   return it;
+}
+
+// The grain-block preconditioner: A restricted to one grain's degrees of freedom (x, y and, with
+// rotation, u = r w of each sphere), i.e. the masses, every contact's own-sphere terms, the
+// contacts and springs inside the grain with their couplings, inverted per grain. It takes the
+// stiff intra-grain dashpots (gamma_sp) and the translation-rotation coupling of friction out of
+// the CG's spectrum; what is left is the coupling between grains.
+using Block = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 15, 15>;
+
+template <bool kFric, bool kRot>
+void grain_block(const Ctx& c, std::size_t q, double* inv) {
+  constexpr int nd = kRot ? 3 : 2;
+  const auto& m = c.s.imp;
+  const Particles& ps = c.s.ps;
+  const GrainInfo& gi = c.GR[q];
+  const std::uint32_t f = gi.first_sphere, cnt = gi.sphere_count;
+  const int n = static_cast<int>(cnt) * nd;
+  const double dt = c.dt;
+  Block A = Block::Zero(n, n);
+  for (std::uint32_t a = 0; a < cnt; ++a) {
+    const double mi = ps.m[f + a];
+    A(a * nd, a * nd) = mi;
+    A(a * nd + 1, a * nd + 1) = mi;
+    if constexpr (kRot) A(a * nd + 2, a * nd + 2) = 0.5 * mi;
+  }
+  // Rows of J of slot k on a sphere: sign +1 for the owner, -1 for the partner.
+  auto jac = [&](std::uint32_t k, double sg, double (&Jn)[3], double (&Jt)[3]) {
+    Jn[0] = sg * m.nx[k], Jn[1] = sg * m.ny[k], Jn[2] = 0.0;
+    Jt[0] = -sg * m.ny[k], Jt[1] = sg * m.nx[k], Jt[2] = -1.0;
+  };
+  auto add = [&](int ra, int rb, std::uint32_t k, double sa, double sb) {
+    double Na[3], Ta[3], Nb[3], Tb[3];
+    jac(k, sa, Na, Ta);
+    jac(k, sb, Nb, Tb);
+    for (int r = 0; r < nd; ++r)
+      for (int cc = 0; cc < nd; ++cc)
+        A(ra * nd + r, rb * nd + cc) += dt * (m.cn[k] * Na[r] * Nb[cc] + (kFric ? m.ct[k] * Ta[r] * Tb[cc] : 0.0));
+  };
+  for (std::uint32_t a = 0; a < cnt; ++a) {
+    const std::uint32_t i = f + a;
+    const int ia = static_cast<int>(a);
+    for (std::uint32_t e = c.cs[i]; e < c.cs[i + 1]; ++e) add(ia, ia, c.ce[e], -1.0, -1.0);
+    for (std::uint32_t k = c.rs[i]; k < c.rs[i + 1]; ++k) {
+      add(ia, ia, k, 1.0, 1.0);
+      const std::uint32_t j = c.pj[k];
+      if (k < c.rw[i] && j >= f && j < f + cnt) {  // a contact inside the grain: its couplings
+        const int jb = static_cast<int>(j - f);
+        add(ia, jb, k, 1.0, -1.0);
+        add(jb, ia, k, -1.0, 1.0);
+      }
+    }
+  }
+  if (gi.composite && c.s.cfg.effects.springs)
+    for (int sp = 0; sp < 8; ++sp) {
+      const std::size_t e = 8 * q + static_cast<std::size_t>(sp);
+      const int a = kSpringPairs[sp][0], b = kSpringPairs[sp][1];
+      const double nn[2] = {m.snx[e], m.sny[e]};
+      for (int r = 0; r < 2; ++r)
+        for (int cc = 0; cc < 2; ++cc) {
+          const double v = dt * m.sc[e] * nn[r] * nn[cc];
+          A(a * nd + r, a * nd + cc) += v;
+          A(b * nd + r, b * nd + cc) += v;
+          A(a * nd + r, b * nd + cc) -= v;
+          A(b * nd + r, a * nd + cc) -= v;
+        }
+    }
+  const Block Ai = A.llt().solve(Block::Identity(n, n));
+  for (int r = 0; r < n; ++r)
+    for (int cc = 0; cc < n; ++cc) inv[r * n + cc] = Ai(r, cc);
+}
+
+// z = B^-1 r per grain; returns r.z (ordered block sums).
+template <bool kRot>
+double precondition(const Ctx& c) {
+  constexpr int nd = kRot ? 3 : 2;
+  auto& m = c.s.imp;
+  blocks(c, [&](std::size_t b) {
+    double acc = 0.0;
+    const std::size_t g1 = std::min(c.G, (b + 1) * kBlock);
+    for (std::size_t q = b * kBlock; q < g1; ++q) {
+      const GrainInfo& gi = c.GR[q];
+      const std::uint32_t f = gi.first_sphere;
+      const int n = static_cast<int>(gi.sphere_count) * nd;
+      double r[15], z[15];
+      for (std::uint32_t a = 0; a < gi.sphere_count; ++a) {
+        r[a * nd] = m.rx[f + a];
+        r[a * nd + 1] = m.ry[f + a];
+        if constexpr (kRot) r[a * nd + 2] = m.ru[f + a];
+      }
+      const double* B = m.binv.data() + m.boff[q];
+      for (int i = 0; i < n; ++i) {
+        double v = 0.0;
+        for (int j = 0; j < n; ++j) v += B[i * n + j] * r[j];
+        z[i] = v;
+        acc += r[i] * v;
+      }
+      for (std::uint32_t a = 0; a < gi.sphere_count; ++a) {
+        m.zx[f + a] = z[a * nd];
+        m.zy[f + a] = z[a * nd + 1];
+        if constexpr (kRot) m.zu[f + a] = z[a * nd + 2];
+      }
+    }
+    m.part[b] = acc;
+  });
+  return ordered_sum(m.part);
 }
 
 // Right-hand side b = M v + dt (F_el + M g + the walls' constant damping parts) and the
@@ -281,6 +386,7 @@ void assemble(const Ctx& c) {
           m.du[i] = 1.0 / (0.5 * mi + dt * Du[a]);
         }
       }
+      grain_block<kFric, kRot>(c, q, m.binv.data() + m.boff[q]);
     }
   });
 }
@@ -326,6 +432,13 @@ void implicit_step_with(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner
   for (auto* v : {&m.snx, &m.sny, &m.sc, &m.sfel}) v->resize(springs ? 8 * G : 0);
   const std::size_t NB = (G + kBlock - 1) / kBlock;
   m.part.resize(NB);
+  m.boff.resize(G + 1);
+  m.boff[0] = 0;
+  for (std::size_t q = 0; q < G; ++q) {
+    const std::size_t nq = ps.grains[q].sphere_count * (kRot ? 3u : 2u);
+    m.boff[q + 1] = m.boff[q] + nq * nq;
+  }
+  m.binv.resize(m.boff[G]);
   s.blocks.assign(NB, RowSums{});
   const Ctx c{s, G, NB, T, dt, ps.grains.data(), s.nl.row_start.data(), s.nl.row_wall.data(), s.nl.partner.data(),
               s.nl.col_start.data(), s.nl.col_entry.data(), N};

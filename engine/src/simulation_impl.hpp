@@ -89,6 +89,8 @@ class SimulationImpl {
         dx, dy, du;                                                     // per sphere
     std::vector<double> snx, sny, sc, sfel;                             // per spring (8 per grain)
     std::vector<double> part;                                           // per block of grains
+    std::vector<double> binv;                                           // per grain: inverse of its block of A
+    std::vector<std::size_t> boff;                                      // offset of each grain's block in binv
   } imp;
   SolverStats solver;
 
