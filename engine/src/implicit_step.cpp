@@ -72,6 +72,20 @@ double ordered_sum(const std::vector<double>& part) {
   return t;
 }
 
+// Calls f(q, sp, e, ia, ib) for the springs of the composite grains of block b: grain q, spring
+// sp, its index e = 8 q + sp and its two spheres.
+template <class F>
+void block_springs(const Ctx& c, std::size_t b, F&& f) {
+  const std::size_t g1 = std::min(c.G, (b + 1) * kBlock);
+  for (std::size_t q = b * kBlock; q < g1; ++q) {
+    if (!c.GR[q].composite) continue;
+    const std::uint32_t f0 = c.GR[q].first_sphere;
+    for (int sp = 0; sp < 8; ++sp)
+      f(q, sp, 8 * q + static_cast<std::size_t>(sp), f0 + static_cast<std::uint32_t>(kSpringPairs[sp][0]),
+        f0 + static_cast<std::uint32_t>(kSpringPairs[sp][1]));
+  }
+}
+
 GatherPtrs slot_gather(const Ctx& c, const double* fx, const double* fy, const double* ft) {
   const SimulationImpl& s = c.s;
   return {c.cs, c.ce, c.rs, fx, fy, ft, s.ps.grain_L.data(), c.GR, law::DampedSpring{s.cfg.spring.alpha, s.cfg.spring.gamma_sp}};
@@ -470,32 +484,17 @@ void implicit_step_with(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner
           m.wt[k] = -w.wvx[wi] * ny + w.wvy[wi] * nx + w.wspin[wi] * w.wr[wi];
         }
         if (!touch) continue;
-        const double frac = xi * std::max(ps.inv_r[i], wall ? 1.0 / w.wr[wi] : ps.inv_r[j]);
-        if (other) {
-          acc.ovl_max = std::max(acc.ovl_max, frac);
-          acc.ovl += frac;
-          ++acc.nc;
-        } else {
-          acc.intra_max = std::max(acc.intra_max, frac);
-        }
+        acc.touching(other, xi * std::max(ps.inv_r[i], wall ? 1.0 / w.wr[wi] : ps.inv_r[j]));
       }
-    if (springs) {
-      const std::size_t g1 = std::min(G, (b + 1) * kBlock);
-      for (std::size_t q = b * kBlock; q < g1; ++q) {
-        if (!ps.grains[q].composite) continue;
-        const std::uint32_t f = ps.grains[q].first_sphere;
-        for (int sp = 0; sp < 8; ++sp) {
-          const std::size_t e = 8 * q + static_cast<std::size_t>(sp);
-          const std::uint32_t ia = f + static_cast<std::uint32_t>(kSpringPairs[sp][0]), ib = f + static_cast<std::uint32_t>(kSpringPairs[sp][1]);
-          const double ex = ps.x[ia] - ps.x[ib], ey = ps.y[ia] - ps.y[ib], d = std::sqrt(ex * ex + ey * ey);
-          const double inv_d = d > 0.0 ? 1.0 / d : 0.0;
-          m.snx[e] = ex * inv_d;
-          m.sny[e] = ey * inv_d;
-          m.sfel[e] = s.cfg.spring.alpha * (spring_rest_length(sp, ps.grain_L[q]) - d);
-          m.sc[e] = s.cfg.spring.gamma_sp / (ps.inv_m[ia] + ps.inv_m[ib]);
-        }
-      }
-    }
+    if (springs)
+      block_springs(c, b, [&](std::size_t q, int sp, std::size_t e, std::uint32_t ia, std::uint32_t ib) {
+        const double ex = ps.x[ia] - ps.x[ib], ey = ps.y[ia] - ps.y[ib], d = std::sqrt(ex * ex + ey * ey);
+        const double inv_d = d > 0.0 ? 1.0 / d : 0.0;
+        m.snx[e] = ex * inv_d;
+        m.sny[e] = ey * inv_d;
+        m.sfel[e] = s.cfg.spring.alpha * (spring_rest_length(sp, ps.grain_L[q]) - d);
+        m.sc[e] = s.cfg.spring.gamma_sp / (ps.inv_m[ia] + ps.inv_m[ib]);
+      });
     s.blocks[b] = acc;
   });
 
@@ -600,19 +599,11 @@ void implicit_step_with(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner
         diss -= dt * (m.fdx[k] * (0.5 * (rn0 + rn1) - m.wn[k]) + ft * (0.5 * (rt0 + rt1) - m.wt[k]));
         if (k >= c.rw[i]) work += dt * ((m.fdx[k] + m.fel[k]) * m.wn[k] + ft * m.wt[k]);
       }
-    if (springs) {
-      const std::size_t g1 = std::min(G, (b + 1) * kBlock);
-      for (std::size_t q = b * kBlock; q < g1; ++q) {
-        if (!ps.grains[q].composite) continue;
-        const std::uint32_t f = ps.grains[q].first_sphere;
-        for (int sp = 0; sp < 8; ++sp) {
-          const std::size_t e = 8 * q + static_cast<std::size_t>(sp);
-          const std::uint32_t ia = f + static_cast<std::uint32_t>(kSpringPairs[sp][0]), ib = f + static_cast<std::uint32_t>(kSpringPairs[sp][1]);
-          auto rn = [&](const double* X, const double* Y) { return (X[ia] - X[ib]) * m.snx[e] + (Y[ia] - Y[ib]) * m.sny[e]; };
-          diss += dt * m.sc[e] * rn(m.sx.data(), m.sy.data()) * 0.5 * (rn(m.ox.data(), m.oy.data()) + rn(VX, VY));
-        }
-      }
-    }
+    if (springs)
+      block_springs(c, b, [&](std::size_t, int, std::size_t e, std::uint32_t ia, std::uint32_t ib) {
+        auto rn = [&](const double* X, const double* Y) { return (X[ia] - X[ib]) * m.snx[e] + (Y[ia] - Y[ib]) * m.sny[e]; };
+        diss += dt * m.sc[e] * rn(m.sx.data(), m.sy.data()) * 0.5 * (rn(m.ox.data(), m.oy.data()) + rn(VX, VY));
+      });
     s.blocks[b].diss = diss;
     s.blocks[b].work = work;
   });
@@ -630,24 +621,7 @@ void SimulationImpl::implicit_step() {
     else if (rotation()) implicit_step_with<Nrm, false, true>(*this, nrm, hw);
     else implicit_step_with<Nrm, false, false>(*this, nrm, hw);
   });
-  double diss = 0.0, work = 0.0, ovl = 0.0, max_ovl = 0.0, max_intra = 0.0;
-  std::uint64_t nc = 0;
-  for (const RowSums& b : blocks) {
-    diss += b.diss;
-    work += b.work;
-    ovl += b.ovl;
-    max_ovl = std::max(max_ovl, b.ovl_max);
-    max_intra = std::max(max_intra, b.intra_max);
-    nc += b.nc;
-  }
-  last_max_ovl = max_ovl;
-  last_max_intra_ovl = max_intra;
-  books.dissipated += diss;
-  books.wall_work += work;
-  last_contacts = nc;
-  last_mean_ovl = nc ? ovl / static_cast<double>(nc) : 0.0;
-  time_ += dt_;
-  ++step_;
+  book_step(false);
 }
 
 }  // namespace granular::engine

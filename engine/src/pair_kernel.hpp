@@ -168,17 +168,8 @@ void pair_rows(const PairPtrs& p, const Fr& fr_in, const Nrm& nrm_in, double dt,
   auto grain_diag = [&acc, IR](std::uint32_t i, std::uint32_t j, bool other, bool touch, double diss, double xi_ov) {
     acc.diss += diss;
     if (!touch) return;
-    const double frac = xi_ov * std::max(IR[i], IR[j]);  // overlap / smaller radius
-    // Inside a grain the springs hold corner and centre together: their overlap is a
-    // shape strain (a small fraction of L even when it is most of a thin corner's
-    // radius), not a sign of bodies passing through each other. Kept apart.
-    if (other) {
-      acc.ovl_max = std::max(acc.ovl_max, frac);
-      acc.ovl += frac;
-      ++acc.nc;
-    } else {
-      acc.intra_max = std::max(acc.intra_max, frac);
-    }
+    // overlap / smaller radius; inside a grain a shape strain, kept apart (RowSums::touching)
+    acc.touching(other, xi_ov * std::max(IR[i], IR[j]));
   };
   auto grain_pair = [&](std::uint32_t k, std::uint32_t i) {
     const std::uint32_t j = pj[k];

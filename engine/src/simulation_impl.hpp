@@ -15,6 +15,7 @@
 //   earlier thread still needs its predicted state.
 #pragma once
 
+#include <algorithm>
 #include <cstdint>
 #include <memory>
 #include <optional>
@@ -36,6 +37,17 @@ namespace granular::engine {
 struct RowSums {
   double diss = 0.0, work = 0.0, ovl = 0.0, ovl_max = 0.0, intra_max = 0.0;
   std::uint64_t nc = 0;
+  /// A touching pair with overlap / smaller radius frac: between bodies (other), or inside a
+  /// grain, where it is a shape strain the springs hold, not bodies passing through each other.
+  void touching(bool other, double frac) {
+    if (other) {
+      ovl_max = std::max(ovl_max, frac);
+      ovl += frac;
+      ++nc;
+    } else {
+      intra_max = std::max(intra_max, frac);
+    }
+  }
 };
 
 /// The energy books (unit: M L^2/T^2): cumulative flows and the energy at prepare().
@@ -130,6 +142,7 @@ class SimulationImpl {
   void forces();  // pair forces alone (the setup pass)
   void step();
   void implicit_step();  // implicit_step.cpp
+  void book_step(bool spring_diss);  // the block sums of the step just taken into the books
   void gather_accelerations(std::vector<double>& ax, std::vector<double>& ay, std::vector<double>& al) const;
 
   // ---- time step (stability.cpp) ----

@@ -250,10 +250,17 @@ void step_with(SimulationImpl& s) {
       else fused_step<Fr, Nrm, kR, kM, I, false, false>(s, fr, nrm);
     });
   });
-  // Ordered (serial) sums over fixed blocks of grains: identical for every thread count.
+  s.book_step(spr);
+}
+
+}  // namespace
+
+// Ordered (serial) sums over fixed blocks of grains: identical for every thread count. The
+// diagnostics and books of the step just taken (both schemes' steps end here).
+void SimulationImpl::book_step(bool spring_diss) {
   double diss = 0.0, work = 0.0, ovl = 0.0, max_ovl = 0.0, max_intra = 0.0;
   std::uint64_t nc = 0;
-  for (const RowSums& b : s.blocks) {
+  for (const RowSums& b : blocks) {
     diss += b.diss;
     work += b.work;
     ovl += b.ovl;
@@ -261,19 +268,17 @@ void step_with(SimulationImpl& s) {
     max_intra = std::max(max_intra, b.intra_max);
     nc += b.nc;
   }
-  if (spr)
-    for (double v : s.grain_diss) diss += v;
-  s.last_max_ovl = max_ovl;
-  s.last_max_intra_ovl = max_intra;
-  s.books.dissipated += diss;
-  s.books.wall_work += work;
-  s.last_contacts = nc;
-  s.last_mean_ovl = nc ? ovl / static_cast<double>(nc) : 0.0;
-  s.time_ += s.dt_;
-  ++s.step_;
+  if (spring_diss)
+    for (double v : grain_diss) diss += v;
+  last_max_ovl = max_ovl;
+  last_max_intra_ovl = max_intra;
+  books.dissipated += diss;
+  books.wall_work += work;
+  last_contacts = nc;
+  last_mean_ovl = nc ? ovl / static_cast<double>(nc) : 0.0;
+  time_ += dt_;
+  ++step_;
 }
-
-}  // namespace
 
 void SimulationImpl::step() {
   if (cfg.integrator.scheme == Scheme::implicit_damping) return implicit_step();

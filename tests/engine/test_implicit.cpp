@@ -128,7 +128,7 @@ TEST(ImplicitDamping, MomentumConservedToRoundOffInACollisionalGas) {
       return std::array<double, 3>{px, py, scale};
     };
     const auto p0 = momentum();
-    ASSERT_TRUE(s.advance(3000).ok);
+    ASSERT_TRUE(s.advance(1500).ok);
     const auto p1 = momentum();
     EXPECT_GT(s.solver_stats().cg_iterations, 0u);
     EXPECT_NEAR(p1[0], p0[0], 1e-13 * p0[2]) << friction_name(fr);

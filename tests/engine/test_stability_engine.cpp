@@ -83,7 +83,11 @@ TEST_P(StabilityEngine, TwoBodiesOnASpringDashpotAtNinetyFivePercentOfTheLimitKe
     ASSERT_TRUE(st_n.ok) << st_n.reason;
     E_max = std::max(E_max, oscillation());
   }
-  EXPECT_LE(E_max, 1.01 * E0) << "dt " << s.dt();
+  // implicit_damping (position Verlet on the spring) overshoots from rest by up to
+  // 1/(1 - (omega dt/2)^2) without growing (test_stability_region.cpp says why).
+  const double wdt = omega * s.dt();
+  const double over = v.scheme == Scheme::implicit_damping ? 1.0 / (1.0 - 0.25 * wdt * wdt) : 1.0;
+  EXPECT_LE(E_max, 1.01 * over * E0) << "dt " << s.dt();
   RecordProperty("max_energy_over_initial", std::to_string(E_max / E0));
 }
 

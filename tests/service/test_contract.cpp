@@ -411,8 +411,8 @@ TEST_F(Contract, ScenariosHealthAndOpenApi) {
     strict[v["name"]] = v["strictly_stable"];
     EXPECT_EQ(v["growth_per_step_max"].get<double>() > 0.0, !v["strictly_stable"].get<bool>()) << v.dump();
   }
-  EXPECT_EQ(strict.size(), 7u);
-  EXPECT_TRUE(strict["velocity_verlet"] && strict["gear4"] && strict["gear6_vel"]);
+  EXPECT_EQ(strict.size(), 8u);
+  EXPECT_TRUE(strict["velocity_verlet"] && strict["gear4"] && strict["gear6_vel"] && strict["implicit_damping"]);
   EXPECT_FALSE(strict["gear5_pos"] || strict["gear5_vel"] || strict["gear6_pos"]);
   auto health = c.Get("/health");
   ASSERT_TRUE(health);

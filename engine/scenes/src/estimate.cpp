@@ -38,9 +38,11 @@ engine::Simulation probe_bed(GrainModel model, engine::Scheme scheme, int grains
   p.grains.size_sd = 0.0;  // equal grains: a regular bed, the same on every machine
   // The quick presets' material (the paper's gamma = 1.5e4 lowers dt, not the cost of a step).
   engine::SimulationConfig c;
-  c.contact.gamma = 1e3;
-  c.contact.gamma_s = 2e3;
-  c.spring.gamma_sp = 2e3;
+  if (scheme != engine::Scheme::implicit_damping) {  // implicit_damping: the paper's material (the defaults)
+    c.contact.gamma = 1e3;
+    c.contact.gamma_s = 2e3;
+    c.spring.gamma_sp = 2e3;
+  }
   c.effects.springs = model == GrainModel::composite;
   c.effects.friction = model == GrainModel::sphere ? engine::FrictionModel::haff_werner : engine::FrictionModel::none;
   c.effects.rotation = c.effects.friction != engine::FrictionModel::none;
@@ -91,7 +93,7 @@ CostRate CostModel::rate(GrainModel model, engine::Scheme scheme) const {
       return {0.5 * (low.step_seconds + high.step_seconds), 0.5 * (low.sphere_step_seconds + high.sphere_step_seconds)};
     case engine::Scheme::gear5:
     case engine::Scheme::gear6: return high;
-    case engine::Scheme::implicit_damping: return high;  // placeholder until measured (below)
+    case engine::Scheme::implicit_damping: return composite ? composite_implicit : sphere_implicit;
   }
   return high;
 }
@@ -100,14 +102,18 @@ const CostModel& builtin_cost_model() {
   // 36 ns per sphere-step for frictional disks with Verlet and composite grains with Gear 6
   // at 1e3-1e4 spheres on one thread (docs/engine.md), the other integrator 1.3x apart (the
   // probe's ratio); ~2 us a step of fixed cost (neighbour-list checks, the scene's rules).
-  static const CostModel m{{2e-6, 2.8e-8}, {2e-6, 3.6e-8}, {2e-6, 3.6e-8}, {2e-6, 4.7e-8}};
+  // implicit_damping on the paper's material: 5.0 ms a step for 2065 composite spheres on one
+  // thread with 33 CG iterations a step (the paper drum while pouring, docs/implicit.md);
+  // frictional disks take ~4x the iterations (144 a step in the books test), scaled by that.
+  static const CostModel m{{2e-6, 2.8e-8}, {2e-6, 3.6e-8}, {2e-6, 3.6e-8}, {2e-6, 4.7e-8}, {2e-6, 2.4e-6}, {2e-6, 1e-5}};
   return m;
 }
 
 CostModel probe_cost_model() {
   using engine::Scheme;
   return {probe_rate(GrainModel::composite, Scheme::velocity_verlet), probe_rate(GrainModel::composite, Scheme::gear6),
-          probe_rate(GrainModel::sphere, Scheme::velocity_verlet), probe_rate(GrainModel::sphere, Scheme::gear6)};
+          probe_rate(GrainModel::sphere, Scheme::velocity_verlet),    probe_rate(GrainModel::sphere, Scheme::gear6),
+          probe_rate(GrainModel::composite, Scheme::implicit_damping), probe_rate(GrainModel::sphere, Scheme::implicit_damping)};
 }
 
 std::variant<Estimate, BuildError> estimate(const ScenarioParams& params, const CostModel& cost) {
@@ -148,7 +154,7 @@ std::variant<Estimate, BuildError> estimate(const ScenarioParams& params, const 
 std::variant<Estimate, BuildError> estimate(const ScenarioParams& params, const Estimate* cost_from) {
   if (!cost_from) return estimate(params, builtin_cost_model());
   const CostRate rate{cost_from->step_seconds, cost_from->sphere_step_seconds};
-  return estimate(params, CostModel{rate, rate, rate, rate});
+  return estimate(params, CostModel{rate, rate, rate, rate, rate, rate});
 }
 
 WallEstimate Scene::walls(const ScenarioParams& p) const {

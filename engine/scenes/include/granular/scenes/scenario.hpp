@@ -219,8 +219,11 @@ struct CostRate {
 /// and integrator order (a Gear 6 step costs ~1.3x a velocity Verlet step per sphere).
 struct CostModel {
   CostRate composite_verlet, composite_gear6, sphere_verlet, sphere_gear6;
+  /// implicit_damping: a step is a solve whose iteration count grows with gamma dt, so its
+  /// rate is probed on the paper's overdamped material (docs/implicit.md).
+  CostRate composite_implicit, sphere_implicit;
   /// velocity_verlet and gear3 take the Verlet rate, gear5 and gear6 the Gear 6 rate, gear4
-  /// the mean of the two.
+  /// the mean of the two, implicit_damping its own.
   CostRate rate(GrainModel model, engine::Scheme scheme) const;
 };
 /// Rates of a quiet development machine (docs/engine.md's throughput tables, docs/scenes.md);
