@@ -1,0 +1,392 @@
+// implicit_damping's solve (implicit_step.cpp): the matrix-free A = M + dt J^T C J, its
+// right-hand side, the grain-block preconditioner and the conjugate gradients, over fixed
+// blocks of grains with ordered sums (results independent of the thread count).
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <vector>
+
+#include <Eigen/Cholesky>
+#include <Eigen/Dense>
+
+#include "grain_forces.hpp"
+#include "simulation_impl.hpp"
+
+namespace granular::engine::implicit {
+
+constexpr std::size_t kBlock = 256;  // grains per block: the unit of the ordered sums and of the thread split
+constexpr int kMaxCg = 100;          // CG iterations per solve (bound; counted in SolverStats)
+constexpr int kMaxOuter = 4;         // solves per step on Haff-Werner's capped set
+// Relative preconditioned residual that ends a solve, against the step's first residual: the
+// kick applies the pair forces at v*, so an inexact v* costs neither momentum nor the books'
+// closure, only an error of this size in the damping forces.
+constexpr double kCgTol = 1e-6;
+constexpr double kCapTol = 1e-2;     // relative change of a secant coefficient that asks for another solve
+
+struct Ctx {
+  SimulationImpl& s;
+  std::size_t G, NB;
+  int T;
+  double dt;
+  const GrainInfo* GR;
+  const std::uint32_t *rs, *rw, *pj, *cs, *ce;
+  std::uint32_t N;
+  // Sphere range of block b.
+  std::uint32_t first(std::size_t b) const { return GR[b * kBlock].first_sphere; }
+  std::uint32_t last(std::size_t b) const {
+    const std::size_t g1 = std::min(G, (b + 1) * kBlock);
+    return g1 < G ? GR[g1].first_sphere : N;
+  }
+};
+
+// Calls f(b) for every block, on T threads; each block's work is the same on any thread.
+template <class F>
+void blocks(const Ctx& c, F&& f) {
+  const auto NB = static_cast<std::int64_t>(c.NB);
+#pragma omp parallel for num_threads(c.T) schedule(static) if (c.T > 1)
+  for (std::int64_t b = 0; b < NB; ++b) f(static_cast<std::size_t>(b));
+}
+
+// Sum of the per-block partials in block order.
+inline double ordered_sum(const std::vector<double>& part) {
+  double t = 0.0;
+  for (double v : part) t += v;
+  return t;
+}
+
+// Calls f(q, sp, e, ia, ib) for the springs of the composite grains of block b: grain q, spring
+// sp, its index e = 8 q + sp and its two spheres.
+template <class F>
+void block_springs(const Ctx& c, std::size_t b, F&& f) {
+  const std::size_t g1 = std::min(c.G, (b + 1) * kBlock);
+  for (std::size_t q = b * kBlock; q < g1; ++q) {
+    if (!c.GR[q].composite) continue;
+    const std::uint32_t f0 = c.GR[q].first_sphere;
+    for (int sp = 0; sp < 8; ++sp)
+      f(q, sp, 8 * q + static_cast<std::size_t>(sp), f0 + static_cast<std::uint32_t>(kSpringPairs[sp][0]),
+        f0 + static_cast<std::uint32_t>(kSpringPairs[sp][1]));
+  }
+}
+
+inline GatherPtrs slot_gather(const Ctx& c, const double* fx, const double* fy, const double* ft) {
+  const SimulationImpl& s = c.s;
+  return {c.cs, c.ce, c.rs, fx, fy, ft, s.ps.grain_L.data(), c.GR, law::DampedSpring{s.cfg.spring.alpha, s.cfg.spring.gamma_sp}};
+}
+
+// Relative normal and tangential velocity of slot k (owner i) for the velocity field (X, Y, U)
+// (U = r w, zero without rotation); walls take the constant parts wn, wt out (they are in b).
+template <bool kRot>
+inline void rel(const Ctx& c, const SimulationImpl::ImplicitScratch& m, std::uint32_t i, std::uint32_t k, const double* X,
+                const double* Y, const double* U, double& rn, double& rt) {
+  const double nx = m.nx[k], ny = m.ny[k];
+  double dx = X[i], dy = Y[i], u = kRot ? U[i] : 0.0;
+  if (k < c.rw[i]) {
+    const std::uint32_t j = c.pj[k];
+    dx -= X[j];
+    dy -= Y[j];
+    if constexpr (kRot) u += U[j];
+  }
+  rn = dx * nx + dy * ny;
+  rt = -dx * ny + dy * nx - u;
+}
+
+// ---- A p = M p - dt F_damp(p) and p.A p (per-block partials) ----
+template <bool kFric, bool kRot>
+double apply(const Ctx& c, const double* PX, const double* PY, const double* PU, double* QX, double* QY, double* QU) {
+  auto& m = c.s.imp;
+  const double dt = c.dt;
+  const double* IM = c.s.ps.inv_m.data();
+  blocks(c, [&](std::size_t b) {
+    for (std::uint32_t i = c.first(b); i < c.last(b); ++i)
+      for (std::uint32_t k = c.rs[i]; k < c.rs[i + 1]; ++k) {
+        double rn, rt;
+        rel<kRot>(c, m, i, k, PX, PY, PU, rn, rt);
+        const double fn = -m.cn[k] * rn, ft = kFric ? -m.ct[k] * rt : 0.0;
+        m.fdx[k] = fn * m.nx[k] - ft * m.ny[k];
+        m.fdy[k] = fn * m.ny[k] + ft * m.nx[k];
+        if constexpr (kFric) m.fdt[k] = ft;
+      }
+  });
+  const GatherPtrs gp = slot_gather(c, m.fdx.data(), m.fdy.data(), kFric ? m.fdt.data() : nullptr);
+  blocks(c, [&](std::size_t b) {
+    double pq = 0.0;
+    const std::size_t g1 = std::min(c.G, (b + 1) * kBlock);
+    for (std::size_t q = b * kBlock; q < g1; ++q) {
+      double Fx[5], Fy[5], Tq[5];
+      grain_forces<kFric, false, false>(gp, q, nullptr, nullptr, nullptr, nullptr, nullptr, dt, Fx, Fy, Tq);
+      const GrainInfo& gi = c.GR[q];
+      const std::uint32_t f = gi.first_sphere;
+      if (gi.composite && c.s.cfg.effects.springs)
+        for (int sp = 0; sp < 8; ++sp) {
+          const std::size_t e = 8 * q + static_cast<std::size_t>(sp);
+          const std::uint32_t a = static_cast<std::uint32_t>(kSpringPairs[sp][0]), bb = static_cast<std::uint32_t>(kSpringPairs[sp][1]);
+          const double rn = (PX[f + a] - PX[f + bb]) * m.snx[e] + (PY[f + a] - PY[f + bb]) * m.sny[e];
+          const double fs = -m.sc[e] * rn;
+          Fx[a] += fs * m.snx[e];
+          Fy[a] += fs * m.sny[e];
+          Fx[bb] -= fs * m.snx[e];
+          Fy[bb] -= fs * m.sny[e];
+        }
+      for (std::uint32_t a = 0; a < gi.sphere_count; ++a) {
+        const std::uint32_t i = f + a;
+        const double mi = 1.0 / IM[i];
+        QX[i] = mi * PX[i] - dt * Fx[a];
+        QY[i] = mi * PY[i] - dt * Fy[a];
+        pq += PX[i] * QX[i] + PY[i] * QY[i];
+        if constexpr (kRot) {
+          QU[i] = 0.5 * mi * PU[i] + dt * (kFric ? Tq[a] : 0.0);  // torque -r F_t on u = r w, "mass" m/2
+          pq += PU[i] * QU[i];
+        }
+      }
+    }
+    m.part[b] = pq;
+  });
+  return ordered_sum(m.part);
+}
+
+// Conjugate gradients with the grain-block preconditioner from the current m.s{x,y,u}; returns
+// the iterations.
+// rz_ref: the step's first residual (set by the first solve, 0 on entry), which the later
+// solves of the outer fixed point are measured against.
+template <bool kFric, bool kRot>
+int solve(const Ctx& c, double& rel_res, double& rz_ref) {
+  auto& m = c.s.imp;
+  apply<kFric, kRot>(c, m.sx.data(), m.sy.data(), m.su.data(), m.qx.data(), m.qy.data(), m.qu.data());
+  auto per_sphere = [&](auto&& f) {
+    blocks(c, [&](std::size_t b) {
+      double acc = 0.0;
+      for (std::uint32_t i = c.first(b); i < c.last(b); ++i) acc += f(i);
+      m.part[b] = acc;
+    });
+    return ordered_sum(m.part);
+  };
+  per_sphere([&](std::uint32_t i) {
+    m.rx[i] = m.bx[i] - m.qx[i];
+    m.ry[i] = m.by[i] - m.qy[i];
+    if constexpr (kRot) m.ru[i] = m.bu[i] - m.qu[i];
+    return 0.0;
+  });
+  double rz = precondition<kRot>(c);
+  per_sphere([&](std::uint32_t i) {
+    m.px[i] = m.zx[i];
+    m.py[i] = m.zy[i];
+    if constexpr (kRot) m.pu[i] = m.zu[i];
+    return 0.0;
+  });
+  // Round-off floor: the right-hand side's own size in the Jacobi norm.
+  const double bb = per_sphere([&](std::uint32_t i) {
+    double v = m.bx[i] * m.bx[i] * m.dx[i] + m.by[i] * m.by[i] * m.dy[i];
+    if constexpr (kRot) v += m.bu[i] * m.bu[i] * m.du[i];
+    return v;
+  });
+  if (!(rz_ref > 0.0)) rz_ref = rz;
+  const double rz0 = rz_ref, stop = std::max(kCgTol * kCgTol * rz0, 1e-30 * bb);
+  int it = 0;
+  while (rz > stop && it < kMaxCg) {
+    const double pq = apply<kFric, kRot>(c, m.px.data(), m.py.data(), m.pu.data(), m.qx.data(), m.qy.data(), m.qu.data());
+    if (!(pq > 0.0)) break;
+    const double alpha = rz / pq;
+    per_sphere([&](std::uint32_t i) {
+      m.sx[i] += alpha * m.px[i];
+      m.sy[i] += alpha * m.py[i];
+      m.rx[i] -= alpha * m.qx[i];
+      m.ry[i] -= alpha * m.qy[i];
+      if constexpr (kRot) {
+        m.su[i] += alpha * m.pu[i];
+        m.ru[i] -= alpha * m.qu[i];
+      }
+      return 0.0;
+    });
+    const double rz_new = precondition<kRot>(c);
+    const double beta = rz_new / rz;
+    rz = rz_new;
+    ++it;
+    if (rz <= stop) break;
+    blocks(c, [&](std::size_t b) {
+      for (std::uint32_t i = c.first(b); i < c.last(b); ++i) {
+        m.px[i] = m.zx[i] + beta * m.px[i];
+        m.py[i] = m.zy[i] + beta * m.py[i];
+        if constexpr (kRot) m.pu[i] = m.zu[i] + beta * m.pu[i];
+      }
+    });
+  }
+  rel_res = rz0 > 0.0 ? std::sqrt(rz / rz0) : 0.0;
+  return it;
+}
+
+// The grain-block preconditioner: A restricted to one grain's degrees of freedom (x, y and, with
+// rotation, u = r w of each sphere), i.e. the masses, every contact's own-sphere terms, the
+// contacts and springs inside the grain with their couplings, inverted per grain. It takes the
+// stiff intra-grain dashpots (gamma_sp) and the translation-rotation coupling of friction out of
+// the CG's spectrum; what is left is the coupling between grains.
+using Block = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 15, 15>;
+
+template <bool kFric, bool kRot>
+void grain_block(const Ctx& c, std::size_t q, double* inv) {
+  constexpr int nd = kRot ? 3 : 2;
+  const auto& m = c.s.imp;
+  const Particles& ps = c.s.ps;
+  const GrainInfo& gi = c.GR[q];
+  const std::uint32_t f = gi.first_sphere, cnt = gi.sphere_count;
+  const int n = static_cast<int>(cnt) * nd;
+  const double dt = c.dt;
+  Block A = Block::Zero(n, n);
+  for (std::uint32_t a = 0; a < cnt; ++a) {
+    const double mi = ps.m[f + a];
+    A(a * nd, a * nd) = mi;
+    A(a * nd + 1, a * nd + 1) = mi;
+    if constexpr (kRot) A(a * nd + 2, a * nd + 2) = 0.5 * mi;
+  }
+  // Rows of J of slot k on a sphere: sign +1 for the owner, -1 for the partner.
+  auto jac = [&](std::uint32_t k, double sg, double (&Jn)[3], double (&Jt)[3]) {
+    Jn[0] = sg * m.nx[k], Jn[1] = sg * m.ny[k], Jn[2] = 0.0;
+    Jt[0] = -sg * m.ny[k], Jt[1] = sg * m.nx[k], Jt[2] = -1.0;
+  };
+  auto add = [&](int ra, int rb, std::uint32_t k, double sa, double sb) {
+    double Na[3], Ta[3], Nb[3], Tb[3];
+    jac(k, sa, Na, Ta);
+    jac(k, sb, Nb, Tb);
+    for (int r = 0; r < nd; ++r)
+      for (int cc = 0; cc < nd; ++cc)
+        A(ra * nd + r, rb * nd + cc) += dt * (m.cn[k] * Na[r] * Nb[cc] + (kFric ? m.ct[k] * Ta[r] * Tb[cc] : 0.0));
+  };
+  for (std::uint32_t a = 0; a < cnt; ++a) {
+    const std::uint32_t i = f + a;
+    const int ia = static_cast<int>(a);
+    for (std::uint32_t e = c.cs[i]; e < c.cs[i + 1]; ++e) add(ia, ia, c.ce[e], -1.0, -1.0);
+    for (std::uint32_t k = c.rs[i]; k < c.rs[i + 1]; ++k) {
+      add(ia, ia, k, 1.0, 1.0);
+      const std::uint32_t j = c.pj[k];
+      if (k < c.rw[i] && j >= f && j < f + cnt) {  // a contact inside the grain: its couplings
+        const int jb = static_cast<int>(j - f);
+        add(ia, jb, k, 1.0, -1.0);
+        add(jb, ia, k, -1.0, 1.0);
+      }
+    }
+  }
+  if (gi.composite && c.s.cfg.effects.springs)
+    for (int sp = 0; sp < 8; ++sp) {
+      const std::size_t e = 8 * q + static_cast<std::size_t>(sp);
+      const int a = kSpringPairs[sp][0], b = kSpringPairs[sp][1];
+      const double nn[2] = {m.snx[e], m.sny[e]};
+      for (int r = 0; r < 2; ++r)
+        for (int cc = 0; cc < 2; ++cc) {
+          const double v = dt * m.sc[e] * nn[r] * nn[cc];
+          A(a * nd + r, a * nd + cc) += v;
+          A(b * nd + r, b * nd + cc) += v;
+          A(a * nd + r, b * nd + cc) -= v;
+          A(b * nd + r, a * nd + cc) -= v;
+        }
+    }
+  const Block Ai = A.llt().solve(Block::Identity(n, n));
+  for (int r = 0; r < n; ++r)
+    for (int cc = 0; cc < n; ++cc) inv[r * n + cc] = Ai(r, cc);
+}
+
+// z = B^-1 r per grain; returns r.z (ordered block sums).
+template <bool kRot>
+double precondition(const Ctx& c) {
+  constexpr int nd = kRot ? 3 : 2;
+  auto& m = c.s.imp;
+  blocks(c, [&](std::size_t b) {
+    double acc = 0.0;
+    const std::size_t g1 = std::min(c.G, (b + 1) * kBlock);
+    for (std::size_t q = b * kBlock; q < g1; ++q) {
+      const GrainInfo& gi = c.GR[q];
+      const std::uint32_t f = gi.first_sphere;
+      const int n = static_cast<int>(gi.sphere_count) * nd;
+      double r[15], z[15];
+      for (std::uint32_t a = 0; a < gi.sphere_count; ++a) {
+        r[a * nd] = m.rx[f + a];
+        r[a * nd + 1] = m.ry[f + a];
+        if constexpr (kRot) r[a * nd + 2] = m.ru[f + a];
+      }
+      const double* B = m.binv.data() + m.boff[q];
+      for (int i = 0; i < n; ++i) {
+        double v = 0.0;
+        for (int j = 0; j < n; ++j) v += B[i * n + j] * r[j];
+        z[i] = v;
+        acc += r[i] * v;
+      }
+      for (std::uint32_t a = 0; a < gi.sphere_count; ++a) {
+        m.zx[f + a] = z[a * nd];
+        m.zy[f + a] = z[a * nd + 1];
+        if constexpr (kRot) m.zu[f + a] = z[a * nd + 2];
+      }
+    }
+    m.part[b] = acc;
+  });
+  return ordered_sum(m.part);
+}
+
+// Right-hand side b = M v + dt (F_el + M g + the walls' constant damping parts) and the
+// inverse diagonal of A, for the current coefficients.
+template <bool kFric, bool kRot>
+void assemble(const Ctx& c) {
+  auto& m = c.s.imp;
+  const double dt = c.dt;
+  const Particles& ps = c.s.ps;
+  const Vec2 gg = c.s.g();
+  blocks(c, [&](std::size_t b) {
+    for (std::uint32_t i = c.first(b); i < c.last(b); ++i)
+      for (std::uint32_t k = c.rs[i]; k < c.rs[i + 1]; ++k) {
+        // The explicit force on the owner: elastic, plus c (v_wall . n) n + c_t (v_wall . t) t at a wall.
+        const double fn = m.fel[k] + m.cn[k] * m.wn[k], ft = kFric ? m.ct[k] * m.wt[k] : 0.0;
+        m.fdx[k] = fn * m.nx[k] - ft * m.ny[k];
+        m.fdy[k] = fn * m.ny[k] + ft * m.nx[k];
+        if constexpr (kFric) m.fdt[k] = ft;
+      }
+  });
+  const GatherPtrs gp = slot_gather(c, m.fdx.data(), m.fdy.data(), kFric ? m.fdt.data() : nullptr);
+  blocks(c, [&](std::size_t b) {
+    const std::size_t g1 = std::min(c.G, (b + 1) * kBlock);
+    for (std::size_t q = b * kBlock; q < g1; ++q) {
+      double Fx[5], Fy[5], Tq[5], Dx[5] = {0, 0, 0, 0, 0}, Dy[5] = {0, 0, 0, 0, 0}, Du[5] = {0, 0, 0, 0, 0};
+      grain_forces<kFric, false, false>(gp, q, nullptr, nullptr, nullptr, nullptr, nullptr, dt, Fx, Fy, Tq);
+      const GrainInfo& gi = c.GR[q];
+      const std::uint32_t f = gi.first_sphere;
+      for (std::uint32_t a = 0; a < gi.sphere_count; ++a) {  // diagonal: every slot of the sphere counts with +
+        const std::uint32_t i = f + a;
+        auto add = [&](std::uint32_t k) {
+          const double nx2 = m.nx[k] * m.nx[k], ny2 = m.ny[k] * m.ny[k];
+          Dx[a] += m.cn[k] * nx2 + (kFric ? m.ct[k] * ny2 : 0.0);
+          Dy[a] += m.cn[k] * ny2 + (kFric ? m.ct[k] * nx2 : 0.0);
+          if constexpr (kFric) Du[a] += m.ct[k];
+        };
+        for (std::uint32_t e = c.cs[i]; e < c.cs[i + 1]; ++e) add(c.ce[e]);
+        for (std::uint32_t k = c.rs[i]; k < c.rs[i + 1]; ++k) add(k);
+      }
+      if (gi.composite && c.s.cfg.effects.springs)
+        for (int sp = 0; sp < 8; ++sp) {
+          const std::size_t e = 8 * q + static_cast<std::size_t>(sp);
+          const std::uint32_t a = static_cast<std::uint32_t>(kSpringPairs[sp][0]), bb = static_cast<std::uint32_t>(kSpringPairs[sp][1]);
+          const double nx = m.snx[e], ny = m.sny[e];
+          Fx[a] += m.sfel[e] * nx;
+          Fy[a] += m.sfel[e] * ny;
+          Fx[bb] -= m.sfel[e] * nx;
+          Fy[bb] -= m.sfel[e] * ny;
+          Dx[a] += m.sc[e] * nx * nx;
+          Dy[a] += m.sc[e] * ny * ny;
+          Dx[bb] += m.sc[e] * nx * nx;
+          Dy[bb] += m.sc[e] * ny * ny;
+        }
+      for (std::uint32_t a = 0; a < gi.sphere_count; ++a) {
+        const std::uint32_t i = f + a;
+        const double mi = ps.m[i];
+        m.bx[i] = mi * m.ox[i] + dt * (Fx[a] + mi * gg.x);
+        m.by[i] = mi * m.oy[i] + dt * (Fy[a] + mi * gg.y);
+        m.dx[i] = 1.0 / (mi + dt * Dx[a]);
+        m.dy[i] = 1.0 / (mi + dt * Dy[a]);
+        if constexpr (kRot) {
+          m.bu[i] = 0.5 * mi * m.ou[i] - dt * (kFric ? Tq[a] : 0.0);
+          m.du[i] = 1.0 / (0.5 * mi + dt * Du[a]);
+        }
+      }
+      grain_block<kFric, kRot>(c, q, m.binv.data() + m.boff[q]);
+    }
+  });
+}
+
+}  // namespace granular::engine::implicit
