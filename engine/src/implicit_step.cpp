@@ -1,0 +1,253 @@
+// The implicit_damping step (docs/implicit.md): position Verlet for the conservative forces with
+// every velocity-linear dissipative force solved implicitly for the end-of-step velocity.
+//
+//   x_m = x + dt/2 v                                   (half drift; walls to t + dt/2)
+//   (M + dt C(x_m)) v* = M v + dt F_el(x_m) + dt M g    (C: dashpots, Haff-Werner's viscous
+//                                                       branch; CG, grain-block preconditioner)
+//   F = F_el(x_m) + F_damp(x_m, v*)                     (the contact laws at v*: Haff-Werner capped)
+//   v' = v + dt M^-1 F,  x' = x_m + dt/2 v'             (kick with pair forces, half drift)
+//
+// The kick applies the solved forces pairwise, so momentum is conserved to round-off however
+// far the solve converged; v' = v* when it converged and no cap is active. The capped
+// Haff-Werner contacts take the secant coefficient c = mu |F_n| / |v_t| (an outer fixed point,
+// at most kMaxOuter solves): the system stays symmetric positive definite, and the final force
+// is the law itself at v*. Dissipation is booked as the work of the damping forces on the
+// mean velocity (v + v')/2, which closes the books up to the midpoint rule's error on the
+// elastic forces. Every loop runs over fixed blocks of grains and every sum is ordered by
+// block, so results do not depend on the thread count; nothing is stored across steps.
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <type_traits>
+
+#include "implicit_solve.hpp"
+#include "law_dispatch.hpp"
+#include "simulation_impl.hpp"
+
+namespace granular::engine {
+
+namespace {
+
+using namespace implicit;
+
+template <class Nrm, bool kFric, bool kRot>
+void implicit_step_with(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw) {
+  Particles& ps = s.ps;
+  auto& m = s.imp;
+  const double dt = s.dt_, h = 0.5 * dt;
+  const auto N = static_cast<std::uint32_t>(s.n());
+  const std::size_t G = ps.grains.size();
+  const int T = s.n() > 2000 ? std::max(1, s.threads()) : 1;
+
+  // ---- half drift; the old velocities kept for the kick and the books ----
+  m.ox.resize(N), m.oy.resize(N), m.ou.resize(kRot ? N : 0);
+  const bool track = s.nl_valid && s.bx.size() == s.n();
+  double d2max = 0.0;
+  for (std::uint32_t i = 0; i < N; ++i) {
+    m.ox[i] = ps.vx[i];
+    m.oy[i] = ps.vy[i];
+    ps.x[i] += h * ps.vx[i];
+    ps.y[i] += h * ps.vy[i];
+    if constexpr (kRot) {
+      m.ou[i] = ps.r[i] * ps.om[i];
+      ps.th[i] += h * ps.om[i];
+    }
+    if (track) {
+      const double ex = ps.x[i] - s.bx[i], ey = ps.y[i] - s.by[i];
+      d2max = std::max(d2max, ex * ex + ey * ey);
+    }
+  }
+  s.pred_disp2 = track ? d2max : std::numeric_limits<double>::infinity();
+  if (s.moving()) s.walls.advance(h);
+  if (s.list_stale()) s.rebuild_list();
+
+  const std::size_t P = s.nl.size();
+  for (auto* v : {&m.nx, &m.ny, &m.cn, &m.ct, &m.ct0, &m.fel, &m.wn, &m.wt, &m.fdx, &m.fdy}) v->resize(P);
+  m.fdt.resize(kFric ? P : 0);
+  for (auto* v : {&m.sx, &m.sy, &m.bx, &m.by, &m.rx, &m.ry, &m.zx, &m.zy, &m.px, &m.py, &m.qx, &m.qy, &m.dx, &m.dy})
+    v->resize(N);
+  for (auto* v : {&m.su, &m.bu, &m.ru, &m.zu, &m.pu, &m.qu, &m.du}) v->resize(kRot ? N : 0);
+  const bool springs = s.cfg.effects.springs;
+  for (auto* v : {&m.snx, &m.sny, &m.sc, &m.sfel}) v->resize(springs ? 8 * G : 0);
+  const std::size_t NB = (G + kBlock - 1) / kBlock;
+  m.part.resize(NB);
+  m.boff.resize(G + 1);
+  m.boff[0] = 0;
+  for (std::size_t q = 0; q < G; ++q) {
+    const std::size_t nq = ps.grains[q].sphere_count * (kRot ? 3u : 2u);
+    m.boff[q + 1] = m.boff[q] + nq * nq;
+  }
+  m.binv.resize(m.boff[G]);
+  s.blocks.assign(NB, RowSums{});
+  const Ctx c{s, G, NB, T, dt, ps.grains.data(), s.nl.row_start.data(), s.nl.row_wall.data(), s.nl.partner.data(),
+              s.nl.col_start.data(), s.nl.col_entry.data(), N};
+
+  // ---- geometry and coefficients at x_m (and the diagnostics of the step) ----
+  const Walls& w = s.walls;
+  const bool mov = s.moving();
+  blocks(c, [&](std::size_t b) {
+    RowSums acc;
+    for (std::uint32_t i = c.first(b); i < c.last(b); ++i)
+      for (std::uint32_t k = c.rs[i]; k < c.rs[i + 1]; ++k) {
+        const bool wall = k >= c.rw[i];
+        const std::uint32_t j = c.pj[k], wi = j - N;
+        const double xj = wall ? w.wx[wi] : ps.x[j], yj = wall ? w.wy[wi] : ps.y[j];
+        const double rsum = ps.r[i] + (wall ? w.wr[wi] : ps.r[j]);
+        const double ex = ps.x[i] - xj, ey = ps.y[i] - yj, d2 = ex * ex + ey * ey;
+        const bool touch = d2 < rsum * rsum;
+        const double d = std::sqrt(d2), inv_d = d * (1.0 / std::max(d2, 1e-300));
+        const double nx = ex * inv_d, ny = ey * inv_d, xi = rsum - d, meff = s.pair_meff[k];
+        const bool other = wall || ps.grain_index[j] != ps.grain_index[i];
+        m.nx[k] = nx;
+        m.ny[k] = ny;
+        m.fel[k] = touch ? nrm.force(xi, 0.0, meff) : 0.0;
+        m.cn[k] = touch ? nrm.damping(xi, meff) : 0.0;
+        m.ct[k] = m.ct0[k] = touch && other && kFric ? hw.gamma_s * meff : 0.0;
+        m.wn[k] = m.wt[k] = 0.0;
+        if (wall && mov && touch) {
+          m.wn[k] = w.wvx[wi] * nx + w.wvy[wi] * ny;
+          m.wt[k] = -w.wvx[wi] * ny + w.wvy[wi] * nx + w.wspin[wi] * w.wr[wi];
+        }
+        if (!touch) continue;
+        acc.touching(other, xi * std::max(ps.inv_r[i], wall ? 1.0 / w.wr[wi] : ps.inv_r[j]));
+      }
+    if (springs)
+      block_springs(c, b, [&](std::size_t q, int sp, std::size_t e, std::uint32_t ia, std::uint32_t ib) {
+        const double ex = ps.x[ia] - ps.x[ib], ey = ps.y[ia] - ps.y[ib], d = std::sqrt(ex * ex + ey * ey);
+        const double inv_d = d > 0.0 ? 1.0 / d : 0.0;
+        m.snx[e] = ex * inv_d;
+        m.sny[e] = ey * inv_d;
+        m.sfel[e] = s.cfg.spring.alpha * (spring_rest_length(sp, ps.grain_L[q]) - d);
+        m.sc[e] = s.cfg.spring.gamma_sp / (ps.inv_m[ia] + ps.inv_m[ib]);
+      });
+    s.blocks[b] = acc;
+  });
+
+  // ---- the solve: v* from v, outer fixed point on the capped Haff-Werner contacts ----
+  for (std::uint32_t i = 0; i < N; ++i) {
+    m.sx[i] = m.ox[i];
+    m.sy[i] = m.oy[i];
+    if constexpr (kRot) m.su[i] = m.ou[i];
+  }
+  int cg = 0, outer = 0;
+  double res = 0.0, rz_ref = 0.0;
+  bool unconverged = false;
+  for (;;) {
+    assemble<kFric, kRot>(c);
+    const int it = solve<kFric, kRot>(c, res, rz_ref);
+    cg += it;
+    ++outer;
+    unconverged = unconverged || it >= kMaxCg;
+    if (!kFric || outer >= kMaxOuter) break;
+    // Secant coefficient of each slot: gamma_s m_eff, or mu |F_n| / |v_t| where that is smaller.
+    blocks(c, [&](std::size_t b) {
+      double changed = 0.0;
+      for (std::uint32_t i = c.first(b); i < c.last(b); ++i)
+        for (std::uint32_t k = c.rs[i]; k < c.rs[i + 1]; ++k) {
+          if (!(m.ct0[k] > 0.0)) continue;
+          double rn, rt;
+          rel<kRot>(c, m, i, k, m.sx.data(), m.sy.data(), m.su.data(), rn, rt);
+          rn -= m.wn[k];
+          rt -= m.wt[k];
+          const double cap = hw.mu * std::abs(m.fel[k] - m.cn[k] * rn);
+          const double cnew = m.ct0[k] * std::abs(rt) > cap ? cap / std::abs(rt) : m.ct0[k];
+          if (std::abs(cnew - m.ct[k]) > kCapTol * m.ct[k]) changed = 1.0;
+          m.ct[k] = cnew;
+        }
+      m.part[b] = changed;
+    });
+    if (ordered_sum(m.part) == 0.0) break;
+  }
+  SolverStats& st = s.solver;
+  ++st.steps;
+  st.cg_iterations += static_cast<std::uint64_t>(cg);
+  st.cg_max_per_step = std::max(st.cg_max_per_step, static_cast<std::uint64_t>(cg));
+  st.outer_max_per_step = std::max(st.outer_max_per_step, static_cast<std::uint64_t>(outer));
+  st.unconverged_solves += unconverged ? 1 : 0;
+  st.residual_max = std::max(st.residual_max, res);
+
+  // ---- the contact laws at v* into the pair slots; the kick; the half drift ----
+  blocks(c, [&](std::size_t b) {
+    for (std::uint32_t i = c.first(b); i < c.last(b); ++i)
+      for (std::uint32_t k = c.rs[i]; k < c.rs[i + 1]; ++k) {
+        double rn, rt;
+        rel<kRot>(c, m, i, k, m.sx.data(), m.sy.data(), m.su.data(), rn, rt);
+        const double fn = m.fel[k] - m.cn[k] * (rn - m.wn[k]);
+        const double ft = kFric && m.ct0[k] > 0.0 ? hw.force(rt - m.wt[k], s.pair_meff[k], fn) : 0.0;
+        s.pfx[k] = fn * m.nx[k] - ft * m.ny[k];
+        s.pfy[k] = fn * m.ny[k] + ft * m.nx[k];
+        if constexpr (kFric) s.pft[k] = ft;
+        m.fdx[k] = fn - m.fel[k];  // the normal damping force, for the books
+        if constexpr (kFric) m.fdt[k] = ft;
+      }
+  });
+  const GatherPtrs gp = slot_gather(c, s.pfx.data(), s.pfy.data(), kFric ? s.pft.data() : nullptr);
+  const Vec2 gg = s.g();
+  blocks(c, [&](std::size_t b) {
+    const std::size_t g1 = std::min(G, (b + 1) * kBlock);
+    for (std::size_t q = b * kBlock; q < g1; ++q) {
+      double Fx[5], Fy[5], Tq[5];
+      // The springs at (x_m, v*): alpha (C - d) - gamma_sp m_eff v_n.
+      grain_forces<kFric, true, false>(gp, q, ps.x.data(), ps.y.data(), m.sx.data(), m.sy.data(), ps.inv_m.data(), dt, Fx,
+                                      Fy, Tq);
+      const GrainInfo& gi = ps.grains[q];
+      for (std::uint32_t a = 0; a < gi.sphere_count; ++a) {
+        const std::uint32_t i = gi.first_sphere + a;
+        ps.vx[i] += (Fx[a] * ps.inv_m[i] + gg.x) * dt;
+        ps.vy[i] += (Fy[a] * ps.inv_m[i] + gg.y) * dt;
+        ps.x[i] += h * ps.vx[i];
+        ps.y[i] += h * ps.vy[i];
+        if constexpr (kRot) {
+          ps.om[i] += (kFric ? -2.0 * Tq[a] * ps.inv_m[i] / ps.r[i] : 0.0) * dt;
+          ps.th[i] += h * ps.om[i];
+        }
+      }
+    }
+  });
+  if (mov) s.walls.advance(h);
+
+  // ---- books: the damping forces' work on the mean velocity (v + v')/2; the walls' work ----
+  const double* VX = ps.vx.data();
+  const double* VY = ps.vy.data();
+  std::vector<double>& mu_new = m.qu;  // r w' per sphere (the CG's scratch is free now)
+  if constexpr (kRot)
+    for (std::uint32_t i = 0; i < N; ++i) mu_new[i] = ps.r[i] * ps.om[i];
+  blocks(c, [&](std::size_t b) {
+    double diss = 0.0, work = 0.0;
+    for (std::uint32_t i = c.first(b); i < c.last(b); ++i)
+      for (std::uint32_t k = c.rs[i]; k < c.rs[i + 1]; ++k) {
+        if (!(m.cn[k] > 0.0) && !(m.fel[k] != 0.0)) continue;
+        double rn0, rt0, rn1, rt1;
+        rel<kRot>(c, m, i, k, m.ox.data(), m.oy.data(), m.ou.data(), rn0, rt0);
+        rel<kRot>(c, m, i, k, VX, VY, mu_new.data(), rn1, rt1);
+        const double ft = kFric ? m.fdt[k] : 0.0;
+        diss -= dt * (m.fdx[k] * (0.5 * (rn0 + rn1) - m.wn[k]) + ft * (0.5 * (rt0 + rt1) - m.wt[k]));
+        if (k >= c.rw[i]) work += dt * ((m.fdx[k] + m.fel[k]) * m.wn[k] + ft * m.wt[k]);
+      }
+    if (springs)
+      block_springs(c, b, [&](std::size_t, int, std::size_t e, std::uint32_t ia, std::uint32_t ib) {
+        auto rn = [&](const double* X, const double* Y) { return (X[ia] - X[ib]) * m.snx[e] + (Y[ia] - Y[ib]) * m.sny[e]; };
+        diss += dt * m.sc[e] * rn(m.sx.data(), m.sy.data()) * 0.5 * (rn(m.ox.data(), m.oy.data()) + rn(VX, VY));
+      });
+    s.blocks[b].diss = diss;
+    s.blocks[b].work = work;
+  });
+}
+
+}  // namespace
+
+void SimulationImpl::implicit_step() {
+  const law::HaffWerner hw{cfg.contact.gamma_s, cfg.contact.mu};
+  const bool fric = cfg.effects.friction == FrictionModel::haff_werner;
+  with_normal_law(cfg.contact, normal, [&](const auto& nrm) {
+    using Nrm = std::decay_t<decltype(nrm)>;
+    if (fric && rotation()) implicit_step_with<Nrm, true, true>(*this, nrm, hw);
+    else if (fric) implicit_step_with<Nrm, true, false>(*this, nrm, hw);
+    else if (rotation()) implicit_step_with<Nrm, false, true>(*this, nrm, hw);
+    else implicit_step_with<Nrm, false, false>(*this, nrm, hw);
+  });
+  book_step(false);
+}
+
+}  // namespace granular::engine
