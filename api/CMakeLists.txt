@@ -7,6 +7,8 @@ add_library(granular_api
   src/http_pool.cpp
   src/http_util.cpp
   src/http_gate.cpp
+  src/http_server.cpp
+  src/volume.cpp
   src/api.cpp
   src/routes_health.cpp
   src/routes_scenarios.cpp

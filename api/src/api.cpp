@@ -6,6 +6,7 @@
 
 #include "granular/api/api.hpp"
 #include "granular/api/http_pool.hpp"
+#include "granular/api/http_server.hpp"
 #include "granular/api/web.hpp"
 #include "http_gate.hpp"
 #include "routes.hpp"
@@ -26,7 +27,7 @@ bool constant_time_equal(const std::string& a, const std::string& b) {
 
 Api::Api(Backend& backend, ApiConfig config)
     : backend_(backend), config_(std::move(config)), started_(std::chrono::steady_clock::now()) {
-  const detail::RouteContext ctx{backend_, config_, streams_, idempotency_mutex_, started_};
+  const detail::RouteContext ctx{backend_, config_, streams_, idempotency_mutex_, started_, large_reads_};
   detail::add_health_routes(router_, ctx);
   detail::add_scenario_routes(router_, ctx);
   detail::add_run_routes(router_, ctx);
@@ -45,6 +46,12 @@ void Api::install(httplib::Server& server) {
   // Headroom: every stream slot, plus room for ordinary and idle keep-alive connections.
   const auto max_threads = static_cast<std::size_t>(config_.max_streams) + 64;
   server.new_task_queue = [max_threads] { return new ElasticPool(8, max_threads); };
+  if (auto* own = dynamic_cast<HttpServer*>(&server)) {
+    auto limits = own->connection_limits();
+    limits.request_deadline = config_.request_deadline;
+    limits.max_pending_per_client = config_.max_pending_per_client;
+    own->set_connection_limits(limits);
+  }
   server.set_payload_max_length(config_.max_body_bytes);
   server.set_keep_alive_timeout(2);  // short: idle connections hold a worker
   server.set_keep_alive_max_count(100);
@@ -66,6 +73,10 @@ void Api::install(httplib::Server& server) {
       return send_problem(res, field_problem(413, "Content Too Large",
                                              {{"", "", "the request body is larger than this daemon accepts (" +
                                                            std::to_string(config_.max_body_bytes) + " bytes, --max-body)"}}));
+    }
+    if (!ok && HttpServer::request_timed_out()) {
+      res.set_header("Connection", "close");
+      return send_problem(res, field_problem(408, "Request Timeout", {{"", "", timeout_detail()}}));
     }
     if (!ok) return send_problem(res, field_problem(400, "Bad Request", {{"", "", "the request body could not be read"}}));
     Request copy = req;
@@ -108,8 +119,13 @@ void Api::install(httplib::Server& server) {
   });
   // cpp-httplib's own errors (413 from the payload limit, 400 for unparsable requests)
   // come here with an empty body; handler-made problems are left alone.
-  server.set_error_handler([](const Request&, Response& res) {
+  server.set_error_handler([this](const Request&, Response& res) {
     if (!res.body.empty()) return;
+    if (HttpServer::request_timed_out()) {  // the headers did not arrive in time
+      res.status = 408;
+      res.set_header("Connection", "close");
+      return send_problem(res, 408, status_title(408), timeout_detail());
+    }
     std::string detail = status_title(res.status);
     if (res.status == 413) detail = "the request body is larger than this daemon accepts (--max-body)";
     if (res.status == 414) detail = "the request line (method, path and query) is longer than this daemon reads";
@@ -117,7 +133,14 @@ void Api::install(httplib::Server& server) {
   });
 }
 
+std::string Api::timeout_detail() const {
+  char secs[32];
+  std::snprintf(secs, sizeof secs, "%g", static_cast<double>(config_.request_deadline.count()) / 1000.0);
+  return std::string("the request's headers and body did not arrive within ") + secs + " s (--request-timeout)";
+}
+
 void Api::dispatch(const Request& req, Response& res) {
+  HttpServer::request_read();  // headers and body are in: the request deadline is over
   const auto m = router_.match(req.method, req.path);
   // The web app's files carry no data; the page asks for the token and sends it itself.
   const bool open_route = req.path == "/health" || req.path == "/openapi.json" || req.path == "/" ||

@@ -51,6 +51,7 @@ struct RouteContext {
   std::atomic<int>& streams;
   std::mutex& idempotency_mutex;
   std::chrono::steady_clock::time_point started;
+  std::atomic<int>& large_reads;  ///< full-series reads being streamed (--max-large-reads)
 
   /// Loads a run or answers 404; used by every /runs/{id}... route.
   std::optional<storage::RunRow> load_run(const std::string& id, Response& res) const;

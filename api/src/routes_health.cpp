@@ -36,8 +36,15 @@ void add_health_routes(Router& router, const RouteContext& ctx) {
         {"max_spheres", limit(r.max_spheres, "--max-spheres", "spheres", "422 /grains/count or the scene's length field")},
         {"max_setup_seconds", limit(r.max_setup_seconds, "--max-setup-seconds", "s", "422 /grains/count or the scene's length field")},
         {"max_setup_bytes", limit(r.max_setup_bytes, "--max-setup-bytes", "bytes", "422 /grains/count or the scene's length field")},
+        {"max_samples_per_series", limit(r.max_samples_per_series, "--max-samples-per-series", "samples", "422 /sampling/interval")},
+        {"max_run_bytes", limit(r.max_run_bytes, "--max-run-bytes", "bytes", "422 /sampling/interval or /duration/sim_time")},
+        {"max_wall_seconds", limit(r.max_wall_seconds, "--max-wall-seconds", "s", "422 /duration/sim_time")},
         {"max_queued", limit(c.max_queued, "--max-queued", "runs", "429")},
-        {"max_streams", limit(c.max_streams, "--max-streams", "streams", "503")}};
+        {"max_streams", limit(c.max_streams, "--max-streams", "streams", "503")},
+        {"max_large_reads", limit(c.max_large_reads, "--max-large-reads", "reads", "429")},
+        {"request_timeout_seconds",
+         limit(static_cast<double>(c.request_deadline.count()) / 1000.0, "--request-timeout", "s", "408")},
+        {"max_pending_per_client", limit(c.max_pending_per_client, "--max-pending-per-client", "connections", "429")}};
     send_json(res, 200, j);
   });
 

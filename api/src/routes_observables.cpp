@@ -1,6 +1,9 @@
 // A run's observables, their plots and its snapshots: GET /runs/{id}/observables[/{name}]
 // (JSON or CSV, raw or bucketed), /plots/{name}.svg, /snapshot.svg and /snapshot.xyz.
 #include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <memory>
 #include <set>
 #include <sstream>
 
@@ -130,6 +133,66 @@ void send_points(Response& res, json head, const std::vector<storage::SamplePoin
   send_json(res, 200, head);
 }
 
+// A full series of more than a page is streamed from the store page by page (chunked), with
+// the same bytes send_points() makes, instead of being built in memory: a series of 1e7
+// samples took about 7 times its answer's size in RSS.
+constexpr int kPage = 4096;
+
+class ReadSlot {  // one of --max-large-reads (taken by the caller), given back with the answer
+ public:
+  explicit ReadSlot(std::atomic<int>& n) : n_(n) {}
+  ReadSlot(const ReadSlot&) = delete;
+  ReadSlot& operator=(const ReadSlot&) = delete;
+  ~ReadSlot() { --n_; }
+
+ private:
+  std::atomic<int>& n_;
+};
+
+void stream_points(const RouteContext& ctx, Response& res, json head, const std::string& run_id,
+                   const std::string& name, std::optional<double> from, const storage::SeriesExtent& extent, bool csv) {
+  std::string prefix, suffix;
+  if (csv) {
+    prefix = "t,value\n";
+  } else {
+    head["downsampled"] = false;
+    head["count"] = extent.count;
+    head["points"] = json::array();
+    const auto text = dump(head);
+    const auto at = text.find("\"points\":[]");
+    prefix = text.substr(0, at + 10);
+    suffix = text.substr(at + 10);
+  }
+  auto slot = std::make_shared<ReadSlot>(ctx.large_reads);
+  auto after = std::make_shared<double>(from ? std::nextafter(*from, -HUGE_VAL) : -HUGE_VAL);
+  auto first = std::make_shared<bool>(true);
+  Backend& backend = ctx.backend;
+  const double to = extent.t_last;
+  res.status = 200;
+  res.set_chunked_content_provider(csv ? "text/csv" : kJson, [=, &backend](std::size_t, httplib::DataSink& sink) {
+    (void)slot;
+    std::string out = *first ? prefix : std::string();
+    const auto page = backend.store().series_page(run_id, name, *after, to, kPage);
+    out.reserve(out.size() + page.size() * 48);
+    for (const auto& pt : page) {
+      if (csv) {
+        out += fmt17(pt.t) + "," + fmt17(pt.value) + "\n";
+      } else {
+        if (!*first) out += ',';
+        out += dump(json{{"t", pt.t}, {"value", pt.value}});
+      }
+      *first = false;
+    }
+    *first = false;
+    if (!page.empty()) *after = page.back().t;
+    const bool last = page.size() < static_cast<std::size_t>(kPage) || *after >= to;
+    if (last) out += suffix;
+    if (!out.empty() && !sink.write(out.data(), out.size())) return false;
+    if (last) sink.done();
+    return true;
+  });
+}
+
 std::string xyz_of(const scenes::Frame& f, const std::string& run_id) {
   std::ostringstream os;
   const std::size_t n = f.x.size();
@@ -191,7 +254,17 @@ void add_observable_routes(Router& router, const RouteContext& ctx) {
     if (q.to) head["to"] = *q.to;
     if (q.max_points)
       return send_buckets(res, std::move(head), ctx.backend.store().series_buckets(p[0], p[1], q.from, q.to, *q.max_points), q);
-    send_points(res, std::move(head), ctx.backend.store().series(p[0], p[1], q.from, q.to), q.csv);
+    const auto extent = ctx.backend.store().series_extent(p[0], p[1], q.from, q.to);
+    if (extent.count <= kPage)
+      return send_points(res, std::move(head), ctx.backend.store().series(p[0], p[1], q.from, q.to), q.csv);
+    if (++ctx.large_reads > ctx.config.max_large_reads) {
+      --ctx.large_reads;
+      res.set_header("Retry-After", "1");
+      return param_problem(res, 429, "max_points",
+                           "this daemon streams at most " + std::to_string(ctx.config.max_large_reads) +
+                               " full series at once (--max-large-reads); retry, or ask for buckets with max_points");
+    }
+    stream_points(ctx, res, std::move(head), p[0], p[1], q.from, extent, q.csv);
   });
 
   router.add("GET", "/runs/{id}/plots/{name}.svg", [ctx](const Request& req, Response& res, const PathParams& p) {

@@ -5,6 +5,7 @@
 #include <set>
 
 #include "granular/api/api.hpp"
+#include "granular/api/volume.hpp"
 #include "routes.hpp"
 
 namespace granular::api {
@@ -97,6 +98,7 @@ void add_run_routes(Router& router, const RouteContext& ctx) {
                      {"wall_seconds", e.wall_seconds},
                      {"memory_bytes", e.memory_bytes}};
     if (e.tolerance > 0) estimate["tolerance"] = e.tolerance;
+    if (auto over = check_volume(run.params, e, ctx.config.run_limits, estimate)) return send_problem(res, *over);
     const auto identical = ctx.backend.store().find_by_hash(run.param_hash);
 
     if (dry) {

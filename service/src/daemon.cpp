@@ -22,6 +22,10 @@ Daemon::Daemon(DaemonOptions options) : options_(std::move(options)) {
                              " (beyond loopback) requires a token: --token T or GRANULARD_TOKEN");
   options_.api.max_queued = options_.scheduler.max_queued;
   options_.api.run_limits.max_threads = options_.scheduler.threads_per_run;
+  // The running run's bound is the submission's unless a test sets a lower one.
+  if (options_.scheduler.max_samples_per_series <= 0)
+    options_.scheduler.max_samples_per_series = options_.api.run_limits.max_samples_per_series;
+  if (options_.scheduler.max_run_bytes <= 0) options_.scheduler.max_run_bytes = options_.api.run_limits.max_run_bytes;
   auto so = store_options();
   so.busy_timeout_ms = options_.busy_timeout_ms;
   options_.scheduler.busy_timeout_ms = options_.busy_timeout_ms;
@@ -46,7 +50,7 @@ int Daemon::start() {
     port_ = options_.port;
   }
   api_->set_address(options_.host, port_);
-  listener_ = std::thread([this] { server_.listen_after_bind(); });
+  listener_ = std::thread([this] { server_.listen_after_bind_backlog(); });
   // 0.11.4 has no wait_until_ready(): poll is_running().
   for (int i = 0; i < 500 && !server_.is_running(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(2));
   return port_;

@@ -24,8 +24,16 @@ const char* const kServeUsage =
     "  --max-spheres N       wall and grain spheres of a scene (default 120000)\n"
     "  --max-setup-seconds S estimated build time of a scene (default 5)\n"
     "  --max-setup-bytes B   estimated memory of a built scene (default 256000000)\n"
+    "  --max-samples-per-series N  estimated samples of one observable (default 1e6), 422 beyond\n"
+    "  --max-run-bytes B     estimated bytes a run adds to the database (default 2e9), 422 beyond\n"
+    "  --max-wall-seconds S  estimated wall time of a run on one thread (default 86400), 422 beyond\n"
     "  --max-queued N        queued runs, 429 beyond (default 64)\n"
     "  --max-streams N       live event streams, 503 beyond (default 32)\n"
+    "  --max-large-reads N   full-series reads (no max_points, over 4096 samples) streamed at\n"
+    "                        once, 429 beyond (default 4)\n"
+    "  --request-timeout S   seconds for a whole request's headers and body, 408 beyond (default 10)\n"
+    "  --max-pending-per-client N  connections of one client address waiting for or reading a\n"
+    "                        request, 429 beyond (default 16)\n"
     "  --busy-timeout S      seconds a write waits for a database lock held by another process,\n"
     "                        retried with backoff, before the run fails (default 60)\n"
     "  --checkpoint-steps K  checkpoint every K steps (default 0 = by time only)\n"
@@ -75,9 +83,18 @@ std::optional<std::string> parse_serve_args(int argc, char** argv, DaemonOptions
     else if (a == "--max-spheres") ok = parse_positive(v, o.api.run_limits.max_spheres);
     else if (a == "--max-setup-seconds") ok = parse_positive(v, o.api.run_limits.max_setup_seconds);
     else if (a == "--max-setup-bytes") ok = parse_positive(v, o.api.run_limits.max_setup_bytes);
+    else if (a == "--max-samples-per-series") ok = parse_positive(v, o.api.run_limits.max_samples_per_series);
+    else if (a == "--max-run-bytes") ok = parse_positive(v, o.api.run_limits.max_run_bytes);
+    else if (a == "--max-wall-seconds") ok = parse_positive(v, o.api.run_limits.max_wall_seconds);
     else if (a == "--max-queued") ok = parse_num(v, o.scheduler.max_queued);
     else if (a == "--max-streams") ok = parse_num(v, o.api.max_streams) && o.api.max_streams >= 0;
-    else if (a == "--checkpoint-steps") ok = parse_num(v, o.scheduler.checkpoint_steps);
+    else if (a == "--max-large-reads") ok = parse_num(v, o.api.max_large_reads) && o.api.max_large_reads >= 1;
+    else if (a == "--max-pending-per-client") ok = parse_num(v, o.api.max_pending_per_client) && o.api.max_pending_per_client >= 1;
+    else if (a == "--request-timeout") {
+      double s = 0;
+      ok = parse_positive(v, s) && s <= 3600;
+      o.api.request_deadline = std::chrono::milliseconds(static_cast<long>(s * 1000));
+    } else if (a == "--checkpoint-steps") ok = parse_num(v, o.scheduler.checkpoint_steps);
     else if (a == "--busy-timeout") {
       double s = 0;
       ok = parse_positive(v, s) && s <= 86400;

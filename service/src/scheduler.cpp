@@ -9,6 +9,7 @@
 
 #include "granular/service/event_types.hpp"
 #include "granular/api/api.hpp"
+#include "granular/api/volume.hpp"
 #include "granular/engine/simulation.hpp"
 #include "granular/scenes/scenario.hpp"
 #include "setup_pool.hpp"
@@ -349,6 +350,9 @@ void Scheduler::execute(const std::string& id, const std::shared_ptr<RunState>& 
   }
 
   std::vector<storage::SampleRow> buffer;
+  // Past its volume bound a run fails with the reason; its samples are never thinned.
+  api::VolumeMeter meter(options_.max_samples_per_series, options_.max_run_bytes);
+  std::optional<std::string> over_volume;
   auto flush = [&] {
     if (buffer.empty()) return;
     std::lock_guard lock(st->m);
@@ -359,7 +363,8 @@ void Scheduler::execute(const std::string& id, const std::shared_ptr<RunState>& 
   };
   auto collect = [&] {
     for (auto& s : run->drain_samples())
-      if (std::isfinite(s.t) && std::isfinite(s.value)) buffer.push_back({std::move(s.name), s.t, s.value});
+      if (std::isfinite(s.t) && std::isfinite(s.value) && !over_volume && !(over_volume = meter.add(s.name)))
+        buffer.push_back({std::move(s.name), s.t, s.value});
     for (const auto& e : run->drain_events()) {
       json payload = {{"t", e.t}};
       for (const auto& [k, v] : e.fields) payload[k] = finite_or_null(v);
@@ -442,6 +447,11 @@ void Scheduler::execute(const std::string& id, const std::shared_ptr<RunState>& 
     else if (took > options_.chunk_seconds * 2 && chunk > 1)
       chunk /= 2;
     collect();
+    if (over_volume) {
+      flush();
+      append(*st, id, "failed", json{{"reason", *over_volume}, {"step", run->progress().step}}.dump());
+      return;
+    }
     if (!status.ok) {
       flush();
       append(*st, id, "failed", json{{"reason", status.reason}, {"step", run->progress().step}}.dump());

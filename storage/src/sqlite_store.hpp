@@ -40,6 +40,10 @@ class SqliteStore final : public Store {
                                   std::optional<double> to) override;
   std::vector<Bucket> series_buckets(const std::string& run_id, const std::string& name, std::optional<double> from,
                                      std::optional<double> to, int buckets) override;
+  SeriesExtent series_extent(const std::string& run_id, const std::string& name, std::optional<double> from,
+                             std::optional<double> to) override;
+  std::vector<SamplePoint> series_page(const std::string& run_id, const std::string& name, double after, double to,
+                                       int limit) override;
 
   // checkpoints (store_checkpoints.cpp)
   EventRecord put_checkpoint(const std::string& run_id, std::int64_t expected_version,

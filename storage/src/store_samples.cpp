@@ -102,6 +102,31 @@ std::vector<SamplePoint> SqliteStore::series(const std::string& run_id, const st
   return out;
 }
 
+SeriesExtent SqliteStore::series_extent(const std::string& run_id, const std::string& name, std::optional<double> from,
+                                        std::optional<double> to) {
+  auto lease = reader();
+  auto q = lease->query(
+      "SELECT count(*), max(x.t) FROM series s JOIN samples x ON x.series_id = s.id "
+      "WHERE s.run_id = ?1 AND s.name = ?2 AND x.t >= ?3 AND x.t <= ?4");
+  q.bind(1, run_id).bind(2, name).bind(3, from.value_or(-HUGE_VAL)).bind(4, to.value_or(HUGE_VAL));
+  SeriesExtent out;
+  if (q.step() && !q.is_null(1)) out = {q.int64(0), q.real(1)};
+  return out;
+}
+
+std::vector<SamplePoint> SqliteStore::series_page(const std::string& run_id, const std::string& name, double after,
+                                                  double to, int limit) {
+  auto lease = reader();
+  auto q = lease->query(
+      "SELECT x.t, x.value FROM series s JOIN samples x ON x.series_id = s.id "
+      "WHERE s.run_id = ?1 AND s.name = ?2 AND x.t > ?3 AND x.t <= ?4 ORDER BY x.t LIMIT ?5");
+  q.bind(1, run_id).bind(2, name).bind(3, after).bind(4, to).bind(5, static_cast<std::int64_t>(limit));
+  std::vector<SamplePoint> out;
+  out.reserve(static_cast<std::size_t>(std::max(limit, 0)));
+  while (q.step()) out.push_back({q.real(0), q.real(1)});
+  return out;
+}
+
 std::vector<Bucket> SqliteStore::series_buckets(const std::string& run_id, const std::string& name,
                                                 std::optional<double> from, std::optional<double> to, int buckets) {
   if (buckets < 1) throw InvalidInputError("series_buckets: buckets must be >= 1");

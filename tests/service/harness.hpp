@@ -117,6 +117,12 @@ inline std::string submit(httplib::Client& c, const json& body) {
   return body_json(r).value("id", "");
 }
 
+/// The status code of a raw HTTP answer (0 when it is not one).
+inline int status_of(const std::string& response) {
+  if (response.rfind("HTTP/1.", 0) != 0 || response.size() < 12) return 0;
+  return std::atoi(response.substr(9, 3).c_str());
+}
+
 inline bool terminal(const std::string& s) { return s == "succeeded" || s == "failed" || s == "cancelled"; }
 
 /// Polls GET /runs/{id} until the run ends (or `timeout`); returns the last representation.

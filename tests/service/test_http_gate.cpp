@@ -41,11 +41,6 @@ std::string raw_exchange(int port, const std::string& request) {
   return out;
 }
 
-int status_of(const std::string& response) {
-  if (response.rfind("HTTP/1.", 0) != 0 || response.size() < 12) return 0;
-  return std::atoi(response.substr(9, 3).c_str());
-}
-
 class Gate : public ::testing::Test {
  protected:
   void SetUp() override {

@@ -30,11 +30,13 @@ class Api {
 
  private:
   void dispatch(const httplib::Request& req, httplib::Response& res);
+  std::string timeout_detail() const;
 
   Backend& backend_;
   ApiConfig config_;
   Router router_;
   std::atomic<int> streams_{0};
+  std::atomic<int> large_reads_{0};
   std::mutex idempotency_mutex_;
   std::chrono::steady_clock::time_point started_;
   std::vector<std::string> hosts_;  // accepted Host values (http_gate.hpp)

@@ -28,6 +28,10 @@ struct RunLimits {
   double max_spheres = 120000;        ///< --max-spheres: wall and grain spheres
   double max_setup_seconds = 5.0;     ///< --max-setup-seconds: estimated build time
   double max_setup_bytes = 256e6;     ///< --max-setup-bytes: estimated memory of the built scene
+  // Volume, checked from the estimate before a run is queued (api/volume.hpp); 0 = unbounded.
+  double max_samples_per_series = 1e6;  ///< --max-samples-per-series
+  double max_run_bytes = 2e9;           ///< --max-run-bytes: what a run adds to the database
+  double max_wall_seconds = 86400;      ///< --max-wall-seconds: estimated wall time on one thread
 };
 
 /// The setup-cost limits a run exceeds, each naming the field that drives it and the limit

@@ -9,6 +9,7 @@
 #include <httplib.h>
 
 #include "granular/api/api.hpp"
+#include "granular/api/http_server.hpp"
 #include "granular/storage/store.hpp"
 #include "granular/service/scheduler.hpp"
 
@@ -43,13 +44,14 @@ class Daemon {
   Scheduler& scheduler() { return *scheduler_; }
   storage::Store& store() { return *store_; }
   api::Api& api() { return *api_; }
+  api::HttpServer& server() { return server_; }
 
  private:
   DaemonOptions options_;
   std::unique_ptr<storage::Store> store_;
   std::unique_ptr<Scheduler> scheduler_;
   std::unique_ptr<api::Api> api_;
-  httplib::Server server_;
+  api::HttpServer server_;
   std::thread listener_;
   int port_ = 0;
   bool stopped_ = false;

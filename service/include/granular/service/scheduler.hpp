@@ -37,6 +37,8 @@ struct SchedulerOptions {
   int busy_timeout_ms = 60000;         ///< the store's, named in a run's failure when it ran out
   int setup_threads = 2;               ///< scenes built at once for estimates
   std::size_t setup_queue = 32;        ///< estimates waiting for a setup thread; 503 beyond
+  double max_samples_per_series = 0;   ///< a run recording more fails (api::VolumeMeter); 0 = unbounded
+  double max_run_bytes = 0;            ///< ... or whose samples pass this many bytes
 };
 
 class Scheduler final : public api::Backend {

@@ -128,6 +128,12 @@ struct SampleRow {
   double t = 0.0;
   double value = 0.0;
 };
+/// How many samples a series has in a time range and the t of the last: a paged read that
+/// stops at t_last returns exactly `count` samples while the run appends more.
+struct SeriesExtent {
+  std::int64_t count = 0;
+  double t_last = 0.0;
+};
 struct Bucket {
   double t_start = 0.0, t_end = 0.0;
   double min = 0.0, max = 0.0, mean = 0.0, last = 0.0;
@@ -182,6 +188,12 @@ class Store {
   virtual std::vector<SamplePoint> series(const std::string& run_id, const std::string& name,
                                           std::optional<double> from,
                                           std::optional<double> to) = 0;
+  virtual SeriesExtent series_extent(const std::string& run_id, const std::string& name,
+                                     std::optional<double> from, std::optional<double> to) = 0;
+  /// One page of series(): at most `limit` samples with after < t <= to, by t (keyset
+  /// paging, so a long series is read without holding it in memory).
+  virtual std::vector<SamplePoint> series_page(const std::string& run_id, const std::string& name, double after,
+                                               double to, int limit) = 0;
   /// [from, to] (default: the series' first and last t) cut into `buckets` equal
   /// intervals [t_start, t_end), the last one closed; empty buckets are omitted.
   /// buckets < 1 throws InvalidInputError. Reads ~1/64 of the rows via sample_blocks.
