@@ -28,16 +28,18 @@ void Walls::place(int motion) {
   const WallMotion& mo = motions[static_cast<std::size_t>(motion)];
   const double phi = motion_phi[static_cast<std::size_t>(motion)];
   const double c = std::cos(phi), s = std::sin(phi);
-  for (std::size_t w = 0; w < wx.size(); ++w) {
-    if (wmotion[w] != motion) continue;
-    const double ox = wx0[w] - mo.centre.x, oy = wy0[w] - mo.centre.y;
-    wx[w] = mo.centre.x + c * ox - s * oy;
-    wy[w] = mo.centre.y + s * ox + c * oy;
-    if (moving) {
-      wvx[w] = -mo.omega * (wy[w] - mo.centre.y);
-      wvy[w] = mo.omega * (wx[w] - mo.centre.x);
-      wspin[w] = mo.omega;
-    }
+  for (std::size_t w = 0; w < wx.size(); ++w)
+    if (wmotion[w] == motion) place_one(w, mo, c, s);
+}
+
+void Walls::place_one(std::size_t w, const WallMotion& mo, double c, double s) {
+  const double ox = wx0[w] - mo.centre.x, oy = wy0[w] - mo.centre.y;
+  wx[w] = mo.centre.x + c * ox - s * oy;
+  wy[w] = mo.centre.y + s * ox + c * oy;
+  if (moving) {
+    wvx[w] = -mo.omega * (wy[w] - mo.centre.y);
+    wvy[w] = mo.omega * (wx[w] - mo.centre.x);
+    wspin[w] = mo.omega;
   }
 }
 
@@ -64,7 +66,12 @@ std::size_t Walls::add_sphere(Vec2 p, double radius, int motion) {
     wvx.push_back(0.0);
     wvy.push_back(0.0);
     wspin.push_back(0.0);
-    if (motion >= 0) place(motion);
+    // Only the new sphere is placed (what place(motion) gives it): placing the whole motion
+    // per added sphere made building a ring quadratic (3.1e4 wall spheres: 2.65 s).
+    if (motion >= 0) {
+      const double phi = motion_phi[static_cast<std::size_t>(motion)];
+      place_one(wx.size() - 1, motions[static_cast<std::size_t>(motion)], std::cos(phi), std::sin(phi));
+    }
   }
   return wx.size() - 1;
 }

@@ -25,6 +25,8 @@ struct Walls {
   std::size_t add_sphere(Vec2 p, double radius, int motion);
   /// Places the spheres of one motion at its current angle (and sets their velocities).
   void place(int motion);
+  /// Places sphere w of a motion turned by the angle of cosine c and sine s (and its velocity).
+  void place_one(std::size_t w, const WallMotion& mo, double c, double s);
   /// Turns every motion by omega dt and places its spheres.
   void advance(double dt);
 };
