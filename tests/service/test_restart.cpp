@@ -5,7 +5,9 @@
 #include <signal.h>
 #include <sys/wait.h>
 
+#include <fstream>
 #include <regex>
+#include <vector>
 
 #include "harness.hpp"
 
@@ -19,7 +21,13 @@ namespace {
 /// granulard serve as a child process on a free port.
 class Child {
  public:
-  explicit Child(const std::string& db) {
+  explicit Child(const std::string& db, std::vector<std::string> extra = {}) {
+    std::vector<std::string> args = {GRANULARD_BIN, "serve", "--port", "0", "--db", db, "--workers", "1",
+                                     "--checkpoint-seconds", "0.2", "--heartbeat-ms", "100"};
+    args.insert(args.end(), extra.begin(), extra.end());
+    std::vector<char*> argv;
+    for (auto& a : args) argv.push_back(a.data());
+    argv.push_back(nullptr);
     int out[2];
     if (pipe(out) != 0) throw std::runtime_error("pipe");
     pid_ = fork();
@@ -27,8 +35,7 @@ class Child {
       dup2(out[1], STDOUT_FILENO);
       close(out[0]);
       close(out[1]);
-      execl(GRANULARD_BIN, GRANULARD_BIN, "serve", "--port", "0", "--db", db.c_str(), "--workers", "1",
-            "--checkpoint-seconds", "0.2", "--heartbeat-ms", "100", static_cast<char*>(nullptr));
+      execv(GRANULARD_BIN, argv.data());
       _exit(127);
     }
     close(out[1]);
@@ -178,6 +185,52 @@ TEST(Restart, RunLeftRunningByACrashIsInterruptedThenResumed) {
     types.push_back(e["type"]);
   EXPECT_EQ(types, (std::vector<std::string>{"interrupted", "resumed", "completed"}));
   EXPECT_EQ(second.signal_and_wait(SIGTERM), 0);
+}
+
+TEST(Restart, SigtermDuringALongSceneBuildEndsTheDaemonInSeconds) {
+  // A drum near the setup-cost bound: 3.9e4 wall spheres, which setup_cost() estimates at
+  // 4.7 s of building (--max-setup-seconds 5; --max-wall-spheres raised to let it through).
+  // Ring building was quadratic (2.65 s at 3.1e4) and the stop waited for it.
+  TempDir dir;
+  Child d(dir.file("build.db"), {"--max-wall-spheres", "45000"});
+  ASSERT_GT(d.port(), 0);
+  const json body = {{"scenario", "drum"},
+                     {"preset", "quick"},
+                     {"grains", {{"model", "sphere"}, {"count", 10}, {"size_mean", 0.01}, {"size_min", 0.01},
+                                 {"size_max", 0.01}, {"size_sd", 0}}},
+                     {"drum", {{"diameter", 250}}},
+                     {"duration", {{"sim_time", 0.001}}}};
+  std::thread submitter([&] {
+    auto c = d.client();
+    post_json(c, "/runs", body);  // answered or cut by the stop: either is fine
+  });
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  const auto t0 = std::chrono::steady_clock::now();
+  EXPECT_EQ(d.signal_and_wait(SIGTERM), 0);
+  const double took = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  submitter.join();
+  EXPECT_LT(took, 3.0);
+}
+
+TEST(Offline, RunAcceptsTwoThreadsOnTwoCores) {
+  // Issue 18.9: granulard run refused "threads": 2 naming the daemon's --threads-per-run,
+  // a flag run does not take; its bound is this machine's cores.
+  if (std::thread::hardware_concurrency() < 2) GTEST_SKIP() << "needs two cores";
+  TempDir dir;
+  auto body = tiny_drum(0.05);
+  body["threads"] = 2;
+  const auto file = dir.file("two.json");
+  { std::ofstream(file) << body.dump(); }
+  FILE* p = popen((std::string(GRANULARD_BIN) + " run " + file + " 2>&1").c_str(), "r");
+  ASSERT_NE(p, nullptr);
+  std::string out;
+  char buf[4096];
+  while (const auto n = fread(buf, 1, sizeof buf, p)) out.append(buf, n);
+  const int status = pclose(p);
+  EXPECT_EQ(WEXITSTATUS(status), 0) << out;
+  const auto j = json::parse(out, nullptr, false);
+  EXPECT_EQ(j.value("status", ""), "succeeded") << out;
+  EXPECT_EQ(j["params"].value("threads", 0), 2) << out;
 }
 
 }  // namespace
