@@ -8,6 +8,7 @@ add_executable(service_test
   test_http_gate.cpp
   test_connections.cpp
   test_volume_reads.cpp
+  test_edge_cases.cpp
   test_store_faults.cpp
 )
 target_link_libraries(service_test PRIVATE granular::service granular::options SQLite::SQLite3 GTest::gtest_main)

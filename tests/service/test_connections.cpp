@@ -8,6 +8,7 @@
 #include <sys/socket.h>
 
 #include <algorithm>
+#include <map>
 #include <atomic>
 #include <vector>
 
@@ -183,6 +184,60 @@ TEST_F(Connections, PipelinedRequestsAreAllAnsweredInOrder) {
     statuses.push_back(std::atoi(answer.substr(at + 9, 3).c_str()));
   EXPECT_EQ(statuses, (std::vector<int>{200, 404, 200})) << answer;
   EXPECT_NE(answer.find("\"max_pending_per_client\""), std::string::npos);
+}
+
+// Every series of a run, as CSV text (shortest round-trip digits: equal text, equal bits).
+std::map<std::string, std::string> series_of(httplib::Client& c, const std::string& id) {
+  std::map<std::string, std::string> out;
+  auto list = c.Get(("/runs/" + id + "/observables").c_str());
+  EXPECT_TRUE(list && list->status == 200) << (list ? list->body : httplib::to_string(list.error()));
+  const json doc = body_json(list);
+  for (const auto& o : doc["observables"]) {
+    const std::string name = o["name"];
+    auto r = c.Get(("/runs/" + id + "/observables/" + name + "?format=csv").c_str());
+    out[name] = r ? r->body : "";
+  }
+  return out;
+}
+
+TEST_F(Connections, ANormalRunDuringSlowClientsIsBitIdentical) {
+  auto c = d_->client();
+  const auto idle = submit(c, tiny_drum(0.3, 4));
+  ASSERT_EQ(wait_terminal(c, idle)["status"], "succeeded");
+  // Slow clients from 127.0.0.2 for the whole run: 30 sockets dripping header lines, each
+  // replaced when the daemon answers it (429 or 408).
+  std::atomic<bool> done{false};
+  std::thread attacker([&] {
+    std::vector<int> socks;
+    for (int k = 0; !done; ++k) {
+      while (socks.size() < 30) {
+        const int fd = connect_from(d_->port(), "127.0.0.2");
+        if (fd < 0) break;
+        send_all(fd, "GET /health HTTP/1.1\r\nHost: " + host_ + "\r\n");
+        socks.push_back(fd);
+      }
+      for (auto it = socks.begin(); it != socks.end();) {
+        pollfd p{*it, POLLIN, 0};
+        if (::poll(&p, 1, 0) > 0) {
+          ::close(*it);
+          it = socks.erase(it);
+        } else {
+          send_all(*it, "X-Slow-" + std::to_string(k) + ": 1\r\n");
+          ++it;
+        }
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+    for (const int fd : socks) ::close(fd);
+  });
+  const auto busy = submit(c, tiny_drum(0.3, 4));
+  const auto j = wait_terminal(c, busy);
+  const auto a = series_of(c, idle), b = series_of(c, busy);
+  done = true;
+  attacker.join();
+  ASSERT_EQ(j["status"], "succeeded");
+  ASSERT_FALSE(a.empty());
+  EXPECT_EQ(a, b);
 }
 
 }  // namespace

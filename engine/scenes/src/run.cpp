@@ -191,7 +191,12 @@ Progress ScenarioRun::progress() const {
   p.step = c.sim.step_count();
   p.sim_time = c.sim.time();
   scene_->progress(c, p);
-  if (c.done) p.fraction = 1.0;
+  // A run ends at the first check at or after its end time (up to min(0.02, interval) later):
+  // the end a finished run reports is the time it ended, never below its sim_time.
+  if (c.done) {
+    p.fraction = 1.0;
+    if (std::isfinite(p.sim_time_end) && p.sim_time_end < p.sim_time) p.sim_time_end = p.sim_time;
+  }
   return p;
 }
 
