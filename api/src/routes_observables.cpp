@@ -149,8 +149,13 @@ class ReadSlot {  // one of --max-large-reads (taken by the caller), given back 
   std::atomic<int>& n_;
 };
 
+// Takes over the --max-large-reads slot the caller counted.
 void stream_points(const RouteContext& ctx, Response& res, json head, const std::string& run_id,
-                   const std::string& name, std::optional<double> from, const storage::SeriesExtent& extent, bool csv) {
+                   const std::string& name, std::optional<double> from, std::optional<double> to_param, bool csv) {
+  auto slot = std::make_shared<ReadSlot>(ctx.large_reads);
+  // The exact count (for "count") and the last t, at which the pages stop while the run
+  // appends more.
+  const auto extent = ctx.backend.store().series_extent(run_id, name, from, to_param);
   std::string prefix, suffix;
   if (csv) {
     prefix = "t,value\n";
@@ -163,7 +168,6 @@ void stream_points(const RouteContext& ctx, Response& res, json head, const std:
     prefix = text.substr(0, at + 10);
     suffix = text.substr(at + 10);
   }
-  auto slot = std::make_shared<ReadSlot>(ctx.large_reads);
   auto after = std::make_shared<double>(from ? std::nextafter(*from, -HUGE_VAL) : -HUGE_VAL);
   auto first = std::make_shared<bool>(true);
   Backend& backend = ctx.backend;
@@ -254,8 +258,8 @@ void add_observable_routes(Router& router, const RouteContext& ctx) {
     if (q.to) head["to"] = *q.to;
     if (q.max_points)
       return send_buckets(res, std::move(head), ctx.backend.store().series_buckets(p[0], p[1], q.from, q.to, *q.max_points), q);
-    const auto extent = ctx.backend.store().series_extent(p[0], p[1], q.from, q.to);
-    if (extent.count <= kPage)
+    // Counting stops past a page, so a refused read costs a page of rows, not the series.
+    if (ctx.backend.store().series_extent(p[0], p[1], q.from, q.to, kPage + 1).count <= kPage)
       return send_points(res, std::move(head), ctx.backend.store().series(p[0], p[1], q.from, q.to), q.csv);
     if (++ctx.large_reads > ctx.config.max_large_reads) {
       --ctx.large_reads;
@@ -264,7 +268,7 @@ void add_observable_routes(Router& router, const RouteContext& ctx) {
                            "this daemon streams at most " + std::to_string(ctx.config.max_large_reads) +
                                " full series at once (--max-large-reads); retry, or ask for buckets with max_points");
     }
-    stream_points(ctx, res, std::move(head), p[0], p[1], q.from, extent, q.csv);
+    stream_points(ctx, res, std::move(head), p[0], p[1], q.from, q.to, q.csv);
   });
 
   router.add("GET", "/runs/{id}/plots/{name}.svg", [ctx](const Request& req, Response& res, const PathParams& p) {

@@ -30,7 +30,7 @@ const char* const kServeUsage =
     "  --max-queued N        queued runs, 429 beyond (default 64)\n"
     "  --max-streams N       live event streams, 503 beyond (default 32)\n"
     "  --max-large-reads N   full-series reads (no max_points, over 4096 samples) streamed at\n"
-    "                        once, 429 beyond (default 4)\n"
+    "                        once, 429 beyond (default 2)\n"
     "  --request-timeout S   seconds for a whole request's headers and body, 408 beyond (default 10)\n"
     "  --max-pending-per-client N  connections of one client address waiting for or reading a\n"
     "                        request, 429 beyond (default 16)\n"

@@ -41,7 +41,7 @@ class SqliteStore final : public Store {
   std::vector<Bucket> series_buckets(const std::string& run_id, const std::string& name, std::optional<double> from,
                                      std::optional<double> to, int buckets) override;
   SeriesExtent series_extent(const std::string& run_id, const std::string& name, std::optional<double> from,
-                             std::optional<double> to) override;
+                             std::optional<double> to, std::int64_t cap = 0) override;
   std::vector<SamplePoint> series_page(const std::string& run_id, const std::string& name, double after, double to,
                                        int limit) override;
 

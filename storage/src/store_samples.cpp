@@ -103,12 +103,13 @@ std::vector<SamplePoint> SqliteStore::series(const std::string& run_id, const st
 }
 
 SeriesExtent SqliteStore::series_extent(const std::string& run_id, const std::string& name, std::optional<double> from,
-                                        std::optional<double> to) {
+                                        std::optional<double> to, std::int64_t cap) {
   auto lease = reader();
   auto q = lease->query(
-      "SELECT count(*), max(x.t) FROM series s JOIN samples x ON x.series_id = s.id "
-      "WHERE s.run_id = ?1 AND s.name = ?2 AND x.t >= ?3 AND x.t <= ?4");
+      "SELECT count(*), max(t) FROM (SELECT x.t AS t FROM series s JOIN samples x ON x.series_id = s.id "
+      "WHERE s.run_id = ?1 AND s.name = ?2 AND x.t >= ?3 AND x.t <= ?4 LIMIT ?5)");
   q.bind(1, run_id).bind(2, name).bind(3, from.value_or(-HUGE_VAL)).bind(4, to.value_or(HUGE_VAL));
+  q.bind(5, cap > 0 ? cap : std::int64_t{-1});  // a negative LIMIT is none
   SeriesExtent out;
   if (q.step() && !q.is_null(1)) out = {q.int64(0), q.real(1)};
   return out;

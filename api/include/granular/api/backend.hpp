@@ -29,7 +29,7 @@ struct ApiConfig {
   std::chrono::milliseconds heartbeat{15000};  ///< SSE comment line while idle
   std::chrono::milliseconds stream_poll{250};  ///< provider wake-up (bounds stop() latency)
   std::chrono::milliseconds request_deadline{10000};  ///< --request-timeout: a request's headers and body
-  int max_large_reads = 4;  ///< --max-large-reads: full series of more than a page streamed at once; 429 beyond
+  int max_large_reads = 2;  ///< --max-large-reads: full series of more than a page streamed at once; 429 beyond
   int max_pending_per_client = 16;  ///< --max-pending-per-client: incomplete requests of one address
 };
 

@@ -26,7 +26,7 @@ struct ConnectionLimits {
   /// Connections of one client address that are waiting for or reading a request; the next
   /// one is answered 429 and closed without taking a worker for longer than that.
   int max_pending_per_client = 16;
-  int listen_backlog = 128;
+  int listen_backlog = 1024;
 };
 
 class HttpServer : public httplib::Server {

@@ -188,8 +188,11 @@ class Store {
   virtual std::vector<SamplePoint> series(const std::string& run_id, const std::string& name,
                                           std::optional<double> from,
                                           std::optional<double> to) = 0;
+  /// With `cap` > 0 at most `cap` samples are counted (a cheap "more than a page?"), and
+  /// t_last is the last of those.
   virtual SeriesExtent series_extent(const std::string& run_id, const std::string& name,
-                                     std::optional<double> from, std::optional<double> to) = 0;
+                                     std::optional<double> from, std::optional<double> to,
+                                     std::int64_t cap = 0) = 0;
   /// One page of series(): at most `limit` samples with after < t <= to, by t (keyset
   /// paging, so a long series is read without holding it in memory).
   virtual std::vector<SamplePoint> series_page(const std::string& run_id, const std::string& name, double after,
