@@ -7,6 +7,7 @@
 #include <set>
 
 #include "granular/api/api.hpp"
+#include "granular/api/volume.hpp"
 #include "routes.hpp"
 
 namespace granular::api {
@@ -97,6 +98,7 @@ void add_run_routes(Router& router, const RouteContext& ctx) {
     if (e.tolerance > 0) estimate["tolerance"] = e.tolerance;
     if (auto too_big = trajectory_estimate(run.params, e, ctx.config.max_trajectory_bytes, estimate))
       return send_problem(res, *too_big);
+    if (auto over = check_volume(run.params, e, ctx.config.run_limits, estimate)) return send_problem(res, *over);
     const auto identical = ctx.backend.store().find_by_hash(run.param_hash);
 
     if (dry) {

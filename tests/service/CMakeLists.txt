@@ -6,6 +6,9 @@ add_executable(service_test
   test_restart.cpp
   test_limits.cpp
   test_http_gate.cpp
+  test_connections.cpp
+  test_volume_reads.cpp
+  test_edge_cases.cpp
   test_store_faults.cpp
   test_frames.cpp
 )

@@ -36,6 +36,8 @@ struct SchedulerOptions {
   bool probe_cost = true;              ///< calibrate the estimate's cost model at start()
   int busy_timeout_ms = 60000;         ///< the store's, named in a run's failure when it ran out
   double max_trajectory_bytes = 256e6; ///< a run stops recording frames here (submits are refused before)
+  double max_samples_per_series = 0;   ///< a run recording more fails (api::VolumeMeter); 0 = unbounded
+  double max_run_bytes = 0;            ///< ... or whose samples pass this many bytes
 };
 
 class Scheduler final : public api::Backend {
