@@ -117,9 +117,10 @@ void Scheduler::start() {
   for (int i = 0; i < options_.workers; ++i) workers_.emplace_back([this] { worker_loop(); });
   if (options_.probe_cost)
     cost_probe_ = std::thread([this] {
-      auto m = scenes::probe_cost_model();
+      auto m = scenes::probe_cost_model(&stopping_);
+      if (!m) return;  // stopped while probing: the built-in model stays
       std::lock_guard cost_lock(cost_mu_);
-      cost_ = m;
+      cost_ = *m;
     });
 }
 

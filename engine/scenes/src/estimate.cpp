@@ -2,10 +2,12 @@
 // lightest grain, steps from the scene's phases, wall time from a cost model), the probe
 // that calibrates the cost model, and the setup cost (before anything is built).
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <limits>
 #include <numbers>
+#include <optional>
 #include <stdexcept>
 
 #include "granular/scenes/scene.hpp"
@@ -19,12 +21,13 @@ constexpr double kCheckpointSphereBytes = 400.0;
 
 /// Wall seconds per step of `sim` (median of three timed stretches after a few warm-up
 /// steps); about 1e6 sphere-steps in all, at least 30 and at most 600 steps.
-double seconds_per_step(engine::Simulation& sim) {
+double seconds_per_step(engine::Simulation& sim, const std::atomic<bool>* stop) {
   const double n = static_cast<double>(std::max<std::size_t>(1, sim.sphere_count()));
   const auto per = static_cast<std::uint64_t>(std::clamp(3.3e5 / n, 10.0, 200.0));
   if (!sim.advance(5).ok) return 0.0;
   double t[3];
   for (double& v : t) {
+    if (stop && stop->load()) return 0.0;
     const auto t0 = std::chrono::steady_clock::now();
     const bool ok = sim.advance(per).ok;
     const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -67,13 +70,13 @@ engine::Simulation probe_bed(GrainModel model, engine::Scheme scheme, int grains
   return sim;
 }
 
-CostRate probe_rate(GrainModel model, engine::Scheme scheme) {
+CostRate probe_rate(GrainModel model, engine::Scheme scheme, const std::atomic<bool>* stop) {
   // Two beds, ~1e2 and ~4e3 spheres: seconds per step = a + b spheres through the two.
   const int per_grain = model == GrainModel::composite ? 5 : 1;
   auto small = probe_bed(model, scheme, 100 / per_grain);
   auto large = probe_bed(model, scheme, 4000 / per_grain);
   const double n0 = static_cast<double>(small.sphere_count()), n1 = static_cast<double>(large.sphere_count());
-  const double t0 = seconds_per_step(small), t1 = seconds_per_step(large);
+  const double t0 = seconds_per_step(small, stop), t1 = seconds_per_step(large, stop);
   CostRate r;
   if (t1 > t0 && t0 > 0) {
     r.sphere_step_seconds = (t1 - t0) / (n1 - n0);
@@ -113,11 +116,20 @@ const CostModel& builtin_cost_model() {
   return m;
 }
 
-CostModel probe_cost_model() {
+std::optional<CostModel> probe_cost_model(const std::atomic<bool>* stop) {
   using engine::Scheme;
-  return {probe_rate(GrainModel::composite, Scheme::velocity_verlet), probe_rate(GrainModel::composite, Scheme::gear6),
-          probe_rate(GrainModel::sphere, Scheme::velocity_verlet),    probe_rate(GrainModel::sphere, Scheme::gear6),
-          probe_rate(GrainModel::composite, Scheme::implicit_damping), probe_rate(GrainModel::sphere, Scheme::implicit_damping)};
+  // Each rate times a few hundred steps; a set stop flag ends the probe between them (the
+  // daemon's SIGTERM must not wait for seconds of implicit_damping steps).
+  const std::pair<GrainModel, Scheme> order[] = {
+      {GrainModel::composite, Scheme::velocity_verlet}, {GrainModel::composite, Scheme::gear6},
+      {GrainModel::sphere, Scheme::velocity_verlet},    {GrainModel::sphere, Scheme::gear6},
+      {GrainModel::composite, Scheme::implicit_damping}, {GrainModel::sphere, Scheme::implicit_damping}};
+  CostRate r[std::size(order)];
+  for (std::size_t k = 0; k < std::size(order); ++k) {
+    r[k] = probe_rate(order[k].first, order[k].second, stop);
+    if (stop && stop->load()) return std::nullopt;
+  }
+  return CostModel{r[0], r[1], r[2], r[3], r[4], r[5]};
 }
 
 std::variant<Estimate, BuildError> estimate(const ScenarioParams& params, const CostModel& cost) {

@@ -244,8 +244,9 @@ struct CostModel {
 /// what estimate() uses until the caller has probed its own.
 const CostModel& builtin_cost_model();
 /// Times engine steps of packed beds of both grain models with both integrators at two sizes
-/// (about a second in all): run it once, off any request path, and pass it to estimate().
-CostModel probe_cost_model();
+/// (a few seconds in all, implicit_damping's the longest): run it once, off any request path,
+/// and pass it to estimate(). Nothing when `stop` was set while it ran.
+std::optional<CostModel> probe_cost_model(const std::atomic<bool>* stop = nullptr);
 
 struct Estimate {
   double dt = 0.0;                  ///< unit: T
