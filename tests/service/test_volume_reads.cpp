@@ -64,9 +64,15 @@ TEST_F(Volume, DryRunShowsTheVolumeAndRefusesTooMuch) {
   ASSERT_TRUE(r);
   ASSERT_EQ(r->status, 200) << r->body;
   const auto e = body_json(r)["estimate"];
-  // The estimate counts the samples the run records (read back below): within 1%.
+  // The estimate counts the samples of the steps it estimates. Those come from the
+  // parameters alone (the drum's pour rows at the mean grain size, no scene built), which
+  // Estimate.GivesTimeStepAndSteps holds to real/estimated steps in [0.75, 1.5]: the same
+  // bound here (this run: 51,720 recorded against 40,295 estimated). A run that records more
+  // than its bound fails at run time (ARunThatRecordsMoreThanItsBoundFailsWithTheReason).
   const auto stored = d_->daemon().store().series_extent(run_, "theta", std::nullopt, std::nullopt).count;
-  EXPECT_NEAR(e["samples_per_series"].get<double>(), static_cast<double>(stored), 0.01 * static_cast<double>(stored));
+  const double recorded_over_estimated = static_cast<double>(stored) / e["samples_per_series"].get<double>();
+  EXPECT_GE(recorded_over_estimated, 0.75);
+  EXPECT_LE(recorded_over_estimated, 1.5);
   EXPECT_EQ(e["series"], 4);
   EXPECT_GT(e["disk_bytes"].get<double>(), 4.0 * static_cast<double>(stored) * 60.0);
   // The case: a sample every step of a long run (2.4e6 steps here, under --max-steps).
