@@ -170,6 +170,10 @@ TEST_F(Volume, FullSeriesIsStreamedWithTheSameBytes) {
   }
 }
 
+// A probe that finds the slot free reads the whole series itself: ~5 s under ASan+UBSan
+// (Release: ~0.1 s), so a 5 s wait allowed about one probe there.
+constexpr double kFullReadWait = 60;
+
 TEST_F(Volume, ConcurrentLargeReadsAreBounded) {
   // One read that the client does not take (a receive buffer of 4 KB) holds the only slot.
   const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
@@ -190,7 +194,7 @@ TEST_F(Volume, ConcurrentLargeReadsAreBounded) {
         return r && r->status == 429 && r->get_header_value("Retry-After") == "1" &&
                body_json(r).value("detail", "").find("--max-large-reads") != std::string::npos;
       },
-      5));
+      kFullReadWait));
   // Small reads and bucketed ones are not bounded.
   auto r = c.Get(("/runs/" + run_ + "/observables/theta?max_points=100").c_str());
   ASSERT_TRUE(r);
@@ -201,7 +205,7 @@ TEST_F(Volume, ConcurrentLargeReadsAreBounded) {
         auto r2 = c.Get(("/runs/" + run_ + "/observables/theta").c_str());
         return r2 && r2->status == 200;
       },
-      10));
+      kFullReadWait));
 }
 
 }  // namespace
