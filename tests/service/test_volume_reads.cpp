@@ -19,19 +19,23 @@ std::string fmt17(double v) {
   return buf;
 }
 
-// A drum of 20 spheres sampled every step (1e-4 T is below dt): 51,720 samples of theta in
-// about a second of wall time, thirteen pages of the streamed read.
-json dense_drum() {
+// A drum of 20 spheres sampled every step (1e-4 T is below dt): 51,720 samples of theta per
+// T of sim_time, thirteen pages of the streamed read, in about a second of wall time.
+json dense_drum(double sim_time = 1.0) {
   return {{"scenario", "drum"},
           {"preset", "quick"},
           {"seed", 5},
           {"grains", {{"model", "sphere"}, {"count", 20}}},
           {"drum", {{"diameter", 50}, {"settle_max_time", 0.5}}},
           {"sampling", {{"interval", 1e-4}}},
-          {"duration", {{"sim_time", 1.0}}}};
+          {"duration", {{"sim_time", sim_time}}}};
 }
 
-// One daemon and one dense run for the tests of this file (made by the first that asks).
+constexpr double kSharedSimTime = 2.0;
+
+// One daemon and one dense run for the tests of this file (made by the first that asks). Its
+// 2 T make a JSON series of ~5 MB: more than the socket buffers of both ends of a loopback
+// connection hold (up to tcp_wmem's 4 MB), so a read its client does not take stays open.
 struct Shared {
   TempDir dir;
   std::unique_ptr<TestDaemon> d;
@@ -42,7 +46,7 @@ struct Shared {
     o.api.run_limits.max_wall_seconds = 100;
     d = std::make_unique<TestDaemon>(o);
     auto c = d->client();
-    run = submit(c, dense_drum());
+    run = submit(c, dense_drum(kSharedSimTime));
     EXPECT_EQ(wait_terminal(c, run).value("status", ""), "succeeded");
   }
 };
@@ -60,14 +64,14 @@ class Volume : public ::testing::Test {
 
 TEST_F(Volume, DryRunShowsTheVolumeAndRefusesTooMuch) {
   auto c = d_->client();
-  auto r = post_json(c, "/runs?dry_run=true", dense_drum());
+  auto r = post_json(c, "/runs?dry_run=true", dense_drum(kSharedSimTime));
   ASSERT_TRUE(r);
   ASSERT_EQ(r->status, 200) << r->body;
   const auto e = body_json(r)["estimate"];
   // The estimate counts the samples of the steps it estimates. Those come from the
   // parameters alone (the drum's pour rows at the mean grain size, no scene built), which
   // Estimate.GivesTimeStepAndSteps holds to real/estimated steps in [0.75, 1.5]: the same
-  // bound here (this run: 51,720 recorded against 40,295 estimated). A run that records more
+  // bound here (1 T: 51,720 recorded against 40,295 estimated). A run that records more
   // than its bound fails at run time (ARunThatRecordsMoreThanItsBoundFailsWithTheReason).
   const auto stored = d_->daemon().store().series_extent(run_, "theta", std::nullopt, std::nullopt).count;
   const double recorded_over_estimated = static_cast<double>(stored) / e["samples_per_series"].get<double>();
@@ -170,33 +174,50 @@ TEST_F(Volume, FullSeriesIsStreamedWithTheSameBytes) {
   }
 }
 
-// A probe that finds the slot free reads the whole series itself: ~5 s under ASan+UBSan
-// (Release: ~0.1 s), so a 5 s wait allowed about one probe there.
+// Under ASan+UBSan a whole-series read takes ~5 s (Release: ~0.1 s): the waits allow many.
 constexpr double kFullReadWait = 60;
 
-TEST_F(Volume, ConcurrentLargeReadsAreBounded) {
-  // One read that the client does not take (a receive buffer of 4 KB) holds the only slot.
+// Opens a raw connection with a 4 KB receive buffer, asks for the full series and reads
+// only the status line: the daemon has taken the one large-read slot once it answered 200,
+// and the client then takes no more, so the slot stays held while the socket is open.
+// Returns -1 when the request was refused (a probe of the test held the slot then).
+int hold_large_read(int port, const std::string& run) {
   const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
   int small = 4096;
   setsockopt(fd, SOL_SOCKET, SO_RCVBUF, &small, sizeof small);
   sockaddr_in a{};
   a.sin_family = AF_INET;
-  a.sin_port = htons(static_cast<std::uint16_t>(d_->port()));
+  a.sin_port = htons(static_cast<std::uint16_t>(port));
   a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  ASSERT_EQ(::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a), 0);
-  const std::string req = "GET /runs/" + run_ + "/observables/theta?format=csv HTTP/1.1\r\nHost: 127.0.0.1:" +
-                          std::to_string(d_->port()) + "\r\n\r\n";
-  ASSERT_EQ(::send(fd, req.data(), req.size(), MSG_NOSIGNAL), static_cast<ssize_t>(req.size()));
+  const std::string req = "GET /runs/" + run + "/observables/theta?format=json HTTP/1.1\r\nHost: 127.0.0.1:" +
+                          std::to_string(port) + "\r\n\r\n";
+  std::string head;
+  if (::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0 &&
+      ::send(fd, req.data(), req.size(), MSG_NOSIGNAL) == static_cast<ssize_t>(req.size())) {
+    pollfd p{fd, POLLIN, 0};
+    char buf[16];
+    while (head.size() < 12 && ::poll(&p, 1, static_cast<int>(kFullReadWait * 1000)) == 1) {
+      const ssize_t n = ::recv(fd, buf, 12 - head.size(), 0);
+      if (n <= 0) break;
+      head.append(buf, static_cast<std::size_t>(n));
+    }
+  }
+  if (head == "HTTP/1.1 200") return fd;
+  ::close(fd);
+  return -1;
+}
+
+TEST_F(Volume, ConcurrentLargeReadsAreBounded) {
+  int fd = -1;
+  ASSERT_TRUE(eventually([&] { return (fd = hold_large_read(d_->port(), run_)) >= 0; }, kFullReadWait));
   auto c = d_->client();
-  EXPECT_TRUE(eventually(
-      [&] {
-        auto r = c.Get(("/runs/" + run_ + "/observables/theta").c_str());
-        return r && r->status == 429 && r->get_header_value("Retry-After") == "1" &&
-               body_json(r).value("detail", "").find("--max-large-reads") != std::string::npos;
-      },
-      kFullReadWait));
+  auto r = c.Get(("/runs/" + run_ + "/observables/theta").c_str());
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 429);
+  EXPECT_EQ(r->get_header_value("Retry-After"), "1");
+  EXPECT_NE(body_json(r).value("detail", "").find("--max-large-reads"), std::string::npos) << r->body;
   // Small reads and bucketed ones are not bounded.
-  auto r = c.Get(("/runs/" + run_ + "/observables/theta?max_points=100").c_str());
+  r = c.Get(("/runs/" + run_ + "/observables/theta?max_points=100").c_str());
   ASSERT_TRUE(r);
   EXPECT_EQ(r->status, 200);
   ::close(fd);
