@@ -59,6 +59,16 @@ TEST(Limits, EachSetupBoundIsItsOwnFlag) {
   ASSERT_TRUE(r);
   EXPECT_EQ(r->status, 422) << r->body;
   EXPECT_NE(r->body.find("--max-setup-bytes"), std::string::npos) << r->body;
+
+  TempDir dir3;
+  auto o3 = test_options(dir3.file("limits.db"));
+  o3.api.run_limits.max_setup_seconds = 1e-4;  // tiny_drum's ring alone is estimated above it
+  TestDaemon d3(o3);
+  auto c3 = d3.client();
+  r = post_json(c3, "/runs?dry_run=true", tiny_drum());
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 422) << r->body;
+  EXPECT_NE(r->body.find("--max-setup-seconds"), std::string::npos) << r->body;
   // Within its bounds the same request is estimated.
   EXPECT_EQ(post_json(c, "/runs?dry_run=true", tiny_heap())->status, 200);
 }

@@ -188,9 +188,9 @@ TEST(Restart, RunLeftRunningByACrashIsInterruptedThenResumed) {
 }
 
 TEST(Restart, SigtermDuringALongSceneBuildEndsTheDaemonInSeconds) {
-  // A drum near the setup-cost bound: 3.9e4 wall spheres, which setup_cost() estimates at
-  // 4.7 s of building (--max-setup-seconds 5; --max-wall-spheres raised to let it through).
-  // Ring building was quadratic (2.65 s at 3.1e4) and the stop waited for it.
+  // A drum of 3.9e4 wall spheres (--max-wall-spheres raised to let it through): ring building
+  // was quadratic (2.65 s at 3.1e4) and the stop waited for it; now about 0.6 s of building
+  // and stepping, and the stop cuts it.
   TempDir dir;
   Child d(dir.file("build.db"), {"--max-wall-spheres", "45000"});
   ASSERT_GT(d.port(), 0);

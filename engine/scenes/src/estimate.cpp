@@ -206,14 +206,14 @@ SetupCost setup_cost(const ScenarioParams& params) {
   c.wall_pointer = w.pointer;
   c.grain_spheres = static_cast<double>(params.grains.count) * (params.grains.model == GrainModel::composite ? 5.0 : 1.0);
   c.spheres = c.wall_spheres + c.grain_spheres;
-  // Dry runs timed on the development machine (docs/api.md, "Setup cost"): a drum's build
-  // and estimate grow with the square of its wall spheres (3.1e4 took 2.65 s: 2.75e-9 s a
-  // pair), a heap's linearly (1e6 took 1.83 s); the sum of both rates, rounded up, bounds
-  // every scene.
-  constexpr double kWallPairSeconds = 3e-9, kSphereSeconds = 2e-6;
+  // Builds timed with `granulard run` of 1e-4 T on the development machine (2 cores, load
+  // about 9): drums of 1.6e4, 3.1e4, 6.3e4, 1.3e5 and 2.5e5 wall spheres took 0.32, 0.44,
+  // 0.86, 1.78 and 3.82 s, linear at 1.5e-5 s a wall sphere (a ring sphere is placed once);
+  // a heap of 1e6 wall spheres 1.83 s. Both rates rounded up bound every scene.
+  constexpr double kWallSphereSeconds = 2e-5, kSphereSeconds = 2e-6;
   // The peak RSS growth of that heap's dry run was 215 MB for 1e6 spheres; rounded up.
   constexpr double kBytesPerSphere = 256.0;
-  c.seconds = kWallPairSeconds * c.wall_spheres * c.wall_spheres + kSphereSeconds * c.spheres;
+  c.seconds = kWallSphereSeconds * c.wall_spheres + kSphereSeconds * c.spheres;
   c.bytes = kBytesPerSphere * c.spheres;
   return c;
 }
