@@ -44,13 +44,16 @@ void Api::set_address(const std::string& host, int port) {
 }
 
 void Api::install(httplib::Server& server) {
-  // Headroom: every stream slot, plus room for ordinary and idle keep-alive connections.
-  const auto max_threads = static_cast<std::size_t>(config_.max_streams) + 64;
+  // Every stream slot, every incomplete request (the bound closes the oldest beyond it, so
+  // they never hold more), and 32 threads for requests read in full whose handlers run: a
+  // new connection always finds a thread to be counted (or to close the oldest) on.
+  const auto max_threads = static_cast<std::size_t>(config_.max_streams + config_.max_pending) + 32;
   server.new_task_queue = [max_threads] { return new ElasticPool(8, max_threads); };
   if (auto* own = dynamic_cast<HttpServer*>(&server)) {
     auto limits = own->connection_limits();
     limits.request_deadline = config_.request_deadline;
     limits.max_pending_per_client = config_.max_pending_per_client;
+    limits.max_pending = config_.max_pending;
     own->set_connection_limits(limits);
   }
   server.set_payload_max_length(config_.max_body_bytes);
@@ -135,6 +138,9 @@ void Api::install(httplib::Server& server) {
 }
 
 std::string Api::timeout_detail() const {
+  if (HttpServer::request_evicted())
+    return "the request was closed before it arrived whole: " + std::to_string(config_.max_pending) +
+           " newer incomplete requests were open (--max-pending)";
   char secs[32];
   std::snprintf(secs, sizeof secs, "%g", static_cast<double>(config_.request_deadline.count()) / 1000.0);
   return std::string("the request's headers and body did not arrive within ") + secs + " s (--request-timeout)";

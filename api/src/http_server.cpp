@@ -1,5 +1,6 @@
 // The daemon's connection loop on cpp-httplib (see http_server.hpp for why): one buffered
-// stream per connection, a deadline per request, incomplete requests counted per address.
+// stream per connection, a deadline per request, incomplete requests counted per address and
+// in all.
 #include "granular/api/http_server.hpp"
 
 #include <arpa/inet.h>
@@ -25,9 +26,11 @@ struct ConnState {
   HttpServer* server = nullptr;
   std::string peer;
   bool counted = false;  // in the server's pending count
+  std::atomic<bool> evict{false};  // set by the server to close this incomplete request
   bool deadline_on = false;
   Clock::time_point deadline{};
   bool timed_out = false;
+  bool evicted = false;  // timed out because a newer request took its place
 };
 thread_local ConnState* t_conn = nullptr;
 
@@ -105,6 +108,12 @@ class ConnStream final : public httplib::Stream {
     ConnState* st = t_conn;
     for (;;) {
       if (server_sock_ == INVALID_SOCKET) return false;  // the server is stopping
+      // Closed to make room for a newer request: its reads end (and the keep-alive wait for
+      // the next request); the answer that says so is still written.
+      if (st && st->counted && st->evict && (reading || events == POLLIN)) {
+        if (reading) st->timed_out = st->evicted = true;
+        return false;
+      }
       const auto now = Clock::now();
       auto until = end;
       const bool deadline = reading && st && st->deadline_on;
@@ -136,7 +145,7 @@ bool HttpServer::listen_after_bind_backlog() {
   return listen_after_bind();
 }
 
-bool HttpServer::acquire(const std::string& peer) {
+bool HttpServer::acquire(const std::string& peer, std::atomic<bool>* evict) {
   std::lock_guard lock(mutex_);
   int& n = pending_[peer];
   if (n >= limits_.max_pending_per_client) {
@@ -144,11 +153,21 @@ bool HttpServer::acquire(const std::string& peer) {
     return false;
   }
   ++n;
+  // Over the bound of all addresses: the oldest gives way (it stops within 100 ms, its wait's
+  // slice, and releases its count then).
+  if (static_cast<int>(oldest_first_.size()) >= limits_.max_pending) {
+    *oldest_first_.front() = true;
+    oldest_first_.pop_front();
+    ++evicted_;
+  }
+  *evict = false;
+  oldest_first_.push_back(evict);
   return true;
 }
 
-void HttpServer::release(const std::string& peer) {
+void HttpServer::release(const std::string& peer, std::atomic<bool>* evict) {
   std::lock_guard lock(mutex_);
+  oldest_first_.remove(evict);
   const auto it = pending_.find(peer);
   if (it != pending_.end() && --it->second <= 0) pending_.erase(it);
 }
@@ -165,11 +184,13 @@ void HttpServer::request_read() {
   st->deadline_on = false;
   if (st->counted) {
     st->counted = false;
-    st->server->release(st->peer);
+    st->server->release(st->peer, &st->evict);
   }
 }
 
 bool HttpServer::request_timed_out() { return t_conn && t_conn->timed_out; }
+
+bool HttpServer::request_evicted() { return t_conn && t_conn->evicted; }
 
 void HttpServer::serve_stream(httplib::Stream& strm, const std::string& peer) {
   ConnState st;
@@ -180,7 +201,7 @@ void HttpServer::serve_stream(httplib::Stream& strm, const std::string& peer) {
   auto* conn = dynamic_cast<ConnStream*>(&strm);
   const auto keep_alive = std::chrono::microseconds(std::chrono::seconds(keep_alive_timeout_sec_));
   for (std::size_t count = keep_alive_max_count_; count > 0 && svr_sock_ != INVALID_SOCKET; --count) {
-    st.counted = acquire(peer);
+    st.counted = acquire(peer, &st.evict);
     if (!st.counted) {
       // Only the first request of a connection is answered; a keep-alive connection over
       // the bound is closed (its client opens a new one).
@@ -201,7 +222,7 @@ void HttpServer::serve_stream(httplib::Stream& strm, const std::string& peer) {
     }
     st.deadline_on = true;
     st.deadline = Clock::now() + limits_.request_deadline;
-    st.timed_out = false;
+    st.timed_out = st.evicted = false;
     bool closed = false;
     const bool ok = process_request(strm, count == 1, closed, nullptr);
     request_read();  // a request refused before its handler (400, 414) stops counting too

@@ -45,7 +45,8 @@ void add_health_routes(Router& router, const RouteContext& ctx) {
         {"max_large_reads", limit(c.max_large_reads, "--max-large-reads", "reads", "429")},
         {"request_timeout_seconds",
          limit(static_cast<double>(c.request_deadline.count()) / 1000.0, "--request-timeout", "s", "408")},
-        {"max_pending_per_client", limit(c.max_pending_per_client, "--max-pending-per-client", "connections", "429")}};
+        {"max_pending_per_client", limit(c.max_pending_per_client, "--max-pending-per-client", "connections", "429")},
+        {"max_pending", limit(c.max_pending, "--max-pending", "connections", "the oldest closed")}};
     send_json(res, 200, j);
   });
 

@@ -35,6 +35,8 @@ const char* const kServeUsage =
     "  --request-timeout S   seconds for a whole request's headers and body, 408 beyond (default 10)\n"
     "  --max-pending-per-client N  connections of one client address waiting for or reading a\n"
     "                        request, 429 beyond (default 16)\n"
+    "  --max-pending N       such connections of all addresses; beyond, the oldest is closed\n"
+    "                        (default 32)\n"
     "  --busy-timeout S      seconds a write waits for a database lock held by another process,\n"
     "                        retried with backoff, before the run fails (default 60)\n"
     "  --checkpoint-steps K  checkpoint every K steps (default 0 = by time only)\n"
@@ -92,6 +94,7 @@ std::optional<std::string> parse_serve_args(int argc, char** argv, DaemonOptions
     else if (a == "--max-streams") ok = parse_num(v, o.api.max_streams) && o.api.max_streams >= 0;
     else if (a == "--max-large-reads") ok = parse_num(v, o.api.max_large_reads) && o.api.max_large_reads >= 1;
     else if (a == "--max-pending-per-client") ok = parse_num(v, o.api.max_pending_per_client) && o.api.max_pending_per_client >= 1;
+    else if (a == "--max-pending") ok = parse_num(v, o.api.max_pending) && o.api.max_pending >= 1 && o.api.max_pending <= 4096;
     else if (a == "--request-timeout") {
       double s = 0;
       ok = parse_positive(v, s) && s <= 3600;

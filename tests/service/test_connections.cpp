@@ -1,6 +1,7 @@
 // Connections (issue 18.3, 18.8): slow clients from one address cannot take the workers
 // from another (a deadline per request, a bound on incomplete requests per address),
-// pipelined requests are all answered in order. Raw sockets against a real daemon; the
+// pipelined requests are all answered in order; slow clients from many addresses are bounded
+// in all. Raw sockets against a real daemon; the
 // attacker connects from 127.0.0.2, the normal client from 127.0.0.1.
 #include <arpa/inet.h>
 #include <netinet/in.h>
@@ -71,6 +72,7 @@ class Connections : public ::testing::Test {
     // Scaled down so the test takes a few seconds: the defaults are 10 s and 16.
     o.api.request_deadline = std::chrono::milliseconds(1500);
     o.api.max_pending_per_client = 8;
+    o.api.max_pending = 12;
     d_ = std::make_unique<TestDaemon>(o);
     host_ = "127.0.0.1:" + std::to_string(d_->port());
   }
@@ -156,6 +158,48 @@ TEST_F(Connections, SlowClientsFromOneAddressDoNotStarveAnother) {
   // Every slow request ended by its deadline (1.5 s), not by the drip running out (8 s).
   EXPECT_LT(ms_since(t0), 4000.0);
   EXPECT_TRUE(eventually([&] { return d_->daemon().server().pending("127.0.0.2") == 0; }, 5));
+}
+
+TEST_F(Connections, SlowClientsFromManyAddressesDoNotStarveAnother) {
+  // 40 slowloris sockets, 4 from each of 127.0.0.2 ... 127.0.0.11 (under the bound of 8 per
+  // address), then one more every 20 ms while the normal client asks: only the newest 12
+  // (--max-pending, scaled down) stay open, each older one is closed to make room.
+  std::vector<int> slow;
+  int next_address = 0;
+  const auto open_slow = [&] {
+    const std::string from = "127.0.0." + std::to_string(2 + next_address++ % 10);
+    const int fd = connect_from(d_->port(), from.c_str());
+    if (fd >= 0) send_all(fd, "GET /health HTTP/1.1\r\nHost: " + host_ + "\r\n");
+    return fd;
+  };
+  for (int i = 0; i < 40; ++i) {
+    const int fd = open_slow();
+    ASSERT_GE(fd, 0) << "cannot connect from 127.0.0." << 2 + (next_address - 1) % 10;
+    slow.push_back(fd);
+  }
+  EXPECT_TRUE(eventually([&] { return d_->daemon().server().evicted() >= 28; }, 5));
+  auto c = d_->client();
+  double worst = 0;
+  for (int i = 0; i < 30; ++i) {
+    slow.push_back(open_slow());
+    const auto t0 = Clock::now();
+    auto r = c.Get("/health");
+    worst = std::max(worst, ms_since(t0));
+    ASSERT_TRUE(r);
+    EXPECT_EQ(r->status, 200);
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  // As for one address: milliseconds, 500 ms for a loaded CI machine.
+  EXPECT_LT(worst, 500.0);
+  // Every socket but the newest 12 was answered 408 naming the bound, at once (not after
+  // the 1.5 s deadline of the last ones).
+  int closed_for_room = 0;
+  for (std::size_t i = 0; i + 12 < slow.size(); ++i) {
+    const auto answer = read_until_closed(slow[i], 1000);
+    if (status_of(answer) == 408 && answer.find("--max-pending)") != std::string::npos) ++closed_for_room;
+  }
+  for (const int fd : slow) ::close(fd);
+  EXPECT_EQ(closed_for_room, static_cast<int>(slow.size()) - 12);
 }
 
 TEST_F(Connections, ABodyThatStopsArrivingIsAnswered408) {

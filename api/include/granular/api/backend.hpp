@@ -32,6 +32,7 @@ struct ApiConfig {
   std::chrono::milliseconds request_deadline{10000};  ///< --request-timeout: a request's headers and body
   int max_large_reads = 2;  ///< --max-large-reads: full series of more than a page streamed at once; 429 beyond
   int max_pending_per_client = 16;  ///< --max-pending-per-client: incomplete requests of one address
+  int max_pending = 32;  ///< --max-pending: incomplete requests of all addresses; the oldest is closed beyond
 };
 
 enum class CancelOutcome { requested, already_terminal, not_found };

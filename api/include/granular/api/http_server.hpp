@@ -6,11 +6,15 @@
 // library's per-connection entry point (process_and_close_socket, virtual) and serves the
 // connection through its own stream: one read buffer for the connection's life (pipelined
 // requests answered in order), a deadline for a whole request's headers and body, and a
-// bound on the connections of one client address that are waiting for or reading a request.
+// bound on the connections of one client address that are waiting for or reading a request,
+// and one on all of them (the oldest is closed to make room, so clients on many addresses
+// cannot take every worker either).
 #pragma once
 
+#include <atomic>
 #include <chrono>
 #include <cstddef>
+#include <list>
 #include <map>
 #include <mutex>
 #include <string>
@@ -26,6 +30,9 @@ struct ConnectionLimits {
   /// Connections of one client address that are waiting for or reading a request; the next
   /// one is answered 429 and closed without taking a worker for longer than that.
   int max_pending_per_client = 16;
+  /// Such connections of all addresses; at the bound a new one closes the oldest (an idle
+  /// keep-alive connection or a request that is slowest to arrive), which frees its worker.
+  int max_pending = 32;
   int listen_backlog = 1024;
 };
 
@@ -49,18 +56,24 @@ class HttpServer : public httplib::Server {
   /// True when the current connection's request ran past its deadline (the error handler
   /// answers 408 instead of 400).
   static bool request_timed_out();
+  /// True when that was because the bound on all incomplete requests closed it.
+  static bool request_evicted();
 
   /// Incomplete requests (connections waiting for or reading a request) of one address.
   int pending(const std::string& peer) const;
+  /// Incomplete requests closed to make room under ConnectionLimits::max_pending.
+  std::size_t evicted() const { return evicted_; }
 
  private:
   bool process_and_close_socket(socket_t sock) override;
-  bool acquire(const std::string& peer);
-  void release(const std::string& peer);
+  bool acquire(const std::string& peer, std::atomic<bool>* evict);
+  void release(const std::string& peer, std::atomic<bool>* evict);
 
   ConnectionLimits limits_;
   mutable std::mutex mutex_;
   std::map<std::string, int> pending_;
+  std::list<std::atomic<bool>*> oldest_first_;  ///< the incomplete requests' eviction flags
+  std::atomic<std::size_t> evicted_{0};
 };
 
 }  // namespace granular::api
