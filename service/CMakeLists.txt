@@ -6,6 +6,10 @@ add_library(granular_service
   src/scheduler.cpp
   src/frames.cpp
   src/daemon.cpp
+  src/run_driver.cpp
+  src/slurm.cpp
+  src/slurm_executor.cpp
+  src/worker_endpoint.cpp
 )
 add_library(granular::service ALIAS granular_service)
 target_include_directories(granular_service PUBLIC include)
@@ -18,5 +22,6 @@ add_executable(granulard
   src/cmd_run.cpp
   src/cmd_rebuild.cpp
   src/cmd_reproduce.cpp
+  src/cmd_worker.cpp
 )
 target_link_libraries(granulard PRIVATE granular::service granular::studies granular::bench granular::options)

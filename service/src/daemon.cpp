@@ -2,10 +2,15 @@
 
 #include <arpa/inet.h>
 
+#include <unistd.h>
+
 #include <chrono>
+#include <filesystem>
+#include <fstream>
 #include <stdexcept>
 
 #include "granular/service/event_types.hpp"
+#include "slurm_internal.hpp"
 
 namespace granular::service {
 
@@ -30,12 +35,44 @@ Daemon::Daemon(DaemonOptions options) : options_(std::move(options)) {
   auto so = store_options();
   so.busy_timeout_ms = options_.busy_timeout_ms;
   options_.scheduler.busy_timeout_ms = options_.busy_timeout_ms;
+  if (options_.executor == "slurm") {
+    auto& sl = options_.slurm;
+    namespace fs = std::filesystem;
+    if (sl.spool.empty()) sl.spool = options_.db + ".slurm";  // beside the database, on the shared folder
+    sl.spool = fs::absolute(sl.spool).string();
+    fs::create_directories(sl.spool);
+    if (sl.worker_command.empty()) sl.worker_command = fs::read_symlink("/proc/self/exe").string();
+    options_.scheduler.slurm = std::make_shared<const SlurmOptions>(sl);
+  } else if (options_.executor != "local") {
+    throw std::runtime_error("--executor must be local or slurm, not " + options_.executor);
+  }
   store_ = storage::Store::open(options_.db, so);
   scheduler_ = std::make_unique<Scheduler>(*store_, options_.scheduler);
   scheduler_->recover();
   scheduler_->start();
   api_ = std::make_unique<api::Api>(*scheduler_, options_.api);
   api_->install(server_);
+  if (options_.scheduler.slurm) start_worker_endpoint();
+}
+
+void Daemon::start_worker_endpoint() {
+  const auto& sl = *options_.scheduler.slurm;
+  worker_server_ = std::make_unique<httplib::Server>();
+  install_worker_endpoint(*worker_server_, *scheduler_, sl);
+  const int port = sl.worker_port == 0 ? worker_server_->bind_to_any_port(sl.worker_host)
+                                       : (worker_server_->bind_to_port(sl.worker_host, sl.worker_port) ? sl.worker_port : -1);
+  if (port <= 0)
+    throw std::runtime_error("cannot bind the worker endpoint to " + sl.worker_host + ":" + std::to_string(sl.worker_port));
+  worker_listener_ = std::thread([this] { worker_server_->listen_after_bind(); });
+  // Jobs read the endpoint's address from the shared folder each time they connect, so a
+  // restarted daemon on another port is found again.
+  const std::string url = sl.worker_url.empty() ? "http://" + sl.worker_host + ":" + std::to_string(port) : sl.worker_url;
+  const auto file = std::filesystem::path(sl.spool) / "daemon-url";
+  {
+    std::ofstream f(file.string() + ".tmp", std::ios::trunc);
+    f << url << "\n";
+  }
+  std::filesystem::rename(file.string() + ".tmp", file);
 }
 
 Daemon::~Daemon() { stop(); }
@@ -65,6 +102,8 @@ void Daemon::stop() {
   scheduler_->stop();
   server_.stop();
   if (listener_.joinable()) listener_.join();
+  if (worker_server_) worker_server_->stop();
+  if (worker_listener_.joinable()) worker_listener_.join();
 }
 
 }  // namespace granular::service

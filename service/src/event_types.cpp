@@ -3,6 +3,7 @@
 #include "granular/service/event_types.hpp"
 
 #include "granular/scenes/scenario.hpp"
+#include "slurm_internal.hpp"
 
 namespace granular::service {
 namespace {
@@ -26,6 +27,7 @@ std::vector<storage::EventType> declared_event_types() {
                  "a kept checkpoint failed its checksum or did not restore; the run resumes from an older one "
                  "(or starts over)",
                  {"interrupted"}, "", true, storage::Projection::none, {}, {}});
+  for (auto& t : slurm_event_types()) out.push_back(std::move(t));
   for (const auto& info : scenes::domain_event_types()) {
     storage::EventType t{info.type, info.description, {"running"}, "", false, storage::Projection::none, {}, {}};
     for (const auto& r : kRowTables)

@@ -19,6 +19,7 @@ constexpr Command kCommands[] = {
     {"run", granular::service::cmd_run, "run a scene file offline and print its summary"},
     {"rebuild", granular::service::cmd_rebuild, "rebuild the database projections from events"},
     {"reproduce", granular::service::cmd_reproduce, "reproduce the paper's figures and table"},
+    {"worker", granular::service::cmd_worker, "one run of a Slurm job (started by serve --executor slurm)"},
 };
 
 constexpr Command kBenches[] = {

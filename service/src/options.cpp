@@ -39,7 +39,23 @@ const char* const kServeUsage =
     "                        retried with backoff, before the run fails (default 60)\n"
     "  --checkpoint-steps K  checkpoint every K steps (default 0 = by time only)\n"
     "  --checkpoint-seconds T  checkpoint every T s of wall time (default 30)\n"
-    "  --heartbeat-ms MS     SSE heartbeat while idle (default 15000)\n";
+    "  --heartbeat-ms MS     SSE heartbeat while idle (default 15000)\n"
+    "  --executor local|slurm  where runs execute: the daemon's threads (default), or one Slurm\n"
+    "                        batch job per run running `granulard worker` (docs/cluster.md);\n"
+    "                        with slurm, --workers is the most jobs in Slurm at once\n"
+    "  --slurm-partition P, --slurm-account A, --slurm-qos Q  sbatch -p / -A / --qos\n"
+    "  --slurm-time-limit M  sbatch --time in minutes (default: the run's estimated wall time on\n"
+    "                        one thread times --slurm-time-margin, at least 5 minutes)\n"
+    "  --slurm-time-margin X the default time limit's margin over the estimate (default 3)\n"
+    "  --slurm-max-attempts N  jobs per run: one that ends before its run is resubmitted from\n"
+    "                        the newest checkpoint until N, then the run fails (default 3)\n"
+    "  --slurm-spool DIR     shared folder for job scripts, tokens, logs and the workers' spool\n"
+    "                        (default DB.slurm; must be the same path on the compute nodes)\n"
+    "  --slurm-poll S        seconds between job-state reads (squeue; default 1)\n"
+    "  --worker-host H, --worker-port N  the worker endpoint's address (default 127.0.0.1, any port)\n"
+    "  --worker-url U        the address jobs connect to (default http://H:N)\n"
+    "  --worker-command PATH the granulard a job runs (default this binary)\n"
+    "  --worker-max-body B   worker endpoint body limit (default 67108864; checkpoints ~10 MB)\n";
 
 namespace {
 
@@ -106,7 +122,23 @@ std::optional<std::string> parse_serve_args(int argc, char** argv, DaemonOptions
       long ms = 0;
       ok = parse_num(v, ms) && ms >= 10;
       o.api.heartbeat = std::chrono::milliseconds(ms);
-    } else
+    } else if (a == "--executor") {
+      o.executor = v;
+      ok = o.executor == "local" || o.executor == "slurm";
+    } else if (a == "--slurm-partition") o.slurm.partition = v;
+    else if (a == "--slurm-account") o.slurm.account = v;
+    else if (a == "--slurm-qos") o.slurm.qos = v;
+    else if (a == "--slurm-time-limit") ok = parse_num(v, o.slurm.time_limit_minutes) && o.slurm.time_limit_minutes >= 1;
+    else if (a == "--slurm-time-margin") ok = parse_positive(v, o.slurm.time_margin);
+    else if (a == "--slurm-max-attempts") ok = parse_num(v, o.slurm.max_attempts) && o.slurm.max_attempts >= 1 && o.slurm.max_attempts <= 100;
+    else if (a == "--slurm-spool") o.slurm.spool = v;
+    else if (a == "--slurm-poll") ok = parse_positive(v, o.slurm.poll_seconds) && o.slurm.poll_seconds <= 600;
+    else if (a == "--worker-host") o.slurm.worker_host = v;
+    else if (a == "--worker-port") ok = parse_num(v, o.slurm.worker_port) && o.slurm.worker_port >= 0 && o.slurm.worker_port < 65536;
+    else if (a == "--worker-url") o.slurm.worker_url = v;
+    else if (a == "--worker-command") o.slurm.worker_command = v;
+    else if (a == "--worker-max-body") ok = parse_num(v, o.slurm.worker_max_body) && o.slurm.worker_max_body >= 1024;
+    else
       return "unknown option " + a + " (see --help)";
     if (!ok) return "bad value for " + a + ": " + v;
   }

@@ -11,19 +11,45 @@
 #include "granular/api/volume.hpp"
 #include "granular/engine/simulation.hpp"
 #include "granular/scenes/scenario.hpp"
+#include "granular/service/slurm.hpp"
 #include "frames.hpp"
+#include "run_driver.hpp"
 
 namespace granular::service {
 namespace {
 
 using nlohmann::json;
-using Clock = std::chrono::steady_clock;
-
-double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
-
-json finite_or_null(double v) { return std::isfinite(v) ? json(v) : json(); }
 
 }  // namespace
+
+/// The local executor's sink: the run's records go straight into the store.
+class StoreSink final : public RunSink {
+ public:
+  StoreSink(Scheduler& s, Scheduler::RunState& st, const std::string& id) : s_(s), st_(st), id_(id) {}
+  std::optional<storage::Checkpoint> checkpoint_back(int back) override { return s_.store_.checkpoint_back(id_, back); }
+  void discard_frames_after(std::int64_t step) override { s_.store_.discard_frames_after(id_, step); }
+  double trajectory_bytes() override { return static_cast<double>(s_.store_.trajectory_info(id_).bytes); }
+  void append(const std::string& type, const std::string& payload) override { s_.append(st_, id_, type, payload); }
+  void append_samples(const std::vector<storage::SampleRow>& samples) override {
+    std::lock_guard lock(st_.m);
+    const auto rec = s_.store_.append_samples(id_, st_.version, samples);
+    st_.version = rec.version;
+    s_.committed(id_, rec.seq);
+  }
+  void put_checkpoint(const storage::Checkpoint& cp) override {
+    std::lock_guard lock(st_.m);
+    const auto rec = s_.store_.put_checkpoint(id_, st_.version, cp);
+    st_.version = rec.version;
+    s_.committed(id_, rec.seq);
+  }
+  void put_frames(const std::vector<storage::TrajectoryFrame>& frames) override { s_.store_.put_frames(id_, frames); }
+  void publish_live(scenes::Frame frame) override { s_.live_->publish(id_, std::move(frame)); }
+
+ private:
+  Scheduler& s_;
+  Scheduler::RunState& st_;
+  const std::string& id_;
+};
 
 std::string new_run_id() {
   static std::mutex m;
@@ -43,6 +69,7 @@ std::string new_run_id() {
 Scheduler::Scheduler(storage::Store& store, SchedulerOptions options) : store_(store), options_(options) {
   if (options_.workers < 1) options_.workers = 1;
   live_ = std::make_unique<LiveFrames>();
+  if (options_.slurm) jobs_ = std::make_unique<JobWatcher>(options_.slurm->poll_seconds);
 }
 
 std::shared_ptr<const scenes::Frame> Scheduler::live_frame(const std::string& run_id, bool& running) {
@@ -73,6 +100,11 @@ void Scheduler::committed(const std::string& id, std::int64_t seq) {
 storage::EventRecord Scheduler::append(RunState& st, const std::string& id, const std::string& type,
                                        const std::string& payload) {
   std::lock_guard lock(st.m);
+  return append_locked(st, id, type, payload);
+}
+
+storage::EventRecord Scheduler::append_locked(RunState& st, const std::string& id, const std::string& type,
+                                              const std::string& payload) {
   auto rec = store_.append(id, st.version, type, payload);
   st.version = rec.version;
   committed(id, rec.seq);
@@ -80,6 +112,7 @@ storage::EventRecord Scheduler::append(RunState& st, const std::string& id, cons
 }
 
 void Scheduler::recover() {
+  if (options_.slurm) return recover_slurm();
   std::lock_guard lock(mu_);
   for (const auto& id : store_.runs_with_status("running")) {
     const auto row = store_.run(id);
@@ -182,7 +215,12 @@ api::CancelOutcome Scheduler::cancel(const std::string& run_id) {
     }
     st = it->second;
     auto q = std::find(queue_.begin(), queue_.end(), run_id);
-    if (q != queue_.end()) {
+    bool has_job = false;  // reattached after a restart, waiting for a thread: scancel first
+    {
+      std::lock_guard run_lock(st->m);
+      has_job = !st->job_id.empty();
+    }
+    if (q != queue_.end() && !has_job) {
       // Still queued: it never runs, so it is cancelled right here.
       queue_.erase(q);
       append(*st, run_id, "cancel_requested", json{{"source", "api"}}.dump());
@@ -279,233 +317,13 @@ void Scheduler::worker_loop() {
     runs_.erase(id);
   }
 }
-
-void Scheduler::skipped_checkpoint(RunState& st, const std::string& id, int back, std::int64_t step,
-                                   const std::string& reason) {
-  std::fprintf(stderr, "granulard: run %s: checkpoint %d back unusable (%s); trying the one before\n", id.c_str(), back,
-               reason.c_str());
-  json payload = {{"back", back}, {"reason", reason.substr(0, 300)}};
-  if (step >= 0) payload["step"] = step;
-  append(st, id, "checkpoint_skipped", payload.dump());
-}
-
 void Scheduler::execute(const std::string& id, const std::shared_ptr<RunState>& st) {
+  if (options_.slurm) return execute_slurm(id, st);
   const auto row = store_.run(id);
   if (!row) return;
-  auto params = api::params_from_json(json::parse(row->params));
-  params.threads = std::max(1, std::min(params.threads, options_.threads_per_run));
-
-  const json old_progress = json::parse(row->progress.empty() ? "{}" : row->progress, nullptr, false);
-  double wall_before = 0.0;  // wall time of earlier sessions of this run
-  if (old_progress.is_object() && old_progress.contains("wall_seconds") && old_progress["wall_seconds"].is_number())
-    wall_before = old_progress["wall_seconds"].get<double>();
-
-  std::optional<scenes::ScenarioRun> run;
-  if (row->status == "interrupted") {
-    // The newest usable checkpoint: one that fails its checksum or does not restore is
-    // recorded as skipped and the one before it is tried; with none left, start over.
-    for (int back = 0; !run; ++back) {
-      std::optional<storage::Checkpoint> cp;
-      try {
-        cp = store_.checkpoint_back(id, back);
-      } catch (const storage::CorruptCheckpointError& e) {
-        skipped_checkpoint(*st, id, back, -1, e.what());
-        continue;
-      }
-      if (!cp) break;
-      try {
-        run.emplace(scenes::ScenarioRun::restore(params, cp->blob));
-      } catch (const std::exception& e) {
-        skipped_checkpoint(*st, id, back, cp->step, e.what());
-        run.reset();
-        continue;
-      }
-      store_.discard_frames_after(id, cp->step);  // the resumed run records them again
-      append(*st, id, "resumed", json{{"step", cp->step}, {"sim_time", cp->sim_time}}.dump());
-    }
-    if (!run) wall_before = 0.0;
-  }
-  if (!run) {
-    // The scene is built here, once (the submit estimated it from the parameters alone);
-    // cancel() and begin_stop() stop its placement loops through stop_build.
-    auto built = scenes::ScenarioRun::build(params, &st->stop_build);
-    if (auto* err = std::get_if<scenes::BuildError>(&built)) {
-      if (err->message == scenes::kBuildCancelled) {
-        if (st->cancel)
-          append(*st, id, "cancelled", json{{"reason", "cancelled by request while the scene was built"}}.dump());
-        return;  // stopping: the run is still queued in the store and starts again next time
-      }
-      append(*st, id, "failed", json{{"reason", err->message}, {"pointer", err->pointer}}.dump());
-      return;
-    }
-    run.emplace(std::move(std::get<scenes::ScenarioRun>(built)));
-    store_.discard_frames_after(id, -1);  // a run started over keeps no frame of before
-    const auto& sim = run->simulation();
-    append(*st, id, "started",
-           json{{"dt", sim.dt()}, {"spheres", sim.sphere_count()}, {"threads", params.threads},
-                {"engine_version", std::string(engine::engine_version())}}
-               .dump());
-  }
-
-  std::vector<storage::SampleRow> buffer;
-  double trajectory_bytes = static_cast<double>(store_.trajectory_info(id).bytes);
-  bool trajectory_full = false;
-  // Past its volume bound a run fails with the reason; its samples are never thinned.
-  api::VolumeMeter meter(options_.max_samples_per_series, options_.max_run_bytes);
-  std::optional<std::string> over_volume;
-  auto flush = [&] {
-    if (buffer.empty()) return;
-    std::lock_guard lock(st->m);
-    const auto rec = store_.append_samples(id, st->version, buffer);
-    st->version = rec.version;
-    committed(id, rec.seq);
-    buffer.clear();
-  };
-  auto collect = [&] {
-    for (auto& s : run->drain_samples())
-      if (std::isfinite(s.t) && std::isfinite(s.value) && !over_volume && !(over_volume = meter.add(s.name)))
-        buffer.push_back({std::move(s.name), s.t, s.value});
-    for (const auto& e : run->drain_events()) {
-      json payload = {{"t", e.t}};
-      for (const auto& [k, v] : e.fields) payload[k] = finite_or_null(v);
-      if (is_domain_event_type(e.type)) {
-        flush();  // keep samples and domain events in time order in the log
-        append(*st, id, e.type, payload.dump());
-      } else {
-        payload["type"] = e.type;
-        append(*st, id, "warning", payload.dump());
-      }
-    }
-    if (buffer.size() >= options_.sample_batch) flush();
-    if (auto frames = run->drain_frames(); !frames.empty() && !trajectory_full) {
-      // The submit was refused if its estimate passed the limit; a run whose frames come
-      // out larger than estimated (a heap that waits longer) stops recording at it.
-      std::vector<storage::TrajectoryFrame> stored;
-      for (auto& f : frames) {
-        trajectory_bytes += static_cast<double>(f.x.size()) * storage::kTrajectoryBytesPerSphere;
-        if (trajectory_bytes > options_.max_trajectory_bytes) {
-          trajectory_full = true;
-          append(*st, id, "warning", json{{"type", "trajectory_limit"}, {"t", f.t},
-                                         {"reason", "the trajectory reached --max-trajectory-bytes; later frames are not recorded"}}.dump());
-          break;
-        }
-        stored.push_back(stored_frame(std::move(f)));
-      }
-      store_.put_frames(id, stored);
-    }
-  };
-  // The live frame at the sampling interval of simulated time (at most once per chunk).
-  const double live_interval = params.sampling.interval;
-  double next_live = -1.0;
-  auto publish_live = [&] {
-    const double t = run->simulation().time();
-    if (t < next_live) return;
-    live_->publish(id, run->frame());
-    next_live = (std::floor(t / live_interval) + 1.0) * live_interval;
-  };
-  auto checkpoint = [&] {
-    flush();  // samples up to the checkpoint must be stored before it
-    const auto p = run->progress();
-    storage::Checkpoint cp{id, static_cast<std::int64_t>(p.step), p.sim_time, run->checkpoint()};
-    std::lock_guard lock(st->m);
-    const auto rec = store_.put_checkpoint(id, st->version, cp);
-    st->version = rec.version;
-    committed(id, rec.seq);
-  };
-
-  const auto session_start = Clock::now();
-  auto last_progress = Clock::now(), last_checkpoint = Clock::now();
-  const double fraction_start = run->progress().fraction;
-  std::uint64_t steps_since_checkpoint = 0, steps_interval = 0;
-  auto interval_start = Clock::now();
-  double rate = 0.0;  // sphere-steps per second over the last progress interval
-  auto progress = [&] {
-    const auto p = run->progress();
-    const double interval = seconds_since(interval_start);
-    if (interval > 0 && steps_interval > 0)
-      rate = static_cast<double>(steps_interval) * static_cast<double>(run->simulation().sphere_count()) / interval;
-    steps_interval = 0;
-    interval_start = Clock::now();
-    const double session = seconds_since(session_start);
-    json eta;  // from this session's pace
-    if (p.fraction > fraction_start && p.fraction < 1.0)
-      eta = session * (1.0 - p.fraction) / (p.fraction - fraction_start);
-    else if (p.fraction >= 1.0)
-      eta = 0.0;
-    append(*st, id, "progress",
-           json{{"phase", p.phase}, {"step", p.step}, {"sim_time", p.sim_time},
-                {"sim_time_end", finite_or_null(p.sim_time_end)}, {"fraction", finite_or_null(p.fraction)},
-                {"wall_seconds", wall_before + session}, {"eta_seconds", eta},
-                {"sphere_steps_per_second", rate}}
-               .dump());
-    last_progress = Clock::now();
-  };
-
-  std::uint64_t chunk = 20;
-  std::string phase = run->progress().phase;
-  progress();
-  publish_live();
-  for (;;) {
-    if (st->cancel) {
-      collect();
-      flush();
-      append(*st, id, "cancelled", json{{"reason", "cancelled by request"}, {"step", run->progress().step}}.dump());
-      return;
-    }
-    if (stopping_) {
-      collect();
-      checkpoint();
-      const auto p = run->progress();
-      append(*st, id, "interrupted",
-             json{{"reason", "daemon shutdown"}, {"step", p.step}, {"sim_time", p.sim_time}}.dump());
-      return;
-    }
-    const auto t0 = Clock::now();
-    const auto step_before = run->simulation().step_count();
-    const auto status = run->advance(chunk);
-    const double took = seconds_since(t0);
-    const auto advanced = run->simulation().step_count() - step_before;
-    steps_interval += advanced;
-    steps_since_checkpoint += advanced;
-    // Keep each advance() near chunk_seconds so cancel and shutdown answer quickly.
-    if (took < options_.chunk_seconds * 0.5 && chunk < (1u << 24))
-      chunk *= 2;
-    else if (took > options_.chunk_seconds * 2 && chunk > 1)
-      chunk /= 2;
-    collect();
-    publish_live();
-    if (over_volume) {
-      flush();
-      append(*st, id, "failed", json{{"reason", *over_volume}, {"step", run->progress().step}}.dump());
-      return;
-    }
-    if (!status.ok) {
-      flush();
-      append(*st, id, "failed", json{{"reason", status.reason}, {"step", run->progress().step}}.dump());
-      return;
-    }
-    if (run->finished()) {
-      collect();
-      progress();
-      checkpoint();  // the final state, for snapshots
-      json summary = json::object();
-      for (const auto& [k, v] : run->summary()) summary[k] = finite_or_null(v);
-      append(*st, id, "completed", json{{"summary", summary}}.dump());
-      return;
-    }
-    const auto p_phase = run->progress().phase;
-    if (seconds_since(last_progress) >= options_.progress_seconds || p_phase != phase) {
-      phase = p_phase;
-      flush();
-      progress();
-    }
-    if ((options_.checkpoint_steps > 0 && steps_since_checkpoint >= options_.checkpoint_steps) ||
-        seconds_since(last_checkpoint) >= options_.checkpoint_seconds) {
-      checkpoint();
-      steps_since_checkpoint = 0;
-      last_checkpoint = Clock::now();
-    }
-  }
+  StoreSink sink(*this, *st, id);
+  drive_run(sink, {id, json::parse(row->params), row->status, row->progress, options_.threads_per_run}, options_,
+            {&st->cancel, &stopping_, &st->stop_build});
 }
 
 }  // namespace granular::service

@@ -1,6 +1,7 @@
 // The store under faults from outside (issue 18.5, 18.7): a write lock another process holds
 // (retried up to --busy-timeout, then the run fails naming the lock) and a corrupt newest
 // checkpoint (the run resumes from the one before, recorded as checkpoint_skipped).
+#include <memory>
 #include <sqlite3.h>
 
 #include "harness.hpp"
@@ -20,7 +21,9 @@ struct OtherConnection {
 };
 
 TEST(StoreFaults, BusyTimeoutDefaultsToAMinuteOrMore) {
-  EXPECT_GE(service::DaemonOptions{}.busy_timeout_ms, 60000);
+  // A named object: GCC 12 warns of a maybe-uninitialized string in the temporary's copy.
+  const auto defaults = std::make_unique<service::DaemonOptions>();
+  EXPECT_GE(defaults->busy_timeout_ms, 60000);
   EXPECT_GE(storage::StoreOptions{}.busy_timeout_ms, 60000);
 }
 

@@ -12,6 +12,7 @@
 #include "granular/api/http_server.hpp"
 #include "granular/storage/store.hpp"
 #include "granular/service/scheduler.hpp"
+#include "granular/service/slurm.hpp"
 
 namespace granular::service {
 
@@ -22,6 +23,8 @@ struct DaemonOptions {
   SchedulerOptions scheduler;
   int busy_timeout_ms = 60000;  ///< --busy-timeout: a write waits this long for another process's lock
   api::ApiConfig api;
+  std::string executor = "local";  ///< --executor: local (runs on the daemon's threads) or slurm
+  SlurmOptions slurm;              ///< --slurm-* and --worker-* (executor slurm)
 };
 
 /// True for 127.0.0.0/8, ::1 and "localhost": no token needed there.
@@ -47,12 +50,16 @@ class Daemon {
   api::HttpServer& server() { return server_; }
 
  private:
+  void start_worker_endpoint();
   DaemonOptions options_;
   std::unique_ptr<storage::Store> store_;
   std::unique_ptr<Scheduler> scheduler_;
   std::unique_ptr<api::Api> api_;
   api::HttpServer server_;
   std::thread listener_;
+  // The Slurm executor's worker endpoint (worker_endpoint.cpp): a server of its own.
+  std::unique_ptr<httplib::Server> worker_server_;
+  std::thread worker_listener_;
   int port_ = 0;
   bool stopped_ = false;
 };

@@ -23,6 +23,27 @@
 namespace granular::service {
 
 class LiveFrames;
+class JobWatcher;
+class StoreSink;
+struct SlurmOptions;
+
+/// One request of a Slurm job's worker to the daemon's worker endpoint (worker_endpoint.cpp),
+/// or one the worker spooled to the shared folder while the daemon was unreachable.
+struct WorkerOp {
+  std::string run_id;
+  int attempt = 0;
+  std::string token;
+  std::string kind;     ///< start, get_checkpoint, event, samples, checkpoint, frames, discard_frames
+  std::int64_t k = -1;  ///< event, samples, checkpoint: the attempt's records before this one
+  std::map<std::string, std::string> query;  ///< back, step, sim_time, after
+  std::string body;
+};
+struct WorkerAnswer {
+  int status = 200;
+  std::string content_type = "application/json";
+  std::string body;
+  std::map<std::string, std::string> headers;
+};
 
 struct SchedulerOptions {
   int workers = 1;
@@ -38,6 +59,9 @@ struct SchedulerOptions {
   double max_trajectory_bytes = 256e6; ///< a run stops recording frames here (submits are refused before)
   double max_samples_per_series = 0;   ///< a run recording more fails (api::VolumeMeter); 0 = unbounded
   double max_run_bytes = 0;            ///< ... or whose samples pass this many bytes
+  /// The Slurm executor (slurm.hpp); null = the local one, runs on the workers' threads.
+  /// With it each worker thread holds one Slurm job at a time (--workers = jobs at once).
+  std::shared_ptr<const SlurmOptions> slurm;
 };
 
 class Scheduler final : public api::Backend {
@@ -67,13 +91,25 @@ class Scheduler final : public api::Backend {
   scenes::CostModel cost_model() override;
   std::shared_ptr<const scenes::Frame> live_frame(const std::string& run_id, bool& running) override;
 
+  /// The worker endpoint's requests: checked against the run's current attempt and token,
+  /// each record taken once (k), bad input answered 4xx (worker_endpoint.cpp).
+  WorkerAnswer worker_op(const WorkerOp& op, bool spooled = false);
+
  private:
+  friend class StoreSink;
   struct RunState {
     std::mutex m;              // serialises appends of this run
     std::int64_t version = 0;  // expected version for the next append
     std::atomic<bool> cancel{false};
     std::atomic<bool> stop_build{false};  // cancel or shutdown: read by the scene's placement loops
     bool running = false;
+    // Slurm executor, under m: the current attempt's job, its token's hash and the records
+    // its worker has delivered (the next one must carry k = worker_records).
+    int attempt = 0;
+    std::string job_id;
+    std::string token_sha256;
+    std::int64_t worker_records = 0;
+    std::string last_end;  // how the previous job ended, for the failure after the last attempt
   };
 
   std::shared_ptr<RunState> track(const std::string& id, std::int64_t version, std::int64_t last_seq);
@@ -82,8 +118,14 @@ class Scheduler final : public api::Backend {
   void committed(const std::string& id, std::int64_t seq);
   void worker_loop();
   void execute(const std::string& id, const std::shared_ptr<RunState>& st);
-  /// Records a kept checkpoint (`back` places before the newest) that could not be resumed.
-  void skipped_checkpoint(RunState& st, const std::string& id, int back, std::int64_t step, const std::string& reason);
+  // The Slurm executor (slurm_executor.cpp): submit, watch and resubmit one run's jobs;
+  // recover() reattaches to the jobs a previous daemon left.
+  void execute_slurm(const std::string& id, const std::shared_ptr<RunState>& st);
+  bool submit_job(const std::string& id, RunState& st);
+  void recover_slurm();
+  void ingest_spool(const std::string& id, int attempt);
+  storage::EventRecord append_locked(RunState& st, const std::string& id, const std::string& type,
+                                     const std::string& payload);
 
   storage::Store& store_;
   SchedulerOptions options_;
@@ -102,7 +144,8 @@ class Scheduler final : public api::Backend {
   std::optional<scenes::CostModel> cost_;
   std::thread cost_probe_;
 
-  std::unique_ptr<LiveFrames> live_;  // one frame per running run (frames.hpp)
+  std::unique_ptr<LiveFrames> live_;
+  std::unique_ptr<JobWatcher> jobs_;  // Slurm executor only  // one frame per running run (frames.hpp)
 
   std::mutex ev_mu_;  // newest committed seq per run, for live streams
   std::condition_variable ev_cv_;
