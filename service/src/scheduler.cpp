@@ -239,6 +239,7 @@ api::CancelOutcome Scheduler::cancel(const std::string& run_id) {
     st->version = rec.version;
     committed(run_id, rec.seq);
   }
+  if (options_.slurm) cv_.notify_all();  // the run's thread scancels its job now
   return api::CancelOutcome::requested;
 }
 

@@ -58,6 +58,12 @@ JobState JobWatcher::state(const std::string& job_id) {
   if (!listed_ || std::chrono::duration<double>(now - last_).count() >= poll_) refresh();
   if (!listed_) return {};  // squeue failed: unknown, keep waiting
   auto it = states_.find(job_id);
+  if (it == states_.end() && last_ <= asked_.try_emplace(job_id, now).first->second) {
+    // Listed before this job was first asked about (submitted since): list again.
+    refresh();
+    if (!listed_) return {};
+    it = states_.find(job_id);
+  }
   if (it == states_.end()) {
     // squeue lists every job the controller knows; it was listed after sbatch returned,
     // so one missing now ended and was purged.

@@ -190,7 +190,7 @@ void Scheduler::execute_slurm(const std::string& id, const std::shared_ptr<RunSt
         break;
       }
       std::unique_lock lock(mu_);
-      cv_.wait_for(lock, poll, [&] { return stopping_.load(); });
+      cv_.wait_for(lock, poll, [&] { return stopping_.load() || st->cancel.load(); });
     }
   }
 }

@@ -132,7 +132,9 @@ WorkerAnswer Scheduler::worker_op(const WorkerOp& op, bool spooled) {
   if (op.attempt != st->attempt || st->job_id.empty())
     return problem(409, "attempt " + std::to_string(op.attempt) + " is not the run's current one (" +
                             std::to_string(st->attempt) + "): another job has taken the run over");
-  if (st->cancel) return problem(409, "the run was cancelled");
+  // A cancel asked for is not refused here: the executor's scancel ends the job (state
+  // CANCELLED) and records "cancelled"; what arrives until then is what a local run records
+  // in the chunk before it sees the flag.
   const std::string& id = op.run_id;
   try {
     if (op.kind == "start") {

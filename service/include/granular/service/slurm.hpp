@@ -63,6 +63,7 @@ class JobWatcher {
   std::chrono::steady_clock::time_point last_{};
   bool listed_ = false;
   std::map<std::string, JobState> states_;
+  std::map<std::string, std::chrono::steady_clock::time_point> asked_;  // when each job was first asked about
 };
 
 }  // namespace granular::service
