@@ -78,7 +78,7 @@ JobState JobWatcher::state(const std::string& job_id) {
 
 void JobWatcher::refresh() {
   last_ = std::chrono::steady_clock::now();
-  const auto r = run_command({"squeue", "-h", "-t", "all", "-o", "%i|%T|%r"});
+  const auto r = run_command({"squeue", "--me", "-h", "-t", "all", "-o", "%i|%T|%r"});
   if (r.status != 0) {
     listed_ = false;
     return;

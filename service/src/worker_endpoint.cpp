@@ -132,9 +132,10 @@ WorkerAnswer Scheduler::worker_op(const WorkerOp& op, bool spooled) {
   if (op.attempt != st->attempt || st->job_id.empty())
     return problem(409, "attempt " + std::to_string(op.attempt) + " is not the run's current one (" +
                             std::to_string(st->attempt) + "): another job has taken the run over");
-  // A cancel asked for is not refused here: the executor's scancel ends the job (state
-  // CANCELLED) and records "cancelled"; what arrives until then is what a local run records
-  // in the chunk before it sees the flag.
+  // After a cancel the executor's scancel ends the job and records "cancelled": what the
+  // worker sends until then is taken and dropped, so that it does not exit on a refusal
+  // first (a job that ends by itself is FAILED or COMPLETED in Slurm, not CANCELLED).
+  if (st->cancel && op.kind != "start" && op.kind != "get_checkpoint") return ok({{"cancelled", true}});
   const std::string& id = op.run_id;
   try {
     if (op.kind == "start") {

@@ -6,6 +6,7 @@
 #   many       20 runs submitted at once queue on the node and all complete
 #   restart    a daemon killed with kill -9 while jobs run is restarted, reattaches to them
 #              (no job_lost, no second job) and their runs end bit-identical, events gapless
+#   badinput   the worker endpoint answers 4xx to bad tokens, attempts, records and bodies
 #   cancel     cancel of a job still pending in Slurm and of a running one
 # Usage: executor.sh GRANULARD [PORT]; prints each case's wall time.
 set -euo pipefail
@@ -21,73 +22,9 @@ cleanup() {
 trap cleanup EXIT
 eval "export $("$here/cluster.sh" start "$dir/cluster" "$port")"
 
-fail() { echo "FAIL: $*" >&2; exit 1; }
-t_start=$(date +%s.%N)
-lap() { local now; now=$(date +%s.%N); printf 'case %-9s %6.1f s\n' "$1" "$(echo "$now - $t_start" | bc)"; t_start=$now; }
-
-# daemon NAME DB ARGS...: starts granulard serve, sets URL_<NAME> and PID_<NAME>.
-URL_local='' PID_local='' URL_slurm='' PID_slurm=
-daemon() {
-  local name=$1 db=$2; shift 2
-  "$bin" serve --port 0 --db "$db" --checkpoint-seconds 0.3 --heartbeat-ms 200 "$@" >"$dir/$name.log" 2>&1 &
-  local pid=$!
-  pids+=("$pid")
-  for _ in $(seq 100); do
-    local url; url=$(grep -o 'http://[^ ]*' "$dir/$name.log" | head -1 || true)
-    if [ -n "$url" ]; then printf -v "URL_$name" %s "$url"; printf -v "PID_$name" %s "$pid"; return; fi
-    sleep 0.1
-  done
-  cat "$dir/$name.log" >&2; fail "daemon $name did not start"
-}
-scene() {  # sim_time seed: a drum of 20 composite grains (tests/service/harness.hpp's tiny_drum)
-  printf '{"scenario":"drum","preset":"quick","seed":%s,"grains":{"model":"composite","count":20},"drum":{"diameter":50,"omega":0.05,"settle_max_time":0.5},"duration":{"sim_time":%s},"sampling":{"interval":0.05}}' "$2" "$1"
-}
-submit() {  # url body -> run id
-  curl -sf -X POST "$1/runs" -H 'Content-Type: application/json' -d "$2" | jq -r .id
-}
-status() { curl -sf "$1/runs/$2" | jq -r .status; }
-wait_status() {  # url id wanted seconds
-  for _ in $(seq $(( $4 * 5 ))); do
-    local s; s=$(status "$1" "$2" || echo "?")
-    [ "$s" = "$3" ] && return 0
-    case "$s" in succeeded|failed|cancelled) [ "$s" = "$3" ] || break ;; esac
-    sleep 0.2
-  done
-  curl -s "$1/runs/$2" >&2; fail "run $2: status $(status "$1" "$2"), wanted $3"
-}
-events() {  # url id: every event of the run, paged, as {"events": [...]}
-  local after=0 page n all='[]'
-  while :; do
-    page=$(curl -sf "$1/runs/$2/events?limit=1000&after=$after") || fail "events of $2"
-    all=$(jq -c --argjson a "$all" '$a + .events' <<<"$page")
-    n=$(jq '.events | length' <<<"$page")
-    [ "$n" -lt 1000 ] && break
-    after=$(jq '.events | last | .seq' <<<"$page")
-  done
-  jq -c '{events: .}' <<<"$all"
-}
-count() { events "$1" "$2" | jq "[.events[] | select(.type == \"$3\")] | length"; }
-job_of() { events "$1" "$2" | jq -r '[.events[] | select(.type == "job_submitted")] | last | .payload.job_id'; }
-observables() {  # url id -> every series' points, one JSON document
-  local names; names=$(curl -sf "$1/runs/$2/observables" | jq -r '.observables[] | select(.has_samples) | .name')
-  [ -n "$names" ] || fail "run $2 has no observables"
-  for n in $names; do printf '%s ' "$n"; curl -sf "$1/runs/$2/observables/$n" | jq -c .points; done
-}
-same_as_reference() {  # url id
-  observables "$1" "$2" >"$dir/obs-$2"
-  cmp -s "$dir/obs-$2" "$dir/obs-ref" || fail "run $2: observables differ from the local executor's"
-}
-gapless() {  # url id: versions 1..N, each once
-  events "$1" "$2" | jq -e '[.events[].version] as $v | $v == [range(1; ($v | length) + 1)]' >/dev/null ||
-    fail "run $2: the event versions have a gap"
-}
-running_with_checkpoint() {  # url id seconds
-  for _ in $(seq $(( $3 * 5 ))); do
-    if [ "$(status "$1" "$2")" = running ] && [ "$(count "$1" "$2" checkpoint)" -ge 1 ]; then return 0; fi
-    sleep 0.2
-  done
-  fail "run $2 did not reach a checkpoint"
-}
+# shellcheck source=tests/slurm/lib.sh
+. "$here/lib.sh"
+URL_local='' PID_local='' URL_slurm='' PID_slurm=''  # set by daemon()
 
 # The reference: the local executor.
 daemon local "$dir/local.db" --workers 1
@@ -151,6 +88,37 @@ wait_status "$URL_slurm" "$l1" running 60
 wait_status "$URL_slurm" "$l2" running 60
 job3=$(job_of "$URL_slurm" "$l3")
 [ "$(squeue -h -j "$job3" -o %T)" = PENDING ] || fail "the third job is not pending"
+lap cancel-setup
+# badinput: the worker endpoint answers 4xx to every bad request (the pending run's worker has
+# not started, so its record count stays 0) and the daemon still serves.
+spool="$dir/slurm.db.slurm"; wurl=$(cat "$spool/daemon-url"); tok=$(cat "$spool/$l3/token-a1")
+expect() {  # code, what, curl args...
+  local want=$1 what=$2 got; shift 2
+  got=$(curl -s -o /dev/null -w '%{http_code}' "$@")
+  [ "$got" = "$want" ] || fail "worker endpoint, $what: $got, wanted $want"
+}
+w="$wurl/worker/v1/runs/$l3"; auth=(-H "Authorization: Bearer $tok" -H "X-Granulard-Attempt: 1")
+expect 401 "wrong token" -X POST "$w/events?k=0" -H "Authorization: Bearer nope" -H "X-Granulard-Attempt: 1" -d '{}'
+expect 401 "no token" "$w/start"
+expect 409 "old attempt" "$w/start" -H "Authorization: Bearer $tok" -H "X-Granulard-Attempt: 0"
+expect 404 "unknown run" "$wurl/worker/v1/runs/r0000000000000000/start" "${auth[@]}"
+expect 404 "no such route" "$wurl/worker/v1/runs/$l3/nothing" "${auth[@]}"
+records=$(curl -sf "$w/start" "${auth[@]}" | jq .records)
+[ "$records" = 0 ] || fail "the pending run has $records worker records"
+expect 400 "no k" -X POST "$w/events" "${auth[@]}" -d '{"type":"progress","payload":{}}'
+expect 409 "a gap in k" -X POST "$w/events?k=5" "${auth[@]}" -d '{"type":"progress","payload":{}}'
+expect 400 "not JSON" -X POST "$w/events?k=0" "${auth[@]}" -d '{"type":'
+expect 400 "payload not an object" -X POST "$w/events?k=0" "${auth[@]}" -d '{"type":"progress","payload":[1]}'
+expect 422 "a daemon's event type" -X POST "$w/events?k=0" "${auth[@]}" -d '{"type":"submitted","payload":{}}'
+expect 409 "progress while queued" -X POST "$w/events?k=0" "${auth[@]}" -d '{"type":"progress","payload":{}}'
+expect 400 "bad sample" -X POST "$w/samples?k=0" "${auth[@]}" -d '{"samples":[["theta","x",1]]}'
+expect 400 "checkpoint without step" -X POST "$w/checkpoint?k=0&sim_time=1" "${auth[@]}" --data-binary x
+expect 400 "checkpoint at NaN" -X POST "$w/checkpoint?k=0&step=1&sim_time=nan" "${auth[@]}" --data-binary x
+expect 400 "bad frame" -X POST "$w/frames" "${auth[@]}" -d '{"frames":[{"step":1,"t":0,"x":[1],"y":[]}]}'
+expect 400 "bad back" "$w/checkpoint?back=-1" "${auth[@]}"
+expect 404 "no checkpoint" "$w/checkpoint?back=0" "${auth[@]}"
+[ "$(status "$URL_slurm" "$l3")" = queued ] || fail "bad worker requests changed the run"
+lap badinput
 for id in "$l3" "$l1"; do
   job=$(job_of "$URL_slurm" "$id")
   curl -sf -X POST "$URL_slurm/runs/$id/cancel" >/dev/null
