@@ -28,9 +28,15 @@ sweep() {  # url -> wall seconds of clients/sweep over the seeds (it submits, wa
 }
 daemon local "$dir/local.db" --workers 2 --checkpoint-seconds 30
 local_s=$(sweep "$URL_local" local)
+
 daemon slurm "$dir/slurm.db" --executor slurm --workers "$n" --checkpoint-seconds 30
 slurm_s=$(sweep "$URL_slurm" slurm)
 cmp -s <(cut -d, -f1,2 "$dir/sweep-local.csv") <(cut -d, -f1,2 "$dir/sweep-slurm.csv") ||
   fail "the two sweeps' summaries differ"
-printf '{"runs": %s, "sim_time": %s, "cpus": %s, "local_workers_2_seconds": %.1f, "slurm_seconds": %.1f}\n' \
-  "$n" "$sim_time" "$(nproc)" "$local_s" "$slurm_s"
+mean_run() {  # url name -> mean of the runs' own wall_seconds (progress), the compute part
+  tail -n +2 "$dir/sweep-$2.csv" | cut -d, -f3 | while read -r id; do curl -sf "$1/runs/$id" | jq .progress.wall_seconds; done |
+    jq -s 'add / length'
+}
+local_run=$(mean_run "$URL_local" local); slurm_run=$(mean_run "$URL_slurm" slurm)
+printf '{"runs": %s, "sim_time": %s, "cpus": %s, "local_workers_2_seconds": %.1f, "slurm_seconds": %.1f, "run_wall_seconds_mean": {"local": %.2f, "slurm": %.2f}}\n' \
+  "$n" "$sim_time" "$(nproc)" "$local_s" "$slurm_s" "$local_run" "$slurm_run"
