@@ -12,18 +12,10 @@
 set -euo pipefail
 bin=${1:?granulard binary}; port=${2:-26827}
 here=$(cd "$(dirname "$0")" && pwd)
-dir=$(mktemp -d)
-pids=()
-cleanup() {
-  for p in "${pids[@]}"; do kill -9 "$p" 2>/dev/null || true; done
-  "$here/cluster.sh" stop "$dir"
-  rm -rf "$dir"
-}
-trap cleanup EXIT
-eval "export $("$here/cluster.sh" start "$dir/cluster" "$port")"
 
 # shellcheck source=tests/slurm/lib.sh
 . "$here/lib.sh"
+start_cluster "$port"
 URL_local='' PID_local='' URL_slurm='' PID_slurm=''  # set by daemon()
 
 # The reference: the local executor.

@@ -1,6 +1,21 @@
 # Helpers of the Slurm executor's tests and measurements (sourced): daemons on free ports,
-# submit, wait, events, observables. Needs $bin (granulard), $dir (scratch) and the pids array.
-# shellcheck shell=bash disable=SC2154  # bin and dir are the caller's
+# submit, wait, events, observables. Needs $bin (granulard) and $here (this folder).
+# shellcheck shell=bash disable=SC2154  # bin and here are the caller's
+# start_cluster PORT: a scratch folder $dir, the test cluster in it, and a trap that kills
+# the daemons started (pids) and the cluster and removes the folder.
+start_cluster() {
+  dir=$(mktemp -d)
+  pids=()
+  trap cleanup EXIT
+  local conf
+  conf=$("$here/cluster.sh" start "$dir/cluster" "$1") || exit $?  # 77 (not root): skipped
+  export "${conf?}"
+}
+cleanup() {
+  for p in "${pids[@]}"; do kill -9 "$p" 2>/dev/null || true; done
+  "$here/cluster.sh" stop "$dir"
+  rm -rf "$dir"
+}
 fail() { echo "FAIL: $*" >&2; exit 1; }
 t_start=$(date +%s.%N)
 lap() { local now; now=$(date +%s.%N); printf 'case %-9s %6.1f s\n' "$1" "$(echo "$now - $t_start" | bc)"; t_start=$now; }

@@ -6,17 +6,9 @@
 set -euo pipefail
 bin=${1:?granulard binary}; n=${2:-20}; sim_time=${3:-0.5}; port=${4:-26837}
 here=$(cd "$(dirname "$0")" && pwd)
-dir=$(mktemp -d)
-pids=()
-cleanup() {
-  for p in "${pids[@]}"; do kill -9 "$p" 2>/dev/null || true; done
-  "$here/cluster.sh" stop "$dir"
-  rm -rf "$dir"
-}
-trap cleanup EXIT
-eval "export $("$here/cluster.sh" start "$dir/cluster" "$port")"
 # shellcheck source=tests/slurm/lib.sh
 . "$here/lib.sh"
+start_cluster "$port"
 URL_local='' URL_slurm=''  # set by daemon()
 
 sweep() {  # url -> wall seconds of clients/sweep over the seeds (it submits, waits, collects)
