@@ -318,6 +318,7 @@ void Scheduler::worker_loop() {
     runs_.erase(id);
   }
 }
+
 void Scheduler::execute(const std::string& id, const std::shared_ptr<RunState>& st) {
   if (options_.slurm) return execute_slurm(id, st);
   const auto row = store_.run(id);

@@ -1,7 +1,9 @@
 // The scheduler: a queue of runs and N workers. Each worker drives a ScenarioRun and
 // records its life in the store (started/resumed, progress, samples, the scene's domain
 // events, checkpoints, completed/failed/cancelled/interrupted). It is the only writer of a run's
-// events while the daemon is up, so it keeps each run's expected version itself.
+// events while the daemon is up, so it keeps each run's expected version itself. With the
+// Slurm executor (SchedulerOptions::slurm) a worker holds one Slurm job instead and the
+// job's `granulard worker` records through worker_op() (docs/cluster.md).
 #pragma once
 
 #include <atomic>
