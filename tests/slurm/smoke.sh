@@ -5,7 +5,8 @@ set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
 dir=$(mktemp -d)
 trap '"$here/cluster.sh" stop "$dir"; rm -rf "$dir"' EXIT
-eval "export $("$here/cluster.sh" start "$dir" "${1:-26817}")"
+conf=$("$here/cluster.sh" start "$dir" "${1:-26817}") || exit $?  # 77 (not root): skipped
+export "${conf?}"
 
 state() { scontrol show job "$1" | sed -n 's/.*JobState=\([A-Z_]*\).*/\1/p'; }
 wait_state() {  # job, wanted state, seconds
