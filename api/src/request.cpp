@@ -209,6 +209,13 @@ struct Walker {
   }
 };
 
+/// Thrown by DuplicateKeys past kMaxJsonDepth.
+struct TooDeep {};
+
+/// A request nests 3 levels (/drum/diameter); anything far deeper is refused as it is read.
+/// Each open level keeps its JSON pointer, so 1e5 levels (a body of '[') cost 1e10 bytes.
+constexpr std::size_t kMaxJsonDepth = 64;
+
 /// Finds the first key given twice in one object while the body is parsed (JSON allows it
 /// and the library keeps the last; a request that says two things is refused instead).
 struct DuplicateKeys {
@@ -221,6 +228,7 @@ struct DuplicateKeys {
   bool operator()(int, json::parse_event_t event, json& parsed) {
     using E = json::parse_event_t;
     if (event == E::object_start || event == E::array_start) {
+      if (pointers.size() >= kMaxJsonDepth) throw TooDeep{};
       std::string ptr;
       if (!pointers.empty()) ptr = pointers.back() + "/" + (is_object.back() ? escape_token(last_key) : std::string("-"));
       pointers.push_back(std::move(ptr));
@@ -265,6 +273,10 @@ std::variant<ParsedRequest, Problem> parse_run_request(std::string_view body, co
   DuplicateKeys dup;
   try {
     doc = json::parse(body.begin(), body.end(), std::ref(dup));
+  } catch (const TooDeep&) {
+    return field_problem(400, "Malformed JSON",
+                         {{"", "", "the body nests objects and arrays deeper than " + std::to_string(kMaxJsonDepth) +
+                                       " levels"}});
   } catch (const json::parse_error& e) {
     // Our own words and the byte offset; the library's message is not for users.
     return field_problem(400, "Malformed JSON",

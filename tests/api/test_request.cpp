@@ -126,6 +126,22 @@ TEST(Request, DuplicateKeysAreRefusedWithTheirPointer) {
   ok(json::parse(R"({"scenario":"drum","grains":{"count":5},"drum":{"diameter":80}})"));
 }
 
+TEST(Request, DeepNestingIsRefusedAsItIsRead) {
+  // A megabyte of '[' under --max-body: the duplicate-key check kept a JSON pointer per open
+  // level, quadratic in the depth (1e5 levels: 11 s and 2.2 GB under ASan). 65 levels are
+  // refused; 64 parse (and fail later, on the field, as any wrong value does).
+  auto p = bad(std::string(1000000, '['));
+  EXPECT_EQ(p.status, 400);
+  ASSERT_FALSE(p.errors.empty());
+  EXPECT_NE(p.errors[0].detail.find("deeper than 64 levels"), std::string::npos) << p.errors[0].detail;
+  const auto nested = [](int levels) {
+    return R"({"scenario":"drum","seed":)" + std::string(static_cast<std::size_t>(levels - 1), '[') +
+           std::string(static_cast<std::size_t>(levels - 1), ']') + "}";
+  };
+  EXPECT_NE(bad(nested(65)).errors[0].detail.find("deeper than 64"), std::string::npos);
+  EXPECT_EQ(bad(nested(64)).errors[0].detail.find("deeper than"), std::string::npos);
+}
+
 TEST(Request, UnknownFieldListsEachKnownNameOnce) {
   const auto p = bad(R"({"scenario":"drum","bogus":1})");
   ASSERT_FALSE(p.errors.empty());
