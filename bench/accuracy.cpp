@@ -20,6 +20,7 @@
 
 #include "granular/bench/accuracy_study.hpp"
 #include "accuracy_extra.hpp"
+#include "cli.hpp"
 #include "granular/bench/bench.hpp"
 #include "granular/plot/svg.hpp"
 
@@ -106,37 +107,30 @@ std::string plot(const std::vector<Row>& rows, const std::string& problem, const
 
 int bench_accuracy(int argc, char** argv) {
   Options o;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    if (a == "--quick") o.quick = true;
-    else if (a == "--json") o.json_out = true;
-    else if (a == "--effects") o.effects = true;
-    else if (a == "--stiff") o.stiff = true;
-    else if (a == "--no-drum") o.no_drum = true;
-    else if (a == "--out" && i + 1 < argc) o.out = argv[++i];
-    else if (a == "--only" && i + 1 < argc) o.only = argv[++i];
-    else if (a == "--steps" && i + 1 < argc) o.steps = std::atol(argv[++i]);
-    else if (a == "--warmup" && i + 1 < argc) o.warmup = std::atol(argv[++i]);
-    else if (a == "--help" || a == "-h") {
-      std::printf(
-          "usage: granulard bench accuracy [--quick] [--json] [--out DIR] [--effects] [--stiff]\n"
-          "  integrator error against cost for velocity Verlet and Gear 3-6 (both correctors)\n"
-          "  --quick    smoke-test size (about a minute)\n"
-          "  --json     print the rows and fits as JSON on stdout\n"
-          "  --out DIR  write accuracy.md, accuracy.csv and pareto_*.svg into DIR\n"
-          "  --effects  only the cost of each effect on one scene (docs/effects_cost.md)\n"
-          "  --only CASE --steps N [--warmup W]  (with --effects) one case, N timed steps after W\n"
-          "             warm-up steps (default none), for callgrind\n"
-          "             (for instruction counts under callgrind)\n"
-          "  --no-drum  skip the drum (collisions, oscillator and gas only)\n"
-          "  --stiff    only the stiff case: the paper's damping, explicit schemes against\n"
-          "             the exact-dashpot splitting prototype\n");
-      return 0;
-    } else {
-      std::fprintf(stderr, "granulard bench accuracy: unknown option '%s' (see --help)\n", a.c_str());
-      return 2;
-    }
-  }
+  auto usage = [](std::FILE* f) {
+    std::fputs(R"(usage: granulard bench accuracy [--quick] [--json] [--out DIR] [--effects] [--stiff]
+  integrator error against cost for velocity Verlet and Gear 3-6 (both correctors)
+  --quick    smoke-test size (about a minute)
+  --json     print the rows and fits as JSON on stdout
+  --out DIR  write accuracy.md, accuracy.csv and pareto_*.svg into DIR
+  --effects  only the cost of each effect on one scene (docs/effects_cost.md)
+  --only CASE --steps N [--warmup W]  (with --effects) one case, N timed steps after W
+             warm-up steps (default none), for callgrind
+             (for instruction counts under callgrind)
+  --no-drum  skip the drum (collisions, oscillator and gas only)
+  --stiff    only the stiff case: the paper's damping, explicit schemes against
+             the exact-dashpot splitting prototype
+)",
+               f);
+  };
+  if (auto stop = parse_cli(argc, argv, "accuracy",
+                            {flag_option("--quick", o.quick), flag_option("--json", o.json_out),
+                             flag_option("--effects", o.effects), flag_option("--stiff", o.stiff),
+                             flag_option("--no-drum", o.no_drum), text_option("--out", o.out),
+                             text_option("--only", o.only), number_option("--steps", o.steps),
+                             number_option("--warmup", o.warmup)},
+                            usage))
+    return *stop;
   const auto T0 = std::chrono::steady_clock::now();
   auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - T0).count(); };
   auto log = [&](const std::string& s) {

@@ -6,7 +6,10 @@
 #include <cstring>
 #include <functional>
 #include <initializer_list>
+#include <cstdlib>
 #include <optional>
+#include <string>
+#include <type_traits>
 
 namespace granular::bench {
 
@@ -16,6 +19,24 @@ struct CliOption {
   std::function<bool(const char*)> set;
   bool flag = false;
 };
+
+/// A flag that sets `into` to true.
+inline CliOption flag_option(const char* name, bool& into) {
+  return {name, [&into](const char*) { return into = true; }, true};
+}
+/// An option whose value is kept as text.
+inline CliOption text_option(const char* name, std::string& into) {
+  return {name, [&into](const char* v) { return into = v, true; }};
+}
+/// An option whose value is a number (atol for integers, atof otherwise, as before).
+template <class T>
+CliOption number_option(const char* name, T& into) {
+  return {name, [&into](const char* v) {
+            if constexpr (std::is_integral_v<T>) into = static_cast<T>(std::atol(v));
+            else into = static_cast<T>(std::atof(v));
+            return true;
+          }};
+}
 
 /// Parses argv[1..] against `options`; --help and -h print the usage to stdout. Returns the
 /// exit code when the benchmark must stop here (0 after --help, 2 for a bad option), or

@@ -13,6 +13,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "cli.hpp"
 #include "granular/bench/bench.hpp"
 #include "granular/engine/stability_region.hpp"
 #include "granular/plot/svg.hpp"
@@ -195,25 +196,23 @@ void write_file(const std::filesystem::path& p, const std::string& s) {
 
 int bench_stability(int argc, char** argv) {
   Options o;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    if (a == "--json") o.json_out = true;
-    else if (a == "--cells" && i + 1 < argc) o.cells = std::atoi(argv[++i]);
-    else if (a == "--da" && i + 1 < argc) o.da = std::atof(argv[++i]);
-    else if (a == "--out" && i + 1 < argc) o.out = argv[++i];
-    else if (a == "--emit-table" && i + 1 < argc) o.emit_table = argv[++i];
-    else {
-      std::printf(
-          "usage: granulard bench stability [--cells N] [--da X] [--json] [--out DIR] [--emit-table FILE]\n"
-          "  measures each scheme's stable region on x'' + gamma x' + omega^2 x = 0 (spectral radius of\n"
-          "  the engine's one-step matrix) and compares it with the table stable_dt() enforces\n"
-          "  --cells N        grid cells of gamma*dt up to the pure damper's limit (default 4000)\n"
-          "  --da X           scan step of omega*dt (default 1e-3)\n"
-          "  --out DIR        write region_<scheme>.svg and regions_log.svg into DIR\n"
-          "  --emit-table F   write the measured table as C++ source (engine/src/stability_table.cpp)\n");
-      return a == "--help" || a == "-h" ? 0 : 2;
-    }
-  }
+  auto usage = [](std::FILE* f) {
+    std::fputs(R"(usage: granulard bench stability [--cells N] [--da X] [--json] [--out DIR] [--emit-table FILE]
+  measures each scheme's stable region on x'' + gamma x' + omega^2 x = 0 (spectral radius of
+  the engine's one-step matrix) and compares it with the table stable_dt() enforces
+  --cells N        grid cells of gamma*dt up to the pure damper's limit (default 4000)
+  --da X           scan step of omega*dt (default 1e-3)
+  --out DIR        write region_<scheme>.svg and regions_log.svg into DIR
+  --emit-table F   write the measured table as C++ source (engine/src/stability_table.cpp)
+)",
+               f);
+  };
+  if (auto stop = parse_cli(argc, argv, "stability",
+                            {flag_option("--json", o.json_out), number_option("--cells", o.cells),
+                             number_option("--da", o.da), text_option("--out", o.out),
+                             text_option("--emit-table", o.emit_table)},
+                            usage))
+    return *stop;
   if (o.cells < 10 || !(o.da > 0)) {
     std::fprintf(stderr, "bench stability: --cells >= 10 and --da > 0 required\n");
     return 2;

@@ -15,29 +15,14 @@ class DrumScene final : public SceneOf<DrumState> {
   std::string_view name() const override { return "drum"; }
 
   std::vector<ParamEntry> parameters() const override {
-    std::vector<ParamEntry> t;
-    t.push_back(number_param("/drum/diameter", "L", 1.0, 1e5,
-                             "inner diameter D of the drum (the innermost points of the wall spheres)",
-                             [](ScenarioParams& p) -> double& { return drum_spec(p).diameter; }));
-    t.push_back(number_param("/drum/omega", "1/T", 0.0, 100.0,
-                             "angular velocity Omega of the clockwise rotation (magnitude)",
-                             [](ScenarioParams& p) -> double& { return drum_spec(p).omega; }));
-    t.push_back(number_param("/drum/wall_size_sd", "", 0.0, 0.45,
-                             "relative standard deviation of the wall sphere radii (their mean is the mean grain "
-                             "size, truncated at +-2 sd)",
-                             [](ScenarioParams& p) -> double& { return drum_spec(p).wall_size_sd; }));
-    t.push_back(number_param("/drum/settle_max_time", "T", 0.0, 1e6,
-                             "grains are poured row by row (the drum at rest); settling ends at the latest this "
-                             "long after the last row",
-                             [](ScenarioParams& p) -> double& { return drum_spec(p).settle_max_time; }));
-    t.push_back(number_param("/drum/settle_ke_per_grain", "M L^2/T^2", 0.0, 1e6,
-                             "settling ends early once the kinetic energy per grain is below this (and the last "
-                             "row has had its fall time); 0 = always settle for settle_max_time",
-                             [](ScenarioParams& p) -> double& { return drum_spec(p).settle_ke_per_grain; }));
-    t.push_back(number_param("/duration/revolutions", "", 0.0, 1e6,
-                             "drum: rotation in revolutions after settling (used when sim_time is 0)",
-                             [](ScenarioParams& p) -> double& { return p.duration.revolutions; }));
-    return t;
+    return fields({
+        {"/drum/diameter", "L", 1.0, 1e5, own<&DrumSpec::diameter>(), "inner diameter D of the drum (the innermost points of the wall spheres)"},
+        {"/drum/omega", "1/T", 0.0, 100.0, own<&DrumSpec::omega>(), "angular velocity Omega of the clockwise rotation (magnitude)"},
+        {"/drum/wall_size_sd", "", 0.0, 0.45, own<&DrumSpec::wall_size_sd>(), "relative standard deviation of the wall sphere radii (their mean is the mean grain size, truncated at +-2 sd)"},
+        {"/drum/settle_max_time", "T", 0.0, 1e6, own<&DrumSpec::settle_max_time>(), "grains are poured row by row (the drum at rest); settling ends at the latest this long after the last row"},
+        {"/drum/settle_ke_per_grain", "M L^2/T^2", 0.0, 1e6, own<&DrumSpec::settle_ke_per_grain>(), "settling ends early once the kinetic energy per grain is below this (and the last row has had its fall time); 0 = always settle for settle_max_time"},
+        {"/duration/revolutions", "", 0.0, 1e6, at<&ScenarioParams::duration, &DurationSpec::revolutions>(), "drum: rotation in revolutions after settling (used when sim_time is 0)"},
+    });
   }
 
   WallEstimate walls(const ScenarioParams& p) const override {
@@ -46,37 +31,23 @@ class DrumScene final : public SceneOf<DrumState> {
     return {std::numbers::pi * (D + 2.0 * r) / (2.0 * r) + 1.0, "/drum/diameter"};
   }
 
-  std::string describe(std::string_view pointer) const override {
-    if (pointer == "/grains/count") return "number of grains, poured in rows into the drum at rest";
-    if (pointer == "/duration/sim_time") return "rotation time after settling; 0 = use revolutions";
-    return {};
+  std::vector<std::pair<std::string, std::string>> descriptions() const override {
+    return {{"/grains/count", "number of grains, poured in rows into the drum at rest"},
+            {"/duration/sim_time", "rotation time after settling; 0 = use revolutions"}};
   }
 
-  bool apply_preset(std::string_view name, ScenarioParams& p) const override {
-    auto& d = drum_spec(p);
-    if (name == "paper") {
-      p.duration.revolutions = 0.5;
-      return true;
-    }
-    if (name == "quick") {
-      // 100 grains fill the drum to about the paper's 30 % (1000 grains in D = 260).
-      p.grains.count = 100;
-      d.diameter = 80.0;
-      // Omega / sqrt(g/D) kept at the paper's 0.002 / sqrt(9.81/260) = 0.0103.
-      d.omega = 0.002 * std::sqrt(260.0 / 80.0);
-      d.settle_max_time = 10.0;
-      p.duration.revolutions = 0.10;  // 0.63 rad: the slope builds up, then ~0.31 rad of statistics
-      return true;
-    }
-    return false;
-  }
-
-  std::string preset_description(std::string_view name) const override {
-    if (name == "paper") return "drum: D = 260, 1000 grains, Omega = 0.002, half a revolution";
-    if (name == "quick")
-      return "drum: 100 grains in D = 80 (Omega/sqrt(g/D) kept, the fill about the paper's 30 %); gives up D/L, "
-             "the grain count and the damping-to-stiffness ratio (see docs/scenes.md)";
-    return {};
+  ScenePresets presets() const override {
+    return {.paper = {"drum: D = 260, 1000 grains, Omega = 0.002, half a revolution", {{"/duration/revolutions", 0.5}}},
+            .quick = {"drum: 100 grains in D = 80 (Omega/sqrt(g/D) kept, the fill about the paper's 30 %); gives up "
+                      "D/L, the grain count and the damping-to-stiffness ratio (see docs/scenes.md)",
+                      {// 100 grains fill the drum to about the paper's 30 % (1000 grains in D = 260).
+                       {"/grains/count", 100.0},
+                       {"/drum/diameter", 80.0},
+                       // Omega / sqrt(g/D) kept at the paper's 0.002 / sqrt(9.81/260) = 0.0103.
+                       {"/drum/omega", 0.002 * std::sqrt(260.0 / 80.0)},
+                       {"/drum/settle_max_time", 10.0},
+                       // 0.63 rad: the slope builds up, then ~0.31 rad of statistics
+                       {"/duration/revolutions", 0.10}}}};
   }
 
   void validate(const ScenarioParams& p, std::vector<FieldError>& errors) const override {
@@ -111,8 +82,6 @@ class DrumScene final : public SceneOf<DrumState> {
         {"theta", "deg", "slope Theta: angle between gravity and the line from the drum centre to the grains' "
                          "centre of mass, positive towards the side the clockwise drum lifts"},
         {"v_bar", "L/T", "mean speed of the grains in the surface layer (docs/scenes.md)"},
-        {"kinetic_energy", "M L^2/T^2", "translational plus rotational kinetic energy of the grains"},
-        {"contacts", "", "contacts between different grains or with walls"},
     };
   }
 
@@ -136,9 +105,6 @@ class DrumScene final : public SceneOf<DrumState> {
 
 }  // namespace
 
-const Scene& drum_scene() {
-  static const DrumScene scene;
-  return scene;
-}
+const Scene& drum_scene() { return scene_instance<DrumScene>(); }
 
 }  // namespace granular::scenes

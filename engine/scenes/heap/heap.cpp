@@ -13,29 +13,14 @@ class HeapScene final : public SceneOf<HeapState> {
   std::string_view name() const override { return "heap"; }
 
   std::vector<ParamEntry> parameters() const override {
-    std::vector<ParamEntry> t;
-    t.push_back(number_param("/heap/platform_length", "L", 0.0, 1e6,
-                             "length P of the rough platform; grains leaving it are removed and counted; "
-                             "0 = unbounded plane",
-                             [](ScenarioParams& p) -> double& { return heap_spec(p).platform_length; }));
-    t.push_back(number_param("/heap/v_max", "L/T", 1e-9, 1e3,
-                             "the next grain drops when the maximum grain speed is below v_max",
-                             [](ScenarioParams& p) -> double& { return heap_spec(p).v_max; }));
-    t.push_back(number_param("/heap/drop_height", "L", 0.0, 1e5,
-                             "gap between the heap top and the lowest point of a dropped grain",
-                             [](ScenarioParams& p) -> double& { return heap_spec(p).drop_height; }));
-    t.push_back(number_param("/heap/max_wait", "T", 1e-6, 1e6,
-                             "drop the next grain anyway after this long since the last drop",
-                             [](ScenarioParams& p) -> double& { return heap_spec(p).max_wait; }));
-    t.push_back(number_param("/heap/wall_size_sd", "", 0.0, 0.45,
-                             "relative standard deviation of the radii of the plane's fixed spheres (their mean "
-                             "is the mean grain size, truncated at +-2 sd)",
-                             [](ScenarioParams& p) -> double& { return heap_spec(p).wall_size_sd; }));
-    t.push_back(number_param("/heap/avalanche_quiet", "", 0.0, 1e6,
-                             "quiet interval that ends an avalanche, in grain-fall times sqrt(w/g) (w = L, or 2R, "
-                             "of the mean grain): grain losses further apart than this are separate avalanches",
-                             [](ScenarioParams& p) -> double& { return heap_spec(p).avalanche_quiet; }));
-    return t;
+    return fields({
+        {"/heap/platform_length", "L", 0.0, 1e6, own<&HeapSpec::platform_length>(), "length P of the rough platform; grains leaving it are removed and counted; 0 = unbounded plane"},
+        {"/heap/v_max", "L/T", 1e-9, 1e3, own<&HeapSpec::v_max>(), "the next grain drops when the maximum grain speed is below v_max"},
+        {"/heap/drop_height", "L", 0.0, 1e5, own<&HeapSpec::drop_height>(), "gap between the heap top and the lowest point of a dropped grain"},
+        {"/heap/max_wait", "T", 1e-6, 1e6, own<&HeapSpec::max_wait>(), "drop the next grain anyway after this long since the last drop"},
+        {"/heap/wall_size_sd", "", 0.0, 0.45, own<&HeapSpec::wall_size_sd>(), "relative standard deviation of the radii of the plane's fixed spheres (their mean is the mean grain size, truncated at +-2 sd)"},
+        {"/heap/avalanche_quiet", "", 0.0, 1e6, own<&HeapSpec::avalanche_quiet>(), "quiet interval that ends an avalanche, in grain-fall times sqrt(w/g) (w = L, or 2R, of the mean grain): grain losses further apart than this are separate avalanches"},
+    });
   }
 
   WallEstimate walls(const ScenarioParams& p) const override {
@@ -47,35 +32,17 @@ class HeapScene final : public SceneOf<HeapState> {
     return {length / (2.0 * r) + 2.0, "/heap/platform_length"};
   }
 
-  std::string describe(std::string_view pointer) const override {
-    if (pointer == "/grains/count") return "number of grains, dropped one at a time";
-    if (pointer == "/duration/sim_time")
-      return "cap on the simulated time (0 = until every grain is dropped and at rest)";
-    return {};
+  std::vector<std::pair<std::string, std::string>> descriptions() const override {
+    return {{"/grains/count", "number of grains, dropped one at a time"},
+            {"/duration/sim_time", "cap on the simulated time (0 = until every grain is dropped and at rest)"}};
   }
 
-  bool apply_preset(std::string_view name, ScenarioParams& p) const override {
-    auto& h = heap_spec(p);
-    if (name == "paper") {
-      // P = 820 at Phi ~ 23 deg holds about 7000 grains of L ~ N(3,1) before grains spill over.
-      p.grains.count = 10000;
-      return true;
-    }
-    if (name == "quick") {
-      p.grains.count = 120;
-      h.platform_length = 80.0;
-      h.drop_height = 0.5;
-      h.v_max = 0.5;
-      h.max_wait = 2.0;
-      return true;
-    }
-    return false;
-  }
-
-  std::string preset_description(std::string_view name) const override {
-    if (name == "paper") return "heap: P = 820, 10000 grains dropped, v_max = 0.05";
-    if (name == "quick") return "heap: 120 grains onto P = 80, dropped from 0.5 L when slower than 0.5 L/T";
-    return {};
+  ScenePresets presets() const override {
+    // paper: P = 820 at Phi ~ 23 deg holds about 7000 grains of L ~ N(3,1) before grains spill over.
+    return {.paper = {"heap: P = 820, 10000 grains dropped, v_max = 0.05", {{"/grains/count", 10000.0}}},
+            .quick = {"heap: 120 grains onto P = 80, dropped from 0.5 L when slower than 0.5 L/T",
+                      {{"/grains/count", 120.0}, {"/heap/platform_length", 80.0}, {"/heap/drop_height", 0.5},
+                       {"/heap/v_max", 0.5}, {"/heap/max_wait", 2.0}}}};
   }
 
   void validate(const ScenarioParams& p, std::vector<FieldError>& errors) const override {
@@ -92,8 +59,6 @@ class HeapScene final : public SceneOf<HeapState> {
         {"heap_mass", "M", "mass m_h of the grains above the platform"},
         {"grains_on_platform", "", "number of grains above the platform"},
         {"phi", "deg", "heap slope Phi from line fits to both flanks, sampled before a drop (at most once per interval)"},
-        {"kinetic_energy", "M L^2/T^2", "translational plus rotational kinetic energy of the grains"},
-        {"contacts", "", "contacts between different grains or with walls"},
     };
   }
 
@@ -117,9 +82,6 @@ class HeapScene final : public SceneOf<HeapState> {
 
 }  // namespace
 
-const Scene& heap_scene() {
-  static const HeapScene scene;
-  return scene;
-}
+const Scene& heap_scene() { return scene_instance<HeapScene>(); }
 
 }  // namespace granular::scenes

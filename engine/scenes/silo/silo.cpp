@@ -13,45 +13,19 @@ class SiloScene final : public SceneOf<SiloState> {
   std::string_view name() const override { return "silo"; }
 
   std::vector<ParamEntry> parameters() const override {
-    std::vector<ParamEntry> t;
-    t.push_back(number_param("/silo/width", "L", 1.0, 1e5, "inner width W of the silo between its side walls",
-                             [](ScenarioParams& p) -> double& { return silo_spec(p).width; }));
-    t.push_back(number_param("/silo/orifice", "L", 0.0, 1e5,
-                             "clear width D_o of the orifice in the middle of the flat floor (between the rim "
-                             "spheres, on their centre line)",
-                             [](ScenarioParams& p) -> double& { return silo_spec(p).orifice; }));
-    t.push_back(number_param("/silo/wall_size_sd", "", 0.0, 0.45,
-                             "relative standard deviation of the wall sphere radii (their mean is the mean grain "
-                             "size, truncated at +-2 sd)",
-                             [](ScenarioParams& p) -> double& { return silo_spec(p).wall_size_sd; }));
-    t.push_back(number_param("/silo/fill_rate", "1/T", 0.0, 1e6,
-                             "grains rained in per T onto the closed floor; 0 = one layer (W/d grains) every two "
-                             "grain-fall times sqrt(d/g)",
-                             [](ScenarioParams& p) -> double& { return silo_spec(p).fill_rate; }));
-    t.push_back(number_param("/silo/settle_max_time", "T", 0.0, 1e6,
-                             "the gate under the orifice opens at the latest this long after the last grain is in",
-                             [](ScenarioParams& p) -> double& { return silo_spec(p).settle_max_time; }));
-    t.push_back(number_param("/silo/settle_ke_per_grain", "M L^2/T^2", 0.0, 1e9,
-                             "the gate opens early once the kinetic energy per grain is below this; 0 = always "
-                             "wait settle_max_time",
-                             [](ScenarioParams& p) -> double& { return silo_spec(p).settle_ke_per_grain; }));
-    t.push_back(boolean_param("/silo/recycle",
-                              "grains that fell out are put back on top (a steady discharge); false = the silo drains",
-                              [](ScenarioParams& p) -> bool& { return silo_spec(p).recycle; }));
-    t.push_back(number_param("/silo/clog_time", "T", 1e-3, 1e6,
-                             "no grain leaving for longer than this is a clog (event clog)",
-                             [](ScenarioParams& p) -> double& { return silo_spec(p).clog_time; }));
-    t.push_back(boolean_param("/silo/end_on_clog",
-                              "a clog ends the run; false = it goes on (a restart is event flow_resumed)",
-                              [](ScenarioParams& p) -> bool& { return silo_spec(p).end_on_clog; }));
-    t.push_back(number_param("/silo/transient", "T", 0.0, 1e6,
-                             "the steady flow-rate window starts this long after the gate opens",
-                             [](ScenarioParams& p) -> double& { return silo_spec(p).transient; }));
-    t.push_back(integer_param("/silo/blocks", "", 2, 1e4,
-                              "equal blocks of the window whose rates give the flow rate's error (their standard "
-                              "deviation over sqrt(blocks))",
-                              [](ScenarioParams& p) -> std::int64_t& { return silo_spec(p).blocks; }));
-    return t;
+    return fields({
+        {"/silo/width", "L", 1.0, 1e5, own<&SiloSpec::width>(), "inner width W of the silo between its side walls"},
+        {"/silo/orifice", "L", 0.0, 1e5, own<&SiloSpec::orifice>(), "clear width D_o of the orifice in the middle of the flat floor (between the rim spheres, on their centre line)"},
+        {"/silo/wall_size_sd", "", 0.0, 0.45, own<&SiloSpec::wall_size_sd>(), "relative standard deviation of the wall sphere radii (their mean is the mean grain size, truncated at +-2 sd)"},
+        {"/silo/fill_rate", "1/T", 0.0, 1e6, own<&SiloSpec::fill_rate>(), "grains rained in per T onto the closed floor; 0 = one layer (W/d grains) every two grain-fall times sqrt(d/g)"},
+        {"/silo/settle_max_time", "T", 0.0, 1e6, own<&SiloSpec::settle_max_time>(), "the gate under the orifice opens at the latest this long after the last grain is in"},
+        {"/silo/settle_ke_per_grain", "M L^2/T^2", 0.0, 1e9, own<&SiloSpec::settle_ke_per_grain>(), "the gate opens early once the kinetic energy per grain is below this; 0 = always wait settle_max_time"},
+        {"/silo/recycle", "", 0, 1, own<&SiloSpec::recycle>(), "grains that fell out are put back on top (a steady discharge); false = the silo drains"},
+        {"/silo/clog_time", "T", 1e-3, 1e6, own<&SiloSpec::clog_time>(), "no grain leaving for longer than this is a clog (event clog)"},
+        {"/silo/end_on_clog", "", 0, 1, own<&SiloSpec::end_on_clog>(), "a clog ends the run; false = it goes on (a restart is event flow_resumed)"},
+        {"/silo/transient", "T", 0.0, 1e6, own<&SiloSpec::transient>(), "the steady flow-rate window starts this long after the gate opens"},
+        {"/silo/blocks", "", 2, 1e4, own<&SiloSpec::blocks>(), "equal blocks of the window whose rates give the flow rate's error (their standard deviation over sqrt(blocks))"},
+    });
   }
 
   WallEstimate walls(const ScenarioParams& p) const override {
@@ -65,47 +39,27 @@ class SiloScene final : public SceneOf<SiloState> {
     return {floor + sides + gate, sides > floor ? "/grains/count" : "/silo/width"};
   }
 
-  std::string describe(std::string_view pointer) const override {
-    if (pointer == "/grains/count") return "number of grains, rained into the silo with its orifice closed";
-    if (pointer == "/duration/sim_time")
-      return "discharge time after the gate opens; 0 = until the silo drains or clogs (recycle false only)";
-    return {};
+  std::vector<std::pair<std::string, std::string>> descriptions() const override {
+    return {{"/grains/count", "number of grains, rained into the silo with its orifice closed"},
+            {"/duration/sim_time",
+             "discharge time after the gate opens; 0 = until the silo drains or clogs (recycle false only)"}};
   }
 
-  bool apply_preset(std::string_view name, ScenarioParams& p) const override {
-    auto& s = silo_spec(p);
-    if (name == "paper") {
-      // The paper has no silo: its grains and material in a silo as wide as its drum, a bed
-      // about as deep as the drum's (600 composite grains, ~40 L).
-      p.grains.count = 600;
-      s.width = 260.0;
-      s.orifice = 30.0;
-      p.duration.sim_time = 50.0;
-      return true;
-    }
-    if (name == "quick") {
-      // Stiffer contacts than the quick drum (Y = alpha = 1e5, not 1e4): in a bed 40-100 L
-      // deep a composite grain's corner sphere is pressed past the 0.8 overlap limit at 1e4,
-      // and at 4e4 the discharge reached 0.61 (docs/scenes.md, "Silo"). dt is set by the
-      // damping, so it costs no steps.
-      p.material.Y = 1e5;
-      p.material.alpha = 1e5;
-      p.grains.count = 400;
-      s.width = 80.0;
-      s.orifice = 24.0;  // 8 L: composite grains clog at 16 (docs/scenes.md)
-      s.settle_max_time = 5.0;
-      p.duration.sim_time = 40.0;
-      return true;
-    }
-    return false;
-  }
-
-  std::string preset_description(std::string_view name) const override {
-    if (name == "paper") return "silo: 600 grains in W = 260, D_o = 30, 50 T of discharge (the paper has no silo)";
-    if (name == "quick")
-      return "silo: 400 grains in W = 80, D_o = 24, 40 T of discharge; Y = alpha = 1e5 (a deep bed, see "
-             "docs/scenes.md)";
-    return {};
+  ScenePresets presets() const override {
+    // paper: the paper has no silo: its grains and material in a silo as wide as its drum, a
+    // bed about as deep as the drum's (600 composite grains, ~40 L).
+    // quick: stiffer contacts than the quick drum (Y = alpha = 1e5, not 1e4): in a bed 40-100 L
+    // deep a composite grain's corner sphere is pressed past the 0.8 overlap limit at 1e4,
+    // and at 4e4 the discharge reached 0.61 (docs/scenes.md, "Silo"). dt is set by the
+    // damping, so it costs no steps. D_o = 8 L: composite grains clog at 16 (docs/scenes.md).
+    return {.paper = {"silo: 600 grains in W = 260, D_o = 30, 50 T of discharge (the paper has no silo)",
+                      {{"/grains/count", 600.0}, {"/silo/width", 260.0}, {"/silo/orifice", 30.0},
+                       {"/duration/sim_time", 50.0}}},
+            .quick = {"silo: 400 grains in W = 80, D_o = 24, 40 T of discharge; Y = alpha = 1e5 (a deep bed, see "
+                      "docs/scenes.md)",
+                      {{"/material/Y", 1e5}, {"/material/alpha", 1e5}, {"/grains/count", 400.0},
+                       {"/silo/width", 80.0}, {"/silo/orifice", 24.0}, {"/silo/settle_max_time", 5.0},
+                       {"/duration/sim_time", 40.0}}}};
   }
 
   void validate(const ScenarioParams& p, std::vector<FieldError>& errors) const override {
@@ -134,8 +88,6 @@ class SiloScene final : public SceneOf<SiloState> {
         {"discharged_mass", "M", "mass of the grains that left through the orifice since the gate opened"},
         {"flow_rate", "M/T", "mass that left in the last sampling interval over its length"},
         {"grains_in_silo", "", "grains with their centre above the floor"},
-        {"kinetic_energy", "M L^2/T^2", "translational plus rotational kinetic energy of the grains"},
-        {"contacts", "", "contacts between different grains or with walls"},
     };
   }
 
@@ -153,9 +105,6 @@ class SiloScene final : public SceneOf<SiloState> {
 
 }  // namespace
 
-const Scene& silo_scene() {
-  static const SiloScene scene;
-  return scene;
-}
+const Scene& silo_scene() { return scene_instance<SiloScene>(); }
 
 }  // namespace granular::scenes

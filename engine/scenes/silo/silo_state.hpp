@@ -16,7 +16,16 @@ class SiloState final : public SceneState {
  public:
   enum class Phase : std::uint8_t { filling, settling, discharging };
 
+  // What SceneOf calls: build, load (restore) and the estimate from the parameters.
   std::optional<BuildError> build(RunCore& core);
+  void load(CheckpointReader& r);
+  /// Steps and spheres of the whole run from the fill rate, the settling cap and the
+  /// discharge time (or, for a silo that drains, a Beverloo guess of it).
+  static PhaseEstimate estimate(const ScenarioParams& P, const EstimateClock& clock);
+  /// Grains let in per unit time while filling: /silo/fill_rate, else one layer per two fall times (unit: 1/T).
+  static double fill_rate_of(const ScenarioParams& P);
+
+  // SceneState
   std::string_view phase() const override;  ///< filling, settling, discharging
   /// Removes the grains that left, places pending ones, opens the gate once settled, moves
   /// it, polls for clogs; ends sim_time after the gate opened (or at a clog, end_on_clog).
@@ -29,12 +38,6 @@ class SiloState final : public SceneState {
   /// Grain width, fill rate, gate time, discharged grains and mass, clogs, the flow rate.
   void summarize(const RunCore& core, Summary& out) const override;
   void save(CheckpointWriter& w) const override;
-  void load(CheckpointReader& r);
-  /// Steps and spheres of the whole run from the fill rate, the settling cap and the
-  /// discharge time (or, for a silo that drains, a Beverloo guess of it).
-  static PhaseEstimate estimate(const ScenarioParams& P, const EstimateClock& clock);
-  /// Grains let in per unit time while filling: /silo/fill_rate, else one layer per two fall times (unit: 1/T).
-  static double fill_rate_of(const ScenarioParams& P);
 
  private:
   void build_walls(RunCore& core);

@@ -37,9 +37,33 @@ const std::string& as_text(const ParamValue& v) {
   throw std::invalid_argument("expected a string");
 }
 
-std::string_view model_name(GrainModel m) { return m == GrainModel::composite ? "composite" : "sphere"; }
-std::string_view corrector_name(Corrector c) {
-  return c == Corrector::position_only ? "position_only" : "velocity_dependent";
+
+/// A choice field: `get` names the current value; `set` takes a name and throws
+/// std::invalid_argument for one it does not know.
+ParamEntry choice_entry(std::string pointer, std::string description, std::vector<std::string> names,
+                        std::function<std::string(const ScenarioParams&)> get,
+                        std::function<void(ScenarioParams&, const std::string&)> set) {
+  ParamEntry e;
+  e.info = ParamInfo{std::move(pointer), ParamType::choice, "", std::move(description), 0, 0, std::move(names)};
+  e.get = [get = std::move(get)](const ScenarioParams& p) { return ParamValue{get(p)}; };
+  e.set = [set = std::move(set)](ScenarioParams& p, const ParamValue& v) { set(p, as_text(v)); };
+  return e;
+}
+
+/// A choice field of an enum whose values are 0, 1, ... in the order of `names`.
+template <auto... Path>
+ParamEntry enum_entry(std::string pointer, std::string description, std::vector<std::string> names) {
+  std::string expected = "expected ";
+  for (std::size_t i = 0; i < names.size(); ++i)
+    expected += (i == 0 ? "" : i + 1 == names.size() ? " or " : ", ") + names[i];
+  auto get = [names](const ScenarioParams& p) { return names.at(static_cast<std::size_t>((p .* ... .* Path))); };
+  auto set = [names, expected](ScenarioParams& p, const std::string& s) {
+    const auto it = std::find(names.begin(), names.end(), s);
+    if (it == names.end()) throw std::invalid_argument(expected);
+    auto& field = (p .* ... .* Path);
+    field = static_cast<std::remove_reference_t<decltype(field)>>(it - names.begin());
+  };
+  return choice_entry(std::move(pointer), std::move(description), std::move(names), get, set);
 }
 
 constexpr double kMaxSeed = 9007199254740991.0;  // 2^53 - 1: exact in a JSON number
@@ -53,18 +77,13 @@ void normal_law_entries(std::vector<ParamEntry>& t) {
     names.emplace_back(l.name);
     described += (described.empty() ? "" : "; ") + std::string(l.name) + ": " + std::string(l.description);
   }
-  {
-    ParamEntry e;
-    e.info = ParamInfo{"/material/normal_law", ParamType::choice, "",
-                       "normal contact law of every sphere pair (" + described + ")", 0, 0, names};
-    e.get = [](const ScenarioParams& p) { return ParamValue{p.material.normal_law}; };
-    e.set = [](ScenarioParams& p, const ParamValue& v) {
-      const auto& s = as_text(v);
-      if (!engine::find_normal_law(s)) throw std::invalid_argument("unknown normal law '" + s + "'");
-      p.material.normal_law = s;
-    };
-    t.push_back(std::move(e));
-  }
+  t.push_back(choice_entry(
+      "/material/normal_law", "normal contact law of every sphere pair (" + described + ")", names,
+      [](const ScenarioParams& p) { return p.material.normal_law; },
+      [](ScenarioParams& p, const std::string& s) {
+        if (!engine::find_normal_law(s)) throw std::invalid_argument("unknown normal law '" + s + "'");
+        p.material.normal_law = s;
+      }));
   for (const engine::LawInfo& l : engine::normal_laws())
     for (const engine::LawParameter& lp : l.parameters) {
       const std::string key = std::string(l.name) + "/" + std::string(lp.name);
@@ -98,162 +117,61 @@ std::vector<ParamEntry> common_entries() {
     };
     t.push_back(std::move(e));
   }
-  {
-    ParamEntry e;
-    e.info = ParamInfo{"/threads", ParamType::integer, "", "engine worker threads", 1, 64, {}};
-    e.get = [](const ScenarioParams& p) { return ParamValue{static_cast<std::int64_t>(p.threads)}; };
-    e.set = [](ScenarioParams& p, const ParamValue& v) { p.threads = static_cast<int>(as_integer(v)); };
-    t.push_back(std::move(e));
-  }
-  {
-    ParamEntry e;
-    e.info = ParamInfo{"/preset", ParamType::choice, "",
-                       "preset the other values were taken from (informational once set)", 0, 0,
-                       preset_names()};
-    e.get = [](const ScenarioParams& p) { return ParamValue{p.preset}; };
-    e.set = [](ScenarioParams& p, const ParamValue& v) { p.preset = as_text(v); };
-    t.push_back(std::move(e));
-  }
+  add_fields(t, {{"/threads", "", 1, 64, at<&ScenarioParams::threads>(), "engine worker threads"}});
+  t.push_back(choice_entry(
+      "/preset", "preset the other values were taken from (informational once set)", preset_names(),
+      [](const ScenarioParams& p) { return p.preset; }, [](ScenarioParams& p, const std::string& s) { p.preset = s; }));
   // ---- grains ----
-  {
-    ParamEntry e;
-    e.info = ParamInfo{"/grains/model", ParamType::choice, "",
-                       "composite: four corner spheres and one central sphere joined by eight damped "
-                       "springs; sphere: one disk (with rotation when friction is on)",
-                       0, 0, {"composite", "sphere"}};
-    e.get = [](const ScenarioParams& p) { return ParamValue{std::string(model_name(p.grains.model))}; };
-    e.set = [](ScenarioParams& p, const ParamValue& v) {
-      const auto& s = as_text(v);
-      if (s == "composite") p.grains.model = GrainModel::composite;
-      else if (s == "sphere") p.grains.model = GrainModel::sphere;
-      else throw std::invalid_argument("expected composite or sphere");
-    };
-    t.push_back(std::move(e));
-  }
-  {
-    ParamEntry e;
-    e.info = ParamInfo{"/grains/count", ParamType::integer, "",
-                       "number of grains", 1, 200000, {}};
-    e.get = [](const ScenarioParams& p) { return ParamValue{static_cast<std::int64_t>(p.grains.count)}; };
-    e.set = [](ScenarioParams& p, const ParamValue& v) { p.grains.count = static_cast<int>(as_integer(v)); };
-    t.push_back(std::move(e));
-  }
-  t.push_back(number_param("/grains/size_mean", "L", 1e-3, 1e3,
-                  "mean grain size: the square side L of a composite grain, the radius R of a sphere", [](ScenarioParams& p) -> double& { return p.grains.size_mean; }));
-  t.push_back(number_param("/grains/size_sd", "L", 0.0, 1e3,
-                  "standard deviation of the (untruncated) normal size distribution",
-                  [](ScenarioParams& p) -> double& { return p.grains.size_sd; }));
-  t.push_back(number_param("/grains/size_min", "L", 1e-3, 1e3,
-                  "lower truncation of the size distribution (redraw below), > 0",
-                  [](ScenarioParams& p) -> double& { return p.grains.size_min; }));
-  t.push_back(number_param("/grains/size_max", "L", 1e-3, 1e3,
-                  "upper truncation of the size distribution (redraw above)",
-                  [](ScenarioParams& p) -> double& { return p.grains.size_max; }));
-  t.push_back(number_param("/grains/L_over_r", "", 2.0, 1000.0,
-                  "composite grains: ratio L/r of the square side to the corner radius (paper: 4); "
-                  "must exceed 2 so corner spheres do not overlap and r_m = L/sqrt(2) - r > 0", [](ScenarioParams& p) -> double& { return p.grains.L_over_r; }));
-  t.push_back(number_param("/grains/shape", "", 0.0, kShapeMax,
-                  "composite grains: shape value S = 1 - R_min/R_max; 0 = derive S from L_over_r, "
-                  "else L_over_r is derived from S on the branch chosen by shape_branch_above", [](ScenarioParams& p) -> double& { return p.grains.shape; }));
-  t.push_back(boolean_param("/grains/shape_branch_above",
-                      "for a given shape value S take the branch L/r >= 9.657 (else L/r <= 9.657)",
-                      [](ScenarioParams& p) -> bool& { return p.grains.shape_branch_above; }));
-  t.push_back(boolean_param("/grains/fixed_mass",
-                      "composite grains: scale the density per grain so its mass equals that of the "
-                      "reference shape L/r = 4 of the same L",
-                      [](ScenarioParams& p) -> bool& { return p.grains.fixed_mass; }));
-  t.push_back(number_param("/grains/density", "M/L^2", 1e-6, 1e6,
-                  "2D density rho of every grain sphere (mass rho*pi*r^2); the paper gives none",
-                  [](ScenarioParams& p) -> double& { return p.grains.density; }));
-  {
-    ParamEntry e;
-    e.info = ParamInfo{"/grains/friction", ParamType::choice, "",
-                       "tangential friction between spheres (sphere model only): haff_werner is the "
-                       "paper's law, cundall_strack adds a tangential spring with history",
-                       0, 0, {"none", "haff_werner", "cundall_strack"}};
-    e.get = [](const ScenarioParams& p) { return ParamValue{std::string(engine::friction_name(p.grains.friction))}; };
-    e.set = [](ScenarioParams& p, const ParamValue& v) {
-      const auto f = engine::friction_from_name(as_text(v));
-      if (!f) throw std::invalid_argument("expected none, haff_werner or cundall_strack");
-      p.grains.friction = *f;
-    };
-    t.push_back(std::move(e));
-  }
+  t.push_back(enum_entry<&ScenarioParams::grains, &GrainSpec::model>(
+      "/grains/model", "composite: four corner spheres and one central sphere joined by eight damped springs; sphere: one disk (with rotation when friction is on)", {"composite", "sphere"}));
+  add_fields(t, {
+      {"/grains/count", "", 1, 200000, at<&ScenarioParams::grains, &GrainSpec::count>(), "number of grains"},
+      {"/grains/size_mean", "L", 1e-3, 1e3, at<&ScenarioParams::grains, &GrainSpec::size_mean>(), "mean grain size: the square side L of a composite grain, the radius R of a sphere"},
+      {"/grains/size_sd", "L", 0.0, 1e3, at<&ScenarioParams::grains, &GrainSpec::size_sd>(), "standard deviation of the (untruncated) normal size distribution"},
+      {"/grains/size_min", "L", 1e-3, 1e3, at<&ScenarioParams::grains, &GrainSpec::size_min>(), "lower truncation of the size distribution (redraw below), > 0"},
+      {"/grains/size_max", "L", 1e-3, 1e3, at<&ScenarioParams::grains, &GrainSpec::size_max>(), "upper truncation of the size distribution (redraw above)"},
+      {"/grains/L_over_r", "", 2.0, 1000.0, at<&ScenarioParams::grains, &GrainSpec::L_over_r>(), "composite grains: ratio L/r of the square side to the corner radius (paper: 4); must exceed 2 so corner spheres do not overlap and r_m = L/sqrt(2) - r > 0"},
+      {"/grains/shape", "", 0.0, kShapeMax, at<&ScenarioParams::grains, &GrainSpec::shape>(), "composite grains: shape value S = 1 - R_min/R_max; 0 = derive S from L_over_r, else L_over_r is derived from S on the branch chosen by shape_branch_above"},
+      {"/grains/shape_branch_above", "", 0, 1, at<&ScenarioParams::grains, &GrainSpec::shape_branch_above>(), "for a given shape value S take the branch L/r >= 9.657 (else L/r <= 9.657)"},
+      {"/grains/fixed_mass", "", 0, 1, at<&ScenarioParams::grains, &GrainSpec::fixed_mass>(), "composite grains: scale the density per grain so its mass equals that of the reference shape L/r = 4 of the same L"},
+      {"/grains/density", "M/L^2", 1e-6, 1e6, at<&ScenarioParams::grains, &GrainSpec::density>(), "2D density rho of every grain sphere (mass rho*pi*r^2); the paper gives none"},
+  });
+  t.push_back(enum_entry<&ScenarioParams::grains, &GrainSpec::friction>(
+      "/grains/friction", "tangential friction between spheres (sphere model only): haff_werner is the paper's law, cundall_strack adds a tangential spring with history", {"none", "haff_werner", "cundall_strack"}));
   // ---- material ----
-  t.push_back(number_param("/material/Y", "M/T^2", 1e-6, 1e12, "normal contact stiffness Y",
-                  [](ScenarioParams& p) -> double& { return p.material.Y; }));
-  t.push_back(number_param("/material/gamma", "1/T", 0.0, 1e9,
-                  "normal damping rate gamma (force gamma*m_eff*v_n)",
-                  [](ScenarioParams& p) -> double& { return p.material.gamma; }));
-  t.push_back(number_param("/material/alpha", "M/T^2", 1e-6, 1e12, "intra-grain spring constant alpha",
-                  [](ScenarioParams& p) -> double& { return p.material.alpha; }));
-  t.push_back(number_param("/material/gamma_sp", "1/T", 0.0, 1e9,
-                  "intra-grain spring damping rate gamma_sp (force gamma_sp*(m_i/2)*v_n)",
-                  [](ScenarioParams& p) -> double& { return p.material.gamma_sp; }));
-  t.push_back(number_param("/material/gamma_s", "1/T", 0.0, 1e9,
-                  "tangential (shear) damping rate gamma_s of the friction law",
-                  [](ScenarioParams& p) -> double& { return p.material.gamma_s; }));
-  t.push_back(number_param("/material/mu", "", 0.0, 10.0, "Coulomb coefficient mu",
-                  [](ScenarioParams& p) -> double& { return p.material.mu; }));
-  t.push_back(number_param("/material/k_t", "M/T^2", 0.0, 1e12,
-                  "Cundall-Strack tangential spring stiffness (cundall_strack only)",
-                  [](ScenarioParams& p) -> double& { return p.material.k_t; }));
-  t.push_back(number_param("/material/g", "L/T^2", 0.0, 1e6, "gravitational acceleration, along -y",
-                  [](ScenarioParams& p) -> double& { return p.material.g; }));
-  t.push_back(boolean_param("/material/clip_attractive",
-                      "clip a net attractive normal contact force to zero",
-                      [](ScenarioParams& p) -> bool& { return p.material.clip_attractive; }));
+  add_fields(t, {
+      {"/material/Y", "M/T^2", 1e-6, 1e12, at<&ScenarioParams::material, &MaterialSpec::Y>(), "normal contact stiffness Y"},
+      {"/material/gamma", "1/T", 0.0, 1e9, at<&ScenarioParams::material, &MaterialSpec::gamma>(), "normal damping rate gamma (force gamma*m_eff*v_n)"},
+      {"/material/alpha", "M/T^2", 1e-6, 1e12, at<&ScenarioParams::material, &MaterialSpec::alpha>(), "intra-grain spring constant alpha"},
+      {"/material/gamma_sp", "1/T", 0.0, 1e9, at<&ScenarioParams::material, &MaterialSpec::gamma_sp>(), "intra-grain spring damping rate gamma_sp (force gamma_sp*(m_i/2)*v_n)"},
+      {"/material/gamma_s", "1/T", 0.0, 1e9, at<&ScenarioParams::material, &MaterialSpec::gamma_s>(), "tangential (shear) damping rate gamma_s of the friction law"},
+      {"/material/mu", "", 0.0, 10.0, at<&ScenarioParams::material, &MaterialSpec::mu>(), "Coulomb coefficient mu"},
+      {"/material/k_t", "M/T^2", 0.0, 1e12, at<&ScenarioParams::material, &MaterialSpec::k_t>(), "Cundall-Strack tangential spring stiffness (cundall_strack only)"},
+      {"/material/g", "L/T^2", 0.0, 1e6, at<&ScenarioParams::material, &MaterialSpec::g>(), "gravitational acceleration, along -y"},
+      {"/material/clip_attractive", "", 0, 1, at<&ScenarioParams::material, &MaterialSpec::clip_attractive>(), "clip a net attractive normal contact force to zero"},
+  });
   normal_law_entries(t);
   // ---- duration ----
-  t.push_back(number_param("/duration/sim_time", "T", 0.0, 1e9,
-                  "simulated time of the run; what it counts and what 0 means is the scene's",
-                  [](ScenarioParams& p) -> double& { return p.duration.sim_time; }));
+  add_fields(t, {
+      {"/duration/sim_time", "T", 0.0, 1e9, at<&ScenarioParams::duration, &DurationSpec::sim_time>(), "simulated time of the run; what it counts and what 0 means is the scene's"},
+  });
   // ---- integrator ----
-  {
-    ParamEntry e;
-    e.info = ParamInfo{"/integrator/scheme", ParamType::choice, "",
-                       "time integration scheme (the paper: gear6, a six-value Gear predictor-corrector)",
-                       0, 0, {"velocity_verlet", "gear3", "gear4", "gear5", "gear6", "implicit_damping"}};
-    e.get = [](const ScenarioParams& p) { return ParamValue{std::string(engine::scheme_name(p.integrator.scheme))}; };
-    e.set = [](ScenarioParams& p, const ParamValue& v) {
-      const auto s = engine::scheme_from_name(as_text(v));
-      if (!s) throw std::invalid_argument("expected velocity_verlet, gear3, gear4, gear5, gear6 or implicit_damping");
-      p.integrator.scheme = *s;
-    };
-    t.push_back(std::move(e));
-  }
-  {
-    ParamEntry e;
-    e.info = ParamInfo{"/integrator/corrector", ParamType::choice, "",
-                       "first Gear corrector coefficient: Allen & Tildesley's for position-only forces, "
-                       "or the one recommended for velocity-dependent forces (gear5/gear6 only)",
-                       0, 0, {"position_only", "velocity_dependent"}};
-    e.get = [](const ScenarioParams& p) { return ParamValue{std::string(corrector_name(p.integrator.corrector))}; };
-    e.set = [](ScenarioParams& p, const ParamValue& v) {
-      const auto& s = as_text(v);
-      if (s == "position_only") p.integrator.corrector = Corrector::position_only;
-      else if (s == "velocity_dependent") p.integrator.corrector = Corrector::velocity_dependent;
-      else throw std::invalid_argument("expected position_only or velocity_dependent");
-    };
-    t.push_back(std::move(e));
-  }
-  t.push_back(number_param("/integrator/dt", "T", 0.0, 10.0,
-                  "explicit time step; 0 = the engine's stability limit times the safety factor",
-                  [](ScenarioParams& p) -> double& { return p.integrator.dt; }));
-  t.push_back(number_param("/integrator/tolerance", "", 0.0, 1.0,
-                  "target relative error of a collision's restitution and contact time; dt is then the largest the measured error model (docs/accuracy.md) allows, at most the default; 0 = not used",
-                  [](ScenarioParams& p) -> double& { return p.integrator.tolerance; }));
-  t.push_back(number_param("/integrator/safety", "", 0.0, 1.0,
-                  "fraction of the measured stability limit used for the automatic dt; 0 = scheme default", [](ScenarioParams& p) -> double& { return p.integrator.safety; }));
+  t.push_back(enum_entry<&ScenarioParams::integrator, &IntegratorSpec::scheme>(
+      "/integrator/scheme", "time integration scheme (the paper: gear6, a six-value Gear predictor-corrector)",
+      {"velocity_verlet", "gear3", "gear4", "gear5", "gear6", "implicit_damping"}));
+  t.push_back(enum_entry<&ScenarioParams::integrator, &IntegratorSpec::corrector>(
+      "/integrator/corrector", "first Gear corrector coefficient: Allen & Tildesley's for position-only forces, or the one recommended for velocity-dependent forces (gear5/gear6 only)", {"position_only", "velocity_dependent"}));
+  add_fields(t, {
+      {"/integrator/dt", "T", 0.0, 10.0, at<&ScenarioParams::integrator, &IntegratorSpec::dt>(), "explicit time step; 0 = the engine's stability limit times the safety factor"},
+      {"/integrator/tolerance", "", 0.0, 1.0, at<&ScenarioParams::integrator, &IntegratorSpec::tolerance>(), "target relative error of a collision's restitution and contact time; dt is then the largest the measured error model (docs/accuracy.md) allows, at most the default; 0 = not used"},
+      {"/integrator/safety", "", 0.0, 1.0, at<&ScenarioParams::integrator, &IntegratorSpec::safety>(), "fraction of the measured stability limit used for the automatic dt; 0 = scheme default"},
+  });
   // ---- sampling ----
-  t.push_back(number_param("/sampling/interval", "T", 1e-6, 1e6, "observable sampling interval",
-                  [](ScenarioParams& p) -> double& { return p.sampling.interval; }));
-  t.push_back(number_param("/output/trajectory_interval", "T", 0.0, 1e6,
-                  "simulated time between recorded trajectory frames (GET /runs/{id}/trajectory.xyz, .lammpstrj); 0 = no trajectory",
-                  [](ScenarioParams& p) -> double& { return p.output.trajectory_interval; }));
-  t.push_back(number_param("/health/max_overlap", "", 0.01, 0.95,
-                  "the run fails when any overlap exceeds this fraction of the smaller radius",
-                  [](ScenarioParams& p) -> double& { return p.health.max_overlap; }));
+  add_fields(t, {
+      {"/sampling/interval", "T", 1e-6, 1e6, at<&ScenarioParams::sampling, &SamplingSpec::interval>(), "observable sampling interval"},
+      {"/output/trajectory_interval", "T", 0.0, 1e6, at<&ScenarioParams::output, &OutputSpec::trajectory_interval>(), "simulated time between recorded trajectory frames (GET /runs/{id}/trajectory.xyz, .lammpstrj); 0 = no trajectory"},
+      {"/health/max_overlap", "", 0.01, 0.95, at<&ScenarioParams::health, &HealthSpec::max_overlap>(), "the run fails when any overlap exceeds this fraction of the smaller radius"},
+  });
   return t;
 }
 
@@ -275,8 +193,9 @@ struct SceneTable {
 
 SceneTable make_table(const Scene& scene) {
   auto common = common_entries();
-  for (auto& e : common)
-    if (auto text = scene.describe(e.info.pointer); !text.empty()) e.info.description = std::move(text);
+  for (const auto& [pointer, text] : scene.descriptions())
+    for (auto& e : common)
+      if (e.info.pointer == pointer) e.info.description = text;
   const auto own = scene.parameters();
   static const std::vector<std::string> head = {"", "grains", "material"};
   static const std::vector<std::string> tail = {"duration", "integrator", "sampling", "output", "health"};
@@ -299,7 +218,10 @@ SceneTable make_table(const Scene& scene) {
       throw std::logic_error("scene " + std::string(scene.name()) + " lists " + t.entries[i].info.pointer + " twice");
     t.infos.push_back(t.entries[i].info);
   }
+  // Every scene samples these two after its own.
   t.observables = scene.observables();
+  t.observables.push_back({"kinetic_energy", "M L^2/T^2", "translational plus rotational kinetic energy of the grains"});
+  t.observables.push_back({"contacts", "", "contacts between different grains or with walls"});
   t.events = scene.event_types();
   return t;
 }
@@ -325,32 +247,42 @@ const ParamEntry& entry_of(const ScenarioParams& params, const std::string& poin
 
 std::string fmt(double v) { return fmt_num(v, 10); }
 
+/// Sets a scene preset's values through the table, as a request's fields are set.
+void apply_values(ScenarioParams& p, const ScenePreset& preset) {
+  for (const auto& [pointer, value] : preset.values) entry_of(p, pointer).set(p, value);
+}
+
 }  // namespace
 
-ParamEntry number_param(std::string pointer, std::string unit, double lo, double hi, std::string description,
-                        std::function<double&(ScenarioParams&)> field) {
-  ParamEntry e;
-  e.info = ParamInfo{std::move(pointer), ParamType::number, std::move(unit), std::move(description), lo, hi, {}};
-  e.get = [field](const ScenarioParams& p) { return ParamValue{field(const_cast<ScenarioParams&>(p))}; };
-  e.set = [field](ScenarioParams& p, const ParamValue& v) { field(p) = as_number(v); };
-  return e;
+std::vector<ParamEntry> fields(std::initializer_list<FieldRow> rows) {
+  std::vector<ParamEntry> t;
+  add_fields(t, rows);
+  return t;
 }
 
-ParamEntry integer_param(std::string pointer, std::string unit, double lo, double hi, std::string description,
-                         std::function<std::int64_t&(ScenarioParams&)> field) {
-  ParamEntry e;
-  e.info = ParamInfo{std::move(pointer), ParamType::integer, std::move(unit), std::move(description), lo, hi, {}};
-  e.get = [field](const ScenarioParams& p) { return ParamValue{field(const_cast<ScenarioParams&>(p))}; };
-  e.set = [field](ScenarioParams& p, const ParamValue& v) { field(p) = as_integer(v); };
-  return e;
-}
-
-ParamEntry boolean_param(std::string pointer, std::string description, std::function<bool&(ScenarioParams&)> field) {
-  ParamEntry e;
-  e.info = ParamInfo{std::move(pointer), ParamType::boolean, "", std::move(description), 0, 1, {}};
-  e.get = [field](const ScenarioParams& p) { return ParamValue{field(const_cast<ScenarioParams&>(p))}; };
-  e.set = [field](ScenarioParams& p, const ParamValue& v) { field(p) = as_bool(v); };
-  return e;
+void add_fields(std::vector<ParamEntry>& t, std::initializer_list<FieldRow> rows) {
+  for (const FieldRow& r : rows) {
+    ParamEntry e;
+    std::visit(
+        [&](auto field) {
+          using T = std::remove_reference_t<decltype(field(std::declval<ScenarioParams&>()))>;
+          const ParamType type = std::is_same_v<T, bool>     ? ParamType::boolean
+                                 : std::is_same_v<T, double> ? ParamType::number
+                                                             : ParamType::integer;
+          e.info = ParamInfo{r.pointer, type, r.unit, r.description, r.lo, r.hi, {}};
+          using Value = std::conditional_t<std::is_same_v<T, int>, std::int64_t, T>;
+          e.get = [field](const ScenarioParams& p) {
+            return ParamValue{static_cast<Value>(field(const_cast<ScenarioParams&>(p)))};
+          };
+          e.set = [field](ScenarioParams& p, const ParamValue& v) {
+            if constexpr (std::is_same_v<T, bool>) field(p) = as_bool(v);
+            else if constexpr (std::is_same_v<T, double>) field(p) = as_number(v);
+            else field(p) = static_cast<T>(as_integer(v));
+          };
+        },
+        r.field.field);
+    t.push_back(std::move(e));
+  }
 }
 
 const std::vector<ParamInfo>& parameter_table(std::string_view scenario) { return table_of(scenario).infos; }
@@ -476,49 +408,52 @@ void use_model(ScenarioParams& p, GrainModel model) {
   }
 }
 
+namespace {
+
+// The presets' common values and descriptions; each scene's own part follows (Scene::presets).
+ScenePresets common_presets() {
+  ScenePresets c;
+  // paper: the struct defaults are the paper's values; durations are our choice (the paper gives none).
+  c.paper = {"the paper's parameters literally (L ~ N(3,1), Y = 1e4, gamma = 1.5e4, alpha = 1e4, gamma_sp = 3e4, "
+             "gamma_s = 3e4, mu = 0.5, gear6); open choices: rho = 1, g = 9.81, sizes truncated at +-2 sd",
+             {{"/sampling/interval", 1.0}}};
+  // quick: the same physics scaled down (docs/scenes.md, "quick"): smaller system, damping
+  // softened from gamma = 1.5e4 to 1e3 so dt is set by the stiffness, not by the damping.
+  // Contacts stay overdamped for every pair in the size range (restitution 0 as in the
+  // paper), gamma_s/gamma = 2 and gamma_sp/gamma = 2 as in the paper, mu kept; half the
+  // engine's measured stability limit (its default safety is 0.15).
+  c.quick = {"the same physics scaled to minutes on 2 cores: damping softened to gamma = 1e3 (still overdamped: "
+             "restitution 0), friction kept, velocity Verlet at half the stability limit",
+             {{"/material/gamma", 1.0e3},
+              {"/material/gamma_sp", 2.0e3},
+              {"/material/gamma_s", 2.0e3},
+              {"/integrator/scheme", std::string("velocity_verlet")},
+              {"/integrator/safety", 0.5},
+              {"/sampling/interval", 0.5}}};
+  return c;
+}
+
+}  // namespace
+
 std::optional<ScenarioParams> preset(std::string_view scenario, std::string_view name) {
   const Scene* scene = find_scene(scenario);
-  if (!scene) return std::nullopt;
+  if (!scene || !(name.empty() || name == "paper" || name == "quick")) return std::nullopt;
   ScenarioParams p = default_params(scenario);
-  if (name == "paper" || name.empty()) {
-    p.preset = std::string(name);
-    if (!name.empty()) p.health.max_overlap = 0.8;
-    // Struct defaults are the paper's values; durations are our choice (the paper gives none).
-    p.sampling.interval = 1.0;
-    if (!scene->apply_preset("paper", p)) return std::nullopt;
-    return p;
-  }
-  if (name == "quick") {
-    p.preset = "quick";
-    p.health.max_overlap = 0.8;
-    // Same physics scaled down (docs/scenes.md, "quick"): smaller system, damping softened
-    // from gamma = 1.5e4 to 1e3 so dt is set by the stiffness, not by the damping. Contacts
-    // stay overdamped for every pair in the size range (restitution 0 as in the paper),
-    // gamma_s/gamma = 2 and gamma_sp/gamma = 2 as in the paper, mu kept.
-    p.material.gamma = 1.0e3;
-    p.material.gamma_sp = 2.0e3;
-    p.material.gamma_s = 2.0e3;
-    p.integrator.scheme = Scheme::velocity_verlet;
-    // Half the engine's measured stability limit (its default safety is 0.15).
-    p.integrator.safety = 0.5;
-    p.sampling.interval = 0.5;
-    if (!scene->apply_preset("quick", p)) return std::nullopt;
-    return p;
-  }
-  return std::nullopt;
+  p.preset = std::string(name);
+  if (!name.empty()) p.health.max_overlap = 0.8;
+  // "" is the paper's values with the default health bound.
+  for (const ScenePresets& part : {common_presets(), scene->presets()})
+    apply_values(p, name == "quick" ? part.quick : part.paper);
+  return p;
 }
 
 std::string preset_description(std::string_view scenario, std::string_view name) {
   const Scene* scene = find_scene(scenario);
-  std::string common;
-  if (name == "paper")
-    common = "the paper's parameters literally (L ~ N(3,1), Y = 1e4, gamma = 1.5e4, alpha = 1e4, gamma_sp = 3e4, "
-             "gamma_s = 3e4, mu = 0.5, gear6); open choices: rho = 1, g = 9.81, sizes truncated at +-2 sd";
-  else if (name == "quick")
-    common = "the same physics scaled to minutes on 2 cores: damping softened to gamma = 1e3 (still overdamped: "
-             "restitution 0), friction kept, velocity Verlet at half the stability limit";
-  if (common.empty() || !scene) return common;
-  const auto own = scene->preset_description(name);
+  if (name != "paper" && name != "quick") return {};
+  const auto pick = [&](const ScenePresets& part) { return name == "paper" ? part.paper : part.quick; };
+  const std::string common = pick(common_presets()).description;
+  if (!scene) return common;
+  const std::string own = pick(scene->presets()).description;
   return own.empty() ? common : common + "; " + own;
 }
 

@@ -6,9 +6,11 @@
 #include <atomic>
 #include <cmath>
 #include <functional>
+#include <initializer_list>
 #include <memory>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <variant>
 #include <vector>
 
@@ -39,13 +41,48 @@ struct ParamEntry {
   std::function<ParamValue(const ScenarioParams&)> get;
   std::function<void(ScenarioParams&, const ParamValue&)> set;
 };
-/// A number field; `field` projects the params onto it (e.g. drum_spec(p).diameter).
-ParamEntry number_param(std::string pointer, std::string unit, double lo, double hi, std::string description,
-                        std::function<double&(ScenarioParams&)> field);
-/// An integer field, bounds inclusive.
-ParamEntry integer_param(std::string pointer, std::string unit, double lo, double hi, std::string description,
-                         std::function<std::int64_t&(ScenarioParams&)> field);
-ParamEntry boolean_param(std::string pointer, std::string description, std::function<bool&(ScenarioParams&)> field);
+/// Where a parameter lives in ScenarioParams: a number, an integer or a boolean field.
+struct FieldRef {
+  using Number = double& (*)(ScenarioParams&);
+  using Integer = std::int64_t& (*)(ScenarioParams&);
+  using Boolean = bool& (*)(ScenarioParams&);
+  using Count = int& (*)(ScenarioParams&);  ///< an integer kept as int (read and written as one)
+  FieldRef(Number f) : field(f) {}
+  FieldRef(Integer f) : field(f) {}
+  FieldRef(Boolean f) : field(f) {}
+  FieldRef(Count f) : field(f) {}
+  std::variant<Number, Integer, Boolean, Count> field;
+};
+/// A field of the common blocks by its path: at<&ScenarioParams::grains, &GrainSpec::size_mean>().
+template <auto... Path>
+FieldRef at() {
+  return FieldRef(+[](ScenarioParams& p) -> auto& { return (p .* ... .* Path); });
+}
+template <class>
+struct SpecOfMember;
+template <class Spec, class T>
+struct SpecOfMember<T Spec::*> {
+  using type = Spec;
+};
+/// A field of the scene's own struct: own<&DrumSpec::diameter>().
+template <auto Field>
+FieldRef own() {
+  using Spec = typename SpecOfMember<decltype(Field)>::type;
+  return FieldRef(+[](ScenarioParams& p) -> auto& { return p.scene.get<Spec>().*Field; });
+}
+/// One row of a parameter table: pointer, unit, inclusive bounds (a boolean's are 0 and 1),
+/// the field, the description.
+struct FieldRow {
+  const char* pointer;
+  const char* unit;
+  double lo, hi;
+  FieldRef field;
+  const char* description;
+};
+/// The entries of `rows`, in their order, appended to `t`.
+void add_fields(std::vector<ParamEntry>& t, std::initializer_list<FieldRow> rows);
+/// The entries of `rows`, in their order.
+std::vector<ParamEntry> fields(std::initializer_list<FieldRow> rows);
 
 // ---- the run's common state ----
 /// What every scene's run shares: the engine, the seeded RNG (placement draws from it in
@@ -124,7 +161,17 @@ struct WallEstimate {
 
 struct LegacyCheckpointV2;  // granular/scenes/checkpoint_v2.hpp
 
-/// A scene: one static instance per scene, listed in the registry.
+/// A scene's part of one preset: what it means for the scene (appended to the common
+/// description) and the values it sets, by JSON pointer, as a request's fields are set.
+struct ScenePreset {
+  std::string description;
+  std::vector<std::pair<std::string, ParamValue>> values;
+};
+struct ScenePresets {
+  ScenePreset paper, quick;
+};
+
+/// A scene: one static instance per scene (scene_instance), listed in the registry.
 class Scene {
  public:
   virtual ~Scene() = default;
@@ -133,16 +180,15 @@ class Scene {
   /// The scene's own parameters: its group (/<name>/...) and any it adds to a common group
   /// (e.g. /duration/revolutions). Getters and setters use the scene's typed block.
   virtual std::vector<ParamEntry> parameters() const = 0;
-  /// The scene's wording of a common field (e.g. what /duration/sim_time bounds here); ""
-  /// keeps the common description.
-  virtual std::string describe(std::string_view /*pointer*/) const { return {}; }
-  /// Sets the scene's values of preset `name` (the common ones are set already); false for
-  /// a preset this scene does not have.
-  virtual bool apply_preset(std::string_view name, ScenarioParams& p) const = 0;
-  /// What preset `name` means for this scene, appended to the common description.
-  virtual std::string preset_description(std::string_view name) const = 0;
+  /// The scene's wording of common fields, by pointer (e.g. what /duration/sim_time bounds
+  /// here); a field not listed keeps the common description.
+  virtual std::vector<std::pair<std::string, std::string>> descriptions() const { return {}; }
+  /// The scene's part of the presets (the common values are set first).
+  virtual ScenePresets presets() const = 0;
   /// Cross-field rules of the scene's own fields (bounds are checked from the table).
   virtual void validate(const ScenarioParams& p, std::vector<FieldError>& errors) const = 0;
+  /// The scene's own observables; kinetic_energy and contacts, which every scene samples,
+  /// follow them in the table.
   virtual std::vector<ObservableInfo> observables() const = 0;
   /// The domain events the scene emits (DomainEvent::type), with their fields.
   virtual std::vector<EventTypeInfo> event_types() const = 0;
@@ -235,5 +281,12 @@ double kinetic_energy(const engine::Simulation& sim);
 double grain_top(const engine::Simulation& sim, double floor);
 /// A number for messages, with `precision` significant digits.
 std::string fmt_num(double v, int precision = 6);
+
+/// The one instance of scene class S, built on first use.
+template <class S>
+const Scene& scene_instance() {
+  static const S scene;
+  return scene;
+}
 
 }  // namespace granular::scenes
