@@ -1,13 +1,13 @@
 // Neighbour search: the cell list that builds the Verlet list with skin (big spheres in every
 // cell they reach), its transpose for the gather, and the O(N^2) reference.
 #include "granular/engine/neighbor.hpp"
+#include "team.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <limits>
 #include <tuple>
 
-#include <omp.h>
 
 namespace granular::engine {
 
@@ -156,9 +156,7 @@ void build_neighbor_list(const NeighborInput& in, NeighborList& out, NeighborScr
   const int T = std::max(1, std::min(in.threads, static_cast<int>(n / 256 + 1)));
   sc.part.resize(static_cast<std::size_t>(T));
   sc.count.resize(static_cast<std::size_t>(T));
-#pragma omp parallel num_threads(T)
-  {
-    const int t = omp_get_thread_num();
+  on_team(T, [&](int t, int) {
     const std::uint32_t lo = static_cast<std::uint32_t>(static_cast<std::uint64_t>(n) * t / T);
     const std::uint32_t hi = static_cast<std::uint32_t>(static_cast<std::uint64_t>(n) * (t + 1) / T);
     auto& part = sc.part[static_cast<std::size_t>(t)];
@@ -209,7 +207,7 @@ void build_neighbor_list(const NeighborInput& in, NeighborList& out, NeighborScr
       }
       count[i - lo] = static_cast<std::uint32_t>(part.size() - begin);
     }
-  }
+  });
   for (int t = 0; t < T; ++t) {
     const std::uint32_t lo = static_cast<std::uint32_t>(static_cast<std::uint64_t>(n) * t / T);
     const auto& count = sc.count[static_cast<std::size_t>(t)];

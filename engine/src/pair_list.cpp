@@ -5,6 +5,7 @@
 #include <cstdint>
 
 #include "simulation_impl.hpp"
+#include "team.hpp"
 
 namespace granular::engine {
 
@@ -33,12 +34,14 @@ void SimulationImpl::rebuild_list() {
   pair_meff.resize(P);
   const auto N = static_cast<std::int64_t>(n());
   const double* inv_m = ps.inv_m.data();
-#pragma omp parallel for num_threads(threads()) schedule(static) if (N > 4096)
-  for (std::int64_t q = 0; q < N; ++q) {  // rows are independent: the same values for every thread count
-    const auto i = static_cast<std::size_t>(q);
-    for (std::uint32_t k = nl.row_start[i]; k < nl.row_wall[i]; ++k) pair_meff[k] = 1.0 / (inv_m[i] + inv_m[nl.partner[k]]);
-    for (std::uint32_t k = nl.row_wall[i]; k < nl.row_start[i + 1]; ++k) pair_meff[k] = 1.0 / inv_m[i];  // walls: infinite mass
-  }
+  // Rows are independent: the same values for every thread count.
+  on_team(N > 4096 ? threads() : 1, [&](int t, int nt) {
+    for (std::int64_t q = N * t / nt; q < N * (t + 1) / nt; ++q) {
+      const auto i = static_cast<std::size_t>(q);
+      for (std::uint32_t k = nl.row_start[i]; k < nl.row_wall[i]; ++k) pair_meff[k] = 1.0 / (inv_m[i] + inv_m[nl.partner[k]]);
+      for (std::uint32_t k = nl.row_wall[i]; k < nl.row_start[i + 1]; ++k) pair_meff[k] = 1.0 / inv_m[i];  // walls: infinite mass
+    }
+  });
   if (history()) hist.distribute(nl, ps.uid);
   nl_valid = true;
   ++rebuilds;

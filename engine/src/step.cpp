@@ -1,18 +1,18 @@
 // The step: predictor over all spheres, then the fused pass of pair forces and per-grain
 // gather + correction over blocks of grains, its ordered diagnostic sums; and the setup force pass.
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <limits>
 #include <type_traits>
-
-#include <omp.h>
 
 #include "grain_forces.hpp"
 #include "granular/engine/integrator.hpp"
 #include "law_dispatch.hpp"
 #include "pair_kernel.hpp"
 #include "simulation_impl.hpp"
+#include "team.hpp"
 
 namespace granular::engine {
 
@@ -149,10 +149,9 @@ void fused_step(SimulationImpl& s, const Fr& fr, const Nrm& nrm) {
   const auto N = static_cast<std::uint32_t>(s.n());
   auto& deferred = s.deferred;
   auto& tile_list = s.tile_list;
-#pragma omp parallel num_threads(T) if (T > 1)
-  {
-    const auto t = static_cast<std::size_t>(omp_get_thread_num());
-    const auto nt = static_cast<std::size_t>(omp_get_num_threads());
+  on_team(T, [&](int team_t, int team_nt) {
+    const auto t = static_cast<std::size_t>(team_t);
+    const auto nt = static_cast<std::size_t>(team_nt);
     std::vector<std::uint32_t>& later = deferred[t];
     later.clear();
     std::vector<std::uint32_t>& now = tile_list[t];
@@ -185,9 +184,9 @@ void fused_step(SimulationImpl& s, const Fr& fr, const Nrm& nrm) {
         correct_grains<I, kRot, kSprings, Fr::kActive, kRound>(cp, now.data(), 0, cnt);
       }
     }
-#pragma omp barrier
+    team_barrier(team_nt);
     correct_grains<I, kRot, kSprings, Fr::kActive, kRound>(cp, later.data(), 0, later.size());
-  }
+  });
 }
 
 template <class I, bool kRot>
@@ -212,20 +211,28 @@ void predict_all(SimulationImpl& s) {
   const bool track = s.nl_valid && s.bx.size() == s.n();
   const double* BX = s.bx.data();
   const double* BY = s.by.data();
-  double d2max = 0.0;
-  // firstprivate: each thread's own copy of the constants; the shared one is reached through
-  // a pointer that the stores through X, VX, ... could alias, so it was reloaded per sphere.
-#pragma omp parallel for num_threads(s.threads()) schedule(static) firstprivate(k) reduction(max : d2max) if (N > 4096)
-  for (std::int64_t i = 0; i < N; ++i) {
-    const auto q = static_cast<std::size_t>(i);
-    I::predict(X[q], VX[q], DX, q, k);
-    I::predict(Yp[q], VY[q], DY, q, k);
-    if constexpr (kRot) I::predict(TH[q], OM[q], DT, q, k);
-    if (track) {  // displacement of the predicted position since the last list build
-      const double ex = X[q] - BX[q], ey = Yp[q] - BY[q];
-      d2max = std::max(d2max, ex * ex + ey * ey);
+  // Per thread: a contiguous range, its largest displacement; max is order-independent.
+  std::array<double, kMaxTeam> part{};
+  const int T = N > 4096 ? std::min(s.threads(), kMaxTeam) : 1;
+  on_team(T, [&, k](int t, int nt) {
+    // k by value: each thread's own copy of the constants; the shared one is reached through
+    // a pointer that the stores through X, VX, ... could alias, so it was reloaded per sphere.
+    const std::int64_t lo = N * t / nt, hi = N * (t + 1) / nt;
+    double d2max = 0.0;
+    for (std::int64_t i = lo; i < hi; ++i) {
+      const auto q = static_cast<std::size_t>(i);
+      I::predict(X[q], VX[q], DX, q, k);
+      I::predict(Yp[q], VY[q], DY, q, k);
+      if constexpr (kRot) I::predict(TH[q], OM[q], DT, q, k);
+      if (track) {  // displacement of the predicted position since the last list build
+        const double ex = X[q] - BX[q], ey = Yp[q] - BY[q];
+        d2max = std::max(d2max, ex * ex + ey * ey);
+      }
     }
-  }
+    part[static_cast<std::size_t>(t)] = d2max;
+  });
+  double d2max = 0.0;
+  for (double v : part) d2max = std::max(d2max, v);
   s.pred_disp2 = track ? d2max : std::numeric_limits<double>::infinity();
 }
 
