@@ -11,6 +11,7 @@ add_library(granular_scenes
   src/checkpoint_v2.cpp
   src/estimate.cpp
   src/analysis.cpp
+  src/steady_state.cpp
   ${scene_folder_sources}
 )
 add_library(granular::scenes ALIAS granular_scenes)

@@ -3,7 +3,7 @@ add_executable(scenes_analysis_test test_analysis.cpp)
 target_link_libraries(scenes_analysis_test PRIVATE granular::scenes granular::options GTest::gtest_main)
 gtest_discover_tests(scenes_analysis_test PROPERTIES LABELS "scenes")
 
-add_executable(scenes_test test_params.cpp test_scenes.cpp test_estimate.cpp)
+add_executable(scenes_test test_params.cpp test_scenes.cpp test_estimate.cpp test_steady_state.cpp)
 target_link_libraries(scenes_test PRIVATE granular::scenes granular::options GTest::gtest_main)
 gtest_discover_tests(scenes_test PROPERTIES LABELS "scenes")
 

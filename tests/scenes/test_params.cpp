@@ -37,7 +37,7 @@ TEST(Params, TableCoversEveryFieldWithUnitsAndBounds) {
       "/material/g", "/material/clip_attractive", "/material/normal_law", "/material/hertz/k_n",
       "/material/hertz/gamma_n", "/material/hertz/v_impact", "/drum/diameter", "/drum/omega", "/drum/wall_size_sd",
       "/drum/settle_max_time", "/drum/settle_ke_per_grain", "/duration/sim_time", "/duration/revolutions",
-      "/integrator/scheme", "/integrator/corrector", "/integrator/dt", "/integrator/tolerance",
+      "/duration/revolutions_after_transient", "/duration/max_revolutions", "/integrator/scheme", "/integrator/corrector", "/integrator/dt", "/integrator/tolerance",
       "/integrator/safety", "/sampling/interval", "/output/trajectory_interval", "/health/max_overlap"};
   std::set<std::string> got;
   for (const auto& i : parameter_table("drum")) {
@@ -140,14 +140,16 @@ TEST(Params, CrossFieldRules) {
     p.grains.fixed_mass = true;
     EXPECT_TRUE(names(validate(p), "/grains/fixed_mass"));
   }
-  {  // a drum needs a duration; revolutions need omega > 0
+  {  // no duration: the steady-state protocol, which needs omega > 0; revolutions need omega > 0
     auto p = drum();
-    p.duration.sim_time = 0.0;
-    EXPECT_TRUE(names(validate(p), "/duration/sim_time"));
-    p.duration.revolutions = 1.0;
+    p.duration.sim_time = 0.0, p.duration.revolutions = 0.0;
     EXPECT_TRUE(validate(p).empty());
     drum_spec(p).omega = 0.0;
+    EXPECT_TRUE(names(validate(p), "/duration/sim_time"));
+    p.duration.revolutions = 1.0;
     EXPECT_TRUE(names(validate(p), "/drum/omega"));
+    drum_spec(p).omega = 0.01;
+    EXPECT_TRUE(validate(p).empty());
   }
   {  // heap: a platform must hold a few grains; a heap needs no duration
     ScenarioParams p;

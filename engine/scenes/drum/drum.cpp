@@ -37,6 +37,15 @@ class DrumScene final : public SceneOf<DrumState> {
     t.push_back(number_param("/duration/revolutions", "", 0.0, 1e6,
                              "drum: rotation in revolutions after settling (used when sim_time is 0)",
                              [](ScenarioParams& p) -> double& { return p.duration.revolutions; }));
+    t.push_back(number_param("/duration/revolutions_after_transient", "", 0.01, 1e4,
+                             "drum without sim_time and revolutions: revolutions turned after the transient ends "
+                             "(the first half-revolution window of Theta without drift, docs/scenes.md); the "
+                             "summary's statistics are taken over them",
+                             [](ScenarioParams& p) -> double& { return drum_spec(p).revolutions_after_transient; }));
+    t.push_back(number_param("/duration/max_revolutions", "", 0.01, 1e6,
+                             "drum without sim_time and revolutions: the rotation stops after this many revolutions "
+                             "even if the transient has not ended (the dry run's estimate counts all of them)",
+                             [](ScenarioParams& p) -> double& { return drum_spec(p).max_revolutions; }));
     return t;
   }
 
@@ -48,16 +57,14 @@ class DrumScene final : public SceneOf<DrumState> {
 
   std::string describe(std::string_view pointer) const override {
     if (pointer == "/grains/count") return "number of grains, poured in rows into the drum at rest";
-    if (pointer == "/duration/sim_time") return "rotation time after settling; 0 = use revolutions";
+    if (pointer == "/duration/sim_time")
+      return "rotation time after settling; 0 = use revolutions, and with both 0 the steady-state protocol";
     return {};
   }
 
   bool apply_preset(std::string_view name, ScenarioParams& p) const override {
     auto& d = drum_spec(p);
-    if (name == "paper") {
-      p.duration.revolutions = 0.5;
-      return true;
-    }
+    if (name == "paper") return true;  // the steady-state protocol (no duration)
     if (name == "quick") {
       // 100 grains fill the drum to about the paper's 30 % (1000 grains in D = 260).
       p.grains.count = 100;
@@ -65,27 +72,42 @@ class DrumScene final : public SceneOf<DrumState> {
       // Omega / sqrt(g/D) kept at the paper's 0.002 / sqrt(9.81/260) = 0.0103.
       d.omega = 0.002 * std::sqrt(260.0 / 80.0);
       d.settle_max_time = 10.0;
-      p.duration.revolutions = 0.10;  // 0.63 rad: the slope builds up, then ~0.31 rad of statistics
       return true;
     }
     return false;
   }
 
   std::string preset_description(std::string_view name) const override {
-    if (name == "paper") return "drum: D = 260, 1000 grains, Omega = 0.002, half a revolution";
+    if (name == "paper")
+      return "drum: D = 260, 1000 grains, Omega = 0.002, turned until steady, then one revolution";
     if (name == "quick")
       return "drum: 100 grains in D = 80 (Omega/sqrt(g/D) kept, the fill about the paper's 30 %); gives up D/L, "
-             "the grain count and the damping-to-stiffness ratio (see docs/scenes.md)";
+             "the grain count and the damping-to-stiffness ratio (see docs/scenes.md); turned until steady, then one "
+             "revolution";
     return {};
   }
 
   void validate(const ScenarioParams& p, std::vector<FieldError>& errors) const override {
     const auto& d = drum_spec(p);
     const auto& g = p.grains;
-    if (!(p.duration.sim_time > 0.0) && !(p.duration.revolutions > 0.0))
-      errors.push_back({"/duration/sim_time", "a drum needs a duration: sim_time > 0 or revolutions > 0"});
+    const bool protocol = !(p.duration.sim_time > 0.0) && !(p.duration.revolutions > 0.0);
+    if (protocol && !(d.omega > 0.0))
+      errors.push_back({"/duration/sim_time", "a drum at rest needs sim_time > 0 (without sim_time and revolutions "
+                                              "the drum turns until its steady state, which needs omega > 0)"});
     if (p.duration.sim_time == 0.0 && p.duration.revolutions > 0.0 && !(d.omega > 0.0))
       errors.push_back({"/drum/omega", "revolutions need omega > 0; give sim_time instead for a drum at rest"});
+    if (protocol && d.max_revolutions < d.revolutions_after_transient)
+      errors.push_back({"/duration/max_revolutions", "is " + fmt_num(d.max_revolutions, 10) +
+                                                         "; accepted: >= revolutions_after_transient = " +
+                                                         fmt_num(d.revolutions_after_transient, 10)});
+    if (protocol && d.omega > 0.0) {
+      // The stationarity test needs samples in each of its 8 blocks of 1/16 revolution.
+      const double most = DrumState::kWindowRevolutions * 2.0 * std::numbers::pi / d.omega / 8.0 / 4.0;
+      if (p.sampling.interval > most)
+        errors.push_back({"/sampling/interval", "is " + fmt_num(p.sampling.interval, 10) +
+                                                    "; the steady-state protocol needs 4 samples per block of 1/16 "
+                                                    "revolution: accepted <= " + fmt_num(most, 6) + " T"});
+    }
     const double wall_mean = g.size_mean;
     if (d.diameter < 4.0 * (g.size_max + wall_mean))
       errors.push_back({"/drum/diameter", "is " + fmt_num(d.diameter, 10) + "; accepted: >= 4 (size_max + size_mean) = " +

@@ -6,17 +6,42 @@
 
 #include "drum/drum_state.hpp"
 #include "granular/scenes/analysis.hpp"
+#include "granular/scenes/steady_state.hpp"
 
 namespace granular::scenes {
 namespace {
 
-/// Rotation time after settling: sim_time, else the revolutions at omega (unit: T).
+/// One revolution at omega (unit: T); 0 for a drum at rest.
+double revolution(const ScenarioParams& P) {
+  const double om = drum_spec(P).omega;
+  return om > 0 ? 2.0 * std::numbers::pi / om : 0.0;
+}
+
+/// Rotation time after settling: sim_time, else the revolutions at omega, else (the
+/// steady-state protocol) its cap max_revolutions (unit: T).
 double rotation_time(const ScenarioParams& P) {
-  const auto& d = drum_spec(P);
-  return P.duration.sim_time > 0 ? P.duration.sim_time : P.duration.revolutions * 2.0 * std::numbers::pi / d.omega;
+  if (P.duration.sim_time > 0) return P.duration.sim_time;
+  if (P.duration.revolutions > 0) return P.duration.revolutions * revolution(P);
+  return drum_spec(P).max_revolutions * revolution(P);
 }
 
 }  // namespace
+
+bool DrumState::protocol(const ScenarioParams& P) { return !(P.duration.sim_time > 0) && !(P.duration.revolutions > 0); }
+
+StationarityRule DrumState::stationarity_rule(const ScenarioParams& P) {
+  StationarityRule r;
+  r.window = kWindowRevolutions * revolution(P);  // 0 at rest: nothing is ever tested
+  return r;
+}
+
+SlipRule DrumState::slip_rule(const ScenarioParams& P) {
+  SlipRule r;
+  r.drop = kSlipDropDeg;
+  r.reversal = kSlipReversalDeg;
+  r.max_duration = kSlipMaxRevolutions * revolution(P);
+  return r;
+}
 
 double DrumState::row_wait_of(const ScenarioParams& P) {
   // A row falls about its own height 2 h_max; wait twice that fall time between rows.
@@ -133,8 +158,16 @@ void DrumState::check(RunCore& core) {
       sim.set_wall_omega(wall_motion, -d.omega);  // engine: negative = clockwise
       core.events.push_back({"rotation_started", t, {{"omega", d.omega}}});
     }
-  } else if (t >= rotate_end - 0.5 * sim.dt()) {
-    core.finish();
+  } else {
+    // The protocol: once a window of Theta is stationary, turn revolutions_after_transient
+    // more from its start (capped at max_revolutions). Not checkpointed: a restored run
+    // finds the same window again from the samples it kept.
+    if (protocol(P) && transient_at < 0) {
+      transient_at = transient_end(theta_t, theta_v, rotate_start, t, stationarity_rule(P), windows_tested);
+      if (transient_at >= 0)
+        rotate_end = std::min(rotate_end, transient_at + d.revolutions_after_transient * revolution(P));
+    }
+    if (t >= rotate_end - 0.5 * sim.dt()) core.finish();
   }
 }
 
@@ -172,20 +205,62 @@ void DrumState::progress(const RunCore& core, Progress& p) const {
 }
 
 void DrumState::summarize(const RunCore& core, Summary& out) const {
-  // Statistics over the second half of the rotation (the first builds up the slope).
-  std::vector<double> th, vb;
-  const double from = rotate_start + 0.5 * (rotate_end - rotate_start);
-  for (std::size_t i = 0; i < theta_t.size(); ++i)
-    if (theta_t[i] >= from) th.push_back(theta_v[i]), vb.push_back(vbar_v[i]);
-  const auto T = mean_sd(th), V = mean_sd(vb);
+  const auto& P = core.params;
+  const auto& d = drum_spec(P);
+  const double rev = revolution(P), t_end = core.sim.time();
+  // The measured window starts where the transient ends (the first stationary window); a
+  // run in which no window is stationary (too short, or still drifting) is summarised over
+  // the second half of its rotation, as before the protocol, with steady_state = 0.
+  std::size_t tested = 0;
+  const double ts = rotate_start >= 0 ? transient_end(theta_t, theta_v, rotate_start, t_end, stationarity_rule(P), tested) : -1.0;
+  const bool steady = ts >= 0;
+  const double from = steady ? ts : rotate_start + 0.5 * (rotate_end - rotate_start);
+  const auto first = static_cast<std::size_t>(std::lower_bound(theta_t.begin(), theta_t.end(), from) - theta_t.begin());
+  const std::span<const double> tw(theta_t.data() + first, theta_t.size() - first);
+  const std::span<const double> th(theta_v.data() + first, theta_v.size() - first);
+  const std::span<const double> vb(vbar_v.data() + first, vbar_v.size() - first);
+  const double interval = tw.size() > 1 ? (tw.back() - tw.front()) / static_cast<double>(tw.size() - 1) : 0.0;
+  const auto T = correlated_mean(th), V = correlated_mean(vb);
+  const auto slips = slip_events(tw, th, slip_rule(P));
+  const auto S = mean_sd(slips.size);
+  out.emplace_back("steady_state", steady ? 1.0 : 0.0);
+  out.emplace_back("transient_time", steady ? ts - rotate_start : std::max(0.0, t_end - rotate_start));
+  out.emplace_back("measure_start", from);
+  out.emplace_back("revolutions_measured", steady && rev > 0 ? (t_end - ts) / rev : 0.0);
   out.emplace_back("theta_mean_deg", T.mean);
   out.emplace_back("theta_sd_deg", T.sd);
+  out.emplace_back("theta_sem_deg", T.sem);
+  out.emplace_back("theta_autocorrelation_time", T.tau_samples * interval);
   out.emplace_back("theta_samples", static_cast<double>(T.n));
+  out.emplace_back("slip_events", static_cast<double>(slips.size.size()));
+  out.emplace_back("slip_size_mean_deg", S.mean);
+  out.emplace_back("slip_size_sd_deg", S.sd);
+  out.emplace_back("slip_size_max_deg", slips.size.empty() ? 0.0 : *std::max_element(slips.size.begin(), slips.size.end()));
+  out.emplace_back("slips_per_revolution",
+                   rev > 0 && tw.size() > 1 ? static_cast<double>(slips.size.size()) / ((t_end - from) / rev) : 0.0);
   out.emplace_back("v_bar_mean", V.mean);
   out.emplace_back("v_bar_sd", V.sd);
+  out.emplace_back("v_bar_sem", V.sem);
+  out.emplace_back("v_bar_max", vb.empty() ? 0.0 : *std::max_element(vb.begin(), vb.end()));
   out.emplace_back("rotation_start", rotate_start);
   out.emplace_back("rotation_end", rotate_end);
-  out.emplace_back("omega", drum_spec(core.params).omega);
+  out.emplace_back("omega", d.omega);
+  if (const double xi = creep_number(P); xi > 0) {
+    out.emplace_back("creep_number", xi);
+    // Only Haff-Werner spheres slide at any speed below v*; for the others Xi is the
+    // material's label, not the regime (docs/scenes.md).
+    const bool hw = P.grains.model == GrainModel::sphere && P.grains.friction == engine::FrictionModel::haff_werner;
+    out.emplace_back("creep_number_label_only", hw ? 0.0 : 1.0);
+  }
+}
+
+double DrumState::creep_number(const ScenarioParams& P) {
+  // Xi = v* / (Omega D/2), v* = mu |F_n| / (gamma_s m_eff) with |F_n| = m g, the weight of
+  // one grain at the free surface, against a grain of the same mass: m / m_eff = 2.
+  const auto& d = drum_spec(P);
+  const double wall_speed = d.omega * d.diameter / 2.0;
+  if (!(wall_speed > 0) || !(P.material.gamma_s > 0) || !(P.material.g > 0)) return 0.0;
+  return P.material.mu * P.material.g * 2.0 / (P.material.gamma_s * wall_speed);
 }
 
 void DrumState::save(CheckpointWriter& w) const {
@@ -234,8 +309,7 @@ PhaseEstimate DrumState::estimate(const ScenarioParams& P, const EstimateClock& 
   // A bed that leaves no room for the rest (the run would fail there): rows in proportion.
   const double rows_all = placed >= n || placed <= 0 ? std::max(1.0, rows) : std::ceil(rows * n / placed);
   const double pour = (rows_all - 1) * row_wait_of(P);
-  const double rot = P.duration.sim_time > 0 ? P.duration.sim_time
-                                             : P.duration.revolutions * 2 * std::numbers::pi / std::max(1e-300, drum_spec(P).omega);
+  const double rot = rotation_time(P);  // the protocol's cap: an upper bound
   PhaseEstimate e;
   // Settling: the cap settle_max_time after the last row (the kinetic-energy rule may end
   // it earlier), then the rotation.

@@ -7,6 +7,7 @@
 
 #include "drum/drum.hpp"
 #include "granular/scenes/scene.hpp"
+#include "granular/scenes/steady_state.hpp"
 
 namespace granular::scenes {
 
@@ -22,13 +23,26 @@ class DrumState final : public SceneState {
   void sample(RunCore& core) override;
   void progress(const RunCore& core, Progress& p) const override;
   void save(CheckpointWriter& w) const override;
-  /// Theta and v_bar over the second half of the rotation (the first builds the slope up).
+  /// Theta, slips and v_bar over the measured window: from the transient's end, or over the
+  /// second half of the rotation when no window was stationary (steady_state = 0).
   void summarize(const RunCore& core, Summary& out) const override;
   void load(CheckpointReader& r);
   /// Steps and spheres of the whole run from the parameters (the rows at the mean size).
   static PhaseEstimate estimate(const ScenarioParams& P, const EstimateClock& clock);
   /// Wait between rows: twice the fall time of a row's height (unit: T).
   static double row_wait_of(const ScenarioParams& P);
+  /// Neither sim_time nor revolutions: turn until the transient is over, then measure.
+  static bool protocol(const ScenarioParams& P);
+  /// The stationarity test on Theta (deg): windows of kWindowRevolutions in 8 blocks.
+  static StationarityRule stationarity_rule(const ScenarioParams& P);
+  /// Slip events of Theta: drops of at least kSlipDropDeg within kSlipMaxRevolutions.
+  static SlipRule slip_rule(const ScenarioParams& P);
+  /// Xi = mu g (m/m_eff) / (gamma_s Omega D/2) with m/m_eff = 2; 0 when undefined.
+  static double creep_number(const ScenarioParams& P);
+
+  /// Fixed before any study ran (docs/scenes.md, "Steady state").
+  static constexpr double kWindowRevolutions = 0.5;
+  static constexpr double kSlipDropDeg = 2.0, kSlipReversalDeg = 0.5, kSlipMaxRevolutions = 0.05;
 
   Phase phase_ = Phase::settling;
   int wall_motion = -1;
@@ -37,6 +51,8 @@ class DrumState final : public SceneState {
   std::size_t next_pending = 0;
   double last_insert = 0, row_wait = 0;
   std::vector<double> theta_t, theta_v, vbar_v;  // while rotating
+  double transient_at = -1;        // the protocol's transient end (T); not saved, found again
+  std::size_t windows_tested = 0;  // windows found not stationary so far; not saved
 
  private:
   /// Places the next grains in a row from y_bottom up; returns how many.

@@ -54,7 +54,12 @@ Plan make_plan(const ReproduceOptions& o) {
   const double om0 = drum_spec(*preset("drum", o.preset)).omega;
   plan.omegas = {om0, 2 * om0, 4 * om0, 8 * om0};
   for (auto model : {GrainModel::composite, GrainModel::sphere}) {
-    auto jobs = theta_omega_jobs(preset_of("drum", o.preset, model), plan.omegas, S);
+    ScenarioParams p = preset_of("drum", o.preset, model);
+    // The drum presets now turn until steady (docs/scenes.md); the reproduction keeps its
+    // fixed rotations (0.1 and 0.5 revolution) and their cost until its plan is redone
+    // for the steady-state protocol (issue 15, item 8).
+    p.duration.revolutions = quick ? 0.10 : 0.5;
+    auto jobs = theta_omega_jobs(p, plan.omegas, S);
     plan.jobs.insert(plan.jobs.end(), jobs.begin(), jobs.end());
   }
   // Heap growth on an unbounded plane, both models: Phi as the grain count doubles.

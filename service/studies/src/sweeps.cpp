@@ -17,8 +17,9 @@ std::vector<Job> theta_omega_jobs(const ScenarioParams& base, const std::vector<
   for (double om : omegas) {
     ScenarioParams p = base;
     drum_spec(p).omega = om;
-    const double rot = base.duration.sim_time > 0 ? base.duration.sim_time
-                                                  : base.duration.revolutions * 2 * std::numbers::pi / om;
+    // The steady-state protocol (no duration) at its cap, as the estimate counts it.
+    const double turns = base.duration.revolutions > 0 ? base.duration.revolutions : drum_spec(base).max_revolutions;
+    const double rot = base.duration.sim_time > 0 ? base.duration.sim_time : turns * 2 * std::numbers::pi / om;
     const double per_grain = base.grains.model == GrainModel::composite ? 5.0 : 3.0;  // spheres x dt penalty
     const double cost = per_grain * base.grains.count * (drum_spec(base).settle_max_time + rot);
     for (int s = 1; s <= seeds; ++s) jobs.push_back(seeded_job(p, s, "theta_omega", cost));

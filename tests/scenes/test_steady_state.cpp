@@ -1,0 +1,244 @@
+// The drum's steady-state protocol: the stationarity test, the transient's end and the mean's
+// error on synthetic series with a known answer, slip events on a known sawtooth, and a small
+// real drum run that turns until steady and reports the protocol's fields consistently.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <numbers>
+#include <random>
+#include <string>
+
+#include "drum/drum.hpp"
+#include "granular/scenes/scenario.hpp"
+#include "granular/scenes/steady_state.hpp"
+
+using namespace granular::scenes;
+
+namespace {
+
+// AR(1) noise x_{i+1} = phi x_i + sqrt(1 - phi^2) sigma e: stationary with sd sigma and
+// integrated autocorrelation time tau = (1 + phi) / (2 (1 - phi)) samples.
+std::vector<double> ar1(std::size_t n, double phi, double sigma, std::uint32_t seed) {
+  std::mt19937_64 gen(seed);
+  std::normal_distribution<double> e(0.0, 1.0);  // the test's own noise: any stream will do
+  std::vector<double> x(n);
+  double v = sigma * e(gen);
+  for (auto& a : x) {
+    a = v;
+    v = phi * v + std::sqrt(1 - phi * phi) * sigma * e(gen);
+  }
+  return x;
+}
+
+// Theta(t): a ramp from 0 to 30 deg over [0, t_r) (the pile turning rigidly), then 30 deg
+// plus AR(1) noise of sd 1 deg, sampled every 0.5 T.
+struct Synthetic {
+  std::vector<double> t, v;
+};
+Synthetic ramp_then_noise(double t_r, double t_end, double phi, std::uint32_t seed) {
+  Synthetic s;
+  const auto n = static_cast<std::size_t>(t_end / 0.5);
+  const auto noise = ar1(n, phi, 1.0, seed);
+  for (std::size_t i = 0; i < n; ++i) {
+    const double t = 0.5 * static_cast<double>(i);
+    s.t.push_back(t);
+    s.v.push_back(t < t_r ? 30.0 * t / t_r : 30.0 + noise[i]);
+  }
+  return s;
+}
+
+}  // namespace
+
+TEST(SteadyState, TransientEndsWhereTheRampEnds) {
+  // Windows of 500 T in blocks of 62.5 T (a drum of 1000 T per revolution); the ramp ends at
+  // 200 T. The test resolves the end to one block: a window starting a block before the end
+  // holds at most a block of ramp (a first block 1.9 deg low at most) and may pass. Over 100 noise seeds, a stationary window
+  // fails the 95 % test about 1 time in 20, so the end is found at most a few blocks late.
+  StationarityRule rule;
+  rule.window = 500.0;
+  const double block = rule.window / rule.blocks, t_r = 200.0;
+  int within_one_block = 0;
+  for (std::uint32_t seed = 1; seed <= 100; ++seed) {
+    const auto s = ramp_then_noise(t_r, 2000.0, 0.8, seed);
+    std::size_t tested = 0;
+    const double ts = transient_end(s.t, s.v, 0.0, s.t.back(), rule, tested);
+    ASSERT_GE(ts, t_r - block) << "seed " << seed << ": a window with more than a block of ramp passed";
+    EXPECT_LE(ts, t_r + 4 * block) << "seed " << seed;
+    if (ts <= t_r + block) ++within_one_block;
+    // Asking again with more data, window by window, finds the same end.
+    std::size_t again = 0;
+    double online = -1;
+    for (double now = 0; now <= s.t.back() && online < 0; now += 10.0)
+      online = transient_end(s.t, s.v, 0.0, now, rule, again);
+    EXPECT_EQ(online, ts) << "seed " << seed;
+  }
+  EXPECT_GE(within_one_block, 85);  // 95 % expected; 85 allows for correlated windows
+  // A ramp that never ends is never stationary.
+  Synthetic ramp;
+  for (int i = 0; i < 4000; ++i) ramp.t.push_back(0.5 * i), ramp.v.push_back(0.01 * i);
+  std::size_t tested = 0;
+  EXPECT_LT(transient_end(ramp.t, ramp.v, 0.0, ramp.t.back(), rule, tested), 0.0);
+}
+
+TEST(SteadyState, StandardErrorFollowsTheAutocorrelationTime) {
+  // AR(1), phi = 0.8: tau = 4.5 samples, so the mean's standard error is sigma sqrt(9 / n).
+  const double phi = 0.8, tau = (1 + phi) / (2 * (1 - phi));
+  {
+    const std::size_t n = 40000;
+    const auto m = correlated_mean(ar1(n, phi, 1.0, 7));
+    // The windowed tau estimate has a relative sd of about sqrt(2 (2M + 1) / n) = 0.05 at
+    // M = 5 tau, and the sd's own error is below 1 %: 15 % is 3 sd.
+    EXPECT_NEAR(m.tau_samples, tau, 0.15 * tau);
+    EXPECT_NEAR(m.sem, std::sqrt(2 * tau / static_cast<double>(n)), 0.15 * std::sqrt(2 * tau / static_cast<double>(n)));
+  }
+  // Coverage: the true mean (0) lies within 1.96 sem in about 95 % of series. 400 series of
+  // 2000 samples: the binomial sd of the fraction is 1.1 %; the window's small negative
+  // bias (the tail past M is cut) lowers it by a percent or two, so [0.90, 0.98].
+  int inside = 0;
+  for (std::uint32_t seed = 1; seed <= 400; ++seed) {
+    const auto m = correlated_mean(ar1(2000, phi, 1.0, 1000 + seed));
+    if (std::fabs(m.mean) <= 1.96 * m.sem) ++inside;
+  }
+  EXPECT_GE(inside, 360);
+  EXPECT_LE(inside, 392);
+  // Uncorrelated data: tau = 1/2, sem = sd / sqrt(n).
+  const auto w = correlated_mean(ar1(20000, 0.0, 2.0, 3));
+  EXPECT_NEAR(w.tau_samples, 0.5, 0.1);
+  EXPECT_NEAR(w.sem, w.sd / std::sqrt(20000.0), 0.2 * w.sd / std::sqrt(20000.0));
+}
+
+TEST(SteadyState, SlipEventsOfASawtooth) {
+  // Loads at 0.2 deg/T for 15 T (3 deg), then falls 3 deg in 2 T: 10 teeth. Every fall of
+  // 3 deg is an event; a 1 deg dip is not (below the 2 deg drop), nor a 3 deg fall that
+  // takes 40 T when the rule allows 20.
+  Synthetic s;
+  double t = 0, v = 20;
+  const auto push = [&](double dt, double dv, int n) {
+    for (int i = 0; i < n; ++i) t += dt, v += dv, s.t.push_back(t), s.v.push_back(v);
+  };
+  for (int k = 0; k < 10; ++k) push(0.5, 0.1, 30), push(0.5, -0.75, 4);
+  push(0.5, 0.1, 30), push(0.5, -0.25, 4);   // a 1 deg dip
+  push(0.5, 0.1, 30), push(0.5, -0.0375, 80);  // 3 deg in 40 T
+  push(0.5, 0.1, 10);
+  SlipRule rule;
+  rule.max_duration = 20.0;
+  const auto e = slip_events(s.t, s.v, rule);
+  ASSERT_EQ(e.size.size(), 10u);
+  for (std::size_t i = 0; i < e.size.size(); ++i) {
+    EXPECT_NEAR(e.size[i], 3.0, 1e-9);
+    EXPECT_NEAR(e.duration[i], 2.0, 1e-9);
+  }
+  rule.max_duration = 0;  // no bound: the slow fall counts too
+  EXPECT_EQ(slip_events(s.t, s.v, rule).size.size(), 11u);
+}
+
+namespace {
+
+// A small, fast drum: 24 spheres of R ~ 0.8 in D = 16 under strong gravity (as the golden
+// series), turning at 1 rad/T (6.28 T per revolution), sampled every 0.02 T.
+ScenarioParams protocol_drum(std::uint64_t seed) {
+  ScenarioParams p = *preset("drum", "quick");
+  use_model(p, GrainModel::sphere);
+  p.seed = seed;
+  p.grains.count = 24;
+  p.grains.size_mean = 0.8, p.grains.size_sd = 0.15, p.grains.size_min = 0.6, p.grains.size_max = 1.0;
+  drum_spec(p).diameter = 16.0;
+  drum_spec(p).omega = 1.0;
+  drum_spec(p).settle_max_time = 0.6;
+  p.material.g = 200.0;
+  p.sampling.interval = 0.02;
+  p.duration.sim_time = 0.0, p.duration.revolutions = 0.0;  // the protocol
+  return p;
+}
+
+std::map<std::string, double> run_to_end(ScenarioRun& run) {
+  while (!run.finished()) {
+    const auto s = run.advance(20000);
+    if (!s.ok) ADD_FAILURE() << s.reason;
+    if (!s.ok) break;
+    run.drain_samples(), run.drain_events();
+  }
+  std::map<std::string, double> m;
+  for (const auto& [k, v] : run.summary()) m[k] = v;
+  return m;
+}
+
+}  // namespace
+
+TEST(SteadyState, DrumTurnsUntilSteadyThenOneRevolution) {
+  const auto p = protocol_drum(3);
+  const double rev = 2 * std::numbers::pi / drum_spec(p).omega;
+  auto built = ScenarioRun::build(p);
+  ASSERT_TRUE(std::holds_alternative<ScenarioRun>(built));
+  auto& run = std::get<ScenarioRun>(built);
+  const auto s = run_to_end(run);
+  for (const char* k : {"transient_time", "revolutions_measured", "theta_mean_deg", "theta_sem_deg", "slip_events",
+                        "slip_size_mean_deg", "slip_size_max_deg", "v_bar_mean", "v_bar_sem", "steady_state",
+                        "measure_start", "creep_number", "creep_number_label_only"})
+    ASSERT_TRUE(s.count(k)) << k;
+  ASSERT_EQ(s.at("steady_state"), 1.0);
+  // The run ends at the first check (0.02 T) at or after the transient's end + 1 revolution.
+  EXPECT_NEAR(s.at("revolutions_measured"), 1.0, 0.021 / rev);
+  EXPECT_NEAR(s.at("measure_start"), s.at("rotation_start") + s.at("transient_time"), 1e-9);
+  EXPECT_LE(s.at("sim_time") - s.at("rotation_start"), drum_spec(p).max_revolutions * rev + 0.021);
+  // The transient starts on the test's grid (multiples of 1/16 revolution).
+  const double k = s.at("transient_time") / (rev / 16);
+  EXPECT_NEAR(k, std::round(k), 1e-6);
+  EXPECT_GT(s.at("theta_sem_deg"), 0.0);
+  EXPECT_LE(s.at("theta_sem_deg"), s.at("theta_sd_deg"));
+  EXPECT_NEAR(s.at("slips_per_revolution") * s.at("revolutions_measured"), s.at("slip_events"), 1e-9);
+  if (s.at("slip_events") > 0) {
+    EXPECT_GE(s.at("slip_size_mean_deg"), 2.0);
+    EXPECT_GE(s.at("slip_size_max_deg"), s.at("slip_size_mean_deg"));
+  }
+  EXPECT_EQ(s.at("creep_number_label_only"), 0.0);  // Haff-Werner spheres
+  // Xi = mu g 2 / (gamma_s Omega D / 2).
+  EXPECT_NEAR(s.at("creep_number"), p.material.mu * p.material.g * 2 / (p.material.gamma_s * 1.0 * 8.0), 1e-12);
+}
+
+TEST(SteadyState, RestoredProtocolRunEndsAsTheUninterruptedOne) {
+  // The transient's end is not checkpointed; a restored run finds it again from its samples.
+  const auto p = protocol_drum(5);
+  auto a = std::get<ScenarioRun>(ScenarioRun::build(p));
+  const auto whole = run_to_end(a);
+  const double rev = 2 * std::numbers::pi / drum_spec(p).omega;
+  // Checkpointed while the windows are still being tested (0.2 revolution into the
+  // rotation: the first window ends at 0.5) and after the transient's end was found.
+  for (const double t_stop : {whole.at("rotation_start") + 0.2 * rev, whole.at("measure_start") + 0.6 * rev}) {
+    auto b = std::get<ScenarioRun>(ScenarioRun::build(p));
+    while (!b.finished() && b.progress().sim_time < t_stop) b.advance(500), b.drain_samples(), b.drain_events();
+    ASSERT_FALSE(b.finished());
+    auto c = ScenarioRun::restore(p, b.checkpoint());
+    const auto resumed = run_to_end(c);
+    for (const char* k : {"transient_time", "rotation_end", "theta_mean_deg", "theta_sem_deg", "slip_events", "sim_time"})
+      EXPECT_EQ(resumed.at(k), whole.at(k)) << k << " resumed at " << t_stop;
+  }
+}
+
+TEST(SteadyState, DryRunCountsTheRevolutionCap) {
+  auto p = protocol_drum(1);
+  const auto e3 = std::get<Estimate>(estimate(p));
+  drum_spec(p).max_revolutions = 6.0;
+  const auto e6 = std::get<Estimate>(estimate(p));
+  const double rev = 2 * std::numbers::pi;
+  // Three more revolutions at the same dt, to within one check step per phase.
+  EXPECT_NEAR(e6.sim_time - e3.sim_time, 3 * rev, 0.1);
+  // Refusals: a cap below the measurement, a drum at rest, sampling too coarse to test.
+  drum_spec(p).max_revolutions = 0.5;
+  auto errs = validate(p);
+  ASSERT_FALSE(errs.empty());
+  EXPECT_EQ(errs.front().pointer, "/duration/max_revolutions");
+  p = protocol_drum(1);
+  drum_spec(p).omega = 0.0;
+  errs = validate(p);
+  ASSERT_FALSE(errs.empty());
+  EXPECT_EQ(errs.front().pointer, "/duration/sim_time");
+  p = protocol_drum(1);
+  p.sampling.interval = 0.2;  // > 2 pi / 1 / 16 / 4 = 0.098
+  errs = validate(p);
+  ASSERT_FALSE(errs.empty());
+  EXPECT_EQ(errs.front().pointer, "/sampling/interval");
+}
+
