@@ -312,6 +312,14 @@ std::variant<ParsedRequest, Problem> parse_run_request(std::string_view body, co
   params.preset = preset_name;
   params.threads = limits.default_threads > 0 ? limits.default_threads : limits.max_threads;
 
+  // The grain model chooses its own defaults (the paper's grains for it: sphere = R ~ N(1, 1)
+  // on [0.5, 2] with Haff-Werner friction, scenes::use_model), under the fields given.
+  if (auto g = doc.find("grains"); g != doc.end() && g->is_object())
+    if (auto m = g->find("model"); m != g->end() && m->is_string()) {
+      if (*m == "sphere") scenes::use_model(params, scenes::GrainModel::sphere);
+      else if (*m == "composite") scenes::use_model(params, scenes::GrainModel::composite);
+    }
+
   const auto table = table_map(scenario);
   std::set<std::string> other_groups;
   for (const auto& other : scenes::scene_names())

@@ -66,12 +66,32 @@ json scenario_json(const std::string& s) {
     }
     presets.push_back({{"name", name}, {"description", scenes::preset_description(s, name)}, {"overrides", values}});
   }
+  // What each grain model gets by default (scenes::use_model, applied under the fields given):
+  // every field whose value depends on the model, per model.
+  json models = json::array();
+  {
+    std::vector<scenes::ScenarioParams> by_model;
+    for (const auto m : {scenes::GrainModel::composite, scenes::GrainModel::sphere}) {
+      by_model.push_back(defaults);
+      scenes::use_model(by_model.back(), m);
+    }
+    std::vector<const scenes::ParamInfo*> varying;
+    for (const auto& info : scenes::parameter_table(s))
+      if (scenes::get_param(by_model[0], info) != scenes::get_param(by_model[1], info) || info.pointer == "/grains/friction")
+        varying.push_back(&info);
+    for (const auto& q : by_model) {
+      json values = json::object();
+      for (const auto* info : varying) values[info->pointer] = value_json(scenes::get_param(q, *info));
+      models.push_back({{"name", q.grains.model == scenes::GrainModel::sphere ? "sphere" : "composite"}, {"defaults", values}});
+    }
+  }
   json obs = json::array();
   for (const auto& o : scenes::observables(s))
     obs.push_back({{"name", o.name}, {"unit", o.unit}, {"description", o.description}});
   return {{"name", s},
           {"parameters", params},
           {"presets", presets},
+          {"models", models},
           {"observables", obs},
           {"integrators", integrators_json()},
           {"fixed", {{"/scenario", "scenario name"}, {"/preset", "preset name, applied before your fields"},

@@ -52,6 +52,28 @@ TEST(Request, DefaultsThenPresetThenUser) {
   EXPECT_EQ(user.resolved["preset"], "quick");
 }
 
+TEST(Request, SphereModelGetsThePapersSpheresInEveryPreset) {
+  // Issue 15.7: {"grains": {"model": "sphere"}} is the paper's sphere (Haff-Werner friction,
+  // R ~ N(1, 1) on [0.5, 2]) whatever the preset; fields given still win.
+  for (const char* preset : {"paper", "quick"}) {
+    const auto r = ok({{"scenario", "drum"}, {"preset", preset}, {"grains", {{"model", "sphere"}}}});
+    EXPECT_EQ(r.params.grains.friction, engine::FrictionModel::haff_werner) << preset;
+    EXPECT_EQ(r.params.grains.size_mean, 1.0);
+    EXPECT_EQ(r.params.grains.size_sd, 1.0);
+    EXPECT_EQ(r.params.grains.size_min, 0.5);
+    EXPECT_EQ(r.params.grains.size_max, 2.0);
+  }
+  const auto given = ok({{"scenario", "heap"},
+                         {"grains", {{"model", "sphere"}, {"friction", "none"}, {"size_mean", 1.5}, {"size_min", 1.0}}}});
+  EXPECT_EQ(given.params.grains.friction, engine::FrictionModel::none);
+  EXPECT_EQ(given.params.grains.size_mean, 1.5);
+  EXPECT_EQ(given.params.grains.size_min, 1.0);
+  EXPECT_EQ(given.params.grains.size_max, 2.0);
+  const auto composite = ok({{"scenario", "drum"}, {"grains", {{"model", "composite"}}}});
+  EXPECT_EQ(composite.params.grains.size_mean, 3.0);
+  EXPECT_EQ(composite.params.grains.friction, engine::FrictionModel::none);
+}
+
 TEST(Request, ResolvedJsonRoundTrips) {
   const auto r = ok({{"scenario", "heap"}, {"seed", 9}, {"grains", {{"model", "sphere"}, {"count", 12}}},
                      {"heap", {{"platform_length", 60}}}});

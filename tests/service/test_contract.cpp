@@ -405,6 +405,15 @@ TEST_F(Contract, ScenariosHealthAndOpenApi) {
   std::set<std::string> presets;
   for (const auto& p : drum["presets"]) presets.insert(p["name"]);
   EXPECT_TRUE(presets.count("quick"));
+  // What each grain model gets by default: the sphere is the paper's (issue 15.7).
+  std::map<std::string, json> models;
+  for (const auto& m : drum["models"]) models[m["name"]] = m["defaults"];
+  ASSERT_EQ(models.size(), 2u) << drum["models"].dump();
+  EXPECT_EQ(models["sphere"]["/grains/friction"], "haff_werner");
+  EXPECT_EQ(models["sphere"]["/grains/size_mean"], 1.0);
+  EXPECT_EQ(models["sphere"]["/grains/size_min"], 0.5);
+  EXPECT_EQ(models["composite"]["/grains/friction"], "none");
+  EXPECT_EQ(models["composite"]["/grains/size_mean"], 3.0);
   // Every scheme says whether it has a strictly stable region, and what it enforces if not.
   std::map<std::string, bool> strict;
   for (const auto& v : drum["integrators"]) {
