@@ -8,6 +8,7 @@
 
 #include "granular/api/api.hpp"
 #include "granular/api/volume.hpp"
+#include "granular/scenes/scene.hpp"
 #include "routes.hpp"
 
 namespace granular::api {
@@ -96,6 +97,30 @@ void add_run_routes(Router& router, const RouteContext& ctx) {
                      {"wall_seconds", e.wall_seconds},
                      {"memory_bytes", e.memory_bytes}};
     if (e.tolerance > 0) estimate["tolerance"] = e.tolerance;
+    if (e.static_overlap > 0) {
+      // The static load alone would reach the health limit: refused before the run spends
+      // its hours (a 1000-grain quick heap failed at 630 grains after 894 s, issue 15).
+      const double limit = run.params.health.max_overlap;
+      if (e.static_overlap >= limit)
+        return send_problem(res, field_problem(422, "Predicted to fail",
+                                               {{"/material/Y", "",
+                                                 "the predicted static overlap at the heap's base is " +
+                                                     scenes::fmt_num(e.static_overlap, 3) +
+                                                     " of the smallest radius, at or above /health/max_overlap = " +
+                                                     scenes::fmt_num(limit, 3) + "; accepted: Y >= " +
+                                                     scenes::fmt_num(run.params.material.Y * e.static_overlap / (0.5 * limit), 3) +
+                                                     " (half the limit), or fewer grains (/grains/count)"}}));
+      estimate["static_overlap"] = e.static_overlap;
+      // Impacts and flows add to the static load (a platform heap measured 0.72 where 0.36 was
+      // predicted, docs/scenes.md): half the limit is already a warning.
+      if (e.static_overlap >= 0.5 * run.params.health.max_overlap)
+        estimate["warnings"] = json::array({{{"pointer", "/material/Y"},
+                                             {"detail", "the predicted static overlap at the heap's base is " +
+                                                            scenes::fmt_num(e.static_overlap, 3) +
+                                                            " of the smallest radius, over half of /health/max_overlap = " +
+                                                            scenes::fmt_num(run.params.health.max_overlap, 3) +
+                                                            "; impacts add to it: a stiffer Y or fewer grains"}}});
+    }
     if (auto too_big = trajectory_estimate(run.params, e, ctx.config.max_trajectory_bytes, estimate))
       return send_problem(res, *too_big);
     if (auto over = check_volume(run.params, e, ctx.config.run_limits, estimate)) return send_problem(res, *over);

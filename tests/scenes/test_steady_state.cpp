@@ -242,3 +242,40 @@ TEST(SteadyState, DryRunCountsTheRevolutionCap) {
   EXPECT_EQ(errs.front().pointer, "/sampling/interval");
 }
 
+// ---- the heap's predicted static overlap (heap_overlap.hpp) ----
+#include "heap/heap.hpp"
+#include "heap/heap_overlap.hpp"
+
+TEST(HeapOverlap, PredictsTheMeasuredFailureAndScalesWithHeightOverStiffness) {
+  ScenarioParams p = *preset("heap", "quick");
+  heap_spec(p).platform_length = 0.0;
+  p.grains.count = 630;
+  // The calibration point: a quick composite heap on the unbounded plane failed at 630
+  // grains with an overlap of 0.80 (issue 15); c = 1.7 is 0.80 / 0.47, rounded to 2 digits.
+  const auto at630 = heap_static_overlap(p);
+  ASSERT_TRUE(at630.predicted);
+  EXPECT_NEAR(at630.overlap, 0.80, 0.02);
+  EXPECT_NEAR(at630.height, 65.0, 1.5);
+  // H ~ sqrt(N): 1000 grains are over the limit, 250 over half of it, the reproduction's
+  // 160 (0.3997) just under half.
+  p.grains.count = 1000;
+  EXPECT_NEAR(heap_static_overlap(p).overlap / at630.overlap, std::sqrt(1000.0 / 630.0), 1e-9);
+  EXPECT_GE(heap_static_overlap(p).overlap, p.health.max_overlap);
+  EXPECT_GE(std::get<Estimate>(estimate(p)).static_overlap, p.health.max_overlap);
+  p.grains.count = 250;
+  EXPECT_GE(heap_static_overlap(p).overlap, 0.5 * p.health.max_overlap);
+  p.grains.count = 160;
+  EXPECT_LT(heap_static_overlap(p).overlap, 0.5 * p.health.max_overlap);
+  // Overlap ~ 1/Y; a finite platform caps the height at (P/2) tan 30 deg.
+  p.grains.count = 1000;
+  p.material.Y *= 4;
+  EXPECT_NEAR(heap_static_overlap(p).overlap * 4, at630.overlap * std::sqrt(1000.0 / 630.0), 1e-9);
+  p.material.Y /= 4;
+  heap_spec(p).platform_length = 100.0;
+  EXPECT_NEAR(heap_static_overlap(p).height, 50.0 * std::tan(std::numbers::pi / 6), 1e-9);
+  EXPECT_LT(heap_static_overlap(p).overlap, 0.5 * p.health.max_overlap);
+  // Other normal laws are not predicted (nothing refused or warned).
+  p.material.normal_law = "hertz";
+  EXPECT_FALSE(heap_static_overlap(p).predicted);
+  EXPECT_EQ(std::get<Estimate>(estimate(p)).static_overlap, 0.0);
+}

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <numbers>
 
+#include "heap/heap_overlap.hpp"
 #include "heap/heap_state.hpp"
 
 namespace granular::scenes {
@@ -292,6 +293,7 @@ PhaseEstimate HeapState::estimate(const ScenarioParams& P, const EstimateClock& 
   const double grain_drops = c * (c + 1) / 2 + (drops - c) * c;
   e.sphere_steps = grain_drops * per_grain * (e.steps / std::max(1.0, drops));
   e.max_spheres = c * per_grain;
+  e.static_overlap = heap_static_overlap(P).overlap;
   return e;
 }
 

@@ -159,6 +159,7 @@ std::variant<Estimate, BuildError> estimate_validated(const ScenarioParams& para
   const auto phases = scene.estimate(params, clock);
   const CostRate rate = cost.rate(params.grains.model, params.integrator.scheme);
   est.sim_time = phases.sim_time;
+  est.static_overlap = phases.static_overlap;
   // A cast of a double at or beyond 2^64 is undefined (and reads 0 on x86-64, which would
   // pass the max_steps check): saturate.
   const double steps = phases.steps;

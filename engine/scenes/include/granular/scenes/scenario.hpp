@@ -263,6 +263,9 @@ struct Estimate {
   /// step_seconds + sphere_step_seconds * spheres.
   double step_seconds = 0.0;
   double sphere_step_seconds = 0.0;
+  /// The scene's predicted static overlap over the smallest radius (a heap's base); 0 when
+  /// the scene predicts none. A run with it at /health/max_overlap or above is refused.
+  double static_overlap = 0.0;
 };
 
 /// What building a run would cost, from its parameters alone (nothing is built), so that a

@@ -114,6 +114,8 @@ struct PhaseEstimate {
   double steps = 0.0;         ///< integration steps
   double sphere_steps = 0.0;  ///< spheres present summed over the steps
   double max_spheres = 0.0;   ///< largest number of grain spheres along the run
+  /// Predicted static overlap / smallest radius of the most loaded contact (0: not predicted).
+  double static_overlap = 0.0;
 };
 
 /// Wall spheres of a scene before it is built, and the field that sets their number.
