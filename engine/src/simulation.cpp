@@ -27,6 +27,9 @@ SimulationImpl::SimulationImpl(const SimulationConfig& c) : cfg(c), normal(resol
       throw std::invalid_argument("implicit_damping does not support cundall_strack friction yet (use haff_werner or an explicit scheme)");
     if (cfg.contact.clip_attractive)
       throw std::invalid_argument("implicit_damping does not support clip_attractive yet");
+    // Its solve takes the dashpot as -c v_n with c > 0; the literal term has c < 0 on unloading.
+    if (cfg.contact.normal_law == "linear_literal_damping")
+      throw std::invalid_argument("implicit_damping does not support the linear_literal_damping normal law");
   }
   ps.nd = scheme_values(cfg.integrator.scheme) - 2;
   ps.rotation = cfg.effects.rotation;

@@ -14,6 +14,7 @@ add_executable(engine_tests
   test_stability_region.cpp
   test_laws.cpp
   test_hertz.cpp
+  test_literal_damping.cpp
   test_implicit.cpp
 )
 target_link_libraries(engine_tests PRIVATE granular::engine granular::options GTest::gtest_main)

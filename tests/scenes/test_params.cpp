@@ -151,6 +151,13 @@ TEST(Params, CrossFieldRules) {
     drum_spec(p).omega = 0.01;
     EXPECT_TRUE(validate(p).empty());
   }
+  {  // the literal damping law injects energy on unloading: not with implicit_damping
+    auto p = drum();
+    p.material.normal_law = "linear_literal_damping";
+    EXPECT_TRUE(validate(p).empty());
+    p.integrator.scheme = granular::engine::Scheme::implicit_damping;
+    EXPECT_TRUE(names(validate(p), "/material/normal_law"));
+  }
   {  // heap: a platform must hold a few grains; a heap needs no duration
     ScenarioParams p;
     p.scenario = "heap";

@@ -438,6 +438,9 @@ std::vector<FieldError> validate(const ScenarioParams& p) {
     if (g.fixed_mass)
       errors.push_back({"/grains/fixed_mass", "applies to composite grains only; accepted: false for spheres"});
   }
+  if (p.material.normal_law == "linear_literal_damping" && p.integrator.scheme == Scheme::implicit_damping)
+    errors.push_back({"/material/normal_law", "linear_literal_damping injects energy on unloading (negative damping), "
+                                              "which implicit_damping's solve cannot take; accepted: an explicit scheme"});
   if (g.friction == FrictionModel::cundall_strack && !(p.material.k_t > 0.0))
     errors.push_back({"/material/k_t", "cundall_strack needs k_t > 0"});
   scene->validate(p, errors);

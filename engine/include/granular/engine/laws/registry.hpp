@@ -9,6 +9,7 @@
 #include "granular/engine/laws/cundall_strack.hpp"
 #include "granular/engine/laws/haff_werner.hpp"
 #include "granular/engine/laws/hertz.hpp"
+#include "granular/engine/laws/literal_damping.hpp"
 #include "granular/engine/laws/no_friction.hpp"
 #include "granular/engine/laws/spring_dashpot.hpp"
 
@@ -27,7 +28,7 @@ struct LawList {
 };
 
 /// Normal slot; the first is the default ("linear").
-using NormalLaws = LawList<NormalSpringDashpot, Hertz>;
+using NormalLaws = LawList<NormalSpringDashpot, Hertz, LiteralDamping>;
 /// Tangential slot, in the order of FrictionModel (its values index this list).
 using TangentialLaws = LawList<NoFriction, HaffWerner, CundallStrack>;
 
