@@ -25,7 +25,11 @@ json dense_drum() {
   return {{"scenario", "drum"},
           {"preset", "quick"},
           {"seed", 5},
-          {"grains", {{"model", "sphere"}, {"count", 20}}},
+          // The sizes and friction this test was measured with (the sphere model's defaults
+          // before they became the paper's spheres: the paper's R ~ N(1, 1) with friction
+          // takes 122,750 steps per T here, 2.4x the samples).
+          {"grains", {{"model", "sphere"}, {"count", 20}, {"size_mean", 3.0}, {"size_sd", 1.0}, {"size_min", 1.0},
+                      {"size_max", 5.0}, {"friction", "none"}}},
           {"drum", {{"diameter", 50}, {"settle_max_time", 0.5}}},
           {"sampling", {{"interval", 1e-4}}},
           {"duration", {{"sim_time", 1.0}}}};
