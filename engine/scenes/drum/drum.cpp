@@ -22,6 +22,8 @@ class DrumScene final : public SceneOf<DrumState> {
         {"/drum/settle_max_time", "T", 0.0, 1e6, own<&DrumSpec::settle_max_time>(), "grains are poured row by row (the drum at rest); settling ends at the latest this long after the last row"},
         {"/drum/settle_ke_per_grain", "M L^2/T^2", 0.0, 1e6, own<&DrumSpec::settle_ke_per_grain>(), "settling ends early once the kinetic energy per grain is below this (and the last row has had its fall time); 0 = always settle for settle_max_time"},
         {"/duration/revolutions", "", 0.0, 1e6, at<&ScenarioParams::duration, &DurationSpec::revolutions>(), "drum: rotation in revolutions after settling (used when sim_time is 0)"},
+        {"/duration/revolutions_after_transient", "", 0.01, 1e4, own<&DrumSpec::revolutions_after_transient>(), "drum without sim_time and revolutions: revolutions turned after the transient ends (the first half-revolution window of Theta without drift, docs/scenes.md); the summary's statistics are taken over them"},
+        {"/duration/max_revolutions", "", 0.01, 1e6, own<&DrumSpec::max_revolutions>(), "drum without sim_time and revolutions: the rotation stops after this many revolutions even if the transient has not ended (the dry run's estimate counts all of them)"},
     });
   }
 
@@ -33,30 +35,44 @@ class DrumScene final : public SceneOf<DrumState> {
 
   std::vector<std::pair<std::string, std::string>> descriptions() const override {
     return {{"/grains/count", "number of grains, poured in rows into the drum at rest"},
-            {"/duration/sim_time", "rotation time after settling; 0 = use revolutions"}};
+            {"/duration/sim_time", "rotation time after settling; 0 = use revolutions, and with both 0 the steady-state protocol"}};
   }
 
   ScenePresets presets() const override {
-    return {.paper = {"drum: D = 260, 1000 grains, Omega = 0.002, half a revolution", {{"/duration/revolutions", 0.5}}},
+    // Neither sets a duration: both turn by the steady-state protocol.
+    return {.paper = {"drum: D = 260, 1000 grains, Omega = 0.002, turned until steady, then one revolution", {}},
             .quick = {"drum: 100 grains in D = 80 (Omega/sqrt(g/D) kept, the fill about the paper's 30 %); gives up "
-                      "D/L, the grain count and the damping-to-stiffness ratio (see docs/scenes.md)",
+                      "D/L, the grain count and the damping-to-stiffness ratio (see docs/scenes.md); turned until "
+                      "steady, then one revolution",
                       {// 100 grains fill the drum to about the paper's 30 % (1000 grains in D = 260).
                        {"/grains/count", 100.0},
                        {"/drum/diameter", 80.0},
                        // Omega / sqrt(g/D) kept at the paper's 0.002 / sqrt(9.81/260) = 0.0103.
                        {"/drum/omega", 0.002 * std::sqrt(260.0 / 80.0)},
-                       {"/drum/settle_max_time", 10.0},
-                       // 0.63 rad: the slope builds up, then ~0.31 rad of statistics
-                       {"/duration/revolutions", 0.10}}}};
+                       {"/drum/settle_max_time", 10.0}}}};
   }
 
   void validate(const ScenarioParams& p, std::vector<FieldError>& errors) const override {
     const auto& d = drum_spec(p);
     const auto& g = p.grains;
-    if (!(p.duration.sim_time > 0.0) && !(p.duration.revolutions > 0.0))
-      errors.push_back({"/duration/sim_time", "a drum needs a duration: sim_time > 0 or revolutions > 0"});
+    const bool protocol = !(p.duration.sim_time > 0.0) && !(p.duration.revolutions > 0.0);
+    if (protocol && !(d.omega > 0.0))
+      errors.push_back({"/duration/sim_time", "a drum at rest needs sim_time > 0 (without sim_time and revolutions "
+                                              "the drum turns until its steady state, which needs omega > 0)"});
     if (p.duration.sim_time == 0.0 && p.duration.revolutions > 0.0 && !(d.omega > 0.0))
       errors.push_back({"/drum/omega", "revolutions need omega > 0; give sim_time instead for a drum at rest"});
+    if (protocol && d.max_revolutions < d.revolutions_after_transient)
+      errors.push_back({"/duration/max_revolutions", "is " + fmt_num(d.max_revolutions, 10) +
+                                                         "; accepted: >= revolutions_after_transient = " +
+                                                         fmt_num(d.revolutions_after_transient, 10)});
+    if (protocol && d.omega > 0.0) {
+      // The stationarity test needs samples in each of its 8 blocks of 1/16 revolution.
+      const double most = DrumState::kWindowRevolutions * 2.0 * std::numbers::pi / d.omega / 8.0 / 4.0;
+      if (p.sampling.interval > most)
+        errors.push_back({"/sampling/interval", "is " + fmt_num(p.sampling.interval, 10) +
+                                                    "; the steady-state protocol needs 4 samples per block of 1/16 "
+                                                    "revolution: accepted <= " + fmt_num(most, 6) + " T"});
+    }
     const double wall_mean = g.size_mean;
     if (d.diameter < 4.0 * (g.size_max + wall_mean))
       errors.push_back({"/drum/diameter", "is " + fmt_num(d.diameter, 10) + "; accepted: >= 4 (size_max + size_mean) = " +
