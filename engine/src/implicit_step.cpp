@@ -1,20 +1,21 @@
-// The implicit_damping step (docs/implicit.md): position Verlet for the conservative forces with
-// every velocity-linear dissipative force solved implicitly for the end-of-step velocity.
+// The implicit_damping step (docs/implicit.md): velocity Verlet (kick-drift-kick) whose two
+// half kicks solve every velocity-linear dissipative force implicitly.
 //
-//   x_m = x + dt/2 v                                   (half drift; walls to t + dt/2)
-//   (M + dt C(x_m)) v* = M v + dt F_el(x_m) + dt M g    (C: dashpots, Haff-Werner's viscous
-//                                                       branch; CG, grain-block preconditioner)
-//   F = F_el(x_m) + F_damp(x_m, v*)                     (the contact laws at v*: Haff-Werner capped)
-//   v' = v + dt M^-1 F,  x' = x_m + dt/2 v'             (kick with pair forces, half drift)
+//   (M + h C(x)) v* = M v + h F_el(x) + h M g          (h = dt/2; C: dashpots, Haff-Werner's
+//   v_1/2 = v + h M^-1 (F_el(x) + F_damp(x, v*)) + h g   viscous branch; CG, grain blocks)
+//   x' = x + dt v_1/2                                   (walls to t + dt)
+//   the same half kick at x' from v_1/2 gives v'
 //
-// The kick applies the solved forces pairwise, so momentum is conserved to round-off however
-// far the solve converged; v' = v* when it converged and no cap is active. The capped
-// Haff-Werner contacts take the secant coefficient c = mu |F_n| / |v_t| (an outer fixed point,
-// at most kMaxOuter solves): the system stays symmetric positive definite, and the final force
-// is the law itself at v*. Dissipation is booked as the work of the damping forces on the
-// mean velocity (v + v')/2, which closes the books up to the midpoint rule's error on the
-// elastic forces. Every loop runs over fixed blocks of grains and every sum is ordered by
-// block, so results do not depend on the thread count; nothing is stored across steps.
+// Undamped it is velocity Verlet exactly; overdamped its end velocity is the creep velocity
+// F_el/C (an explicit last half kick would leave h F_el/m in it). The kick applies the solved
+// forces pairwise, so momentum is conserved to round-off however far the solve converged;
+// v_1/2 = v* when it converged and no cap is active. The capped Haff-Werner contacts take the
+// secant coefficient c = mu |F_n| / |v_t| (an outer fixed point, at most kMaxOuter solves a
+// half kick): the system stays symmetric positive definite, and the final force is the law
+// itself at v*. Dissipation is booked as the work of the damping forces on each half kick's
+// mean velocity. Every loop runs over fixed blocks of grains and every sum is ordered by
+// block, so results do not depend on the thread count; nothing is stored across steps (the
+// geometry at x is recomputed by the next step's first half kick).
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -31,43 +32,34 @@ namespace {
 
 using namespace implicit;
 
+// The solver work of a step's two half kicks.
+struct SolveTally {
+  int cg = 0, outer = 0;  // CG iterations of both; the larger count of solves of one
+  double res = 0.0;       // largest final relative residual
+  bool unconverged = false;
+};
+
+// One implicit half kick over h = dt/2 at the present positions (walls at the present time):
+// v -> v + h M^-1 (F_el(x) + F_damp(x, v*) + M g) with (M + h C(x)) v* = M v + h (F_el(x) + M g).
+// Its books (dissipation, walls' work) are added to s.blocks; the last one of the step also
+// writes the step's overlap diagnostics there.
 template <class Nrm, bool kFric, bool kRot>
-void implicit_step_with(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw) {
+void half_kick(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw, bool last, SolveTally& tally) {
   Particles& ps = s.ps;
   auto& m = s.imp;
-  const double dt = s.dt_, h = 0.5 * dt;
+  const double h = 0.5 * s.dt_;
   const auto N = static_cast<std::uint32_t>(s.n());
   const std::size_t G = ps.grains.size();
   const int T = s.n() > 2000 ? std::max(1, s.threads()) : 1;
-
-  // ---- half drift; the old velocities kept for the kick and the books ----
-  m.ox.resize(N), m.oy.resize(N), m.ou.resize(kRot ? N : 0);
-  const bool track = s.nl_valid && s.bx.size() == s.n();
-  double d2max = 0.0;
+  // The old velocities, kept for the kick and the books; the solve starts from them.
   for (std::uint32_t i = 0; i < N; ++i) {
-    m.ox[i] = ps.vx[i];
-    m.oy[i] = ps.vy[i];
-    ps.x[i] += h * ps.vx[i];
-    ps.y[i] += h * ps.vy[i];
-    if constexpr (kRot) {
-      m.ou[i] = ps.r[i] * ps.om[i];
-      ps.th[i] += h * ps.om[i];
-    }
-    if (track) {
-      const double ex = ps.x[i] - s.bx[i], ey = ps.y[i] - s.by[i];
-      d2max = std::max(d2max, ex * ex + ey * ey);
-    }
+    m.sx[i] = m.ox[i] = ps.vx[i];
+    m.sy[i] = m.oy[i] = ps.vy[i];
+    if constexpr (kRot) m.su[i] = m.ou[i] = ps.r[i] * ps.om[i];
   }
-  s.pred_disp2 = track ? d2max : std::numeric_limits<double>::infinity();
-  if (s.moving()) s.walls.advance(h);
-  if (s.list_stale()) s.rebuild_list();
-
   const std::size_t P = s.nl.size();
   for (auto* v : {&m.nx, &m.ny, &m.cn, &m.ct, &m.ct0, &m.fel, &m.wn, &m.wt, &m.fdx, &m.fdy}) v->resize(P);
   m.fdt.resize(kFric ? P : 0);
-  for (auto* v : {&m.sx, &m.sy, &m.bx, &m.by, &m.rx, &m.ry, &m.zx, &m.zy, &m.px, &m.py, &m.qx, &m.qy, &m.dx, &m.dy})
-    v->resize(N);
-  for (auto* v : {&m.su, &m.bu, &m.ru, &m.zu, &m.pu, &m.qu, &m.du}) v->resize(kRot ? N : 0);
   const bool springs = s.cfg.effects.springs;
   for (auto* v : {&m.snx, &m.sny, &m.sc, &m.sfel}) v->resize(springs ? 8 * G : 0);
   const std::size_t NB = (G + kBlock - 1) / kBlock;
@@ -79,11 +71,10 @@ void implicit_step_with(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner
     m.boff[q + 1] = m.boff[q] + nq * nq;
   }
   m.binv.resize(m.boff[G]);
-  s.blocks.assign(NB, RowSums{});
-  const Ctx c{s, G, NB, T, dt, ps.grains.data(), s.nl.row_start.data(), s.nl.row_wall.data(), s.nl.partner.data(),
+  const Ctx c{s, G, NB, T, h, ps.grains.data(), s.nl.row_start.data(), s.nl.row_wall.data(), s.nl.partner.data(),
               s.nl.col_start.data(), s.nl.col_entry.data(), N};
 
-  // ---- geometry and coefficients at x_m (and the diagnostics of the step) ----
+  // ---- geometry and coefficients at x (and, in the last half kick, the step's diagnostics) ----
   const Walls& w = s.walls;
   const bool mov = s.moving();
   blocks(c, [&](std::size_t b) {
@@ -109,7 +100,7 @@ void implicit_step_with(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner
           m.wn[k] = w.wvx[wi] * nx + w.wvy[wi] * ny;
           m.wt[k] = -w.wvx[wi] * ny + w.wvy[wi] * nx + w.wspin[wi] * w.wr[wi];
         }
-        if (!touch) continue;
+        if (!touch || !last) continue;
         acc.touching(other, xi * std::max(ps.inv_r[i], wall ? 1.0 / w.wr[wi] : ps.inv_r[j]));
       }
     if (springs)
@@ -121,24 +112,22 @@ void implicit_step_with(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner
         m.sfel[e] = s.cfg.spring.alpha * (spring_rest_length(sp, ps.grain_L[q]) - d);
         m.sc[e] = s.cfg.spring.gamma_sp / (ps.inv_m[ia] + ps.inv_m[ib]);
       });
-    s.blocks[b] = acc;
+    if (last) {
+      acc.diss = s.blocks[b].diss;
+      acc.work = s.blocks[b].work;
+      s.blocks[b] = acc;
+    }
   });
 
-  // ---- the solve: v* from v, outer fixed point on the capped Haff-Werner contacts ----
-  for (std::uint32_t i = 0; i < N; ++i) {
-    m.sx[i] = m.ox[i];
-    m.sy[i] = m.oy[i];
-    if constexpr (kRot) m.su[i] = m.ou[i];
-  }
+  // ---- the solve: v*, outer fixed point on the capped Haff-Werner contacts ----
   int cg = 0, outer = 0;
-  double res = 0.0, rz_ref = 0.0;
-  bool unconverged = false;
+  double res = 0.0, rz_ref = 0.0;  // rz_ref: the half kick's first residual
   for (;;) {
     assemble<kFric, kRot>(c);
     const int it = solve<kFric, kRot>(c, res, rz_ref);
     cg += it;
     ++outer;
-    unconverged = unconverged || it >= kMaxCg;
+    tally.unconverged = tally.unconverged || it >= kMaxCg;
     if (!kFric || outer >= kMaxOuter) break;
     // Secant coefficient of each slot: gamma_s m_eff, or mu |F_n| / |v_t| where that is smaller.
     blocks(c, [&](std::size_t b) {
@@ -159,15 +148,10 @@ void implicit_step_with(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner
     });
     if (ordered_sum(m.part) == 0.0) break;
   }
-  SolverStats& st = s.solver;
-  ++st.steps;
-  st.cg_iterations += static_cast<std::uint64_t>(cg);
-  st.cg_max_per_step = std::max(st.cg_max_per_step, static_cast<std::uint64_t>(cg));
-  st.outer_max_per_step = std::max(st.outer_max_per_step, static_cast<std::uint64_t>(outer));
-  st.unconverged_solves += unconverged ? 1 : 0;
-  st.residual_max = std::max(st.residual_max, res);
-
-  // ---- the contact laws at v* into the pair slots; the kick; the half drift ----
+  tally.cg += cg;
+  tally.outer = std::max(tally.outer, outer);
+  tally.res = std::max(tally.res, res);
+  // ---- the contact laws at v* into the pair slots; the kick ----
   blocks(c, [&](std::size_t b) {
     for (std::uint32_t i = c.first(b); i < c.last(b); ++i)
       for (std::uint32_t k = c.rs[i]; k < c.rs[i + 1]; ++k) {
@@ -189,25 +173,18 @@ void implicit_step_with(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner
     for (std::size_t q = b * kBlock; q < g1; ++q) {
       double Fx[5], Fy[5], Tq[5];
       // The springs at (x_m, v*): alpha (C - d) - gamma_sp m_eff v_n.
-      grain_forces<kFric, true, false>(gp, q, ps.x.data(), ps.y.data(), m.sx.data(), m.sy.data(), ps.inv_m.data(), dt, Fx,
+      grain_forces<kFric, true, false>(gp, q, ps.x.data(), ps.y.data(), m.sx.data(), m.sy.data(), ps.inv_m.data(), h, Fx,
                                       Fy, Tq);
       const GrainInfo& gi = ps.grains[q];
       for (std::uint32_t a = 0; a < gi.sphere_count; ++a) {
         const std::uint32_t i = gi.first_sphere + a;
-        ps.vx[i] += (Fx[a] * ps.inv_m[i] + gg.x) * dt;
-        ps.vy[i] += (Fy[a] * ps.inv_m[i] + gg.y) * dt;
-        ps.x[i] += h * ps.vx[i];
-        ps.y[i] += h * ps.vy[i];
-        if constexpr (kRot) {
-          ps.om[i] += (kFric ? -2.0 * Tq[a] * ps.inv_m[i] / ps.r[i] : 0.0) * dt;
-          ps.th[i] += h * ps.om[i];
-        }
+        ps.vx[i] += (Fx[a] * ps.inv_m[i] + gg.x) * h;
+        ps.vy[i] += (Fy[a] * ps.inv_m[i] + gg.y) * h;
+        if constexpr (kRot) ps.om[i] += (kFric ? -2.0 * Tq[a] * ps.inv_m[i] / ps.r[i] : 0.0) * h;
       }
     }
   });
-  if (mov) s.walls.advance(h);
-
-  // ---- books: the damping forces' work on the mean velocity (v + v')/2; the walls' work ----
+  // ---- books: the damping forces' work on the half kick's mean velocity; the walls' work ----
   const double* VX = ps.vx.data();
   const double* VY = ps.vy.data();
   std::vector<double>& mu_new = m.qu;  // r w' per sphere (the CG's scratch is free now)
@@ -222,17 +199,61 @@ void implicit_step_with(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner
         rel<kRot>(c, m, i, k, m.ox.data(), m.oy.data(), m.ou.data(), rn0, rt0);
         rel<kRot>(c, m, i, k, VX, VY, mu_new.data(), rn1, rt1);
         const double ft = kFric ? m.fdt[k] : 0.0;
-        diss -= dt * (m.fdx[k] * (0.5 * (rn0 + rn1) - m.wn[k]) + ft * (0.5 * (rt0 + rt1) - m.wt[k]));
-        if (k >= c.rw[i]) work += dt * ((m.fdx[k] + m.fel[k]) * m.wn[k] + ft * m.wt[k]);
+        diss -= h * (m.fdx[k] * (0.5 * (rn0 + rn1) - m.wn[k]) + ft * (0.5 * (rt0 + rt1) - m.wt[k]));
+        if (k >= c.rw[i]) work += h * ((m.fdx[k] + m.fel[k]) * m.wn[k] + ft * m.wt[k]);
       }
     if (springs)
       block_springs(c, b, [&](std::size_t, int, std::size_t e, std::uint32_t ia, std::uint32_t ib) {
         auto rn = [&](const double* X, const double* Y) { return (X[ia] - X[ib]) * m.snx[e] + (Y[ia] - Y[ib]) * m.sny[e]; };
-        diss += dt * m.sc[e] * rn(m.sx.data(), m.sy.data()) * 0.5 * (rn(m.ox.data(), m.oy.data()) + rn(VX, VY));
+        diss += h * m.sc[e] * rn(m.sx.data(), m.sy.data()) * 0.5 * (rn(m.ox.data(), m.oy.data()) + rn(VX, VY));
       });
-    s.blocks[b].diss = diss;
-    s.blocks[b].work = work;
+    s.blocks[b].diss += diss;
+    s.blocks[b].work += work;
   });
+}
+
+// The step: half kick at (x, t), drift x' = x + dt v_1/2 (walls to t + dt), half kick at (x', t + dt).
+template <class Nrm, bool kFric, bool kRot>
+void implicit_step_with(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw) {
+  Particles& ps = s.ps;
+  auto& m = s.imp;
+  const double dt = s.dt_;
+  const auto N = static_cast<std::uint32_t>(s.n());
+  m.ox.resize(N), m.oy.resize(N), m.ou.resize(kRot ? N : 0);
+  for (auto* v : {&m.sx, &m.sy, &m.bx, &m.by, &m.rx, &m.ry, &m.zx, &m.zy, &m.px, &m.py, &m.qx, &m.qy, &m.dx, &m.dy})
+    v->resize(N);
+  for (auto* v : {&m.su, &m.bu, &m.ru, &m.zu, &m.pu, &m.qu, &m.du}) v->resize(kRot ? N : 0);
+  const std::size_t G = ps.grains.size();
+  s.blocks.assign((G + kBlock - 1) / kBlock, RowSums{});
+  // The list is valid at x unless this is the first step or the scene changed: the last step's
+  // drift checked these very positions (and a rebuild there made them the build positions).
+  if (s.list_stale()) s.rebuild_list(), s.pred_disp2 = 0.0;
+  SolveTally tally;
+  half_kick<Nrm, kFric, kRot>(s, nrm, hw, false, tally);
+
+  const bool track = s.nl_valid && s.bx.size() == s.n();
+  double d2max = 0.0;
+  for (std::uint32_t i = 0; i < N; ++i) {
+    ps.x[i] += dt * ps.vx[i];
+    ps.y[i] += dt * ps.vy[i];
+    if constexpr (kRot) ps.th[i] += dt * ps.om[i];
+    if (track) {
+      const double ex = ps.x[i] - s.bx[i], ey = ps.y[i] - s.by[i];
+      d2max = std::max(d2max, ex * ex + ey * ey);
+    }
+  }
+  s.pred_disp2 = track ? d2max : std::numeric_limits<double>::infinity();
+  if (s.moving()) s.walls.advance(dt);
+  if (s.list_stale()) s.rebuild_list(), s.pred_disp2 = 0.0;
+  half_kick<Nrm, kFric, kRot>(s, nrm, hw, true, tally);
+
+  SolverStats& st = s.solver;
+  ++st.steps;
+  st.cg_iterations += static_cast<std::uint64_t>(tally.cg);
+  st.cg_max_per_step = std::max(st.cg_max_per_step, static_cast<std::uint64_t>(tally.cg));
+  st.outer_max_per_step = std::max(st.outer_max_per_step, static_cast<std::uint64_t>(tally.outer));
+  st.unconverged_solves += tally.unconverged ? 1 : 0;
+  st.residual_max = std::max(st.residual_max, tally.res);
 }
 
 }  // namespace

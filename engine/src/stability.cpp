@@ -42,9 +42,10 @@ SchemeLimits scheme_limits(Scheme scheme, Corrector corrector) {
     case Scheme::gear4: return {1.4146, 0.5460, 0.1};
     case Scheme::gear5: return {vel ? 0.4302 : 0.4801, 0.3004, 0.3};
     case Scheme::gear6: return {vel ? 0.5339 : 0.5243, 0.1638, 0.3};
-    // Stable for (omega dt)^2 <= 4 + 2 gamma dt (docs/implicit.md): the springs alone bound
-    // dt, a pure damper never does. Safety as velocity Verlet's: on elastic contacts it is
-    // the same algebra (position Verlet), and the accuracy of elastic collisions sets it.
+    // Stable for (omega dt)^2 <= 4 (1 + b^2)/(b (1 + b)), b = 1/(1 + gamma dt/2)
+    // (docs/implicit.md): the springs alone bound dt, a pure damper never does. Safety as
+    // velocity Verlet's: on elastic contacts it is velocity Verlet, and the accuracy of
+    // elastic collisions sets it.
     case Scheme::implicit_damping: return {2.0000, std::numeric_limits<double>::infinity(), 0.075};
   }
   return {};

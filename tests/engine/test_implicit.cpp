@@ -65,29 +65,35 @@ double pair_error(double zeta, double omega_dt, double span) {
 
 TEST(ImplicitDamping, DampedPairFollowsTheAnalyticSolutionAtEveryDampingRatio) {
   // Over 20/omega (ζ <= 1: three periods; ζ = 10, 70: the creep mode, rate ~omega/(2ζ), decays by
-  // 1/e and 1/7). The scheme is position Verlet on the spring (phase error (omega dt)^2/24 per
+  // 1/e and 1/7). The scheme is velocity Verlet on the spring (phase error (omega dt)^2/24 per
   // radian) and backward Euler on the damper (error ~ G dt/2 relative, per unit G t): at
   // omega dt = 0.02 both stay below 1e-2 of u0 here; at ζ = 10, 70 the creep mode's relative
   // rate error is (omega dt)/(2ζ)-small and the fast mode is gone in a step. Halving dt must
-  // shrink the error by >= 1.8x (first order at least, second without damping).
+  // shrink the error by >= 1.8x (first order at least, second without damping), except at
+  // zeta = 70: there both errors (2-3e-5) sit at the floor of the fast mode, which no dt above
+  // 1/(2 zeta omega) resolves and whose amplitude from rest is ~u0/(4 zeta^2) = 5e-5; it
+  // must stay below that.
   for (double zeta : {0.0, 0.1, 1.0, 10.0, 70.0}) {
     const double e1 = pair_error(zeta, 0.04, 20.0), e2 = pair_error(zeta, 0.02, 20.0);
     EXPECT_LT(e2, 1e-2) << "zeta " << zeta;
-    EXPECT_GT(e1 / e2, 1.8) << "zeta " << zeta << ": " << e1 << " " << e2;
+    if (zeta < 50.0) EXPECT_GT(e1 / e2, 1.8) << "zeta " << zeta << ": " << e1 << " " << e2;
+    else EXPECT_LT(std::max(e1, e2), 0.25 / (zeta * zeta)) << "zeta " << zeta;
     std::printf("zeta %-4g max |x - exact|/u0: %.3e (omega dt 0.04), %.3e (0.02)\n", zeta, e1, e2);
   }
 }
 
 TEST(ImplicitDamping, LimitIsTheSpringsAloneAtAnyDamping) {
-  // (omega dt)^2 <= 4 + 2 gamma dt: the undamped axis binds, 2/omega for every gamma.
+  // (omega dt)^2 <= 4 (1 + c^2)/(c (1 + c)), c = 1/(1 + gamma dt/2) (Jury's conditions on the
+  // one-step matrix: determinant c^2, trace 1 + c^2 - c (1 + c) (omega dt)^2/2): at least 4, so
+  // the undamped axis binds, 2/omega for every gamma.
   for (double q : {0.0, 0.01, 1.0, 140.0, 5000.0}) {
     EXPECT_NEAR(stable_dt(kImp, Corrector::velocity_dependent, 1.0, q) , 2.0, 2e-5) << q;
     EXPECT_LE(spectral_radius(kImp, Corrector::velocity_dependent, 1.999, 1.999 * q), 1.0 + kRoundoffTolerance) << q;
   }
   EXPECT_GT(spectral_radius(kImp, Corrector::velocity_dependent, 2.01, 0.0), 1.0 + 1e-3);
-  // The measured boundary where damping is present: just inside and just outside a^2 = 4 + 2b.
+  // The measured boundary where damping is present: just inside and just outside it.
   for (double b : {0.5, 10.0, 300.0}) {
-    const double a = std::sqrt(4.0 + 2.0 * b);
+    const double cb = 1.0 / (1.0 + 0.5 * b), a = std::sqrt(4.0 * (1.0 + cb * cb) / (cb * (1.0 + cb)));
     EXPECT_LE(spectral_radius(kImp, Corrector::velocity_dependent, 0.999 * a, b), 1.0 + kRoundoffTolerance) << b;
     EXPECT_GT(spectral_radius(kImp, Corrector::velocity_dependent, 1.001 * a, b), 1.0 + 1e-6) << b;
   }

@@ -62,10 +62,6 @@ TEST_P(StabilityEngine, TwoBodiesOnASpringDashpotAtNinetyFivePercentOfTheLimitKe
   c.integrator.scheme = v.scheme;
   c.integrator.corrector = v.corrector;
   c.integrator.dt = 0.95 * stable_dt(v.scheme, v.corrector, omega, rate);
-  // From rest near omega dt = 2 implicit_damping's discrete energy overshoots 4x in the first
-  // step (position Verlet, below) and the run's energy-gain health check (5 %) would end it:
-  // this test is about growth, so that check is opened for it (docs/implicit.md: open problem).
-  if (v.scheme == Scheme::implicit_damping) c.health.max_energy_gain = 100.0;
   Simulation s(c);
   s.add_wall_sphere({-(2.0 - kXi0), 0.0}, 1.0);
   s.add_wall_sphere({2.0 - kXi0, 0.0}, 1.0);
@@ -87,11 +83,7 @@ TEST_P(StabilityEngine, TwoBodiesOnASpringDashpotAtNinetyFivePercentOfTheLimitKe
     ASSERT_TRUE(st_n.ok) << st_n.reason;
     E_max = std::max(E_max, oscillation());
   }
-  // implicit_damping (position Verlet on the spring) overshoots from rest by up to
-  // 1/(1 - (omega dt/2)^2) without growing (test_stability_region.cpp says why).
-  const double wdt = omega * s.dt();
-  const double over = v.scheme == Scheme::implicit_damping ? 1.0 / (1.0 - 0.25 * wdt * wdt) : 1.0;
-  EXPECT_LE(E_max, 1.01 * over * E0) << "dt " << s.dt();
+  EXPECT_LE(E_max, 1.01 * E0) << "dt " << s.dt();
   RecordProperty("max_energy_over_initial", std::to_string(E_max / E0));
 }
 

@@ -173,12 +173,7 @@ TEST(StabilityRegion, EverySchemeAtNinetyFivePercentOfItsLimitKeepsItsEnergyOver
         eq.step(s);
         E_max = std::max(E_max, eq.energy(s));
       }
-      // implicit_damping is position Verlet on the spring: it conserves (v^2 (1 - (omega dt/2)^2) +
-      // omega^2 x^2)/2, so from rest its discrete energy overshoots E0 by up to
-      // 1/(1 - (omega dt/2)^2) (10x at omega dt = 1.9) without growing, as velocity Verlet's
-      // does from x = 0 below; bounded by that, and the envelope check below holds for it too.
-      const double over = v.scheme == Scheme::implicit_damping ? 1.0 / (1.0 - 0.25 * omega * dt * omega * dt) : 1.0;
-      EXPECT_LE(E_max, 1.01 * over * E0) << v.name << " zeta " << zeta << " omega dt " << omega * dt;
+      EXPECT_LE(E_max, 1.01 * E0) << v.name << " zeta " << zeta << " omega dt " << omega * dt;
       // From x = 0 at speed 1 the discrete energy (v^2 + omega^2 x^2)/2 of velocity Verlet
       // and Gear 3/4 overshoots E0 within the first period near the limit (Verlet: by
       // 1/(1 - (omega dt/2)^2), 10x at omega dt = 1.9) without growing: that is accuracy

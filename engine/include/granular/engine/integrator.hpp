@@ -156,14 +156,18 @@ void with_scheme(Scheme scheme, F&& f) {
 }
 
 /// One step of implicit_damping on x'' = -omega^2 x - gamma x' (unit mass), the engine's
-/// arithmetic (implicit_step.cpp): half drift, the damping solved for the end velocity v*,
-/// the kick with the forces at v*, half drift.
+/// arithmetic (implicit_step.cpp): two implicit half kicks around the drift, each solving the
+/// damping for its end velocity v* and kicking with the forces at v*.
 inline void implicit_oscillator_step(double& x, double& v, double omega, double gamma, double dt) {
-  const double xm = x + 0.5 * dt * v;
-  const double f_el = -omega * omega * xm;
-  const double vs = (v + dt * f_el) / (1.0 + dt * gamma);
-  v = v + dt * (f_el - gamma * vs);
-  x = xm + 0.5 * dt * v;
+  const double h = 0.5 * dt;
+  auto half_kick = [&] {
+    const double f_el = -omega * omega * x;
+    const double vs = (v + h * f_el) / (1.0 + h * gamma);
+    v = v + h * (f_el - gamma * vs);
+  };
+  half_kick();
+  x = x + dt * v;
+  half_kick();
 }
 
 /// Stored value of an acceleration a (r_2 = a dt^2/2 for Gear, a for Verlet): the factor.

@@ -23,10 +23,10 @@ struct Vec2 {
 };
 
 /// Integration scheme, chosen by name (see scheme_from_name / scheme_name).
-/// implicit_damping: the conservative forces (springs, gravity) step explicitly (position
-/// Verlet: half drift, kick, half drift), every velocity-linear dissipative force (dashpots,
-/// Haff-Werner's viscous branch with its Coulomb cap) is solved implicitly for the
-/// end-of-step velocity, so dt is bounded by the springs alone (docs/implicit.md).
+/// implicit_damping: the conservative forces (springs, gravity) step explicitly (velocity
+/// Verlet: half kick, drift, half kick), every velocity-linear dissipative force (dashpots,
+/// Haff-Werner's viscous branch with its Coulomb cap) is solved implicitly in each half kick
+/// for its end velocity, so dt is bounded by the springs alone (docs/implicit.md).
 enum class Scheme { velocity_verlet, gear3, gear4, gear5, gear6, implicit_damping };
 
 /// First corrector coefficient of the 5- and 6-value Gear schemes:
@@ -149,10 +149,10 @@ struct GrainInfo {
 struct SolverStats {
   std::uint64_t steps = 0;
   std::uint64_t cg_iterations = 0;   ///< total over all steps and outer iterations
-  std::uint64_t cg_max_per_step = 0; ///< largest count of one step
-  std::uint64_t outer_max_per_step = 0;  ///< largest count of solves of one step (1 without friction)
+  std::uint64_t cg_max_per_step = 0; ///< largest count of one step (both half kicks)
+  std::uint64_t outer_max_per_step = 0;  ///< largest count of solves of one half kick (1 without friction)
   std::uint64_t unconverged_solves = 0;  ///< solves that stopped at the iteration bound
-  double residual_max = 0.0;  ///< largest final relative residual sqrt(r.D^-1 r / r0.D^-1 r0) of a step's last solve
+  double residual_max = 0.0;  ///< largest final relative residual sqrt(r.D^-1 r / r0.D^-1 r0) of a half kick's last solve
 };
 
 /// Outcome of advance(): ok, or the reason the run ended.

@@ -27,7 +27,7 @@ std::span<const SchemeVariant> scheme_variants();
 /// at the predicted state, the damping at the predicted velocity, as the pair kernel does.
 /// State: s[0] = x, s[1] = v (unscaled), then the scheme's stored values: Gear r_2..r_{V-1}
 /// (scaled, r_k = dt^k/k! x^(k)); velocity Verlet the stored acceleration a; implicit_damping
-/// none (its damping is solved at the end-of-step velocity, implicit_oscillator_step()).
+/// none (each half kick solves its damping at its end velocity, implicit_oscillator_step()).
 class TestEquation {
  public:
   TestEquation(Scheme scheme, Corrector corrector, double omega, double gamma, double dt);
