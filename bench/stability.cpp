@@ -74,7 +74,8 @@ std::string region_svg(const Measured& m, const std::vector<std::pair<double, do
     const double a = t.omega_dt[static_cast<std::size_t>(k)], b = region_ray(k) * a;
     core.x.push_back(a), core.y.push_back(b);
   }
-  core.x.push_back(0.0), core.y.push_back(t.gamma_dt_axis);
+  // implicit_damping's pure damper never leaves (gamma_dt_axis infinite): the plot ends at its last ray.
+  if (std::isfinite(t.gamma_dt_axis)) core.x.push_back(0.0), core.y.push_back(t.gamma_dt_axis);
   const SchemeLimits old = scheme_limits(m.var.scheme, m.var.corrector);
   plot::Series rect{"before: the rectangle", {0.0, old.omega_dt, old.omega_dt},
                       {old.gamma_dt, old.gamma_dt, 0.0}, {}, false};
@@ -112,6 +113,7 @@ std::string table_source(const std::vector<Measured>& ms, const Options& o) {
   };
   bool gear3_is_verlet = false;
   for (const auto& m : ms) {
+    if (m.var.scheme == Scheme::implicit_damping) continue;  // analytic: implicit_damping_table()
     if (m.var.scheme == Scheme::gear3 && same(m.fresh, ms.front().fresh)) {
       gear3_is_verlet = true;  // Gear 3 with (0, 1, 1) is velocity Verlet's algebra
       s << "// gear3: measured the same as velocity_verlet (Gear 3 with c = (0, 1, 1) is its algebra).\n\n";
@@ -134,7 +136,7 @@ std::string table_source(const std::vector<Measured>& ms, const Options& o) {
        "    case Scheme::gear4: return k_gear4;\n"
        "    case Scheme::gear5: return vel ? k_gear5_vel : k_gear5_pos;\n"
        "    case Scheme::gear6: return vel ? k_gear6_vel : k_gear6_pos;\n"
-       "    case Scheme::implicit_damping: return k_implicit_damping;\n"
+       "    case Scheme::implicit_damping: return implicit_damping_table();  // analytic (stability_region.cpp)\n"
        "  }\n  return k_gear6_vel;\n}\n\n}  // namespace granular::engine\n";
   return s.str();
 }

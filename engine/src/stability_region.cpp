@@ -130,9 +130,27 @@ double region_ray(int k) {
   return std::pow(10.0, RegionTable::kFirstDecade + static_cast<double>(k) / RegionTable::kRaysPerDecade);
 }
 
+namespace {
+constexpr double kImplicitOmegaDt = 1.99999;  // 2 rounded down to 6 digits
+}  // namespace
+
+const RegionTable& implicit_damping_table() {
+  static const RegionTable t = [] {
+    RegionTable r;
+    r.omega_dt_axis = kImplicitOmegaDt;
+    r.gamma_dt_axis = std::numeric_limits<double>::infinity();
+    r.omega_dt.fill(kImplicitOmegaDt);
+    return r;
+  }();
+  return t;
+}
+
 double stable_dt(Scheme scheme, Corrector corrector, double omega, double gamma) {
-  const RegionTable& t = region_table(scheme, corrector);
   if (!(omega > 0.0) && !(gamma > 0.0)) return std::numeric_limits<double>::infinity();
+  // The springs alone bound implicit_damping, at any damping.
+  if (scheme == Scheme::implicit_damping)
+    return omega > 0.0 ? kImplicitOmegaDt / omega : std::numeric_limits<double>::infinity();
+  const RegionTable& t = region_table(scheme, corrector);
   if (!(gamma > 0.0)) return t.omega_dt_axis / omega;
   if (!(omega > 0.0)) return t.gamma_dt_axis / gamma;
   const double q = gamma / omega;

@@ -109,10 +109,12 @@ TEST(StabilityRegion, TableRectanglesAreInsideAndTwoPercentMoreIsNot) {
     }
     EXPECT_TRUE(rectangle_inside(v, t.omega_dt_axis, 0.0, 200)) << v.name;
     EXPECT_FALSE(inside(v, 1.02 * t.omega_dt_axis, 0.0)) << v.name;
-    EXPECT_TRUE(inside(v, 0.0, t.gamma_dt_axis)) << v.name;
-    // implicit_damping's pure damper never leaves: its axis is where measure_core stops (1e6).
+    // implicit_damping's pure damper never leaves (its axis is +infinity): inside at 1e6.
     if (v.scheme != Scheme::implicit_damping) {
+      EXPECT_TRUE(inside(v, 0.0, t.gamma_dt_axis)) << v.name;
       EXPECT_FALSE(inside(v, 0.0, 1.02 * t.gamma_dt_axis)) << v.name;
+    } else {
+      EXPECT_TRUE(inside(v, 0.0, 1e6)) << v.name;
     }
   }
 }

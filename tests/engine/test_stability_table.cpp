@@ -13,6 +13,9 @@ namespace {
 
 TEST(StabilityTable, RemeasuredOnACoarserGridAgreesWithTheCommittedTable) {
   for (const SchemeVariant& v : scheme_variants()) {
+    // implicit_damping's table is analytic (ImplicitDamping.LimitIsTheSpringsAloneAtAnyDamping
+    // checks it against the measured spectral radius).
+    if (v.scheme == Scheme::implicit_damping) continue;
     const Scheme s = v.scheme;
     const Corrector c = v.corrector;
     const RegionPolicy p = region_policy(s, c);

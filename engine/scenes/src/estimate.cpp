@@ -45,11 +45,9 @@ engine::Simulation probe_bed(GrainModel model, engine::Scheme scheme, int grains
   p.grains.size_sd = 0.0;  // equal grains: a regular bed, the same on every machine
   // The quick presets' material (the paper's gamma = 1.5e4 lowers dt, not the cost of a step).
   engine::SimulationConfig c;
-  if (scheme != engine::Scheme::implicit_damping) {  // implicit_damping: the paper's material (the defaults)
-    c.contact.gamma = 1e3;
-    c.contact.gamma_s = 2e3;
-    c.spring.gamma_sp = 2e3;
-  }
+  c.contact.gamma = 1e3;
+  c.contact.gamma_s = 2e3;
+  c.spring.gamma_sp = 2e3;
   c.effects.springs = model == GrainModel::composite;
   c.effects.friction = model == GrainModel::sphere ? engine::FrictionModel::haff_werner : engine::FrictionModel::none;
   c.effects.rotation = c.effects.friction != engine::FrictionModel::none;
@@ -118,18 +116,21 @@ const CostModel& builtin_cost_model() {
 
 std::optional<CostModel> probe_cost_model(const std::atomic<bool>* stop) {
   using engine::Scheme;
-  // Each rate times a few hundred steps; a set stop flag ends the probe between them (the
-  // daemon's SIGTERM must not wait for seconds of implicit_damping steps).
-  const std::pair<GrainModel, Scheme> order[] = {
-      {GrainModel::composite, Scheme::velocity_verlet}, {GrainModel::composite, Scheme::gear6},
-      {GrainModel::sphere, Scheme::velocity_verlet},    {GrainModel::sphere, Scheme::gear6},
-      {GrainModel::composite, Scheme::implicit_damping}, {GrainModel::sphere, Scheme::implicit_damping}};
+  // Each rate times a few hundred steps; a set stop flag ends the probe between them.
+  // implicit_damping keeps the built-in rates: its beds took seconds of CPU on every daemon
+  // start (a solve a half kick on the overdamped material), and its rate is set by the CG
+  // iterations a scene needs more than by the machine, which a bed does not show.
+  const std::pair<GrainModel, Scheme> order[] = {{GrainModel::composite, Scheme::velocity_verlet},
+                                                 {GrainModel::composite, Scheme::gear6},
+                                                 {GrainModel::sphere, Scheme::velocity_verlet},
+                                                 {GrainModel::sphere, Scheme::gear6}};
   CostRate r[std::size(order)];
   for (std::size_t k = 0; k < std::size(order); ++k) {
     r[k] = probe_rate(order[k].first, order[k].second, stop);
     if (stop && stop->load()) return std::nullopt;
   }
-  return CostModel{r[0], r[1], r[2], r[3], r[4], r[5]};
+  const CostModel& b = builtin_cost_model();
+  return CostModel{r[0], r[1], r[2], r[3], b.composite_implicit, b.sphere_implicit};
 }
 
 std::variant<Estimate, BuildError> estimate(const ScenarioParams& params, const CostModel& cost) {

@@ -88,6 +88,12 @@ struct RegionTable {
   std::array<double, kRays> omega_dt{};
 };
 const RegionTable& region_table(Scheme scheme, Corrector corrector);
+/// implicit_damping's table from its analytic region (docs/implicit.md): (omega dt)^2 <=
+/// 4 (1 + c^2)/(c (1 + c)), c = 1/(1 + gamma dt/2), whose rectangles are inside exactly up to
+/// omega dt = 2 on every ray; the value is rounded down to 6 digits as the measured tables are
+/// (at 2 itself the undamped one-step matrix is a Jordan block: linear growth). The pure
+/// damper never leaves: gamma_dt_axis is +infinity.
+const RegionTable& implicit_damping_table();
 /// q_k of the table's ray k.
 double region_ray(int k);
 

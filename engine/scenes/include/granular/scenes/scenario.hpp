@@ -233,8 +233,8 @@ struct CostRate {
 /// and integrator order (a Gear 6 step costs ~1.3x a velocity Verlet step per sphere).
 struct CostModel {
   CostRate composite_verlet, composite_gear6, sphere_verlet, sphere_gear6;
-  /// implicit_damping: a step is a solve whose iteration count grows with gamma dt, so its
-  /// rate is probed on the paper's overdamped material (docs/implicit.md).
+  /// implicit_damping: a step is two solves whose iteration count grows with gamma dt; its
+  /// rates are the built-in ones, measured on the paper's overdamped material (docs/implicit.md).
   CostRate composite_implicit, sphere_implicit;
   /// velocity_verlet and gear3 take the Verlet rate, gear5 and gear6 the Gear 6 rate, gear4
   /// the mean of the two, implicit_damping its own.
@@ -243,8 +243,8 @@ struct CostModel {
 /// Rates of a quiet development machine (docs/engine.md's throughput tables, docs/scenes.md);
 /// what estimate() uses until the caller has probed its own.
 const CostModel& builtin_cost_model();
-/// Times engine steps of packed beds of both grain models with both integrators at two sizes
-/// (a few seconds in all, implicit_damping's the longest): run it once, off any request path,
+/// Times engine steps of packed beds of both grain models with velocity Verlet and Gear 6 at
+/// two sizes (implicit_damping keeps the built-in rates): run it once, off any request path,
 /// and pass it to estimate(). Nothing when `stop` was set while it ran.
 std::optional<CostModel> probe_cost_model(const std::atomic<bool>* stop = nullptr);
 
