@@ -367,6 +367,33 @@ TEST(Estimate, GivesTimeStepAndSteps) {
   EXPECT_LT(ratio, 1.5) << "rotation from " << value(r.summary(), "rotation_start") << " T, estimate " << est.sim_time << " T";
 }
 
+// implicit_damping on the paper's material at half its limit (the dt the accuracy check
+// validates, docs/accuracy.md): the estimate's dt is half the engine's analytic limit, its
+// steps a real run's within the same bounds as the default scheme's, and its rate is the
+// built-in implicit one (the start-up probe does not time implicit beds).
+TEST(Estimate, ImplicitDampingStepsFollowARealRunOnThePapersMaterial) {
+  auto p = tiny_drum();
+  p.material = MaterialSpec{};
+  p.integrator.scheme = granular::engine::Scheme::implicit_damping;
+  p.integrator.safety = 0.5;
+  const auto e = estimate(p);
+  ASSERT_TRUE(std::holds_alternative<Estimate>(e)) << std::get<BuildError>(e).message;
+  const auto& est = std::get<Estimate>(e);
+  EXPECT_NEAR(est.dt, 0.5 * est.dt_limit, 1e-12 * est.dt);
+  const CostModel& b = builtin_cost_model();
+  EXPECT_EQ(est.sphere_step_seconds, b.composite_implicit.sphere_step_seconds);
+  EXPECT_EQ(est.step_seconds, b.composite_implicit.step_seconds);
+  auto r = must_build(p);
+  // The estimate's dt is that of the lightest grain the run can hold (size_min), never above
+  // the built scene's.
+  EXPECT_LE(est.dt, r.simulation().dt() * (1.0 + 1e-12));
+  const auto ran = run_counting(r, 2'000'000);
+  ASSERT_TRUE(r.finished());
+  const double ratio = static_cast<double>(est.steps) / ran.steps;
+  EXPECT_GT(ratio, 0.75) << "estimated " << est.steps << " steps, ran " << ran.steps;
+  EXPECT_LT(ratio, 1.5) << "estimated " << est.steps << " steps, ran " << ran.steps;
+}
+
 // The heap estimate follows the drop rule (max_wait per drop on a heap that keeps
 // sliding) and what a short platform holds (the surplus spills off and is removed): the
 // steps and the mean sphere count over the steps of a real run, within a factor of 2.
