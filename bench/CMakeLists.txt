@@ -8,6 +8,7 @@ add_library(granular_bench
   accuracy.cpp
   accuracy_study.cpp
   accuracy_stiff.cpp
+  accuracy_implicit.cpp
   accuracy_effects.cpp
   stability.cpp
   peers.cpp

@@ -1,4 +1,4 @@
-// `granulard bench accuracy [--quick] [--json] [--out DIR] [--effects] [--stiff]`:
+// `granulard bench accuracy [--quick] [--json] [--out DIR] [--effects] [--stiff] [--implicit]`:
 // integrator error against cost (docs/accuracy.md). Every number is measured in this run:
 // the errors against analytic results or a small-dt reference, and the wall time of the
 // same runs.
@@ -67,7 +67,10 @@ std::string g6(double v) {
 }
 
 struct Options {
-  bool quick = false, json_out = false, effects = false, stiff = false, no_drum = false;
+  bool quick = false, json_out = false, effects = false, stiff = false, no_drum = false, implicit = false;
+  bool no_reference = false;
+  int seeds = 0;
+  std::vector<double> fractions;
   std::string out, only;
   long steps = 0;
   long warmup = 0;
@@ -112,6 +115,13 @@ int bench_accuracy(int argc, char** argv) {
     else if (a == "--json") o.json_out = true;
     else if (a == "--effects") o.effects = true;
     else if (a == "--stiff") o.stiff = true;
+    else if (a == "--implicit") o.implicit = true;
+    else if (a == "--no-reference") o.no_reference = true;
+    else if (a == "--seeds" && i + 1 < argc) o.seeds = std::atoi(argv[++i]);
+    else if (a == "--fractions" && i + 1 < argc) {
+      std::stringstream f(argv[++i]);
+      for (std::string x; std::getline(f, x, ',');) o.fractions.push_back(std::atof(x.c_str()));
+    }
     else if (a == "--no-drum") o.no_drum = true;
     else if (a == "--out" && i + 1 < argc) o.out = argv[++i];
     else if (a == "--only" && i + 1 < argc) o.only = argv[++i];
@@ -130,7 +140,10 @@ int bench_accuracy(int argc, char** argv) {
           "             (for instruction counts under callgrind)\n"
           "  --no-drum  skip the drum (collisions, oscillator and gas only)\n"
           "  --stiff    only the stiff case: the paper's damping, explicit schemes against\n"
-          "             the exact-dashpot splitting prototype\n");
+          "             the exact-dashpot splitting prototype\n"
+          "  --implicit only issue 14's accuracy check: implicit_damping against velocity Verlet at\n"
+          "             0.25 of its limit on the stiff drum, 5 seeds (--quick: 2 seeds, one fraction);\n"
+          "             --seeds N, --fractions F1,F2,... (of its limit), --no-reference (no Verlet runs)\n");
       return 0;
     } else {
       std::fprintf(stderr, "granulard bench accuracy: unknown option '%s' (see --help)\n", a.c_str());
@@ -150,6 +163,18 @@ int bench_accuracy(int argc, char** argv) {
       write_file(std::filesystem::path(o.out) / "effects_cost.md", accuracy::effects_markdown(j));
     }
     std::printf("%s\n", o.json_out ? j.dump(2).c_str() : accuracy::effects_markdown(j).c_str());
+    return 0;
+  }
+  if (o.implicit) {
+    if (o.fractions.empty()) o.fractions = o.quick ? std::vector<double>{0.5} : std::vector<double>{0.25, 0.5, 0.9};
+    const int seeds = o.seeds > 0 ? o.seeds : o.quick ? 2 : 5;
+    const json j = accuracy::implicit_study(seeds, o.fractions, !o.no_reference, log);
+    if (!o.out.empty()) {
+      std::filesystem::create_directories(o.out);
+      write_file(std::filesystem::path(o.out) / "implicit.md", accuracy::implicit_markdown(j));
+      write_file(std::filesystem::path(o.out) / "implicit.json", j.dump(2));
+    }
+    std::printf("%s\n", o.json_out ? j.dump(2).c_str() : accuracy::implicit_markdown(j).c_str());
     return 0;
   }
   if (o.stiff) {

@@ -57,6 +57,11 @@ struct ProtoSystem {
 };
 
 nlohmann::json stiff_study(bool quick, const Log& log);
+/// implicit_damping at the given fractions of its limit against velocity Verlet at 0.25 of its
+/// own on the stiff case's drum, `seeds` seeds, two revolutions (accuracy_implicit.cpp);
+/// reference = false skips the Verlet runs (the first row is then the reference).
+nlohmann::json implicit_study(int seeds, const std::vector<double>& fractions, bool reference, const Log& log);
+std::string implicit_markdown(const nlohmann::json& j);
 std::string stiff_markdown(const nlohmann::json& j);
 
 /// `only`: one case, `steps` timed steps after `warmup` steps (0: none), for callgrind.

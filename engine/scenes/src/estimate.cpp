@@ -18,6 +18,8 @@ namespace {
 // Bytes a checkpoint takes per sphere (grain or wall), rounded up from the largest measured
 // (tests/scenes/test_estimate.cpp: every preset of every scene, both grain models).
 constexpr double kCheckpointSphereBytes = 400.0;
+// The paper's normal damping (unit: 1/T), the material implicit_damping's built-in rates are of.
+constexpr double kPaperGamma = 1.5e4;
 
 /// Wall seconds per step of `sim` (median of three timed stretches after a few warm-up
 /// steps); about 1e6 sphere-steps in all, at least 30 and at most 600 steps.
@@ -107,10 +109,12 @@ const CostModel& builtin_cost_model() {
   // 36 ns per sphere-step for frictional disks with Verlet and composite grains with Gear 6
   // at 1e3-1e4 spheres on one thread (docs/engine.md), the other integrator 1.3x apart (the
   // probe's ratio); ~2 us a step of fixed cost (neighbour-list checks, the scene's rules).
-  // implicit_damping on the paper's material: 5.0 ms a step for 2065 composite spheres on one
-  // thread with 33 CG iterations a step (the paper drum while pouring, docs/implicit.md);
-  // frictional disks take ~4x the iterations (144 a step in the books test), scaled by that.
-  static const CostModel m{{2e-6, 2.8e-8}, {2e-6, 3.6e-8}, {2e-6, 3.6e-8}, {2e-6, 4.7e-8}, {2e-6, 2.4e-6}, {2e-6, 1e-5}};
+  // implicit_damping on the paper's material (two solves a step, docs/implicit.md): 7.1e-6 s
+  // per composite sphere-step of CPU on the 12-grain drum of the accuracy check, ~4.8e-6 on the
+  // pouring paper drum (5.0 ms a step at 2065 spheres with one solve, doubled): 6e-6;
+  // frictional disks take ~4x the iterations (the books test), scaled by that. Other damping:
+  // estimate_validated() scales them.
+  static const CostModel m{{2e-6, 2.8e-8}, {2e-6, 3.6e-8}, {2e-6, 3.6e-8}, {2e-6, 4.7e-8}, {2e-6, 6e-6}, {2e-6, 2.5e-5}};
   return m;
 }
 
@@ -158,7 +162,12 @@ std::variant<Estimate, BuildError> estimate_validated(const ScenarioParams& para
   est.predicted_error = probe.predicted_error();
   const EstimateClock clock{est.dt, steps_for(std::min(0.02, params.sampling.interval), est.dt)};
   const auto phases = scene.estimate(params, clock);
-  const CostRate rate = cost.rate(params.grains.model, params.integrator.scheme);
+  CostRate rate = cost.rate(params.grains.model, params.integrator.scheme);
+  // implicit_damping's rate is the paper's material's; its CG iterations, the cost of a step,
+  // grow as the root of the damping (1.4-1.8e-6 s per composite sphere-step on the quick
+  // material, gamma = 1e3, against 7.1e-6 at 1.5e4: sqrt(1/15) = 0.26; docs/implicit.md).
+  if (params.integrator.scheme == engine::Scheme::implicit_damping)
+    rate.sphere_step_seconds *= std::clamp(std::sqrt(params.material.gamma / kPaperGamma), 0.1, 10.0);
   est.sim_time = phases.sim_time;
   // A cast of a double at or beyond 2^64 is undefined (and reads 0 on x86-64, which would
   // pass the max_steps check): saturate.
