@@ -1,4 +1,4 @@
-// `granulard bench accuracy [--quick] [--json] [--out DIR] [--effects] [--stiff]`:
+// `granulard bench accuracy [--quick] [--json] [--out DIR] [--effects] [--stiff] [--implicit]`:
 // integrator error against cost (docs/accuracy.md). Every number is measured in this run:
 // the errors against analytic results or a small-dt reference, and the wall time of the
 // same runs.
@@ -68,7 +68,10 @@ std::string g6(double v) {
 }
 
 struct Options {
-  bool quick = false, json_out = false, effects = false, stiff = false, no_drum = false;
+  bool quick = false, json_out = false, effects = false, stiff = false, no_drum = false, implicit = false;
+  bool no_reference = false;
+  int seeds = 0;
+  std::vector<double> fractions;
   std::string out, only;
   long steps = 0;
   long warmup = 0;
@@ -108,7 +111,7 @@ std::string plot(const std::vector<Row>& rows, const std::string& problem, const
 int bench_accuracy(int argc, char** argv) {
   Options o;
   auto usage = [](std::FILE* f) {
-    std::fputs(R"(usage: granulard bench accuracy [--quick] [--json] [--out DIR] [--effects] [--stiff]
+    std::fputs(R"(usage: granulard bench accuracy [--quick] [--json] [--out DIR] [--effects] [--stiff] [--implicit]
   integrator error against cost for velocity Verlet and Gear 3-6 (both correctors)
   --quick    smoke-test size (about a minute)
   --json     print the rows and fits as JSON on stdout
@@ -120,15 +123,24 @@ int bench_accuracy(int argc, char** argv) {
   --no-drum  skip the drum (collisions, oscillator and gas only)
   --stiff    only the stiff case: the paper's damping, explicit schemes against
              the exact-dashpot splitting prototype
+  --implicit only issue 14's accuracy check: implicit_damping against velocity Verlet at
+             0.25 of its limit on the stiff drum, 5 seeds (--quick: 2 seeds, one fraction);
+             --seeds N, --fractions F1,F2,... (of its limit), --no-reference (no Verlet runs)
 )",
                f);
   };
+  const CliOption fractions{"--fractions", [&o](const char* v) {
+                              std::stringstream f(v);
+                              for (std::string x; std::getline(f, x, ',');) o.fractions.push_back(std::atof(x.c_str()));
+                              return !o.fractions.empty();
+                            }};
   if (auto stop = parse_cli(argc, argv, "accuracy",
                             {flag_option("--quick", o.quick), flag_option("--json", o.json_out),
                              flag_option("--effects", o.effects), flag_option("--stiff", o.stiff),
-                             flag_option("--no-drum", o.no_drum), text_option("--out", o.out),
-                             text_option("--only", o.only), number_option("--steps", o.steps),
-                             number_option("--warmup", o.warmup)},
+                             flag_option("--implicit", o.implicit), flag_option("--no-reference", o.no_reference),
+                             number_option("--seeds", o.seeds), fractions, flag_option("--no-drum", o.no_drum),
+                             text_option("--out", o.out), text_option("--only", o.only),
+                             number_option("--steps", o.steps), number_option("--warmup", o.warmup)},
                             usage))
     return *stop;
   const auto T0 = std::chrono::steady_clock::now();
@@ -144,6 +156,18 @@ int bench_accuracy(int argc, char** argv) {
       write_file(std::filesystem::path(o.out) / "effects_cost.md", accuracy::effects_markdown(j));
     }
     std::printf("%s\n", o.json_out ? j.dump(2).c_str() : accuracy::effects_markdown(j).c_str());
+    return 0;
+  }
+  if (o.implicit) {
+    if (o.fractions.empty()) o.fractions = o.quick ? std::vector<double>{0.5} : std::vector<double>{0.25, 0.5, 0.9};
+    const int seeds = o.seeds > 0 ? o.seeds : o.quick ? 2 : 5;
+    const json j = accuracy::implicit_study(seeds, o.fractions, !o.no_reference, log);
+    if (!o.out.empty()) {
+      std::filesystem::create_directories(o.out);
+      write_file(std::filesystem::path(o.out) / "implicit.md", accuracy::implicit_markdown(j));
+      write_file(std::filesystem::path(o.out) / "implicit.json", j.dump(2));
+    }
+    std::printf("%s\n", o.json_out ? j.dump(2).c_str() : accuracy::implicit_markdown(j).c_str());
     return 0;
   }
   if (o.stiff) {

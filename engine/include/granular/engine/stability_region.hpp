@@ -27,7 +27,7 @@ std::span<const SchemeVariant> scheme_variants();
 /// at the predicted state, the damping at the predicted velocity, as the pair kernel does.
 /// State: s[0] = x, s[1] = v (unscaled), then the scheme's stored values: Gear r_2..r_{V-1}
 /// (scaled, r_k = dt^k/k! x^(k)); velocity Verlet the stored acceleration a; implicit_damping
-/// none (its damping is solved at the end-of-step velocity, implicit_oscillator_step()).
+/// none (each half kick solves its damping at its end velocity, implicit_oscillator_step()).
 class TestEquation {
  public:
   TestEquation(Scheme scheme, Corrector corrector, double omega, double gamma, double dt);
@@ -88,6 +88,12 @@ struct RegionTable {
   std::array<double, kRays> omega_dt{};
 };
 const RegionTable& region_table(Scheme scheme, Corrector corrector);
+/// implicit_damping's table from its analytic region (docs/implicit.md): (omega dt)^2 <=
+/// 4 (1 + c^2)/(c (1 + c)), c = 1/(1 + gamma dt/2), whose rectangles are inside exactly up to
+/// omega dt = 2 on every ray; the value is rounded down to 6 digits as the measured tables are
+/// (at 2 itself the undamped one-step matrix is a Jordan block: linear growth). The pure
+/// damper never leaves: gamma_dt_axis is +infinity.
+const RegionTable& implicit_damping_table();
 /// q_k of the table's ray k.
 double region_ray(int k);
 
