@@ -60,6 +60,10 @@ TEST(StoreFaults, AShortLockIsWaitedOutALongOneFailsTheRunNamingIt) {
   EXPECT_NE(reason.find("--busy-timeout"), std::string::npos) << reason;
 }
 
+// Long enough to be running still after two checkpoints (one every 0.2 s of wall time): at
+// 8 T the faster kernel sometimes finished first on an idle machine.
+constexpr double kCorruptRunTime = 30.0;
+
 TEST(StoreFaults, CorruptNewestCheckpointFallsBackToTheOneBefore) {
   TempDir dir;
   const auto db = dir.file("corrupt.db");
@@ -69,7 +73,7 @@ TEST(StoreFaults, CorruptNewestCheckpointFallsBackToTheOneBefore) {
     o.scheduler.workers = 1;
     TestDaemon d(o);
     auto c = d.client();
-    id = submit(c, tiny_drum(8.0, 13));
+    id = submit(c, tiny_drum(kCorruptRunTime, 13));
     // Two checkpoints at least before the stop adds its own (one every 0.2 s).
     ASSERT_TRUE(eventually([&] {
       auto ev = body_json(c.Get(("/runs/" + id + "/events?types=checkpoint").c_str()));
@@ -96,7 +100,7 @@ TEST(StoreFaults, CorruptNewestCheckpointFallsBackToTheOneBefore) {
   TempDir dir2;
   TestDaemon ref(test_options(dir2.file("ref.db")));
   auto rc = ref.client();
-  const auto ref_fin = wait_terminal(rc, submit(rc, tiny_drum(8.0, 13)), 120);
+  const auto ref_fin = wait_terminal(rc, submit(rc, tiny_drum(kCorruptRunTime, 13)), 120);
   auto physics = [](json summary) {  // wall-clock values differ between any two runs
     summary.erase("wall_seconds");
     summary.erase("sphere_steps_per_second");

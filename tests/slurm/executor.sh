@@ -20,7 +20,8 @@ URL_local='' PID_local='' URL_slurm='' PID_slurm=''  # set by daemon()
 
 # The reference: the local executor.
 daemon local "$dir/local.db" --workers 1
-S=$(scene 4 31)
+# Long enough to be running after its first checkpoint (every 0.3 s) on an idle machine.
+S=$(scene 100 31)
 ref=$(submit "$URL_local" "$S")
 daemon slurm "$dir/slurm.db" --executor slurm --workers 20 --slurm-poll 0.3
 wait_status "$URL_local" "$ref" succeeded 120

@@ -56,7 +56,7 @@ def main():
         d.get(url + "/#/submit?scenario=drum&preset=quick")
         wait.until(EC.presence_of_element_located((By.ID, "f_grains_count")))
         fields = {"f_grains_count": "8", "f_drum_diameter": "36", "f_drum_settle_max_time": "0.5",
-                  "f_duration_sim_time": "200", "f_sampling_interval": "0.05", "f_integrator_safety": "0.5"}
+                  "f_duration_sim_time": "2000", "f_sampling_interval": "0.05", "f_integrator_safety": "0.5"}
         for fid, v in fields.items():
             e = d.find_element(By.ID, fid)
             e.clear()
