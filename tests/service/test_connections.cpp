@@ -65,6 +65,22 @@ std::string read_until_closed(int fd, int wait_ms) {
   return out;
 }
 
+/// Times `n` GET /health of the normal client, `before_each` run before each and `pause`
+/// after: the slowest answer in ms into `worst`.
+template <class F>
+void time_health(httplib::Client& c, int n, std::chrono::milliseconds pause, F before_each, double& worst) {
+  worst = 0;
+  for (int i = 0; i < n; ++i) {
+    before_each();
+    const auto t0 = Clock::now();
+    auto r = c.Get("/health");
+    worst = std::max(worst, ms_since(t0));
+    ASSERT_TRUE(r);
+    EXPECT_EQ(r->status, 200);
+    std::this_thread::sleep_for(pause);
+  }
+}
+
 class Connections : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -133,14 +149,7 @@ TEST_F(Connections, SlowClientsFromOneAddressDoNotStarveAnother) {
   // 500 ms leaves room for a loaded CI machine and is far below the attack's seconds.
   auto c = d_->client();
   double worst = 0;
-  for (int i = 0; i < 30; ++i) {
-    const auto t0 = Clock::now();
-    auto r = c.Get("/health");
-    worst = std::max(worst, ms_since(t0));
-    ASSERT_TRUE(r);
-    EXPECT_EQ(r->status, 200);
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
-  }
+  time_health(c, 30, std::chrono::milliseconds(50), [] {}, worst);
   EXPECT_LT(worst, 500.0);
   int timed_out = 0;
   const auto t0 = Clock::now();
@@ -180,15 +189,8 @@ TEST_F(Connections, SlowClientsFromManyAddressesDoNotStarveAnother) {
   EXPECT_TRUE(eventually([&] { return d_->daemon().server().evicted() >= 28; }, 5));
   auto c = d_->client();
   double worst = 0;
-  for (int i = 0; i < 30; ++i) {
-    slow.push_back(open_slow());
-    const auto t0 = Clock::now();
-    auto r = c.Get("/health");
-    worst = std::max(worst, ms_since(t0));
-    ASSERT_TRUE(r);
-    EXPECT_EQ(r->status, 200);
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
+  time_health(c, 30, std::chrono::milliseconds(20), [&] { slow.push_back(open_slow()); }, worst);
+  if (HasFatalFailure()) return;
   // As for one address: milliseconds, 500 ms for a loaded CI machine.
   EXPECT_LT(worst, 500.0);
   // Every socket but the newest 12 was answered 408 naming the bound, at once (not after
