@@ -29,6 +29,14 @@ inline void add_box(Simulation& s, double x0, double x1, double y0, double y1, d
   }
 }
 
+/// The default dt of config `c` for grains of radius 0.8 (unit mass), as prepare() picks it:
+/// read from a probe holding one such grain.
+inline double default_dt(const SimulationConfig& c) {
+  Simulation probe(c);
+  probe.add_sphere_grain({0, 0}, {0, 0}, 0.8, 1.0);
+  return probe.stability().dt_default;
+}
+
 inline double mechanical(const EnergyLedger& e) {
   return e.kinetic + e.rotational + e.elastic_contact + e.elastic_spring + e.gravitational;
 }

@@ -10,6 +10,7 @@
 using namespace granular::engine;
 using granular::engine::testing::add_ring;
 using granular::engine::testing::mechanical;
+using granular::engine::testing::default_dt;
 
 namespace {
 
@@ -30,9 +31,7 @@ Simulation gas(Scheme scheme, double gamma, double dt_factor) {
   c.effects.gravity = false;
   c.contact.gamma = gamma;
   c.integrator.scheme = scheme;
-  Simulation probe(c);
-  probe.add_sphere_grain({0, 0}, {0, 0}, 0.8, 1.0);
-  c.integrator.dt = probe.stability().dt_default * dt_factor;
+  c.integrator.dt = default_dt(c) * dt_factor;
   Simulation s(c);
   fill_gas(s);
   EXPECT_FALSE(s.prepare().has_value());

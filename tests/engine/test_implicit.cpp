@@ -18,6 +18,7 @@
 using namespace granular::engine;
 using granular::engine::testing::add_box;
 using granular::engine::testing::add_ring;
+using granular::engine::testing::default_dt;
 using granular::engine::testing::mechanical;
 using granular::engine::testing::same_state;
 
@@ -156,9 +157,7 @@ TEST(ImplicitDamping, EnergyBooksCloseOnADampedCollisionalScene) {
     c.effects.friction = FrictionModel::haff_werner;
     c.effects.rotation = true;
     c.integrator.scheme = kImp;
-    Simulation probe(c);
-    probe.add_sphere_grain({0, 0}, {0, 0}, 0.8, 1.0);
-    c.integrator.dt = probe.stability().dt_default * f;
+    c.integrator.dt = default_dt(c) * f;
     Simulation s(c);
     add_box(s, 0.0, 20.0, 0.0, 40.0, 0.5);
     std::mt19937_64 rng(3);
