@@ -15,16 +15,6 @@ namespace granular::api {
 
 using namespace detail;
 
-namespace {
-
-bool constant_time_equal(const std::string& a, const std::string& b) {
-  unsigned char diff = a.size() == b.size() ? 0 : 1;
-  for (std::size_t i = 0; i < a.size(); ++i) diff |= static_cast<unsigned char>(a[i] ^ b[i % (b.size() ? b.size() : 1)]);
-  return diff == 0 && !b.empty();
-}
-
-}  // namespace
-
 Api::Api(Backend& backend, ApiConfig config)
     : backend_(backend), config_(std::move(config)), started_(std::chrono::steady_clock::now()) {
   const detail::RouteContext ctx{backend_, config_, streams_, idempotency_mutex_, started_, large_reads_};

@@ -70,4 +70,11 @@ std::string sha256_hex(std::string_view data) {
   return out;
 }
 
+bool constant_time_equal(const std::string& given, const std::string& expected) {
+  unsigned char diff = given.size() == expected.size() ? 0 : 1;
+  for (std::size_t i = 0; i < given.size(); ++i)
+    diff |= static_cast<unsigned char>(given[i] ^ expected[i % (expected.size() ? expected.size() : 1)]);
+  return diff == 0 && !expected.empty();
+}
+
 }  // namespace granular::api

@@ -302,10 +302,8 @@ int cmd_worker(int argc, char** argv) {
     RunFlags flags{&cancel, &stopping, &stop_build, "the Slurm job was signalled (time limit, preemption or scancel)"};
     std::fprintf(stderr, "granulard worker: run %s attempt %d (%s)\n", run.c_str(), attempt, in.status.c_str());
     drive_run(sink, in, o, flags);
-    if (!ch.drain(true, drain_seconds)) {
+    if (!ch.drain(true, drain_seconds))
       std::fprintf(stderr, "granulard worker: %zu record(s) left spooled for the daemon to ingest\n", ch.spooled());
-      return 0;
-    }
     return 0;
   } catch (const Refused& e) {
     std::fprintf(stderr, "granulard worker: %s\n", e.what());

@@ -115,15 +115,16 @@ bool Scheduler::submit_job(const std::string& id, RunState& st) {
     append(st, id, "failed", json{{"reason", "sbatch failed: " + r.output.substr(0, 500)}}.dump());
     return false;
   }
+  const std::string token_sha256 = api::sha256_hex(token);
   std::lock_guard lock(st.m);
   append_locked(st, id, "job_submitted",
                 json{{"attempt", attempt}, {"job_id", job}, {"cpus", cpus}, {"time_limit_minutes", minutes},
                      {"partition", o.partition}, {"account", o.account}, {"qos", o.qos},
-                     {"token_sha256", api::sha256_hex(token)}}
+                     {"token_sha256", token_sha256}}
                     .dump());
   st.attempt = attempt;
   st.job_id = job;
-  st.token_sha256 = api::sha256_hex(token);
+  st.token_sha256 = token_sha256;
   st.worker_records = 0;
   return true;
 }

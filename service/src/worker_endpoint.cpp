@@ -36,12 +36,6 @@ WorkerAnswer ok(json body = json::object()) {
   return a;
 }
 
-bool same_text(const std::string& a, const std::string& b) {
-  unsigned char diff = a.size() == b.size() ? 0 : 1;
-  for (std::size_t i = 0; i < a.size() && i < b.size(); ++i) diff |= static_cast<unsigned char>(a[i] ^ b[i]);
-  return diff == 0 && !a.empty();
-}
-
 template <class T>
 std::optional<T> number_of(const std::map<std::string, std::string>& q, const std::string& key) {
   auto it = q.find(key);
@@ -127,7 +121,7 @@ WorkerAnswer Scheduler::worker_op(const WorkerOp& op, bool spooled) {
   }
   if (!st) return problem(404, "run " + op.run_id + " has no job of this daemon (ended, cancelled or unknown)");
   std::lock_guard lock(st->m);
-  if (!spooled && !same_text(api::sha256_hex(op.token), st->token_sha256))
+  if (!spooled && !api::constant_time_equal(api::sha256_hex(op.token), st->token_sha256))
     return problem(401, "the token is not this run's");
   if (op.attempt != st->attempt || st->job_id.empty())
     return problem(409, "attempt " + std::to_string(op.attempt) + " is not the run's current one (" +

@@ -60,6 +60,10 @@ std::string param_hash(const nlohmann::json& resolved, std::string_view engine_v
 /// Hex SHA-256 of arbitrary bytes.
 std::string sha256_hex(std::string_view data);
 
+/// `given` equals the secret `expected` (never when `expected` is empty), in a time that does
+/// not depend on where they differ: for bearer tokens and per-run worker tokens.
+bool constant_time_equal(const std::string& given, const std::string& expected);
+
 /// Canonical JSON text of a body (sorted keys, fixed number format) for Idempotency-Key
 /// comparison; "" when the body is not JSON.
 std::string canonical_body(std::string_view body);

@@ -146,8 +146,8 @@ class Scheduler final : public api::Backend {
   std::optional<scenes::CostModel> cost_;
   std::thread cost_probe_;
 
-  std::unique_ptr<LiveFrames> live_;
-  std::unique_ptr<JobWatcher> jobs_;  // Slurm executor only  // one frame per running run (frames.hpp)
+  std::unique_ptr<LiveFrames> live_;  // one frame per running run (frames.hpp)
+  std::unique_ptr<JobWatcher> jobs_;  // Slurm executor only
 
   std::mutex ev_mu_;  // newest committed seq per run, for live streams
   std::condition_variable ev_cv_;
