@@ -42,10 +42,16 @@ struct Ctx {
 };
 
 // Calls f(b) for every block, on T threads; each block's work is the same on any thread.
+// One thread works without a region: a region of one still ends in libgomp's futex barrier
+// (team.hpp), and this runs several times per CG iteration.
 template <class F>
 void blocks(const Ctx& c, F&& f) {
   const auto NB = static_cast<std::int64_t>(c.NB);
-#pragma omp parallel for num_threads(c.T) schedule(static) if (c.T > 1)
+  if (c.T <= 1) {
+    for (std::int64_t b = 0; b < NB; ++b) f(static_cast<std::size_t>(b));
+    return;
+  }
+#pragma omp parallel for num_threads(c.T) schedule(static)
   for (std::int64_t b = 0; b < NB; ++b) f(static_cast<std::size_t>(b));
 }
 

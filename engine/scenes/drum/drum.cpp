@@ -55,7 +55,7 @@ class DrumScene final : public SceneOf<DrumState> {
   void validate(const ScenarioParams& p, std::vector<FieldError>& errors) const override {
     const auto& d = drum_spec(p);
     const auto& g = p.grains;
-    const bool protocol = !(p.duration.sim_time > 0.0) && !(p.duration.revolutions > 0.0);
+    const bool protocol = DrumState::protocol(p);
     if (protocol && !(d.omega > 0.0))
       errors.push_back({"/duration/sim_time", "a drum at rest needs sim_time > 0 (without sim_time and revolutions "
                                               "the drum turns until its steady state, which needs omega > 0)"});
@@ -67,7 +67,8 @@ class DrumScene final : public SceneOf<DrumState> {
                                                          fmt_num(d.revolutions_after_transient, 10)});
     if (protocol && d.omega > 0.0) {
       // The stationarity test needs samples in each of its 8 blocks of 1/16 revolution.
-      const double most = DrumState::kWindowRevolutions * 2.0 * std::numbers::pi / d.omega / 8.0 / 4.0;
+      const auto rule = DrumState::stationarity_rule(p);
+      const double most = rule.window / rule.blocks / static_cast<double>(rule.min_block_samples);
       if (p.sampling.interval > most)
         errors.push_back({"/sampling/interval", "is " + fmt_num(p.sampling.interval, 10) +
                                                     "; the steady-state protocol needs 4 samples per block of 1/16 "
