@@ -94,10 +94,10 @@ json openapi_document() {
       op("getOpenApi", "This document", json::array(),
          {{"200", {{"description", "OpenAPI 3.1 document"}, {"content", json_content({{"type", "object"}})}}}});
   paths["/scenarios"]["get"] =
-      op("listScenarios", "Scenarios with every parameter (default, unit, bounds, description), presets and observables",
+      op("listScenarios", "Scenarios with every parameter (default, unit, bounds, description), presets, observables and domain event types",
          json::array(), {{"200", {{"description", "all scenarios"}, {"content", json_content({{"type", "object"}})}}}});
   paths["/scenarios/{name}"]["get"] =
-      op("getScenario", "One scenario", json::array({path_param("name", "drum or heap")}),
+      op("getScenario", "One scenario", json::array({path_param("name", "drum, heap or silo")}),
          merge({{"200", {{"description", "the scenario"}, {"content", json_content(ref("Scenario"))}}}}, errors({404})));
 
   paths["/runs"]["post"] = merge(

@@ -88,11 +88,16 @@ json scenario_json(const std::string& s) {
   json obs = json::array();
   for (const auto& o : scenes::observables(s))
     obs.push_back({{"name", o.name}, {"unit", o.unit}, {"description", o.description}});
+  // The scene's domain events and their payload fields (the web page plots them, e.g. a heap's avalanches).
+  json events = json::array();
+  for (const auto& e : scenes::event_types(s))
+    events.push_back({{"type", e.type}, {"description", e.description}, {"fields", e.fields}});
   return {{"name", s},
           {"parameters", params},
           {"presets", presets},
           {"models", models},
           {"observables", obs},
+          {"events", events},
           {"integrators", integrators_json()},
           {"fixed", {{"/scenario", "scenario name"}, {"/preset", "preset name, applied before your fields"},
                      {"/seed", "random seed (non-negative integer)"}}}};

@@ -208,7 +208,9 @@ class LivePlot {
     this.name = name;
     this.data = [];
     this.pending = false;
-    this.div = el("div", { class: "plot", role: "img", "aria-label": "plot of " + name });
+    // The note stays until the first point: Dygraph empties the div when it draws.
+    this.div = el("div", { class: "plot", role: "img", "aria-label": "plot of " + name },
+      el("p", { class: "muted plot-empty", text: "no points yet" }));
     container.append(this.div);
     this.graph = null;
     this.opts = Object.assign({
@@ -217,7 +219,12 @@ class LivePlot {
     }, opts || {});
   }
   points() { return this.data.length; }
-  set(points) { this.data = points.slice(); this.schedule(); }
+  // A finished run's whole series: an empty one stays empty.
+  set(points, final) {
+    this.data = points.slice();
+    if (final && !this.data.length && !this.graph) this.div.firstChild.textContent = "none recorded";
+    this.schedule();
+  }
   append(points) {
     for (const p of points) this.data.push(p);
     this.schedule();
@@ -240,6 +247,18 @@ class LivePlot {
   }
 }
 
+// Every stored event of these types, page after page (the API gives at most 1000 at a time).
+async function allEvents(runId, types) {
+  const out = [];
+  for (let after = 0, more = true; more;) {
+    const r = await api(`/runs/${runId}/events?limit=1000&after=${after}&types=${encodeURIComponent(types)}`);
+    out.push(...r.events);
+    more = r.more && r.events.length > 0;
+    after = r.next_after;
+  }
+  return out;
+}
+
 async function seriesPoints(runId, name, maxPoints) {
   const r = await api(`/runs/${runId}/observables/${encodeURIComponent(name)}?max_points=${maxPoints}`);
   if (r.points) return r.points.map((p) => [p.t, p.value]);
@@ -250,7 +269,10 @@ async function seriesPoints(runId, name, maxPoints) {
 let teardown = [];
 function onLeave(fn) { teardown.push(fn); }
 
-const RESULT_KEYS = { drum: "theta_mean_deg", heap: "phi_deg" };
+// Per scene the summary value the table shows as its result, and the parameter that tells its
+// runs apart at a glance.
+const RESULT_KEYS = { drum: "theta_mean_deg", heap: "phi_deg", silo: "flow_rate_mean" };
+const SCENE_KEYS = { drum: "omega", heap: "platform_length", silo: "orifice" };
 
 // ---------- router ----------
 async function route() {

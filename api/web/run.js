@@ -52,6 +52,21 @@ async function viewRun(main, id) {
     box.append(downloadLink(`/runs/${id}/observables/${encodeURIComponent(o.name)}?format=csv`, `${id}_${o.name}.csv`, "CSV"));
     onLeave(() => plots[o.name].destroy());
   }
+  // The scene's domain events (from GET /scenarios/{name}: a heap's avalanches), each as points
+  // at its time, the first payload field's value (an avalanche's size), added as they arrive.
+  const eventPlots = {};
+  for (const t of (await api("/scenarios/" + run.scenario)).events || []) {
+    const field = (t.fields || [])[0];
+    if (!field) continue;
+    const box = el("div", { class: "plot-box" }, el("h3", {}, `${t.type} events: ${field}`, " ",
+      el("span", { class: "muted", title: t.description, text: "– " + t.description })));
+    // Beside the scene's first observable (a heap's m_h(t)), which the events explain.
+    plotsGrid.insertBefore(box, plotsGrid.children[1] || null);
+    const plot = new LivePlot(box, `${t.type}.${field}`, "", { drawPoints: true, strokeWidth: 0, pointSize: 3, xlabel: "t (T) at its start" });
+    eventPlots[t.type] = { field, plot };
+    onLeave(() => plot.destroy());
+  }
+  const eventPoint = (e) => [e.payload.t, e.payload[eventPlots[e.type].field]];
 
   // Picture of the grains: the daemon's live frame while the run runs, its saved state after.
   const snapPanel = el("div", { class: "panel snapshot" }, el("h2", { text: "Grains" }));
@@ -123,7 +138,10 @@ async function viewRun(main, id) {
   const live = run.status === "running" || run.status === "queued" || run.status === "interrupted";
   if (!live) {
     // A finished run: the stored series, bucketed, and its event log without sample batches.
-    await Promise.all(obs.map(async (o) => { plots[o.name].set(await seriesPoints(id, o.name, 2000)); }));
+    await Promise.all(obs.map(async (o) => { plots[o.name].set(await seriesPoints(id, o.name, 2000), true); }));
+    await Promise.all(Object.entries(eventPlots).map(async ([type, { plot }]) => {
+      plot.set((await allEvents(id, type)).map(eventPoint), true);
+    }));
     const ev = await api(`/runs/${id}/events?limit=1000&types=${encodeURIComponent("submitted,started,progress,warning,checkpoint,cancel_requested,completed,failed,cancelled,interrupted,resumed,avalanche")}`);
     for (const e of ev.events) addEventRow(e);
     if (run.status !== "succeeded") {
@@ -144,6 +162,7 @@ async function viewRun(main, id) {
       return;
     }
     addEventRow(data);
+    if (eventPlots[type]) eventPlots[type].plot.append([eventPoint(data)]);
     if (type === "progress") {
       run.progress = Object.assign({}, run.progress, payload);
       if (run.status !== "running") run.status = "running";
@@ -151,7 +170,7 @@ async function viewRun(main, id) {
       picture.refresh(false);
     } else if (type === "resumed") {
       // The resumed run recomputes what came after its checkpoint.
-      for (const p of Object.values(plots)) p.set(p.data.filter((pt) => pt[0] <= (payload.sim_time || 0)));
+      for (const p of [...Object.values(plots), ...Object.values(eventPlots).map((e) => e.plot)]) p.set(p.data.filter((pt) => pt[0] <= (payload.sim_time || 0)));
     }
     if (TERMINAL.has(type)) {
       api("/runs/" + id).then((r) => {

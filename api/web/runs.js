@@ -17,20 +17,28 @@ async function viewRuns(main, q) {
   form.append(
     sel("scenario", "scenario", [["", "any"], ...scenarios.map((s) => [s.name, s.name])]),
     sel("status", "status", [["", "any"], ...["queued", "running", "succeeded", "failed", "cancelled", "interrupted"].map((s) => [s, s])]),
-    sel("grain_model", "grain model", [["", "any"], ["composite", "composite"], ["sphere", "sphere"]]),
+    sel("grain_model", "grain model", [["", "any"], ...choicesOf(scenarios, "/grains/model").map((c) => [c, c])]),
     sel("grains.friction", "friction law", [["", "any"], ...choicesOf(scenarios, "/grains/friction").map((c) => [c, c])]));
-  // One numeric range over any parameter or summary value.
+  // Ranges (min. and max.) over any numeric parameter or summary value, as many as asked for:
+  // a row for each range in the query and an empty one to add the next.
   const numeric = new Set();
   for (const s of scenarios) for (const p of s.parameters) if (p.type === "number" || p.type === "integer") numeric.add(p.pointer.slice(1).replace(/\//g, "."));
-  const rangeField = Object.keys(q).find((k) => k.startsWith("min.") || k.startsWith("max."));
-  const currentRange = rangeField ? rangeField.slice(4) : "";
   const fields = [["", "(none)"], ...[...numeric].sort().map((f) => [f, f]),
-                  ["summary.theta_mean_deg", "summary.theta_mean_deg"], ["summary.phi_deg", "summary.phi_deg"]];
-  form.append(
-    el("div", {}, el("label", { for: "flt-range", text: "range of" }),
-       el("select", { id: "flt-range" }, fields.map(([v, t]) => el("option", { value: v, text: t, selected: v === currentRange })))),
-    el("div", {}, el("label", { for: "flt-min", text: "min" }), el("input", { id: "flt-min", type: "text", size: "8", value: currentRange ? (q["min." + currentRange] || "") : "" })),
-    el("div", {}, el("label", { for: "flt-max", text: "max" }), el("input", { id: "flt-max", type: "text", size: "8", value: currentRange ? (q["max." + currentRange] || "") : "" })),
+                  ...Object.values(RESULT_KEYS).map((k) => ["summary." + k, "summary." + k])];
+  const ranged = [...new Set(Object.keys(q).filter((k) => k.startsWith("min.") || k.startsWith("max.")).map((k) => k.slice(4)))];
+  const ranges = el("div", { class: "row ranges" });
+  const addRange = (field) => {
+    const n = ranges.children.length;
+    ranges.append(el("div", { class: "row range", "data-range": String(n) },
+      el("div", {}, el("label", { for: "flt-range-" + n, text: "range of" }),
+         el("select", { id: "flt-range-" + n, class: "range-field" }, fields.map(([v, t]) => el("option", { value: v, text: t, selected: v === field })))),
+      el("div", {}, el("label", { for: "flt-min-" + n, text: "min." }), el("input", { id: "flt-min-" + n, class: "range-min", type: "text", size: "8", inputmode: "decimal", value: field ? (q["min." + field] || "") : "" })),
+      el("div", {}, el("label", { for: "flt-max-" + n, text: "max." }), el("input", { id: "flt-max-" + n, class: "range-max", type: "text", size: "8", inputmode: "decimal", value: field ? (q["max." + field] || "") : "" }))));
+  };
+  for (const f of ranged) addRange(f);
+  addRange("");
+  form.append(ranges,
+    el("button", { type: "button", class: "secondary", id: "flt-add-range", text: "+ range", onclick: () => { addRange(""); ranges.lastChild.querySelector("select").focus(); } }),
     el("div", {}, el("label", { for: "flt-page", text: "per page" }),
        el("select", { id: "flt-page", name: "page_size" }, ["20", "50", "100", "200"].map((n) => el("option", { value: n, text: n, selected: (q.page_size || "50") === n })))),
     el("button", { type: "submit", text: "Apply" }));
@@ -42,10 +50,12 @@ async function viewRuns(main, q) {
       const v = form.querySelector(`[name="${name}"]`).value;
       if (v) next[name] = v;
     }
-    const f = form.querySelector("#flt-range").value;
-    const lo = form.querySelector("#flt-min").value.trim(), hi = form.querySelector("#flt-max").value.trim();
-    if (f && lo) next["min." + f] = lo;
-    if (f && hi) next["max." + f] = hi;
+    for (const row of ranges.children) {
+      const f = row.querySelector(".range-field").value;
+      const lo = row.querySelector(".range-min").value.trim(), hi = row.querySelector(".range-max").value.trim();
+      if (f && lo) next["min." + f] = lo;
+      if (f && hi) next["max." + f] = hi;
+    }
     location.hash = "#/runs?" + new URLSearchParams(next).toString();
   });
   main.append(form);
@@ -92,7 +102,7 @@ async function viewRuns(main, q) {
       el("th", {}, el("span", { class: "muted", text: "compare" })),
       el("th", { text: "run" }), sortHeader("scenario", "scenario"), sortHeader("status", "status"),
       sortHeader("model", "grain_model"), sortHeader("friction", "grains.friction"), sortHeader("grains", "grains.count", "num"),
-      el("th", { class: "num", text: "Ω or P" }),
+      el("th", { text: "scene parameter" }),
       resultKey ? sortHeader("result", "summary." + resultKey) : el("th", { text: "result" }),
       sortHeader("progress", "progress.fraction"), sortHeader("created", "created"))));
   const tbody = el("tbody");
@@ -109,8 +119,8 @@ async function viewRuns(main, q) {
       el("td", { text: r.scenario }), el("td", {}, statusBadge(r.status)),
       el("td", { text: r.grain_model }), el("td", { text: get(p, "grains.friction") || "" }),
       el("td", { class: "num", text: fmt(get(p, "grains.count")) }),
-      el("td", { class: "num", text: fmt(scene.omega !== undefined ? scene.omega : scene.platform_length) }),
-      el("td", { class: "num", text: result !== undefined ? fmt(result) + (resultKey ? "°" : "") : "" }),
+      el("td", { class: "mono", text: SCENE_KEYS[r.scenario] && scene[SCENE_KEYS[r.scenario]] !== undefined ? `${SCENE_KEYS[r.scenario]} ${fmt(scene[SCENE_KEYS[r.scenario]])}` : "" }),
+      el("td", { class: "num", text: result !== undefined ? fmt(result) + (resultKey.endsWith("_deg") ? "°" : "") : "" }),
       el("td", {}, r.status === "running" ? progressBar(r.progress && r.progress.fraction, "progress of " + r.id) : ""),
       el("td", { class: "muted", text: (r.created || "").replace("T", " ").replace(/\.\d+Z$/, "") })));
   }
@@ -183,7 +193,7 @@ async function viewCompare(main, q) {
   const flat = runs.map((r) => Object.assign({ scenario: r.scenario, seed: r.params && r.params.seed }, flatten(r.params)));
   const keys = [...new Set(flat.flatMap((f) => Object.keys(f)))].sort();
   const differing = keys.filter((k) => new Set(flat.map((f) => JSON.stringify(f[k]))).size > 1);
-  const summaryKeys = [...new Set(runs.flatMap((r) => Object.keys(r.summary || {})))].filter((k) => /^(theta_mean_deg|theta_sd_deg|phi_deg|phi_err_deg|v_bar_mean|avalanches)$/.test(k));
+  const summaryKeys = [...new Set(runs.flatMap((r) => Object.keys(r.summary || {})))].filter((k) => /^(theta_mean_deg|theta_sd_deg|phi_deg|phi_err_deg|v_bar_mean|avalanches|flow_rate_mean|flow_rate_err|discharged_mass|clogs)$/.test(k));
   const table = el("table", { "aria-label": "differing parameters" },
     el("thead", {}, el("tr", {}, el("th", { text: "parameter" }), runs.map((r, k) => el("th", {}, el("span", { style: `color:${colors[k % colors.length]}`, text: "■ " }), el("a", { href: "#/run/" + r.id, class: "mono", text: r.id }))))),
     el("tbody", {},
