@@ -37,6 +37,17 @@ done
 # (mode 600) and reaches curl as "-H @file", so it never shows up in the process list.
 gd_tmp=$(mktemp -d "${TMPDIR:-/tmp}/granulard-client.XXXXXX") || exit "$GD_EXIT_USAGE"
 trap 'rm -rf "$gd_tmp"' EXIT
+# A signal would end bash without its EXIT trap: each becomes an exit (128 + its number).
+trap 'exit 129' HUP
+trap 'exit 130' INT
+trap 'exit 143' TERM
+
+# gd_exec PROGRAM ARGS...: becomes another script. exec skips the EXIT trap, so the scratch
+# space goes first (the other script makes its own).
+gd_exec() {
+  rm -rf "$gd_tmp"
+  exec "$@"
+}
 gd_auth=()
 if [ -n "${GRANULARD_TOKEN:-}" ]; then
   (umask 077; printf 'Authorization: Bearer %s\n' "$GRANULARD_TOKEN" >"$gd_tmp/auth")

@@ -95,12 +95,16 @@ note "README walk-through ($(grep -c '^# --- block' "$work/readme.sh") blocks), 
 cd "$work"
 start=$SECONDS
 rc=0
-timeout -k 5 "$budget" bash "$work/walkthrough.sh" >"$work/walkthrough.log" 2>&1 || rc=$?
+# The client scripts' scratch folders go to a folder of their own, which must end empty.
+mkdir "$work/tmp"
+TMPDIR="$work/tmp" timeout -k 5 "$budget" bash "$work/walkthrough.sh" >"$work/walkthrough.log" 2>&1 || rc=$?
 cat "$work/walkthrough.log"
 if [ "$rc" != 0 ] && [ -f granulard.log ]; then echo "--- granulard.log (last lines)"; tail -n 30 granulard.log; fi
 [ "$rc" != 124 ] || fail "the walk-through took longer than ${budget}s"
 [ "$rc" = 0 ] || fail "the walk-through stopped with exit code $rc (see above)"
 note "walk-through ran in $((SECONDS - start)) s"
+left=$(ls -A "$work/tmp")
+[ -z "$left" ] || fail "the client scripts left scratch folders behind: $(echo $left)"
 drum="" heap="" crash="" long=""
 # shellcheck source=/dev/null
 . "$work/walkthrough.vars"
