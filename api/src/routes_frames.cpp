@@ -11,10 +11,12 @@
 namespace granular::api::detail {
 namespace {
 
-// About 4 MB of frame data per page read from the store while streaming.
+// About 1 MB of stored frames per page read from the store while streaming (decoded, about
+// 3 MB of arrays), written frame by frame: a request holds a few MB whatever the trajectory's
+// size, and each server thread's malloc arena keeps no more than that.
 int frames_per_page(std::int64_t max_spheres) {
   const double per_frame = static_cast<double>(std::max<std::int64_t>(1, max_spheres)) * storage::kTrajectoryBytesPerSphere;
-  return static_cast<int>(std::clamp(4e6 / per_frame, 1.0, 256.0));
+  return static_cast<int>(std::clamp(1e6 / per_frame, 1.0, 256.0));
 }
 
 struct TrajectoryStream {
@@ -49,11 +51,13 @@ void stream_trajectory(Response& res, Backend& backend, const std::string& run_i
           }
           std::string text;
           for (const auto& f : frames) {
+            text.clear();
             if (st->xyz) append_xyz_frame(text, f, st->run_id);
             else append_lammps_frame(text, f);
             st->after_step = f.step;
+            if (!sink.write(text.data(), text.size())) return false;
           }
-          return sink.write(text.data(), text.size());
+          return true;
         } catch (const std::exception& e) {
           std::fprintf(stderr, "granulard: trajectory of run %s ended: %s\n", st->run_id.c_str(), e.what());
           return false;
