@@ -235,7 +235,8 @@ class LivePlot {
     setTimeout(() => { this.pending = false; this.draw(); }, 250);
   }
   draw() {
-    if (this.dead) return;
+    // A view left while it still loaded leaves plots in a detached div (Dygraph would complain).
+    if (this.dead || !this.div.isConnected) return;
     this.div.dataset.points = String(this.data.length);
     if (!this.data.length) return;
     if (!this.graph) this.graph = new Dygraph(this.div, this.data, this.opts);

@@ -17,6 +17,8 @@ async function viewRun(main, id) {
   } });
   const renderProgress = () => {
     const p = run.progress || {};
+    // Redrawn on each progress event: the cancel button keeps the focus it had.
+    const focused = document.activeElement === cancelButton;
     progressSlot.replaceChildren(
       el("div", { class: "row" },
         el("div", {}, el("label", { text: "status" }), statusBadge(run.status)),
@@ -28,6 +30,7 @@ async function viewRun(main, id) {
         el("div", {}, el("label", { text: "speed" }), el("span", { text: p.sphere_steps_per_second ? fmt(p.sphere_steps_per_second, 3) + " sphere-steps/s" : "" })),
         (run.status === "queued" || run.status === "running") ? cancelButton : ""),
       run.failure_reason ? el("div", { class: "error-box", text: run.failure_reason }) : "");
+    if (focused && cancelButton.isConnected) cancelButton.focus();
   };
   renderProgress();
   main.append(progressSlot);
@@ -52,20 +55,27 @@ async function viewRun(main, id) {
     box.append(downloadLink(`/runs/${id}/observables/${encodeURIComponent(o.name)}?format=csv`, `${id}_${o.name}.csv`, "CSV"));
     onLeave(() => plots[o.name].destroy());
   }
-  // The scene's domain events (from GET /scenarios/{name}: a heap's avalanches), each as points
-  // at its time, the first payload field's value (an avalanche's size), added as they arrive.
+  // The scene's domain events (from GET /scenarios/{name}: a heap's avalanches) that recur get
+  // a plot of points, each at its time with its first payload field's value (an avalanche's
+  // size), beside the scene's first observable (a heap's m_h(t)); a one-off event (the drum's
+  // rotation_started) is a row of the events log only.
   const eventPlots = {};
   for (const t of (await api("/scenarios/" + run.scenario)).events || []) {
     const field = (t.fields || [])[0];
-    if (!field) continue;
-    const box = el("div", { class: "plot-box" }, el("h3", {}, `${t.type} events: ${field}`, " ",
-      el("span", { class: "muted", title: t.description, text: "– " + t.description })));
-    // Beside the scene's first observable (a heap's m_h(t)), which the events explain.
-    plotsGrid.insertBefore(box, plotsGrid.children[1] || null);
-    const plot = new LivePlot(box, `${t.type}.${field}`, "", { drawPoints: true, strokeWidth: 0, pointSize: 3, xlabel: "t (T) at its start" });
-    eventPlots[t.type] = { field, plot };
-    onLeave(() => plot.destroy());
+    if (field) eventPlots[t.type] = { field, description: t.description, points: [], plot: null };
   }
+  const addEventPoints = (type, points, final) => {
+    const ep = eventPlots[type];
+    if (ep.plot) return ep.plot.append(points);
+    ep.points.push(...points);
+    if (ep.points.length < 2) return;
+    const box = el("div", { class: "plot-box" }, el("h3", {}, `${type} events: ${ep.field}`, " ",
+      el("span", { class: "muted", title: ep.description, text: "– " + ep.description })));
+    plotsGrid.insertBefore(box, plotsGrid.children[1] || null);
+    ep.plot = new LivePlot(box, `${type}.${ep.field}`, "", { ylabel: ep.field, drawPoints: true, strokeWidth: 0, pointSize: 3, xlabel: "t (T) at its start" });
+    ep.plot.set(ep.points, final);
+    onLeave(() => ep.plot.destroy());
+  };
   const eventPoint = (e) => [e.payload.t, e.payload[eventPlots[e.type].field]];
 
   // Picture of the grains: the daemon's live frame while the run runs, its saved state after.
@@ -139,9 +149,7 @@ async function viewRun(main, id) {
   if (!live) {
     // A finished run: the stored series, bucketed, and its event log without sample batches.
     await Promise.all(obs.map(async (o) => { plots[o.name].set(await seriesPoints(id, o.name, 2000), true); }));
-    await Promise.all(Object.entries(eventPlots).map(async ([type, { plot }]) => {
-      plot.set((await allEvents(id, type)).map(eventPoint), true);
-    }));
+    await Promise.all(Object.keys(eventPlots).map(async (type) => addEventPoints(type, (await allEvents(id, type)).map(eventPoint), true)));
     const ev = await api(`/runs/${id}/events?limit=1000&types=${encodeURIComponent("submitted,started,progress,warning,checkpoint,cancel_requested,completed,failed,cancelled,interrupted,resumed,avalanche")}`);
     for (const e of ev.events) addEventRow(e);
     if (run.status !== "succeeded") {
@@ -162,7 +170,7 @@ async function viewRun(main, id) {
       return;
     }
     addEventRow(data);
-    if (eventPlots[type]) eventPlots[type].plot.append([eventPoint(data)]);
+    if (eventPlots[type]) addEventPoints(type, [eventPoint(data)]);
     if (type === "progress") {
       run.progress = Object.assign({}, run.progress, payload);
       if (run.status !== "running") run.status = "running";
@@ -170,7 +178,9 @@ async function viewRun(main, id) {
       picture.refresh(false);
     } else if (type === "resumed") {
       // The resumed run recomputes what came after its checkpoint.
-      for (const p of [...Object.values(plots), ...Object.values(eventPlots).map((e) => e.plot)]) p.set(p.data.filter((pt) => pt[0] <= (payload.sim_time || 0)));
+      const keep = (pt) => pt[0] <= (payload.sim_time || 0);
+      for (const p of Object.values(plots)) p.set(p.data.filter(keep));
+      for (const ep of Object.values(eventPlots)) { ep.points = ep.points.filter(keep); if (ep.plot) ep.plot.set(ep.plot.data.filter(keep)); }
     }
     if (TERMINAL.has(type)) {
       api("/runs/" + id).then((r) => {

@@ -65,92 +65,106 @@ async function viewRuns(main, q) {
   const params = new URLSearchParams();
   for (const [k, v] of Object.entries(q)) if (k !== "page_token" && k !== "prev") params.set(k, v);
   if (q.page_token) params.set("page_token", q.page_token);
-  let list;
-  try {
-    list = await api("/runs?" + params.toString());
-  } catch (err) {
-    box.append(errorBox(err));
-    return;
-  }
-  const selected = new Set((sessionStorage.getItem("granulard.compare") || "").split(",").filter(Boolean));
-  const compareButton = el("button", { type: "button", class: "secondary", disabled: selected.size < 2,
-    onclick: () => { location.hash = "#/compare?ids=" + [...selected].join(","); } });
-  const updateCompare = () => {
-    compareButton.textContent = `Compare selected (${selected.size})`;
-    compareButton.disabled = selected.size < 2;
-    sessionStorage.setItem("granulard.compare", [...selected].join(","));
+  // While runs are queued or running the list is fetched again every 5 s: the table only, so
+  // the filters being edited stay, and not while the focus is in the table (a keyboard user
+  // would lose their place).
+  let timer = null;
+  onLeave(() => clearTimeout(timer));
+  const again = () => {
+    timer = setTimeout(() => {
+      if (!box.isConnected) return;
+      if (box.contains(document.activeElement)) again(); else renderList(true);
+    }, 5000);
   };
-  updateCompare();
-  // Column headers sort through the API (?sort=key, -key descending); a second press reverses.
-  const current = q.sort || "-created";
-  const sortHeader = (text, key, cls) => {
-    const on = current === key || current === "-" + key;
-    const desc = current === "-" + key;
-    const next = on ? (desc ? key : "-" + key) : (key === "created" ? "-created" : key);
-    const th = el("th", { class: cls, "aria-sort": on ? (desc ? "descending" : "ascending") : "none" },
-      el("button", { type: "button", class: "sort", "data-sort": key, "aria-pressed": on ? "true" : "false",
-        title: "sort by " + key, onclick: () => {
-          const n = Object.assign({}, q, { sort: next });
-          delete n.page_token; delete n.prev;
-          location.hash = "#/runs?" + new URLSearchParams(n);
-        } }, text + (on ? (desc ? " ▼" : " ▲") : "")));
-    return th;
+  const renderList = async (refresh) => {
+    let list;
+    try {
+      list = await api("/runs?" + params.toString());
+    } catch (err) {
+      box.replaceChildren(errorBox(err));
+      return;
+    }
+    if (!box.isConnected) return;
+    if (refresh && box.contains(document.activeElement)) return again();  // focused while fetching
+    box.replaceChildren();
+    const selected = new Set((sessionStorage.getItem("granulard.compare") || "").split(",").filter(Boolean));
+    const compareButton = el("button", { type: "button", class: "secondary", disabled: selected.size < 2,
+      onclick: () => { location.hash = "#/compare?ids=" + [...selected].join(","); } });
+    const updateCompare = () => {
+      compareButton.textContent = `Compare selected (${selected.size})`;
+      compareButton.disabled = selected.size < 2;
+      sessionStorage.setItem("granulard.compare", [...selected].join(","));
+    };
+    updateCompare();
+    // Column headers sort through the API (?sort=key, -key descending); a second press reverses.
+    const current = q.sort || "-created";
+    const sortHeader = (text, key, cls) => {
+      const on = current === key || current === "-" + key;
+      const desc = current === "-" + key;
+      const next = on ? (desc ? key : "-" + key) : (key === "created" ? "-created" : key);
+      const th = el("th", { class: cls, "aria-sort": on ? (desc ? "descending" : "ascending") : "none" },
+        el("button", { type: "button", class: "sort", "data-sort": key, "aria-pressed": on ? "true" : "false",
+          title: "sort by " + key, onclick: () => {
+            const n = Object.assign({}, q, { sort: next });
+            delete n.page_token; delete n.prev;
+            location.hash = "#/runs?" + new URLSearchParams(n);
+          } }, text + (on ? (desc ? " ▼" : " ▲") : "")));
+      return th;
+    };
+    const resultKey = q.scenario && RESULT_KEYS[q.scenario];
+    const table = el("table", { "aria-label": "runs" },
+      el("thead", {}, el("tr", {},
+        el("th", {}, el("span", { class: "muted", text: "compare" })),
+        el("th", { text: "run" }), sortHeader("scenario", "scenario"), sortHeader("status", "status"),
+        sortHeader("model", "grain_model"), sortHeader("friction", "grains.friction"), sortHeader("grains", "grains.count", "num"),
+        el("th", { text: "scene parameter" }),
+        resultKey ? sortHeader("result", "summary." + resultKey) : el("th", { text: "result" }),
+        sortHeader("progress", "progress.fraction"), sortHeader("created", "created"))));
+    const tbody = el("tbody");
+    for (const r of list.runs) {
+      const p = r.params || {};
+      const resultKey = RESULT_KEYS[r.scenario];
+      const result = resultKey && r.summary ? r.summary[resultKey] : undefined;
+      const check = el("input", { type: "checkbox", "aria-label": "select " + r.id + " for comparison", checked: selected.has(r.id) });
+      check.addEventListener("change", () => { if (check.checked) selected.add(r.id); else selected.delete(r.id); updateCompare(); });
+      const scene = p[r.scenario] || {};
+      tbody.append(el("tr", { "data-run": r.id },
+        el("td", {}, check),
+        el("td", {}, el("a", { href: "#/run/" + r.id, class: "mono", text: r.id })),
+        el("td", { text: r.scenario }), el("td", {}, statusBadge(r.status)),
+        el("td", { text: r.grain_model }), el("td", { text: get(p, "grains.friction") || "" }),
+        el("td", { class: "num", text: fmt(get(p, "grains.count")) }),
+        el("td", { class: "mono", text: SCENE_KEYS[r.scenario] && scene[SCENE_KEYS[r.scenario]] !== undefined ? `${SCENE_KEYS[r.scenario]} ${fmt(scene[SCENE_KEYS[r.scenario]])}` : "" }),
+        el("td", { class: "num", text: result !== undefined ? fmt(result) + (resultKey.endsWith("_deg") ? "°" : "") : "" }),
+        el("td", {}, r.status === "running" ? progressBar(r.progress && r.progress.fraction, "progress of " + r.id) : ""),
+        el("td", { class: "muted", text: (r.created || "").replace("T", " ").replace(/\.\d+Z$/, "") })));
+    }
+    table.append(tbody);
+    if (!list.runs.length) box.append(el("p", { class: "muted", text: "No runs match." }));
+    else box.append(table);
+    const pager = el("div", { class: "pager" });
+    const prevStack = (q.prev || "").split(",").filter(Boolean);
+    if (q.page_token) {
+      pager.append(el("button", { type: "button", class: "secondary", text: "← Previous page", onclick: () => {
+        const n = Object.assign({}, q);
+        const back = prevStack.pop();
+        if (back && back !== "first") n.page_token = back; else delete n.page_token;
+        n.prev = prevStack.join(",");
+        if (!n.prev) delete n.prev;
+        location.hash = "#/runs?" + new URLSearchParams(n);
+      } }));
+    }
+    if (list.next_page_token) {
+      pager.append(el("button", { type: "button", class: "secondary", text: "Next page →", onclick: () => {
+        const n = Object.assign({}, q, { page_token: list.next_page_token, prev: [...prevStack, q.page_token || "first"].join(",") });
+        location.hash = "#/runs?" + new URLSearchParams(n);
+      } }));
+    }
+    pager.append(compareButton);
+    box.append(pager);
+    if (list.runs.some((r) => r.status === "running" || r.status === "queued")) again();
   };
-  const resultKey = q.scenario && RESULT_KEYS[q.scenario];
-  const table = el("table", { "aria-label": "runs" },
-    el("thead", {}, el("tr", {},
-      el("th", {}, el("span", { class: "muted", text: "compare" })),
-      el("th", { text: "run" }), sortHeader("scenario", "scenario"), sortHeader("status", "status"),
-      sortHeader("model", "grain_model"), sortHeader("friction", "grains.friction"), sortHeader("grains", "grains.count", "num"),
-      el("th", { text: "scene parameter" }),
-      resultKey ? sortHeader("result", "summary." + resultKey) : el("th", { text: "result" }),
-      sortHeader("progress", "progress.fraction"), sortHeader("created", "created"))));
-  const tbody = el("tbody");
-  for (const r of list.runs) {
-    const p = r.params || {};
-    const resultKey = RESULT_KEYS[r.scenario];
-    const result = resultKey && r.summary ? r.summary[resultKey] : undefined;
-    const check = el("input", { type: "checkbox", "aria-label": "select " + r.id + " for comparison", checked: selected.has(r.id) });
-    check.addEventListener("change", () => { if (check.checked) selected.add(r.id); else selected.delete(r.id); updateCompare(); });
-    const scene = p[r.scenario] || {};
-    tbody.append(el("tr", { "data-run": r.id },
-      el("td", {}, check),
-      el("td", {}, el("a", { href: "#/run/" + r.id, class: "mono", text: r.id })),
-      el("td", { text: r.scenario }), el("td", {}, statusBadge(r.status)),
-      el("td", { text: r.grain_model }), el("td", { text: get(p, "grains.friction") || "" }),
-      el("td", { class: "num", text: fmt(get(p, "grains.count")) }),
-      el("td", { class: "mono", text: SCENE_KEYS[r.scenario] && scene[SCENE_KEYS[r.scenario]] !== undefined ? `${SCENE_KEYS[r.scenario]} ${fmt(scene[SCENE_KEYS[r.scenario]])}` : "" }),
-      el("td", { class: "num", text: result !== undefined ? fmt(result) + (resultKey.endsWith("_deg") ? "°" : "") : "" }),
-      el("td", {}, r.status === "running" ? progressBar(r.progress && r.progress.fraction, "progress of " + r.id) : ""),
-      el("td", { class: "muted", text: (r.created || "").replace("T", " ").replace(/\.\d+Z$/, "") })));
-  }
-  table.append(tbody);
-  if (!list.runs.length) box.append(el("p", { class: "muted", text: "No runs match." }));
-  else box.append(table);
-  const pager = el("div", { class: "pager" });
-  const prevStack = (q.prev || "").split(",").filter(Boolean);
-  if (q.page_token) {
-    pager.append(el("button", { type: "button", class: "secondary", text: "← Previous page", onclick: () => {
-      const n = Object.assign({}, q);
-      const back = prevStack.pop();
-      if (back && back !== "first") n.page_token = back; else delete n.page_token;
-      n.prev = prevStack.join(",");
-      if (!n.prev) delete n.prev;
-      location.hash = "#/runs?" + new URLSearchParams(n);
-    } }));
-  }
-  if (list.next_page_token) {
-    pager.append(el("button", { type: "button", class: "secondary", text: "Next page →", onclick: () => {
-      const n = Object.assign({}, q, { page_token: list.next_page_token, prev: [...prevStack, q.page_token || "first"].join(",") });
-      location.hash = "#/runs?" + new URLSearchParams(n);
-    } }));
-  }
-  pager.append(compareButton);
-  box.append(pager);
-  if (list.runs.some((r) => r.status === "running" || r.status === "queued")) {
-    const timer = setTimeout(() => { if (location.hash.startsWith("#/runs")) route(); }, 5000);
-    onLeave(() => clearTimeout(timer));
-  }
+  await renderList();
 }
 
 async function viewCompare(main, q) {
@@ -181,6 +195,7 @@ async function viewCompare(main, q) {
     const div = el("div", { class: "plot", style: "height: 360px", role: "img", "aria-label": "overlay of " + name });
     const legend = el("div", { class: "legend-list" });
     plotPanel.append(div, legend);
+    if (!div.isConnected) return;  // the view was left while the series loaded
     if (rows.length) {
       // The legend below the plot, so it never covers a line.
       const g = new Dygraph(div, rows, { labels: ["t", ...ids], xlabel: "t (T)", ylabel: axisLabel(name, unit),

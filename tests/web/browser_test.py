@@ -163,9 +163,12 @@ def main():
         check(r2 > r1 and t2 > t1, "the live frame refreshes during the run: t = %g then %g" % (t1, t2))
         check("live frame" in d.find_element(By.ID, "frame-note").text, "the picture says it is the live frame")
         # Progress, time left, the resolved parameters, the events log and the downloads.
-        wait.until(lambda drv: drv.find_element(By.ID, "eta").text.endswith(("s", "min", "h", "d")))
-        check(float(d.find_element(By.CSS_SELECTOR, '[aria-label="run progress"]').get_attribute("aria-valuenow")) >= 0,
-              "the run page shows progress and time left (%s)" % d.find_element(By.ID, "eta").text)
+        # (one script reads both: the progress panel is redrawn as progress events arrive)
+        progress = lambda: d.execute_script(  # noqa: E731
+            "return [document.getElementById('eta').textContent,"
+            " Number(document.querySelector('[aria-label=\"run progress\"]').getAttribute('aria-valuenow'))]")
+        wait.until(lambda drv: progress()[0].endswith(("s", "min", "h", "d")) and progress()[1] > 0)
+        check(True, "the run page shows progress and time left (%s, %s %%)" % tuple(progress()))
         main_text = d.find_element(By.TAG_NAME, "main").text
         check("grains.count" in main_text and "integrator.safety" in main_text, "the parameters as resolved are listed")
         check(len(d.find_elements(By.CSS_SELECTOR, 'table[aria-label=events] tbody tr')) > 0, "the events log has rows")
@@ -295,6 +298,10 @@ def main():
         check(n_av > 0 and plot_points(d, "avalanche.size_grains") == n_av,
               "heap (%s when opened): the avalanche plot has the run's %d avalanches" % (live_at_open, n_av))
         check(plot_points(d, "heap_mass") > 0, "heap: m_h(t) is plotted")
+        d.get(url + "/#/run/" + other)
+        wait.until(lambda drv: plot_points(drv, "theta") > 0)
+        check(not d.find_elements(By.CSS_SELECTOR, '.plot[aria-label^="plot of rotation_started"]'),
+              "drum: its one rotation_started event gets no plot of its own")
         console_errors(d, "heap page")
 
         # A silo: its page learns the observables from the API; discharge and flow rate grow live.
@@ -312,11 +319,16 @@ def main():
         call(url, "/runs/%s/cancel" % silo, {})
         console_errors(d, "silo page")
 
-        # Cancel a running run from its page.
+        # Cancel a running run from its page, by the keyboard: the focused button keeps its
+        # focus while progress events redraw the panel around it, then Enter presses it.
         d.get(url + "/#/run/" + run_id)
-        button = wait.until(EC.element_to_be_clickable((By.XPATH, "//button[text()='Cancel run']")))
-        button.click()
-        check(wait_status(url, run_id, ("cancelled",), 30) == "cancelled", "cancel from the run page cancels the run")
+        wait.until(EC.element_to_be_clickable((By.XPATH, "//button[text()='Cancel run']")))
+        d.execute_script("[...document.querySelectorAll('button')].find((b) => b.textContent === 'Cancel run').focus()")
+        time.sleep(2.0)
+        check(d.execute_script("return document.activeElement.textContent") == "Cancel run",
+              "the focused Cancel button keeps the focus through 2 s of progress redraws")
+        ActionChains(d).send_keys(Keys.ENTER).perform()
+        check(wait_status(url, run_id, ("cancelled",), 30) == "cancelled", "cancel from the run page (Enter) cancels the run")
         wait.until(lambda drv: "cancelled" in drv.find_element(By.TAG_NAME, "main").text)
         console_errors(d, "cancel")
 

@@ -1,8 +1,8 @@
 #!/usr/bin/python3
 """Renders the screenshots of docs/web/ (not a test: run it by hand after changing the page).
-A daemon of this build with two workers gets a few small drums and a heap, then headless
-Chromium saves the runs table, a run page while its drum turns, the compare view and the
-submit form with a field error.
+A daemon of this build with two workers gets a few small drums, two heaps and a silo, then headless
+Chromium saves the runs table, a run page while its drum turns, a heap's page with its
+avalanches, the trajectory player, the compare view and the submit form with a field error.
 
 usage: doc_screenshots.py GRANULARD_BINARY OUT_DIR
 """
@@ -37,7 +37,12 @@ def main():
                  for s, w in ((1, 0.02), (2, 0.05), (3, 0.1))]
         heap = call(url, "/runs", {"scenario": "heap", "seed": 3, "preset": "quick", "grains": {"model": "sphere", "count": 10},
                                    "heap": {"platform_length": 30}, "integrator": {"safety": 0.5}})[1]["id"]
-        wait_status(url, drums + [heap])
+        silo = call(url, "/runs", {"scenario": "silo", "preset": "quick", "grains": {"count": 80},
+                                   "silo": {"width": 70, "orifice": 24, "transient": 1}, "duration": {"sim_time": 10},
+                                   "sampling": {"interval": 0.1}})[1]["id"]
+        avalanches = call(url, "/runs", {"scenario": "heap", "seed": 4, "preset": "quick", "grains": {"model": "sphere", "count": 100},
+                                         "heap": {"platform_length": 12}, "integrator": {"safety": 0.5}})[1]["id"]
+        wait_status(url, drums + [heap, silo, avalanches])
         call(url, "/runs", dict(SMALL_DRUM, seed=5, drum=dict(SMALL_DRUM["drum"], omega=-1)))  # refused: not listed
         live = call(url, "/runs", dict(SMALL_DRUM, seed=9, output={"trajectory_interval": 1}))[1]["id"]
 
@@ -67,6 +72,12 @@ def main():
         d.find_element(By.ID, "traj-play").click()
         time.sleep(0.3)
         d.save_screenshot(os.path.join(OUT, "run_trajectory.png"))
+
+        d.get(url + "/#/run/" + avalanches)
+        wait.until(lambda drv: int(drv.find_element(By.CSS_SELECTOR, ".plot[aria-label='plot of avalanche.size_grains']").get_attribute("data-points") or 0) > 0)
+        d.execute_script("window.scrollTo(0, document.querySelector('.plots').getBoundingClientRect().top + window.scrollY - 10)")
+        time.sleep(0.5)
+        d.save_screenshot(os.path.join(OUT, "run_heap.png"))
 
         d.get(url + "/#/submit?scenario=drum&preset=quick")
         wait.until(EC.presence_of_element_located((By.ID, "f_drum_omega")))
