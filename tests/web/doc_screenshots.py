@@ -59,10 +59,13 @@ def main():
         time.sleep(0.3)
         d.save_screenshot(os.path.join(OUT, "runs.png"))
 
+        # Taller, so that the list of differing parameters is in the picture with the overlay.
+        d.set_window_size(1366, 1150)
         d.get(url + "/#/compare?ids=" + ",".join(drums))
         wait.until(EC.presence_of_element_located((By.CSS_SELECTOR, 'table[aria-label="differing parameters"]')))
         time.sleep(1)
         d.save_screenshot(os.path.join(OUT, "compare.png"))
+        d.set_window_size(1366, 768)
 
         d.get(url + "/#/run/" + drums[1])
         wait.until(EC.presence_of_element_located((By.ID, "traj-slider")))
