@@ -103,8 +103,8 @@ if [ "$rc" != 0 ] && [ -f granulard.log ]; then echo "--- granulard.log (last li
 [ "$rc" != 124 ] || fail "the walk-through took longer than ${budget}s"
 [ "$rc" = 0 ] || fail "the walk-through stopped with exit code $rc (see above)"
 note "walk-through ran in $((SECONDS - start)) s"
-left=$(ls -A "$work/tmp")
-[ -z "$left" ] || fail "the client scripts left scratch folders behind: $(echo $left)"
+left=$(find "$work/tmp" -mindepth 1 -maxdepth 1 -printf '%f ')
+[ -z "$left" ] || fail "the client scripts left scratch folders behind: $left"
 drum="" heap="" crash="" long=""
 # shellcheck source=/dev/null
 . "$work/walkthrough.vars"

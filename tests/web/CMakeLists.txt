@@ -3,7 +3,8 @@
 add_test(NAME web.browser
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/browser_test.py $<TARGET_FILE:granulard>
                  ${CMAKE_BINARY_DIR}/test-artifacts/web)
-set_tests_properties(web.browser PROPERTIES LABELS "e2e;browser" TIMEOUT 300)
+# 118-136 s alone at a load of 11, 198 s in the parallel quick suite at 17: room for ASan.
+set_tests_properties(web.browser PROPERTIES LABELS "e2e;browser" TIMEOUT 600)
 
 # Trajectories read back by ASE (extended XYZ) and MDAnalysis (LAMMPS dump), Debian's packages.
 add_test(NAME web.readers

@@ -27,9 +27,9 @@ from selenium.webdriver.support import expected_conditions as EC
 
 BINARY, ARTEFACTS = sys.argv[1], sys.argv[2]
 os.makedirs(ARTEFACTS, exist_ok=True)
-# A heap small enough for seconds that still has avalanches (34 of them at 60 grains), and a
-# narrow silo that discharges from its first seconds on.
-HEAP = {"scenario": "heap", "seed": 3, "preset": "quick", "grains": {"model": "sphere", "count": 300},
+# A heap small enough for seconds that still has avalanches (34 of them at 60 grains, 209 at
+# 300), and a narrow silo that discharges from its first seconds on.
+HEAP = {"scenario": "heap", "seed": 3, "preset": "quick", "grains": {"model": "sphere", "count": 150},
         "heap": {"platform_length": 12}, "integrator": {"safety": 0.5}}
 SILO = {"scenario": "silo", "preset": "quick", "grains": {"count": 80}, "silo": {"width": 70, "orifice": 24, "transient": 1},
         "duration": {"sim_time": 40}, "sampling": {"interval": 0.1}}
