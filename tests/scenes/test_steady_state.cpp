@@ -11,6 +11,7 @@
 #include <string>
 
 #include "drum/drum.hpp"
+#include "drum/drum_state.hpp"
 #include "granular/scenes/scenario.hpp"
 #include "granular/scenes/steady_state.hpp"
 
@@ -53,9 +54,11 @@ Synthetic ramp_then_noise(double t_r, double t_end, double phi, std::uint32_t se
 
 TEST(SteadyState, TransientEndsWhereTheRampEnds) {
   // Windows of 500 T in blocks of 62.5 T (a drum of 1000 T per revolution); the ramp ends at
-  // 200 T. The test resolves the end to one block: a window starting a block before the end
-  // holds at most a block of ramp (a first block 1.9 deg low at most) and may pass. Over 100 noise seeds, a stationary window
-  // fails the 95 % test about 1 time in 20, so the end is found at most a few blocks late.
+  // 200 T. No window starts before the first fall of 2 deg has ended (a few to 25 T after
+  // the ramp's end in this noise), so the first candidate is the grid point after it. Over
+  // 100 noise seeds, a stationary window fails the two 95 % tests about 1 time in 10, so
+  // the end is found within a block of the ramp's end for most seeds, and within one
+  // window of the first fall's end for all.
   StationarityRule rule;
   rule.window = 500.0;
   const double block = rule.window / rule.blocks, t_r = 200.0;
@@ -64,8 +67,10 @@ TEST(SteadyState, TransientEndsWhereTheRampEnds) {
     const auto s = ramp_then_noise(t_r, 2000.0, 0.8, seed);
     std::size_t tested = 0;
     const double ts = transient_end(s.t, s.v, 0.0, s.t.back(), rule, tested);
-    ASSERT_GE(ts, t_r - block) << "seed " << seed << ": a window with more than a block of ramp passed";
-    EXPECT_LE(ts, t_r + 4 * block) << "seed " << seed;
+    const double gate = first_fall_end(s.t, s.v, 0.0, s.t.back(), rule.first_fall);
+    ASSERT_GE(gate, t_r) << "seed " << seed << ": the ramp has no fall of 2 deg";
+    ASSERT_GE(ts, gate) << "seed " << seed << ": a window starting before the first fall passed";
+    EXPECT_LE(ts, gate + rule.window) << "seed " << seed;
     if (ts <= t_r + block) ++within_one_block;
     // Asking again with more data, window by window, finds the same end.
     std::size_t again = 0;
@@ -74,12 +79,102 @@ TEST(SteadyState, TransientEndsWhereTheRampEnds) {
       online = transient_end(s.t, s.v, 0.0, now, rule, again);
     EXPECT_EQ(online, ts) << "seed " << seed;
   }
-  EXPECT_GE(within_one_block, 85);  // 95 % expected; 85 allows for correlated windows
+  EXPECT_GE(within_one_block, 85);  // 93 measured; 90 % expected, less for correlated windows
   // A ramp that never ends is never stationary.
   Synthetic ramp;
   for (int i = 0; i < 4000; ++i) ramp.t.push_back(0.5 * i), ramp.v.push_back(0.01 * i);
   std::size_t tested = 0;
   EXPECT_LT(transient_end(ramp.t, ramp.v, 0.0, ramp.t.back(), rule, tested), 0.0);
+}
+
+namespace {
+
+// The failure of the ungated half-revolution rule in the quick drum at 8 Omega_0
+// (docs/reproduction/steady/): Theta rises with the drum turning the pile rigidly, at
+// 360 deg per revolution, from 0 to a first avalanche at 33-37 deg (about 0.1 revolution);
+// then stick-slip: drops of 4-9 deg within 0.005 revolution, reloading at 60 deg per
+// revolution to the next failure at 31-35 deg (about 10 slips per revolution, mean about
+// 29 deg, sd about 2 deg), plus AR(1) noise of sd 0.5 deg (phi = 0.8). One revolution is
+// 1000 T, sampled every 0.5 T. first_slip_end is where the first drop ends.
+struct StickSlip {
+  std::vector<double> t, v;
+  double first_slip_end = 0;
+};
+StickSlip ramp_then_stick_slip(double rigid_revolutions, double revolutions, std::uint32_t seed) {
+  StickSlip s;
+  const double rev = 1000.0, dt = 0.5, rigid = 360.0 / rev, reload = 60.0 / rev, fall_time = 0.005 * rev;
+  std::mt19937_64 gen(seed);
+  std::uniform_real_distribution<double> U(0.0, 1.0);
+  const auto n = static_cast<std::size_t>(revolutions * rev / dt);
+  const auto noise = ar1(n, 0.8, 0.5, seed + 7777);
+  double theta = 0, top = 33 + 4 * U(gen), drop = 0, fall_left = 0;
+  bool ramp = true;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double t = dt * static_cast<double>(i);
+    if (fall_left > 0) {
+      theta -= drop * dt / fall_time, fall_left -= dt;
+      if (fall_left <= 0 && s.first_slip_end == 0) s.first_slip_end = t;
+    } else if (theta >= top && !(ramp && t < rigid_revolutions * rev)) {
+      ramp = false;
+      drop = 4 + 5 * U(gen), fall_left = fall_time, top = 31 + 4 * U(gen);
+    } else {
+      theta += (ramp ? rigid : reload) * dt;
+    }
+    s.t.push_back(t), s.v.push_back(theta + noise[i]);
+  }
+  return s;
+}
+
+}  // namespace
+
+TEST(SteadyState, RigidRampBeforeTheFirstAvalancheIsNeverStationary) {
+  // The drum's own rule (one-revolution windows of 8 blocks, gated on the first fall of
+  // 2 deg) at a revolution of 1000 T.
+  ScenarioParams p = *preset("drum", "quick");
+  drum_spec(p).omega = 2 * std::numbers::pi / 1000.0;
+  const auto rule = DrumState::stationarity_rule(p);
+  ASSERT_NEAR(rule.window, 1000.0, 1e-9);
+  const double block = rule.window / rule.blocks;
+  // The half-revolution rule without the gate (last session's) on the same series: it
+  // declares the transient over inside the ramp for many seeds, as it did in the real runs.
+  StationarityRule old_rule;
+  old_rule.window = 500.0, old_rule.gated = false;
+  int old_inside_ramp = 0, within_one_block = 0;
+  double latest = 0;
+  for (std::uint32_t seed = 1; seed <= 100; ++seed) {
+    const auto s = ramp_then_stick_slip(0.0, 4.0, seed);
+    std::size_t tested_old = 0;
+    const double ts_old = transient_end(s.t, s.v, 0.0, s.t.back(), old_rule, tested_old);
+    if (ts_old >= 0 && ts_old < s.first_slip_end) ++old_inside_ramp;
+    std::size_t tested = 0;
+    const double ts = transient_end(s.t, s.v, 0.0, s.t.back(), rule, tested);
+    ASSERT_GE(ts, s.first_slip_end) << "seed " << seed << ": a window holding the rigid ramp passed";
+    // Found on the first grid point after the first slip or a few blocks later: a
+    // stationary window fails the two 95 % tests about 1 time in 10.
+    if (ts <= s.first_slip_end + block) ++within_one_block;
+    latest = std::max(latest, ts - s.first_slip_end);
+    // Online, window by window, the same end.
+    std::size_t again = 0;
+    double online = -1;
+    for (double now = 0; now <= s.t.back() && online < 0; now += 10.0) online = transient_end(s.t, s.v, 0.0, now, rule, again);
+    EXPECT_EQ(online, ts) << "seed " << seed;
+  }
+  EXPECT_GE(old_inside_ramp, 20) << "the synthetic series no longer reproduces the failure";
+  // Measured: the old rule inside the ramp for 95 of 100 seeds; the drum's rule within a
+  // block of the first slip's end for 89, at most 3.2 blocks after it.
+  EXPECT_GE(within_one_block, 80);  // on the first candidate, or the next
+  EXPECT_LE(latest, rule.window);   // always within one window of the first slip's end
+  // A pile turning rigidly for longer than the windows (3 revolutions, with noise, no
+  // avalanche) is never stationary, nor one turning rigidly for 1.5 revolutions when the
+  // series ends before a window after its first avalanche has passed.
+  for (std::uint32_t seed = 1; seed <= 20; ++seed) {
+    const auto r = ramp_then_stick_slip(10.0, 3.0, seed);
+    std::size_t tested = 0;
+    EXPECT_LT(transient_end(r.t, r.v, 0.0, r.t.back(), rule, tested), 0.0) << "seed " << seed;
+    const auto q = ramp_then_stick_slip(1.5, 2.4, seed);
+    tested = 0;
+    EXPECT_LT(transient_end(q.t, q.v, 0.0, q.t.back(), rule, tested), 0.0) << "seed " << seed;
+  }
 }
 
 TEST(SteadyState, StandardErrorFollowsTheAutocorrelationTime) {
@@ -183,8 +278,8 @@ TEST(SteadyState, DrumTurnsUntilSteadyThenOneRevolution) {
   EXPECT_NEAR(s.at("revolutions_measured"), 1.0, 0.021 / rev);
   EXPECT_NEAR(s.at("measure_start"), s.at("rotation_start") + s.at("transient_time"), 1e-9);
   EXPECT_LE(s.at("sim_time") - s.at("rotation_start"), drum_spec(p).max_revolutions * rev + 0.021);
-  // The transient starts on the test's grid (multiples of 1/16 revolution).
-  const double k = s.at("transient_time") / (rev / 16);
+  // The transient starts on the test's grid (multiples of 1/8 revolution).
+  const double k = s.at("transient_time") / (rev / 8);
   EXPECT_NEAR(k, std::round(k), 1e-6);
   EXPECT_GT(s.at("theta_sem_deg"), 0.0);
   EXPECT_LE(s.at("theta_sem_deg"), s.at("theta_sd_deg"));
@@ -205,7 +300,7 @@ TEST(SteadyState, RestoredProtocolRunEndsAsTheUninterruptedOne) {
   const auto whole = run_to_end(a);
   const double rev = 2 * std::numbers::pi / drum_spec(p).omega;
   // Checkpointed while the windows are still being tested (0.2 revolution into the
-  // rotation: the first window ends at 0.5) and after the transient's end was found.
+  // rotation: the first window ends at 1 at the earliest) and after the transient's end was found.
   for (const double t_stop : {whole.at("rotation_start") + 0.2 * rev, whole.at("measure_start") + 0.6 * rev}) {
     auto b = std::get<ScenarioRun>(ScenarioRun::build(p));
     while (!b.finished() && b.progress().sim_time < t_stop) b.advance(500), b.drain_samples(), b.drain_events();
@@ -236,7 +331,7 @@ TEST(SteadyState, DryRunCountsTheRevolutionCap) {
   ASSERT_FALSE(errs.empty());
   EXPECT_EQ(errs.front().pointer, "/duration/sim_time");
   p = protocol_drum(1);
-  p.sampling.interval = 0.2;  // > 2 pi / 1 / 16 / 4 = 0.098
+  p.sampling.interval = 0.4;  // > 2 pi / 1 / 8 / 4 = 0.196
   errs = validate(p);
   ASSERT_FALSE(errs.empty());
   EXPECT_EQ(errs.front().pointer, "/sampling/interval");

@@ -22,7 +22,7 @@ class DrumScene final : public SceneOf<DrumState> {
         {"/drum/settle_max_time", "T", 0.0, 1e6, own<&DrumSpec::settle_max_time>(), "grains are poured row by row (the drum at rest); settling ends at the latest this long after the last row"},
         {"/drum/settle_ke_per_grain", "M L^2/T^2", 0.0, 1e6, own<&DrumSpec::settle_ke_per_grain>(), "settling ends early once the kinetic energy per grain is below this (and the last row has had its fall time); 0 = always settle for settle_max_time"},
         {"/duration/revolutions", "", 0.0, 1e6, at<&ScenarioParams::duration, &DurationSpec::revolutions>(), "drum: rotation in revolutions after settling (used when sim_time is 0)"},
-        {"/duration/revolutions_after_transient", "", 0.01, 1e4, own<&DrumSpec::revolutions_after_transient>(), "drum without sim_time and revolutions: revolutions turned after the transient ends (the first half-revolution window of Theta without drift, docs/scenes.md); the summary's statistics are taken over them"},
+        {"/duration/revolutions_after_transient", "", 0.01, 1e4, own<&DrumSpec::revolutions_after_transient>(), "drum without sim_time and revolutions: revolutions turned after the transient ends (the first one-revolution window of Theta without drift after its first fall, docs/scenes.md); the summary's statistics are taken over them"},
         {"/duration/max_revolutions", "", 0.01, 1e6, own<&DrumSpec::max_revolutions>(), "drum without sim_time and revolutions: the rotation stops after this many revolutions even if the transient has not ended (the dry run's estimate counts all of them)"},
     });
   }
@@ -66,12 +66,12 @@ class DrumScene final : public SceneOf<DrumState> {
                                                          "; accepted: >= revolutions_after_transient = " +
                                                          fmt_num(d.revolutions_after_transient, 10)});
     if (protocol && d.omega > 0.0) {
-      // The stationarity test needs samples in each of its 8 blocks of 1/16 revolution.
+      // The stationarity test needs samples in each of its 8 blocks of 1/8 revolution.
       const auto rule = DrumState::stationarity_rule(p);
       const double most = rule.window / rule.blocks / static_cast<double>(rule.min_block_samples);
       if (p.sampling.interval > most)
         errors.push_back({"/sampling/interval", "is " + fmt_num(p.sampling.interval, 10) +
-                                                    "; the steady-state protocol needs 4 samples per block of 1/16 "
+                                                    "; the steady-state protocol needs 4 samples per block of 1/8 "
                                                     "revolution: accepted <= " + fmt_num(most, 6) + " T"});
     }
     const double wall_mean = g.size_mean;

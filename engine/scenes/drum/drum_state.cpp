@@ -32,6 +32,11 @@ bool DrumState::protocol(const ScenarioParams& P) { return !(P.duration.sim_time
 StationarityRule DrumState::stationarity_rule(const ScenarioParams& P) {
   StationarityRule r;
   r.window = kWindowRevolutions * revolution(P);  // 0 at rest: nothing is ever tested
+  // No window before the pile's first failure: a fall of the slip drop from a turning
+  // maximum, at any speed (a creeping pile fails slowly; the rigid ramp never falls).
+  r.gated = true;
+  r.first_fall = slip_rule(P);
+  r.first_fall.max_duration = 0.0;
   return r;
 }
 

@@ -33,7 +33,8 @@ class DrumState final : public SceneState {
   static double row_wait_of(const ScenarioParams& P);
   /// Neither sim_time nor revolutions: turn until the transient is over, then measure.
   static bool protocol(const ScenarioParams& P);
-  /// The stationarity test on Theta (deg): windows of kWindowRevolutions in 8 blocks.
+  /// The stationarity test on Theta (deg): windows of kWindowRevolutions in 8 blocks, none
+  /// starting before the end of Theta's first fall of kSlipDropDeg.
   static StationarityRule stationarity_rule(const ScenarioParams& P);
   /// Slip events of Theta: drops of at least kSlipDropDeg within kSlipMaxRevolutions.
   static SlipRule slip_rule(const ScenarioParams& P);
@@ -41,7 +42,7 @@ class DrumState final : public SceneState {
   static double creep_number(const ScenarioParams& P);
 
   /// Fixed before any study ran (docs/scenes.md, "Steady state").
-  static constexpr double kWindowRevolutions = 0.5;
+  static constexpr double kWindowRevolutions = 1.0;
   static constexpr double kSlipDropDeg = 2.0, kSlipReversalDeg = 0.5, kSlipMaxRevolutions = 0.05;
 
   Phase phase_ = Phase::settling;

@@ -8,6 +8,38 @@
 #include "granular/scenes/analysis.hpp"
 
 namespace granular::scenes {
+namespace {
+
+/// Walks the series' turning points (slip_events' rule) and calls on_fall(top_t, drop, duration,
+/// confirmed) for each fall that meets the rule, the open one at the end with
+/// confirmed = false; stops when on_fall returns false.
+template <class F>
+void scan_falls(std::span<const double> t, std::span<const double> v, const SlipRule& rule, F&& on_fall) {
+  const std::size_t n = std::min(t.size(), v.size());
+  if (n < 2) return;
+  const auto meets = [&](double drop, double dur) { return drop >= rule.drop && (!(rule.max_duration > 0) || dur <= rule.max_duration); };
+  bool falling = false;
+  double hi = v[0], hi_t = t[0], lo = v[0], lo_t = t[0], top = 0, top_t = 0;
+  for (std::size_t i = 1; i < n; ++i) {
+    if (!falling) {
+      if (v[i] > hi) hi = v[i], hi_t = t[i];
+      if (hi - v[i] >= rule.reversal) {  // the maximum at hi is confirmed
+        falling = true;
+        top = hi, top_t = hi_t, lo = v[i], lo_t = t[i];
+      }
+    } else {
+      if (v[i] < lo) lo = v[i], lo_t = t[i];
+      if (v[i] - lo >= rule.reversal) {  // the minimum at lo is confirmed
+        if (meets(top - lo, lo_t - top_t) && !on_fall(top_t, top - lo, lo_t - top_t, true)) return;
+        falling = false;
+        hi = v[i], hi_t = t[i];
+      }
+    }
+  }
+  if (falling && meets(top - lo, lo_t - top_t)) on_fall(top_t, top - lo, lo_t - top_t, false);
+}
+
+}  // namespace
 
 WindowTest test_window(std::span<const double> t, std::span<const double> v, double start, const StationarityRule& rule) {
   WindowTest out;
@@ -46,6 +78,12 @@ double transient_end(std::span<const double> t, std::span<const double> v, doubl
                      const StationarityRule& rule, std::size_t& tested) {
   if (!(rule.window > 0) || rule.blocks < 3) return -1.0;
   const double step = rule.window / rule.blocks;
+  if (rule.gated) {
+    // No window before the first fall has ended: the candidates before it are skipped.
+    const double gate = first_fall_end(t, v, t0, t_now, rule.first_fall);
+    if (gate < 0) return -1.0;
+    tested = std::max(tested, static_cast<std::size_t>(std::ceil((gate - t0) / step - 1e-9)));
+  }
   for (;; ++tested) {
     const double start = t0 + static_cast<double>(tested) * step;
     if (start + rule.window > t_now) return -1.0;
@@ -79,33 +117,25 @@ CorrelatedMean correlated_mean(std::span<const double> v, double c) {
 
 SlipEvents slip_events(std::span<const double> t, std::span<const double> v, const SlipRule& rule) {
   SlipEvents out;
-  const std::size_t n = std::min(t.size(), v.size());
-  if (n < 2) return out;
-  const auto record = [&](double top, double top_t, double bottom, double bottom_t) {
-    const double drop = top - bottom, dur = bottom_t - top_t;
-    if (drop >= rule.drop && (!(rule.max_duration > 0) || dur <= rule.max_duration))
-      out.start.push_back(top_t), out.size.push_back(drop), out.duration.push_back(dur);
-  };
-  bool falling = false;
-  double hi = v[0], hi_t = t[0], lo = v[0], lo_t = t[0], top = 0, top_t = 0;
-  for (std::size_t i = 1; i < n; ++i) {
-    if (!falling) {
-      if (v[i] > hi) hi = v[i], hi_t = t[i];
-      if (hi - v[i] >= rule.reversal) {  // the maximum at hi is confirmed
-        falling = true;
-        top = hi, top_t = hi_t, lo = v[i], lo_t = t[i];
-      }
-    } else {
-      if (v[i] < lo) lo = v[i], lo_t = t[i];
-      if (v[i] - lo >= rule.reversal) {  // the minimum at lo is confirmed
-        record(top, top_t, lo, lo_t);
-        falling = false;
-        hi = v[i], hi_t = t[i];
-      }
-    }
-  }
-  if (falling) record(top, top_t, lo, lo_t);
+  scan_falls(t, v, rule, [&](double top_t, double drop, double dur, bool) {
+    out.start.push_back(top_t), out.size.push_back(drop), out.duration.push_back(dur);
+    return true;
+  });
   return out;
+}
+
+double first_fall_end(std::span<const double> t, std::span<const double> v, double t0, double t_now, const SlipRule& rule) {
+  const std::size_t n = std::min(t.size(), v.size());
+  const auto lo = static_cast<std::size_t>(std::lower_bound(t.begin(), t.begin() + static_cast<std::ptrdiff_t>(n), t0) - t.begin());
+  const auto hi = static_cast<std::size_t>(std::upper_bound(t.begin(), t.begin() + static_cast<std::ptrdiff_t>(n), t_now) - t.begin());
+  if (hi <= lo) return -1.0;
+  double end = -1.0;
+  // Only a confirmed fall: an open one may still deepen, and its end move, as data arrive.
+  scan_falls(t.subspan(lo, hi - lo), v.subspan(lo, hi - lo), rule, [&](double top_t, double, double dur, bool confirmed) {
+    if (confirmed) end = top_t + dur;
+    return false;
+  });
+  return end;
 }
 
 }  // namespace granular::scenes

@@ -9,6 +9,20 @@
 
 namespace granular::scenes {
 
+/// Slip events: the series is cut at its turning points (a maximum is confirmed once the
+/// series has fallen `reversal` below it, a minimum once it has risen `reversal` above it);
+/// a fall from a turning maximum to the next turning minimum is a slip event when it drops
+/// by at least `drop` within at most `max_duration` (unit: T). An open fall at the end of
+/// the series counts when it meets both.
+struct SlipRule {
+  double drop = 2.0;       ///< unit of the series (the drum: deg)
+  double reversal = 0.5;   ///< unit of the series
+  double max_duration = 0.0;  ///< unit: T; 0 = no bound
+};
+struct SlipEvents {
+  std::vector<double> start, size, duration;  ///< time of the maximum (T), drop, fall time (T)
+};
+
 /// The stationarity test: a window of length `window` (unit: T) is cut into `blocks` equal
 /// blocks, and their means are taken as independent with the scatter of the means as their
 /// error (blocks much longer than the series' correlation time). The window is stationary
@@ -21,12 +35,18 @@ namespace granular::scenes {
 ///    means' scatter about the line);
 /// each with blocks - 2 degrees of freedom. A difference or drift of at most drift_floor
 /// (unit of the series) passes however precisely it is measured.
+/// With `gated`, no window starts before the end of the series' first fall (`first_fall`,
+/// a slip event of any duration when its max_duration is 0, confirmed by a rise of its
+/// reversal): a drum's pile turns rigidly with the drum until it first avalanches, and no
+/// block test on a window that holds the end of that ramp is trusted (docs/scenes.md).
 struct StationarityRule {
   double window = 0.0;
   int blocks = 8;
   double t_crit = 2.447;     ///< Student t, 6 degrees of freedom, two-sided 95 %
   double drift_floor = 0.5;  ///< unit of the series (the drum: deg)
   std::size_t min_block_samples = 4;
+  bool gated = true;
+  SlipRule first_fall{};  ///< defaults: a fall of 2 deg, at any speed
 };
 
 struct WindowTest {
@@ -40,9 +60,13 @@ struct WindowTest {
 /// The test on the samples (t, v) with start <= t < start + rule.window; t ascending.
 WindowTest test_window(std::span<const double> t, std::span<const double> v, double start, const StationarityRule& rule);
 
+/// The end of the first fall (time of its confirmed minimum) among the samples with
+/// t0 <= t <= t_now; negative when there is none yet. Causal: a later t_now never moves it.
+double first_fall_end(std::span<const double> t, std::span<const double> v, double t0, double t_now, const SlipRule& rule);
+
 /// The end of the transient: the start t0 + k window/blocks (k = 0, 1, ...) of the first
-/// window that is stationary, among the windows that end at or before `t_now`. Negative
-/// when none is. `tested` (in/out) is the number of candidates already found not
+/// window that is stationary, among the windows that end at or before `t_now` (and, when
+/// gated, start at or after first_fall_end). Negative when none is. `tested` (in/out) is the number of candidates already found not
 /// stationary, so a caller that asks again as data arrive tests each window once.
 double transient_end(std::span<const double> t, std::span<const double> v, double t0, double t_now,
                      const StationarityRule& rule, std::size_t& tested);
@@ -58,19 +82,6 @@ struct CorrelatedMean {
 };
 CorrelatedMean correlated_mean(std::span<const double> v, double c = 5.0);
 
-/// Slip events: the series is cut at its turning points (a maximum is confirmed once the
-/// series has fallen `reversal` below it, a minimum once it has risen `reversal` above it);
-/// a fall from a turning maximum to the next turning minimum is a slip event when it drops
-/// by at least `drop` within at most `max_duration` (unit: T). An open fall at the end of
-/// the series counts when it meets both.
-struct SlipRule {
-  double drop = 2.0;       ///< unit of the series (the drum: deg)
-  double reversal = 0.5;   ///< unit of the series
-  double max_duration = 0.0;  ///< unit: T; 0 = no bound
-};
-struct SlipEvents {
-  std::vector<double> start, size, duration;  ///< time of the maximum (T), drop, fall time (T)
-};
 SlipEvents slip_events(std::span<const double> t, std::span<const double> v, const SlipRule& rule);
 
 }  // namespace granular::scenes
