@@ -4,7 +4,9 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <cmath>
 #include <map>
+#include <random>
 #include <sstream>
 
 #include "drum/drum.hpp"
@@ -146,4 +148,77 @@ TEST(Reproduce, DryRunPrintsThePlanAndWritesNothing) {
   EXPECT_NE(log.str().find("  lammps/sphere_cundall_strack: 3 runs, dt 0.0004 T"), std::string::npos) << log.str();
   EXPECT_NE(log.str().find("  theta_omega/composite: 4 runs"), std::string::npos) << log.str();
   EXPECT_NE(log.str().find("estimated time: "), std::string::npos);
+}
+
+namespace {
+
+// Theta = Theta_c + B Omega^(1/m) at 6 Omega over 1.5 decades, 5 seeds each with Gaussian
+// noise of sd `noise` deg (the test's own stream).
+std::vector<SweepPoint> critical_points(double theta_c, double B, double m, double noise, std::uint32_t seed) {
+  std::mt19937_64 gen(seed);
+  std::normal_distribution<double> e(0.0, noise);
+  std::vector<SweepPoint> pts;
+  for (double f : {1.0, 2.0, 4.0, 8.0, 16.0, 32.0}) {
+    SweepPoint p;
+    p.x = 0.0036 * f;
+    for (int s = 0; s < 5; ++s) p.values.push_back(theta_c + B * std::pow(p.x, 1.0 / m) + e(gen));
+    p.y = scenes::mean_sd(p.values);
+    pts.push_back(p);
+  }
+  return pts;
+}
+
+}  // namespace
+
+TEST(Sweeps, ThetaOmegaBootstrapRecoversAKnownExponent) {
+  // m = 2, Theta_c = 25 deg, B = 40: Theta from 27.4 to 38.6 deg, noise 0.3 deg per run.
+  // The 95 % interval should cover the truth for most data sets; three fixed sets must
+  // each cover it (a miss has a chance of about 5 % per set, so the seeds were not picked:
+  // they are the first three).
+  for (std::uint32_t seed = 1; seed <= 3; ++seed) {
+    const auto pts = critical_points(25.0, 40.0, 2.0, 0.3, seed);
+    const auto b = bootstrap_theta_omega(pts, 400, 15);
+    ASSERT_TRUE(b.determined) << b.verdict;
+    EXPECT_LE(b.m_lo, 2.0) << b.verdict;
+    EXPECT_GE(b.m_hi, 2.0) << b.verdict;
+    EXPECT_LE(b.theta_c_lo, 25.0) << b.verdict;
+    EXPECT_GE(b.theta_c_hi, 25.0) << b.verdict;
+    EXPECT_EQ(b.verdict.rfind("m = ", 0), 0u) << b.verdict;
+    // The same seed gives the same interval.
+    const auto again = bootstrap_theta_omega(pts, 400, 15);
+    EXPECT_EQ(again.m_lo, b.m_lo);
+    EXPECT_EQ(again.m_hi, b.m_hi);
+  }
+}
+
+TEST(Sweeps, ThetaOmegaBootstrapSaysNotDeterminedForAFlatSeries) {
+  // Theta independent of Omega (30 deg + noise of 1 deg): any m fits as well as any other.
+  const auto flat = critical_points(30.0, 0.0, 2.0, 1.0, 4);
+  const auto b = bootstrap_theta_omega(flat, 400, 15);
+  EXPECT_FALSE(b.determined) << b.verdict;
+  EXPECT_EQ(b.verdict.rfind("m not determined: ", 0), 0u) << b.verdict;
+  // Fewer than 4 Omega: the fit itself does not run.
+  const std::vector<SweepPoint> three(flat.begin(), flat.begin() + 3);
+  const auto c = bootstrap_theta_omega(three, 50, 15);
+  EXPECT_FALSE(c.determined);
+  EXPECT_NE(c.verdict.find("does not converge"), std::string::npos) << c.verdict;
+}
+
+TEST(Reproduce, StandardPresetMeetsTheIssuesSizesAndPrintsItsCost) {
+  ReproduceOptions o;
+  o.preset = "standard";
+  o.dry_run = true;
+  o.seeds = 1;  // raised to 5
+  o.out_dir = "unused";
+  std::ostringstream log;
+  EXPECT_EQ(reproduce(o, log), 0);
+  const auto s = log.str();
+  EXPECT_NE(s.find("preset standard, 5 seed(s)"), std::string::npos) << s;
+  // 6 Omega x 3 models x 5 seeds; Phi(N) at 4 counts x 2 models x 5; Phi(S) 7 L/r x 5.
+  EXPECT_NE(s.find("  theta_omega/composite: 30 runs"), std::string::npos) << s;
+  EXPECT_NE(s.find("  theta_omega/sphere_cundall_strack: 30 runs"), std::string::npos) << s;
+  EXPECT_NE(s.find("  heap_growth/composite: 20 runs"), std::string::npos) << s;
+  EXPECT_NE(s.find("  phi_shape/composite: 35 runs"), std::string::npos) << s;
+  EXPECT_NE(s.find("  part xi_map: 120 runs"), std::string::npos) << s;
+  EXPECT_NE(s.find("estimated cost: "), std::string::npos) << s;
 }

@@ -6,6 +6,7 @@
 
 #include "drum/drum.hpp"
 #include "heap/heap.hpp"
+#include "heap/heap_overlap.hpp"
 #include "granular/studies/sweeps.hpp"
 
 namespace granular::studies {
@@ -40,64 +41,129 @@ ScenarioParams lammps_scene(engine::FrictionModel law) {
   return p;
 }
 
+/// Y and alpha times the factor that keeps a heap's predicted static overlap at its base
+/// (heap_overlap.hpp) at or below a quarter of the health limit: "well inside" it (issue 15,
+/// item 3). Heaps already there are left at their material.
+void stiffen_for_overlap(ScenarioParams& p) {
+  const auto o = heap_static_overlap(p);
+  const double target = 0.25 * p.health.max_overlap;
+  if (!o.predicted || !(o.overlap > target)) return;
+  const double k = o.overlap / target;
+  p.material.Y *= k;
+  p.material.alpha *= k;
+}
+
+/// A drum job that turns by the steady-state protocol: no duration, so it turns until its
+/// transient is over and then revolutions_after_transient, at most max_revolutions.
+ScenarioParams steady_drum(ScenarioParams p, double max_revolutions) {
+  p.duration.sim_time = 0.0, p.duration.revolutions = 0.0;
+  drum_spec(p).revolutions_after_transient = 1.0;
+  drum_spec(p).max_revolutions = max_revolutions;
+  return p;
+}
+
 }  // namespace
 
 std::vector<std::string> experiment_tags() {
-  return {"theta_omega", "heap_growth", "heap_platform", "phi_shape", "phi_shape_paper_y", "lammps"};
+  return {"theta_omega", "xi_map", "heap_growth", "heap_platform", "phi_shape", "phi_shape_paper_y", "lammps"};
 }
+
+std::string material_preset(const std::string& preset) { return preset == "standard" ? "quick" : preset; }
 
 Plan make_plan(const ReproduceOptions& o) {
   Plan plan;
-  const bool quick = o.preset == "quick";
-  const int S = o.seeds;
-  // Theta(Omega), both models; the first Omega is the paper's (scaled) fig. 2 value.
-  const double om0 = drum_spec(*preset("drum", o.preset)).omega;
-  plan.omegas = {om0, 2 * om0, 4 * om0, 8 * om0};
-  for (auto model : {GrainModel::composite, GrainModel::sphere}) {
-    ScenarioParams p = preset_of("drum", o.preset, model);
-    // The drum presets now turn until steady (docs/scenes.md); the reproduction keeps its
-    // fixed rotations (0.1 and 0.5 revolution) and their cost until its plan is redone
-    // for the steady-state protocol (issue 15, item 8).
-    p.duration.revolutions = quick ? 0.10 : 0.5;
-    auto jobs = theta_omega_jobs(p, plan.omegas, S);
+  const bool quick = o.preset == "quick", standard = o.preset == "standard";
+  const std::string base = material_preset(o.preset);  // standard: every check on the quick material
+  // The issue's sizes need at least 5 seeds per point; quick and paper take --seeds as given.
+  const int S = standard ? std::max(5, o.seeds) : o.seeds;
+  plan.seeds = S;
+  // Theta(Omega) by the steady-state protocol. The first Omega is fig. 2's. quick: the
+  // four fastest of standard's six (its lowest, Omega_0, turns 1740 T per revolution:
+  // about 12 min of CPU per composite run, which quick cannot afford); standard: six over
+  // 1.5 decades from Omega_0 (issue 15, item 2); paper: four from its Omega_0.
+  const double om0 = drum_spec(*preset("drum", base)).omega;
+  if (standard)
+    plan.omegas = {om0, 2 * om0, 4 * om0, 8 * om0, 16 * om0, 32 * om0};
+  else if (quick)
+    plan.omegas = {4 * om0, 8 * om0, 16 * om0, 32 * om0};
+  else
+    plan.omegas = {om0, 2 * om0, 4 * om0, 8 * om0};
+  const double max_revolutions = quick ? 2.5 : 4.0;
+  std::vector<ScenarioParams> drum_models;
+  for (auto model : {GrainModel::composite, GrainModel::sphere}) drum_models.push_back(preset_of("drum", base, model));
+  if (standard) {  // and Cundall-Strack spheres, with true static friction (issue 15, item 4)
+    ScenarioParams cs = preset_of("drum", base, GrainModel::sphere);
+    cs.grains.friction = engine::FrictionModel::cundall_strack;
+    drum_models.push_back(cs);
+  }
+  for (const auto& m : drum_models) {
+    auto jobs = theta_omega_jobs(steady_drum(m, max_revolutions), plan.omegas, S);
     plan.jobs.insert(plan.jobs.end(), jobs.begin(), jobs.end());
   }
-  // Heap growth on an unbounded plane, both models: Phi as the grain count doubles.
-  for (auto model : {GrainModel::composite, GrainModel::sphere}) {
-    ScenarioParams p = preset_of("heap", o.preset, model);
-    heap_spec(p).platform_length = 0.0;
-    // Half the final count is the Phi(S) heaps' count, so fig. 6's sphere line compares
-    // heaps of the same size.
-    p.grains.count = quick ? 160 : 2000;
-    const double cost = (model == GrainModel::composite ? 5.0 : 3.0) * p.grains.count * p.grains.count;
-    for (int s = 1; s <= S; ++s) plan.jobs.push_back(seeded_job(p, s, "heap_growth", cost));
+  // The Xi map (standard): spheres of both friction laws over 3.5 decades of Xi = 4 mu g /
+  // (gamma_s Omega D), varying gamma_s (x 0.01, 0.1, 1), mu (0.25, 1) and Omega (2 and 16
+  // Omega_0); the composite grains have no tangential law, so their Theta(Omega) runs are
+  // their points (Xi a label there).
+  if (standard) {
+    for (std::size_t k = 1; k < drum_models.size(); ++k)
+      for (double g : {0.01, 0.1, 1.0})
+        for (double mu : {0.25, 1.0}) {
+          ScenarioParams p = steady_drum(drum_models[k], max_revolutions);
+          p.material.gamma_s *= g;
+          p.material.mu = mu;
+          auto jobs = theta_omega_jobs(p, {2 * om0, 16 * om0}, S);
+          for (auto& j : jobs) j.tag = "xi_map";
+          plan.jobs.insert(plan.jobs.end(), jobs.begin(), jobs.end());
+        }
   }
+  // Heap growth on an unbounded plane, both models: Phi as the grain count doubles;
+  // standard: one heap per N = 250, 500, 1000, 2000 (issue 15, item 3), each stiffened so
+  // that its predicted base overlap stays within a quarter of the limit.
+  const std::vector<int> growth_counts = standard ? std::vector<int>{250, 500, 1000, 2000}
+                                                  : std::vector<int>{quick ? 160 : 2000};
+  for (auto model : {GrainModel::composite, GrainModel::sphere})
+    for (int n : growth_counts) {
+      ScenarioParams p = preset_of("heap", base, model);
+      heap_spec(p).platform_length = 0.0;
+      // quick: half the final count is the Phi(S) heaps' count, so fig. 6's sphere line
+      // compares heaps of the same size.
+      p.grains.count = n;
+      if (standard) stiffen_for_overlap(p);
+      const double cost = (model == GrainModel::composite ? 5.0 : 3.0) * p.grains.count * p.grains.count;
+      for (int s = 1; s <= S; ++s) plan.jobs.push_back(seeded_job(p, s, "heap_growth", cost));
+    }
   // Finite platform: heap mass and avalanches (composite), and spheres for comparison.
   for (auto model : {GrainModel::composite, GrainModel::sphere}) {
-    ScenarioParams p = preset_of("heap", o.preset, model);
+    ScenarioParams p = preset_of("heap", base, model);
     // Quick: the platform must hold a heap large enough for avalanches of tens of grains
     // (P = 50 gave at most 16, P = 80 at most 23 in 400 drops), and spheres enough drops to
-    // reach the edges (60 spheres on P = 50 never spilled).
-    p.grains.count = quick ? (model == GrainModel::composite ? 450 : 160) : 20000;
-    if (quick) heap_spec(p).platform_length = model == GrainModel::composite ? 100.0 : 40.0;
+    // reach the edges (60 spheres on P = 50 never spilled). Standard: the same platforms
+    // with 1200 drops per seed (at least 1000, issue 15, item 3).
+    p.grains.count = standard ? 1200 : quick ? (model == GrainModel::composite ? 450 : 160) : 20000;
+    if (quick || standard) heap_spec(p).platform_length = model == GrainModel::composite ? 100.0 : 40.0;
+    if (standard) stiffen_for_overlap(p);
     const double cost = (model == GrainModel::composite ? 5.0 : 3.0) * p.grains.count * heap_spec(p).platform_length * 1.6;
     for (int s = 1; s <= S; ++s) plan.jobs.push_back(seeded_job(p, s, "heap_platform", cost));
   }
-  // Phi(S) at constant grain mass over both branches.
-  plan.ratios = {3.0, 4.0, 6.0, kShapeRatioMax, 14.0, kThinnestCornerRatio};
+  // Phi(S) at constant grain mass over both branches; standard: 7 L/r, 1000 grains.
+  plan.ratios = standard ? std::vector<double>{3.0, 4.0, 6.0, kShapeRatioMax, 14.0, 18.0, kThinnestCornerRatio}
+                         : std::vector<double>{3.0, 4.0, 6.0, kShapeRatioMax, 14.0, kThinnestCornerRatio};
   {
-    auto base = preset_of("heap", o.preset, GrainModel::composite);
-    heap_spec(base).platform_length = 0.0;
-    base.grains.count = quick ? 80 : 1000;
+    auto heap = preset_of("heap", base, GrainModel::composite);
+    heap_spec(heap).platform_length = 0.0;
+    heap.grains.count = quick ? 80 : 1000;
     // A thin corner (r = L/x) carries the same grain weight and impacts as a fat one: its
     // overlap relative to r grows like x / sqrt(Y). At the paper's Y the heaps with
     // L/r >= 9.657 end on the 0.8 r overlap limit (docs/reproduction.md), so the series
     // uses one stiffer material for every ratio, the thinnest corner's stiffening...
-    auto jobs = phi_shape_jobs(base, plan.ratios, S, phi_shape_stiffening(kThinnestCornerRatio));
+    auto jobs = phi_shape_jobs(heap, plan.ratios, S, phi_shape_stiffening(kThinnestCornerRatio));
     plan.jobs.insert(plan.jobs.end(), jobs.begin(), jobs.end());
     // ...and, at the paper's Y, the ratios that stay inside the limit: how much the
-    // stiffness itself moves Phi.
-    auto paper_y = phi_shape_jobs(base, {3.0, 4.0, 6.0}, S);
+    // stiffness itself moves Phi. Standard keeps only those whose predicted base overlap
+    // is below half the limit (the paper's Y only where the overlap limit holds).
+    auto paper_y = phi_shape_jobs(heap, {3.0, 4.0, 6.0}, S);
+    if (standard)
+      std::erase_if(paper_y, [](const Job& j) { return !(heap_static_overlap(j.params).overlap < 0.5 * j.params.health.max_overlap); });
     for (auto& j : paper_y) j.tag = "phi_shape_paper_y";
     plan.jobs.insert(plan.jobs.end(), paper_y.begin(), paper_y.end());
   }

@@ -2,6 +2,7 @@
 // them, with the swept values the report needs.
 #pragma once
 
+#include <string>
 #include <vector>
 
 #include "granular/studies/pool.hpp"
@@ -16,9 +17,13 @@ struct Plan {
   std::vector<Job> jobs;
   std::vector<double> omegas;  ///< Theta(Omega); the first is fig. 2's Omega_0 (unit: 1/T)
   std::vector<double> ratios;  ///< Phi(S): the L/r of the stiffened series
+  int seeds = 0;               ///< per point (standard: at least 5)
 };
 
-/// Every experiment of `o.preset` with `o.seeds` seeds (the LAMMPS check has at least 3).
+/// Every experiment of `o.preset` with `o.seeds` seeds (the LAMMPS check has at least 3;
+/// standard at least 5 everywhere).
 Plan make_plan(const ReproduceOptions& o);
+/// The scene preset whose material a reproduction preset uses: standard runs on quick's.
+std::string material_preset(const std::string& preset);
 
 }  // namespace granular::studies

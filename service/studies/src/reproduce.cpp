@@ -18,7 +18,8 @@ namespace {
 
 /// A reason the options cannot run, or empty.
 std::string bad_options(const ReproduceOptions& o) {
-  if (o.preset != "quick" && o.preset != "paper") return "unknown preset '" + o.preset + "' (quick or paper)";
+  if (o.preset != "quick" && o.preset != "standard" && o.preset != "paper")
+    return "unknown preset '" + o.preset + "' (quick, standard or paper)";
   if (o.seeds < 1 || o.out_dir.empty()) return "need --seeds >= 1 and --out DIR";
   const auto tags = experiment_tags();
   for (const auto& tag : o.only)
@@ -54,12 +55,18 @@ void print_estimate(const Plan& plan, const ReproduceOptions& o, std::ostream& l
     return f3(secs / 3600.0, 1) + " h";
   };
   double total = 0;
+  std::map<std::string, std::pair<int, double>> per_part;  // experiment tag: runs, CPU seconds
   for (const auto& [key, k] : per_key) {
     if (k.runs == 0) continue;
     log << "  " << key << ": " << k.runs << " runs, dt " << k.first.dt << " T, " << f3(k.steps / k.runs, 0)
         << " steps, " << k.first.spheres << " spheres (mean over the steps), ~" << readable(k.seconds / k.runs) << " each\n";
     total += k.seconds;
+    auto& part = per_part[key.substr(0, key.find('/'))];
+    part.first += k.runs, part.second += k.seconds;
   }
+  for (const auto& [tag, part] : per_part)
+    log << "  part " << tag << ": " << part.first << " runs, " << readable(part.second) << " of one core\n";
+  log << "estimated cost: " << readable(total) << " of one core; ";
   log << "estimated time: " << f3(total / 3600.0 / std::max(1, o.workers), 1) << " h on " << o.workers
       << " worker(s) (" << f3(total / 86400.0 / 365.0 / std::max(1, o.workers), 2) << " years)\n";
   log.flush();
@@ -98,7 +105,7 @@ int reproduce(const ReproduceOptions& o, std::ostream& log) {
   Plan plan = make_plan(o);
   if (!o.only.empty())
     std::erase_if(plan.jobs, [&](const Job& j) { return std::find(o.only.begin(), o.only.end(), j.tag) == o.only.end(); });
-  log << "reproduce: preset " << o.preset << ", " << o.seeds << " seed(s), " << plan.jobs.size() << " runs on "
+  log << "reproduce: preset " << o.preset << ", " << plan.seeds << " seed(s), " << plan.jobs.size() << " runs on "
       << o.workers << " worker(s)\n";
   if (o.preset == "paper" || o.dry_run) {
     print_estimate(plan, o, log);

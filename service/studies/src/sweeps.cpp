@@ -3,8 +3,10 @@
 #include "granular/studies/sweeps.hpp"
 
 #include <algorithm>
+#include <cstdio>
 #include <map>
 #include <numbers>
+#include <random>
 
 #include "drum/drum.hpp"
 
@@ -27,25 +29,86 @@ std::vector<Job> theta_omega_jobs(const ScenarioParams& base, const std::vector<
   return jobs;
 }
 
+CriticalFit fit_theta_omega(const std::vector<SweepPoint>& points) {
+  std::vector<double> om, th, er;
+  for (const auto& p : points) {
+    om.push_back(p.x);
+    th.push_back(p.y.mean);
+    // Seed-to-seed standard error; floor 0.1 deg so one lucky agreement does not get
+    // an infinite weight.
+    er.push_back(std::max(0.1, p.y.sem));
+  }
+  CriticalFit f = fit_critical(om, th, er);
+  // fit_critical scans 1/m over [0.02, 50]; an optimum on its edge is no minimum.
+  if (f.ok && (f.m > 0.98 * 50.0 || f.m < 1.02 * 0.02)) {
+    f.ok = false;
+    f.reason = "m at the edge of the scanned range [0.02, 50]";
+  }
+  return f;
+}
+
+CriticalBootstrap bootstrap_theta_omega(const std::vector<SweepPoint>& points, int resamples, std::uint64_t seed) {
+  CriticalBootstrap b;
+  b.resamples = resamples;
+  const auto fit = fit_theta_omega(points);
+  std::mt19937_64 gen(seed);  // its output is fixed by the standard; the index is drawn by modulo (bias < 1e-17)
+  std::vector<double> ms, tcs;
+  std::vector<SweepPoint> draw = points;
+  for (int k = 0; k < resamples; ++k) {
+    for (std::size_t i = 0; i < points.size(); ++i) {
+      const auto& v = points[i].values;
+      std::vector<double> x(v.size());
+      for (auto& a : x) a = v[static_cast<std::size_t>(gen() % v.size())];
+      draw[i].values = x;
+      draw[i].y = mean_sd(x);
+    }
+    const auto f = fit_theta_omega(draw);
+    if (f.ok) ms.push_back(f.m), tcs.push_back(f.theta_c);
+  }
+  b.converged = static_cast<int>(ms.size());
+  const auto percentile = [](std::vector<double> v, double q) {
+    std::sort(v.begin(), v.end());
+    const double pos = q * static_cast<double>(v.size() - 1);
+    const auto i = static_cast<std::size_t>(pos);
+    return i + 1 < v.size() ? v[i] + (pos - static_cast<double>(i)) * (v[i + 1] - v[i]) : v.back();
+  };
+  if (!ms.empty()) {
+    b.m_lo = percentile(ms, 0.025), b.m_hi = percentile(ms, 0.975);
+    b.theta_c_lo = percentile(tcs, 0.025), b.theta_c_hi = percentile(tcs, 0.975);
+  }
+  std::string why;
+  if (!fit.ok) why = "the fit does not converge (" + fit.reason + ")";
+  else if (b.converged < 0.9 * resamples)
+    why = "only " + std::to_string(b.converged) + " of " + std::to_string(resamples) + " resamples converge";
+  else if (!(b.m_lo > 0) || b.m_hi > CriticalBootstrap::kMaxSpan * b.m_lo)
+    why = "its 95 % bootstrap interval spans more than a factor of 3";
+  b.determined = why.empty();
+  char buf[256];
+  if (b.determined)
+    std::snprintf(buf, sizeof buf, "m = %.2f (95 %% bootstrap %.2f-%.2f), Theta_c = %.1f deg (%.1f-%.1f)", fit.m, b.m_lo,
+                  b.m_hi, fit.theta_c, b.theta_c_lo, b.theta_c_hi);
+  else if (!ms.empty())
+    std::snprintf(buf, sizeof buf, "m not determined: %s (fit m = %.2f, bootstrap %.2f-%.2f)", why.c_str(), fit.m, b.m_lo, b.m_hi);
+  else
+    std::snprintf(buf, sizeof buf, "m not determined: %s", why.c_str());
+  b.verdict = buf;
+  return b;
+}
+
 ThetaOmegaSweep theta_omega_analyse(const std::vector<const RunOutput*>& runs) {
   ThetaOmegaSweep sw;
   std::map<double, std::vector<double>> by;
   for (const auto* r : runs)
     if (r->error.empty()) by[drum_spec(r->params).omega].push_back(r->get("theta_mean_deg"));
-  std::vector<double> om, th, er;
   for (auto& [o, v] : by) {
     SweepPoint p;
     p.x = o;
     p.values = v;
     p.y = mean_sd(v);
     sw.points.push_back(p);
-    om.push_back(o);
-    th.push_back(p.y.mean);
-    // Seed-to-seed standard error; floor 0.1 deg so one lucky agreement does not get
-    // an infinite weight.
-    er.push_back(std::max(0.1, p.y.sem));
   }
-  sw.fit = fit_critical(om, th, er);
+  sw.fit = fit_theta_omega(sw.points);
+  sw.boot = bootstrap_theta_omega(sw.points);
   return sw;
 }
 

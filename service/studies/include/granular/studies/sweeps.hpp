@@ -2,6 +2,8 @@
 // seed means (and the fit) of their results. Used by `granulard reproduce`.
 #pragma once
 
+#include <cstdint>
+#include <string>
 #include <vector>
 
 #include "granular/scenes/analysis.hpp"
@@ -18,9 +20,30 @@ struct SweepPoint {
 /// Theta against Omega: one job per (Omega, seed). Duration in revolutions is kept, so
 /// every Omega sees the same rotation angle.
 std::vector<Job> theta_omega_jobs(const scenes::ScenarioParams& base, const std::vector<double>& omegas, int seeds);
+/// The fit's bootstrap (issue 15, item 2): `resamples` times, the runs of each Omega are
+/// drawn with replacement (as many as there are), the seed means and their standard errors
+/// retaken and the fit redone; the interval is the 2.5 and 97.5 percentiles of the fits
+/// that converged. A fit converges when fit_critical succeeds with m inside its scanned
+/// range (not at an edge). m is determined when the fit to the data converges, at least
+/// 90 % of the resamples do, and the interval spans at most kMaxSpan (m_hi / m_lo).
+/// Reproducible: the draws come from mt19937_64(seed).
+struct CriticalBootstrap {
+  static constexpr double kMaxSpan = 3.0;
+  int resamples = 0, converged = 0;
+  double m_lo = 0.0, m_hi = 0.0;              ///< 95 % percentile interval of m
+  double theta_c_lo = 0.0, theta_c_hi = 0.0;  ///< of Theta_c (deg)
+  bool determined = false;
+  std::string verdict;  ///< "m = ... (95 % bootstrap ...)" or "m not determined: <why>"
+};
+/// fit_critical on the seed means (weights 1 / max(0.1 deg, standard error)^2), with a
+/// false `ok` also when m lies at an edge of the scanned range (it did not converge).
+scenes::CriticalFit fit_theta_omega(const std::vector<SweepPoint>& points);
+CriticalBootstrap bootstrap_theta_omega(const std::vector<SweepPoint>& points, int resamples = 1000,
+                                        std::uint64_t seed = 15);
 struct ThetaOmegaSweep {
   std::vector<SweepPoint> points;  ///< x = Omega (1/T), y = mean Theta (deg)
   scenes::CriticalFit fit;         ///< Omega ~ (Theta - Theta_c)^m
+  CriticalBootstrap boot;          ///< its interval and verdict
 };
 ThetaOmegaSweep theta_omega_analyse(const std::vector<const RunOutput*>& runs);
 
