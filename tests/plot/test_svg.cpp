@@ -142,6 +142,32 @@ TEST(Svg, LegendFitsItsLongestLabel) {
   EXPECT_TRUE(well_formed(svg));
 }
 
+TEST(Svg, LongLabelsWrapInsideTheFrame) {
+  // Fig. 6's legend ran past the frame: labels of about 80 characters in a plot 660 px wide.
+  // Wrapped at spaces, every legend line ends inside the plot (7 px per character bounds
+  // the drawn width of ASCII text from above), and no word is lost.
+  PlotSpec p;
+  std::string label;
+  for (int i = 0; i < 30; ++i) label += (i ? " " : "") + std::string("word") + std::to_string(i);
+  p.series.push_back({label, {0, 1}, {1, 0}, {}, false});
+  p.series.push_back({"short", {0, 1}, {0, 1}, {}, true});
+  const auto svg = render_plot(p);
+  EXPECT_TRUE(well_formed(svg));
+  const std::size_t legend = svg.rfind("<rect x=\"");
+  std::string joined;
+  int lines = 0;
+  for (std::size_t at = svg.find("<text x=\"", legend); at != std::string::npos; at = svg.find("<text x=\"", at + 1)) {
+    const double x = std::stod(svg.substr(at + 9));
+    const std::size_t b = svg.find('>', at) + 1, e = svg.find("</text>", b);
+    const std::string text = svg.substr(b, e - b);
+    EXPECT_LE(x + 7.0 * static_cast<double>(text.size()), p.width - 10.0) << text;
+    if (text != "short") joined += (joined.empty() ? "" : " ") + text;
+    ++lines;
+  }
+  EXPECT_GE(lines, 4);  // 30 words of 5-6 characters do not fit on one line of ~80
+  EXPECT_EQ(joined, label);
+}
+
 TEST(Svg, SeriesCanShareAColour) {
   PlotSpec p;
   p.series.push_back({"points", {0, 1}, {0, 1}, {}, true});

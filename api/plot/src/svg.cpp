@@ -63,6 +63,29 @@ std::size_t display_width(std::string_view s) {
   }));
 }
 
+/// `label` cut at spaces into lines of at most max_chars characters; a longer word is cut.
+std::vector<std::string> wrap_label(std::string_view label, std::size_t max_chars) {
+  std::vector<std::string> out;
+  std::string line;
+  std::size_t at = 0;
+  while (at < label.size()) {
+    const std::size_t sp = label.find(' ', at);
+    std::string_view word = label.substr(at, sp == std::string_view::npos ? std::string_view::npos : sp - at);
+    at = sp == std::string_view::npos ? label.size() : sp + 1;
+    while (display_width(word) > max_chars) {  // a word longer than a line: cut it (bytes; ASCII labels)
+      if (!line.empty()) out.push_back(line), line.clear();
+      out.emplace_back(word.substr(0, max_chars));
+      word.remove_prefix(max_chars);
+    }
+    if (word.empty()) continue;
+    if (!line.empty() && display_width(line) + 1 + display_width(word) > max_chars) out.push_back(line), line.clear();
+    if (!line.empty()) line += ' ';
+    line += word;
+  }
+  if (!line.empty()) out.push_back(line);
+  return out;
+}
+
 struct Axis {
   bool log = false;
   double lo = 0, hi = 1;
@@ -203,14 +226,22 @@ std::string render_plot(const PlotSpec& spec) {
   o << "</svg>\n";
   // Legend inside the plot area, sized to its longest label, in the corner that hides the
   // fewest drawn points (top right when several are equally free), on a translucent box.
-  std::size_t labelled = 0, longest = 0;
-  for (const auto& s : spec.series)
-    if (!s.label.empty()) ++labelled, longest = std::max(longest, display_width(s.label));
+  // Labels longer than the box can hold are wrapped at spaces into lines (a word longer
+  // than a line is cut), so the text stays inside the frame however long the label.
+  const double inset = 6;
+  const auto max_chars = static_cast<std::size_t>(std::max(8.0, (pw - 2 * inset - 36) / 7.0));
+  std::vector<std::vector<std::string>> lines(spec.series.size());
+  std::size_t labelled = 0, longest = 0, line_count = 0;
+  for (std::size_t k = 0; k < spec.series.size(); ++k) {
+    const auto& label = spec.series[k].label;
+    if (label.empty()) continue;
+    ++labelled;
+    lines[k] = wrap_label(label, max_chars);
+    for (const auto& l : lines[k]) longest = std::max(longest, display_width(l)), ++line_count;
+  }
   if (labelled > 0) {
-    const double inset = 6;
-    // Wider than the plot only for absurd labels: then the text runs over, the box does not.
     const double lw = std::min(36 + 7.0 * static_cast<double>(longest), pw - 2 * inset);
-    const double lh = 16.0 * static_cast<double>(labelled) + 8;
+    const double lh = 16.0 * static_cast<double>(line_count) + 8;
     const std::pair<double, double> corners[] = {{ml + pw - inset - lw, mt + inset},
                                                  {ml + inset, mt + inset},
                                                  {ml + pw - inset - lw, mt + ph - inset - lh},
@@ -269,8 +300,10 @@ std::string render_plot(const PlotSpec& spec) {
       else
         o << "<line x1=\"" << num(lx) << "\" y1=\"" << num(ly - 4) << "\" x2=\"" << num(lx + 20) << "\" y2=\""
           << num(ly - 4) << "\" stroke=\"" << colour << "\" stroke-width=\"2\"" << dash(s) << "/>\n";
-      o << "<text x=\"" << num(lx + 26) << "\" y=\"" << num(ly) << "\">" << esc(s.label) << "</text>\n";
-      ly += 16;
+      for (const auto& l : lines[k]) {
+        o << "<text x=\"" << num(lx + 26) << "\" y=\"" << num(ly) << "\">" << esc(l) << "</text>\n";
+        ly += 16;
+      }
     }
   }
   o << "</svg>\n";

@@ -40,8 +40,9 @@ const std::vector<double>& values_of(const std::map<Key, std::vector<double>>& b
 
 // ---- sections ----
 struct DrumFindings {
-  ThetaOmegaSweep composite, sphere;               ///< Theta(Omega) and its fit, per model
-  scenes::MeanSd theta_composite, theta_sphere;    ///< mean Theta at Omega_0 over seeds (deg)
+  ThetaOmegaSweep composite, sphere, sphere_cs;    ///< Theta(Omega) and its fit: composite, Haff-Werner, Cundall-Strack
+  scenes::MeanSd theta_composite, theta_sphere, theta_sphere_cs;  ///< mean Theta at Omega_0 over seeds (deg)
+  std::vector<const RunOutput*> runs;              ///< every drum run of Theta(Omega) and the Xi map
 };
 /// Fig. 2 (Theta(t), v_bar(t) at Omega_0), fig. 3 (Theta(Omega) and the fit) and their CSV.
 DrumFindings report_drum(const Runs& runs, double omega0, const std::filesystem::path& out);

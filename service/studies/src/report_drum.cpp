@@ -1,6 +1,8 @@
 // The drum sections of the report: Theta(t) and v_bar(t) (fig. 2), Theta(Omega) and its
 // critical fit (fig. 3), and the LAMMPS cross-check.
+#include <algorithm>
 #include <cmath>
+#include <map>
 #include <numbers>
 #include <sstream>
 
@@ -18,29 +20,57 @@ namespace {
 
 constexpr double kDeg = 180.0 / std::numbers::pi;
 
-/// drum_runs.csv (every run), drum_timeseries.csv and fig. 2 (the runs at Omega_0).
+/// The drum models of the report, by model_label, with their names in the figures.
+struct DrumModel {
+  const char* label;
+  const char* name;
+};
+constexpr DrumModel kDrumModels[] = {{"composite", "composite"},
+                                     {"sphere_haff_werner", "spheres, Haff-Werner"},
+                                     {"sphere_cundall_strack", "spheres, Cundall-Strack"}};
+
+std::vector<const RunOutput*> select_label(const Runs& runs, const std::string& tag, const std::string& label) {
+  std::vector<const RunOutput*> v;
+  for (const auto* r : runs.select(tag))
+    if (model_label(r->params) == label) v.push_back(r);
+  return v;
+}
+
+/// drum_runs.csv (every run, with the protocol's transient and measured revolutions),
+/// drum_timeseries.csv and fig. 2 (seed 1 of each model at Omega_0, its transient's end
+/// marked by a dashed line in its colour).
 void drum_time_series(const Runs& runs, double om0, const std::filesystem::path& out) {
   std::ostringstream drum_csv, ts_csv;
-  drum_csv << "model,omega,seed,theta_mean_deg,theta_sd_deg,v_bar_mean,dt,steps,wall_seconds,energy_residual_relative,max_overlap,error\n";
+  drum_csv << "tag,model,omega,seed,steady_state,transient_time,transient_revolutions,revolutions_measured,theta_mean_deg,"
+              "theta_sem_deg,theta_sd_deg,slip_events,slip_size_mean_deg,v_bar_mean,creep_number,dt,steps,wall_seconds,"
+              "energy_residual_relative,max_overlap,error\n";
   ts_csv << "model,seed,t_since_rotation,theta_rad,v_bar\n";
-  for (const auto* r : runs.select("theta_omega")) {
-    drum_csv << model_label(r->params) << ',' << drum_spec(r->params).omega << ',' << r->params.seed << ','
-             << r->get("theta_mean_deg") << ',' << r->get("theta_sd_deg") << ',' << r->get("v_bar_mean") << ','
-             << r->get("dt") << ',' << r->get("steps") << ',' << r->wall_seconds << ','
-             << r->get("energy_residual_relative") << ',' << r->get("max_overlap") << ",\"" << r->error << "\"\n";
-  }
-  PlotSpec fig2a{"Fig. 2: slope Theta(t) at Omega = " + f3(om0, 5) + " 1/T (seed 1)", "t since rotation start (T)",
-                 "Theta (rad)", {}, false, false, 760, 440};
+  for (const char* tag : {"theta_omega", "xi_map"})
+    for (const auto* r : runs.select(tag)) {
+      const double om = drum_spec(r->params).omega;
+      drum_csv << tag << ',' << model_label(r->params) << ',' << om << ',' << r->params.seed << ',' << r->get("steady_state")
+               << ',' << r->get("transient_time") << ',' << r->get("transient_time") * om / (2 * std::numbers::pi) << ','
+               << r->get("revolutions_measured") << ',' << r->get("theta_mean_deg") << ',' << r->get("theta_sem_deg") << ','
+               << r->get("theta_sd_deg") << ',' << r->get("slip_events") << ',' << r->get("slip_size_mean_deg") << ','
+               << r->get("v_bar_mean") << ',' << r->get("creep_number") << ',' << r->get("dt") << ',' << r->get("steps") << ','
+               << r->wall_seconds << ',' << r->get("energy_residual_relative") << ',' << r->get("max_overlap") << ",\""
+               << r->error << "\"\n";
+    }
+  PlotSpec fig2a{"Fig. 2: slope Theta(t) at Omega = " + f3(om0, 5) + " 1/T (seed 1; dashed: end of the transient)",
+                 "t since rotation start (T)", "Theta (rad)", {}, false, false, 760, 440};
   PlotSpec fig2b{"Fig. 2: mean surface speed v_bar(t) (seed 1)", "t since rotation start (T)", "v_bar (L/T)", {}, false, false, 760, 440};
-  for (auto m : {GrainModel::composite, GrainModel::sphere}) {
-    for (const auto* r : runs.select("theta_omega", m)) {
+  int colour = 0;
+  for (const auto& dm : kDrumModels) {
+    for (const auto* r : select_label(runs, "theta_omega", dm.label)) {
       if (drum_spec(r->params).omega != om0) continue;
       std::vector<double> t;
       const auto th = samples_of(*r, "theta", &t);
       const auto vb = samples_of(*r, "v_bar");
       const double t_rot = r->get("rotation_start");
-      Series a{(m == GrainModel::composite ? "(a) composite" : "(b) spheres, Haff-Werner"), {}, {}, {}, false};
+      Series a{dm.name, {}, {}, {}, false};
+      a.colour = colour;
       Series b = a;
+      double lo = 1e300, hi = -1e300;
       for (std::size_t i = 0; i < th.size() && i < vb.size(); ++i) {
         if (t[i] < t_rot) continue;
         ts_csv << model_label(r->params) << ',' << r->params.seed << ',' << t[i] - t_rot << ',' << th[i] / kDeg << ','
@@ -48,10 +78,19 @@ void drum_time_series(const Runs& runs, double om0, const std::filesystem::path&
         if (r->params.seed == 1) {
           a.x.push_back(t[i] - t_rot), a.y.push_back(th[i] / kDeg);
           b.x.push_back(t[i] - t_rot), b.y.push_back(vb[i]);
+          lo = std::min(lo, th[i] / kDeg), hi = std::max(hi, th[i] / kDeg);
         }
       }
-      if (!a.x.empty()) fig2a.series.push_back(a), fig2b.series.push_back(b);
+      if (a.x.empty()) continue;
+      fig2a.series.push_back(a), fig2b.series.push_back(b);
+      if (r->get("steady_state") > 0) {
+        const double ts = r->get("transient_time");
+        Series mark{"", {ts, ts}, {lo, hi}, {}, false};
+        mark.colour = colour, mark.dashed = true;
+        fig2a.series.push_back(mark);
+      }
     }
+    ++colour;
   }
   write_file(out / "fig2_theta_t.svg", plot::render_plot(fig2a));
   write_file(out / "fig2_vbar_t.svg", plot::render_plot(fig2b));
@@ -59,30 +98,34 @@ void drum_time_series(const Runs& runs, double om0, const std::filesystem::path&
   write_file(out / "drum_timeseries.csv", ts_csv.str());
 }
 
-/// Fig. 3 and theta_omega.csv: seed means per Omega with the fit drawn over their range.
-void theta_omega_figure(const ThetaOmegaSweep& sw_c, const ThetaOmegaSweep& sw_s, const std::filesystem::path& out) {
+/// Fig. 3 and theta_omega.csv: seed means per Omega (error bars: standard error over the
+/// seeds) with the fit drawn over their range when m is determined.
+void theta_omega_figure(const DrumFindings& f, const std::filesystem::path& out) {
   std::ostringstream to_csv;
-  PlotSpec fig3{"Fig. 3: Theta against Omega (mean ± sd over seeds) and fit Omega ~ (Theta - Theta_c)^m",
-                "Omega (1/T)", "Theta (deg)", {}, false, false, 760, 460};
-  to_csv << "model,omega,theta_mean_deg,theta_sd_deg,n\n";
-  for (const auto* sw : {&sw_c, &sw_s}) {
-    const bool comp = sw == &sw_c;
-    Series s{comp ? "composite" : "spheres, Haff-Werner", {}, {}, {}, true};
-    for (const auto& p : sw->points) {
-      s.x.push_back(p.x), s.y.push_back(p.y.mean), s.y_err.push_back(p.y.sd);
-      to_csv << (comp ? "composite" : "sphere_haff_werner") << ',' << p.x << ',' << p.y.mean << ',' << p.y.sd << ','
-             << p.y.n << '\n';
+  PlotSpec fig3{"Fig. 3: Theta against Omega (mean ± standard error over seeds), fit Omega ~ (Theta - Theta_c)^m",
+                "Omega (1/T)", "Theta (deg)", {}, true, false, 760, 460};
+  to_csv << "model,omega,theta_mean_deg,theta_sd_deg,theta_sem_deg,n\n";
+  const ThetaOmegaSweep* sweeps[] = {&f.composite, &f.sphere, &f.sphere_cs};
+  for (int k = 0; k < 3; ++k) {
+    const auto& sw = *sweeps[k];
+    if (sw.points.empty()) continue;
+    Series s{kDrumModels[k].name, {}, {}, {}, true};
+    s.colour = k;
+    for (const auto& p : sw.points) {
+      s.x.push_back(p.x), s.y.push_back(p.y.mean), s.y_err.push_back(p.y.sem);
+      to_csv << kDrumModels[k].label << ',' << p.x << ',' << p.y.mean << ',' << p.y.sd << ',' << p.y.sem << ',' << p.y.n << '\n';
     }
     fig3.series.push_back(s);
-    if (sw->fit.ok && !sw->points.empty()) {
-      Series f{std::string(comp ? "fit composite" : "fit spheres") + ": m = " + f3(sw->fit.m, 2), {}, {}, {}, false};
-      const double lo = sw->points.front().x, hi = sw->points.back().x;
-      for (int k = 0; k <= 60; ++k) {
-        const double om = lo * std::pow(hi / lo, k / 60.0);
-        f.x.push_back(om), f.y.push_back(sw->fit.theta_c + sw->fit.amplitude * std::pow(om, 1.0 / sw->fit.m));
+    Series fit{std::string("fit ") + kDrumModels[k].name + ": " + sw.boot.verdict, {}, {}, {}, false};
+    fit.colour = k, fit.dashed = true;
+    if (sw.fit.ok && sw.boot.determined) {
+      const double lo = sw.points.front().x, hi = sw.points.back().x;
+      for (int i = 0; i <= 60; ++i) {
+        const double om = lo * std::pow(hi / lo, i / 60.0);
+        fit.x.push_back(om), fit.y.push_back(sw.fit.theta_c + sw.fit.amplitude * std::pow(om, 1.0 / sw.fit.m));
       }
-      fig3.series.push_back(f);
     }
+    fig3.series.push_back(fit);  // the verdict is in the legend even when no curve is drawn
   }
   write_file(out / "fig3_theta_omega.svg", plot::render_plot(fig3));
   write_file(out / "theta_omega.csv", to_csv.str());
@@ -93,15 +136,18 @@ void theta_omega_figure(const ThetaOmegaSweep& sw_c, const ThetaOmegaSweep& sw_s
 DrumFindings report_drum(const Runs& runs, double omega0, const std::filesystem::path& out) {
   drum_time_series(runs, omega0, out);
   DrumFindings f;
-  f.composite = theta_omega_analyse(runs.select("theta_omega", GrainModel::composite));
-  f.sphere = theta_omega_analyse(runs.select("theta_omega", GrainModel::sphere));
-  theta_omega_figure(f.composite, f.sphere, out);
-  std::vector<double> th_c, th_s;
+  f.composite = theta_omega_analyse(select_label(runs, "theta_omega", "composite"));
+  f.sphere = theta_omega_analyse(select_label(runs, "theta_omega", "sphere_haff_werner"));
+  f.sphere_cs = theta_omega_analyse(select_label(runs, "theta_omega", "sphere_cundall_strack"));
+  theta_omega_figure(f, out);
+  std::map<std::string, std::vector<double>> at0;
   for (const auto* r : runs.select("theta_omega"))
-    if (drum_spec(r->params).omega == omega0 && r->error.empty())
-      (r->params.grains.model == GrainModel::composite ? th_c : th_s).push_back(r->get("theta_mean_deg"));
-  f.theta_composite = mean_sd(th_c);
-  f.theta_sphere = mean_sd(th_s);
+    if (drum_spec(r->params).omega == omega0 && r->error.empty()) at0[model_label(r->params)].push_back(r->get("theta_mean_deg"));
+  f.theta_composite = mean_sd(values_of(at0, std::string("composite")));
+  f.theta_sphere = mean_sd(values_of(at0, std::string("sphere_haff_werner")));
+  f.theta_sphere_cs = mean_sd(values_of(at0, std::string("sphere_cundall_strack")));
+  for (const char* tag : {"theta_omega", "xi_map"})
+    for (const auto* r : runs.select(tag)) f.runs.push_back(r);
   return f;
 }
 

@@ -17,7 +17,7 @@ using plot::Series;
 HeapGrowthFindings report_heap_growth(const Runs& runs, const std::filesystem::path& out) {
   std::ostringstream hg_csv;
   hg_csv << "model,seed,grains_on_platform,phi_deg,phi_err_deg\n";
-  PlotSpec hg{"Heap slope Phi against the number of grains (unbounded plane)", "grains on the plane", "Phi (deg)", {}, false, false, 760, 440};
+  PlotSpec hg{"Heap slope Phi against the number of grains (unbounded plane)", "grains on the plane N (count)", "Phi (deg)", {}, false, false, 760, 440};
   HeapGrowthFindings f;
   for (const auto* r : runs.select("heap_growth")) {
     const auto m = r->params.grains.model;
@@ -135,15 +135,16 @@ PhiShapeFindings report_phi_shape(const Runs& runs, const HeapGrowthFindings& gr
   write_file(out / "phi_shape.csv", psc.str());
   const auto sphere_phi = mean_sd(values_of(growth.phi_half, GrainModel::sphere));
   f.paper_y = phi_shape_analyse(runs.select("phi_shape_paper_y"));
-  PlotSpec fig6{"Fig. 6: heap slope Phi against the shape value S at constant grain mass", "S", "Phi (deg)", {}, false, false, 760, 460};
+  PlotSpec fig6{"Fig. 6: heap slope Phi against S at constant grain mass (mean ± standard error over seeds)",
+                "shape value S (dimensionless)", "Phi (deg)", {}, false, false, 760, 460};
   const std::string material = ", Y x " + f3(phi_shape_stiffening(kThinnestCornerRatio), 0);
   Series b{"L/r <= 9.657 (paper: circles)" + material, {}, {}, {}, true}, a{"L/r >= 9.657 (paper: +)" + material, {}, {}, {}, true};
-  for (const auto& p : f.stiffened.below) b.x.push_back(p.x), b.y.push_back(p.y.mean), b.y_err.push_back(p.y.sd);
-  for (const auto& p : f.stiffened.above) a.x.push_back(p.x), a.y.push_back(p.y.mean), a.y_err.push_back(p.y.sd);
+  for (const auto& p : f.stiffened.below) b.x.push_back(p.x), b.y.push_back(p.y.mean), b.y_err.push_back(p.y.sem);
+  for (const auto& p : f.stiffened.above) a.x.push_back(p.x), a.y.push_back(p.y.mean), a.y_err.push_back(p.y.sem);
   fig6.series.push_back(b);
   fig6.series.push_back(a);
   Series py{"paper's Y (thinner corners end on the overlap limit)", {}, {}, {}, true};
-  for (const auto& p : f.paper_y.below) py.x.push_back(p.x), py.y.push_back(p.y.mean), py.y_err.push_back(p.y.sd);
+  for (const auto& p : f.paper_y.below) py.x.push_back(p.x), py.y.push_back(p.y.mean), py.y_err.push_back(p.y.sem);
   if (!py.x.empty()) fig6.series.push_back(py);
   if (sphere_phi.n > 0)
     fig6.series.push_back({"spheres (Haff-Werner), same grain count", {0.0, kShapeMax}, {sphere_phi.mean, sphere_phi.mean}, {}, false});

@@ -1,8 +1,11 @@
 // results.md: the paper's numbers beside ours, the checks of issue 3 measured, the files
 // written and the cost of every experiment.
+#include <algorithm>
 #include <cmath>
+#include <numbers>
 #include <sstream>
 
+#include "drum/drum.hpp"
 #include "plan.hpp"
 #include "report.hpp"
 
@@ -27,10 +30,30 @@ SlopeRatio composite_over_sphere(const DrumFindings& d) {
   return r;
 }
 
-std::string fit_text(const CriticalFit& fit) {
-  return fit.ok ? f3(fit.m, 2) + " ± " + f3(fit.m_err, 2) + " (Theta_c = " + f3(fit.theta_c, 1) + " ± " + f3(fit.theta_c_err, 1) +
-                      " deg)"
-                : "fit failed: " + fit.reason;
+/// The bootstrap's verdict on m (sweeps.hpp), with the number of Omega values.
+std::string fit_text(const ThetaOmegaSweep& sw) {
+  return sw.boot.verdict + " [" + std::to_string(sw.points.size()) + " Omega]";
+}
+
+/// Every drum run of the steady-state protocol: its transient and how much it measured.
+std::string drum_runs_table(const DrumFindings& d) {
+  std::ostringstream md;
+  md << "## Drum runs (steady-state protocol, docs/scenes.md)\n\n"
+        "| experiment | model | Omega (1/T) | seed | steady | transient (rev) | measured (rev) | Theta (deg) | slips |\n"
+        "|---|---|---|---|---|---|---|---|---|\n";
+  for (const auto* r : d.runs) {
+    const double om = drum_spec(r->params).omega, rev = om > 0 ? 2 * std::numbers::pi / om : 0.0;
+    md << "| " << r->tag << " | " << model_label(r->params) << " | " << f3(om, 5) << " | " << r->params.seed << " | ";
+    if (!r->error.empty()) {
+      md << "failed: " << r->error << " | | | | |\n";
+      continue;
+    }
+    md << (r->get("steady_state") > 0 ? "yes" : "NO") << " | " << f3(rev > 0 ? r->get("transient_time") / rev : 0.0, 3)
+       << " | " << f3(r->get("revolutions_measured"), 3) << " | " << f3(r->get("theta_mean_deg"), 2) << " ± "
+       << f3(r->get("theta_sem_deg"), 2) << " | " << f3(r->get("slip_events"), 0) << " |\n";
+  }
+  md << "\n";
+  return md.str();
 }
 
 std::string paper_table(const ReproduceOptions& o, const Runs& runs, const RunTotals& totals, double om0, const Findings& f) {
@@ -62,17 +85,19 @@ std::string paper_table(const ReproduceOptions& o, const Runs& runs, const RunTo
     stiffness_rows += "| Phi at S = " + f3(p.x, 3) + ", paper's Y / Y x " + f3(stiff, 0) + " (deg) | | | " + pm(p.y) + " / " + stiffer + " |\n";
   }
   std::ostringstream md;
-  md << "# Reproduction: preset `" << o.preset << "`, " << o.seeds << " seed(s)\n\n"
+  md << "# Reproduction: preset `" << o.preset << "`, " << (o.preset == "standard" ? std::max(5, o.seeds) : o.seeds) << " seed(s)\n\n"
      << "Values are mean ± seed-to-seed standard deviation (n = number of seeds). Runs: " << runs.all.size()
      << ", failed: " << totals.failures << ", wall time " << f3(totals.wall_seconds / 60.0, 1) << " min on " << o.workers
      << " worker(s).\n\n"
      << "| quantity | paper's simulation | experiment cited | ours |\n|---|---|---|---|\n"
      << "| mean drum slope, composite grains, Omega = " << f3(om0, 5) << " (deg) | 19 | about 27 | " << pm(f.drum.theta_composite) << " |\n"
      << "| mean drum slope, spheres with Coulomb friction (Haff-Werner) (deg) | 7 | | " << pm(f.drum.theta_sphere) << " |\n"
+     << "| mean drum slope, spheres with static friction (Cundall-Strack) (deg) | not tried | | " << pm(f.drum.theta_sphere_cs) << " |\n"
      << "| ratio composite / spheres | 2.7 (19/7) | | " << f3(ratio.value, 2) << " ± " << f3(ratio.error, 2) << " |\n"
      << "| exponent m in Omega ~ (Theta - Theta_c)^m, composite | about 1.25 (stick-slip) | 0.5 ± 0.1 (continuous) | "
-     << fit_text(f.drum.composite.fit) << " |\n"
-     << "| exponent m, spheres | | | " << fit_text(f.drum.sphere.fit) << " |\n"
+     << fit_text(f.drum.composite) << " |\n"
+     << "| exponent m, spheres (Haff-Werner) | | | " << fit_text(f.drum.sphere) << " |\n"
+     << "| exponent m, spheres (Cundall-Strack) | not tried | | " << fit_text(f.drum.sphere_cs) << " |\n"
      << "| avalanche size exponent, maximum likelihood (per seed) | about -1.4 | -2.5, -2.134 | " << pm(mle_c, 2) << " |\n"
      << "| avalanche size exponent, least squares on log bins (per seed) | about -1.4 | -2.5, -2.134 | " << pm(lsq_c, 2) << " |\n"
      << "| avalanche size exponent, pooled seeds: MLE / LSQ | about -1.4 | | "
@@ -151,7 +176,7 @@ std::string cost_table(const Runs& runs) {
 
 std::string results_markdown(const ReproduceOptions& o, const Runs& runs, const RunTotals& totals, double omega0,
                              const Findings& f) {
-  return paper_table(o, runs, totals, omega0, f) + issue_checks(f) + cost_table(runs);
+  return paper_table(o, runs, totals, omega0, f) + drum_runs_table(f.drum) + issue_checks(f) + cost_table(runs);
 }
 
 }  // namespace granular::studies
