@@ -168,6 +168,29 @@ TEST(Svg, LongLabelsWrapInsideTheFrame) {
   EXPECT_EQ(joined, label);
 }
 
+TEST(Svg, LegendMakesRoomWhenEveryCornerHoldsData) {
+  // Fig. 3 and fig. 6 had data in all four corners, and the legend hid a point. The plot
+  // then leaves room above the data: no data marker (drawn before the legend) lies in
+  // the legend's box.
+  PlotSpec p;
+  p.series.push_back({"four corners", {0, 0, 5, 10, 10}, {0, 10, 5, 0, 10}, {}, true});
+  p.series.push_back({"a second series with a longer label", {1, 9}, {9, 1}, {}, true});
+  const auto svg = render_plot(p);
+  EXPECT_TRUE(well_formed(svg));
+  const auto [bx, by] = legend_corner(svg);
+  const std::size_t legend = svg.rfind("<rect x=\"");
+  const std::string rect = svg.substr(legend, svg.find('>', legend) - legend);
+  const double bw = std::stod(rect.substr(rect.find(" width=\"") + 8)), bh = std::stod(rect.substr(rect.find(" height=\"") + 9));
+  int markers = 0;
+  for (std::size_t at = svg.find("<circle cx=\""); at != std::string::npos && at < legend; at = svg.find("<circle cx=\"", at + 1)) {
+    const double cx = std::stod(svg.substr(at + 12));
+    const double cy = std::stod(svg.substr(svg.find("cy=\"", at) + 4));
+    EXPECT_FALSE(cx >= bx && cx <= bx + bw && cy >= by && cy <= by + bh) << "marker at " << cx << ", " << cy;
+    ++markers;
+  }
+  EXPECT_EQ(markers, 7);
+}
+
 TEST(Svg, SeriesCanShareAColour) {
   PlotSpec p;
   p.series.push_back({"points", {0, 1}, {0, 1}, {}, true});

@@ -197,6 +197,13 @@ TEST(Sweeps, ThetaOmegaBootstrapSaysNotDeterminedForAFlatSeries) {
   const auto b = bootstrap_theta_omega(flat, 400, 15);
   EXPECT_FALSE(b.determined) << b.verdict;
   EXPECT_EQ(b.verdict.rfind("m not determined: ", 0), 0u) << b.verdict;
+  // One run per Omega: the resamples are the data themselves, a zero-width interval that
+  // says nothing; not determined however well the curve fits.
+  auto single = critical_points(25.0, 40.0, 2.0, 0.3, 1);
+  for (auto& p : single) p.values.resize(1), p.y = scenes::mean_sd(p.values);
+  const auto one = bootstrap_theta_omega(single, 50, 15);
+  EXPECT_FALSE(one.determined) << one.verdict;
+  EXPECT_NE(one.verdict.find("fewer than 3 runs"), std::string::npos) << one.verdict;
   // Fewer than 4 Omega: the fit itself does not run.
   const std::vector<SweepPoint> three(flat.begin(), flat.begin() + 3);
   const auto c = bootstrap_theta_omega(three, 50, 15);

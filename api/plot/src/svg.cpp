@@ -133,7 +133,19 @@ std::vector<double> ticks(const Axis& a) {
 
 }  // namespace
 
-std::string render_plot(const PlotSpec& spec) {
+namespace {
+
+struct Rendered {
+  std::string svg;
+  std::size_t hidden = 0;   ///< drawn points and line samples under the legend
+  double legend_height = 0;  ///< with its inset (px)
+  double plot_height = 1;    ///< of the plot area (px)
+};
+
+/// The plot with `headroom` (a fraction of the plot area's height) left free above the
+/// data, for a legend that would otherwise hide some of it.
+Rendered render_with(const PlotSpec& spec, double headroom) {
+  Rendered out;
   const double W = std::max(200, spec.width), H = std::max(150, spec.height);
   const double ml = 78, mr = 20, mt = 40, mb = 56;
   Axis ax{spec.log_x}, ay{spec.log_y};
@@ -148,6 +160,10 @@ std::string render_plot(const PlotSpec& spec) {
     }
   fit_range(ax, xlo, xhi);
   fit_range(ay, ylo, yhi);
+  if (headroom > 0 && headroom < 1) {  // the data keep the lower 1 - headroom of the height
+    const double span = (ay.hi - ay.lo) / (1.0 - headroom);
+    ay.hi = ay.lo + span;
+  }
   const double pw = W - ml - mr, ph = H - mt - mb;
   auto px = [&](double v) { return ml + (ax.to(v) - ax.lo) / (ax.hi - ax.lo) * pw; };
   auto py = [&](double v) { return mt + ph - (ay.to(v) - ay.lo) / (ay.hi - ay.lo) * ph; };
@@ -286,6 +302,7 @@ std::string render_plot(const PlotSpec& spec) {
       const std::size_t h = hidden(cx, cy);
       if (h < best) best = h, bx = cx, by = cy;
     }
+    out.hidden = best, out.legend_height = lh + 2 * inset;
     o << "<rect x=\"" << num(bx) << "\" y=\"" << num(by) << "\" width=\"" << num(lw) << "\" height=\"" << num(lh)
       << "\" fill=\"white\" fill-opacity=\"0.85\" stroke=\"#c0c0c0\"/>\n";
     double ly = by + 18;
@@ -307,7 +324,21 @@ std::string render_plot(const PlotSpec& spec) {
     }
   }
   o << "</svg>\n";
-  return o.str();
+  out.svg = o.str();
+  out.plot_height = ph;
+  return out;
+}
+
+}  // namespace
+
+std::string render_plot(const PlotSpec& spec) {
+  Rendered r = render_with(spec, 0.0);
+  // A legend that hides data in every corner: make room for it above the data.
+  if (r.hidden > 0) {
+    Rendered roomy = render_with(spec, std::min(0.6, r.legend_height / r.plot_height));
+    if (roomy.hidden < r.hidden) r = std::move(roomy);
+  }
+  return r.svg;
 }
 
 std::string render_snapshot(const Disks& f, const std::string& title) {

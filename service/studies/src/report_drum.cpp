@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
+#include <tuple>
 #include <numbers>
 #include <sstream>
 
@@ -102,7 +103,7 @@ void drum_time_series(const Runs& runs, double om0, const std::filesystem::path&
 /// seeds) with the fit drawn over their range when m is determined.
 void theta_omega_figure(const DrumFindings& f, const std::filesystem::path& out) {
   std::ostringstream to_csv;
-  PlotSpec fig3{"Fig. 3: Theta against Omega (mean ± standard error over seeds), fit Omega ~ (Theta - Theta_c)^m",
+  PlotSpec fig3{"Fig. 3: Theta(Omega), mean ± standard error over seeds; fit Omega ~ (Theta - Theta_c)^m",
                 "Omega (1/T)", "Theta (deg)", {}, true, false, 760, 460};
   to_csv << "model,omega,theta_mean_deg,theta_sd_deg,theta_sem_deg,n\n";
   const ThetaOmegaSweep* sweeps[] = {&f.composite, &f.sphere, &f.sphere_cs};
@@ -116,7 +117,11 @@ void theta_omega_figure(const DrumFindings& f, const std::filesystem::path& out)
       to_csv << kDrumModels[k].label << ',' << p.x << ',' << p.y.mean << ',' << p.y.sd << ',' << p.y.sem << ',' << p.y.n << '\n';
     }
     fig3.series.push_back(s);
-    Series fit{std::string("fit ") + kDrumModels[k].name + ": " + sw.boot.verdict, {}, {}, {}, false};
+    // The legend says only m and its interval (or that it is not determined); results.md
+    // has the whole verdict.
+    const std::string m_text = sw.boot.determined ? "m = " + f3(sw.fit.m, 2) + " [" + f3(sw.boot.m_lo, 2) + ", " + f3(sw.boot.m_hi, 2) + "]"
+                                                  : "m not determined";
+    Series fit{"fit: " + m_text, {}, {}, {}, false};
     fit.colour = k, fit.dashed = true;
     if (sw.fit.ok && sw.boot.determined) {
       const double lo = sw.points.front().x, hi = sw.points.back().x;
@@ -131,6 +136,39 @@ void theta_omega_figure(const DrumFindings& f, const std::filesystem::path& out)
   write_file(out / "theta_omega.csv", to_csv.str());
 }
 
+/// The Xi map (issue 15, item 4): mean Theta against the creep number Xi of every drum run
+/// (Theta(Omega) and xi_map), per model; xi_map.svg and xi_map.csv.
+void xi_map_figure(const Runs& runs, const std::filesystem::path& out) {
+  PlotSpec fig{"Theta against the creep number Xi = 4 mu g / (gamma_s Omega D), mean ± s.e. over seeds",
+               "Xi (dimensionless; a label only for composite and Cundall-Strack)", "Theta (deg)", {}, true, false, 760, 460};
+  std::ostringstream csv;
+  csv << "model,creep_number,gamma_s,mu,omega,theta_mean_deg,theta_sd_deg,theta_sem_deg,n\n";
+  int k = 0;
+  for (const auto& dm : kDrumModels) {
+    // Runs of one model at one material and Omega share their Xi: keyed by those three.
+    std::map<std::tuple<double, double, double>, std::vector<double>> by;
+    std::map<std::tuple<double, double, double>, double> xi;
+    for (const char* tag : {"theta_omega", "xi_map"})
+      for (const auto* r : select_label(runs, tag, dm.label)) {
+        if (!r->error.empty() || !(r->get("creep_number") > 0)) continue;
+        const auto key = std::make_tuple(r->params.material.gamma_s, r->params.material.mu, drum_spec(r->params).omega);
+        by[key].push_back(r->get("theta_mean_deg"));
+        xi[key] = r->get("creep_number");
+      }
+    Series s{dm.name, {}, {}, {}, true};
+    s.colour = k++;
+    for (const auto& [key, v] : by) {
+      const auto m = mean_sd(v);
+      s.x.push_back(xi[key]), s.y.push_back(m.mean), s.y_err.push_back(m.sem);
+      csv << dm.label << ',' << xi[key] << ',' << std::get<0>(key) << ',' << std::get<1>(key) << ',' << std::get<2>(key) << ','
+          << m.mean << ',' << m.sd << ',' << m.sem << ',' << m.n << '\n';
+    }
+    if (!s.x.empty()) fig.series.push_back(s);
+  }
+  write_file(out / "xi_map.svg", plot::render_plot(fig));
+  write_file(out / "xi_map.csv", csv.str());
+}
+
 }  // namespace
 
 DrumFindings report_drum(const Runs& runs, double omega0, const std::filesystem::path& out) {
@@ -140,6 +178,7 @@ DrumFindings report_drum(const Runs& runs, double omega0, const std::filesystem:
   f.sphere = theta_omega_analyse(select_label(runs, "theta_omega", "sphere_haff_werner"));
   f.sphere_cs = theta_omega_analyse(select_label(runs, "theta_omega", "sphere_cundall_strack"));
   theta_omega_figure(f, out);
+  xi_map_figure(runs, out);
   std::map<std::string, std::vector<double>> at0;
   for (const auto* r : runs.select("theta_omega"))
     if (drum_spec(r->params).omega == omega0 && r->error.empty()) at0[model_label(r->params)].push_back(r->get("theta_mean_deg"));

@@ -76,14 +76,19 @@ CriticalBootstrap bootstrap_theta_omega(const std::vector<SweepPoint>& points, i
     b.m_lo = percentile(ms, 0.025), b.m_hi = percentile(ms, 0.975);
     b.theta_c_lo = percentile(tcs, 0.025), b.theta_c_hi = percentile(tcs, 0.975);
   }
+  std::size_t fewest = points.empty() ? 0 : points.front().values.size();
+  for (const auto& p : points) fewest = std::min(fewest, p.values.size());
   std::string why;
   if (!fit.ok) why = "the fit does not converge (" + fit.reason + ")";
+  else if (fewest < CriticalBootstrap::kMinRuns)
+    why = "fewer than " + std::to_string(CriticalBootstrap::kMinRuns) + " runs at an Omega (" + std::to_string(fewest) +
+          "): resampling them says nothing of the scatter";
   else if (b.converged < 0.9 * resamples)
     why = "only " + std::to_string(b.converged) + " of " + std::to_string(resamples) + " resamples converge";
   else if (!(b.m_lo > 0) || b.m_hi > CriticalBootstrap::kMaxSpan * b.m_lo)
     why = "its 95 % bootstrap interval spans more than a factor of 3";
   b.determined = why.empty();
-  char buf[256];
+  char buf[320];
   if (b.determined)
     std::snprintf(buf, sizeof buf, "m = %.2f (95 %% bootstrap %.2f-%.2f), Theta_c = %.1f deg (%.1f-%.1f)", fit.m, b.m_lo,
                   b.m_hi, fit.theta_c, b.theta_c_lo, b.theta_c_hi);

@@ -24,11 +24,14 @@ std::vector<Job> theta_omega_jobs(const scenes::ScenarioParams& base, const std:
 /// drawn with replacement (as many as there are), the seed means and their standard errors
 /// retaken and the fit redone; the interval is the 2.5 and 97.5 percentiles of the fits
 /// that converged. A fit converges when fit_critical succeeds with m inside its scanned
-/// range (not at an edge). m is determined when the fit to the data converges, at least
-/// 90 % of the resamples do, and the interval spans at most kMaxSpan (m_hi / m_lo).
+/// range (not at an edge). m is determined when the fit to the data converges, every Omega
+/// has at least kMinRuns runs (fewer give no useful resampling: one run resamples to
+/// itself), at least 90 % of the resamples converge, and the interval spans at most
+/// kMaxSpan (m_hi / m_lo).
 /// Reproducible: the draws come from mt19937_64(seed).
 struct CriticalBootstrap {
   static constexpr double kMaxSpan = 3.0;
+  static constexpr std::size_t kMinRuns = 3;
   int resamples = 0, converged = 0;
   double m_lo = 0.0, m_hi = 0.0;              ///< 95 % percentile interval of m
   double theta_c_lo = 0.0, theta_c_hi = 0.0;  ///< of Theta_c (deg)
