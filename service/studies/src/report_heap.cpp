@@ -1,6 +1,7 @@
 // The heap sections of the report: Phi against the grain count on an unbounded plane,
 // heap mass and avalanches on a platform (figs. 4, 5), Phi(S) at constant grain mass (fig. 6).
 #include <cmath>
+#include <map>
 #include <sstream>
 
 #include "granular/plot/svg.hpp"
@@ -27,7 +28,7 @@ HeapGrowthFindings report_heap_growth(const Runs& runs, const std::filesystem::p
     const auto phi = samples_of(*r, "phi", &t);
     std::vector<double> tn;
     const auto n = samples_of(*r, "grains_on_platform", &tn);
-    Series s{r->params.seed == 1 ? model_label(r->params) : "", {}, {}, {}, false};
+    Series s{r->params.seed == 1 ? model_label(r->params) + ", N = " + std::to_string(r->params.grains.count) : "", {}, {}, {}, false};
     std::size_t k = 0;
     for (std::size_t i = 0; i < phi.size(); ++i) {
       while (k + 1 < tn.size() && tn[k + 1] <= t[i]) ++k;
@@ -47,6 +48,26 @@ HeapGrowthFindings report_heap_growth(const Runs& runs, const std::filesystem::p
   }
   write_file(out / "heap_growth.svg", plot::render_plot(hg));
   write_file(out / "heap_growth.csv", hg_csv.str());
+  // Phi(N) (issue 15, item 3; standard: one heap per N): the final window's Phi per final
+  // grain count, mean ± standard error over seeds.
+  std::map<std::pair<std::string, int>, std::vector<double>> by_n;
+  for (const auto* r : runs.select("heap_growth"))
+    if (r->error.empty() && r->get("phi_grains", 0) > 0)
+      by_n[{model_label(r->params), r->params.grains.count}].push_back(r->get("phi_mean_deg", r->get("phi_deg")));
+  std::ostringstream pn_csv;
+  pn_csv << "model,grains,phi_mean_deg,phi_sd_deg,phi_sem_deg,n\n";
+  PlotSpec pn{"Phi(N): heap slope against the final grain count (unbounded plane), mean ± s.e. over seeds",
+              "final grain count N (count)", "Phi (deg)", {}, true, false, 760, 440};
+  std::map<std::string, Series> per_model;
+  for (const auto& [key, v] : by_n) {
+    const auto m = mean_sd(v);
+    pn_csv << key.first << ',' << key.second << ',' << m.mean << ',' << m.sd << ',' << m.sem << ',' << m.n << '\n';
+    auto& s = per_model.try_emplace(key.first, Series{key.first, {}, {}, {}, true}).first->second;
+    s.x.push_back(key.second), s.y.push_back(m.mean), s.y_err.push_back(m.sem);
+  }
+  for (auto& [label, s] : per_model) pn.series.push_back(s);
+  write_file(out / "phi_n.svg", plot::render_plot(pn));
+  write_file(out / "phi_n.csv", pn_csv.str());
   return f;
 }
 
@@ -56,7 +77,7 @@ namespace {
 /// least-squares line and the paper's exponent drawn through the first bin.
 void avalanche_size_figure(const AvalancheFindings& f, const std::filesystem::path& out) {
   std::ostringstream hist_csv;
-  PlotSpec fig5{"Fig. 5: avalanche size distribution (composite, all seeds pooled)", "N_A (grains)", "h(N_A)", {}, true, true, 760, 460};
+  PlotSpec fig5{"Fig. 5: avalanche size distribution (composite, all seeds pooled)", "N_A (grains)", "h(N_A) (1/grains: fraction per unit size)", {}, true, true, 760, 460};
   Series h{"log-binned histogram", {}, {}, {}, true};
   hist_csv << "lo,hi,centre,count,density\n";
   for (const auto& b : log_histogram(f.sizes_composite)) {

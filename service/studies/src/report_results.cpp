@@ -148,7 +148,7 @@ std::string issue_checks(const Findings& f) {
      << "| Phi(S) highest near S_m | steepest at S = " << f3(ps.s_at_max, 3) << " (L/r = " << f3(ps.ratio_at_max, 2) << ") | "
      << verdict(c4, !ps.below.empty() || !ps.above.empty()) << " |\n\n"
      << "Files: fig2_theta_t.svg, fig2_vbar_t.svg, fig3_theta_omega.svg, fig4_heap_mass.svg, fig5_avalanche_sizes.svg, "
-        "fig6_phi_shape.svg, heap_growth.svg, xi_map.svg, snapshot_*.svg; CSV: drum_runs, drum_timeseries, theta_omega, xi_map, heap_growth, "
+        "fig6_phi_shape.svg, heap_growth.svg, phi_n.svg, xi_map.svg, snapshot_*.svg; CSV: drum_runs, drum_timeseries, theta_omega, xi_map, heap_growth, phi_n, "
         "heap_mass, avalanches, avalanche_histogram, phi_shape, lammps_check.\n";
   return md.str();
 }
