@@ -63,6 +63,29 @@ std::size_t display_width(std::string_view s) {
   }));
 }
 
+/// `label` cut at spaces into lines of at most max_chars characters; a longer word is cut.
+std::vector<std::string> wrap_label(std::string_view label, std::size_t max_chars) {
+  std::vector<std::string> out;
+  std::string line;
+  std::size_t at = 0;
+  while (at < label.size()) {
+    const std::size_t sp = label.find(' ', at);
+    std::string_view word = label.substr(at, sp == std::string_view::npos ? std::string_view::npos : sp - at);
+    at = sp == std::string_view::npos ? label.size() : sp + 1;
+    while (display_width(word) > max_chars) {  // a word longer than a line: cut it (bytes; ASCII labels)
+      if (!line.empty()) out.push_back(line), line.clear();
+      out.emplace_back(word.substr(0, max_chars));
+      word.remove_prefix(max_chars);
+    }
+    if (word.empty()) continue;
+    if (!line.empty() && display_width(line) + 1 + display_width(word) > max_chars) out.push_back(line), line.clear();
+    if (!line.empty()) line += ' ';
+    line += word;
+  }
+  if (!line.empty()) out.push_back(line);
+  return out;
+}
+
 struct Axis {
   bool log = false;
   double lo = 0, hi = 1;
@@ -110,7 +133,19 @@ std::vector<double> ticks(const Axis& a) {
 
 }  // namespace
 
-std::string render_plot(const PlotSpec& spec) {
+namespace {
+
+struct Rendered {
+  std::string svg;
+  std::size_t hidden = 0;   ///< drawn points and line samples under the legend
+  double legend_height = 0;  ///< with its inset (px)
+  double plot_height = 1;    ///< of the plot area (px)
+};
+
+/// The plot with `headroom` (a fraction of the plot area's height) left free above the
+/// data, for a legend that would otherwise hide some of it.
+Rendered render_with(const PlotSpec& spec, double headroom) {
+  Rendered out;
   const double W = std::max(200, spec.width), H = std::max(150, spec.height);
   const double ml = 78, mr = 20, mt = 40, mb = 56;
   Axis ax{spec.log_x}, ay{spec.log_y};
@@ -125,6 +160,10 @@ std::string render_plot(const PlotSpec& spec) {
     }
   fit_range(ax, xlo, xhi);
   fit_range(ay, ylo, yhi);
+  if (headroom > 0 && headroom < 1) {  // the data keep the lower 1 - headroom of the height
+    const double span = (ay.hi - ay.lo) / (1.0 - headroom);
+    ay.hi = ay.lo + span;
+  }
   const double pw = W - ml - mr, ph = H - mt - mb;
   auto px = [&](double v) { return ml + (ax.to(v) - ax.lo) / (ax.hi - ax.lo) * pw; };
   auto py = [&](double v) { return mt + ph - (ay.to(v) - ay.lo) / (ay.hi - ay.lo) * ph; };
@@ -203,14 +242,22 @@ std::string render_plot(const PlotSpec& spec) {
   o << "</svg>\n";
   // Legend inside the plot area, sized to its longest label, in the corner that hides the
   // fewest drawn points (top right when several are equally free), on a translucent box.
-  std::size_t labelled = 0, longest = 0;
-  for (const auto& s : spec.series)
-    if (!s.label.empty()) ++labelled, longest = std::max(longest, display_width(s.label));
+  // Labels longer than the box can hold are wrapped at spaces into lines (a word longer
+  // than a line is cut), so the text stays inside the frame however long the label.
+  const double inset = 6;
+  const auto max_chars = static_cast<std::size_t>(std::max(8.0, (pw - 2 * inset - 36) / 7.0));
+  std::vector<std::vector<std::string>> lines(spec.series.size());
+  std::size_t labelled = 0, longest = 0, line_count = 0;
+  for (std::size_t k = 0; k < spec.series.size(); ++k) {
+    const auto& label = spec.series[k].label;
+    if (label.empty()) continue;
+    ++labelled;
+    lines[k] = wrap_label(label, max_chars);
+    for (const auto& l : lines[k]) longest = std::max(longest, display_width(l)), ++line_count;
+  }
   if (labelled > 0) {
-    const double inset = 6;
-    // Wider than the plot only for absurd labels: then the text runs over, the box does not.
     const double lw = std::min(36 + 7.0 * static_cast<double>(longest), pw - 2 * inset);
-    const double lh = 16.0 * static_cast<double>(labelled) + 8;
+    const double lh = 16.0 * static_cast<double>(line_count) + 8;
     const std::pair<double, double> corners[] = {{ml + pw - inset - lw, mt + inset},
                                                  {ml + inset, mt + inset},
                                                  {ml + pw - inset - lw, mt + ph - inset - lh},
@@ -255,6 +302,7 @@ std::string render_plot(const PlotSpec& spec) {
       const std::size_t h = hidden(cx, cy);
       if (h < best) best = h, bx = cx, by = cy;
     }
+    out.hidden = best, out.legend_height = lh + 2 * inset;
     o << "<rect x=\"" << num(bx) << "\" y=\"" << num(by) << "\" width=\"" << num(lw) << "\" height=\"" << num(lh)
       << "\" fill=\"white\" fill-opacity=\"0.85\" stroke=\"#c0c0c0\"/>\n";
     double ly = by + 18;
@@ -269,12 +317,28 @@ std::string render_plot(const PlotSpec& spec) {
       else
         o << "<line x1=\"" << num(lx) << "\" y1=\"" << num(ly - 4) << "\" x2=\"" << num(lx + 20) << "\" y2=\""
           << num(ly - 4) << "\" stroke=\"" << colour << "\" stroke-width=\"2\"" << dash(s) << "/>\n";
-      o << "<text x=\"" << num(lx + 26) << "\" y=\"" << num(ly) << "\">" << esc(s.label) << "</text>\n";
-      ly += 16;
+      for (const auto& l : lines[k]) {
+        o << "<text x=\"" << num(lx + 26) << "\" y=\"" << num(ly) << "\">" << esc(l) << "</text>\n";
+        ly += 16;
+      }
     }
   }
   o << "</svg>\n";
-  return o.str();
+  out.svg = o.str();
+  out.plot_height = ph;
+  return out;
+}
+
+}  // namespace
+
+std::string render_plot(const PlotSpec& spec) {
+  Rendered r = render_with(spec, 0.0);
+  // A legend that hides data in every corner: make room for it above the data.
+  if (r.hidden > 0) {
+    Rendered roomy = render_with(spec, std::min(0.6, r.legend_height / r.plot_height));
+    if (roomy.hidden < r.hidden) r = std::move(roomy);
+  }
+  return r.svg;
 }
 
 std::string render_snapshot(const Disks& f, const std::string& title) {

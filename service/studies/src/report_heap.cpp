@@ -1,6 +1,7 @@
 // The heap sections of the report: Phi against the grain count on an unbounded plane,
 // heap mass and avalanches on a platform (figs. 4, 5), Phi(S) at constant grain mass (fig. 6).
 #include <cmath>
+#include <map>
 #include <sstream>
 
 #include "granular/plot/svg.hpp"
@@ -17,7 +18,7 @@ using plot::Series;
 HeapGrowthFindings report_heap_growth(const Runs& runs, const std::filesystem::path& out) {
   std::ostringstream hg_csv;
   hg_csv << "model,seed,grains_on_platform,phi_deg,phi_err_deg\n";
-  PlotSpec hg{"Heap slope Phi against the number of grains (unbounded plane)", "grains on the plane", "Phi (deg)", {}, false, false, 760, 440};
+  PlotSpec hg{"Heap slope Phi against the number of grains (unbounded plane)", "grains on the plane N (count)", "Phi (deg)", {}, false, false, 760, 440};
   HeapGrowthFindings f;
   for (const auto* r : runs.select("heap_growth")) {
     const auto m = r->params.grains.model;
@@ -27,7 +28,7 @@ HeapGrowthFindings report_heap_growth(const Runs& runs, const std::filesystem::p
     const auto phi = samples_of(*r, "phi", &t);
     std::vector<double> tn;
     const auto n = samples_of(*r, "grains_on_platform", &tn);
-    Series s{r->params.seed == 1 ? model_label(r->params) : "", {}, {}, {}, false};
+    Series s{r->params.seed == 1 ? model_label(r->params) + ", N = " + std::to_string(r->params.grains.count) : "", {}, {}, {}, false};
     std::size_t k = 0;
     for (std::size_t i = 0; i < phi.size(); ++i) {
       while (k + 1 < tn.size() && tn[k + 1] <= t[i]) ++k;
@@ -47,6 +48,26 @@ HeapGrowthFindings report_heap_growth(const Runs& runs, const std::filesystem::p
   }
   write_file(out / "heap_growth.svg", plot::render_plot(hg));
   write_file(out / "heap_growth.csv", hg_csv.str());
+  // Phi(N) (issue 15, item 3; standard: one heap per N): the final window's Phi per final
+  // grain count, mean ± standard error over seeds.
+  std::map<std::pair<std::string, int>, std::vector<double>> by_n;
+  for (const auto* r : runs.select("heap_growth"))
+    if (r->error.empty() && r->get("phi_grains", 0) > 0)
+      by_n[{model_label(r->params), r->params.grains.count}].push_back(r->get("phi_mean_deg", r->get("phi_deg")));
+  std::ostringstream pn_csv;
+  pn_csv << "model,grains,phi_mean_deg,phi_sd_deg,phi_sem_deg,n\n";
+  PlotSpec pn{"Phi(N): heap slope against the final grain count (unbounded plane), mean ± s.e. over seeds",
+              "final grain count N (count)", "Phi (deg)", {}, true, false, 760, 440};
+  std::map<std::string, Series> per_model;
+  for (const auto& [key, v] : by_n) {
+    const auto m = mean_sd(v);
+    pn_csv << key.first << ',' << key.second << ',' << m.mean << ',' << m.sd << ',' << m.sem << ',' << m.n << '\n';
+    auto& s = per_model.try_emplace(key.first, Series{key.first, {}, {}, {}, true}).first->second;
+    s.x.push_back(key.second), s.y.push_back(m.mean), s.y_err.push_back(m.sem);
+  }
+  for (auto& [label, s] : per_model) pn.series.push_back(s);
+  write_file(out / "phi_n.svg", plot::render_plot(pn));
+  write_file(out / "phi_n.csv", pn_csv.str());
   return f;
 }
 
@@ -56,7 +77,7 @@ namespace {
 /// least-squares line and the paper's exponent drawn through the first bin.
 void avalanche_size_figure(const AvalancheFindings& f, const std::filesystem::path& out) {
   std::ostringstream hist_csv;
-  PlotSpec fig5{"Fig. 5: avalanche size distribution (composite, all seeds pooled)", "N_A (grains)", "h(N_A)", {}, true, true, 760, 460};
+  PlotSpec fig5{"Fig. 5: avalanche size distribution (composite, all seeds pooled)", "N_A (grains)", "h(N_A) (1/grains: fraction per unit size)", {}, true, true, 760, 460};
   Series h{"log-binned histogram", {}, {}, {}, true};
   hist_csv << "lo,hi,centre,count,density\n";
   for (const auto& b : log_histogram(f.sizes_composite)) {
@@ -135,15 +156,16 @@ PhiShapeFindings report_phi_shape(const Runs& runs, const HeapGrowthFindings& gr
   write_file(out / "phi_shape.csv", psc.str());
   const auto sphere_phi = mean_sd(values_of(growth.phi_half, GrainModel::sphere));
   f.paper_y = phi_shape_analyse(runs.select("phi_shape_paper_y"));
-  PlotSpec fig6{"Fig. 6: heap slope Phi against the shape value S at constant grain mass", "S", "Phi (deg)", {}, false, false, 760, 460};
+  PlotSpec fig6{"Fig. 6: heap slope Phi against S at constant grain mass (mean ± standard error over seeds)",
+                "shape value S (dimensionless)", "Phi (deg)", {}, false, false, 760, 460};
   const std::string material = ", Y x " + f3(phi_shape_stiffening(kThinnestCornerRatio), 0);
   Series b{"L/r <= 9.657 (paper: circles)" + material, {}, {}, {}, true}, a{"L/r >= 9.657 (paper: +)" + material, {}, {}, {}, true};
-  for (const auto& p : f.stiffened.below) b.x.push_back(p.x), b.y.push_back(p.y.mean), b.y_err.push_back(p.y.sd);
-  for (const auto& p : f.stiffened.above) a.x.push_back(p.x), a.y.push_back(p.y.mean), a.y_err.push_back(p.y.sd);
+  for (const auto& p : f.stiffened.below) b.x.push_back(p.x), b.y.push_back(p.y.mean), b.y_err.push_back(p.y.sem);
+  for (const auto& p : f.stiffened.above) a.x.push_back(p.x), a.y.push_back(p.y.mean), a.y_err.push_back(p.y.sem);
   fig6.series.push_back(b);
   fig6.series.push_back(a);
   Series py{"paper's Y (thinner corners end on the overlap limit)", {}, {}, {}, true};
-  for (const auto& p : f.paper_y.below) py.x.push_back(p.x), py.y.push_back(p.y.mean), py.y_err.push_back(p.y.sd);
+  for (const auto& p : f.paper_y.below) py.x.push_back(p.x), py.y.push_back(p.y.mean), py.y_err.push_back(p.y.sem);
   if (!py.x.empty()) fig6.series.push_back(py);
   if (sphere_phi.n > 0)
     fig6.series.push_back({"spheres (Haff-Werner), same grain count", {0.0, kShapeMax}, {sphere_phi.mean, sphere_phi.mean}, {}, false});
