@@ -11,6 +11,7 @@
 
 #include "accuracy_extra.hpp"
 #include "granular/bench/accuracy_study.hpp"
+#include "granular/scenes/analysis.hpp"
 
 namespace granular::bench::accuracy {
 
@@ -53,14 +54,10 @@ json implicit_study(int seeds, const std::vector<double>& fractions, bool refere
       log("implicit: " + c.v.name + " at " + g3(c.f) + " of its limit, seed " + std::to_string(s) + ": Theta " +
           g3(r.theta_mean_deg) + " deg, " + g3(r.wall_seconds) + " s" + (r.ok ? "" : " (" + r.failure + ")"));
     }
-    double mean = 0.0, var = 0.0;
-    for (double t : th) mean += t;
-    mean /= static_cast<double>(std::max<std::size_t>(1, th.size()));
-    for (double t : th) var += (t - mean) * (t - mean);
-    const double n = static_cast<double>(th.size());
-    const double sem = n > 1 ? std::sqrt(var / (n - 1) / n) : NAN;
+    const scenes::MeanSd st = scenes::mean_sd(th);
+    const double sem = st.n > 1 ? st.sem : NAN;  // one seed has no scatter
     rows.push_back({{"variant", c.v.name}, {"dt_over_limit", c.f}, {"ok", ok}, {"seeds", per},
-                    {"theta_mean_deg", mean}, {"theta_sem_deg", sem}, {"wall_seconds", wall}, {"steps", steps}});
+                    {"theta_mean_deg", st.mean}, {"theta_sem_deg", sem}, {"wall_seconds", wall}, {"steps", steps}});
   }
   // Velocity Verlet runs at 0.25 of its limit here; at its limit (the fastest explicit scheme
   // on this material, docs/accuracy.md) the same steps cost the same, so its wall time there

@@ -31,6 +31,7 @@
 
 #include "granular/bench/bench.hpp"
 #include "granular/engine/simulation.hpp"
+#include "granular/scenes/analysis.hpp"
 #include "cli.hpp"
 
 namespace granular::bench {
@@ -323,21 +324,11 @@ double median(std::vector<double> v) {
   return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
-struct MeanSd {
-  double mean = NAN, sd = NAN;
-  int n = 0;
-};
-
-MeanSd mean_sd(const std::vector<double>& v) {
-  MeanSd r;
-  r.n = static_cast<int>(v.size());
-  if (v.empty()) return r;
-  double s = 0;
-  for (double x : v) s += x;
-  r.mean = s / r.n;
-  double ss = 0;
-  for (double x : v) ss += (x - r.mean) * (x - r.mean);
-  r.sd = r.n > 1 ? std::sqrt(ss / (r.n - 1)) : NAN;
+// Mean and sd of the seeds' slopes; undefined (NaN) without a seed, the sd without two.
+scenes::MeanSd seed_stats(const std::vector<double>& v) {
+  scenes::MeanSd r = scenes::mean_sd(v);
+  if (r.n == 0) r.mean = NAN;
+  if (r.n < 2) r.sd = NAN;
   return r;
 }
 
@@ -452,9 +443,9 @@ int bench_peers(int argc, char** argv) {
       }
       rows.push_back(row);
     }
-    const MeanSd to = mean_sd(th_ours), tl = mean_sd(th_theirs);
+    const scenes::MeanSd to = seed_stats(th_ours), tl = seed_stats(th_theirs);
     // The slopes agree when their difference is within two standard errors of it.
-    const double se = std::sqrt(to.sd * to.sd / to.n + (tl.n ? tl.sd * tl.sd / tl.n : 0.0));
+    const double se = std::sqrt(to.sd * to.sd / static_cast<double>(to.n) + (tl.n ? tl.sd * tl.sd / static_cast<double>(tl.n) : 0.0));
     const bool agree = lammps && to.n >= 3 && tl.n >= 3 && std::fabs(to.mean - tl.mean) <= 2.0 * se;
     nlohmann::json s{{"scene", sc->name},
                      {"grains", sc->grains},
@@ -478,7 +469,7 @@ int bench_peers(int argc, char** argv) {
         std::printf(", LAMMPS %.3g grain-steps/s, ratio %.2f (pairs %.2f..%.2f)\n  Theta: granulard %.2f +- %.2f, "
                     "LAMMPS %.2f +- %.2f deg (mean +- sd of %d seeds): %s\n",
                     median(theirs), median(ratios), s["min_ratio"].get<double>(), s["max_ratio"].get<double>(), to.mean,
-                    to.sd, tl.mean, tl.sd, to.n,
+                    to.sd, tl.mean, tl.sd, static_cast<int>(to.n),
                     agree ? "the slopes agree" : "the slopes DISAGREE: the speed comparison is void");
       else
         std::printf(" grain-steps/s; Theta %.2f +- %.2f deg\n", to.mean, to.sd);

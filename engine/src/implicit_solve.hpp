@@ -154,38 +154,27 @@ double apply(const Ctx& c, const double* PX, const double* PY, const double* PU,
 
 // Conjugate gradients with the grain-block preconditioner from the current m.s{x,y,u}; returns
 // the iterations.
+// bb: the right-hand side's size in the Jacobi norm (assemble's result), the round-off floor.
 // rz_ref: the step's first residual (set by the first solve, 0 on entry), which the later
 // solves of the outer fixed point are measured against.
 template <bool kFric, bool kRot>
-int solve(const Ctx& c, double& rel_res, double& rz_ref) {
+int solve(const Ctx& c, double bb, double& rel_res, double& rz_ref) {
   auto& m = c.s.imp;
   apply<kFric, kRot>(c, m.sx.data(), m.sy.data(), m.su.data(), m.qx.data(), m.qy.data(), m.qu.data());
-  auto per_sphere = [&](auto&& f) {
-    blocks(c, [&](std::size_t b) {
-      double acc = 0.0;
-      for (std::uint32_t i = c.first(b); i < c.last(b); ++i) acc += f(i);
-      m.part[b] = acc;
-    });
-    return ordered_sum(m.part);
-  };
-  per_sphere([&](std::uint32_t i) {
-    m.rx[i] = m.bx[i] - m.qx[i];
-    m.ry[i] = m.by[i] - m.qy[i];
-    if constexpr (kRot) m.ru[i] = m.bu[i] - m.qu[i];
-    return 0.0;
+  blocks(c, [&](std::size_t b) {
+    for (std::uint32_t i = c.first(b); i < c.last(b); ++i) {
+      m.rx[i] = m.bx[i] - m.qx[i];
+      m.ry[i] = m.by[i] - m.qy[i];
+      if constexpr (kRot) m.ru[i] = m.bu[i] - m.qu[i];
+    }
   });
   double rz = precondition<kRot>(c);
-  per_sphere([&](std::uint32_t i) {
-    m.px[i] = m.zx[i];
-    m.py[i] = m.zy[i];
-    if constexpr (kRot) m.pu[i] = m.zu[i];
-    return 0.0;
-  });
-  // Round-off floor: the right-hand side's own size in the Jacobi norm.
-  const double bb = per_sphere([&](std::uint32_t i) {
-    double v = m.bx[i] * m.bx[i] * m.dx[i] + m.by[i] * m.by[i] * m.dy[i];
-    if constexpr (kRot) v += m.bu[i] * m.bu[i] * m.du[i];
-    return v;
+  blocks(c, [&](std::size_t b) {
+    for (std::uint32_t i = c.first(b); i < c.last(b); ++i) {
+      m.px[i] = m.zx[i];
+      m.py[i] = m.zy[i];
+      if constexpr (kRot) m.pu[i] = m.zu[i];
+    }
   });
   if (!(rz_ref > 0.0)) rz_ref = rz;
   const double rz0 = rz_ref, stop = std::max(kCgTol * kCgTol * rz0, 1e-30 * bb);
@@ -194,16 +183,17 @@ int solve(const Ctx& c, double& rel_res, double& rz_ref) {
     const double pq = apply<kFric, kRot>(c, m.px.data(), m.py.data(), m.pu.data(), m.qx.data(), m.qy.data(), m.qu.data());
     if (!(pq > 0.0)) break;
     const double alpha = rz / pq;
-    per_sphere([&](std::uint32_t i) {
-      m.sx[i] += alpha * m.px[i];
-      m.sy[i] += alpha * m.py[i];
-      m.rx[i] -= alpha * m.qx[i];
-      m.ry[i] -= alpha * m.qy[i];
-      if constexpr (kRot) {
-        m.su[i] += alpha * m.pu[i];
-        m.ru[i] -= alpha * m.qu[i];
+    blocks(c, [&](std::size_t b) {
+      for (std::uint32_t i = c.first(b); i < c.last(b); ++i) {
+        m.sx[i] += alpha * m.px[i];
+        m.sy[i] += alpha * m.py[i];
+        m.rx[i] -= alpha * m.qx[i];
+        m.ry[i] -= alpha * m.qy[i];
+        if constexpr (kRot) {
+          m.su[i] += alpha * m.pu[i];
+          m.ru[i] -= alpha * m.qu[i];
+        }
       }
-      return 0.0;
     });
     const double rz_new = precondition<kRot>(c);
     const double beta = rz_new / rz;
@@ -327,10 +317,11 @@ double precondition(const Ctx& c) {
   return ordered_sum(m.part);
 }
 
-// Right-hand side b = M v + dt (F_el + M g + the walls' constant damping parts) and the
-// inverse diagonal of A, for the current coefficients.
+// Right-hand side b = M v + dt (F_el + M g + the walls' constant damping parts) and the grain
+// blocks of the preconditioner, for the current coefficients; returns b's size in the Jacobi
+// norm, sum b_i^2 / A_ii (ordered block sums), solve()'s round-off floor.
 template <bool kFric, bool kRot>
-void assemble(const Ctx& c) {
+double assemble(const Ctx& c) {
   auto& m = c.s.imp;
   const double dt = c.dt;
   const Particles& ps = c.s.ps;
@@ -347,6 +338,7 @@ void assemble(const Ctx& c) {
   });
   const GatherPtrs gp = slot_gather(c, m.fdx.data(), m.fdy.data(), kFric ? m.fdt.data() : nullptr);
   blocks(c, [&](std::size_t b) {
+    double floor = 0.0;
     const std::size_t g1 = std::min(c.G, (b + 1) * kBlock);
     for (std::size_t q = b * kBlock; q < g1; ++q) {
       double Fx[5], Fy[5], Tq[5], Dx[5] = {0, 0, 0, 0, 0}, Dy[5] = {0, 0, 0, 0, 0}, Du[5] = {0, 0, 0, 0, 0};
@@ -383,16 +375,18 @@ void assemble(const Ctx& c) {
         const double mi = ps.m[i];
         m.bx[i] = mi * m.ox[i] + dt * (Fx[a] + mi * gg.x);
         m.by[i] = mi * m.oy[i] + dt * (Fy[a] + mi * gg.y);
-        m.dx[i] = 1.0 / (mi + dt * Dx[a]);
-        m.dy[i] = 1.0 / (mi + dt * Dy[a]);
+        double v = m.bx[i] * m.bx[i] * (1.0 / (mi + dt * Dx[a])) + m.by[i] * m.by[i] * (1.0 / (mi + dt * Dy[a]));
         if constexpr (kRot) {
           m.bu[i] = 0.5 * mi * m.ou[i] - dt * (kFric ? Tq[a] : 0.0);
-          m.du[i] = 1.0 / (0.5 * mi + dt * Du[a]);
+          v += m.bu[i] * m.bu[i] * (1.0 / (0.5 * mi + dt * Du[a]));
         }
+        floor += v;
       }
       grain_block<kFric, kRot>(c, q, m.binv.data() + m.boff[q]);
     }
+    m.part[b] = floor;
   });
+  return ordered_sum(m.part);
 }
 
 }  // namespace granular::engine::implicit

@@ -64,13 +64,6 @@ void half_kick(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw, boo
   for (auto* v : {&m.snx, &m.sny, &m.sc, &m.sfel}) v->resize(springs ? 8 * G : 0);
   const std::size_t NB = (G + kBlock - 1) / kBlock;
   m.part.resize(NB);
-  m.boff.resize(G + 1);
-  m.boff[0] = 0;
-  for (std::size_t q = 0; q < G; ++q) {
-    const std::size_t nq = ps.grains[q].sphere_count * (kRot ? 3u : 2u);
-    m.boff[q + 1] = m.boff[q] + nq * nq;
-  }
-  m.binv.resize(m.boff[G]);
   const Ctx c{s, G, NB, T, h, ps.grains.data(), s.nl.row_start.data(), s.nl.row_wall.data(), s.nl.partner.data(),
               s.nl.col_start.data(), s.nl.col_entry.data(), N};
 
@@ -123,8 +116,8 @@ void half_kick(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw, boo
   int cg = 0, outer = 0;
   double res = 0.0, rz_ref = 0.0;  // rz_ref: the half kick's first residual
   for (;;) {
-    assemble<kFric, kRot>(c);
-    const int it = solve<kFric, kRot>(c, res, rz_ref);
+    const double bb = assemble<kFric, kRot>(c);
+    const int it = solve<kFric, kRot>(c, bb, res, rz_ref);
     cg += it;
     ++outer;
     tally.unconverged = tally.unconverged || it >= kMaxCg;
@@ -220,14 +213,27 @@ void implicit_step_with(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner
   const double dt = s.dt_;
   const auto N = static_cast<std::uint32_t>(s.n());
   m.ox.resize(N), m.oy.resize(N), m.ou.resize(kRot ? N : 0);
-  for (auto* v : {&m.sx, &m.sy, &m.bx, &m.by, &m.rx, &m.ry, &m.zx, &m.zy, &m.px, &m.py, &m.qx, &m.qy, &m.dx, &m.dy})
+  for (auto* v : {&m.sx, &m.sy, &m.bx, &m.by, &m.rx, &m.ry, &m.zx, &m.zy, &m.px, &m.py, &m.qx, &m.qy})
     v->resize(N);
-  for (auto* v : {&m.su, &m.bu, &m.ru, &m.zu, &m.pu, &m.qu, &m.du}) v->resize(kRot ? N : 0);
+  for (auto* v : {&m.su, &m.bu, &m.ru, &m.zu, &m.pu, &m.qu}) v->resize(kRot ? N : 0);
   const std::size_t G = ps.grains.size();
   s.blocks.assign((G + kBlock - 1) / kBlock, RowSums{});
   // The list is valid at x unless this is the first step or the scene changed: the last step's
   // drift checked these very positions (and a rebuild there made them the build positions).
   if (s.list_stale()) s.rebuild_list(), s.pred_disp2 = 0.0;
+  // The offsets of the grain blocks in binv: every change of the grains (added, removed,
+  // reordered) invalidates the list, so they are rebuilt with it (the drift's rebuild below
+  // keeps the grains).
+  if (m.boff_list != s.rebuilds || m.boff.size() != G + 1) {
+    m.boff.resize(G + 1);
+    m.boff[0] = 0;
+    for (std::size_t q = 0; q < G; ++q) {
+      const std::size_t nq = ps.grains[q].sphere_count * (kRot ? 3u : 2u);
+      m.boff[q + 1] = m.boff[q] + nq * nq;
+    }
+    m.binv.resize(m.boff[G]);
+    m.boff_list = s.rebuilds;
+  }
   SolveTally tally;
   half_kick<Nrm, kFric, kRot>(s, nrm, hw, false, tally);
 

@@ -97,12 +97,13 @@ class SimulationImpl {
   // ---- implicit_damping (implicit_step.cpp): scratch per listed pair, per sphere, per spring ----
   struct ImplicitScratch {
     std::vector<double> nx, ny, cn, ct, ct0, fel, wn, wt, fdx, fdy, fdt;  // per pair slot
-    std::vector<double> ox, oy, ou, sx, sy, su, bx, by, bu, rx, ry, ru, zx, zy, zu, px, py, pu, qx, qy, qu,
-        dx, dy, du;                                                     // per sphere
+    std::vector<double> ox, oy, ou, sx, sy, su, bx, by, bu, rx, ry, ru, zx, zy, zu, px, py, pu, qx, qy,
+        qu;                                                             // per sphere
     std::vector<double> snx, sny, sc, sfel;                             // per spring (8 per grain)
     std::vector<double> part;                                           // per block of grains
     std::vector<double> binv;                                           // per grain: inverse of its block of A
     std::vector<std::size_t> boff;                                      // offset of each grain's block in binv
+    std::uint64_t boff_list = ~std::uint64_t{0};                        // the list build (rebuilds) boff is of
   } imp;
   SolverStats solver;
 

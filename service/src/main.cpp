@@ -12,37 +12,40 @@ struct Command {
   std::string_view name;
   int (*run)(int, char**);
   std::string_view help;
+  bool bench = false;  ///< a benchmark: `granulard bench <name>`
 };
 
+// One table: the commands, then the benchmarks (listed under their own heading by usage).
 constexpr Command kCommands[] = {
     {"serve", granular::service::cmd_serve, "run the HTTP/JSON daemon"},
     {"run", granular::service::cmd_run, "run a scene file offline and print its summary"},
     {"rebuild", granular::service::cmd_rebuild, "rebuild the database projections from events"},
     {"reproduce", granular::service::cmd_reproduce, "reproduce the paper's figures and table"},
     {"worker", granular::service::cmd_worker, "one run of a Slurm job (started by serve --executor slurm)"},
+    {"throughput", granular::bench::bench_throughput, "engine sphere-steps per second", true},
+    {"store", granular::bench::bench_store, "event store append and read rates", true},
+    {"api", granular::bench::bench_api, "HTTP latency with and without live streams", true},
+    {"accuracy", granular::bench::bench_accuracy, "integrator error against cost", true},
+    {"stability", granular::bench::bench_stability, "stable regions of the integrators", true},
+    {"peers", granular::bench::bench_peers, "granulard against LAMMPS on the same drum", true},
 };
 
-constexpr Command kBenches[] = {
-    {"throughput", granular::bench::bench_throughput, "engine sphere-steps per second"},
-    {"store", granular::bench::bench_store, "event store append and read rates"},
-    {"api", granular::bench::bench_api, "HTTP latency with and without live streams"},
-    {"accuracy", granular::bench::bench_accuracy, "integrator error against cost"},
-    {"stability", granular::bench::bench_stability, "stable regions of the integrators"},
-    {"peers", granular::bench::bench_peers, "granulard against LAMMPS on the same drum"},
-};
+void list(FILE* out, bool bench) {
+  for (const auto& c : kCommands)
+    if (c.bench == bench) std::fprintf(out, "  %-10.*s %.*s\n", int(c.name.size()), c.name.data(), int(c.help.size()), c.help.data());
+}
 
 int usage(FILE* out) {
   std::fprintf(out, "usage: granulard <command> [options]   (granulard <command> --help)\n\ncommands:\n");
-  for (const auto& c : kCommands) std::fprintf(out, "  %-10.*s %.*s\n", int(c.name.size()), c.name.data(), int(c.help.size()), c.help.data());
+  list(out, false);
   std::fprintf(out, "  %-10s %s\n\nbenchmarks (granulard bench <name> [--json]):\n", "bench", "benchmarks, see below");
-  for (const auto& c : kBenches) std::fprintf(out, "  %-10.*s %.*s\n", int(c.name.size()), c.name.data(), int(c.help.size()), c.help.data());
+  list(out, true);
   return out == stderr ? 2 : 0;
 }
 
-template <std::size_t N>
-int dispatch(const Command (&table)[N], int argc, char** argv) {
-  for (const auto& c : table)
-    if (c.name == argv[0]) return c.run(argc, argv);
+int dispatch(bool bench, int argc, char** argv) {
+  for (const auto& c : kCommands)
+    if (c.bench == bench && c.name == argv[0]) return c.run(argc, argv);
   std::fprintf(stderr, "granulard: unknown command '%s'\n", argv[0]);
   return usage(stderr);
 }
@@ -55,7 +58,7 @@ int main(int argc, char** argv) {
   if (first == "--help" || first == "-h" || first == "help") return usage(stdout);
   if (first == "bench") {
     if (argc < 3) return usage(stderr);
-    return dispatch(kBenches, argc - 2, argv + 2);
+    return dispatch(true, argc - 2, argv + 2);
   }
-  return dispatch(kCommands, argc - 1, argv + 1);
+  return dispatch(false, argc - 1, argv + 1);
 }

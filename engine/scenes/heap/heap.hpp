@@ -2,6 +2,8 @@
 // Fig. 4-5): its own parameters and typed access to them; registered as heap_scene().
 #pragma once
 
+#include <numbers>
+
 #include "granular/scenes/scenario.hpp"
 
 namespace granular::scenes {
@@ -16,6 +18,13 @@ struct HeapSpec {
   /// mean grain) belong to different avalanches.
   double avalanche_quiet = 3.0;
 };
+
+/// The heap's assumed final shape, for what a finite platform holds (the estimate) and the
+/// height at its base (heap_overlap.hpp): slope 30 deg (rad; the quick heaps measure 25-40
+/// deg, docs/reproduction.md), and a packing fraction of 0.85 (area per grain = its own
+/// area / kHeapPacking).
+inline constexpr double kHeapSlope = 30.0 * std::numbers::pi / 180.0;
+inline constexpr double kHeapPacking = 0.85;
 
 inline HeapSpec& heap_spec(ScenarioParams& p) { return p.scene.get<HeapSpec>(); }
 inline const HeapSpec& heap_spec(const ScenarioParams& p) { return p.scene.get<HeapSpec>(); }

@@ -17,18 +17,14 @@ double unbounded_plane_length(const GrainSpec& g) {
 
 namespace {
 
-/// Heap slope assumed for what a finite platform holds (deg); the quick heaps measure
-/// 25-40 deg (docs/reproduction.md).
-constexpr double kHeapSlopeDeg = 30.0;
-
 /// Mean area a grain takes in a heap: L^2 (composite) or pi R^2 (sphere) over the truncated
-/// size distribution, over a packing fraction of 0.85 (unit: L^2).
+/// size distribution, over the packing fraction kHeapPacking (unit: L^2).
 double grain_area_in_heap(const GrainSpec& g) {
   Rng rng(12345);
   double s2 = 0;
   constexpr int n = 2000;
   for (int i = 0; i < n; ++i) s2 += std::pow(draw_size(rng, g), 2) / n;
-  return (g.model == GrainModel::composite ? s2 : std::numbers::pi * s2) / 0.85;
+  return (g.model == GrainModel::composite ? s2 : std::numbers::pi * s2) / kHeapPacking;
 }
 
 }  // namespace
@@ -272,12 +268,12 @@ PhaseEstimate HeapState::estimate(const ScenarioParams& P, const EstimateClock& 
   // heap something is nearly always still sliding: the quick heaps averaged 0.87-1.0 of
   // max_wait per drop (docs/reproduction.md), so each drop is taken to last max_wait.
   const double per_drop = round_up(h.max_wait);  // a timed-out drop does not wait for the landing
-  // What the platform holds: a triangle at kHeapSlopeDeg over its length; beyond that the
+  // What the platform holds: a triangle at kHeapSlope over its length; beyond that the
   // surplus spills off the ends and is removed. An unbounded plane holds every grain.
   double cap = g.count;
   if (h.platform_length > 0) {
     const double half = h.platform_length / 2;
-    cap = std::min(cap, std::max(1.0, half * half * std::tan(kHeapSlopeDeg * std::numbers::pi / 180) / grain_area_in_heap(g)));
+    cap = std::min(cap, std::max(1.0, half * half * std::tan(kHeapSlope) / grain_area_in_heap(g)));
   }
   PhaseEstimate e;
   // The run ends after the last drop's wait, or at duration.sim_time when that comes first.
