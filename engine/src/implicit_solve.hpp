@@ -81,6 +81,24 @@ inline GatherPtrs slot_gather(const Ctx& c, const double* fx, const double* fy, 
   return {c.cs, c.ce, c.rs, fx, fy, ft, s.ps.grain_L.data(), c.GR, law::DampedSpring{s.cfg.spring.alpha, s.cfg.spring.gamma_sp}};
 }
 
+// Sets every pair slot's force on its owner from f(i, k, fn, ft) (normal and tangential
+// components) into m.fd{x,y,t}, and returns the gather of those slots per grain.
+template <bool kFric, class F>
+GatherPtrs slot_forces(const Ctx& c, F&& f) {
+  auto& m = c.s.imp;
+  blocks(c, [&](std::size_t b) {
+    for (std::uint32_t i = c.first(b); i < c.last(b); ++i)
+      for (std::uint32_t k = c.rs[i]; k < c.rs[i + 1]; ++k) {
+        double fn, ft;
+        f(i, k, fn, ft);
+        m.fdx[k] = fn * m.nx[k] - ft * m.ny[k];
+        m.fdy[k] = fn * m.ny[k] + ft * m.nx[k];
+        if constexpr (kFric) m.fdt[k] = ft;
+      }
+  });
+  return slot_gather(c, m.fdx.data(), m.fdy.data(), kFric ? m.fdt.data() : nullptr);
+}
+
 // Relative normal and tangential velocity of slot k (owner i) for the velocity field (X, Y, U)
 // (U = r w, zero without rotation); walls take the constant parts wn, wt out (they are in b).
 template <bool kRot>
@@ -104,18 +122,12 @@ double apply(const Ctx& c, const double* PX, const double* PY, const double* PU,
   auto& m = c.s.imp;
   const double dt = c.dt;
   const double* IM = c.s.ps.inv_m.data();
-  blocks(c, [&](std::size_t b) {
-    for (std::uint32_t i = c.first(b); i < c.last(b); ++i)
-      for (std::uint32_t k = c.rs[i]; k < c.rs[i + 1]; ++k) {
-        double rn, rt;
-        rel<kRot>(c, m, i, k, PX, PY, PU, rn, rt);
-        const double fn = -m.cn[k] * rn, ft = kFric ? -m.ct[k] * rt : 0.0;
-        m.fdx[k] = fn * m.nx[k] - ft * m.ny[k];
-        m.fdy[k] = fn * m.ny[k] + ft * m.nx[k];
-        if constexpr (kFric) m.fdt[k] = ft;
-      }
+  const GatherPtrs gp = slot_forces<kFric>(c, [&](std::uint32_t i, std::uint32_t k, double& fn, double& ft) {
+    double rn, rt;
+    rel<kRot>(c, m, i, k, PX, PY, PU, rn, rt);
+    fn = -m.cn[k] * rn;
+    ft = kFric ? -m.ct[k] * rt : 0.0;
   });
-  const GatherPtrs gp = slot_gather(c, m.fdx.data(), m.fdy.data(), kFric ? m.fdt.data() : nullptr);
   blocks(c, [&](std::size_t b) {
     double pq = 0.0;
     const std::size_t g1 = std::min(c.G, (b + 1) * kBlock);
@@ -326,17 +338,11 @@ double assemble(const Ctx& c) {
   const double dt = c.dt;
   const Particles& ps = c.s.ps;
   const Vec2 gg = c.s.g();
-  blocks(c, [&](std::size_t b) {
-    for (std::uint32_t i = c.first(b); i < c.last(b); ++i)
-      for (std::uint32_t k = c.rs[i]; k < c.rs[i + 1]; ++k) {
-        // The explicit force on the owner: elastic, plus c (v_wall . n) n + c_t (v_wall . t) t at a wall.
-        const double fn = m.fel[k] + m.cn[k] * m.wn[k], ft = kFric ? m.ct[k] * m.wt[k] : 0.0;
-        m.fdx[k] = fn * m.nx[k] - ft * m.ny[k];
-        m.fdy[k] = fn * m.ny[k] + ft * m.nx[k];
-        if constexpr (kFric) m.fdt[k] = ft;
-      }
+  const GatherPtrs gp = slot_forces<kFric>(c, [&](std::uint32_t, std::uint32_t k, double& fn, double& ft) {
+    // The explicit force on the owner: elastic, plus c (v_wall . n) n + c_t (v_wall . t) t at a wall.
+    fn = m.fel[k] + m.cn[k] * m.wn[k];
+    ft = kFric ? m.ct[k] * m.wt[k] : 0.0;
   });
-  const GatherPtrs gp = slot_gather(c, m.fdx.data(), m.fdy.data(), kFric ? m.fdt.data() : nullptr);
   blocks(c, [&](std::size_t b) {
     double floor = 0.0;
     const std::size_t g1 = std::min(c.G, (b + 1) * kBlock);
