@@ -23,18 +23,24 @@ std::string name_of(const ::testing::TestParamInfo<int>& info) {
   return acc::all_variants()[static_cast<std::size_t>(info.param)].name;
 }
 
+// The oscillator's error `err` at omega dt = 0.1, 0.05, 0.025 (x), each run asserted ok.
+void oscillator_errors(const acc::Variant& var, double acc::OscillatorErrors::*err, std::vector<double>& x,
+                       std::vector<double>& e) {
+  for (double wdt : {0.1, 0.05, 0.025}) {
+    const auto r = acc::oscillator(var, wdt);
+    ASSERT_TRUE(r.ok);
+    x.push_back(wdt);
+    e.push_back(r.*err);
+  }
+}
+
 // Smooth problem: the oscillator. omega dt = 0.1, 0.05, 0.025 lies inside every scheme's
 // stability region (smallest limit 0.43, gear5 with 19/90) and the errors stay above
 // round-off (checked), so the fitted slope is the scheme's global order.
 TEST_P(PerVariant, OscillatorPhaseErrorFallsAtTheSchemesOrder) {
   const auto var = v();
   std::vector<double> x, e;
-  for (double wdt : {0.1, 0.05, 0.025}) {
-    const auto r = acc::oscillator(var, wdt);
-    ASSERT_TRUE(r.ok);
-    x.push_back(wdt);
-    e.push_back(r.phase_err);
-  }
+  ASSERT_NO_FATAL_FAILURE(oscillator_errors(var, &acc::OscillatorErrors::phase_err, x, e));
   ASSERT_GT(e.back(), 1e-13) << "at round-off: the slope would mean nothing";
   const auto f = acc::fit_power(x, e);
   ASSERT_TRUE(f.ok);
@@ -50,12 +56,7 @@ TEST_P(PerVariant, OscillatorPhaseErrorFallsAtTheSchemesOrder) {
 TEST_P(PerVariant, DampedOscillatorErrorFalls) {
   const auto var = v();
   std::vector<double> x, e;
-  for (double wdt : {0.1, 0.05, 0.025}) {
-    const auto r = acc::oscillator(var, wdt);
-    ASSERT_TRUE(r.ok);
-    x.push_back(wdt);
-    e.push_back(r.damped_err);
-  }
+  ASSERT_NO_FATAL_FAILURE(oscillator_errors(var, &acc::OscillatorErrors::damped_err, x, e));
   const auto f = acc::fit_power(x, e);
   ASSERT_TRUE(f.ok);
   EXPECT_GT(f.p, 1.8) << var.name << " fitted order " << f.p;

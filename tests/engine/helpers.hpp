@@ -1,6 +1,8 @@
 // Small scene builders and comparators shared by the engine tests.
 #pragma once
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <cstring>
 #include <numbers>
@@ -26,6 +28,56 @@ inline void add_box(Simulation& s, double x0, double x1, double y0, double y1, d
   for (double y = y0 + rw; y <= y1 + 1e-9; y += 2 * rw) {
     s.add_wall_sphere({x0 - rw, y}, rw);
     s.add_wall_sphere({x1 + rw, y}, rw);
+  }
+}
+
+/// Rotating disks with friction law `f` and the engine tests' usual damping: gamma = gamma_s =
+/// 50 (well under critical for unit grains at the default Y).
+inline SimulationConfig frictional(FrictionModel f) {
+  SimulationConfig c;
+  c.contact.gamma = c.contact.gamma_s = 50.0;
+  c.effects.friction = f;
+  c.effects.rotation = true;
+  return c;
+}
+
+/// The law tests' tangential part (test_laws, test_hertz): friction law `f` with rotation,
+/// gamma_s = 200, mu = 0.5, k_t = 1e3; the caller sets the normal law.
+inline SimulationConfig tangential_config(FrictionModel f) {
+  SimulationConfig c;
+  c.contact.gamma_s = 200.0;
+  c.contact.mu = 0.5;
+  c.contact.k_t = 1e3;
+  c.effects.friction = f;
+  c.effects.rotation = true;
+  return c;
+}
+
+/// The checkpoint tests' drum: `c` (scheme, friction law, ...) with springs, rotation, moving
+/// walls and damping 50 throughout; a ring of radius 12 turning at -0.5 rad/T around nine
+/// composite grains (L = 2.4, r = 0.6) in a 3 x 3 block. The caller adds its round grains.
+inline Simulation turning_ring_scene(SimulationConfig c) {
+  c.effects.springs = true;
+  c.effects.rotation = true;
+  c.effects.moving_walls = true;
+  c.contact.gamma = 50.0;
+  c.contact.gamma_s = 50.0;
+  c.spring.gamma_sp = 50.0;
+  Simulation s(c);
+  const int motion = s.add_wall_motion({{0.0, 0.0}, -0.5});
+  add_ring(s, {0.0, 0.0}, 12.0, 0.5, motion);
+  for (int k = 0; k < 9; ++k) s.add_composite_grain({-4.7 + 4.7 * (k % 3), -7.0 + 4.7 * (k / 3)}, {0, 0}, 2.4, 0.6, 0.2 * k, 1.0);
+  return s;
+}
+
+/// Steps `from` to `to` one at a time, removing grain 3 at step 100 and inserting a round
+/// grain (r = 0.5, falling at 1 L/T) at `insert` at step 150; every step asserted ok.
+inline void run_with_events(Simulation& s, std::uint64_t from, std::uint64_t to, Vec2 insert) {
+  for (std::uint64_t k = from; k < to; ++k) {
+    if (k == 100) s.remove_grain(3);
+    if (k == 150) s.add_sphere_grain(insert, {0.0, -1.0}, 0.5, 1.0);
+    const StepStatus st = s.advance(1);
+    ASSERT_TRUE(st.ok) << st.reason;
   }
 }
 

@@ -11,9 +11,7 @@
 #include "helpers.hpp"
 
 using namespace granular::engine;
-using granular::engine::testing::add_box;
-using granular::engine::testing::add_ring;
-using granular::engine::testing::same_state;
+using namespace granular::engine::testing;
 
 namespace {
 
@@ -26,31 +24,14 @@ Simulation busy_scene(Scheme scheme, double tolerance = 0.0, std::uint64_t reord
   c.integrator.scheme = scheme;
   c.integrator.tolerance = tolerance;
   c.reorder_interval = reorder_interval;
-  c.effects.springs = true;
   c.effects.friction = friction;
-  c.effects.rotation = true;
-  c.effects.moving_walls = true;
-  c.contact.gamma = 50.0;
-  c.contact.gamma_s = 50.0;
-  c.spring.gamma_sp = 50.0;
-  Simulation s(c);
-  const int motion = s.add_wall_motion({{0.0, 0.0}, -0.5});
-  add_ring(s, {0.0, 0.0}, 12.0, 0.5, motion);
-  for (int k = 0; k < 9; ++k) s.add_composite_grain({-4.7 + 4.7 * (k % 3), -7.0 + 4.7 * (k / 3)}, {0, 0}, 2.4, 0.6, 0.2 * k, 1.0);
+  Simulation s = turning_ring_scene(c);
   for (int k = 0; k < 30; ++k) s.add_sphere_grain({-7.15 + 1.3 * (k % 12), 5.5 + 1.3 * (k / 12)}, {0.1, 0}, 0.55, 1.0);
   EXPECT_FALSE(s.prepare().has_value());
   return s;
 }
 
-void events(Simulation& s, std::uint64_t from, std::uint64_t to) {
-  // Runs steps from..to, removing grain 3 at step 100 and inserting one at step 150.
-  for (std::uint64_t k = from; k < to; ++k) {
-    if (k == 100) s.remove_grain(3);
-    if (k == 150) s.add_sphere_grain({0.3, 10.5}, {0.0, -1.0}, 0.5, 1.0);
-    const StepStatus st = s.advance(1);
-    ASSERT_TRUE(st.ok) << st.reason;
-  }
-}
+void events(Simulation& s, std::uint64_t from, std::uint64_t to) { run_with_events(s, from, to, {0.3, 10.5}); }
 
 class Checkpoint : public ::testing::TestWithParam<Scheme> {};
 
@@ -198,13 +179,9 @@ TEST(Reorder, RenumbersGrainsWithoutChangingThePhysics) {
   // A dense bed of round grains with Cundall-Strack springs, and composite grains on top,
   // shaken: many contacts per sphere, so the order of the force sums matters.
   auto make = [](std::uint64_t reorder_interval) {
-    SimulationConfig c;
+    SimulationConfig c = frictional(FrictionModel::cundall_strack);
     c.reorder_interval = reorder_interval;
     c.effects.springs = true;
-    c.effects.friction = FrictionModel::cundall_strack;
-    c.effects.rotation = true;
-    c.contact.gamma = 50.0;
-    c.contact.gamma_s = 50.0;
     c.spring.gamma_sp = 50.0;
     Simulation s(c);
     add_box(s, -15.0, 15.0, 0.0, 60.0, 0.5);
@@ -265,13 +242,9 @@ TEST(Checkpoint, RejectsWrongMagicAndUnknownVersion) {
 }
 
 Simulation big_packing(int threads, std::uint64_t reorder_interval = 0) {
-  SimulationConfig c;
+  SimulationConfig c = frictional(FrictionModel::haff_werner);
   c.threads = threads;
   c.reorder_interval = reorder_interval;
-  c.effects.friction = FrictionModel::haff_werner;
-  c.effects.rotation = true;
-  c.contact.gamma = 50.0;
-  c.contact.gamma_s = 50.0;
   Simulation s(c);
   add_box(s, -50.0, 50.0, 0.0, 100.0, 0.5);
   std::mt19937_64 rng(3);

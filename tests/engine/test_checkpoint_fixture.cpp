@@ -15,7 +15,7 @@
 #include "helpers.hpp"
 
 using namespace granular::engine;
-using granular::engine::testing::add_ring;
+using granular::engine::testing::turning_ring_scene;
 
 namespace {
 
@@ -28,17 +28,8 @@ constexpr std::uint64_t kResumeSteps = 300;
 Simulation fixture_scene(Scheme scheme) {
   SimulationConfig c;
   c.integrator.scheme = scheme;
-  c.effects.springs = true;
   c.effects.friction = FrictionModel::cundall_strack;
-  c.effects.rotation = true;
-  c.effects.moving_walls = true;
-  c.contact.gamma = 50.0;
-  c.contact.gamma_s = 50.0;
-  c.spring.gamma_sp = 50.0;
-  Simulation s(c);
-  const int motion = s.add_wall_motion({{0.0, 0.0}, -0.5});
-  add_ring(s, {0.0, 0.0}, 12.0, 0.5, motion);
-  for (int k = 0; k < 9; ++k) s.add_composite_grain({-4.7 + 4.7 * (k % 3), -7.0 + 4.7 * (k / 3)}, {0, 0}, 2.4, 0.6, 0.2 * k, 1.0);
+  Simulation s = turning_ring_scene(c);
   // Rows of round grains just touching (1.098 apart, radius 0.55) that land on the
   // composite grains, and a row on the turning wall: Cundall-Strack springs loaded at the save.
   for (int k = 0; k < 30; ++k)

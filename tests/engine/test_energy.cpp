@@ -8,9 +8,7 @@
 #include "helpers.hpp"
 
 using namespace granular::engine;
-using granular::engine::testing::add_ring;
-using granular::engine::testing::mechanical;
-using granular::engine::testing::default_dt;
+using namespace granular::engine::testing;
 
 namespace {
 

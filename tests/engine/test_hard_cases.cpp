@@ -9,10 +9,7 @@
 #include "helpers.hpp"
 
 using namespace granular::engine;
-using granular::engine::testing::add_box;
-using granular::engine::testing::add_ring;
-using granular::engine::testing::all_finite;
-using granular::engine::testing::mechanical;
+using namespace granular::engine::testing;
 
 namespace {
 
@@ -103,11 +100,7 @@ TEST(HardCases, HeadOnImpactAtTenTimesTypicalSpeed) {
 }
 
 TEST(HardCases, TenToOneSizeRatio) {
-  SimulationConfig c;
-  c.contact.gamma = 50.0;
-  c.effects.friction = FrictionModel::haff_werner;
-  c.contact.gamma_s = 50.0;
-  c.effects.rotation = true;
+  SimulationConfig c = frictional(FrictionModel::haff_werner);
   Simulation s(c);
   add_box(s, -15.0, 15.0, 0.0, 40.0, 0.5);
   for (int k = 0; k < 60; ++k) s.add_sphere_grain({-14.0 + 2.05 * (k % 14), 1.0 + 2.05 * (k / 14)}, {0, 0}, 1.0, 1.0);
@@ -130,11 +123,7 @@ TEST(HardCases, InitialOverlapOfHalfARadius) {
 }
 
 TEST(HardCases, ColumnOfTwoHundredGrainsSettles) {
-  SimulationConfig c;
-  c.contact.gamma = 50.0;
-  c.effects.friction = FrictionModel::haff_werner;
-  c.contact.gamma_s = 50.0;
-  c.effects.rotation = true;
+  SimulationConfig c = frictional(FrictionModel::haff_werner);
   Simulation s(c);
   add_box(s, -5.0, 5.0, 0.0, 60.0, 0.5);
   std::mt19937_64 rng(8);
@@ -150,11 +139,7 @@ TEST(HardCases, ColumnOfTwoHundredGrainsSettles) {
 }
 
 TEST(HardCases, DrumSpinningFastEnoughToCentrifuge) {
-  SimulationConfig c;
-  c.contact.gamma = 50.0;
-  c.effects.friction = FrictionModel::haff_werner;
-  c.contact.gamma_s = 50.0;
-  c.effects.rotation = true;
+  SimulationConfig c = frictional(FrictionModel::haff_werner);
   c.effects.moving_walls = true;
   Simulation s(c);
   const double R = 15.0, Omega = 3.0;  // Omega^2 R = 135 >> g
@@ -182,11 +167,7 @@ TEST(HardCases, DrumSpinningFastEnoughToCentrifuge) {
 
 TEST(HardCases, GrainsAtTheBoundsOfATruncatedSizeDistribution) {
   // R ~ N(1, 1) truncated to [0.1, 3]: grains drawn at both bounds (size ratio 30).
-  SimulationConfig c;
-  c.contact.gamma = 50.0;
-  c.effects.friction = FrictionModel::cundall_strack;
-  c.contact.gamma_s = 50.0;
-  c.effects.rotation = true;
+  SimulationConfig c = frictional(FrictionModel::cundall_strack);
   Simulation s(c);
   add_box(s, -15.0, 15.0, 0.0, 40.0, 0.5);
   for (int k = 0; k < 8; ++k) s.add_sphere_grain({-12.0 + 3.3 * (k % 8), 3.0}, {0, 0}, 3.0 * 0.49, 1.0);

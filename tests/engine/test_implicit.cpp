@@ -16,11 +16,7 @@
 #include "helpers.hpp"
 
 using namespace granular::engine;
-using granular::engine::testing::add_box;
-using granular::engine::testing::add_ring;
-using granular::engine::testing::default_dt;
-using granular::engine::testing::mechanical;
-using granular::engine::testing::same_state;
+using namespace granular::engine::testing;
 
 namespace {
 
@@ -247,14 +243,7 @@ Simulation busy(int threads, int grains_side) {
   return s;
 }
 
-void run_events(Simulation& s, std::uint64_t from, std::uint64_t to) {
-  for (std::uint64_t k = from; k < to; ++k) {
-    if (k == 100) s.remove_grain(3);
-    if (k == 150) s.add_sphere_grain({0.3, 2.0}, {0.0, -1.0}, 0.5, 1.0);
-    const StepStatus st = s.advance(1);
-    ASSERT_TRUE(st.ok) << st.reason;
-  }
-}
+void run_events(Simulation& s, std::uint64_t from, std::uint64_t to) { run_with_events(s, from, to, {0.3, 2.0}); }
 
 TEST(ImplicitDamping, CheckpointAndResumeBitForBit) {
   const std::uint64_t N = 400;

@@ -8,8 +8,10 @@
 #include "granular/engine/laws/pair.hpp"
 #include "granular/engine/laws/registry.hpp"
 #include "granular/engine/simulation.hpp"
+#include "helpers.hpp"
 
 using namespace granular::engine;
+using granular::engine::testing::tangential_config;
 
 namespace {
 
@@ -95,14 +97,9 @@ const PairBody kI{{0.0, 0.0}, {1.0, 0.5}, 1.0, 2.0, 2.0};
 const PairBody kJ{{1.9, 0.0}, {0.0, 0.0}, 1.0, 2.0, -1.0};
 
 SimulationConfig pair_config(FrictionModel friction) {
-  SimulationConfig c;
+  SimulationConfig c = tangential_config(friction);
   c.contact.Y = 1e4;
   c.contact.gamma = 100.0;
-  c.contact.gamma_s = 200.0;
-  c.contact.mu = 0.5;
-  c.contact.k_t = 1e3;
-  c.effects.friction = friction;
-  c.effects.rotation = true;
   return c;
 }
 

@@ -8,16 +8,12 @@
 
 #include "drum/drum.hpp"
 #include "granular/scenes/scenario.hpp"
+#include "helpers.hpp"
 
 using namespace granular::scenes;
+using granular::scenes::testing::must_build;
 
 namespace {
-
-ScenarioRun must_build(const ScenarioParams& p) {
-  auto b = ScenarioRun::build(p);
-  if (auto* e = std::get_if<BuildError>(&b)) ADD_FAILURE() << e->pointer << ": " << e->message;
-  return std::move(std::get<ScenarioRun>(b));
-}
 
 Estimate must_estimate(const ScenarioParams& p) {
   auto e = estimate(p);

@@ -8,21 +8,28 @@
 #include "granular/scenes/analysis.hpp"
 #include "drum/drum.hpp"
 #include "granular/scenes/scenario.hpp"
+#include "helpers.hpp"
 #include "heap/heap.hpp"
 
 using namespace granular::scenes;
+using granular::scenes::testing::must_build;
 
 namespace {
+
+// The tiny runs' grains: `count` of size 2 +- 0.4 (on [1.5, 2.5]).
+void tiny_grains(ScenarioParams& p, int count) {
+  p.grains.count = count;
+  p.grains.size_mean = 2.0;
+  p.grains.size_sd = 0.4;
+  p.grains.size_min = 1.5;
+  p.grains.size_max = 2.5;
+}
 
 ScenarioParams tiny_drum(std::uint64_t seed = 1) {
   ScenarioParams p = *preset("drum", "quick");
   p.seed = seed;
   drum_spec(p).diameter = 40.0;
-  p.grains.count = 25;
-  p.grains.size_mean = 2.0;
-  p.grains.size_sd = 0.4;
-  p.grains.size_min = 1.5;
-  p.grains.size_max = 2.5;
+  tiny_grains(p, 25);
   drum_spec(p).omega = 0.05;
   drum_spec(p).settle_max_time = 1.0;
   p.duration.sim_time = 0.5;
@@ -34,26 +41,13 @@ ScenarioParams tiny_drum(std::uint64_t seed = 1) {
 ScenarioParams tiny_heap(std::uint64_t seed = 1) {
   ScenarioParams p = *preset("heap", "quick");
   p.seed = seed;
-  p.grains.count = 6;
-  p.grains.size_mean = 2.0;
-  p.grains.size_sd = 0.4;
-  p.grains.size_min = 1.5;
-  p.grains.size_max = 2.5;
+  tiny_grains(p, 6);
   heap_spec(p).platform_length = 20.0;
   heap_spec(p).drop_height = 0.5;
   heap_spec(p).v_max = 1.0;
   heap_spec(p).max_wait = 1.5;
   p.sampling.interval = 0.1;
   return p;
-}
-
-ScenarioRun must_build(const ScenarioParams& p) {
-  auto b = ScenarioRun::build(p);
-  if (auto* e = std::get_if<BuildError>(&b)) {
-    ADD_FAILURE() << "build failed: " << e->pointer << ": " << e->message;
-    throw std::runtime_error("build");
-  }
-  return std::move(std::get<ScenarioRun>(b));
 }
 
 /// Largest overlap between spheres of different bodies (walls are one body), as a

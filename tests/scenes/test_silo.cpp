@@ -8,10 +8,12 @@
 #include <string>
 
 #include "granular/scenes/scenario.hpp"
+#include "helpers.hpp"
 #include "silo/flow.hpp"
 #include "silo/silo.hpp"
 
 using namespace granular::scenes;
+using granular::scenes::testing::must_build;
 
 namespace {
 
@@ -150,15 +152,6 @@ ScenarioParams tiny_silo(std::uint64_t seed = 1) {
   p.duration.sim_time = 4.0;
   p.sampling.interval = 0.25;
   return p;
-}
-
-ScenarioRun must_build(const ScenarioParams& p) {
-  auto b = ScenarioRun::build(p);
-  if (auto* e = std::get_if<BuildError>(&b)) {
-    ADD_FAILURE() << "build failed: " << e->pointer << ": " << e->message;
-    throw std::runtime_error("build");
-  }
-  return std::move(std::get<ScenarioRun>(b));
 }
 
 struct Outcome {
