@@ -392,6 +392,14 @@ TEST(Estimate, ImplicitDampingStepsFollowARealRunOnThePapersMaterial) {
   const double ratio = static_cast<double>(est.steps) / ran.steps;
   EXPECT_GT(ratio, 0.75) << "estimated " << est.steps << " steps, ran " << ran.steps;
   EXPECT_LT(ratio, 1.5) << "estimated " << est.steps << " steps, ran " << ran.steps;
+  // The summary reports the solver's work: at least one CG iteration a step (every step has
+  // grains in contact or falling under gravity), within the bound of 100 per solve, two solves a
+  // step (both half kicks), up to 4 outer solves each.
+  const auto sum = r.summary();
+  EXPECT_GE(value(sum, "solver_cg_per_step"), 1.0);
+  EXPECT_LE(value(sum, "solver_cg_max_per_step"), 2.0 * 4.0 * 100.0);
+  EXPECT_GE(value(sum, "solver_cg_max_per_step"), value(sum, "solver_cg_per_step"));
+  EXPECT_EQ(value(sum, "solver_unconverged_solves"), 0.0);
 }
 
 // The heap estimate follows the drop rule (max_wait per drop on a heap that keeps

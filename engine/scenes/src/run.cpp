@@ -284,6 +284,16 @@ Summary ScenarioRun::summary() const {
   out.emplace_back("wall_spheres", static_cast<double>(sim.wall_sphere_count()));
   out.emplace_back("sphere_steps_per_second",
                    c.wall_seconds > 0 ? static_cast<double>(sim.sphere_count()) * static_cast<double>(c.steps_run) / c.wall_seconds : 0.0);
+  if (c.params.integrator.scheme == engine::Scheme::implicit_damping) {
+    // The solver's work since the run was built or resumed (issue 14: a bounded, reported count).
+    const auto st = sim.solver_stats();
+    const double steps = static_cast<double>(std::max<std::uint64_t>(st.steps, 1));
+    out.emplace_back("solver_cg_per_step", static_cast<double>(st.cg_iterations) / steps);
+    out.emplace_back("solver_cg_max_per_step", static_cast<double>(st.cg_max_per_step));
+    out.emplace_back("solver_outer_max", static_cast<double>(st.outer_max_per_step));
+    out.emplace_back("solver_unconverged_solves", static_cast<double>(st.unconverged_solves));
+    out.emplace_back("solver_residual_max", st.residual_max);
+  }
   for (const auto& eff : sim.active_effects()) out.emplace_back("effect_" + eff, 1.0);
   out.emplace_back("failed", c.failure.empty() ? 0.0 : 1.0);
   return out;
