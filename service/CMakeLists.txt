@@ -22,6 +22,7 @@ add_executable(granulard
   src/cmd_run.cpp
   src/cmd_rebuild.cpp
   src/cmd_reproduce.cpp
+  src/reproduce_dispatch.cpp
   src/cmd_worker.cpp
 )
 target_link_libraries(granulard PRIVATE granular::service granular::studies granular::bench granular::options)

@@ -1,5 +1,7 @@
-// granulard reproduce [--preset quick|paper] [--seeds N] [--workers N] [--only TAGS] [--dry-run] --out DIR
-// Thin: parses options and calls granular::studies::reproduce (service/studies).
+// granulard reproduce [--preset quick|paper|smoke] [--seeds N] [--workers N | --url URL [--token T]]
+//                    [--only TAGS] [--dry-run] --out DIR
+// Thin: parses options and calls granular::studies::reproduce (service/studies), with the
+// daemon runner (reproduce_dispatch.cpp) when --url names a daemon.
 #include <cstdio>
 #include <cstdlib>
 #include <iostream>
@@ -8,19 +10,27 @@
 
 #include "commands.hpp"
 #include "granular/studies/reproduce.hpp"
+#include "reproduce_dispatch.hpp"
 
 namespace granular::service {
 
 namespace {
 int usage(FILE* out) {
   std::fprintf(out,
-               "usage: granulard reproduce [--preset quick|paper] [--seeds N] [--workers N] [--only TAGS] [--dry-run] --out DIR\n"
+               "usage: granulard reproduce [--preset quick|paper|smoke] [--seeds N] [--workers N | --url URL [--token T]]\n"
+               "                          [--only TAGS] [--dry-run] --out DIR\n"
                "  Runs the paper's experiments (drum Theta(t), Theta(Omega), heap growth, heap on a platform with\n"
                "  avalanches, Phi(S) at constant mass, LAMMPS cross-check) and writes SVG figures 2-6, CSV data\n"
                "  and results.md (the paper's numbers beside ours) into DIR.\n"
-               "  --preset   quick (default; minutes on 2 cores) or paper (prints its estimated time first)\n"
+               "  --preset   quick (default; minutes on 2 cores), paper (prints its estimated time first) or\n"
+               "             smoke (a few runs of seconds that measure nothing: for tests)\n"
                "  --seeds    seeds per experiment point (default 3)\n"
-               "  --workers  runs in parallel, one engine thread each (default 2)\n"
+               "  --workers  runs in parallel in this process, one engine thread each (default 2)\n"
+               "  --url      submit the runs to the daemon at URL instead (granulard serve; its executor, local\n"
+               "             or slurm, runs them and its --workers sets how many at once). Each run carries an\n"
+               "             Idempotency-Key from its resolved request and seed, so a rerun after an interruption\n"
+               "             reuses the runs submitted before; the report is built from the daemon's store\n"
+               "  --token    the daemon's bearer token (default: $GRANULARD_TOKEN)\n"
                "  --only     comma-separated experiments: theta_omega, heap_growth, heap_platform, phi_shape,\n"
                "             phi_shape_paper_y, lammps (default all; the report leaves the others empty)\n"
                "  --dry-run  print the plan and the time estimate only\n");
@@ -30,6 +40,7 @@ int usage(FILE* out) {
 
 int cmd_reproduce(int argc, char** argv) {
   studies::ReproduceOptions o;
+  std::string url, token = std::getenv("GRANULARD_TOKEN") ? std::getenv("GRANULARD_TOKEN") : "";
   for (int i = 1; i < argc; ++i) {
     const std::string_view a = argv[i];
     auto value = [&](const char* name) -> const char* {
@@ -42,7 +53,8 @@ int cmd_reproduce(int argc, char** argv) {
     if (a == "--help" || a == "-h") return usage(stdout);
     if (a == "--dry-run") {
       o.dry_run = true;
-    } else if (a == "--preset" || a == "--seeds" || a == "--out" || a == "--workers" || a == "--only") {
+    } else if (a == "--preset" || a == "--seeds" || a == "--out" || a == "--workers" || a == "--only" ||
+               a == "--url" || a == "--token") {
       const char* v = value(argv[i]);
       if (!v) return 2;
       if (a == "--preset") o.preset = v;
@@ -56,6 +68,8 @@ int cmd_reproduce(int argc, char** argv) {
         }
       }
       else if (a == "--out") o.out_dir = v;
+      else if (a == "--url") url = v;
+      else if (a == "--token") token = v;
       else {
         char* end = nullptr;
         const long n = std::strtol(v, &end, 10);
@@ -75,6 +89,14 @@ int cmd_reproduce(int argc, char** argv) {
     return usage(stderr);
   }
   if (o.out_dir.empty()) o.out_dir = ".";
+  if (!url.empty()) {
+    if (url.rfind("http://", 0) != 0) {  // httplib is built without TLS here
+      std::fprintf(stderr, "granulard reproduce: --url must start with http://, got '%s'\n", url.c_str());
+      return 2;
+    }
+    while (url.size() > 8 && url.back() == '/') url.pop_back();
+    o.runner = daemon_runner(url, token, std::cout);
+  }
   return studies::reproduce(o, std::cout);
 }
 

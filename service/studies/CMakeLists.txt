@@ -4,6 +4,7 @@ add_library(granular_studies
   src/pool.cpp
   src/sweeps.cpp
   src/plan.cpp
+  src/plan_smoke.cpp
   src/report_common.cpp
   src/report_drum.cpp
   src/report_heap.cpp

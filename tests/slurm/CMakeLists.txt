@@ -6,3 +6,8 @@ set_tests_properties(slurm.smoke PROPERTIES LABELS "e2e;slurm;no_sanitize" TIMEO
 # The Slurm executor against the local one (identical, kill, many, restart, cancel); ~90 s.
 add_test(NAME slurm.executor COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/executor.sh $<TARGET_FILE:granulard> 26827)
 set_tests_properties(slurm.executor PROPERTIES LABELS "e2e;slurm;no_sanitize" TIMEOUT 400 SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
+# reproduce --url through the Slurm executor: interrupted and rerun, no run submitted twice,
+# the report identical to the in-process one (reproduce.sh; the local executor's case is
+# studies.reproduce_url in tests/studies).
+add_test(NAME slurm.reproduce COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/reproduce.sh slurm $<TARGET_FILE:granulard> 26837)
+set_tests_properties(slurm.reproduce PROPERTIES LABELS "e2e;slurm;no_sanitize" TIMEOUT 300 SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)

@@ -2,3 +2,7 @@
 add_executable(studies_test test_studies.cpp)
 target_link_libraries(studies_test PRIVATE granular::studies granular::options GTest::gtest_main)
 gtest_discover_tests(studies_test PROPERTIES LABELS "studies")
+# reproduce --url on a daemon with the local executor: interrupted and rerun, no run
+# submitted twice, the report identical to the in-process one (~20 s).
+add_test(NAME studies.reproduce_url COMMAND ${CMAKE_SOURCE_DIR}/tests/slurm/reproduce.sh local $<TARGET_FILE:granulard>)
+set_tests_properties(studies.reproduce_url PROPERTIES LABELS "studies;e2e" TIMEOUT 400)

@@ -47,6 +47,7 @@ std::vector<std::string> experiment_tags() {
 }
 
 Plan make_plan(const ReproduceOptions& o) {
+  if (o.preset == "smoke") return smoke_plan(o);
   Plan plan;
   const bool quick = o.preset == "quick";
   const int S = o.seeds;

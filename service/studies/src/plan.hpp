@@ -20,5 +20,7 @@ struct Plan {
 
 /// Every experiment of `o.preset` with `o.seeds` seeds (the LAMMPS check has at least 3).
 Plan make_plan(const ReproduceOptions& o);
+/// The smoke preset's plan (plan_smoke.cpp): a few runs of seconds, for tests.
+Plan smoke_plan(const ReproduceOptions& o);
 
 }  // namespace granular::studies

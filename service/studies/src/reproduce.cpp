@@ -18,7 +18,8 @@ namespace {
 
 /// A reason the options cannot run, or empty.
 std::string bad_options(const ReproduceOptions& o) {
-  if (o.preset != "quick" && o.preset != "paper") return "unknown preset '" + o.preset + "' (quick or paper)";
+  if (o.preset != "quick" && o.preset != "paper" && o.preset != "smoke")
+    return "unknown preset '" + o.preset + "' (quick, paper or smoke)";
   if (o.seeds < 1 || o.out_dir.empty()) return "need --seeds >= 1 and --out DIR";
   const auto tags = experiment_tags();
   for (const auto& tag : o.only)
@@ -69,7 +70,7 @@ void print_estimate(const Plan& plan, const ReproduceOptions& o, std::ostream& l
 std::vector<RunOutput> run_plan(const Plan& plan, const ReproduceOptions& o, std::ostream& log, RunTotals& totals) {
   const auto t0 = std::chrono::steady_clock::now();
   std::size_t finished = 0;
-  auto results = run_pool(plan.jobs, o.workers, [&](std::size_t, const RunOutput& r) {
+  const auto on_done = [&](std::size_t, const RunOutput& r) {
     ++finished;
     const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     log << "  [" << finished << "/" << plan.jobs.size() << " " << f3(el / 60.0, 1) << " min] " << r.tag << " "
@@ -82,7 +83,8 @@ std::vector<RunOutput> run_plan(const Plan& plan, const ReproduceOptions& o, std
     }
     log << "\n";
     log.flush();
-  });
+  };
+  auto results = o.runner ? o.runner(plan.jobs, on_done) : run_pool(plan.jobs, o.workers, on_done);
   totals.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   for (const auto& r : results) totals.failures += !r.error.empty();
   return results;

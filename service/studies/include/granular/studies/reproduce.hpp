@@ -2,14 +2,22 @@
 // runs the experiments on a worker pool and writes SVG figures, CSV data and results.md.
 #pragma once
 
+#include <functional>
 #include <ostream>
 #include <string>
 #include <vector>
 
+#include "granular/studies/pool.hpp"
+
 namespace granular::studies {
 
+/// Runs a plan's jobs and returns their outputs in job order, calling `on_done` (serialised)
+/// after each: run_pool in this process, or a daemon's executor (granulard reproduce --url).
+using PlanRunner = std::function<std::vector<RunOutput>(
+    const std::vector<Job>& jobs, const std::function<void(std::size_t, const RunOutput&)>& on_done)>;
+
 struct ReproduceOptions {
-  std::string preset = "quick";  ///< quick | paper
+  std::string preset = "quick";  ///< quick | paper | smoke (a few runs of seconds, for tests)
   int seeds = 3;
   int workers = 2;
   std::string out_dir;
@@ -17,6 +25,7 @@ struct ReproduceOptions {
   /// Experiments to run (tags: theta_omega, heap_growth, heap_platform, phi_shape,
   /// phi_shape_paper_y, lammps); empty = all. The report leaves the others empty.
   std::vector<std::string> only;
+  PlanRunner runner;             ///< empty: run_pool on `workers` threads in this process
 };
 /// The experiment tags of a reproduction, in plan order.
 std::vector<std::string> experiment_tags();
