@@ -9,6 +9,7 @@ add_library(granular_service
   src/run_driver.cpp
   src/slurm.cpp
   src/slurm_executor.cpp
+  src/shared_files.cpp
   src/worker_endpoint.cpp
 )
 add_library(granular::service ALIAS granular_service)

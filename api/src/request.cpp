@@ -3,6 +3,7 @@
 // table of the chosen scenario; every problem names its field by JSON pointer.
 #include "granular/api/request.hpp"
 
+#include <cctype>
 #include <cmath>
 #include <algorithm>
 #include <cstdio>
@@ -23,6 +24,7 @@ using nlohmann::json;
 constexpr std::string_view kScenarioField = "scenario";
 constexpr std::string_view kPresetField = "preset";
 constexpr std::string_view kSeedField = "seed";
+constexpr std::string_view kExecutionField = "execution";
 constexpr std::int64_t kMaxInt64 = std::numeric_limits<std::int64_t>::max();
 
 std::string escape_token(const std::string& key) {
@@ -119,7 +121,7 @@ struct Walker {
   void walk(const json& obj, const std::string& prefix, int depth) {
     for (auto it = obj.begin(); it != obj.end(); ++it) {
       const std::string& key = it.key();
-      if (depth == 0 && (key == kScenarioField || key == kPresetField))
+      if (depth == 0 && (key == kScenarioField || key == kPresetField || key == kExecutionField))
         continue;  // handled by the caller
       const std::string ptr = prefix + "/" + escape_token(key);
       const auto found = table.find(ptr);
@@ -137,7 +139,7 @@ struct Walker {
       } else {
         auto known = children(prefix);
         if (depth == 0)
-          for (const auto f : {kScenarioField, kPresetField})
+          for (const auto f : {kScenarioField, kPresetField, kExecutionField})
             if (std::find(known.begin(), known.end(), f) == known.end()) known.emplace_back(f);
         structural.push_back({ptr, "", "unknown field " + quote(key) + "; known here: " + join(known)});
       }
@@ -206,6 +208,63 @@ struct Walker {
         break;
     }
     given.insert(ptr);
+  }
+};
+
+/// The request's /execution: how the daemon's executor runs it, which changes no result. So
+/// far only /execution/slurm, the run's own Slurm job options over the daemon's --slurm-*
+/// flags. Names are what sbatch takes without quoting (letters, digits, _ . -; at most 64),
+/// so nothing a request sends reaches sbatch's command line as another option.
+struct Execution {
+  json value = json::object();
+  std::vector<Issue> structural, values;  // 400, 422
+
+  void check(const json& v, const RunLimits& limits) {
+    const std::string top = "/" + std::string(kExecutionField);
+    if (!v.is_object()) return structural.push_back({top, "", "must be an object, got " + type_name(v)});
+    for (const auto& [key, sub] : v.items()) {
+      if (key != "slurm") {
+        structural.push_back({top + "/" + escape_token(key), "", "unknown field " + quote(key) + "; known here: slurm"});
+        continue;
+      }
+      if (!sub.is_object()) {
+        structural.push_back({top + "/slurm", "", "must be an object, got " + type_name(sub)});
+        continue;
+      }
+      if (!limits.slurm_executor)
+        values.push_back({top + "/slurm", "", "this daemon's executor is local: Slurm job options need a daemon started "
+                                              "with granulard serve --executor slurm"});
+      slurm(sub, top + "/slurm");
+    }
+  }
+
+  void slurm(const json& o, const std::string& at) {
+    for (const auto& [key, v] : o.items()) {
+      const std::string ptr = at + "/" + escape_token(key);
+      if (key == "partition" || key == "account" || key == "qos") {
+        if (!v.is_string()) {
+          structural.push_back({ptr, "", "must be a string, got " + type_name(v)});
+          continue;
+        }
+        const auto& s = v.get_ref<const std::string&>();
+        const bool safe = !s.empty() && s.size() <= 64 && std::all_of(s.begin(), s.end(), [](unsigned char c) {
+          return std::isalnum(c) || c == '_' || c == '.' || c == '-';
+        });
+        if (!safe) values.push_back({ptr, "", "must be 1 to 64 letters, digits, '_', '.' or '-'"});
+        else value["slurm"][key] = s;
+      } else if (key == "time_limit_minutes") {
+        // A year at most: a larger --time is the cluster's to refuse, not a number to overflow.
+        if (!v.is_number_integer() && !(v.is_number_float() && v.get<double>() == std::floor(v.get<double>()))) {
+          structural.push_back({ptr, "", "must be an integer, got " + type_name(v)});
+          continue;
+        }
+        const double m = v.get<double>();
+        if (m < 1 || m > 527040) values.push_back({ptr, "", "out of bounds: " + fmt_num(m) + " not in [1, 527040] minutes"});
+        else value["slurm"][key] = static_cast<std::int64_t>(m);
+      } else {
+        structural.push_back({ptr, "", "unknown field " + quote(key) + "; known here: account, partition, qos, time_limit_minutes"});
+      }
+    }
   }
 };
 
@@ -340,6 +399,10 @@ std::variant<ParsedRequest, Problem> parse_run_request(std::string_view body, co
 
   Walker w{table, other_groups, params, {}, {}, {}};
   w.walk(doc, "", 0);
+  Execution exec;
+  if (auto e = doc.find(std::string(kExecutionField)); e != doc.end()) exec.check(*e, limits);
+  w.structural.insert(w.structural.end(), exec.structural.begin(), exec.structural.end());
+  w.values.insert(w.values.end(), exec.values.begin(), exec.values.end());
   if (!w.structural.empty()) return field_problem(400, "Invalid request", std::move(w.structural));
   if (!w.values.empty()) return field_problem(422, "Invalid parameters", std::move(w.values));
 
@@ -362,6 +425,7 @@ std::variant<ParsedRequest, Problem> parse_run_request(std::string_view body, co
   ParsedRequest out;
   out.params = params;
   out.resolved = params_to_json(params);
+  if (!exec.value.empty()) out.resolved[std::string(kExecutionField)] = exec.value;
   out.param_hash = param_hash(out.resolved, engine::engine_version());
   return out;
 }
@@ -427,10 +491,11 @@ scenes::ScenarioParams params_from_json(const json& resolved) {
 
 std::string param_hash(const json& resolved, std::string_view engine_version) {
   json p = resolved;
-  // Neither changes the physics: threads must not (deterministic engine) and the preset
+  // None changes the physics: threads must not (deterministic engine) and the preset
   // name is only a shorthand for values that are all resolved here.
   p.erase(std::string(kPresetField));
   p.erase("threads");
+  p.erase(std::string(kExecutionField));  // where the run executes, not what it computes
   json seed = p.contains(std::string(kSeedField)) ? p[std::string(kSeedField)] : json();
   const json identity = {{"params", p}, {"seed", seed}, {"engine_version", std::string(engine_version)}};
   return sha256_hex(identity.dump(-1, ' ', false, json::error_handler_t::replace));

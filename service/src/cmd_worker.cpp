@@ -9,19 +9,19 @@
 #include <signal.h>
 
 #include <cerrno>
+#include <algorithm>
 #include <charconv>
 #include <chrono>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
-#include <fstream>
-#include <sstream>
 #include <thread>
 
 #include <httplib.h>
 #include <nlohmann/json.hpp>
 
 #include "commands.hpp"
+#include "frames.hpp"
 #include "run_driver.hpp"
 #include "slurm_internal.hpp"
 
@@ -37,11 +37,9 @@ struct Refused : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+/// A one-line file (token, daemon address) without its line end.
 std::string read_text(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  std::string s = ss.str();
+  std::string s = read_whole_file(p);
   while (!s.empty() && (s.back() == '\n' || s.back() == '\r' || s.back() == ' ')) s.pop_back();
   return s;
 }
@@ -95,13 +93,39 @@ class Channel {
 
   /// A record: posted, or spooled while the daemon is unreachable (or records wait in the spool).
   void deliver(WorkerOp op) {
-    if (op.kind == "event" || op.kind == "samples" || op.kind == "checkpoint") op.k = next_k_++;
+    // A record over the endpoint's body limit would be refused (413) or cut off mid-body
+    // every time it is sent: the run fails instead, naming the limit.
+    if (max_body_ > 0 && op.body.size() > max_body_) too_large(op);
+    const bool numbered = op.kind == "event" || op.kind == "samples" || op.kind == "checkpoint";
+    if (numbered) op.k = next_k_++;
     if (!spooled_.empty()) drain(false);
     if (spooled_.empty()) {
-      if (auto r = exchange(op)) return check(**r);
+      if (auto r = exchange(op)) {
+        if ((*r)->status == 413) {
+          if (numbered) --next_k_;  // not taken: the failure takes its place
+          too_large(op);
+        }
+        return check(**r);
+      }
     }
     spool(op);
   }
+  /// The live picture: posted when the daemon answers and no record waits in the spool (a
+  /// picture is not a record: never spooled, never retried), at most one per `live_gap_`,
+  /// which grows with the frame so that pictures take at most ~4 MB/s of the link.
+  void post_live(std::string body) {
+    const auto now = Clock::now();
+    if (now < next_live_ || !spooled_.empty()) return;
+    if (max_body_ > 0 && body.size() > max_body_) return;
+    next_live_ = now + std::chrono::duration_cast<Clock::duration>(
+                           std::chrono::duration<double>(std::max(0.25, static_cast<double>(body.size()) / 4e6)));
+    WorkerOp op;
+    op.kind = "live";
+    op.body = std::move(body);
+    exchange(op);
+  }
+  /// The worker endpoint's body limit (from the start answer; 0 = not known).
+  void set_max_body(std::size_t bytes) { max_body_ = bytes; }
 
   /// Delivers the spool in order; `patient` waits (up to `seconds`) for the daemon.
   bool drain(bool patient, double seconds = 0) {
@@ -109,7 +133,7 @@ class Channel {
     if (!patient && std::chrono::duration<double>(t0 - last_try_).count() < 2.0) return spooled_.empty();
     last_try_ = t0;
     while (!spooled_.empty()) {
-      const auto text = read_text_raw(spooled_.front());
+      const auto text = read_whole_file(spooled_.front());
       auto op = decode_spooled(text);
       if (!op) throw std::runtime_error("unreadable spool file " + spooled_.front().string());
       auto r = exchange(*op);
@@ -131,11 +155,15 @@ class Channel {
   void set_records(std::int64_t k) { next_k_ = k; }
 
  private:
-  static std::string read_text_raw(const fs::path& p) {
-    std::ifstream in(p, std::ios::binary);
-    std::stringstream ss;
-    ss << in.rdbuf();
-    return ss.str();
+  [[noreturn]] void too_large(const WorkerOp& op) {
+    const std::string reason = "a " + op.kind + " record of " + std::to_string(op.body.size()) +
+                               " bytes is over the worker endpoint's limit of " + std::to_string(max_body_) +
+                               " bytes (granulard serve --worker-max-body)";
+    WorkerOp failed;
+    failed.kind = "event";
+    failed.body = json{{"type", "failed"}, {"payload", {{"reason", reason}}}}.dump();
+    deliver(failed);
+    throw Refused(reason);
   }
   void check(const httplib::Response& r) {
     if (r.status == 200) return;
@@ -147,12 +175,7 @@ class Channel {
     char name[32];
     std::snprintf(name, sizeof name, "%010lld.op", static_cast<long long>(seq_++));
     const auto path = dir / name;
-    {
-      std::ofstream f(path.string() + ".tmp", std::ios::binary | std::ios::trunc);
-      f << encode_spooled(op);
-      if (!f) throw std::runtime_error("cannot spool to " + dir.string());
-    }
-    fs::rename(path.string() + ".tmp", path);
+    replace_file(path, encode_spooled(op));
     if (spooled_.empty()) std::fprintf(stderr, "granulard worker: daemon unreachable; spooling to %s\n", dir.c_str());
     spooled_.push_back(path);
   }
@@ -164,8 +187,9 @@ class Channel {
   std::string fixed_url_;
   fs::path spool_;
   std::int64_t next_k_ = 0, seq_ = 0;
+  std::size_t max_body_ = 0;
   std::vector<fs::path> spooled_;
-  Clock::time_point last_try_{};
+  Clock::time_point last_try_{}, next_live_{};
 };
 
 class HttpSink final : public RunSink {
@@ -225,8 +249,7 @@ class HttpSink final : public RunSink {
     op.body = json{{"frames", arr}}.dump();
     ch_.deliver(op);
   }
-  // The live picture stays with local runs: a job's frames reach the daemon as stored ones.
-  void publish_live(scenes::Frame) override {}
+  void publish_live(scenes::Frame frame) override { ch_.post_live(frame_json(stored_frame(std::move(frame))).dump()); }
 
   double trajectory_bytes_ = 0;
 
@@ -285,16 +308,9 @@ int cmd_worker(int argc, char** argv) {
     if (r->status != 200) throw Refused("the daemon refused the start (" + std::to_string(r->status) + "): " + r->body);
     const json s = json::parse(r->body);
     SchedulerOptions o;
-    const auto& so = s.at("options");
-    o.checkpoint_steps = so.at("checkpoint_steps").get<std::uint64_t>();
-    o.checkpoint_seconds = so.at("checkpoint_seconds").get<double>();
-    o.progress_seconds = so.at("progress_seconds").get<double>();
-    o.sample_batch = so.at("sample_batch").get<std::size_t>();
-    o.chunk_seconds = so.at("chunk_seconds").get<double>();
-    o.max_trajectory_bytes = so.at("max_trajectory_bytes").get<double>();
-    o.max_samples_per_series = so.at("max_samples_per_series").get<double>();
-    o.max_run_bytes = so.at("max_run_bytes").get<double>();
+    recording_options_from_json(s.at("options"), o);
     ch.set_records(s.at("records").get<std::int64_t>());
+    ch.set_max_body(s.value("max_body", std::size_t{0}));
     HttpSink sink(ch);
     sink.trajectory_bytes_ = s.at("trajectory_bytes").get<double>();
     RunInput in{run, s.at("params"), s.at("status").get<std::string>(), s.at("progress").get<std::string>(),

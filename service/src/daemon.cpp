@@ -6,7 +6,6 @@
 
 #include <chrono>
 #include <filesystem>
-#include <fstream>
 #include <stdexcept>
 
 #include "granular/service/event_types.hpp"
@@ -28,6 +27,7 @@ Daemon::Daemon(DaemonOptions options) : options_(std::move(options)) {
   options_.api.max_queued = options_.scheduler.max_queued;
   options_.scheduler.max_trajectory_bytes = options_.api.max_trajectory_bytes;
   options_.api.run_limits.max_threads = options_.scheduler.threads_per_run;
+  options_.api.run_limits.slurm_executor = options_.executor == "slurm";
   // The running run's bound is the submission's unless a test sets a lower one.
   if (options_.scheduler.max_samples_per_series <= 0)
     options_.scheduler.max_samples_per_series = options_.api.run_limits.max_samples_per_series;
@@ -67,12 +67,7 @@ void Daemon::start_worker_endpoint() {
   // Jobs read the endpoint's address from the shared folder each time they connect, so a
   // restarted daemon on another port is found again.
   const std::string url = sl.worker_url.empty() ? "http://" + sl.worker_host + ":" + std::to_string(port) : sl.worker_url;
-  const auto file = std::filesystem::path(sl.spool) / "daemon-url";
-  {
-    std::ofstream f(file.string() + ".tmp", std::ios::trunc);
-    f << url << "\n";
-  }
-  std::filesystem::rename(file.string() + ".tmp", file);
+  replace_file(std::filesystem::path(sl.spool) / "daemon-url", url + "\n");
 }
 
 Daemon::~Daemon() { stop(); }

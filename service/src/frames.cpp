@@ -2,15 +2,29 @@
 
 namespace granular::service {
 
-storage::TrajectoryFrame stored_frame(scenes::Frame&& f) {
-  storage::TrajectoryFrame out;
-  out.step = static_cast<std::int64_t>(f.step);
+namespace {
+/// A frame moved into the other type (scene <-> store): the same arrays, the kind recoded.
+template <class To, class From, class Kind>
+To moved_frame(From&& f, Kind kind_of) {
+  To out;
+  out.step = static_cast<decltype(out.step)>(f.step);
   out.t = f.t;
   out.x = std::move(f.x), out.y = std::move(f.y), out.vx = std::move(f.vx), out.vy = std::move(f.vy);
   out.wz = std::move(f.wz), out.radius = std::move(f.radius), out.grain = std::move(f.grain);
   out.kind.reserve(f.kind.size());
-  for (const auto k : f.kind) out.kind.push_back(static_cast<std::uint8_t>(k));
+  for (const auto k : f.kind) out.kind.push_back(kind_of(k));
   return out;
+}
+}  // namespace
+
+storage::TrajectoryFrame stored_frame(scenes::Frame&& f) {
+  return moved_frame<storage::TrajectoryFrame>(std::move(f), [](scenes::SphereKind k) { return static_cast<std::uint8_t>(k); });
+}
+
+scenes::Frame scene_frame(storage::TrajectoryFrame&& f) {
+  return moved_frame<scenes::Frame>(std::move(f), [](std::uint8_t k) {
+    return k == 0 ? scenes::SphereKind::grain : scenes::SphereKind::wall;
+  });
 }
 
 void LiveFrames::publish(const std::string& run_id, scenes::Frame frame) {

@@ -15,6 +15,8 @@ namespace granular::service {
 
 /// The scene's frame as the store keeps it (the arrays are moved, not copied).
 storage::TrajectoryFrame stored_frame(scenes::Frame&& f);
+/// The inverse: a stored (or sent) frame as the scene's, for the live picture of a job's run.
+scenes::Frame scene_frame(storage::TrajectoryFrame&& f);
 
 /// The latest frame of each running run: one per run, replaced at the sampling interval. When
 /// a run ends its frame is kept among the last kKeptEnded ended runs' (a page that asks just

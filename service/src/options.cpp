@@ -54,6 +54,8 @@ const char* const kServeUsage =
     "  --slurm-spool DIR     shared folder for job scripts, tokens, logs and the workers' spool\n"
     "                        (default DB.slurm; must be the same path on the compute nodes)\n"
     "  --slurm-poll S        seconds between job-state reads (squeue; default 1)\n"
+    "  --slurm-drain-seconds S  how long a job whose run has ended waits for an unreachable daemon\n"
+    "                        before it leaves its records spooled for the daemon (default 120)\n"
     "  --worker-host H, --worker-port N  the worker endpoint's address (default 127.0.0.1, any port)\n"
     "  --worker-url U        the address jobs connect to (default http://H:N)\n"
     "  --worker-command PATH the granulard a job runs (default this binary)\n"
@@ -136,6 +138,7 @@ std::optional<std::string> parse_serve_args(int argc, char** argv, DaemonOptions
     else if (a == "--slurm-max-attempts") ok = parse_num(v, o.slurm.max_attempts) && o.slurm.max_attempts >= 1 && o.slurm.max_attempts <= 100;
     else if (a == "--slurm-spool") o.slurm.spool = v;
     else if (a == "--slurm-poll") ok = parse_positive(v, o.slurm.poll_seconds) && o.slurm.poll_seconds <= 600;
+    else if (a == "--slurm-drain-seconds") ok = parse_num(v, o.slurm.drain_seconds) && o.slurm.drain_seconds >= 0 && o.slurm.drain_seconds <= 86400;
     else if (a == "--worker-host") o.slurm.worker_host = v;
     else if (a == "--worker-port") ok = parse_num(v, o.slurm.worker_port) && o.slurm.worker_port >= 0 && o.slurm.worker_port < 65536;
     else if (a == "--worker-url") o.slurm.worker_url = v;

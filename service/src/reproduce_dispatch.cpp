@@ -102,7 +102,13 @@ void read_back(Daemon& d, const std::string& id, const json& run, studies::RunOu
     if (!page.value("more", false)) break;
     after = page.at("next_after").get<std::int64_t>();
   }
-  const auto fr = d.call("GET", base + "/frame.json");
+  // A run's status turns terminal a moment before its executor retires the live picture;
+  // the final frame is the saved state, so a "live" answer is asked again.
+  auto fr = d.call("GET", base + "/frame.json");
+  for (int i = 0; i < 100 && fr.status == 200 && json::parse(fr.body).value("source", "") == "live"; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    fr = d.call("GET", base + "/frame.json");
+  }
   if (fr.status == 200) {
     const json f = json::parse(fr.body);
     auto& o = out.final_frame;

@@ -32,15 +32,11 @@ class StoreSink final : public RunSink {
   void append(const std::string& type, const std::string& payload) override { s_.append(st_, id_, type, payload); }
   void append_samples(const std::vector<storage::SampleRow>& samples) override {
     std::lock_guard lock(st_.m);
-    const auto rec = s_.store_.append_samples(id_, st_.version, samples);
-    st_.version = rec.version;
-    s_.committed(id_, rec.seq);
+    s_.took(st_, id_, s_.store_.append_samples(id_, st_.version, samples));
   }
   void put_checkpoint(const storage::Checkpoint& cp) override {
     std::lock_guard lock(st_.m);
-    const auto rec = s_.store_.put_checkpoint(id_, st_.version, cp);
-    st_.version = rec.version;
-    s_.committed(id_, rec.seq);
+    s_.took(st_, id_, s_.store_.put_checkpoint(id_, st_.version, cp));
   }
   void put_frames(const std::vector<storage::TrajectoryFrame>& frames) override { s_.store_.put_frames(id_, frames); }
   void publish_live(scenes::Frame frame) override { s_.live_->publish(id_, std::move(frame)); }
@@ -64,6 +60,27 @@ std::string new_run_id() {
   char buf[24];
   std::snprintf(buf, sizeof buf, "r%016llx", static_cast<unsigned long long>(v));
   return buf;
+}
+
+namespace {
+/// Calls f(name, member) for each recording option: the one list of recording_options_*.
+template <class Options, class F>
+void each_recording_option(Options& o, F&& f) {
+  f("checkpoint_steps", o.checkpoint_steps), f("checkpoint_seconds", o.checkpoint_seconds);
+  f("progress_seconds", o.progress_seconds), f("sample_batch", o.sample_batch), f("chunk_seconds", o.chunk_seconds);
+  f("max_trajectory_bytes", o.max_trajectory_bytes), f("max_samples_per_series", o.max_samples_per_series);
+  f("max_run_bytes", o.max_run_bytes);
+}
+}  // namespace
+
+json recording_options_to_json(const SchedulerOptions& o) {
+  json j = json::object();
+  each_recording_option(o, [&](const char* name, const auto& v) { j[name] = v; });
+  return j;
+}
+
+void recording_options_from_json(const json& j, SchedulerOptions& o) {
+  each_recording_option(o, [&](const char* name, auto& v) { j.at(name).get_to(v); });
 }
 
 Scheduler::Scheduler(storage::Store& store, SchedulerOptions options) : store_(store), options_(options) {
@@ -105,7 +122,10 @@ storage::EventRecord Scheduler::append(RunState& st, const std::string& id, cons
 
 storage::EventRecord Scheduler::append_locked(RunState& st, const std::string& id, const std::string& type,
                                               const std::string& payload) {
-  auto rec = store_.append(id, st.version, type, payload);
+  return took(st, id, store_.append(id, st.version, type, payload));
+}
+
+const storage::EventRecord& Scheduler::took(RunState& st, const std::string& id, const storage::EventRecord& rec) {
   st.version = rec.version;
   committed(id, rec.seq);
   return rec;
@@ -133,10 +153,8 @@ void Scheduler::recover() {
     auto st = track(row.id, row.version, row.last_seq);
     if (row.cancel_requested) {
       // The user asked for a cancel before the stop: honour it rather than resume.
-      const auto rec = store_.append(row.id, st->version, "cancelled", json{{"reason", "cancelled by request"}}.dump());
-      st->version = rec.version;
+      took(*st, row.id, store_.append(row.id, st->version, "cancelled", json{{"reason", "cancelled by request"}}.dump()));
       runs_.erase(row.id);
-      committed(row.id, rec.seq);
       continue;
     }
     queue_.push_back(row.id);
@@ -235,9 +253,7 @@ api::CancelOutcome Scheduler::cancel(const std::string& run_id) {
   if (api::is_terminal_status(row->status)) return api::CancelOutcome::already_terminal;
   st->stop_build = true;
   if (!st->cancel.exchange(true)) {
-    const auto rec = store_.append(run_id, st->version, "cancel_requested", json{{"source", "api"}}.dump());
-    st->version = rec.version;
-    committed(run_id, rec.seq);
+    took(*st, run_id, store_.append(run_id, st->version, "cancel_requested", json{{"source", "api"}}.dump()));
   }
   if (options_.slurm) cv_.notify_all();  // the run's thread scancels its job now
   return api::CancelOutcome::requested;

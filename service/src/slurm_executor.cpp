@@ -10,7 +10,6 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <random>
 
 #include "granular/api/request.hpp"
@@ -42,17 +41,6 @@ std::string shell_quote(const std::string& s) {
   return out + "'";
 }
 
-void write_private(const fs::path& path, const std::string& text, mode_t mode) {
-  const auto tmp = path.string() + ".tmp";
-  {
-    std::ofstream f(tmp, std::ios::trunc);
-    f << text;
-    if (!f) throw std::runtime_error("cannot write " + tmp);
-  }
-  ::chmod(tmp.c_str(), mode);
-  fs::rename(tmp, path);
-}
-
 }  // namespace
 
 std::vector<storage::EventType> slurm_event_types() {
@@ -78,7 +66,11 @@ bool Scheduler::submit_job(const std::string& id, RunState& st) {
   const json params = json::parse(row->params);
   const auto p = api::params_from_json(params);
   const int cpus = std::max(1, std::min(p.threads, options_.threads_per_run));
-  int minutes = o.time_limit_minutes;
+  // The run's own job options (/execution/slurm, checked at submit) over the daemon's flags.
+  const json own = params.value(json::json_pointer("/execution/slurm"), json::object());
+  const std::string partition = own.value("partition", o.partition), account = own.value("account", o.account),
+                    qos = own.value("qos", o.qos);
+  int minutes = own.value("time_limit_minutes", o.time_limit_minutes);
   if (minutes <= 0) {
     double wall = 0;
     const auto est = scenes::estimate_validated(p, cost_model());
@@ -91,22 +83,22 @@ bool Scheduler::submit_job(const std::string& id, RunState& st) {
   fs::create_directories(dir);
   ::chmod(dir.c_str(), 0700);  // the token and the spool are the run's own
   const auto token_file = dir / ("token-a" + std::to_string(attempt));
-  write_private(token_file, token, 0600);
+  replace_file(token_file, token, 0600);
   const auto script = dir / ("job-a" + std::to_string(attempt) + ".sh");
-  write_private(script,
+  replace_file(script,
                 "#!/bin/sh\n# granulard run " + id + ", attempt " + std::to_string(attempt) + "\nexec " +
                     shell_quote(o.worker_command) + " worker --run " + shell_quote(id) + " --attempt " +
                     std::to_string(attempt) + " --token-file " + shell_quote(token_file.string()) + " --spool " +
                     shell_quote(dir.string()) + " --url-file " + shell_quote((fs::path(o.spool) / "daemon-url").string()) +
-                    "\n",
+                    " --drain-seconds " + std::to_string(o.drain_seconds) + "\n",
                 0700);
   std::vector<std::string> argv = {"sbatch", "--parsable", "--job-name=granulard-" + id, "--ntasks=1",
                                    "--cpus-per-task=" + std::to_string(cpus), "--time=" + std::to_string(minutes),
                                    "--output=" + (dir / ("job-a" + std::to_string(attempt) + "-%j.log")).string(),
                                    "--chdir=" + dir.string()};
-  if (!o.partition.empty()) argv.push_back("--partition=" + o.partition);
-  if (!o.account.empty()) argv.push_back("--account=" + o.account);
-  if (!o.qos.empty()) argv.push_back("--qos=" + o.qos);
+  if (!partition.empty()) argv.push_back("--partition=" + partition);
+  if (!account.empty()) argv.push_back("--account=" + account);
+  if (!qos.empty()) argv.push_back("--qos=" + qos);
   argv.push_back(script.string());
   const auto r = run_command(argv);
   std::string job = r.output.substr(0, r.output.find_first_of(";\n"));
@@ -119,7 +111,7 @@ bool Scheduler::submit_job(const std::string& id, RunState& st) {
   std::lock_guard lock(st.m);
   append_locked(st, id, "job_submitted",
                 json{{"attempt", attempt}, {"job_id", job}, {"cpus", cpus}, {"time_limit_minutes", minutes},
-                     {"partition", o.partition}, {"account", o.account}, {"qos", o.qos},
+                     {"partition", partition}, {"account", account}, {"qos", qos},
                      {"token_sha256", token_sha256}}
                     .dump());
   st.attempt = attempt;
@@ -230,10 +222,8 @@ void Scheduler::recover_slurm() {
     }
     if (st->job_id.empty() && row.status == "running") {
       // Left running by a local daemon: no job behind it.
-      const auto rec = store_.append(row.id, st->version, "interrupted",
-                                     json{{"reason", "the daemon stopped without checkpointing (crash or kill)"}}.dump());
-      st->version = rec.version;
-      committed(row.id, rec.seq);
+      took(*st, row.id, store_.append(row.id, st->version, "interrupted",
+                                      json{{"reason", "the daemon stopped without checkpointing (crash or kill)"}}.dump()));
     }
     if (row.cancel_requested) st->cancel = true;  // the thread scancels its job, or records the cancel
     if (!st->job_id.empty()) ++reattached;

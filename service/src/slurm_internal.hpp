@@ -24,6 +24,13 @@ std::filesystem::path run_spool(const SlurmOptions& o, const std::string& id);
 /// the worker's sequence number so that they are ingested in order.
 std::filesystem::path attempt_spool(const std::filesystem::path& run_dir, int attempt);
 
+/// The whole file, its bytes as they are ("" when it cannot be read).
+std::string read_whole_file(const std::filesystem::path& p);
+/// `text` written to path.tmp, given `mode` (0 = the umask's), then renamed over `path`: a
+/// reader on the shared folder sees the old file or the new one, never a part. Throws when
+/// it cannot write.
+void replace_file(const std::filesystem::path& path, const std::string& text, unsigned mode = 0);
+
 /// A spooled record: a JSON header line {"kind","k","query"} and the body after it.
 std::string encode_spooled(const WorkerOp& op);
 std::optional<WorkerOp> decode_spooled(const std::string& text);

@@ -7,13 +7,12 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
-#include <sstream>
 
 #include "granular/api/api.hpp"
 #include "granular/api/request.hpp"
 #include "granular/service/event_types.hpp"
 #include "granular/service/scheduler.hpp"
+#include "frames.hpp"
 #include "slurm_internal.hpp"
 
 namespace granular::service {
@@ -139,11 +138,7 @@ WorkerAnswer Scheduler::worker_op(const WorkerOp& op, bool spooled) {
       return ok({{"params", json::parse(row->params)}, {"status", row->status}, {"progress", row->progress},
                  {"records", st->worker_records}, {"threads_per_run", o.threads_per_run},
                  {"trajectory_bytes", store_.trajectory_info(id).bytes},
-                 {"options",
-                  {{"checkpoint_steps", o.checkpoint_steps}, {"checkpoint_seconds", o.checkpoint_seconds},
-                   {"progress_seconds", o.progress_seconds}, {"sample_batch", o.sample_batch},
-                   {"chunk_seconds", o.chunk_seconds}, {"max_trajectory_bytes", o.max_trajectory_bytes},
-                   {"max_samples_per_series", o.max_samples_per_series}, {"max_run_bytes", o.max_run_bytes}}}});
+                 {"max_body", options_.slurm->worker_max_body}, {"options", recording_options_to_json(o)}});
     }
     if (op.kind == "get_checkpoint") {
       const auto back = number_of<int>(op.query, "back");
@@ -170,6 +165,12 @@ WorkerAnswer Scheduler::worker_op(const WorkerOp& op, bool spooled) {
       std::vector<storage::TrajectoryFrame> frames;
       for (const auto& f : body["frames"]) frames.push_back(frame_from_json(f));
       store_.put_frames(id, frames);  // a frame stored already is replaced: a resend is harmless
+      return ok();
+    }
+    if (op.kind == "live") {
+      // The job's live picture (GET /runs/{id}/frame.json), as a local run's: memory only.
+      const json body = json::parse(op.body, nullptr, false);
+      live_->publish(id, scene_frame(frame_from_json(body)));
       return ok();
     }
     if (op.kind == "discard_frames") {
@@ -215,9 +216,12 @@ WorkerAnswer Scheduler::worker_op(const WorkerOp& op, bool spooled) {
       storage::Checkpoint cp{id, *step, sim_time, std::vector<std::uint8_t>(op.body.begin(), op.body.end())};
       rec = store_.put_checkpoint(id, st->version, cp);
     }
-    st->version = rec.version;
+    took(*st, id, rec);
     ++st->worker_records;
-    committed(id, rec.seq);
+    // The run is over in the store: frame.json shows its saved state from now on, not the
+    // live picture the slot would keep until it notices the job's end.
+    if (op.kind == "event" && (rec.type == "completed" || rec.type == "failed" || rec.type == "interrupted"))
+      live_->retire(id);
     return ok({{"seq", rec.seq}});
   } catch (const storage::InvalidInputError& e) {
     return problem(422, e.what());
@@ -242,10 +246,7 @@ void Scheduler::ingest_spool(const std::string& id, int attempt) {
   std::sort(files.begin(), files.end());
   int taken = 0;
   for (const auto& f : files) {
-    std::ifstream in(f, std::ios::binary);
-    std::stringstream ss;
-    ss << in.rdbuf();
-    auto op = decode_spooled(ss.str());
+    auto op = decode_spooled(read_whole_file(f));
     if (!op) {
       std::fprintf(stderr, "granulard: run %s: spooled record %s is unreadable; left in place\n", id.c_str(),
                    f.filename().c_str());
@@ -291,17 +292,22 @@ void install_worker_endpoint(httplib::Server& server, Scheduler& scheduler, cons
   server.Get(prefix + "(start|checkpoint)", [&scheduler, to_op, answer](const httplib::Request& req, httplib::Response& res) {
     answer(res, scheduler.worker_op(to_op(req, req.matches[2] == "start" ? "start" : "get_checkpoint")));
   });
-  server.Post(prefix + "(events|samples|checkpoint|frames|discard_frames)",
+  server.Post(prefix + "(events|samples|checkpoint|frames|discard_frames|live)",
               [&scheduler, to_op, answer, max_body](const httplib::Request& req, httplib::Response& res,
                                                     const httplib::ContentReader& read) {
                 auto op = to_op(req, req.matches[2] == "events" ? "event" : std::string(req.matches[2]));
                 bool over = false;
-                read([&](const char* data, std::size_t n) {
+                // read() is false when httplib itself refused the body: a Content-Length over
+                // the limit (it skips the body and would answer 413, but this answer wins) or
+                // a broken connection. Either way there is no record to take.
+                const bool whole = read([&](const char* data, std::size_t n) {
                   if (op.body.size() + n > max_body) return !(over = true);
                   op.body.append(data, n);
                   return true;
                 });
-                if (over) return answer(res, problem(413, "body over --worker-max-body"));
+                if (over || !whole)
+                  return answer(res, problem(413, "the body is over --worker-max-body (" + std::to_string(max_body) +
+                                                      " bytes) or was cut off"));
                 answer(res, scheduler.worker_op(op));
               });
   server.set_exception_handler([](const httplib::Request&, httplib::Response& res, std::exception_ptr) {

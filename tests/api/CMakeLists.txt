@@ -2,6 +2,7 @@
 add_executable(api_test
   test_request.cpp
   test_fuzz_regressions.cpp
+  test_execution.cpp
 )
 target_link_libraries(api_test PRIVATE granular::api granular::options GTest::gtest_main)
 target_compile_definitions(api_test PRIVATE FUZZ_CORPUS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/fuzz_regressions")

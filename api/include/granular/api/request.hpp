@@ -32,6 +32,7 @@ struct RunLimits {
   double max_samples_per_series = 1e6;  ///< --max-samples-per-series
   double max_run_bytes = 2e9;           ///< --max-run-bytes: what a run adds to the database
   double max_wall_seconds = 86400;      ///< --max-wall-seconds: estimated wall time on one thread
+  bool slurm_executor = false;  ///< --executor slurm: a request may carry /execution/slurm job options
 };
 
 /// The setup-cost limits a run exceeds, each naming the field that drives it and the limit

@@ -65,6 +65,11 @@ struct SchedulerOptions {
   /// With it each worker thread holds one Slurm job at a time (--workers = jobs at once).
   std::shared_ptr<const SlurmOptions> slurm;
 };
+/// The options that shape how a run is recorded (checkpoints, progress, batches, chunks,
+/// volume bounds), which the daemon hands a Slurm job's worker: one list for both ends.
+nlohmann::json recording_options_to_json(const SchedulerOptions& o);
+/// Sets those options of `o` from recording_options_to_json's output; throws on a missing one.
+void recording_options_from_json(const nlohmann::json& j, SchedulerOptions& o);
 
 class Scheduler final : public api::Backend {
  public:
@@ -128,6 +133,9 @@ class Scheduler final : public api::Backend {
   void ingest_spool(const std::string& id, int attempt);
   storage::EventRecord append_locked(RunState& st, const std::string& id, const std::string& type,
                                      const std::string& payload);
+  /// Takes a record just appended to the run (any kind): the run's next expected version,
+  /// and its seq for the streams. Returns it.
+  const storage::EventRecord& took(RunState& st, const std::string& id, const storage::EventRecord& rec);
 
   storage::Store& store_;
   SchedulerOptions options_;

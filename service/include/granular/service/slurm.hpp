@@ -29,6 +29,9 @@ struct SlurmOptions {
   std::string worker_command;           ///< the granulard a job runs ("" = this binary)
   std::size_t worker_max_body = 64u << 20;  ///< worker endpoint bodies (checkpoints reach ~10 MB)
   double poll_seconds = 1.0;            ///< how often job states are read (squeue)
+  /// How long a worker whose run has ended waits for an unreachable daemon before it leaves
+  /// its records spooled for the daemon to ingest when the job has ended (worker --drain-seconds).
+  double drain_seconds = 120.0;
 };
 
 /// What a Slurm call returned: exit status and output (stdout and stderr together).
