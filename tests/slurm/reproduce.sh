@@ -13,7 +13,7 @@ here=$(cd "$(dirname "$0")" && pwd)
 
 # shellcheck source=tests/slurm/lib.sh
 . "$here/lib.sh"
-URL_d='' PID_d=''  # set by daemon()
+URL_d=''  # set by daemon()
 if [ "$mode" = slurm ]; then
   start_cluster "$port"
   executor=(--executor slurm --workers 4 --slurm-poll 0.3)
