@@ -5,7 +5,8 @@
 #   2. the whole plan (9 runs) is run again: the 6 runs from before are found by their
 #      Idempotency-Key (none submitted twice), 3 are new;
 #   3. the daemon holds exactly 9 runs, each submitted once (slurm: one job each), and the
-#      report's data (CSV, figures) are byte-identical to the in-process reproduce's.
+#      report's data (CSV, figures) are byte-identical to the in-process reproduce's;
+#   4. (local) the daemon answers 422 naming /execution/slurm to a run asking for Slurm options.
 # Usage: reproduce.sh local|slurm GRANULARD [PORT]
 set -euo pipefail
 mode=${1:?local|slurm}; bin=${2:?granulard binary}; port=${3:-26837}
@@ -69,4 +70,11 @@ for f in "$dir"/ref/*.csv "$dir"/ref/*.svg; do
     cmp -s "$f" "$dir/again/$name" || fail "$name differs from the in-process reproduce's"
   fi
 done
+if [ "$mode" = local ]; then  # a local daemon refuses Slurm job options rather than ignore them
+  answer=$(curl -s -w '\n%{http_code}' -X POST "$URL_d/runs" -H 'Content-Type: application/json' \
+    -d '{"scenario":"drum","execution":{"slurm":{"partition":"debug"}}}')
+  [ "$(tail -1 <<<"$answer")" = 422 ] || fail "a local daemon's answer to /execution/slurm: $answer"
+  head -1 <<<"$answer" | jq -e '.errors[0].pointer == "/execution/slurm"' >/dev/null ||
+    fail "a local daemon's 422 does not name /execution/slurm: $answer"
+fi
 echo "reproduce --url ($mode): all cases passed"
