@@ -35,6 +35,19 @@ json run_request_schema() {
   json props = {{"scenario", {{"type", "string"}, {"enum", scenes::scene_names()}}},
                 {"preset", {{"type", "string"}}},
                 {"seed", {{"type", "integer"}, {"minimum", 0}}}};
+  // How the executor runs it (docs/cluster.md); checked in request.cpp (Execution).
+  const json slurm_name = {{"type", "string"}, {"pattern", "^[A-Za-z0-9_.-]{1,64}$"}};
+  props["execution"] = {
+      {"type", "object"},
+      {"description", "the run's own Slurm job options over the daemon's --slurm-* flags; a local-executor daemon answers 422"},
+      {"additionalProperties", false},
+      {"properties",
+       {{"slurm",
+         {{"type", "object"},
+          {"additionalProperties", false},
+          {"properties",
+           {{"partition", slurm_name}, {"account", slurm_name}, {"qos", slurm_name},
+            {"time_limit_minutes", {{"type", "integer"}, {"minimum", 1}, {"maximum", 527040}}}}}}}}}};
   for (const auto& name : scenes::scene_names())
     for (const auto& info : scenes::parameter_table(name)) {
       const auto slash = info.pointer.find('/', 1);
