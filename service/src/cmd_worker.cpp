@@ -93,14 +93,13 @@ class Channel {
 
   /// A record: posted, or spooled while the daemon is unreachable (or records wait in the spool).
   void deliver(WorkerOp op) {
-    // A record over the endpoint's body limit would be refused (413) or cut off mid-body
-    // every time it is sent: the run fails instead, naming the limit.
-    if (max_body_ > 0 && op.body.size() > max_body_) too_large(op);
     const bool numbered = op.kind == "event" || op.kind == "samples" || op.kind == "checkpoint";
     if (numbered) op.k = next_k_++;
     if (!spooled_.empty()) drain(false);
     if (spooled_.empty()) {
       if (auto r = exchange(op)) {
+        // A record over the endpoint's body limit is refused (413) each time it is sent:
+        // the run fails instead, naming the limit (the record is not spooled or resent).
         if ((*r)->status == 413) {
           if (numbered) --next_k_;  // not taken: the failure takes its place
           too_large(op);
@@ -124,7 +123,8 @@ class Channel {
     op.body = std::move(body);
     exchange(op);
   }
-  /// The worker endpoint's body limit (from the start answer; 0 = not known).
+  /// The worker endpoint's body limit (from the start answer; 0 = not known): live pictures
+  /// over it are not sent, and a record's failure names it.
   void set_max_body(std::size_t bytes) { max_body_ = bytes; }
 
   /// Delivers the spool in order; `patient` waits (up to `seconds`) for the daemon.
