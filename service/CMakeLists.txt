@@ -9,6 +9,7 @@ add_library(granular_service
   src/run_driver.cpp
   src/slurm.cpp
   src/slurm_executor.cpp
+  src/shared_files.cpp
   src/worker_endpoint.cpp
 )
 add_library(granular::service ALIAS granular_service)
@@ -22,6 +23,7 @@ add_executable(granulard
   src/cmd_run.cpp
   src/cmd_rebuild.cpp
   src/cmd_reproduce.cpp
+  src/reproduce_dispatch.cpp
   src/cmd_worker.cpp
 )
 target_link_libraries(granulard PRIVATE granular::service granular::studies granular::bench granular::options)

@@ -71,6 +71,7 @@ std::vector<std::string> experiment_tags() {
 std::string material_preset(const std::string& preset) { return preset == "standard" ? "quick" : preset; }
 
 Plan make_plan(const ReproduceOptions& o) {
+  if (o.preset == "smoke") return smoke_plan(o);
   Plan plan;
   const bool quick = o.preset == "quick", standard = o.preset == "standard";
   const std::string base = material_preset(o.preset);  // standard: every check on the quick material

@@ -25,5 +25,7 @@ struct Plan {
 Plan make_plan(const ReproduceOptions& o);
 /// The scene preset whose material a reproduction preset uses: standard runs on quick's.
 std::string material_preset(const std::string& preset);
+/// The smoke preset's plan (plan_smoke.cpp): a few runs of seconds, for tests.
+Plan smoke_plan(const ReproduceOptions& o);
 
 }  // namespace granular::studies
