@@ -64,8 +64,10 @@ lap rerun
 # The report from the daemon's store is the in-process report, but for wall times.
 for f in "$dir"/ref/*.csv "$dir"/ref/*.svg; do
   name=$(basename "$f")
-  if [ "$name" = drum_runs.csv ]; then  # column 9 is each run's wall time
-    cmp -s <(cut -d, -f1-8,10- "$f") <(cut -d, -f1-8,10- "$dir/again/$name") || fail "$name differs"
+  if [ "$name" = drum_runs.csv ]; then  # each run's wall time differs: the column named wall_seconds
+    wall=$(head -1 "$f" | tr , '\n' | grep -n -x wall_seconds | cut -d: -f1)
+    [ -n "$wall" ] || fail "$name has no wall_seconds column"
+    cmp -s <(cut -d, -f"$wall" --complement "$f") <(cut -d, -f"$wall" --complement "$dir/again/$name") || fail "$name differs"
   else
     cmp -s "$f" "$dir/again/$name" || fail "$name differs from the in-process reproduce's"
   fi
