@@ -1,4 +1,4 @@
-// granulard reproduce [--preset quick|paper|smoke] [--seeds N] [--workers N | --url URL [--token T]]
+// granulard reproduce [--preset quick|standard|paper|smoke] [--seeds N] [--workers N | --url URL [--token T]]
 //                    [--only TAGS] [--dry-run] --out DIR
 // Thin: parses options and calls granular::studies::reproduce (service/studies), with the
 // daemon runner (reproduce_dispatch.cpp) when --url names a daemon.
@@ -17,12 +17,15 @@ namespace granular::service {
 namespace {
 int usage(FILE* out) {
   std::fprintf(out,
-               "usage: granulard reproduce [--preset quick|paper|smoke] [--seeds N] [--workers N | --url URL [--token T]]\n"
+               "usage: granulard reproduce [--preset quick|standard|paper|smoke] [--seeds N]\n"
+               "                          [--workers N | --url URL [--token T]]\n"
                "                          [--only TAGS] [--dry-run] --out DIR\n"
                "  Runs the paper's experiments (drum Theta(t), Theta(Omega), heap growth, heap on a platform with\n"
                "  avalanches, Phi(S) at constant mass, LAMMPS cross-check) and writes SVG figures 2-6, CSV data\n"
                "  and results.md (the paper's numbers beside ours) into DIR.\n"
-               "  --preset   quick (default; minutes on 2 cores), paper (prints its estimated time first) or\n"
+               "  --preset   quick (default; a first look, about half an hour on 2 cores), standard (issue 15's\n"
+               "             sizes and at least 5 seeds on the quick material; tens of hours: --dry-run prints\n"
+               "             the cost of each part), paper (the paper's sizes; prints its estimated time first) or\n"
                "             smoke (a few runs of seconds that measure nothing: for tests)\n"
                "  --seeds    seeds per experiment point (default 3)\n"
                "  --workers  runs in parallel in this process, one engine thread each (default 2)\n"
@@ -31,8 +34,8 @@ int usage(FILE* out) {
                "             Idempotency-Key from its resolved request and seed, so a rerun after an interruption\n"
                "             reuses the runs submitted before; the report is built from the daemon's store\n"
                "  --token    the daemon's bearer token (default: $GRANULARD_TOKEN)\n"
-               "  --only     comma-separated experiments: theta_omega, heap_growth, heap_platform, phi_shape,\n"
-               "             phi_shape_paper_y, lammps (default all; the report leaves the others empty)\n"
+               "  --only     comma-separated experiments: theta_omega, xi_map, heap_growth, heap_platform,\n"
+               "             phi_shape, phi_shape_paper_y, lammps (default all; the report leaves the others empty)\n"
                "  --dry-run  print the plan and the time estimate only\n");
   return out == stderr ? 2 : 0;
 }
