@@ -2,7 +2,8 @@
 // derivatives, walls, friction history, energy books) written and read with codec.hpp.
 //
 // Versions: 1; 2 added integrator.tolerance and the intra-grain overlap; 3 the renumbering
-// interval; 4 the normal law's keyword and own parameters (older blobs: "linear"). Every older version still loads (tests/engine/fixtures holds blobs of engine 1.3.0).
+// interval; 4 the normal law's keyword and own parameters (older blobs: "linear"); 5 the implicit
+// solver's tolerance (older blobs: 0, the relative criterion they ran with). Every older version still loads (tests/engine/fixtures holds blobs of engine 1.3.0).
 #include <cstddef>
 #include <cstring>
 #include <stdexcept>
@@ -15,7 +16,7 @@ namespace granular::engine {
 namespace {
 
 constexpr std::uint32_t kMagic = 0x4C4E5247;  // "GRNL"
-constexpr std::uint32_t kBlobVersion = 4;
+constexpr std::uint32_t kBlobVersion = 5;
 
 // GrainInfo has padding bytes; a raw copy would put indeterminate bytes in the blob, so
 // equal states could give unequal blobs. Same layout (ByteReader::vec reads it back), padding zeroed.
@@ -52,6 +53,7 @@ void write_config(ByteWriter& w, const SimulationConfig& c) {
     w.str(name);
     w.put(value);
   }
+  w.put(c.integrator.solver_tolerance);
 }
 
 SimulationConfig read_config(ByteReader& rd) {
@@ -90,6 +92,7 @@ SimulationConfig read_config(ByteReader& rd) {
       rd.fail(e.what());
     }
   }
+  c.integrator.solver_tolerance = rd.version() >= 5 ? rd.get<double>() : 0.0;
   return c;
 }
 

@@ -19,11 +19,17 @@ namespace granular::engine::implicit {
 constexpr std::size_t kBlock = 256;  // grains per block: the unit of the ordered sums and of the thread split
 constexpr int kMaxCg = 100;          // CG iterations per solve (bound; counted in SolverStats)
 constexpr int kMaxOuter = 4;         // solves per step on Haff-Werner's capped set
-// Relative preconditioned residual that ends a solve, against the step's first residual: the
+// Relative preconditioned residual that ends a solve, against the step's first residual (unless
+// the absolute floor of IntegratorConfig::solver_tolerance ends it first): the
 // kick applies the pair forces at v*, so an inexact v* costs neither momentum nor the books'
 // closure, only an error of this size in the damping forces.
 constexpr double kCgTol = 1e-6;
-constexpr double kCapTol = 1e-2;     // relative change of a secant coefficient that asks for another solve
+constexpr double kCapTol = 1e-2;
+
+// What assemble() measures for solve()'s stops: b's size and the weights' (both in the Jacobi norm).
+struct Norms {
+  double rhs = 0.0, weight = 0.0;
+};     // relative change of a secant coefficient that asks for another solve
 
 struct Ctx {
   SimulationImpl& s;
@@ -166,11 +172,11 @@ double apply(const Ctx& c, const double* PX, const double* PY, const double* PU,
 
 // Conjugate gradients with the grain-block preconditioner from the current m.s{x,y,u}; returns
 // the iterations.
-// bb: the right-hand side's size in the Jacobi norm (assemble's result), the round-off floor.
+// nb: assemble's norms (the right-hand side's, the round-off floor; the weight's, the absolute one).
 // rz_ref: the step's first residual (set by the first solve, 0 on entry), which the later
 // solves of the outer fixed point are measured against.
 template <bool kFric, bool kRot>
-int solve(const Ctx& c, double bb, double& rel_res, double& rz_ref) {
+int solve(const Ctx& c, const Norms& nb, double& rel_res, double& rz_ref) {
   auto& m = c.s.imp;
   apply<kFric, kRot>(c, m.sx.data(), m.sy.data(), m.su.data(), m.qx.data(), m.qy.data(), m.qu.data());
   blocks(c, [&](std::size_t b) {
@@ -189,7 +195,10 @@ int solve(const Ctx& c, double bb, double& rel_res, double& rz_ref) {
     }
   });
   if (!(rz_ref > 0.0)) rz_ref = rz;
-  const double rz0 = rz_ref, stop = std::max(kCgTol * kCgTol * rz0, 1e-30 * bb);
+  // Absolute floor: the residual as a force per sphere against the sphere's weight, in the same
+  // Jacobi norm (b carries dt (F + m g), so the weight's share of it is dt m g).
+  const double tol_g = c.s.cfg.integrator.solver_tolerance;
+  const double rz0 = rz_ref, stop = std::max({kCgTol * kCgTol * rz0, 1e-30 * nb.rhs, tol_g * tol_g * nb.weight});
   int it = 0;
   while (rz > stop && it < kMaxCg) {
     const double pq = apply<kFric, kRot>(c, m.px.data(), m.py.data(), m.pu.data(), m.qx.data(), m.qy.data(), m.qu.data());
@@ -331,20 +340,22 @@ double precondition(const Ctx& c) {
 
 // Right-hand side b = M v + dt (F_el + M g + the walls' constant damping parts) and the grain
 // blocks of the preconditioner, for the current coefficients; returns b's size in the Jacobi
-// norm, sum b_i^2 / A_ii (ordered block sums), solve()'s round-off floor.
+// norm, sum b_i^2 / A_ii (solve()'s round-off floor), and the weights' dt m g in the same norm
+// (its absolute floor), both as ordered block sums.
 template <bool kFric, bool kRot>
-double assemble(const Ctx& c) {
+Norms assemble(const Ctx& c) {
   auto& m = c.s.imp;
   const double dt = c.dt;
   const Particles& ps = c.s.ps;
   const Vec2 gg = c.s.g();
+  const double g2 = c.s.cfg.integrator.solver_tolerance > 0.0 ? gg.x * gg.x + gg.y * gg.y : 0.0;
   const GatherPtrs gp = slot_forces<kFric>(c, [&](std::uint32_t, std::uint32_t k, double& fn, double& ft) {
     // The explicit force on the owner: elastic, plus c (v_wall . n) n + c_t (v_wall . t) t at a wall.
     fn = m.fel[k] + m.cn[k] * m.wn[k];
     ft = kFric ? m.ct[k] * m.wt[k] : 0.0;
   });
   blocks(c, [&](std::size_t b) {
-    double floor = 0.0;
+    double floor = 0.0, weight = 0.0;
     const std::size_t g1 = std::min(c.G, (b + 1) * kBlock);
     for (std::size_t q = b * kBlock; q < g1; ++q) {
       double Fx[5], Fy[5], Tq[5], Dx[5] = {0, 0, 0, 0, 0}, Dy[5] = {0, 0, 0, 0, 0}, Du[5] = {0, 0, 0, 0, 0};
@@ -381,7 +392,9 @@ double assemble(const Ctx& c) {
         const double mi = ps.m[i];
         m.bx[i] = mi * m.ox[i] + dt * (Fx[a] + mi * gg.x);
         m.by[i] = mi * m.oy[i] + dt * (Fy[a] + mi * gg.y);
-        double v = m.bx[i] * m.bx[i] * (1.0 / (mi + dt * Dx[a])) + m.by[i] * m.by[i] * (1.0 / (mi + dt * Dy[a]));
+        const double jx = 1.0 / (mi + dt * Dx[a]), jy = 1.0 / (mi + dt * Dy[a]);
+        double v = m.bx[i] * m.bx[i] * jx + m.by[i] * m.by[i] * jy;
+        weight += (dt * mi) * (dt * mi) * g2 * 0.5 * (jx + jy);
         if constexpr (kRot) {
           m.bu[i] = 0.5 * mi * m.ou[i] - dt * (kFric ? Tq[a] : 0.0);
           v += m.bu[i] * m.bu[i] * (1.0 / (0.5 * mi + dt * Du[a]));
@@ -391,8 +404,9 @@ double assemble(const Ctx& c) {
       grain_block<kFric, kRot>(c, q, m.binv.data() + m.boff[q]);
     }
     m.part[b] = floor;
+    m.part_weight[b] = weight;
   });
-  return ordered_sum(m.part);
+  return {ordered_sum(m.part), ordered_sum(m.part_weight)};
 }
 
 }  // namespace granular::engine::implicit

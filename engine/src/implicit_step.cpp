@@ -64,6 +64,7 @@ void half_kick(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw, boo
   for (auto* v : {&m.snx, &m.sny, &m.sc, &m.sfel}) v->resize(springs ? 8 * G : 0);
   const std::size_t NB = (G + kBlock - 1) / kBlock;
   m.part.resize(NB);
+  m.part_weight.resize(NB);
   const Ctx c{s, G, NB, T, h, ps.grains.data(), s.nl.row_start.data(), s.nl.row_wall.data(), s.nl.partner.data(),
               s.nl.col_start.data(), s.nl.col_entry.data(), N};
 
@@ -116,8 +117,8 @@ void half_kick(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw, boo
   int cg = 0, outer = 0;
   double res = 0.0, rz_ref = 0.0;  // rz_ref: the half kick's first residual
   for (;;) {
-    const double bb = assemble<kFric, kRot>(c);
-    const int it = solve<kFric, kRot>(c, bb, res, rz_ref);
+    const Norms nb = assemble<kFric, kRot>(c);
+    const int it = solve<kFric, kRot>(c, nb, res, rz_ref);
     cg += it;
     ++outer;
     tally.unconverged = tally.unconverged || it >= kMaxCg;

@@ -100,7 +100,7 @@ class SimulationImpl {
     std::vector<double> ox, oy, ou, sx, sy, su, bx, by, bu, rx, ry, ru, zx, zy, zu, px, py, pu, qx, qy,
         qu;                                                             // per sphere
     std::vector<double> snx, sny, sc, sfel;                             // per spring (8 per grain)
-    std::vector<double> part;                                           // per block of grains
+    std::vector<double> part, part_weight;                              // per block of grains
     std::vector<double> binv;                                           // per grain: inverse of its block of A
     std::vector<std::size_t> boff;                                      // offset of each grain's block in binv
     std::uint64_t boff_list = ~std::uint64_t{0};                        // the list build (rebuilds) boff is of

@@ -178,6 +178,72 @@ TEST(ImplicitDamping, EnergyBooksCloseOnADampedCollisionalScene) {
   }
 }
 
+// A pyramid of equal disks (the paper's overdamped material) set down at zero overlap in the
+// hollows of a floor of wall disks of the same size, each disk on two below (rows of 12, 11,
+// ..., 5), neighbours in a row 2 % of a diameter apart: the pyramid creeps down to its static
+// overlaps with no contact opening or closing, the regime of a slowly loaded pile. (Touching
+// neighbours would each open or close at the first round-off, a choice a solve's last digits
+// decide, and the runs would part by an overlap's size whatever the tolerance.)
+Simulation creeping_pyramid(double solver_tolerance, FrictionModel fr) {
+  SimulationConfig c;
+  c.effects.friction = fr;
+  c.effects.rotation = fr != FrictionModel::none;
+  c.integrator.scheme = kImp;
+  c.integrator.safety = 0.5;
+  c.integrator.solver_tolerance = solver_tolerance;
+  Simulation s(c);
+  constexpr double r = 0.5, a = 2.04 * r;  // centre distance in a row
+  constexpr double kPre = 2e-3;  // initial overlap of every contact between rows (L)
+  const double rise = std::sqrt((2 * r - kPre) * (2 * r - kPre) - 0.25 * a * a);  // one row above the one below
+  constexpr int kBase = 12, kRows = 8;
+  for (int k = -2; k <= kBase + 2; ++k) s.add_wall_sphere({a * k, -r}, r);
+  for (int j = 0; j < kRows; ++j)
+    for (int i = 0; i < kBase - j; ++i)
+      s.add_sphere_grain({0.5 * a + a * i + 0.5 * a * j, -r + rise * (j + 1)}, {0.0, 0.0}, r, 1.0);
+  EXPECT_FALSE(s.prepare().has_value());
+  return s;
+}
+
+TEST(ImplicitDamping, SolverToleranceBoundsTheDriftItAllows) {
+  // solver_tolerance ends a solve once its residual, as a force per sphere, is below that
+  // fraction of the sphere's weight. A force error f on a body moves it by at most f t^2 / (2 m)
+  // from where it would be (each mode of the loaded, damped system responds less than a free
+  // mass: 1 - cos x <= x^2 / 2), so the mass-weighted RMS distance between the loose run and
+  // the tight one (relative criterion alone) stays below tol g t^2 / 2 at every t; taken twice
+  // over, as the solve measures its residual in the grain-block norm and the floor in the
+  // Jacobi norm. (Measured: about 1e-3 of that bound. Where contacts open or close, as in a
+  // pile poured at zero overlap, runs that differ in any digit part by an overlap's size at each
+  // onset whatever the tolerance; this scene has none.)
+  constexpr double kTol = 1e-3, kG = 9.81;
+  for (FrictionModel fr : {FrictionModel::none, FrictionModel::haff_werner}) {
+    Simulation tight = creeping_pyramid(0.0, fr), loose = creeping_pyramid(kTol, fr);
+    const auto stretch = static_cast<std::uint64_t>(0.05 / tight.dt());
+    double rms = 0.0, bound = 0.0, creep = 0.0;
+    for (int q = 0; q < 10; ++q) {
+      ASSERT_TRUE(tight.advance(stretch).ok);
+      ASSERT_TRUE(loose.advance(stretch).ok);
+      double m_sum = 0.0, d2 = 0.0;
+      creep = 0.0;
+      for (std::size_t i = 0; i < tight.sphere_count(); ++i) {
+        const double m = tight.mass()[i];
+        m_sum += m;
+        d2 += m * (std::pow(tight.x()[i] - loose.x()[i], 2) + std::pow(tight.y()[i] - loose.y()[i], 2));
+        creep = std::max(creep, std::hypot(tight.vx()[i], tight.vy()[i]));
+      }
+      const double t = tight.time();
+      rms = std::sqrt(d2 / m_sum);
+      bound = 2.0 * 0.5 * kTol * kG * t * t;
+      EXPECT_LT(rms, bound) << friction_name(fr) << " at t = " << t;
+    }
+    EXPECT_GT(creep, 1e-3) << friction_name(fr);  // still creeping at the end: the solves had work to do
+    const auto its_tight = tight.solver_stats().cg_iterations, its_loose = loose.solver_stats().cg_iterations;
+    EXPECT_LT(2 * its_loose, its_tight) << friction_name(fr);  // the floor ends the solves long before 1e-6 of their first residual
+    std::printf("%.*s, solver_tolerance %g: RMS distance %.3e L (bound %.3e), CG iterations %llu against %llu\n",
+                static_cast<int>(friction_name(fr).size()), friction_name(fr).data(), kTol, rms, bound, static_cast<unsigned long long>(its_loose),
+                static_cast<unsigned long long>(its_tight));
+  }
+}
+
 TEST(ImplicitDamping, CoulombCapHoldsOnASlidingDisk) {
   // A disk (R = 1, rho = 1) resting on a flat floor (one wall disk of radius 1e4) at its
   // static overlap m g / Y, sliding at u0 = 1 without spin. With the paper's gamma_s = 3e4

@@ -38,7 +38,7 @@ TEST(Params, TableCoversEveryFieldWithUnitsAndBounds) {
       "/material/hertz/gamma_n", "/material/hertz/v_impact", "/drum/diameter", "/drum/omega", "/drum/wall_size_sd",
       "/drum/settle_max_time", "/drum/settle_ke_per_grain", "/duration/sim_time", "/duration/revolutions",
       "/duration/revolutions_after_transient", "/duration/max_revolutions", "/integrator/scheme", "/integrator/corrector", "/integrator/dt", "/integrator/tolerance",
-      "/integrator/safety", "/sampling/interval", "/output/trajectory_interval", "/health/max_overlap"};
+      "/integrator/safety", "/integrator/solver_tolerance", "/sampling/interval", "/output/trajectory_interval", "/health/max_overlap"};
   std::set<std::string> got;
   for (const auto& i : parameter_table("drum")) {
     got.insert(i.pointer);

@@ -165,6 +165,7 @@ std::vector<ParamEntry> common_entries() {
       {"/integrator/dt", "T", 0.0, 10.0, at<&ScenarioParams::integrator, &IntegratorSpec::dt>(), "explicit time step; 0 = the engine's stability limit times the safety factor"},
       {"/integrator/tolerance", "", 0.0, 1.0, at<&ScenarioParams::integrator, &IntegratorSpec::tolerance>(), "target relative error of a collision's restitution and contact time; dt is then the largest the measured error model (docs/accuracy.md) allows, at most the default; 0 = not used"},
       {"/integrator/safety", "", 0.0, 1.0, at<&ScenarioParams::integrator, &IntegratorSpec::safety>(), "fraction of the measured stability limit used for the automatic dt; 0 = scheme default"},
+      {"/integrator/solver_tolerance", "", 0.0, 0.1, at<&ScenarioParams::integrator, &IntegratorSpec::solver_tolerance>(), "implicit_damping only: a damping solve ends once its residual, as a force on each sphere, is below this fraction of the sphere's weight (a coherent error of that size tilts gravity by at most this many radians), or at 1e-6 of its first residual; 0 = the relative criterion alone (docs/implicit.md)"},
   });
   // ---- sampling ----
   add_fields(t, {

@@ -51,6 +51,7 @@ engine::SimulationConfig make_config(const Scene& scene, const ScenarioParams& p
   c.integrator.dt = p.integrator.dt;
   c.integrator.safety = p.integrator.safety;
   c.integrator.tolerance = p.integrator.tolerance;
+  c.integrator.solver_tolerance = p.integrator.solver_tolerance;
   c.threads = p.threads;
   c.health.max_overlap_fraction = p.health.max_overlap;
   // Grains circulate in a drum and pile up in drop order on a heap: renumbering them by

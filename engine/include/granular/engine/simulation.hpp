@@ -82,6 +82,11 @@ struct IntegratorConfig {
   /// When > 0 and dt == 0, dt is the largest the measured error model allows for it, capped at
   /// the default dt. 0 = not used.
   double tolerance = 0.0;
+  /// implicit_damping: a solve also ends once its residual, read as a force on each sphere, is
+  /// below this fraction of the sphere's weight m|g| (a norm over all spheres): a coherent error
+  /// of that size tilts gravity by at most this many radians. 0 (or no gravity): only the
+  /// relative criterion (1e-6 of the solve's first residual), as before checkpoint version 5.
+  double solver_tolerance = 1e-3;
 };
 
 struct HealthLimits {

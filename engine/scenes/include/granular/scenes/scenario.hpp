@@ -65,6 +65,7 @@ struct IntegratorSpec {
   double dt = 0.0;                ///< explicit dt (unit: T); 0 = automatic
   double tolerance = 0.0;         ///< target relative collision error (dt chosen by the error model); 0 = not used
   double safety = 0.0;            ///< fraction of the stability limit; 0 = scheme default
+  double solver_tolerance = 1e-3; ///< implicit_damping: solve residual as a fraction of each sphere's weight
 };
 
 struct SamplingSpec {
