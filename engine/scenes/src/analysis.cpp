@@ -406,7 +406,7 @@ CriticalFit fit_critical(std::span<const double> omega, std::span<const double> 
   }
   // Scan p = 1/m on a log grid, then refine by golden section around the best cell.
   const int kGrid = 400;
-  const double lp_lo = std::log(0.02), lp_hi = std::log(50.0);
+  const double lp_lo = std::log(kCriticalScanLo), lp_hi = std::log(kCriticalScanHi);
   int best = 0;
   double best_chi2 = std::numeric_limits<double>::infinity();
   for (int k = 0; k <= kGrid; ++k) {

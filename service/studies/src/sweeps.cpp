@@ -39,8 +39,8 @@ CriticalFit fit_theta_omega(const std::vector<SweepPoint>& points) {
     er.push_back(std::max(0.1, p.y.sem));
   }
   CriticalFit f = fit_critical(om, th, er);
-  // fit_critical scans 1/m over [0.02, 50]; an optimum on its edge is no minimum.
-  if (f.ok && (f.m > 0.98 * 50.0 || f.m < 1.02 * 0.02)) {
+  // fit_critical scans 1/m over [kCriticalScanLo, kCriticalScanHi]; an optimum on its edge is no minimum.
+  if (f.ok && (f.m > 0.98 * kCriticalScanHi || f.m < 1.02 * kCriticalScanLo)) {
     f.ok = false;
     f.reason = "m at the edge of the scanned range [0.02, 50]";
   }

@@ -158,6 +158,8 @@ struct CriticalFit {
 /// points widen the errors even when theta_err understates the scatter). Needs 4 points.
 CriticalFit fit_critical(std::span<const double> omega, std::span<const double> theta,
                          std::span<const double> theta_err);
+/// The range of 1/m (and so of m) that fit_critical scans: an optimum on its edge is no minimum.
+inline constexpr double kCriticalScanLo = 0.02, kCriticalScanHi = 50.0;
 
 // ---- small statistics ----
 struct LineFit {
