@@ -63,10 +63,11 @@ constexpr double binom(int n, int k) {
 }
 }  // namespace detail
 
-/// Gear predictor for one component. x and v are unscaled (v = r1/dt); r[0..V-3] hold
+/// Gear predictor for one component (always inlined: inside on_team's lambda, which is
+/// instantiated twice, GCC left it out of line, 5 % of a composite step). x and v are unscaled (v = r1/dt); r[0..V-3] hold
 /// r_2..r_{V-1} scaled. Taylor (Pascal-triangle) update: r_k^p = sum_{j>=k} C(j,k) r_j.
 template <int V>
-inline void gear_predict(double& x, double& v, double* const* r, std::size_t i, double dt,
+[[gnu::always_inline]] inline void gear_predict(double& x, double& v, double* const* r, std::size_t i, double dt,
                          double inv_dt) {
   static_assert(V >= 3 && V <= 6);
   double rr[6];
@@ -86,7 +87,7 @@ inline void gear_predict(double& x, double& v, double* const* r, std::size_t i, 
 
 /// Gear corrector: delta = a dt^2/2 - r_2^p; r_k += c_k delta.
 template <int V>
-inline void gear_correct(double& x, double& v, double* const* r, std::size_t i, double a,
+[[gnu::always_inline]] inline void gear_correct(double& x, double& v, double* const* r, std::size_t i, double a,
                          double half_dt2, double inv_dt, const std::array<double, 6>& c) {
   const double delta = a * half_dt2 - r[0][i];
   x += c[0] * delta;
@@ -97,13 +98,13 @@ inline void gear_correct(double& x, double& v, double* const* r, std::size_t i, 
 /// Velocity Verlet split as predictor/corrector so velocity-dependent forces are
 /// evaluated at the predicted velocity v + a dt (the end-of-step velocity to first order).
 /// a_old is the acceleration stored from the previous step.
-inline void verlet_predict(double& x, double& v, double a_old, double dt) {
+[[gnu::always_inline]] inline void verlet_predict(double& x, double& v, double a_old, double dt) {
   const double v_half = v + a_old * (0.5 * dt);
   x += v_half * dt;
   v = v_half + a_old * (0.5 * dt);
 }
 /// v_new = v_half + a_new dt/2 = v_pred + (a_new - a_old) dt/2.
-inline void verlet_correct(double& v, double& a_store, double a_new, double dt) {
+[[gnu::always_inline]] inline void verlet_correct(double& v, double& a_store, double a_new, double dt) {
   v += (a_new - a_store) * (0.5 * dt);
   a_store = a_new;
 }
@@ -123,20 +124,20 @@ inline StepConstants step_constants(Scheme scheme, Corrector corrector, double d
 template <int V>
 struct Gear {
   static constexpr int kStored = V - 2;
-  static void predict(double& x, double& v, double* const* r, std::size_t i, const StepConstants& k) {
+  [[gnu::always_inline]] static void predict(double& x, double& v, double* const* r, std::size_t i, const StepConstants& k) {
     gear_predict<V>(x, v, r, i, k.dt, k.inv_dt);
   }
-  static void correct(double& x, double& v, double* const* r, std::size_t i, double a, const StepConstants& k) {
+  [[gnu::always_inline]] static void correct(double& x, double& v, double* const* r, std::size_t i, double a, const StepConstants& k) {
     gear_correct<V>(x, v, r, i, a, k.half_dt2, k.inv_dt, k.c);
   }
 };
 /// Velocity Verlet: r[0] holds the acceleration of the previous step (not scaled).
 struct VelocityVerlet {
   static constexpr int kStored = 1;
-  static void predict(double& x, double& v, double* const* r, std::size_t i, const StepConstants& k) {
+  [[gnu::always_inline]] static void predict(double& x, double& v, double* const* r, std::size_t i, const StepConstants& k) {
     verlet_predict(x, v, r[0][i], k.dt);
   }
-  static void correct(double& /*x*/, double& v, double* const* r, std::size_t i, double a, const StepConstants& k) {
+  [[gnu::always_inline]] static void correct(double& /*x*/, double& v, double* const* r, std::size_t i, double a, const StepConstants& k) {
     verlet_correct(v, r[0][i], a, k.dt);
   }
 };
