@@ -103,42 +103,73 @@ std::string combined_svg(const std::vector<Measured>& ms) {
   return plot::render_plot(spec);
 }
 
+// The table as written: one row a ray, one column a scheme (its values side by side, where
+// Gear 5's or Gear 6's two correctors coincide can be read off), each scheme's two axis values
+// beside its column's name.
 std::string table_source(const std::vector<Measured>& ms, const Options& o) {
-  std::ostringstream s;
-  s << "// The enforced region of each scheme as stable_dt() reads it (stability_region.hpp); generated\n"
-       "// by `granulard bench stability --emit-table FILE` (--cells "
-    << o.cells << " --da " << o.da << "): do not edit by hand.\n"
-       "#include \"granular/engine/stability_region.hpp\"\n\nnamespace granular::engine {\n\nnamespace {\n\n";
+  constexpr int kRays = RegionTable::kRays;
   const auto same = [](const RegionTable& a, const RegionTable& b) {
     return a.omega_dt_axis == b.omega_dt_axis && a.gamma_dt_axis == b.gamma_dt_axis && a.omega_dt == b.omega_dt;
   };
   bool gear3_is_verlet = false;
+  std::vector<const Measured*> cols;
   for (const auto& m : ms) {
     if (m.var.scheme == Scheme::implicit_damping) continue;  // analytic: implicit_damping_table()
     if (m.var.scheme == Scheme::gear3 && same(m.fresh, ms.front().fresh)) {
       gear3_is_verlet = true;  // Gear 3 with (0, 1, 1) is velocity Verlet's algebra
-      s << "// gear3: measured the same as velocity_verlet (Gear 3 with c = (0, 1, 1) is its algebra).\n\n";
       continue;
     }
-    s << "// " << m.var.name << ": omega*dt on the rays q_k = 10^(-3 + k/64), k = 0..448.\n"
-      << "constexpr RegionTable k_" << m.var.name << "{" << fmt("%.6g", m.fresh.omega_dt_axis) << ", "
-      << fmt("%.6g", m.fresh.gamma_dt_axis) << ", {{";
-    for (int k = 0; k < RegionTable::kRays; ++k) {
-      s << (k % 9 == 0 ? "\n    " : " ") << fmt("%.6g", m.fresh.omega_dt[static_cast<std::size_t>(k)])
-        << (k + 1 < RegionTable::kRays ? "," : "");
-    }
-    s << "}}};\n\n";
+    cols.push_back(&m);
   }
+  std::ostringstream s;
+  s << "// The enforced region of each scheme as stable_dt() reads it (stability_region.hpp); generated\n"
+       "// by `granulard bench stability --emit-table FILE` (--cells "
+    << o.cells << " --da " << o.da
+    << "): do not edit by hand.\n"
+       "#include <algorithm>\n#include <iterator>\n\n"
+       "#include \"granular/engine/stability_region.hpp\"\n\nnamespace granular::engine {\n\nnamespace {\n\n"
+       "// k_rays's columns.\nenum Column {";
+  for (std::size_t j = 0; j < cols.size(); ++j) s << (j ? ", " : " ") << "k_" << cols[j]->var.name;
+  s << ", kColumns };\n\n"
+       "// Row k: omega*dt on the ray q_k = 10^(-3 + k/64), k = 0..448, of each column.\n"
+       "constexpr double k_rays[][kColumns] = {\n";
+  for (int k = 0; k < kRays; ++k) {
+    s << "    {";
+    for (std::size_t j = 0; j < cols.size(); ++j)
+      s << (j ? ", " : "") << fmt("%.6g", cols[j]->fresh.omega_dt[static_cast<std::size_t>(k)]);
+    s << "},  // " << k << "\n";
+  }
+  s << "};\n"
+       "// Every ray present, every value written (a short row would be filled with zeros).\n"
+       "static_assert(std::size(k_rays) == RegionTable::kRays);\n"
+       "static_assert(std::ranges::all_of(k_rays, [](const auto& row) {\n"
+       "  return std::ranges::all_of(row, [](double v) { return v > 0; });\n}));\n\n"
+       "struct Axes {\n  Column column;\n  double omega_dt_axis, gamma_dt_axis;\n};\n\n"
+       "// Each column's values on the undamped and the pure-damper axis.\nconstexpr Axes k_axes[] = {\n";
+  for (const Measured* m : cols)
+    s << "    {k_" << m->var.name << ", " << fmt("%.6g", m->fresh.omega_dt_axis) << ", " << fmt("%.6g", m->fresh.gamma_dt_axis)
+      << "},\n";
+  s << "};\n\n"
+       "constexpr std::array<RegionTable, kColumns> tables() {\n"
+       "  std::array<RegionTable, kColumns> t{};\n"
+       "  for (const Axes& a : k_axes) {\n"
+       "    RegionTable& r = t[a.column];\n"
+       "    r.omega_dt_axis = a.omega_dt_axis;\n"
+       "    r.gamma_dt_axis = a.gamma_dt_axis;\n"
+       "    for (std::size_t k = 0; k < r.omega_dt.size(); ++k) r.omega_dt[k] = k_rays[k][a.column];\n"
+       "  }\n  return t;\n}\n\n"
+       "constexpr std::array<RegionTable, kColumns> k_tables = tables();\n\n";
+  if (gear3_is_verlet) s << "// gear3: measured the same as velocity_verlet (Gear 3 with c = (0, 1, 1) is its algebra).\n\n";
   s << "}  // namespace\n\nconst RegionTable& region_table(Scheme scheme, Corrector corrector) {\n"
        "  const bool vel = corrector == Corrector::velocity_dependent;\n"
        "  switch (scheme) {\n"
-       "    case Scheme::velocity_verlet: return k_velocity_verlet;\n"
-    << "    case Scheme::gear3: return " << (gear3_is_verlet ? "k_velocity_verlet" : "k_gear3") << ";\n"
-       "    case Scheme::gear4: return k_gear4;\n"
-       "    case Scheme::gear5: return vel ? k_gear5_vel : k_gear5_pos;\n"
-       "    case Scheme::gear6: return vel ? k_gear6_vel : k_gear6_pos;\n"
+       "    case Scheme::velocity_verlet: return k_tables[k_velocity_verlet];\n"
+    << "    case Scheme::gear3: return k_tables[" << (gear3_is_verlet ? "k_velocity_verlet" : "k_gear3") << "];\n"
+       "    case Scheme::gear4: return k_tables[k_gear4];\n"
+       "    case Scheme::gear5: return k_tables[vel ? k_gear5_vel : k_gear5_pos];\n"
+       "    case Scheme::gear6: return k_tables[vel ? k_gear6_vel : k_gear6_pos];\n"
        "    case Scheme::implicit_damping: return implicit_damping_table();  // analytic (stability_region.cpp)\n"
-       "  }\n  return k_gear6_vel;\n}\n\n}  // namespace granular::engine\n";
+       "  }\n  return k_tables[k_gear6_vel];\n}\n\n}  // namespace granular::engine\n";
   return s.str();
 }
 
