@@ -46,12 +46,7 @@ engine::SimulationConfig make_config(const Scene& scene, const ScenarioParams& p
   c.effects.springs = p.grains.model == GrainModel::composite;
   c.effects.friction = p.grains.model == GrainModel::sphere ? p.grains.friction : engine::FrictionModel::none;
   c.effects.rotation = c.effects.friction != engine::FrictionModel::none;
-  c.integrator.scheme = p.integrator.scheme;
-  c.integrator.corrector = p.integrator.corrector;
-  c.integrator.dt = p.integrator.dt;
-  c.integrator.safety = p.integrator.safety;
-  c.integrator.tolerance = p.integrator.tolerance;
-  c.integrator.solver_tolerance = p.integrator.solver_tolerance;
+  c.integrator = p.integrator;
   c.threads = p.threads;
   c.health.max_overlap_fraction = p.health.max_overlap;
   // Grains circulate in a drum and pile up in drop order on a heap: renumbering them by

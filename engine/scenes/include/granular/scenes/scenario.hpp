@@ -59,14 +59,9 @@ struct DurationSpec {
   double revolutions = 0.0;
 };
 
-struct IntegratorSpec {
-  engine::Scheme scheme = engine::Scheme::gear6;
-  engine::Corrector corrector = engine::Corrector::velocity_dependent;
-  double dt = 0.0;                ///< explicit dt (unit: T); 0 = automatic
-  double tolerance = 0.0;         ///< target relative collision error (dt chosen by the error model); 0 = not used
-  double safety = 0.0;            ///< fraction of the stability limit; 0 = scheme default
-  double solver_tolerance = 1e-3; ///< implicit_damping: solve residual as a fraction of each sphere's weight
-};
+/// The run's integrator: the engine's own block (scheme, corrector, dt, tolerance, safety,
+/// solver_tolerance; units and meaning in simulation.hpp), handed to it as it is.
+using IntegratorSpec = engine::IntegratorConfig;
 
 struct SamplingSpec {
   double interval = 0.1;          ///< observable sampling interval (unit: T)
