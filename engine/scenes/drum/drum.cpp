@@ -12,20 +12,28 @@ namespace {
 
 class DrumScene final : public SceneOf<DrumState> {
  public:
-  std::string_view name() const override { return "drum"; }
-
-  std::vector<ParamEntry> parameters() const override {
-    return fields({
-        {"/drum/diameter", "L", 1.0, 1e5, own<&DrumSpec::diameter>(), "inner diameter D of the drum (the innermost points of the wall spheres)"},
-        {"/drum/omega", "1/T", 0.0, 100.0, own<&DrumSpec::omega>(), "angular velocity Omega of the clockwise rotation (magnitude)"},
-        {"/drum/wall_size_sd", "", 0.0, 0.45, own<&DrumSpec::wall_size_sd>(), "relative standard deviation of the wall sphere radii (their mean is the mean grain size, truncated at +-2 sd)"},
-        {"/drum/settle_max_time", "T", 0.0, 1e6, own<&DrumSpec::settle_max_time>(), "grains are poured row by row (the drum at rest); settling ends at the latest this long after the last row"},
-        {"/drum/settle_ke_per_grain", "M L^2/T^2", 0.0, 1e6, own<&DrumSpec::settle_ke_per_grain>(), "settling ends early once the kinetic energy per grain is below this (and the last row has had its fall time); 0 = always settle for settle_max_time"},
-        {"/duration/revolutions", "", 0.0, 1e6, at<&ScenarioParams::duration, &DurationSpec::revolutions>(), "drum: rotation in revolutions after settling (used when sim_time is 0)"},
-        {"/duration/revolutions_after_transient", "", 0.01, 1e4, own<&DrumSpec::revolutions_after_transient>(), "drum without sim_time and revolutions: revolutions turned after the transient ends (the first one-revolution window of Theta without drift after its first fall, docs/scenes.md); the summary's statistics are taken over them"},
-        {"/duration/max_revolutions", "", 0.01, 1e6, own<&DrumSpec::max_revolutions>(), "drum without sim_time and revolutions: the rotation stops after this many revolutions even if the transient has not ended (the dry run's estimate counts all of them)"},
-    });
-  }
+  DrumScene()
+      : SceneOf({
+            .name = "drum",
+            .parameters = {
+                {"/drum/diameter", "L", 1.0, 1e5, own<&DrumSpec::diameter>(), "inner diameter D of the drum (the innermost points of the wall spheres)"},
+                {"/drum/omega", "1/T", 0.0, 100.0, own<&DrumSpec::omega>(), "angular velocity Omega of the clockwise rotation (magnitude)"},
+                wall_size_sd_row("/drum/wall_size_sd", own<&DrumSpec::wall_size_sd>()),
+                {"/drum/settle_max_time", "T", 0.0, 1e6, own<&DrumSpec::settle_max_time>(), "grains are poured row by row (the drum at rest); settling ends at the latest this long after the last row"},
+                {"/drum/settle_ke_per_grain", "M L^2/T^2", 0.0, 1e6, own<&DrumSpec::settle_ke_per_grain>(), "settling ends early once the kinetic energy per grain is below this (and the last row has had its fall time); 0 = always settle for settle_max_time"},
+                {"/duration/revolutions", "", 0.0, 1e6, at<&ScenarioParams::duration, &DurationSpec::revolutions>(), "drum: rotation in revolutions after settling (used when sim_time is 0)"},
+                {"/duration/revolutions_after_transient", "", 0.01, 1e4, own<&DrumSpec::revolutions_after_transient>(), "drum without sim_time and revolutions: revolutions turned after the transient ends (the first one-revolution window of Theta without drift after its first fall, docs/scenes.md); the summary's statistics are taken over them"},
+                {"/duration/max_revolutions", "", 0.01, 1e6, own<&DrumSpec::max_revolutions>(), "drum without sim_time and revolutions: the rotation stops after this many revolutions even if the transient has not ended (the dry run's estimate counts all of them)"},
+            },
+            .observables = {
+                {"theta", "deg", "slope Theta: angle between gravity and the line from the drum centre to the grains' "
+                    "centre of mass, positive towards the side the clockwise drum lifts"},
+                {"v_bar", "L/T", "mean speed of the grains in the surface layer (docs/scenes.md)"},
+            },
+            .event_types = {
+                {"rotation_started", "the drum has settled and starts turning", {"omega"}},
+            },
+        }) {}
 
   WallEstimate walls(const ScenarioParams& p) const override {
     // One ring of touching spheres of mean radius r with their centres on D/2 + r.
@@ -92,18 +100,6 @@ class DrumScene final : public SceneOf<DrumState> {
                                              " grains fit in a drum of diameter " + fmt_num(d.diameter) +
                                              " when placed without overlap (by area); accepted: fewer grains or a "
                                              "larger /drum/diameter"});
-  }
-
-  std::vector<ObservableInfo> observables() const override {
-    return {
-        {"theta", "deg", "slope Theta: angle between gravity and the line from the drum centre to the grains' "
-                         "centre of mass, positive towards the side the clockwise drum lifts"},
-        {"v_bar", "L/T", "mean speed of the grains in the surface layer (docs/scenes.md)"},
-    };
-  }
-
-  std::vector<EventTypeInfo> event_types() const override {
-    return {{"rotation_started", "the drum has settled and starts turning", {"omega"}}};
   }
 
   void configure(const ScenarioParams&, engine::SimulationConfig& c) const override { c.effects.moving_walls = true; }

@@ -10,18 +10,27 @@ namespace {
 
 class HeapScene final : public SceneOf<HeapState> {
  public:
-  std::string_view name() const override { return "heap"; }
-
-  std::vector<ParamEntry> parameters() const override {
-    return fields({
-        {"/heap/platform_length", "L", 0.0, 1e6, own<&HeapSpec::platform_length>(), "length P of the rough platform; grains leaving it are removed and counted; 0 = unbounded plane"},
-        {"/heap/v_max", "L/T", 1e-9, 1e3, own<&HeapSpec::v_max>(), "the next grain drops when the maximum grain speed is below v_max"},
-        {"/heap/drop_height", "L", 0.0, 1e5, own<&HeapSpec::drop_height>(), "gap between the heap top and the lowest point of a dropped grain"},
-        {"/heap/max_wait", "T", 1e-6, 1e6, own<&HeapSpec::max_wait>(), "drop the next grain anyway after this long since the last drop"},
-        {"/heap/wall_size_sd", "", 0.0, 0.45, own<&HeapSpec::wall_size_sd>(), "relative standard deviation of the radii of the plane's fixed spheres (their mean is the mean grain size, truncated at +-2 sd)"},
-        {"/heap/avalanche_quiet", "", 0.0, 1e6, own<&HeapSpec::avalanche_quiet>(), "quiet interval that ends an avalanche, in grain-fall times sqrt(w/g) (w = L, or 2R, of the mean grain): grain losses further apart than this are separate avalanches"},
-    });
-  }
+  HeapScene()
+      : SceneOf({
+            .name = "heap",
+            .parameters = {
+                {"/heap/platform_length", "L", 0.0, 1e6, own<&HeapSpec::platform_length>(), "length P of the rough platform; grains leaving it are removed and counted; 0 = unbounded plane"},
+                {"/heap/v_max", "L/T", 1e-9, 1e3, own<&HeapSpec::v_max>(), "the next grain drops when the maximum grain speed is below v_max"},
+                {"/heap/drop_height", "L", 0.0, 1e5, own<&HeapSpec::drop_height>(), "gap between the heap top and the lowest point of a dropped grain"},
+                {"/heap/max_wait", "T", 1e-6, 1e6, own<&HeapSpec::max_wait>(), "drop the next grain anyway after this long since the last drop"},
+                wall_size_sd_row("/heap/wall_size_sd", own<&HeapSpec::wall_size_sd>(), "the radii of the plane's fixed spheres"),
+                {"/heap/avalanche_quiet", "", 0.0, 1e6, own<&HeapSpec::avalanche_quiet>(), "quiet interval that ends an avalanche, in grain-fall times sqrt(w/g) (w = L, or 2R, of the mean grain): grain losses further apart than this are separate avalanches"},
+            },
+            .observables = {
+                {"heap_mass", "M", "mass m_h of the grains above the platform"},
+                {"grains_on_platform", "", "number of grains above the platform"},
+                {"phi", "deg", "heap slope Phi from line fits to both flanks, sampled before a drop (at most once per interval)"},
+            },
+            .event_types = {
+                {"avalanche", "grains lost over the platform edges with no quiet interval between them",
+                 {"size_grains", "mass", "end_time"}},
+            },
+        }) {}
 
   WallEstimate walls(const ScenarioParams& p) const override {
     // One floor of touching spheres of mean radius r along the platform (or the unbounded
@@ -52,19 +61,6 @@ class HeapScene final : public SceneOf<HeapState> {
       errors.push_back({"/heap/platform_length", "is " + fmt_num(h.platform_length, 10) +
                                                      "; accepted: 0 (unbounded) or >= 4 size_max = " +
                                                      fmt_num(4.0 * size_max, 10) + " L"});
-  }
-
-  std::vector<ObservableInfo> observables() const override {
-    return {
-        {"heap_mass", "M", "mass m_h of the grains above the platform"},
-        {"grains_on_platform", "", "number of grains above the platform"},
-        {"phi", "deg", "heap slope Phi from line fits to both flanks, sampled before a drop (at most once per interval)"},
-    };
-  }
-
-  std::vector<EventTypeInfo> event_types() const override {
-    return {{"avalanche", "grains lost over the platform edges with no quiet interval between them",
-             {"size_grains", "mass", "end_time"}}};
   }
 
   std::unique_ptr<SceneState> restore_v2(const LegacyCheckpointV2& v) const override {

@@ -10,23 +10,34 @@ namespace {
 
 class SiloScene final : public SceneOf<SiloState> {
  public:
-  std::string_view name() const override { return "silo"; }
-
-  std::vector<ParamEntry> parameters() const override {
-    return fields({
-        {"/silo/width", "L", 1.0, 1e5, own<&SiloSpec::width>(), "inner width W of the silo between its side walls"},
-        {"/silo/orifice", "L", 0.0, 1e5, own<&SiloSpec::orifice>(), "clear width D_o of the orifice in the middle of the flat floor (between the rim spheres, on their centre line)"},
-        {"/silo/wall_size_sd", "", 0.0, 0.45, own<&SiloSpec::wall_size_sd>(), "relative standard deviation of the wall sphere radii (their mean is the mean grain size, truncated at +-2 sd)"},
-        {"/silo/fill_rate", "1/T", 0.0, 1e6, own<&SiloSpec::fill_rate>(), "grains rained in per T onto the closed floor; 0 = one layer (W/d grains) every two grain-fall times sqrt(d/g)"},
-        {"/silo/settle_max_time", "T", 0.0, 1e6, own<&SiloSpec::settle_max_time>(), "the gate under the orifice opens at the latest this long after the last grain is in"},
-        {"/silo/settle_ke_per_grain", "M L^2/T^2", 0.0, 1e9, own<&SiloSpec::settle_ke_per_grain>(), "the gate opens early once the kinetic energy per grain is below this; 0 = always wait settle_max_time"},
-        {"/silo/recycle", "", 0, 1, own<&SiloSpec::recycle>(), "grains that fell out are put back on top (a steady discharge); false = the silo drains"},
-        {"/silo/clog_time", "T", 1e-3, 1e6, own<&SiloSpec::clog_time>(), "no grain leaving for longer than this is a clog (event clog)"},
-        {"/silo/end_on_clog", "", 0, 1, own<&SiloSpec::end_on_clog>(), "a clog ends the run; false = it goes on (a restart is event flow_resumed)"},
-        {"/silo/transient", "T", 0.0, 1e6, own<&SiloSpec::transient>(), "the steady flow-rate window starts this long after the gate opens"},
-        {"/silo/blocks", "", 2, 1e4, own<&SiloSpec::blocks>(), "equal blocks of the window whose rates give the flow rate's error (their standard deviation over sqrt(blocks))"},
-    });
-  }
+  SiloScene()
+      : SceneOf({
+            .name = "silo",
+            .parameters = {
+                {"/silo/width", "L", 1.0, 1e5, own<&SiloSpec::width>(), "inner width W of the silo between its side walls"},
+                {"/silo/orifice", "L", 0.0, 1e5, own<&SiloSpec::orifice>(), "clear width D_o of the orifice in the middle of the flat floor (between the rim spheres, on their centre line)"},
+                wall_size_sd_row("/silo/wall_size_sd", own<&SiloSpec::wall_size_sd>()),
+                {"/silo/fill_rate", "1/T", 0.0, 1e6, own<&SiloSpec::fill_rate>(), "grains rained in per T onto the closed floor; 0 = one layer (W/d grains) every two grain-fall times sqrt(d/g)"},
+                {"/silo/settle_max_time", "T", 0.0, 1e6, own<&SiloSpec::settle_max_time>(), "the gate under the orifice opens at the latest this long after the last grain is in"},
+                {"/silo/settle_ke_per_grain", "M L^2/T^2", 0.0, 1e9, own<&SiloSpec::settle_ke_per_grain>(), "the gate opens early once the kinetic energy per grain is below this; 0 = always wait settle_max_time"},
+                {"/silo/recycle", "", 0, 1, own<&SiloSpec::recycle>(), "grains that fell out are put back on top (a steady discharge); false = the silo drains"},
+                {"/silo/clog_time", "T", 1e-3, 1e6, own<&SiloSpec::clog_time>(), "no grain leaving for longer than this is a clog (event clog)"},
+                {"/silo/end_on_clog", "", 0, 1, own<&SiloSpec::end_on_clog>(), "a clog ends the run; false = it goes on (a restart is event flow_resumed)"},
+                {"/silo/transient", "T", 0.0, 1e6, own<&SiloSpec::transient>(), "the steady flow-rate window starts this long after the gate opens"},
+                {"/silo/blocks", "", 2, 1e4, own<&SiloSpec::blocks>(), "equal blocks of the window whose rates give the flow rate's error (their standard deviation over sqrt(blocks))"},
+            },
+            .observables = {
+                {"discharged_mass", "M", "mass of the grains that left through the orifice since the gate opened"},
+                {"flow_rate", "M/T", "mass that left in the last sampling interval over its length"},
+                {"grains_in_silo", "", "grains with their centre above the floor"},
+            },
+            .event_types = {
+                {"gate_opened", "the fill has settled and the gate under the orifice opens", {"grains"}},
+                {"clog", "no grain has left for clog_time: an arch blocks the orifice", {"last_discharge", "discharged_mass", "grains_discharged"}},
+                {"flow_resumed", "grains leave again after a clog (end_on_clog false)", {"clog_duration"}},
+                {"drained", "the flow stopped with no grain left over the orifice (recycle false)", {"grains", "discharged_mass"}},
+            },
+        }) {}
 
   WallEstimate walls(const ScenarioParams& p) const override {
     // Touching spheres of mean radius r: the floor from the orifice's rims to the side
@@ -81,23 +92,6 @@ class SiloScene final : public SceneOf<SiloState> {
     if (p.duration.sim_time > 0.0 && s.transient >= p.duration.sim_time)
       errors.push_back({"/silo/transient", "is " + fmt_num(s.transient) + " >= duration.sim_time " +
                                                fmt_num(p.duration.sim_time) + ": no steady window is left"});
-  }
-
-  std::vector<ObservableInfo> observables() const override {
-    return {
-        {"discharged_mass", "M", "mass of the grains that left through the orifice since the gate opened"},
-        {"flow_rate", "M/T", "mass that left in the last sampling interval over its length"},
-        {"grains_in_silo", "", "grains with their centre above the floor"},
-    };
-  }
-
-  std::vector<EventTypeInfo> event_types() const override {
-    return {
-        {"gate_opened", "the fill has settled and the gate under the orifice opens", {"grains"}},
-        {"clog", "no grain has left for clog_time: an arch blocks the orifice", {"last_discharge", "discharged_mass", "grains_discharged"}},
-        {"flow_resumed", "grains leave again after a clog (end_on_clog false)", {"clog_duration"}},
-        {"drained", "the flow stopped with no grain left over the orifice (recycle false)", {"grains", "discharged_mass"}},
-    };
   }
 
   void configure(const ScenarioParams&, engine::SimulationConfig& c) const override { c.effects.moving_walls = true; }

@@ -255,13 +255,10 @@ void apply_values(ScenarioParams& p, const ScenePreset& preset) {
 
 }  // namespace
 
-std::vector<ParamEntry> fields(std::initializer_list<FieldRow> rows) {
-  std::vector<ParamEntry> t;
-  add_fields(t, rows);
-  return t;
-}
+namespace {
 
-void add_fields(std::vector<ParamEntry>& t, std::initializer_list<FieldRow> rows) {
+// The rows' entries, appended to t.
+void add_rows(std::vector<ParamEntry>& t, std::span<const FieldRow> rows) {
   for (const FieldRow& r : rows) {
     ParamEntry e;
     std::visit(
@@ -285,6 +282,31 @@ void add_fields(std::vector<ParamEntry>& t, std::initializer_list<FieldRow> rows
     t.push_back(std::move(e));
   }
 }
+
+}  // namespace
+
+void add_fields(std::vector<ParamEntry>& t, std::initializer_list<FieldRow> rows) {
+  add_rows(t, std::span<const FieldRow>(rows.begin(), rows.size()));
+}
+
+std::vector<ParamEntry> fields(std::initializer_list<FieldRow> rows) {
+  std::vector<ParamEntry> t;
+  add_fields(t, rows);
+  return t;
+}
+
+std::vector<ParamEntry> fields(const std::vector<FieldRow>& rows) {
+  std::vector<ParamEntry> t;
+  add_rows(t, rows);
+  return t;
+}
+
+FieldRow wall_size_sd_row(const char* pointer, FieldRef field, std::string_view spheres) {
+  return {pointer, "", 0.0, 0.45, field,
+          "relative standard deviation of " + std::string(spheres) +
+              " (their mean is the mean grain size, truncated at +-2 sd)"};
+}
+
 
 const std::vector<ParamInfo>& parameter_table(std::string_view scenario) { return table_of(scenario).infos; }
 

@@ -77,12 +77,17 @@ struct FieldRow {
   const char* unit;
   double lo, hi;
   FieldRef field;
-  const char* description;
+  std::string description;
 };
 /// The entries of `rows`, in their order, appended to `t`.
 void add_fields(std::vector<ParamEntry>& t, std::initializer_list<FieldRow> rows);
 /// The entries of `rows`, in their order.
 std::vector<ParamEntry> fields(std::initializer_list<FieldRow> rows);
+std::vector<ParamEntry> fields(const std::vector<FieldRow>& rows);
+/// The row every scene with walls of random spheres has (build_ring, build_floor): the
+/// relative sd of their radii, `spheres` naming them in the description. Below 0.45, so
+/// that the radii, truncated at +-2 sd, stay above a tenth of their mean.
+FieldRow wall_size_sd_row(const char* pointer, FieldRef field, std::string_view spheres = "the wall sphere radii");
 
 // ---- the run's common state ----
 /// What every scene's run shares: the engine, the seeded RNG (placement draws from it in
@@ -213,12 +218,28 @@ class Scene {
   virtual WallEstimate walls(const ScenarioParams& p) const;
 };
 
-/// The Scene hooks for a scene whose state type `State` has `std::optional<BuildError>
-/// build(RunCore&)`, `void load(CheckpointReader&)` and `static PhaseEstimate
-/// estimate(const ScenarioParams&, const EstimateClock&)`.
+/// What a scene is as data (Scene::name(), parameters(), observables(), event_types()).
+struct SceneInfo {
+  std::string_view name;
+  std::vector<FieldRow> parameters;
+  std::vector<ObservableInfo> observables;
+  std::vector<EventTypeInfo> event_types;
+};
+
+/// The Scene a scene folder defines: its data (SceneInfo) and the hooks of its state type
+/// `State`, which has `std::optional<BuildError> build(RunCore&)`, `void
+/// load(CheckpointReader&)` and `static PhaseEstimate estimate(const ScenarioParams&, const
+/// EstimateClock&)`; the scene's class adds its rules (presets, validate, walls, ...).
 template <class State>
 class SceneOf : public Scene {
  public:
+  explicit SceneOf(SceneInfo info)
+      : name_(info.name), parameters_(fields(info.parameters)), observables_(std::move(info.observables)),
+        event_types_(std::move(info.event_types)) {}
+  std::string_view name() const final { return name_; }
+  std::vector<ParamEntry> parameters() const final { return parameters_; }
+  std::vector<ObservableInfo> observables() const final { return observables_; }
+  std::vector<EventTypeInfo> event_types() const final { return event_types_; }
   std::variant<std::unique_ptr<SceneState>, BuildError> build(RunCore& core) const override {
     auto s = std::make_unique<State>();
     if (auto err = s->build(core)) return *err;
@@ -232,6 +253,12 @@ class SceneOf : public Scene {
   PhaseEstimate estimate(const ScenarioParams& p, const EstimateClock& clock) const override {
     return State::estimate(p, clock);
   }
+
+ private:
+  std::string_view name_;
+  std::vector<ParamEntry> parameters_;
+  std::vector<ObservableInfo> observables_;
+  std::vector<EventTypeInfo> event_types_;
 };
 
 // ---- shared helpers for scenes ----
