@@ -16,7 +16,6 @@ namespace granular::engine {
 namespace {
 
 constexpr std::uint32_t kMagic = 0x4C4E5247;  // "GRNL"
-constexpr std::uint32_t kBlobVersion = 5;
 
 // GrainInfo has padding bytes; a raw copy would put indeterminate bytes in the blob, so
 // equal states could give unequal blobs. Same layout (ByteReader::vec reads it back), padding zeroed.
@@ -99,7 +98,7 @@ SimulationConfig read_config(ByteReader& rd) {
 }  // namespace
 
 std::vector<std::uint8_t> SimulationImpl::save() const {
-  ByteWriter w(kMagic, kBlobVersion);
+  ByteWriter w(kMagic, kCheckpointVersion);
   write_config(w, cfg);
   w.put(dt_); w.put(time_); w.put(step_);
   w.put<std::uint8_t>(prepared); w.put<std::uint8_t>(derivs_ready); w.put<std::uint8_t>(prepared_dirty);
@@ -124,7 +123,7 @@ std::vector<std::uint8_t> SimulationImpl::save() const {
 }
 
 std::unique_ptr<SimulationImpl> SimulationImpl::load(std::span<const std::uint8_t> blob) {
-  ByteReader rd(blob, kMagic, 1, kBlobVersion, "checkpoint");
+  ByteReader rd(blob, kMagic, 1, kCheckpointVersion, "checkpoint");
   auto s = std::make_unique<SimulationImpl>(read_config(rd));
   Particles& p = s->ps;
   Walls& w = s->walls;

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <numbers>
 #include <optional>
+#include <string>
 #include <vector>
 
 #include "granular/engine/laws/law.hpp"
@@ -71,7 +72,12 @@ std::span<const ForceLawInfo> force_law_registry() {
 }
 
 // Part of every run's parameter hash: bump it when the same request gives other numbers.
-std::string_view engine_version() { return "granular-engine 1.4.0 (blob v4; grains renumbered by cell in scenes; pair kernel with a shorter dependency chain, diagnostics summed per block; contact laws as slots)"; }
+std::string_view engine_version() {
+  static const std::string version = "granular-engine 1.4.0 (blob v" + std::to_string(kCheckpointVersion) +
+                                     "; grains renumbered by cell in scenes; pair kernel with a shorter dependency "
+                                     "chain, diagnostics summed per block; contact laws as slots)";
+  return version;
+}
 
 double shape_value(double x) {
   // In units of r: L = x.

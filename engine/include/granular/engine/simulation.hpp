@@ -288,7 +288,9 @@ struct SchemeLimits {
 };
 SchemeLimits scheme_limits(Scheme scheme, Corrector corrector);
 
-/// Engine version string stored with every run.
+/// Version of the checkpoint layout the engine writes (checkpoint.cpp lists what each added).
+inline constexpr std::uint32_t kCheckpointVersion = 5;
+/// Engine version string stored with every run; names kCheckpointVersion as "blob vN".
 std::string_view engine_version();
 
 /// Shape value S = 1 - R_min/R_max of a composite grain as a function of x = L/r
