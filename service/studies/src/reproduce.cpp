@@ -106,8 +106,8 @@ int reproduce(const ReproduceOptions& o, std::ostream& log) {
   Plan plan = make_plan(o);
   if (!o.only.empty())
     std::erase_if(plan.jobs, [&](const Job& j) { return std::find(o.only.begin(), o.only.end(), j.tag) == o.only.end(); });
-  log << "reproduce: preset " << o.preset << ", " << plan.seeds << " seed(s), " << plan.jobs.size() << " runs on "
-      << o.workers << " worker(s)\n";
+  log << "reproduce: preset " << o.preset << ", " << plan.seeds << " seed(s), " << plan.jobs.size() << " runs "
+      << (o.runner ? "on the daemon's executor (--url)" : "on " + std::to_string(o.workers) + " worker(s)") << "\n";
   if (o.preset == "paper" || o.dry_run) {
     print_estimate(plan, o, log);
     if (o.dry_run) return 0;
