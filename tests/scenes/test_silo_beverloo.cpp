@@ -1,20 +1,23 @@
 // Beverloo's law in the silo (label "long"): the steady flow rate W over six orifice widths
-// per grain model, fitted with W = C (D_o - k d)^(3/2); prints the table, the fit and a
-// blocking check of the errors, and with GRANULAR_SILO_STUDY_DIR set writes beverloo.csv
-// and beverloo.svg there (docs/silo/, docs/scenes.md "Beverloo's law"). With
-// GRANULAR_SILO_STUDY_FROM set to such a CSV the orifices it has are read from it, only the
-// others run: the fit, its checks and the figure are redone from the table, and a study
-// grows by one orifice at the cost of one run.
+// per grain model (one run per seed), fitted with W = C (D_o - k d)^(3/2); prints the
+// table, the fit, a blocking check of the errors and, where an orifice ran with two or more
+// seeds, whether the seeds agree within those errors; with GRANULAR_SILO_STUDY_DIR set it
+// writes beverloo.csv and beverloo.svg there (docs/silo/, docs/scenes.md "Beverloo's law").
+// With GRANULAR_SILO_STUDY_FROM set to such a CSV the (orifice, seed) runs it has are read
+// from it, only the others run: the fit, its checks and the figure are redone from the
+// table, and a study grows by one orifice or one seed at the cost of one run.
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
 #include <map>
 #include <sstream>
 #include <string>
+#include <tuple>
 #include <utility>
 #include <vector>
 
@@ -28,6 +31,7 @@ using namespace granular::scenes;
 namespace {
 
 struct Point {
+  std::uint64_t seed = 0;
   double orifice = 0, rate = 0, error = 0, window = 0, grains = 0, clogs = 0, max_overlap = 0, wall_seconds = 0;
   std::vector<double> blocked_errors;  ///< the rate's error from 4, 5, 10, 20 blocks of the sampled mass
   std::string failure;
@@ -45,10 +49,11 @@ double value(const Summary& s, const std::string& name) {
 /// `count` grains, `discharge` T after the gate opens of which the first `transient` are
 /// left out, 10 blocks, one engine thread. Clogs do not end the run; the window ends at
 /// the first one.
-ScenarioParams study_silo(GrainModel model, double width, int count, double orifice, double discharge, double transient) {
+ScenarioParams study_silo(GrainModel model, double width, int count, double orifice, double discharge, double transient,
+                          std::uint64_t seed) {
   ScenarioParams p = *preset("silo", "quick");
   use_model(p, model);
-  p.seed = 11;
+  p.seed = seed;
   p.threads = 1;
   p.grains.count = count;
   auto& s = silo_spec(p);
@@ -81,6 +86,7 @@ double blocked_error(const std::vector<double>& t, const std::vector<double>& m,
 Point run_point(const ScenarioParams& p) {
   Point pt;
   pt.orifice = silo_spec(p).orifice;
+  pt.seed = p.seed;
   auto built = ScenarioRun::build(p);
   if (auto* e = std::get_if<BuildError>(&built)) {
     pt.failure = e->pointer + ": " + e->message;
@@ -117,8 +123,8 @@ std::string unquoted(std::string s) {
   return s;
 }
 
-/// The points of a table written by write_outputs, by (model, D_o/d rounded to 1e-6).
-using Table = std::map<std::pair<std::string, long long>, Point>;
+/// The points of a table written by write_outputs, by (model, D_o/d rounded to 1e-6, seed).
+using Table = std::map<std::tuple<std::string, long long, std::uint64_t>, Point>;
 long long orifice_key(double orifice_over_d) { return std::llround(orifice_over_d * 1e6); }
 
 Table read_table(const std::string& path) {
@@ -137,7 +143,9 @@ Table read_table(const std::string& path) {
     pt.grains = num(f[7]), pt.clogs = num(f[8]), pt.max_overlap = num(f[9]), pt.wall_seconds = NAN;
     pt.blocked_errors.assign(std::size(kBlockings), NAN);
     if (f.size() > 16) pt.failure = f[16];
-    t[{f[0], orifice_key(num(f[3]))}] = pt;
+    // Tables before the seed column ran seed 11 only.
+    pt.seed = f.size() > 17 ? std::strtoull(f[17].c_str(), nullptr, 10) : 11;
+    t[{f[0], orifice_key(num(f[3])), pt.seed}] = pt;
   }
   return t;
 }
@@ -157,14 +165,18 @@ struct Study {
   int count;
   std::vector<double> orifice_over_d;
   double discharge, transient;
+  std::vector<std::uint64_t> seeds;
 };
 
 struct Result {
   const Study* study = nullptr;
   double d = 0;
-  std::vector<Point> points;
+  std::vector<Point> points;  ///< every run, orifice by orifice, seed by seed
+  std::vector<Point> fitted;  ///< per orifice the mean over its steady seeds
   BeverlooFit fit;
 };
+
+bool steady(const Point& pt) { return pt.failure.empty() && pt.window >= kMinWindow && pt.error > 0; }
 
 std::vector<Result>& results() {
   static std::vector<Result> all;
@@ -179,26 +191,55 @@ void run_study(const Study& st) {
   const double d = res.d = silo_grain_width(probe.grains);
   std::printf("%s: d = %.4f L, W = %.0f L, %d grains, window %.0f-%.0f T after the gate opens\n", st.name, d, st.width,
               st.count, st.transient, st.discharge);
-  std::printf("  D_o/d   D_o (L)   W (M/T)   err (M/T)  window (T)  grains  clogs  max_overlap  wall (s)  "
+  std::printf("  D_o/d  seed   D_o (L)   W (M/T)   err (M/T)  window (T)  grains  clogs  max_overlap  wall (s)  "
               "err from 4/5/10/20 blocks\n");
   std::vector<double> D, W, E;
   const char* from = std::getenv("GRANULAR_SILO_STUDY_FROM");
   const Table table = from ? read_table(from) : Table{};
+  // Seeds that agree within their errors: z = (W_a - W_b)/sqrt(e_a^2 + e_b^2) of each
+  // orifice's steady seeds against the first one, sum of z^2 over such pairs.
+  double seed_chi2 = 0;
+  int seed_pairs = 0;
   // One run at a time, one engine thread each (the engine's results do not depend on it).
   for (double x : st.orifice_over_d) {
-    const auto it = table.find({st.name, orifice_key(x)});
-    const Point pt = it != table.end()
-                         ? it->second
-                         : run_point(study_silo(st.model, st.width, st.count, x * d, st.discharge, st.transient));
-    std::printf("  %5.2f  %8.3f  %8.3f  %9.3f  %10.2f  %6.0f  %5.0f  %11.3f  %8.0f ", pt.orifice / d, pt.orifice, pt.rate,
-                pt.error, pt.window, pt.grains, pt.clogs, pt.max_overlap, pt.wall_seconds);
-    for (double e : pt.blocked_errors) std::printf(" %.2f", e);
-    const bool steady = pt.failure.empty() && pt.window >= kMinWindow && pt.error > 0;
-    std::printf("%s%s\n", steady ? "" : "  (not fitted: clogged or failed) ", pt.failure.c_str());
-    std::fflush(stdout);
-    EXPECT_TRUE(pt.failure.empty()) << pt.failure;
-    if (steady) D.push_back(pt.orifice), W.push_back(pt.rate), E.push_back(pt.error);
-    res.points.push_back(pt);
+    std::vector<const Point*> ok;
+    for (std::uint64_t seed : st.seeds) {
+      const auto it = table.find({st.name, orifice_key(x), seed});
+      const Point pt = it != table.end() ? it->second
+                                         : run_point(study_silo(st.model, st.width, st.count, x * d, st.discharge,
+                                                                st.transient, seed));
+      std::printf("  %5.2f  %4llu  %8.3f  %8.3f  %9.3f  %10.2f  %6.0f  %5.0f  %11.3f  %8.0f ", pt.orifice / d,
+                  static_cast<unsigned long long>(pt.seed), pt.orifice, pt.rate, pt.error, pt.window, pt.grains,
+                  pt.clogs, pt.max_overlap, pt.wall_seconds);
+      for (double e : pt.blocked_errors) std::printf(" %.2f", e);
+      std::printf("%s%s\n", steady(pt) ? "" : "  (not fitted: clogged or failed) ", pt.failure.c_str());
+      std::fflush(stdout);
+      EXPECT_TRUE(pt.failure.empty()) << pt.failure;
+      res.points.push_back(pt);
+    }
+    for (std::size_t i = res.points.size() - st.seeds.size(); i < res.points.size(); ++i)
+      if (steady(res.points[i])) ok.push_back(&res.points[i]);
+    if (ok.empty()) continue;
+    // The seeds' mean, with the error of a mean of independent runs (equal windows).
+    Point mean = *ok.front();
+    const double n = static_cast<double>(ok.size());
+    double var = 0;
+    mean.rate = 0;
+    for (const Point* p : ok) mean.rate += p->rate / n, var += p->error * p->error;
+    mean.error = std::sqrt(var) / n;
+    for (std::size_t i = 1; i < ok.size(); ++i) {
+      const double z = (ok[i]->rate - ok[0]->rate) / std::hypot(ok[i]->error, ok[0]->error);
+      seed_chi2 += z * z, ++seed_pairs;
+    }
+    if (ok.size() > 1)
+      std::printf("  %5.2f  mean of %zu seeds: %8.3f +- %.3f\n", x, ok.size(), mean.rate, mean.error);
+    D.push_back(mean.orifice), W.push_back(mean.rate), E.push_back(mean.error);
+    res.fitted.push_back(mean);
+  }
+  if (seed_pairs > 0) {
+    std::printf("  seeds against each other: sum z^2 = %.2f for %d pairs\n", seed_chi2, seed_pairs);
+    // Errors that are honest give sum z^2 ~ chi2 with seed_pairs dof: the same 3 sd bound.
+    EXPECT_LT(seed_chi2, seed_pairs + 3.0 * std::sqrt(2.0 * seed_pairs)) << "seeds disagree beyond their errors";
   }
   EXPECT_GE(D.size(), kMinOrifices) << "orifices with a steady window";
   res.fit = fit_beverloo(D, W, E, d);
@@ -234,7 +275,8 @@ void write_outputs(const std::string& dir, const std::vector<Result>& all) {
   namespace plot = granular::plot;
   std::ofstream csv(dir + "/beverloo.csv");
   csv.precision(10);  // enough for GRANULAR_SILO_STUDY_FROM to redo the fit to ~1e-9
-  csv << "model,d,orifice,orifice_over_d,rate,rate_err,window,grains,clogs,max_overlap,C,C_err,k,k_err,chi2,dof,failure\n";
+  csv << "model,d,orifice,orifice_over_d,rate,rate_err,window,grains,clogs,max_overlap,C,C_err,k,k_err,chi2,dof,failure,"
+         "seed\n";
   plot::PlotSpec spec;
   spec.title = "Beverloo's law in the silo, exponent 3/2: (W/C)^(2/3) / d = D_o / d - k";
   spec.x_label = "D_o / d";
@@ -251,8 +293,10 @@ void write_outputs(const std::string& dir, const std::vector<Result>& all) {
       csv << r.study->name << ',' << r.d << ',' << pt.orifice << ',' << pt.orifice / r.d << ',' << pt.rate << ','
           << pt.error << ',' << pt.window << ',' << pt.grains << ',' << pt.clogs << ',' << pt.max_overlap << ',' << f.C
           << ',' << f.C_err << ',' << f.k << ',' << f.k_err << ',' << f.chi2 << ',' << f.dof << ','
-          << unquoted(pt.failure) << '\n';
-      if (!f.ok || !(pt.rate > 0) || pt.window < kMinWindow || !pt.failure.empty()) continue;
+          << unquoted(pt.failure) << ',' << pt.seed << '\n';
+    }
+    for (const auto& pt : r.fitted) {
+      if (!f.ok || !(pt.rate > 0)) continue;
       const double y = std::pow(pt.rate / f.C, 2.0 / 3.0) / r.d;
       pts.x.push_back(pt.orifice / r.d), pts.y.push_back(y), pts.y_err.push_back(2.0 / 3.0 * y * pt.error / pt.rate);
       x_max = std::max(x_max, pt.orifice / r.d);
@@ -280,12 +324,12 @@ const auto* const kOutput = ::testing::AddGlobalTestEnvironment(new StudyOutput)
 // run's end after 31 T of discharge; through 12 d after 16 T). A bed ~1.5 D_o deep at the
 // largest.
 TEST(SiloBeverloo, SpheresFollowTheLawWithExponentThreeHalves) {
-  static const Study spheres{GrainModel::sphere, "spheres", 100.0, 750, {4.5, 5, 6, 7, 8, 9}, 50.0, 10.0};
+  static const Study spheres{GrainModel::sphere, "spheres", 100.0, 750, {4.5, 5, 6, 7, 8, 9}, 50.0, 10.0, {11}};
   run_study(spheres);
 }
 
 TEST(SiloBeverloo, CompositeGrainsFollowTheLawWithExponentThreeHalves) {
-  static const Study composite{GrainModel::composite, "composite", 150.0, 570, {7, 8, 9, 10, 11, 12}, 50.0, 10.0};
+  static const Study composite{GrainModel::composite, "composite", 150.0, 570, {7, 8, 9, 10, 11, 12}, 50.0, 10.0, {11, 12}};
   run_study(composite);
 }
 
