@@ -260,8 +260,7 @@ void run_study(const Study& st) {
     EXPECT_LT(fit.chi2, fit.dof + 3.0 * std::sqrt(2.0 * fit.dof));
     // k of order 1.5 for disks in published 2D work (physics.md); the issue asks for 1..3:
     // k within 2 of its errors of [1, 3], and an error small enough for that to say
-    // something. (The composite grains fail the chi2 check: 14.0 for 3 dof with their
-    // 10-block errors; docs/scenes.md, "Beverloo's law".)
+    // something (docs/scenes.md, "Beverloo's law", has what each model gives).
     EXPECT_LT(fit.k_err, 0.75);
     EXPECT_GT(fit.k + 2.0 * fit.k_err, 1.0);
     EXPECT_LT(fit.k - 2.0 * fit.k_err, 3.0);
