@@ -348,7 +348,9 @@ Norms assemble(const Ctx& c) {
   const double dt = c.dt;
   const Particles& ps = c.s.ps;
   const Vec2 gg = c.s.g();
-  const double g2 = c.s.cfg.integrator.solver_tolerance > 0.0 ? gg.x * gg.x + gg.y * gg.y : 0.0;
+  // The weights' norm serves only the absolute stop: not summed without one (tolerance 0).
+  const bool weigh = c.s.cfg.integrator.solver_tolerance > 0.0;
+  const double g2 = gg.x * gg.x + gg.y * gg.y;
   const GatherPtrs gp = slot_forces<kFric>(c, [&](std::uint32_t, std::uint32_t k, double& fn, double& ft) {
     // The explicit force on the owner: elastic, plus c (v_wall . n) n + c_t (v_wall . t) t at a wall.
     fn = m.fel[k] + m.cn[k] * m.wn[k];
@@ -394,7 +396,7 @@ Norms assemble(const Ctx& c) {
         m.by[i] = mi * m.oy[i] + dt * (Fy[a] + mi * gg.y);
         const double jx = 1.0 / (mi + dt * Dx[a]), jy = 1.0 / (mi + dt * Dy[a]);
         double v = m.bx[i] * m.bx[i] * jx + m.by[i] * m.by[i] * jy;
-        weight += (dt * mi) * (dt * mi) * g2 * 0.5 * (jx + jy);
+        if (weigh) weight += (dt * mi) * (dt * mi) * g2 * 0.5 * (jx + jy);
         if constexpr (kRot) {
           m.bu[i] = 0.5 * mi * m.ou[i] - dt * (kFric ? Tq[a] : 0.0);
           v += m.bu[i] * m.bu[i] * (1.0 / (0.5 * mi + dt * Du[a]));
@@ -406,7 +408,7 @@ Norms assemble(const Ctx& c) {
     m.part[b] = floor;
     m.part_weight[b] = weight;
   });
-  return {ordered_sum(m.part), ordered_sum(m.part_weight)};
+  return {ordered_sum(m.part), weigh ? ordered_sum(m.part_weight) : 0.0};
 }
 
 }  // namespace granular::engine::implicit
