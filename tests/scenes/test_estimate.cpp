@@ -7,6 +7,7 @@
 #include <string>
 
 #include "drum/drum.hpp"
+#include "heap/heap.hpp"
 #include "granular/scenes/scenario.hpp"
 #include "helpers.hpp"
 
@@ -56,6 +57,53 @@ TEST(EstimateDt, MatchesTheBuiltSceneForEveryPresetOfEveryScene) {
       p.integrator.dt = 0.5 * must_estimate(p).dt_limit;
       EXPECT_EQ(must_estimate(p).dt, must_build(p).simulation().dt());
     }
+}
+
+// The estimate's dt is the one the run ends with, to the bit: prepare()'s rule along the sizes
+// the seed draws (Scene::drawn_sizes: the drum's first row, the heap's first grain, then each
+// lighter grain whose own limit is below the dt), for the drum and the heap, with the quick
+// preset's scheme and with implicit_damping on the paper's material (whose limit scales with
+// the lightest sphere: the estimate from size_min was 3x below the run's, docs/implicit.md).
+// At the build the run's dt is at least the estimate's (later rows may only lower it); the
+// estimate's dt_limit is the run's once every grain is in.
+TEST(EstimateDt, IsTheDtTheRunEndsWithAlongTheSeedsGrains) {
+  for (const std::string scene : {"drum", "heap"})
+    for (const bool implicit : {false, true})
+      for (const std::uint64_t seed : {1u, 2u}) {
+        SCOPED_TRACE(scene + (implicit ? " implicit_damping" : " quick") + " seed " + std::to_string(seed));
+        auto p = *preset(scene, "quick");
+        p.seed = seed;
+        p.sampling.interval = 0.1;
+        if (scene == "drum") {
+          p.grains.count = 20;
+          drum_spec(p).diameter = 50.0;
+          drum_spec(p).settle_max_time = 1.0;
+          p.duration.sim_time = 0.2;
+          p.duration.revolutions = 0.0;
+        } else {
+          p.grains.count = 8;
+          heap_spec(p).platform_length = 20.0;
+          heap_spec(p).max_wait = 1.0;
+        }
+        if (implicit) {
+          p.material = MaterialSpec{};
+          p.integrator.scheme = granular::engine::Scheme::implicit_damping;
+          p.integrator.safety = 0.5;
+        }
+        const auto est = must_estimate(p);
+        auto run = must_build(p);
+        EXPECT_LE(est.dt, run.simulation().dt());
+        while (!run.finished()) ASSERT_TRUE(run.advance(2000).ok);
+        EXPECT_EQ(est.dt, run.simulation().dt());
+        // Its limit is the lightest grain's, whether or not that grain re-derived dt (a heap's
+        // grain that fell off the platform took its limit with it).
+        double removed = 0.0;
+        for (const auto& [k, v] : run.summary())
+          if (k == "grains_removed") removed = v;
+        if (removed == 0.0) {
+          EXPECT_EQ(est.dt_limit, run.simulation().stability().dt_limit);
+        }
+      }
 }
 
 // The area bound refuses only what cannot fit: for a count one above the largest it accepts,

@@ -361,10 +361,10 @@ TEST(Estimate, GivesTimeStepAndSteps) {
   EXPECT_LT(ratio, 1.5) << "rotation from " << value(r.summary(), "rotation_start") << " T, estimate " << est.sim_time << " T";
 }
 
-// implicit_damping on the paper's material at half its limit (the dt the accuracy check
-// validates, docs/accuracy.md): the estimate's dt is half the engine's analytic limit, its
-// steps a real run's within the same bounds as the default scheme's, and its rate is the
-// built-in implicit one (the start-up probe does not time implicit beds).
+// implicit_damping on the paper's material at half its limit: the estimate's dt is half the
+// engine's analytic limit, its steps a real run's within the same bounds as the default
+// scheme's, and its rate is the built-in implicit one, scaled to half the limit (the start-up
+// probe does not time implicit beds).
 TEST(Estimate, ImplicitDampingStepsFollowARealRunOnThePapersMaterial) {
   auto p = tiny_drum();
   p.material = MaterialSpec{};
@@ -373,16 +373,24 @@ TEST(Estimate, ImplicitDampingStepsFollowARealRunOnThePapersMaterial) {
   const auto e = estimate(p);
   ASSERT_TRUE(std::holds_alternative<Estimate>(e)) << std::get<BuildError>(e).message;
   const auto& est = std::get<Estimate>(e);
-  EXPECT_NEAR(est.dt, 0.5 * est.dt_limit, 1e-12 * est.dt);
+  // Half the limit of the first row's lightest grain; the lightest grain of all (dt_limit)
+  // may lower the limit, but a dt above it would have been re-derived.
+  EXPECT_LE(est.dt, est.dt_limit);
+  EXPECT_GE(est.dt, 0.5 * est.dt_limit * (1.0 - 1e-12));
   const CostModel& b = builtin_cost_model();
-  EXPECT_EQ(est.sphere_step_seconds, b.composite_implicit.sphere_step_seconds);
+  // The built-in rate is at a quarter of the limit; at dt/limit f the CG iterations grow by
+  // (f / 0.25)^(1/4) (the fit in docs/implicit.md), on the paper's damping itself.
+  EXPECT_NEAR(est.sphere_step_seconds,
+              b.composite_implicit.sphere_step_seconds * std::pow(est.dt / est.dt_limit / 0.25, 0.25),
+              1e-12 * est.sphere_step_seconds);
   EXPECT_EQ(est.step_seconds, b.composite_implicit.step_seconds);
   auto r = must_build(p);
-  // The estimate's dt is that of the lightest grain the run can hold (size_min), never above
-  // the built scene's.
+  // The estimate's dt follows the grains the seed draws: never above the built scene's, and
+  // the run's own once every grain is in (it was size_min's, 3x too small, before).
   EXPECT_LE(est.dt, r.simulation().dt() * (1.0 + 1e-12));
   const auto ran = run_counting(r, 2'000'000);
   ASSERT_TRUE(r.finished());
+  EXPECT_EQ(est.dt, r.simulation().dt());
   const double ratio = static_cast<double>(est.steps) / ran.steps;
   EXPECT_GT(ratio, 0.75) << "estimated " << est.steps << " steps, ran " << ran.steps;
   EXPECT_LT(ratio, 1.5) << "estimated " << est.steps << " steps, ran " << ran.steps;

@@ -98,38 +98,49 @@ std::optional<BuildError> DrumState::build(RunCore& core) {
   return std::nullopt;
 }
 
-std::size_t DrumState::pour_row(RunCore& core, double y_bottom) {
-  const auto& P = core.params;
+DrumState::RowBand DrumState::row_band(const ScenarioParams& P, const std::vector<double>& sizes, std::size_t from,
+                                       double y_bottom) {
   const auto& g = P.grains;
   const double gap = 0.02 * g.size_mean;
   const double R_in = drum_spec(P).diameter / 2 - gap;
   const double h_max = half_extent(g, g.size_max);
-  std::size_t placed = 0;
   // Raise the band until the chord holds at least the next grain (the bottom of a circle
   // holds nothing).
   auto chord_at = [&](double yb) {
     const double y_far = std::max(std::fabs(yb), std::fabs(yb + 2 * h_max));
     return std::sqrt(std::max(0.0, R_in * R_in - y_far * y_far));
   };
-  if (next_pending < pending_sizes.size()) {
-    const double need = 2 * half_extent(g, pending_sizes[next_pending]);
+  if (from < sizes.size()) {
+    const double need = 2 * half_extent(g, sizes[from]);
     while (y_bottom + 2 * h_max <= R_in && 2 * chord_at(y_bottom) < need) y_bottom += 0.1 * h_max;
   }
-  const double half_chord = chord_at(y_bottom);
-  double x = -half_chord;
-  while (next_pending < pending_sizes.size()) {
+  RowBand b{y_bottom, chord_at(y_bottom), 0};
+  for (double x = -b.half_chord; from + b.count < sizes.size(); ++b.count) {
+    const double h = half_extent(g, sizes[from + b.count]);
+    if (x + 2 * h > b.half_chord) break;
+    x += 2 * h + gap;
+  }
+  return b;
+}
+
+std::size_t DrumState::pour_row(RunCore& core, double y_bottom) {
+  const auto& P = core.params;
+  const auto& g = P.grains;
+  const double gap = 0.02 * g.size_mean;
+  const double h_max = half_extent(g, g.size_max);
+  const RowBand band = row_band(P, pending_sizes, next_pending, y_bottom);
+  double x = -band.half_chord;
+  for (std::size_t placed = 0; placed < band.count; ++placed) {
     const double size = pending_sizes[next_pending];
     const double h = half_extent(g, size);
-    if (x + 2 * h > half_chord) break;
     const double angle = g.model == GrainModel::composite ? (core.rng.uniform() - 0.5) * 0.2 : 0.0;
-    add_grain(core.sim, g, {x + h, y_bottom + h}, size, angle);
+    add_grain(core.sim, g, {x + h, band.y_bottom + h}, size, angle);
     x += 2 * h + gap;
     ++next_pending;
-    ++placed;
   }
   last_insert = core.sim.time();
   settle_min_time = last_insert + (P.material.g > 0 ? std::sqrt(2 * 2 * h_max / P.material.g) : 0.0);
-  return placed;
+  return band.count;
 }
 
 std::size_t DrumState::pour_next_row(RunCore& core) {
@@ -282,6 +293,21 @@ void DrumState::load(CheckpointReader& r) {
   pending_sizes = r.vec<double>(), next_pending = r.get<std::uint64_t>(), last_insert = r.get<double>();
   row_wait = r.get<double>();
   theta_t = r.vec<double>(), theta_v = r.vec<double>(), vbar_v = r.vec<double>();
+}
+
+DrawnSizes DrumState::drawn_sizes(const ScenarioParams& P) {
+  // build()'s draws in its order: the ring's radii (into a scratch engine: the ring's loop
+  // decides how many it draws), then every grain's size; the first row as pour_row() fills it.
+  const auto& d = drum_spec(P);
+  const auto& g = P.grains;
+  Rng rng(P.seed);
+  engine::Simulation ring{engine::SimulationConfig{}};
+  build_ring(ring, rng, d.diameter, g.size_mean, d.wall_size_sd, ring.add_wall_motion({{0.0, 0.0}, 0.0}), nullptr);
+  DrawnSizes out;
+  out.sizes.resize(static_cast<std::size_t>(std::max(0, g.count)));
+  for (auto& v : out.sizes) v = draw_size(rng, g);
+  out.first = row_band(P, out.sizes, 0, -(d.diameter / 2 - 0.02 * g.size_mean)).count;
+  return out;
 }
 
 PhaseEstimate DrumState::estimate(const ScenarioParams& P, const EstimateClock& clock) {

@@ -29,6 +29,8 @@ class DrumState final : public SceneState {
   void load(CheckpointReader& r);
   /// Steps and spheres of the whole run from the parameters (the rows at the mean size).
   static PhaseEstimate estimate(const ScenarioParams& P, const EstimateClock& clock);
+  /// The sizes build() draws from the seed (after the ring's radii), the first row's first.
+  static DrawnSizes drawn_sizes(const ScenarioParams& P);
   /// Wait between rows: twice the fall time of a row's height (unit: T).
   static double row_wait_of(const ScenarioParams& P);
   /// Neither sim_time nor revolutions: turn until the transient is over, then measure.
@@ -56,6 +58,13 @@ class DrumState final : public SceneState {
   std::size_t windows_tested = 0;  // windows found not stationary so far; not saved
 
  private:
+  /// The band a row is poured into from y_bottom up (raised until its chord holds the next
+  /// grain) and how many of sizes[from...] fit in it side by side.
+  struct RowBand {
+    double y_bottom, half_chord;
+    std::size_t count;
+  };
+  static RowBand row_band(const ScenarioParams& P, const std::vector<double>& sizes, std::size_t from, double y_bottom);
   /// Places the next grains in a row from y_bottom up; returns how many.
   std::size_t pour_row(RunCore& core, double y_bottom);
   /// The next row, just above the highest grain point.

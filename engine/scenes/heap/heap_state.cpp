@@ -46,6 +46,25 @@ std::optional<BuildError> HeapState::build(RunCore& core) {
   return std::nullopt;
 }
 
+DrawnSizes HeapState::drawn_sizes(const ScenarioParams& P) {
+  // build()'s and drop_grain()'s draws in their order: the plane's radii (into a scratch
+  // engine: the floor's loop decides how many it draws), then per grain its size, jitter and
+  // angle. Nothing else in the run draws.
+  const auto& g = P.grains;
+  const auto& h = heap_spec(P);
+  Rng rng(P.seed);
+  engine::Simulation plane{engine::SimulationConfig{}};
+  build_floor(plane, rng, h.platform_length > 0 ? h.platform_length : unbounded_plane_length(g), g.size_mean,
+              h.wall_size_sd, nullptr);
+  DrawnSizes out;
+  out.sizes.resize(static_cast<std::size_t>(std::max(0, g.count)));
+  for (auto& v : out.sizes) {
+    v = draw_size(rng, g);
+    for (int k = 0; k < 2; ++k) rng.uniform();  // the drop's jitter and angle
+  }
+  return out;
+}
+
 void HeapState::drop_grain(RunCore& core) {
   auto& sim = core.sim;
   const auto& g = core.params.grains;

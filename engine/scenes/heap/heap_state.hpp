@@ -30,6 +30,8 @@ class HeapState final : public SceneState {
   void load(CheckpointReader& r);
   /// Steps and spheres of the whole run from the drop rule and what the platform holds.
   static PhaseEstimate estimate(const ScenarioParams& P, const EstimateClock& clock);
+  /// The sizes the run draws from the seed (after the plane's radii), one grain per drop.
+  static DrawnSizes drawn_sizes(const ScenarioParams& P);
 
   double plane_lo = 0, plane_hi = 0, base_y = 0, remove_below = 0;
   std::int64_t dropped = 0, removed = 0;

@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <memory>
 #include <numbers>
 #include <optional>
 #include <stdexcept>
@@ -109,12 +110,12 @@ const CostModel& builtin_cost_model() {
   // 36 ns per sphere-step for frictional disks with Verlet and composite grains with Gear 6
   // at 1e3-1e4 spheres on one thread (docs/engine.md), the other integrator 1.3x apart (the
   // probe's ratio); ~2 us a step of fixed cost (neighbour-list checks, the scene's rules).
-  // implicit_damping on the paper's material (two solves a step, docs/implicit.md): 7.1e-6 s
-  // per composite sphere-step of CPU on the 12-grain drum of the accuracy check, ~4.8e-6 on the
-  // pouring paper drum (5.0 ms a step at 2065 spheres with one solve, doubled): 6e-6;
-  // frictional disks take ~4x the iterations (the books test), scaled by that. Other damping:
-  // estimate_validated() scales them.
-  static const CostModel m{{2e-6, 2.8e-8}, {2e-6, 3.6e-8}, {2e-6, 3.6e-8}, {2e-6, 4.7e-8}, {2e-6, 6e-6}, {2e-6, 2.5e-5}};
+  // implicit_damping on the paper's material at a quarter of its limit (two solves a step,
+  // stopped against the weight: docs/implicit.md, "The estimate"): 1.0e-6 s of CPU per
+  // composite sphere-step (drums of 12 and 100 grains, heaps of 60), 1.1e-5 per Haff-Werner
+  // sphere-step (a drum of 150, a heap of 60: ~10x the CG iterations). estimate_validated()
+  // scales them with dt/limit and the damping.
+  static const CostModel m{{2e-6, 2.8e-8}, {2e-6, 3.6e-8}, {2e-6, 3.6e-8}, {2e-6, 4.7e-8}, {2e-6, 1.0e-6}, {2e-6, 1.1e-5}};
   return m;
 }
 
@@ -145,29 +146,63 @@ std::variant<Estimate, BuildError> estimate(const ScenarioParams& params, const 
 
 std::variant<Estimate, BuildError> estimate_validated(const ScenarioParams& params, const CostModel& cost) {
   const Scene& scene = *find_scene(params.scenario);
-  // dt by prepare()'s own rule on one grain of the lightest size the run can hold, alone in
-  // an engine of the run's configuration: stability() reads only the lightest sphere mass
-  // and (composite grains) the lightest spring pair, so this is the dt of a built scene
-  // whose lightest grain has that size, and never above the dt of any built scene (a
-  // lighter grain than size_min is never drawn). O(1): no wall, no placement.
+  // dt by prepare()'s own rule along the grains the seed draws (Scene::drawn_sizes): the
+  // first prepare() sees the first grains and takes its dt from the lightest of them; a
+  // later grain re-derives it only when its own limit is below that dt (advance()), and then
+  // from itself. stability() reads only the lightest sphere mass and (composite grains) the
+  // lightest spring pair, so one grain of a size alone in an engine of the run's
+  // configuration gives that size's limit and dt. Without drawn sizes: one grain of the
+  // lightest size the run can hold (size_min), never above the dt of any built scene.
+  // O(grains + wall spheres) and a probe per new lightest grain: nothing placed or stepped.
   const auto& g = params.grains;
-  engine::Simulation probe(make_config(scene, params));
-  add_grain(probe, g, {0.0, 0.0}, g.size_sd > 0.0 ? g.size_min : g.size_mean, 0.0);
-  if (auto msg = probe.prepare()) return BuildError{"/integrator/dt", *msg};
+  const engine::SimulationConfig config = make_config(scene, params);
+  auto probe_of = [&](double size) {
+    auto sim = std::make_unique<engine::Simulation>(config);
+    add_grain(*sim, g, {0.0, 0.0}, size, 0.0);
+    return sim;
+  };
+  // `probe` gives dt; `lightest` the limit once every grain is in (dt_limit: a later lighter
+  // grain lowers the limit without re-deriving dt while dt stays below it).
+  std::unique_ptr<engine::Simulation> probe, lightest;
+  if (const auto drawn = scene.drawn_sizes(params); drawn && !drawn->sizes.empty()) {
+    const auto& s = drawn->sizes;
+    const std::size_t first = std::clamp<std::size_t>(drawn->first, 1, s.size());
+    double size = *std::min_element(s.begin(), s.begin() + static_cast<std::ptrdiff_t>(first));
+    probe = probe_of(size);
+    if (auto msg = probe->prepare()) return BuildError{"/integrator/dt", *msg};
+    for (std::size_t i = first; i < s.size(); ++i) {
+      if (!(s[i] < size)) continue;
+      size = s[i];
+      lightest = probe_of(size);
+      if (auto msg = lightest->prepare()) return BuildError{"/integrator/dt", *msg};
+      if (lightest->stability().dt_limit < probe->dt()) probe = std::move(lightest);
+    }
+  } else {
+    probe = probe_of(g.size_sd > 0.0 ? g.size_min : g.size_mean);
+    if (auto msg = probe->prepare()) return BuildError{"/integrator/dt", *msg};
+  }
+  if (!lightest) lightest = std::move(probe), probe = nullptr;
+  const engine::Simulation& at_dt = probe ? *probe : *lightest;
   Estimate est;
-  est.dt = probe.dt();
-  est.dt_limit = probe.stability().dt_limit;
-  est.dt_source = std::string(probe.dt_source());
+  est.dt = at_dt.dt();
+  est.dt_limit = lightest->stability().dt_limit;
+  est.dt_source = std::string(at_dt.dt_source());
   est.tolerance = params.integrator.tolerance;
-  est.predicted_error = probe.predicted_error();
+  est.predicted_error = at_dt.predicted_error();
   const EstimateClock clock{est.dt, steps_for(std::min(0.02, params.sampling.interval), est.dt)};
   const auto phases = scene.estimate(params, clock);
   CostRate rate = cost.rate(params.grains.model, params.integrator.scheme);
-  // implicit_damping's rate is the paper's material's; its CG iterations, the cost of a step,
-  // grow as the root of the damping (1.4-1.8e-6 s per composite sphere-step on the quick
-  // material, gamma = 1e3, against 7.1e-6 at 1.5e4: sqrt(1/15) = 0.26; docs/implicit.md).
-  if (params.integrator.scheme == engine::Scheme::implicit_damping)
-    rate.sphere_step_seconds *= std::clamp(std::sqrt(params.material.gamma / kPaperGamma), 0.1, 10.0);
+  // implicit_damping's rates are at a quarter of its limit on the paper's damping; a step's
+  // CG iterations grow with dt/limit and, weakly, with the damping. Fitted to the CPU time of
+  // eight short runs of drums and heaps of both models (docs/implicit.md, "The estimate"):
+  // (dt/limit / 0.25)^0.25 (0.77 -> 1.15 us per composite sphere-step from 0.12 to 0.62 of
+  // the limit, 8.2 -> 10.1 us per Haff-Werner sphere from 0.11 to 0.27) and (gamma / 1.5e4)^0.1
+  // (the quick material, gamma = 1e3, 0.7-0.9x the paper's: the stop against the weight took
+  // away most of the damping's effect; sqrt(gamma) before it).
+  if (params.integrator.scheme == engine::Scheme::implicit_damping) {
+    const double f = est.dt_limit > 0.0 ? est.dt / est.dt_limit : 0.25;
+    rate.sphere_step_seconds *= std::clamp(std::pow(f / 0.25, 0.25) * std::pow(params.material.gamma / kPaperGamma, 0.1), 0.1, 10.0);
+  }
   est.sim_time = phases.sim_time;
   est.static_overlap = phases.static_overlap;
   // A cast of a double at or beyond 2^64 is undefined (and reads 0 on x86-64, which would

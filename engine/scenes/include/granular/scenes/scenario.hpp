@@ -333,10 +333,11 @@ class ScenarioRun {
 };
 
 /// dt, steps, wall time and memory a run would need, from its parameters alone: nothing is
-/// built and no engine step runs (microseconds; a dry run answers on the HTTP thread).
-/// dt is prepare()'s rule applied to the lightest grain the run can hold (one grain of
-/// size_min, or size_mean when size_sd = 0): the built run's first dt when its lightest
-/// grain has that size, else up to that much larger (docs/scenes.md, "Estimate"). Steps and
+/// built and no engine step runs (at most milliseconds: O(grains + wall spheres); a dry run answers on the HTTP thread).
+/// dt is prepare()'s rule along the grain sizes the seed draws (Scene::drawn_sizes: the
+/// built run's dt once every grain is in, and dt_limit its limit then), or, for a scene that
+/// does not list them, on one grain of size_min (size_mean when size_sd = 0), never above
+/// the built run's (docs/scenes.md, "Cost estimate"). Steps and
 /// sim_time follow the scene's own phases (drum: pouring, settling cap, rotation; heap: per
 /// drop the settle rule's fall time, or max_wait when the heap does not come to rest);
 /// wall_seconds applies the cost model's rate for the grain model over the spheres present

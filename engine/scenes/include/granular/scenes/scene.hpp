@@ -8,6 +8,7 @@
 #include <functional>
 #include <initializer_list>
 #include <memory>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -155,6 +156,14 @@ struct PhaseEstimate {
   double static_overlap = 0.0;
 };
 
+/// The grain sizes a run adds (unit: L), in the order it adds them, drawn from its seed as its
+/// build draws them (no body placed): the estimate's dt follows prepare()'s rule along them.
+/// The first `first` are in before the run's first prepare(); each later one comes alone.
+struct DrawnSizes {
+  std::vector<double> sizes;
+  std::size_t first = 1;
+};
+
 /// Wall spheres of a scene before it is built, and the field that sets their number.
 struct WallEstimate {
   double spheres = 0.0;
@@ -206,6 +215,9 @@ class Scene {
   /// Steps and spheres along the run from the scene's phases, from the parameters and the
   /// run's clock alone: nothing is built (a dry run answers on the HTTP thread).
   virtual PhaseEstimate estimate(const ScenarioParams& p, const EstimateClock& clock) const = 0;
+  /// The sizes the run draws (DrawnSizes), O(grains + wall spheres), nothing built; nothing
+  /// when the scene does not say (the estimate then takes dt from /grains/size_min).
+  virtual std::optional<DrawnSizes> drawn_sizes(const ScenarioParams&) const { return std::nullopt; }
   /// About how many wall spheres build() places, from the parameters alone (nothing is
   /// built: a daemon checks it against its limit first). The default reads the scene's own
   /// length fields as walls of spheres of the mean grain size; a scene whose walls grow
@@ -231,6 +243,12 @@ class SceneOf : public Scene {
   }
   PhaseEstimate estimate(const ScenarioParams& p, const EstimateClock& clock) const override {
     return State::estimate(p, clock);
+  }
+  std::optional<DrawnSizes> drawn_sizes(const ScenarioParams& p) const override {
+    if constexpr (requires { State::drawn_sizes(p); })
+      return State::drawn_sizes(p);
+    else
+      return std::nullopt;
   }
 };
 
