@@ -71,7 +71,11 @@ struct Options {
   bool quick = false, json_out = false, effects = false, stiff = false, no_drum = false, implicit = false;
   bool no_reference = false;
   int seeds = 0;
+  double revolutions = 0.0, g = 0.0, pour_cap = 600.0;
+  int grains = 0, threads = 2;
+  bool paper_cost = false;
   std::vector<double> fractions;
+  std::vector<std::string> scenes;
   std::string out, only;
   long steps = 0;
   long warmup = 0;
@@ -124,8 +128,14 @@ int bench_accuracy(int argc, char** argv) {
   --stiff    only the stiff case: the paper's damping, explicit schemes against
              the exact-dashpot splitting prototype
   --implicit only issue 14's accuracy check: implicit_damping against velocity Verlet at
-             0.25 of its limit on the stiff drum, 5 seeds (--quick: 2 seeds, one fraction);
-             --seeds N, --fractions F1,F2,... (of its limit), --no-reference (no Verlet runs)
+             0.25 of its limit, 5 seeds (--quick: 2 seeds, one fraction), on the stiff
+             drum, 150 Haff-Werner spheres in a drum and a 200-grain heap; --scenes
+             drum,spheres,heap chooses, --seeds N, --fractions F1,F2,... (of its limit),
+             --revolutions R (after the drums' transient; default 6 and 1),
+             --no-reference (no Verlet runs)
+  --paper-cost  only the cost of fig. 2's drum with implicit_damping: pour, then time
+             --steps N (default 300) steps; --grains N, --threads N (default 2), --g G,
+             --pour-cap S (wall seconds, default 600), safety = --fractions' first (0.25)
 )",
                f);
   };
@@ -134,11 +144,22 @@ int bench_accuracy(int argc, char** argv) {
                               for (std::string x; std::getline(f, x, ',');) o.fractions.push_back(std::atof(x.c_str()));
                               return !o.fractions.empty();
                             }};
+  const CliOption scenes{"--scenes", [&o](const char* v) {
+                           std::stringstream f(v);
+                           for (std::string x; std::getline(f, x, ',');) {
+                             if (x != "drum" && x != "spheres" && x != "heap") return false;
+                             o.scenes.push_back(x);
+                           }
+                           return !o.scenes.empty();
+                         }};
   if (auto stop = parse_cli(argc, argv, "accuracy",
                             {flag_option("--quick", o.quick), flag_option("--json", o.json_out),
                              flag_option("--effects", o.effects), flag_option("--stiff", o.stiff),
                              flag_option("--implicit", o.implicit), flag_option("--no-reference", o.no_reference),
-                             number_option("--seeds", o.seeds), fractions, flag_option("--no-drum", o.no_drum),
+                             number_option("--seeds", o.seeds), fractions, scenes,
+                             number_option("--revolutions", o.revolutions), flag_option("--paper-cost", o.paper_cost),
+                             number_option("--grains", o.grains), number_option("--threads", o.threads),
+                             number_option("--g", o.g), number_option("--pour-cap", o.pour_cap), flag_option("--no-drum", o.no_drum),
                              text_option("--out", o.out), text_option("--only", o.only),
                              number_option("--steps", o.steps), number_option("--warmup", o.warmup)},
                             usage))
@@ -158,10 +179,22 @@ int bench_accuracy(int argc, char** argv) {
     std::printf("%s\n", o.json_out ? j.dump(2).c_str() : accuracy::effects_markdown(j).c_str());
     return 0;
   }
+  if (o.paper_cost) {
+    accuracy::PaperCostOptions pc;
+    pc.grains = o.grains, pc.threads = o.threads, pc.g = o.g, pc.pour_wall_cap = o.pour_cap;
+    if (!o.fractions.empty()) pc.safety = o.fractions.front();
+    if (o.steps > 0) pc.steps_after = static_cast<std::uint64_t>(o.steps);
+    std::printf("%s\n", accuracy::paper_drum_cost(pc, log).dump(2).c_str());
+    return 0;
+  }
   if (o.implicit) {
-    if (o.fractions.empty()) o.fractions = o.quick ? std::vector<double>{0.5} : std::vector<double>{0.25, 0.5, 0.9};
-    const int seeds = o.seeds > 0 ? o.seeds : o.quick ? 2 : 5;
-    const json j = accuracy::implicit_study(seeds, o.fractions, !o.no_reference, log);
+    accuracy::ImplicitOptions io;
+    io.fractions = !o.fractions.empty() ? o.fractions : o.quick ? std::vector<double>{0.5} : std::vector<double>{0.1, 0.25, 0.5};
+    io.seeds = o.seeds > 0 ? o.seeds : o.quick ? 2 : 5;
+    io.reference = !o.no_reference;
+    io.revolutions = o.revolutions;
+    if (!o.scenes.empty()) io.scenes = o.scenes;
+    const json j = accuracy::implicit_study(io, log);
     if (!o.out.empty()) {
       std::filesystem::create_directories(o.out);
       write_file(std::filesystem::path(o.out) / "implicit.md", accuracy::implicit_markdown(j));

@@ -57,10 +57,26 @@ struct ProtoSystem {
 };
 
 nlohmann::json stiff_study(bool quick, const Log& log);
-/// implicit_damping at the given fractions of its limit against velocity Verlet at 0.25 of its
-/// own on the stiff case's drum, `seeds` seeds, two revolutions (accuracy_implicit.cpp);
-/// reference = false skips the Verlet runs (the first row is then the reference).
-nlohmann::json implicit_study(int seeds, const std::vector<double>& fractions, bool reference, const Log& log);
+/// Issue 14's accuracy check (accuracy_implicit.cpp): implicit_damping at `fractions` of its
+/// limit against velocity Verlet at 0.25 of its own (reference = false skips the Verlet runs),
+/// `seeds` seeds on each of `scenes` ("drum", "spheres", "heap"); `revolutions` after the
+/// drums' transient (0: 6 for the 12-grain drum, 1 for the spheres).
+struct ImplicitOptions {
+  int seeds = 5;
+  std::vector<double> fractions;
+  bool reference = true;
+  std::vector<std::string> scenes{"drum", "spheres", "heap"};
+  double revolutions = 0.0;
+};
+nlohmann::json implicit_study(const ImplicitOptions& o, const Log& log);
+/// The cost of fig. 2's drum with implicit_damping (the paper preset, `grains` if > 0, g if
+/// > 0): pour for at most `pour_wall_cap` s of wall time, then time `steps_after` steps.
+struct PaperCostOptions {
+  int grains = 0, threads = 2;
+  double safety = 0.25, g = 0.0, pour_wall_cap = 600.0;
+  std::uint64_t steps_after = 300;
+};
+nlohmann::json paper_drum_cost(const PaperCostOptions& o, const Log& log);
 std::string implicit_markdown(const nlohmann::json& j);
 std::string stiff_markdown(const nlohmann::json& j);
 

@@ -1,105 +1,299 @@
 // `granulard bench accuracy --implicit`: issue 14's accuracy check of implicit_damping on the
-// paper's material where an explicit reference is affordable. The small drum of the stiff
-// case (12 composite grains, D = 34, Omega = 0.2) turns two revolutions (the drum's
-// statistics take the second half of the rotation: one revolution after the first), for
-// each seed: implicit_damping at fractions of its limit against velocity Verlet at a quarter
-// of its own. Per scheme the mean Theta over the seeds, its standard error, the wall time.
+// paper's material where an explicit reference is affordable, per seed implicit_damping at
+// fractions of its limit against velocity Verlet at a quarter of its own:
+// - "drum": the stiff case's drum (12 composite grains, D = 34, Omega = 0.2);
+// - "spheres": 150 Haff-Werner spheres of R ~ N(1, 1) on [0.5, 2] in D = 48 (the smallest
+//   diameter the drum's row placement fits them into), Omega = 0.2;
+// - "heap": 200 composite grains dropped onto a platform that holds them, quick-preset drops.
+// The drums run the scene's steady-state protocol (turn until Theta's transient is over,
+// then `revolutions` more, Theta over those); the heap's Phi is its mean over the last fifth
+// of the growth (phi_mean_deg). Per scheme: the mean over the seeds, the standard error of
+// that mean from the seeds' scatter, and the CPU time.
 #include <algorithm>
 #include <cmath>
+#include <ctime>
 #include <numbers>
 #include <sstream>
 
 #include "accuracy_extra.hpp"
+#include "drum/drum.hpp"
 #include "granular/bench/accuracy_study.hpp"
 #include "granular/scenes/analysis.hpp"
+#include "heap/heap.hpp"
 
 namespace granular::bench::accuracy {
 
 using nlohmann::json;
 
-json implicit_study(int seeds, const std::vector<double>& fractions, bool reference, const Log& log) {
-  DrumSetup ds;
-  ds.paper_material = true;
-  ds.grains = 12;
-  ds.diameter = 34.0;
-  ds.omega = 0.2;
-  ds.rotate_time = 2.0 * 2.0 * std::numbers::pi / ds.omega;
-  ds.settle_max_time = 5.0;
-  const Variant vv{engine::Scheme::velocity_verlet, engine::Corrector::velocity_dependent, "velocity_verlet"};
-  const Variant imp{engine::Scheme::implicit_damping, engine::Corrector::velocity_dependent, "implicit_damping"};
-  struct Case {
-    Variant v;
-    double f;
-  };
-  std::vector<Case> cases;
-  if (reference) cases.push_back({vv, 0.25});
-  for (double f : fractions) cases.push_back({imp, f});
-  json rows = json::array();
-  for (const auto& c : cases) {
-    std::vector<double> th;
-    double wall = 0.0, steps = 0.0;
-    json per = json::array();
-    bool ok = true;
-    for (int s = 1; s <= seeds; ++s) {
-      ds.seed = static_cast<std::uint64_t>(s);
-      const double lim = drum_stability(c.v, ds).dt_limit;
-      const DrumResult r = drum(c.v, ds, c.f * lim);
-      per.push_back({{"seed", s}, {"ok", r.ok}, {"failure", r.failure}, {"theta_mean_deg", r.theta_mean_deg},
-                     {"dt", c.f * lim}, {"dt_limit", lim}, {"steps", r.steps}, {"wall_seconds", r.wall_seconds},
-                     {"max_overlap", r.max_overlap}});
-      ok = ok && r.ok;
-      if (r.ok) th.push_back(r.theta_mean_deg);
-      wall += r.wall_seconds;
-      steps += static_cast<double>(r.steps);
-      log("implicit: " + c.v.name + " at " + g3(c.f) + " of its limit, seed " + std::to_string(s) + ": Theta " +
-          g3(r.theta_mean_deg) + " deg, " + g3(r.wall_seconds) + " s" + (r.ok ? "" : " (" + r.failure + ")"));
+namespace {
+
+double value_of(const scenes::Summary& s, std::string_view name) {
+  for (const auto& [k, v] : s)
+    if (k == name) return v;
+  return NAN;
+}
+
+/// Advances `run` by `chunk` steps at a time (samples and events dropped) while `more()` holds;
+/// the failure's reason, or empty.
+template <class More>
+std::string advance_while(scenes::ScenarioRun& run, std::uint64_t chunk, More more) {
+  while (more()) {
+    const auto st = run.advance(chunk);
+    run.drain_samples();
+    run.drain_events();
+    if (!st.ok) return st.reason;
+  }
+  return {};
+}
+
+struct SceneCase {
+  std::string name, observable, description;
+  scenes::ScenarioParams params;
+};
+
+SceneCase scene_case(const std::string& name, double revolutions) {
+  SceneCase c;
+  c.name = name;
+  auto& p = c.params;
+  if (name == "heap") {
+    p = *scenes::preset("heap", "quick");
+    p.grains.count = 200;
+    // 200 grains of L ~ N(3, 1) at 30 deg and packing 0.85 (kHeapSlope, kHeapPacking) need a
+    // base of about 130 L: the platform holds all of them.
+    scenes::heap_spec(p).platform_length = 130.0;
+    c.observable = "phi_mean_deg";
+    c.description = "heap: 200 composite grains onto P = 130, dropped from 0.5 L when slower than 0.5 L/T (at most "
+                    "every 2 T); Phi = phi_mean_deg, its mean over the last fifth of the growth";
+  } else {
+    p = *scenes::preset("drum", "quick");
+    const bool spheres = name == "spheres";
+    if (spheres) scenes::use_model(p, scenes::GrainModel::sphere);
+    p.grains.count = spheres ? 150 : 12;
+    auto& d = scenes::drum_spec(p);
+    d.diameter = spheres ? 48.0 : 34.0;
+    d.omega = 0.2;
+    d.settle_max_time = 5.0;
+    d.revolutions_after_transient = revolutions;
+    d.max_revolutions = revolutions + 2.0;  // a transient of up to two revolutions
+    p.duration.sim_time = 0.0;
+    p.duration.revolutions = 0.0;
+    p.sampling.interval = 0.05;
+    c.observable = "theta_mean_deg";
+    std::ostringstream s;
+    s << (spheres ? "drum D = 48, 150 Haff-Werner spheres R ~ N(1, 1) on [0.5, 2]"
+                  : "drum D = 34, 12 composite grains L ~ N(3, 1) on [1, 5]")
+      << ", Omega = 0.2; Theta over " << revolutions
+      << " revolutions after the transient (the scene's steady-state protocol, at most " << revolutions + 2.0
+      << " in all)";
+    c.description = s.str();
+  }
+  p.material = scenes::MaterialSpec{};  // the paper's: Y = 1e4, gamma = 1.5e4, alpha = 1e4, gamma_sp = gamma_s = 3e4
+  return c;
+}
+
+json one_run(const SceneCase& sc, engine::Scheme scheme, double safety, std::uint64_t seed) {
+  auto p = sc.params;
+  p.seed = seed;
+  p.integrator.scheme = scheme;
+  p.integrator.safety = safety;
+  json r = {{"seed", seed}, {"ok", false}};
+  auto built = scenes::ScenarioRun::build(p);
+  if (auto* e = std::get_if<scenes::BuildError>(&built)) {
+    r["failure"] = e->pointer + ": " + e->message;
+    return r;
+  }
+  auto& run = std::get<scenes::ScenarioRun>(built);
+  const std::clock_t c0 = std::clock();
+  const auto t0 = std::chrono::steady_clock::now();
+  std::string failure = advance_while(run, 20000, [&] { return !run.finished(); });
+  r["cpu_seconds"] = static_cast<double>(std::clock() - c0) / CLOCKS_PER_SEC;
+  r["wall_seconds"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const auto s = run.summary();
+  for (const char* k : {"dt", "dt_over_limit", "steps", "max_overlap", "solver_cg_per_step", "theta_sem_deg",
+                        "steady_state", "transient_time", "rotation_start", "rotation_end", "phi_deg",
+                        "grains_on_platform"}) {
+    const double v = value_of(s, k);
+    if (std::isfinite(v)) r[k] = v;
+  }
+  const double obs = value_of(s, sc.observable);
+  r["value"] = std::isfinite(obs) ? json(obs) : json(nullptr);
+  if (failure.empty() && value_of(s, "failed") != 0.0) failure = "scene failed";
+  if (failure.empty() && !std::isfinite(obs)) failure = "no " + sc.observable;
+  r["ok"] = failure.empty();
+  if (!failure.empty()) r["failure"] = failure;
+  return r;
+}
+
+}  // namespace
+
+json implicit_study(const ImplicitOptions& o, const Log& log) {
+  json scenes_out = json::array();
+  for (const auto& name : o.scenes) {
+    const double revs = o.revolutions > 0 ? o.revolutions : name == "drum" ? 6.0 : 1.0;
+    const SceneCase sc = scene_case(name, revs);
+    struct Case {
+      engine::Scheme scheme;
+      std::string variant;
+      double f;
+    };
+    std::vector<Case> cases;
+    if (o.reference) cases.push_back({engine::Scheme::velocity_verlet, "velocity_verlet", 0.25});
+    for (double f : o.fractions) cases.push_back({engine::Scheme::implicit_damping, "implicit_damping", f});
+    json rows = json::array();
+    for (const auto& c : cases) {
+      std::vector<double> v;
+      double cpu = 0.0, steps = 0.0;
+      json per = json::array();
+      for (int s = 1; s <= o.seeds; ++s) {
+        json r = one_run(sc, c.scheme, c.f, static_cast<std::uint64_t>(s));
+        if (r["ok"].get<bool>()) v.push_back(r["value"].get<double>());
+        cpu += r.value("cpu_seconds", 0.0);
+        steps += r.value("steps", 0.0);
+        log("implicit " + name + ": " + c.variant + " at " + g3(c.f) + " of its limit, seed " + std::to_string(s) +
+            ": " + (r["value"].is_number() ? g3(r["value"]) : "-") + " deg, " + g3(r.value("cpu_seconds", 0.0)) +
+            " s CPU" + (r["ok"].get<bool>() ? "" : " (" + r.value("failure", std::string()) + ")"));
+        per.push_back(std::move(r));
+      }
+      const scenes::MeanSd st = scenes::mean_sd(v);
+      rows.push_back({{"variant", c.variant}, {"safety", c.f}, {"ok", v.size() == static_cast<std::size_t>(o.seeds)},
+                      {"seeds", per}, {"mean_deg", st.mean}, {"sem_deg", st.n > 1 ? json(st.sem) : json(nullptr)},
+                      {"cpu_seconds", cpu}, {"steps", steps}});
     }
-    const scenes::MeanSd st = scenes::mean_sd(th);
-    const double sem = st.n > 1 ? st.sem : NAN;  // one seed has no scatter
-    rows.push_back({{"variant", c.v.name}, {"dt_over_limit", c.f}, {"ok", ok}, {"seeds", per},
-                    {"theta_mean_deg", st.mean}, {"theta_sem_deg", sem}, {"wall_seconds", wall}, {"steps", steps}});
+    // Against the reference (the first row when it ran): the difference, its standard error
+    // (the two SEMs in quadrature: independent seeds' runs), the criterion (|difference| <=
+    // 0.5 deg, each SEM <= 0.5 deg) and the CPU speed-up; against Verlet at its limit the
+    // same steps cost 0.25/0.99 of the reference's.
+    if (o.reference && !rows.empty()) {
+      const json ref = rows[0];
+      for (auto& r : rows) {
+        const bool sems = r["sem_deg"].is_number() && ref["sem_deg"].is_number();
+        const double d = r["mean_deg"].get<double>() - ref["mean_deg"].get<double>();
+        r["minus_reference_deg"] = d;
+        if (sems) {
+          const double a = r["sem_deg"].get<double>(), b = ref["sem_deg"].get<double>();
+          r["minus_reference_sem_deg"] = std::hypot(a, b);
+          r["meets_criterion"] = r["ok"].get<bool>() && ref["ok"].get<bool>() && std::fabs(d) <= 0.5 && a <= 0.5 && b <= 0.5;
+        }
+        r["speedup_vs_reference"] = ref["cpu_seconds"].get<double>() / r["cpu_seconds"].get<double>();
+        r["speedup_vs_verlet_at_limit"] = ref["cpu_seconds"].get<double>() * 0.25 / 0.99 / r["cpu_seconds"].get<double>();
+      }
+    }
+    scenes_out.push_back({{"scene", name}, {"description", sc.description}, {"observable", sc.observable},
+                          {"rows", rows}});
   }
-  // Velocity Verlet runs at 0.25 of its limit here; at its limit (the fastest explicit scheme
-  // on this material, docs/accuracy.md) the same steps cost the same, so its wall time there
-  // is this one's 0.25/0.99 (it is no more accurate than the reference, so "equal accuracy"
-  // holds for it only as far as the reference's own error).
-  const double ref_theta = rows[0]["theta_mean_deg"], ref_wall = rows[0]["wall_seconds"];
-  for (auto& r : rows) {
-    r["theta_diff_deg"] = r["theta_mean_deg"].get<double>() - ref_theta;
-    r["speedup_vs_reference"] = ref_wall / r["wall_seconds"].get<double>();
-    r["speedup_vs_verlet_at_limit"] = ref_wall * 0.25 / 0.99 / r["wall_seconds"].get<double>();
+  return {{"material", "paper (Y = 1e4, gamma = 1.5e4, alpha = 1e4, gamma_sp = gamma_s = 3e4, mu = 0.5, g = 9.81)"},
+          {"reference", o.reference ? "velocity_verlet at 0.25 of its limit" : "none"},
+          {"criterion", "|mean - reference mean| <= 0.5 deg, the SEM (over seeds) of each mean <= 0.5 deg"},
+          {"seeds", o.seeds},
+          {"scenes", scenes_out}};
+}
+
+json paper_drum_cost(const PaperCostOptions& o, const Log& log) {
+  // Fig. 2's drum (the paper preset: D = 260, 1000 composite grains, Omega = 0.002) with
+  // implicit_damping: pour until every grain is in or the pour's wall-time cap is reached,
+  // then time `steps_after` steps; the cost of one
+  // revolution follows from the step's cost and dt (nothing turns a whole revolution).
+  auto p = *scenes::preset("drum", "paper");
+  p.integrator.scheme = engine::Scheme::implicit_damping;
+  p.integrator.safety = o.safety;
+  p.threads = o.threads;
+  if (o.grains > 0) p.grains.count = o.grains;
+  if (o.g > 0) p.material.g = o.g;
+  json out = {{"grains", p.grains.count}, {"threads", p.threads}, {"safety", o.safety}, {"g", p.material.g},
+              {"omega", scenes::drum_spec(p).omega}, {"diameter", scenes::drum_spec(p).diameter}};
+  auto built = scenes::ScenarioRun::build(p);
+  if (auto* e = std::get_if<scenes::BuildError>(&built)) {
+    out["failure"] = e->pointer + ": " + e->message;
+    return out;
   }
-  return {{"scene", "drum"}, {"grains", ds.grains}, {"diameter", ds.diameter}, {"omega", ds.omega},
-          {"rotate_time", ds.rotate_time}, {"settle_max_time", ds.settle_max_time},
-          {"material", "paper (Y = 1e4, gamma = 1.5e4, alpha = 1e4, gamma_sp = gamma_s = 3e4)"},
-          {"statistics", "Theta over the second half of the rotation: the second revolution"},
-          {"reference", reference ? "velocity_verlet at 0.25 of its limit" : "the first row (no explicit reference run)"},
-          {"rows", rows}};
+  auto& run = std::get<scenes::ScenarioRun>(built);
+  const auto& sim = run.simulation();
+  const auto t0 = std::chrono::steady_clock::now();
+  auto since = [&](auto t) { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count(); };
+  const auto full = static_cast<std::size_t>(p.grains.count);
+  const std::string failure =
+      advance_while(run, 200, [&] { return sim.grains().size() < full && since(t0) < o.pour_wall_cap; });
+  out["pour_wall_seconds"] = since(t0);
+  out["pour_sim_time"] = sim.time();
+  out["pour_steps"] = sim.step_count();
+  out["grains_in"] = sim.grains().size();
+  out["spheres"] = sim.sphere_count();
+  out["phase"] = run.progress().phase;
+  out["dt"] = sim.dt();
+  out["dt_limit"] = sim.stability().dt_limit;
+  double lightest = INFINITY;
+  for (std::size_t i = 0; i < sim.sphere_count(); ++i) lightest = std::min(lightest, sim.mass()[i]);
+  out["lightest_sphere_mass"] = lightest;
+  log("paper drum: poured " + std::to_string(sim.grains().size()) + " grains to t = " + g3(sim.time()) + " in " +
+      g3(since(t0)) + " s" + (failure.empty() ? "" : " (" + failure + ")"));
+  if (!failure.empty()) {
+    out["failure"] = failure;
+    out["max_overlap"] = value_of(run.summary(), "max_overlap");
+    return out;
+  }
+  const auto before = sim.solver_stats();
+  const std::clock_t c0 = std::clock();
+  const auto t1 = std::chrono::steady_clock::now();
+  const auto st = run.advance(o.steps_after);
+  const double wall = since(t1), cpu = static_cast<double>(std::clock() - c0) / CLOCKS_PER_SEC;
+  const auto after = sim.solver_stats();
+  if (!st.ok) out["failure"] = st.reason;
+  const double steps = static_cast<double>(after.steps - before.steps);
+  out["timed_steps"] = steps;
+  out["timed_wall_seconds"] = wall;
+  out["timed_cpu_seconds"] = cpu;
+  out["ms_per_step"] = 1e3 * wall / steps;
+  out["cg_per_step"] = static_cast<double>(after.cg_iterations - before.cg_iterations) / steps;
+  out["cg_max_per_step"] = after.cg_max_per_step;
+  out["outer_max"] = after.outer_max_per_step;
+  out["unconverged_solves"] = after.unconverged_solves - before.unconverged_solves;
+  const double rev_steps = 2.0 * std::numbers::pi / scenes::drum_spec(p).omega / sim.dt();
+  out["revolution_steps"] = rev_steps;
+  out["revolution_wall_hours"] = rev_steps * wall / steps / 3600.0;
+  for (const auto& [k, v] : run.summary())
+    if (k == "max_overlap" || k == "mean_overlap") out[k] = v;
+  log("paper drum: " + g3(out["ms_per_step"]) + " ms a step, " + g3(out["cg_per_step"]) + " CG iterations a step, "
+      "one revolution " + g3(out["revolution_wall_hours"]) + " h");
+  return out;
 }
 
 std::string implicit_markdown(const json& j) {
   std::ostringstream m;
-  m << "## implicit_damping against velocity Verlet: drum D = " << g3(j["diameter"]) << ", " << j["grains"].get<int>()
-    << " composite grains, Omega = " << g3(j["omega"]) << ", paper's material\n\n"
-    << "Two revolutions each (Theta over the second), " << j["rows"][0]["seeds"].size()
-    << " seeds; reference: " << j["reference"].get<std::string>() << ".\n\n"
-    << "| scheme | dt/limit | dt | ok | mean Theta (deg) | SEM (deg) | minus reference (deg) | steps | wall s | speed-up vs reference | vs Verlet at its limit |\n"
-    << "|---|---|---|---|---|---|---|---|---|---|---|\n";
-  for (const auto& r : j["rows"])
-    m << "| " << r["variant"].get<std::string>() << " | " << g3(r["dt_over_limit"]) << " | " << g3(r["seeds"][0]["dt"]) << " | "
-      << (r["ok"].get<bool>() ? "yes" : "no") << " | " << g3(r["theta_mean_deg"]) << " | " << g3(r["theta_sem_deg"]) << " | "
-      << g3(r["theta_diff_deg"]) << " | " << g3(r["steps"]) << " | " << g3(r["wall_seconds"]) << " | "
-      << g3(r["speedup_vs_reference"]) << " | " << g3(r["speedup_vs_verlet_at_limit"]) << " |\n";
-  m << "\nPer seed (Theta in deg):\n\n| scheme | dt/limit |";
-  const auto& s0 = j["rows"][0]["seeds"];
-  for (const auto& s : s0) m << " seed " << s["seed"].get<int>() << " |";
-  m << "\n|---|---|";
-  for (std::size_t k = 0; k < s0.size(); ++k) m << "---|";
-  m << "\n";
-  for (const auto& r : j["rows"]) {
-    m << "| " << r["variant"].get<std::string>() << " | " << g3(r["dt_over_limit"]) << " |";
-    for (const auto& s : r["seeds"]) m << " " << (s["ok"].get<bool>() ? g3(s["theta_mean_deg"]) : "failed") << " |";
+  m << "## implicit_damping against " << j["reference"].get<std::string>() << ", paper's material\n\n"
+    << j["seeds"].get<int>() << " seeds each; criterion: " << j["criterion"].get<std::string>()
+    << ". dt/limit is the run's at its end (safety = the fraction asked; a lighter grain poured later can lower "
+       "it). CPU seconds summed over the seeds.\n";
+  for (const auto& sc : j["scenes"]) {
+    m << "\n### " << sc["scene"].get<std::string>() << ": " << sc["description"].get<std::string>() << "\n\n"
+      << "| scheme | safety | dt | dt/limit | ok | mean (deg) | SEM (deg) | minus reference (deg) | its SEM | meets | "
+         "CG/step | steps | CPU s | speed-up vs reference | vs Verlet at its limit |\n"
+      << "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+    auto cell = [](const json& r, const char* k) { return r.contains(k) ? g3(r[k]) : std::string("-"); };
+    for (const auto& r : sc["rows"]) {
+      const auto& s0 = r["seeds"][0];
+      m << "| " << r["variant"].get<std::string>() << " | " << g3(r["safety"]) << " | " << cell(s0, "dt") << " | "
+        << cell(s0, "dt_over_limit") << " | " << (r["ok"].get<bool>() ? "yes" : "no") << " | " << cell(r, "mean_deg")
+        << " | " << cell(r, "sem_deg") << " | " << cell(r, "minus_reference_deg") << " | "
+        << cell(r, "minus_reference_sem_deg") << " | "
+        << (r.contains("meets_criterion") ? (r["meets_criterion"].get<bool>() ? "yes" : "no") : "-") << " | "
+        << cell(s0, "solver_cg_per_step") << " | " << g3(r["steps"]) << " | " << g3(r["cpu_seconds"]) << " | "
+        << cell(r, "speedup_vs_reference") << " | " << cell(r, "speedup_vs_verlet_at_limit") << " |\n";
+    }
+    const auto& s0 = sc["rows"][0]["seeds"];
+    m << "\nPer seed (deg; the scene's own SEM of a drum's Theta in brackets):\n\n| scheme | safety |";
+    for (const auto& s : s0) m << " seed " << s["seed"].get<int>() << " |";
+    m << "\n|---|---|";
+    for (std::size_t k = 0; k < s0.size(); ++k) m << "---|";
     m << "\n";
+    for (const auto& r : sc["rows"]) {
+      m << "| " << r["variant"].get<std::string>() << " | " << g3(r["safety"]) << " |";
+      for (const auto& s : r["seeds"]) {
+        m << " " << (s["ok"].get<bool>() ? g3(s["value"]) : "failed: " + s.value("failure", std::string()));
+        if (s.contains("theta_sem_deg")) m << " (" << g3(s["theta_sem_deg"]) << ")";
+        m << " |";
+      }
+      m << "\n";
+    }
   }
   return m.str();
 }
