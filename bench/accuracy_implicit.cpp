@@ -156,7 +156,8 @@ json implicit_study(const ImplicitOptions& o, const Log& log) {
       }
       const scenes::MeanSd st = scenes::mean_sd(v);
       rows.push_back({{"variant", c.variant}, {"safety", c.f}, {"ok", v.size() == static_cast<std::size_t>(o.seeds)},
-                      {"seeds", per}, {"mean_deg", st.mean}, {"sem_deg", st.n > 1 ? json(st.sem) : json(nullptr)},
+                      {"seeds", per}, {"mean_deg", st.n > 0 ? json(st.mean) : json(nullptr)},
+                      {"sem_deg", st.n > 1 ? json(st.sem) : json(nullptr)},
                       {"cpu_seconds", cpu}, {"steps", steps}});
     }
     // Against the reference (the first row when it ran): the difference, its standard error
@@ -166,6 +167,8 @@ json implicit_study(const ImplicitOptions& o, const Log& log) {
     if (o.reference && !rows.empty()) {
       const json ref = rows[0];
       for (auto& r : rows) {
+        // A row without a finished run (or a reference without one) has nothing to compare.
+        if (!r["mean_deg"].is_number() || !ref["mean_deg"].is_number() || !r["ok"].get<bool>()) continue;
         const bool sems = r["sem_deg"].is_number() && ref["sem_deg"].is_number();
         const double d = r["mean_deg"].get<double>() - ref["mean_deg"].get<double>();
         r["minus_reference_deg"] = d;
