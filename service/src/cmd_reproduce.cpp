@@ -1,5 +1,5 @@
 // granulard reproduce [--preset quick|standard|paper|smoke] [--seeds N] [--workers N | --url URL [--token T]]
-//                    [--only TAGS] [--dry-run] --out DIR
+//                    [--only TAGS] [--budget-minutes M] [--dry-run] --out DIR
 // Thin: parses options and calls granular::studies::reproduce (service/studies), with the
 // daemon runner (reproduce_dispatch.cpp) when --url names a daemon.
 #include <cstdio>
@@ -19,10 +19,12 @@ int usage(FILE* out) {
   std::fprintf(out,
                "usage: granulard reproduce [--preset quick|standard|paper|smoke] [--seeds N]\n"
                "                          [--workers N | --url URL [--token T]]\n"
-               "                          [--only TAGS] [--dry-run] --out DIR\n"
+               "                          [--only TAGS] [--budget-minutes M] [--dry-run] --out DIR\n"
                "  Runs the paper's experiments (drum Theta(t), Theta(Omega), heap growth, heap on a platform with\n"
                "  avalanches, Phi(S) at constant mass, LAMMPS cross-check) and writes SVG figures 2-6, CSV data\n"
-               "  and results.md (the paper's numbers beside ours) into DIR.\n"
+               "  and results.md (the paper's numbers beside ours) into DIR. Each finished run is kept at once in\n"
+               "  DIR/runs/<key>.json (key: hash of its experiment and every parameter); a later reproduce with the\n"
+               "  same --out reuses every run whose file matches and runs only the rest, so a study resumes.\n"
                "  --preset   quick (default; a first look, about half an hour on 2 cores), standard (issue 15's\n"
                "             sizes and at least 5 seeds on the quick material; tens of hours: --dry-run prints\n"
                "             the cost of each part), paper (the paper's sizes; prints its estimated time first) or\n"
@@ -36,6 +38,8 @@ int usage(FILE* out) {
                "  --token    the daemon's bearer token (default: $GRANULARD_TOKEN)\n"
                "  --only     comma-separated experiments: theta_omega, xi_map, heap_growth, heap_platform,\n"
                "             phi_shape, phi_shape_paper_y, lammps (default all; the report leaves the others empty)\n"
+               "  --budget-minutes M  start no run after M minutes (local runs): the report is then written from\n"
+               "             the runs done and says which parts are partial (exit status 3); rerun to go on\n"
                "  --dry-run  print the plan and the time estimate only\n");
   return out == stderr ? 2 : 0;
 }
@@ -56,6 +60,16 @@ int cmd_reproduce(int argc, char** argv) {
     if (a == "--help" || a == "-h") return usage(stdout);
     if (a == "--dry-run") {
       o.dry_run = true;
+    } else if (a == "--budget-minutes") {
+      const char* v = value(argv[i]);
+      if (!v) return 2;
+      char* end = nullptr;
+      const double m = std::strtod(v, &end);
+      if (!end || *end || !(m > 0) || m > 1e6) {
+        std::fprintf(stderr, "granulard reproduce: --budget-minutes must be a number of minutes in (0, 1e6], got '%s'\n", v);
+        return 2;
+      }
+      o.budget_minutes = m;
     } else if (a == "--preset" || a == "--seeds" || a == "--out" || a == "--workers" || a == "--only" ||
                a == "--url" || a == "--token") {
       const char* v = value(argv[i]);

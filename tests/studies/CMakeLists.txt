@@ -1,5 +1,5 @@
-# Studies tests: the pool, the sweeps and reproduce's options and dry run (no long runs).
-add_executable(studies_test test_studies.cpp)
+# Studies tests: the pool, the sweeps, reproduce's options and dry run, and its resume from run files and budget (smoke plan, ~10 s).
+add_executable(studies_test test_studies.cpp test_resume.cpp)
 target_link_libraries(studies_test PRIVATE granular::studies granular::options GTest::gtest_main)
 gtest_discover_tests(studies_test PROPERTIES LABELS "studies")
 # reproduce --url on a daemon with the local executor: interrupted and rerun, no run

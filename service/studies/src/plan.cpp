@@ -62,6 +62,22 @@ ScenarioParams steady_drum(ScenarioParams p, double max_revolutions) {
   return p;
 }
 
+/// Standard runs over several sessions, each cut by a budget: the runs of the paper's
+/// central number start first, seed by seed (every drum model at Omega_0 for seed 1, then
+/// seed 2, ...), so that a cut study has the ratio with as many seeds as it afforded; then
+/// the Xi map, seed by seed; then the rest of Theta(Omega); then every other part, dearest
+/// first as before.
+void prioritise(Plan& plan) {
+  const double om0 = plan.omegas.front();
+  for (auto& j : plan.jobs) {
+    const int seed = static_cast<int>(j.params.seed);
+    if (j.tag == "theta_omega" && drum_spec(j.params).omega == om0) j.priority = seed;
+    else if (j.tag == "xi_map") j.priority = 100 + seed;
+    else if (j.tag == "theta_omega") j.priority = 200 + seed;
+    else j.priority = 1000;
+  }
+}
+
 }  // namespace
 
 std::vector<std::string> experiment_tags() {
@@ -171,6 +187,7 @@ Plan make_plan(const ReproduceOptions& o) {
   // Cross-check against LAMMPS (same scene in both presets: it is cheap).
   for (auto law : {engine::FrictionModel::haff_werner, engine::FrictionModel::cundall_strack})
     for (int s = 1; s <= std::max(3, S); ++s) plan.jobs.push_back(seeded_job(lammps_scene(law), s, "lammps", 3.0 * 300 * 80));
+  if (standard) prioritise(plan);
   return plan;
 }
 

@@ -56,16 +56,24 @@ Job seeded_job(ScenarioParams params, int seed, std::string tag, double cost) {
 }
 
 std::vector<RunOutput> run_pool(const std::vector<Job>& jobs, int workers,
-                                const std::function<void(std::size_t, const RunOutput&)>& on_done) {
+                                const std::function<void(std::size_t, const RunOutput&)>& on_done, double budget_seconds) {
+  const auto t0 = std::chrono::steady_clock::now();
   std::vector<RunOutput> out(jobs.size());
+  for (auto& r : out) r.not_started = true;
   std::vector<std::size_t> order(jobs.size());
   for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
-  // Dearest first, so the pool does not end on one long job.
-  std::stable_sort(order.begin(), order.end(), [&](auto a, auto b) { return jobs[a].cost > jobs[b].cost; });
+  // By priority, then dearest first, so the pool does not end on one long job.
+  std::stable_sort(order.begin(), order.end(), [&](auto a, auto b) {
+    return jobs[a].priority != jobs[b].priority ? jobs[a].priority < jobs[b].priority : jobs[a].cost > jobs[b].cost;
+  });
   std::atomic<std::size_t> next{0};
   std::mutex mu;
+  const auto over_budget = [&] {
+    return budget_seconds > 0 &&
+           std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() >= budget_seconds;
+  };
   auto work = [&] {
-    for (std::size_t k; (k = next.fetch_add(1)) < order.size();) {
+    for (std::size_t k; !over_budget() && (k = next.fetch_add(1)) < order.size();) {
       const std::size_t i = order[k];
       RunOutput r = run_to_completion(jobs[i].params, jobs[i].tag);
       std::lock_guard lock(mu);

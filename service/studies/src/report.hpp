@@ -10,6 +10,7 @@
 #include "granular/scenes/analysis.hpp"
 #include "granular/studies/reproduce.hpp"
 #include "granular/studies/sweeps.hpp"
+#include "plan.hpp"
 
 namespace granular::studies {
 
@@ -83,9 +84,30 @@ struct Findings {
   PhiShapeFindings phi_shape;
   std::map<engine::FrictionModel, std::vector<double>> lammps;
 };
+/// How much of each part of the plan is done (report_partial.cpp).
+struct Completeness {
+  struct Part {
+    int planned = 0, done = 0;
+    std::vector<std::string> missing;  ///< "<model> <point>: seeds ..." per point with runs not done
+  };
+  std::map<std::string, Part> parts;  ///< by experiment tag; "theta_omega@Omega_0" for fig. 2's drums alone
+  bool complete() const;
+  /// Empty when the part is complete or not in the plan; else " (partial: n of N runs; not final)".
+  std::string mark(const std::string& tag) const;
+  /// Whether the part is in the plan and not complete.
+  bool partial(const std::string& tag) const;
+};
+/// Counts, per part, the plan's runs done (`have`, in plan order).
+Completeness completeness(const Plan& plan, const std::vector<char>& have);
+/// results.md's section naming every partial part and its missing runs; empty when complete.
+std::string partial_markdown(const Completeness& c);
+
 struct RunTotals {
   int failures = 0;
-  double wall_seconds = 0.0;  ///< of the whole pool
+  double wall_seconds = 0.0;  ///< of this reproduce's pool
+  double cpu_seconds = 0.0;   ///< the runs' wall seconds summed, reused runs included (one engine thread each)
+  int reused = 0;
+  Completeness completeness;
 };
 /// results.md: the paper's numbers beside ours, the checks, the files, the cost.
 std::string results_markdown(const ReproduceOptions& o, const Runs& runs, const RunTotals& totals, double omega0,

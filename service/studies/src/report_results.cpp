@@ -21,18 +21,79 @@ struct SlopeRatio {
 
 /// Composite over sphere drum slope at Omega_0, its error from the two standard errors
 /// (first order).
-SlopeRatio composite_over_sphere(const DrumFindings& d) {
+SlopeRatio composite_over_sphere(const DrumFindings& d, bool cundall_strack = false) {
   const auto& Tc = d.theta_composite;
-  const auto& Ts = d.theta_sphere;
+  const auto& Ts = cundall_strack ? d.theta_sphere_cs : d.theta_sphere;
   SlopeRatio r;
   r.value = Ts.mean != 0 ? Tc.mean / Ts.mean : std::nan("");
   r.error = std::fabs(r.value) * std::hypot(Tc.mean != 0 ? Tc.sem / Tc.mean : 0, Ts.mean != 0 ? Ts.sem / Ts.mean : 0);
   return r;
 }
 
-/// The bootstrap's verdict on m (sweeps.hpp), with the number of Omega values.
-std::string fit_text(const ThetaOmegaSweep& sw) {
-  return sw.boot.verdict + " [" + std::to_string(sw.points.size()) + " Omega]";
+/// The bootstrap's verdict on m (sweeps.hpp), with the number of Omega values; a fit of a
+/// partial part is said to be one.
+std::string fit_text(const ThetaOmegaSweep& sw, const Completeness& c) {
+  return (c.partial("theta_omega") ? "not final (part partial): " : "") + sw.boot.verdict + " [" +
+         std::to_string(sw.points.size()) + " Omega]" + c.mark("theta_omega");
+}
+
+/// A check's verdict from its number and error (issue 15, item 9): the claim holds when the
+/// number's 2-sigma interval lies wholly on the claim's side of the bound, does not hold when
+/// it lies wholly on the other side, and is not determined otherwise, or without an error
+/// (fewer than 2 seeds), or while its part of the plan is partial.
+struct Verdict {
+  std::string text;
+};
+Verdict not_determined(const std::string& why) { return {"not determined (" + why + ")"}; }
+/// The claim lo_claim <= x (at_least) or x <= bound, x = mean, err = its standard error.
+Verdict verdict_bound(double x, double err, double bound, bool at_least) {
+  if (!std::isfinite(x)) return not_determined("not measured");
+  if (!(err > 0) || !std::isfinite(err)) return not_determined("no error: fewer than 2 seeds");
+  const double lo = x - 2 * err, hi = x + 2 * err;
+  if (at_least ? lo >= bound : hi <= bound) return {"holds"};
+  if (at_least ? hi < bound : lo > bound) return {"does not hold"};
+  return not_determined("the 2-sigma interval " + f3(lo, 2) + " to " + f3(hi, 2) + " contains " + f3(bound, 2));
+}
+std::string verdict_text(const Verdict& v, const Completeness& c, std::initializer_list<const char*> parts) {
+  for (const char* tag : parts)
+    if (c.partial(tag)) return "not determined (part " + std::string(tag) + " partial: " + c.mark(tag).substr(11);
+  return v.text;
+}
+
+/// "Phi(S) highest near S_m": the steepest heap at L/r in [6, 14] (the S_m grain or one of
+/// its neighbours in L/r) and its Phi above every heap outside that window by more than
+/// twice their combined standard error; does not hold when a heap outside the window is so
+/// far above every heap inside it.
+Verdict phi_max_verdict(const PhiShapeSweep& ps) {
+  struct P { double ratio; MeanSd y; };
+  std::vector<P> in, out;
+  std::vector<double> seen;
+  for (const auto* side : {&ps.below, &ps.above})
+    for (const auto& p : *side) {
+      const double ratio = ratio_from_shape(p.x, side == &ps.above);
+      bool dup = false;
+      for (double r : seen) dup = dup || std::fabs(r - ratio) < 1e-6;
+      if (dup) continue;
+      seen.push_back(ratio);
+      (ratio >= 6.0 - 1e-6 && ratio <= 14.0 + 1e-6 ? in : out).push_back({ratio, p.y});
+    }
+  if (in.empty() || out.empty()) return not_determined("not measured on both sides of the window");
+  for (const auto* v : {&in, &out})
+    for (const auto& p : *v)
+      if (p.y.n < 2) return not_determined("fewer than 2 seeds at L/r = " + f3(p.ratio, 2));
+  const auto above = [](const MeanSd& a, const MeanSd& b) { return a.mean - b.mean > 2 * std::hypot(a.sem, b.sem); };
+  const P* best = &in.front();
+  for (const auto& p : in)
+    if (p.y.mean > best->y.mean) best = &p;
+  bool all = true;
+  for (const auto& q : out) all = all && above(best->y, q.y);
+  if (all) return {"holds"};
+  for (const auto& q : out) {
+    bool over = true;
+    for (const auto& p : in) over = over && above(q.y, p.y);
+    if (over) return {"does not hold"};
+  }
+  return not_determined("the steepest heap in the window is not 2 sigma above every heap outside it");
 }
 
 /// Every drum run of the steady-state protocol: its transient and how much it measured.
@@ -57,7 +118,11 @@ std::string drum_runs_table(const DrumFindings& d) {
 }
 
 std::string paper_table(const ReproduceOptions& o, const Runs& runs, const RunTotals& totals, double om0, const Findings& f) {
+  const auto& c = totals.completeness;
+  const std::string d0 = c.mark("theta_omega@Omega_0"), hp = c.mark("heap_platform"), hg = c.mark("heap_growth");
+  const std::string ph = c.mark("phi_shape"), py = c.mark("phi_shape_paper_y"), lm = c.mark("lammps");
   const auto ratio = composite_over_sphere(f.drum);
+  const auto ratio_cs = composite_over_sphere(f.drum, true);
   const auto& g = f.growth;
   const auto& av = f.avalanches;
   const auto& ps = f.phi_shape.stiffened;
@@ -82,47 +147,49 @@ std::string paper_table(const ReproduceOptions& o, const Runs& runs, const RunTo
     std::string stiffer = "n/a";
     for (const auto& q : ps.below)
       if (std::fabs(q.x - p.x) < 1e-9) stiffer = pm(q.y);
-    stiffness_rows += "| Phi at S = " + f3(p.x, 3) + ", paper's Y / Y x " + f3(stiff, 0) + " (deg) | | | " + pm(p.y) + " / " + stiffer + " |\n";
+    stiffness_rows += "| Phi at S = " + f3(p.x, 3) + ", paper's Y / Y x " + f3(stiff, 0) + " (deg) | | | " + pm(p.y) + " / " + stiffer + py + " |\n";
   }
   std::ostringstream md;
   md << "# Reproduction: preset `" << o.preset << "`, " << (o.preset == "standard" ? std::max(5, o.seeds) : o.seeds) << " seed(s)\n\n"
      << "Values are mean ± seed-to-seed standard deviation (n = number of seeds). Runs: " << runs.all.size()
-     << ", failed: " << totals.failures << ", wall time " << f3(totals.wall_seconds / 60.0, 1) << " min on " << o.workers
-     << " worker(s).\n\n"
+     << (c.complete() ? "" : " (PARTIAL: see \"Partial report\" below)") << ", failed: " << totals.failures << ", reused from runs/: "
+     << totals.reused << ", CPU time of all runs " << f3(totals.cpu_seconds / 3600.0, 2) << " h (one engine thread each); this "
+     << "reproduce's wall time " << f3(totals.wall_seconds / 60.0, 1) << " min on " << o.workers << " worker(s).\n\n"
      << "| quantity | paper's simulation | experiment cited | ours |\n|---|---|---|---|\n"
-     << "| mean drum slope, composite grains, Omega = " << f3(om0, 5) << " (deg) | 19 | about 27 | " << pm(f.drum.theta_composite) << " |\n"
-     << "| mean drum slope, spheres with Coulomb friction (Haff-Werner) (deg) | 7 | | " << pm(f.drum.theta_sphere) << " |\n"
-     << "| mean drum slope, spheres with static friction (Cundall-Strack) (deg) | not tried | | " << pm(f.drum.theta_sphere_cs) << " |\n"
-     << "| ratio composite / spheres | 2.7 (19/7) | | " << f3(ratio.value, 2) << " ± " << f3(ratio.error, 2) << " |\n"
+     << "| mean drum slope, composite grains, Omega = " << f3(om0, 5) << " (deg) | 19 | about 27 | " << pm(f.drum.theta_composite) << d0 << " |\n"
+     << "| mean drum slope, spheres with Coulomb friction (Haff-Werner) (deg) | 7 | | " << pm(f.drum.theta_sphere) << d0 << " |\n"
+     << "| mean drum slope, spheres with static friction (Cundall-Strack) (deg) | not tried | | " << pm(f.drum.theta_sphere_cs) << d0 << " |\n"
+     << "| ratio composite / spheres (Haff-Werner) | 2.7 (19/7) | | " << f3(ratio.value, 2) << " ± " << f3(ratio.error, 2) << d0 << " |\n"
+     << "| ratio composite / spheres (Cundall-Strack) | not tried | | " << f3(ratio_cs.value, 2) << " ± " << f3(ratio_cs.error, 2) << d0 << " |\n"
      << "| exponent m in Omega ~ (Theta - Theta_c)^m, composite | about 1.25 (stick-slip) | 0.5 ± 0.1 (continuous) | "
-     << fit_text(f.drum.composite) << " |\n"
-     << "| exponent m, spheres (Haff-Werner) | | | " << fit_text(f.drum.sphere) << " |\n"
-     << "| exponent m, spheres (Cundall-Strack) | not tried | | " << fit_text(f.drum.sphere_cs) << " |\n"
-     << "| avalanche size exponent, maximum likelihood (per seed) | about -1.4 | -2.5, -2.134 | " << pm(mle_c, 2) << " |\n"
-     << "| avalanche size exponent, least squares on log bins (per seed) | about -1.4 | -2.5, -2.134 | " << pm(lsq_c, 2) << " |\n"
+     << fit_text(f.drum.composite, c) << " |\n"
+     << "| exponent m, spheres (Haff-Werner) | | | " << fit_text(f.drum.sphere, c) << " |\n"
+     << "| exponent m, spheres (Cundall-Strack) | not tried | | " << fit_text(f.drum.sphere_cs, c) << " |\n"
+     << "| avalanche size exponent, maximum likelihood (per seed) | about -1.4 | -2.5, -2.134 | " << pm(mle_c, 2) << hp << " |\n"
+     << "| avalanche size exponent, least squares on log bins (per seed) | about -1.4 | -2.5, -2.134 | " << pm(lsq_c, 2) << hp << " |\n"
      << "| avalanche size exponent, pooled seeds: MLE / LSQ | about -1.4 | | "
      << (av.pooled_mle.ok ? f3(av.pooled_mle.exponent, 2) + " ± " + f3(av.pooled_mle.error, 2) + " (x_min " + f3(av.pooled_mle.x_min, 0) + ")"
                           : "n/a")
-     << " / " << (av.pooled_lsq.ok ? f3(av.pooled_lsq.exponent, 2) + " ± " + f3(av.pooled_lsq.error, 2) : "n/a") << " |\n"
-     << "| avalanches per run (composite / spheres) | spheres: none | | " << pm(cnt_c, 0) << " / " << pm(cnt_s, 0) << " |\n"
+     << " / " << (av.pooled_lsq.ok ? f3(av.pooled_lsq.exponent, 2) + " ± " + f3(av.pooled_lsq.error, 2) : "n/a") << hp << " |\n"
+     << "| avalanches per run (composite / spheres) | spheres: none | | " << pm(cnt_c, 0) << " / " << pm(cnt_s, 0) << hp << " |\n"
      << "| decades spanned by avalanche sizes (per seed / pooled) | about 1.5 (fig. 5) | | " << pm(dec_c, 2) << " / "
-     << f3(pooled_decades, 2) << " |\n"
+     << f3(pooled_decades, 2) << hp << " |\n"
      << "| heap slope at S = S_m, Y x " << f3(stiff, 0) << " (deg) | 23.1 | about 25 | " << f3(phi_sm, 1) << " ± " << f3(phi_sm_sd, 1) << " (n=" << phi_sm_n
-     << ") |\n"
+     << ")" << ph << " |\n"
      << stiffness_rows
      << "| S of the steepest heap, Y x " << f3(stiff, 0) << " | S_m = 0.255 | | " << f3(ps.s_at_max, 3) << " (L/r = " << f3(ps.ratio_at_max, 2) << ", Phi = "
-     << f3(ps.phi_max, 1) << " ± " << f3(ps.phi_max_sd, 1) << ") |\n"
+     << f3(ps.phi_max, 1) << " ± " << f3(ps.phi_max_sd, 1) << ")" << ph << " |\n"
      << "| heap of composite grains: Phi at N/2 -> N (deg) | independent of N | | " << pm(Pc_half) << " -> " << pm(Pc_full)
-     << "; change " << pm(dC) << " |\n"
+     << "; change " << pm(dC) << hg << " |\n"
      << "| heap of spheres: Phi at N/2 -> N (deg) | falls as the heap grows | | " << pm(Ps_half) << " -> " << pm(Ps_full)
-     << "; change " << pm(dS) << " |\n"
-     << "| LAMMPS cross-check, Haff-Werner drum (deg) | LAMMPS 16.0 ± 0.8 | | " << pm(l_hw) << " |\n"
-     << "| LAMMPS cross-check, Cundall-Strack drum (deg) | LAMMPS 24.1 ± 1.5 | | " << pm(l_cs) << " |\n\n";
+     << "; change " << pm(dS) << hg << " |\n"
+     << "| LAMMPS cross-check, Haff-Werner drum (deg) | LAMMPS 16.0 ± 0.8 | | " << pm(l_hw) << lm << " |\n"
+     << "| LAMMPS cross-check, Cundall-Strack drum (deg) | LAMMPS 24.1 ± 1.5 | | " << pm(l_cs) << lm << " |\n\n";
   return md.str();
 }
 
-/// The checks of issue 3, measured, and the list of files.
-std::string issue_checks(const Findings& f) {
+/// The checks of issue 3, measured, each with its verdict from the number and its error.
+std::string issue_checks(const Findings& f, const Completeness& c) {
   const auto ratio = composite_over_sphere(f.drum);
   const auto dC = mean_sd(values_of(f.growth.phi_change, GrainModel::composite));
   const auto dS = mean_sd(values_of(f.growth.phi_change, GrainModel::sphere));
@@ -130,23 +197,27 @@ std::string issue_checks(const Findings& f) {
   const double pooled_decades = decades_spanned(sizes_c);
   const auto dec_c = mean_sd(values_of(f.avalanches.decades, GrainModel::composite));
   const auto& ps = f.phi_shape.stiffened;
-  auto verdict = [](bool ok, bool measured) { return !measured ? "not measured" : ok ? "yes" : "NO"; };
-  const bool c1 = ratio.value >= 1.5;
-  const bool c2a = dC.n > 0 && std::fabs(dC.mean) <= 2.0;
-  const bool c2b = dS.n > 0 && dS.mean < 0.0;
-  const bool c3 = pooled_decades >= 1.5;
-  // "Highest near S_m": the steepest heap is the S_m grain or one of its neighbours in L/r.
-  const bool c4 = ps.ratio_at_max >= 6.0 - 1e-9 && ps.ratio_at_max <= 14.0 + 1e-9;
+  const auto v1 = verdict_bound(ratio.value, ratio.error, 1.5, true);
+  // |change| <= 2: the interval of |mean| (|mean| +- 2 sem) against 2.
+  const auto v2a = dC.n == 0 ? not_determined("not measured") : verdict_bound(std::fabs(dC.mean), dC.n > 1 ? dC.sem : 0.0, 2.0, false);
+  const auto v2b = dS.n == 0 ? not_determined("not measured") : verdict_bound(dS.mean, dS.n > 1 ? dS.sem : 0.0, 0.0, false);
+  // A span of sizes is a count, read without an error.
+  const Verdict v3 = sizes_c.empty() ? not_determined("not measured") : Verdict{pooled_decades >= 1.5 ? "holds" : "does not hold"};
+  const auto v4 = phi_max_verdict(ps);
   std::ostringstream md;
-  md << "## Checks of issue 3\n\n| check | measured | holds |\n|---|---|---|\n"
+  md << "## Checks of issue 3\n\nA verdict reads the number with its error (mean ± 2 standard errors over the seeds): "
+        "holds / does not hold when that interval lies wholly on one side of the bound, not determined otherwise.\n\n"
+        "| check | measured | verdict |\n|---|---|---|\n"
      << "| composite drum slope >= 1.5 x sphere drum slope at the same Omega | ratio " << f3(ratio.value, 2) << " ± " << f3(ratio.error, 2)
-     << " | " << verdict(c1, std::isfinite(ratio.value)) << " |\n"
-     << "| composite heap slope steady within 2 deg as the grain count doubles | change " << pm(dC) << " | " << verdict(c2a, dC.n > 0) << " |\n"
-     << "| sphere heap slope falls as the grain count doubles | change " << pm(dS) << " | " << verdict(c2b, dS.n > 0) << " |\n"
+     << " | " << verdict_text(v1, c, {"theta_omega@Omega_0"}) << " |\n"
+     << "| composite heap slope steady within 2 deg as the grain count doubles | change " << pm(dC) << " (sem " << f3(dC.sem, 1) << ") | "
+     << verdict_text(v2a, c, {"heap_growth"}) << " |\n"
+     << "| sphere heap slope falls as the grain count doubles | change " << pm(dS) << " (sem " << f3(dS.sem, 1) << ") | "
+     << verdict_text(v2b, c, {"heap_growth"}) << " |\n"
      << "| avalanche distribution spans >= 1.5 decades | pooled " << f3(pooled_decades, 2) << " decades (per seed " << pm(dec_c, 2)
-     << ") | " << verdict(c3, !sizes_c.empty()) << " |\n"
-     << "| Phi(S) highest near S_m | steepest at S = " << f3(ps.s_at_max, 3) << " (L/r = " << f3(ps.ratio_at_max, 2) << ") | "
-     << verdict(c4, !ps.below.empty() || !ps.above.empty()) << " |\n\n"
+     << ") | " << verdict_text(v3, c, {"heap_platform"}) << " |\n"
+     << "| Phi(S) highest near S_m (L/r 6 to 14), by more than 2 sigma | steepest at S = " << f3(ps.s_at_max, 3) << " (L/r = "
+     << f3(ps.ratio_at_max, 2) << ") | " << verdict_text(v4, c, {"phi_shape"}) << " |\n\n"
      << "Files: fig2_theta_t.svg, fig2_vbar_t.svg, fig3_theta_omega.svg, fig4_heap_mass.svg, fig5_avalanche_sizes.svg, "
         "fig6_phi_shape.svg, heap_growth.svg, phi_n.svg, xi_map.svg, snapshot_*.svg; CSV: drum_runs, drum_timeseries, theta_omega, xi_map, heap_growth, phi_n, "
         "heap_mass, avalanches, avalanche_histogram, phi_shape, lammps_check.\n";
@@ -176,7 +247,8 @@ std::string cost_table(const Runs& runs) {
 
 std::string results_markdown(const ReproduceOptions& o, const Runs& runs, const RunTotals& totals, double omega0,
                              const Findings& f) {
-  return paper_table(o, runs, totals, omega0, f) + drum_runs_table(f.drum) + issue_checks(f) + cost_table(runs);
+  return paper_table(o, runs, totals, omega0, f) + partial_markdown(totals.completeness) + drum_runs_table(f.drum) +
+         issue_checks(f, totals.completeness) + cost_table(runs);
 }
 
 }  // namespace granular::studies

@@ -1,5 +1,6 @@
-// `granulard reproduce`: checks the options, prints the plan (and its estimate), runs the
-// plan on the worker pool with a progress line per run, then writes the report's sections.
+// `granulard reproduce`: checks the options, prints the plan (and its estimate), reads back
+// the runs already done (OUT/runs/), runs the rest on the worker pool with a progress line
+// per run, each saved as it ends, then writes the report's sections from the runs done.
 #include "granular/studies/reproduce.hpp"
 
 #include <algorithm>
@@ -7,8 +8,10 @@
 #include <cmath>
 #include <map>
 
+#include "drum/drum.hpp"
 #include "plan.hpp"
 #include "report.hpp"
+#include "run_files.hpp"
 
 namespace granular::studies {
 
@@ -21,6 +24,8 @@ std::string bad_options(const ReproduceOptions& o) {
   if (o.preset != "quick" && o.preset != "standard" && o.preset != "paper" && o.preset != "smoke")
     return "unknown preset '" + o.preset + "' (quick, standard, paper or smoke)";
   if (o.seeds < 1 || o.out_dir.empty()) return "need --seeds >= 1 and --out DIR";
+  if (!(o.budget_minutes >= 0)) return "--budget-minutes must be >= 0";
+  if (o.budget_minutes > 0 && o.runner) return "--budget-minutes bounds the runs of this process; with --url the daemon runs them";
   const auto tags = experiment_tags();
   for (const auto& tag : o.only)
     if (std::find(tags.begin(), tags.end(), tag) == tags.end()) return "unknown experiment '" + tag + "' in --only";
@@ -72,14 +77,16 @@ void print_estimate(const Plan& plan, const ReproduceOptions& o, std::ostream& l
   log.flush();
 }
 
-/// Runs the plan on the pool, one progress line per finished run.
-std::vector<RunOutput> run_plan(const Plan& plan, const ReproduceOptions& o, std::ostream& log, RunTotals& totals) {
+/// Runs `jobs` on the pool (or o.runner), one progress line per finished run; `on_done`
+/// gets each finished run with its index in `jobs`.
+std::vector<RunOutput> run_plan(const std::vector<Job>& jobs, const ReproduceOptions& o, std::ostream& log, RunTotals& totals,
+                                const std::function<void(std::size_t, RunOutput&)>& keep) {
   const auto t0 = std::chrono::steady_clock::now();
   std::size_t finished = 0;
-  const auto on_done = [&](std::size_t, const RunOutput& r) {
+  const auto on_done = [&](std::size_t i, const RunOutput& r) {
     ++finished;
     const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    log << "  [" << finished << "/" << plan.jobs.size() << " " << f3(el / 60.0, 1) << " min] " << r.tag << " "
+    log << "  [" << finished << "/" << jobs.size() << " " << f3(el / 60.0, 1) << " min] " << r.tag << " "
         << model_label(r.params) << " seed " << r.params.seed << ": " << f3(r.wall_seconds, 1) << " s"
         << (r.error.empty() ? "" : "  FAILED: " + r.error);
     for (const char* k : {"theta_mean_deg", "phi_deg", "phi_half_deg", "avalanches", "avalanche_max", "grains_removed", "max_overlap",
@@ -89,10 +96,11 @@ std::vector<RunOutput> run_plan(const Plan& plan, const ReproduceOptions& o, std
     }
     log << "\n";
     log.flush();
+    RunOutput kept = r;
+    keep(i, kept);
   };
-  auto results = o.runner ? o.runner(plan.jobs, on_done) : run_pool(plan.jobs, o.workers, on_done);
+  auto results = o.runner ? o.runner(jobs, on_done) : run_pool(jobs, o.workers, on_done, o.budget_minutes * 60.0);
   totals.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  for (const auto& r : results) totals.failures += !r.error.empty();
   return results;
 }
 
@@ -114,10 +122,49 @@ int reproduce(const ReproduceOptions& o, std::ostream& log) {
   }
   std::filesystem::create_directories(o.out_dir);
   const std::filesystem::path out(o.out_dir);
-  RunTotals totals;
-  const auto results = run_plan(plan, o, log, totals);
-  const Runs runs{results};
+  const auto runs_dir = out / "runs";
   const double om0 = plan.omegas.front();
+  // What the report reads of each run (run_files.hpp): fig. 2's series only at Omega_0,
+  // every heap's series, the final frame where a snapshot is drawn.
+  const auto trim = [&](const Job& j, RunOutput& r) {
+    const bool drum = j.tag == "theta_omega" || j.tag == "xi_map" || j.tag == "lammps";
+    const bool series = !drum || (j.tag == "theta_omega" && drum_spec(j.params).omega == om0);
+    const bool frame = j.params.seed == 1 && (j.tag == "theta_omega" ? drum_spec(j.params).omega == om0
+                                                                      : j.tag == "heap_growth" || j.tag == "heap_platform");
+    trim_for_report(r, series, frame);
+  };
+  // Resume: every run whose file matches the plan's run is read back, the rest is run.
+  std::vector<RunOutput> results(plan.jobs.size());
+  std::vector<char> have(plan.jobs.size(), 0);
+  std::vector<Job> todo;
+  std::vector<std::size_t> todo_index;
+  for (std::size_t i = 0; i < plan.jobs.size(); ++i) {
+    std::string why;
+    if (auto r = load_run(runs_dir, plan.jobs[i], &why)) {
+      results[i] = std::move(*r), have[i] = 1;
+      continue;
+    }
+    if (!why.empty()) log << "  ignored runs/" << run_key(plan.jobs[i]) << ".json (" << plan.jobs[i].tag << "): it " << why << "; run again\n";
+    todo.push_back(plan.jobs[i]), todo_index.push_back(i);
+  }
+  log << "reproduce: reused " << plan.jobs.size() - todo.size() << " of " << plan.jobs.size() << " runs (" << runs_dir.string()
+      << "), " << todo.size() << " to run";
+  if (o.budget_minutes > 0) log << ", none started after " << f3(o.budget_minutes, 1) << " min";
+  log << "\n";
+  log.flush();
+  RunTotals totals;
+  totals.reused = static_cast<int>(plan.jobs.size() - todo.size());
+  run_plan(todo, o, log, totals, [&](std::size_t k, RunOutput& r) {
+    trim(todo[k], r);
+    save_run(runs_dir, todo[k], r);
+    results[todo_index[k]] = std::move(r), have[todo_index[k]] = 1;
+  });
+  std::vector<RunOutput> done;
+  for (std::size_t i = 0; i < plan.jobs.size(); ++i)
+    if (have[i]) done.push_back(std::move(results[i]));
+  for (const auto& r : done) totals.failures += !r.error.empty(), totals.cpu_seconds += r.wall_seconds;
+  totals.completeness = completeness(plan, have);
+  const Runs runs{done};
   Findings f;
   f.drum = report_drum(runs, om0, out);
   f.growth = report_heap_growth(runs, out);
@@ -128,7 +175,7 @@ int reproduce(const ReproduceOptions& o, std::ostream& log) {
   const std::string md = results_markdown(o, runs, totals, om0, f);
   write_file(out / "results.md", md);
   log << md;
-  return totals.failures ? 1 : 0;
+  return totals.failures ? 1 : totals.completeness.complete() ? 0 : 3;
 }
 
 }  // namespace granular::studies

@@ -21,6 +21,7 @@ struct RunOutput {
   scenes::Frame final_frame;
   std::string error;  ///< build error or engine failure; empty when fine
   double wall_seconds = 0.0;
+  bool not_started = false;  ///< run_pool's budget ran out before this job could start
   double get(const std::string& key, double fallback = 0.0) const;
 };
 
@@ -31,13 +32,18 @@ struct Job {
   scenes::ScenarioParams params;
   std::string tag;
   double cost = 1.0;  ///< relative cost; the pool starts the dearest jobs first
+  /// Lower starts first, before cost: a study cut short by a budget has its most wanted
+  /// runs (standard: the drums at Omega_0, seed by seed).
+  int priority = 0;
 };
 /// `params` with its seed set to `seed`, as a job.
 Job seeded_job(scenes::ScenarioParams params, int seed, std::string tag, double cost);
 
 /// Runs `jobs` on `workers` threads (one engine thread each); results in job order.
-/// `on_done` is called (serialised) after each job.
+/// `on_done` is called (serialised) after each job. With `budget_seconds` > 0 no job starts
+/// later than that after the call: the rest come back with `not_started`.
 std::vector<RunOutput> run_pool(const std::vector<Job>& jobs, int workers,
-                                const std::function<void(std::size_t, const RunOutput&)>& on_done = {});
+                                const std::function<void(std::size_t, const RunOutput&)>& on_done = {},
+                                double budget_seconds = 0.0);
 
 }  // namespace granular::studies

@@ -22,6 +22,10 @@ struct ReproduceOptions {
   int workers = 2;
   std::string out_dir;
   bool dry_run = false;          ///< print the plan and the estimate only
+  /// > 0: no run starts later than this after the start (unit: minutes); the report is
+  /// then written from the runs done (OUT/runs/ keeps them for the next reproduce) and
+  /// says which parts are partial. Local runs only (not with `runner`).
+  double budget_minutes = 0.0;
   /// Experiments to run (tags: theta_omega, heap_growth, heap_platform, phi_shape,
   /// phi_shape_paper_y, lammps); empty = all. The report leaves the others empty.
   std::vector<std::string> only;
@@ -30,7 +34,9 @@ struct ReproduceOptions {
 /// The experiment tags of a reproduction, in plan order.
 std::vector<std::string> experiment_tags();
 /// Runs the paper's experiments, writes figures (SVG), raw data (CSV) and results.md into
-/// out_dir. Returns 0 on success, 1 when runs failed, 2 on bad options.
+/// out_dir, and each finished run to out_dir/runs/<key>.json as it ends; a run whose file
+/// there matches (tag and every parameter) is read back instead of run again. Returns 0 on
+/// success, 1 when runs failed, 3 when the budget left runs not run, 2 on bad options.
 int reproduce(const ReproduceOptions& options, std::ostream& log);
 
 }  // namespace granular::studies

@@ -1,0 +1,38 @@
+// One JSON file per finished run (OUT/runs/<key>.json), so that `reproduce` resumes: a later
+// reproduce with the same plan reads back every run whose file matches and runs the rest.
+#pragma once
+
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <string_view>
+
+#include "granular/studies/pool.hpp"
+
+namespace granular::studies {
+
+/// The commit this library was built from ("-dirty" when the tree had changes; "unknown"
+/// outside git). Generated at build time (cmake/build_id.cmake).
+std::string_view build_id();
+
+/// 16 hex digits of the SHA-256 of the run's tag and canonical parameters (api's
+/// params_to_json: preset, seed and every scene parameter): the run file's name.
+std::string run_key(const Job& job);
+
+/// Keeps of `r` what the report reads: the summary, the series of the report when
+/// `keep_series` (every k-th sample, at most 2000 a series), the avalanche events, and the
+/// final frame's t, x, y, radius and grain when `keep_frame` (the snapshots). Every value
+/// rounded to 9 significant digits. Applied to fresh runs as to reused ones, so that a
+/// resumed report is the one an uninterrupted run writes.
+void trim_for_report(RunOutput& r, bool keep_series, bool keep_frame);
+
+/// Writes OUT/runs/<key>.json (through a temporary file and a rename: a run killed while
+/// writing leaves no half file under the key's name).
+void save_run(const std::filesystem::path& runs_dir, const Job& job, const RunOutput& r);
+
+/// The run of `job` read back from its file, or nothing: no file, or a file that does not
+/// parse, is of another format, or whose tag or parameters are not the job's (then `why`
+/// says which, so the caller can log it; the run is run again).
+std::optional<RunOutput> load_run(const std::filesystem::path& runs_dir, const Job& job, std::string* why);
+
+}  // namespace granular::studies

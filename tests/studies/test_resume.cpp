@@ -1,0 +1,144 @@
+// Resumable reproduce (issue 15's standard study runs over several sessions): the smoke plan
+// (6 runs of a fraction of a second) run, rerun, damaged, and cut by a budget. The runner
+// wraps run_pool to count the runs each reproduce starts.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "granular/studies/pool.hpp"
+#include "granular/studies/reproduce.hpp"
+
+using namespace granular::studies;
+namespace fs = std::filesystem;
+
+namespace {
+
+struct Counted {
+  int started = 0;
+  int status = -1;
+  std::string log;
+};
+
+Counted run_smoke(const fs::path& out, std::vector<std::string> only = {}, double budget_minutes = 0) {
+  ReproduceOptions o;
+  o.preset = "smoke";
+  o.seeds = 2;  // 4 drums (2 Omega x 2 seeds), 2 heaps
+  o.workers = 1;
+  o.out_dir = out.string();
+  o.only = std::move(only);
+  o.budget_minutes = budget_minutes;
+  Counted c;
+  if (budget_minutes == 0)  // a budget is the pool's own (not a runner's)
+    o.runner = [&](const std::vector<Job>& jobs, const std::function<void(std::size_t, const RunOutput&)>& on_done) {
+      c.started += static_cast<int>(jobs.size());
+      return run_pool(jobs, 1, on_done);
+    };
+  std::ostringstream log;
+  c.status = reproduce(o, log);
+  c.log = log.str();
+  return c;
+}
+
+std::string slurp(const fs::path& p) {
+  std::ifstream f(p, std::ios::binary);
+  std::stringstream s;
+  s << f.rdbuf();
+  return s.str();
+}
+
+std::vector<fs::path> run_files(const fs::path& out) {
+  std::vector<fs::path> v;
+  for (const auto& e : fs::directory_iterator(out / "runs")) v.push_back(e.path());
+  std::sort(v.begin(), v.end());
+  return v;
+}
+
+fs::path fresh_dir(const std::string& name) {
+  const auto d = fs::temp_directory_path() / ("granular-resume-" + name + "-" + std::to_string(::getpid()));
+  fs::remove_all(d);
+  return d;
+}
+
+}  // namespace
+
+TEST(Resume, ASecondReproduceStartsNoRunAndWritesTheSameReport) {
+  const auto a = fresh_dir("a");
+  const auto first = run_smoke(a);
+  ASSERT_EQ(first.status, 0) << first.log;
+  EXPECT_EQ(first.started, 6);
+  ASSERT_EQ(run_files(a).size(), 6u) << "one file per run";
+  // The report as the first reproduce wrote it, then again from the files alone.
+  std::map<std::string, std::string> before;
+  for (const char* f : {"drum_runs.csv", "theta_omega.csv", "avalanches.csv", "heap_mass.csv", "fig2_theta_t.svg", "results.md"})
+    before[f] = slurp(a / f);
+  const auto again = run_smoke(a);
+  ASSERT_EQ(again.status, 0) << again.log;
+  EXPECT_EQ(again.started, 0) << again.log;
+  EXPECT_NE(again.log.find("reused 6 of 6 runs"), std::string::npos) << again.log;
+  for (const auto& [f, text] : before) {
+    std::string now = slurp(a / f);
+    if (std::string(f) == "results.md") {  // differs only in the reused count and this reproduce's wall time
+      EXPECT_NE(now.find("reused from runs/: 6"), std::string::npos);
+      continue;
+    }
+    EXPECT_EQ(now, text) << f << " differs when read back from runs/";
+  }
+  fs::remove_all(a);
+}
+
+TEST(Resume, ADamagedFileOrOneOfOtherParametersIsRunAgain) {
+  const auto a = fresh_dir("b");
+  ASSERT_EQ(run_smoke(a).status, 0);
+  std::vector<fs::path> drums, heaps;
+  for (const auto& f : run_files(a)) (slurp(f).find("\"tag\":\"theta_omega\"") != std::string::npos ? drums : heaps).push_back(f);
+  ASSERT_EQ(drums.size(), 4u);
+  ASSERT_EQ(heaps.size(), 2u);
+  // A drum's file cut in half (a run killed while its disk filled), one replaced by another
+  // drum's file (right format, other parameters), one by a heap's (other experiment), and a
+  // heap's that is not JSON at all.
+  const std::string half = slurp(drums[0]);
+  std::ofstream(drums[0], std::ios::binary | std::ios::trunc) << half.substr(0, half.size() / 2);
+  fs::copy_file(drums[2], drums[1], fs::copy_options::overwrite_existing);
+  fs::copy_file(heaps[0], drums[3], fs::copy_options::overwrite_existing);
+  std::ofstream(heaps[1], std::ios::binary | std::ios::trunc) << "not json";
+  const auto again = run_smoke(a);
+  ASSERT_EQ(again.status, 0) << again.log;
+  EXPECT_EQ(again.started, 4) << again.log;
+  EXPECT_NE(again.log.find("reused 2 of 6 runs"), std::string::npos) << again.log;
+  EXPECT_NE(again.log.find("does not parse"), std::string::npos) << again.log;
+  EXPECT_NE(again.log.find("holds other parameters"), std::string::npos) << again.log;
+  EXPECT_NE(again.log.find("belongs to experiment 'heap_platform'"), std::string::npos) << again.log;
+  // Rewritten: a third reproduce reuses all six.
+  EXPECT_EQ(run_smoke(a).started, 0);
+  fs::remove_all(a);
+}
+
+TEST(Resume, ABudgetWritesAReportThatSaysWhichPartsArePartial) {
+  const auto a = fresh_dir("c");
+  // The drums first (4 runs); then the whole plan with a budget that lets no run start.
+  ASSERT_EQ(run_smoke(a, {"theta_omega"}).status, 0);
+  const auto cut = run_smoke(a, {}, 1e-9);
+  EXPECT_EQ(cut.status, 3) << cut.log;  // runs left: neither success nor failure
+  EXPECT_NE(cut.log.find("reused 4 of 6 runs"), std::string::npos) << cut.log;
+  EXPECT_EQ(run_files(a).size(), 4u);
+  const std::string md = slurp(a / "results.md");
+  EXPECT_NE(md.find("## Partial report"), std::string::npos) << md;
+  EXPECT_NE(md.find("heap_platform: partial: 0 of 2 runs; missing:** composite P 20: seed 1,2"), std::string::npos) << md;
+  EXPECT_NE(md.find("theta_omega: complete, 4 of 4 runs"), std::string::npos) << md;
+  // The avalanche rows and check of the missing part are not presented as results.
+  EXPECT_NE(md.find("| avalanche distribution spans >= 1.5 decades | pooled 0.00 decades (per seed - (not run or no result)) | "
+                    "not determined (part heap_platform partial: 0 of 2 runs; not final) |"),
+            std::string::npos)
+      << md;
+  EXPECT_NE(md.find("(partial: 0 of 2 runs; not final)"), std::string::npos);
+  // Resumed without a budget: the 2 heaps run, and the report is whole again.
+  const auto rest = run_smoke(a);
+  EXPECT_EQ(rest.status, 0) << rest.log;
+  EXPECT_EQ(rest.started, 2);
+  EXPECT_EQ(slurp(a / "results.md").find("Partial report"), std::string::npos);
+  fs::remove_all(a);
+}
