@@ -113,6 +113,14 @@ Plan make_plan(const ReproduceOptions& o) {
     cs.grains.friction = engine::FrictionModel::cundall_strack;
     drum_models.push_back(cs);
   }
+  // The quick material's drums, stiffened: one material for every model, as the heaps'
+  // stiffen_for_overlap keeps their overlaps well inside the health limit (k_t with Y, so
+  // Cundall-Strack keeps its k_t = 2/7 Y).
+  if (quick || standard)
+    for (auto& m : drum_models) {
+      m.material.Y *= kDrumStiffening, m.material.alpha *= kDrumStiffening;
+      m.material.k_t *= kDrumStiffening;
+    }
   for (const auto& m : drum_models) {
     auto jobs = theta_omega_jobs(steady_drum(m, max_revolutions), plan.omegas, S);
     plan.jobs.insert(plan.jobs.end(), jobs.begin(), jobs.end());

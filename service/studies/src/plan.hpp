@@ -13,6 +13,13 @@ namespace granular::studies {
 /// The largest L/r of the reproduction's Phi(S), whose stiffening the whole series uses.
 inline constexpr double kThinnestCornerRatio = 24.0;
 
+/// Factor on Y and alpha of the quick and standard drums, both grain models (docs/scenes.md,
+/// "Stiffness of the reproduction's drums"): at the quick material the composite drums'
+/// overlaps under the turning pile reach 0.6-0.85 of the smaller radius (the 0.8 limit
+/// failed 2 of 69 runs); they scale as 1/Y, and x 4 keeps them at 0.21-0.28, at the same dt
+/// (the damping, not Y, bounds it there).
+inline constexpr double kDrumStiffening = 4.0;
+
 struct Plan {
   std::vector<Job> jobs;
   std::vector<double> omegas;  ///< Theta(Omega); the first is fig. 2's Omega_0 (unit: 1/T)
