@@ -207,6 +207,29 @@ TEST(PowerLaw, LeastSquaresOnLogBinsRecoversTheExponent) {
   EXPECT_GT(f.error, 0.0);
 }
 
+// The pooled composite avalanches of the 3-seed quick run (docs/reproduction/
+// protocol_quick_3seeds, fig. 5): 207 sizes whose log bins hold 80, 37, 26, 36, 13, 12, 2, 1.
+// Unweighted, the two tail bins of 2 and 1 avalanches had a whole bin's say each and gave
+// -2.06; weighted by count the slope follows the populated bins, -1.45 by hand (a weighted
+// fit of the 8 points). The intercept is the line's own: it passes the weighted centre.
+TEST(PowerLaw, LeastSquaresWeightsEachBinByItsCount) {
+  std::vector<double> s;
+  const std::pair<double, int> bins[] = {{1, 80}, {2, 37}, {3, 26}, {4, 36}, {7, 13}, {10, 12}, {16, 2}, {26, 1}};
+  for (const auto& [size, n] : bins) s.insert(s.end(), n, size);
+  const auto f = fit_power_law_lsq(s, 5);
+  ASSERT_TRUE(f.ok) << f.reason;
+  EXPECT_NEAR(f.exponent, -1.45, 0.01);
+  double sw = 0, cx = 0, cy = 0;
+  for (const auto& b : log_histogram(s, 5))
+    if (b.count > 0) sw += b.count, cx += b.count * std::log10(b.centre), cy += b.count * std::log10(b.density);
+  EXPECT_NEAR(f.log10_at_1 + f.exponent * cx / sw, cy / sw, 1e-12);
+  // Unweighted, the same points give the old -2.06.
+  std::vector<double> lx, ly;
+  for (const auto& b : log_histogram(s, 5))
+    if (b.count > 0) lx.push_back(std::log10(b.centre)), ly.push_back(std::log10(b.density));
+  EXPECT_NEAR(fit_line(lx, ly).slope, -2.06, 0.01);
+}
+
 TEST(PowerLaw, LogHistogramCountsEverySample) {
   const std::vector<double> s = {1, 1, 2, 3, 9, 10, 11, 99, 100};
   const auto bins = log_histogram(s, 1);

@@ -96,16 +96,18 @@ HeapProfile heap_profile(std::span<const double> x, std::span<const double> y, s
   return p;
 }
 
-LineFit fit_line(std::span<const double> x, std::span<const double> y) {
+LineFit fit_line(std::span<const double> x, std::span<const double> y, std::span<const double> w) {
   LineFit f;
   const std::size_t n = std::min(x.size(), y.size());
-  if (n < 2) return f;
-  double mx = 0, my = 0;
-  for (std::size_t i = 0; i < n; ++i) mx += x[i], my += y[i];
-  mx /= static_cast<double>(n);
-  my /= static_cast<double>(n);
+  if (n < 2 || (!w.empty() && w.size() < n)) return f;
+  const auto wt = [&](std::size_t i) { return w.empty() ? 1.0 : w[i]; };
+  double sw = 0, mx = 0, my = 0;
+  for (std::size_t i = 0; i < n; ++i) sw += wt(i), mx += wt(i) * x[i], my += wt(i) * y[i];
+  if (!(sw > 0)) return f;
+  mx /= sw;
+  my /= sw;
   double sxx = 0, sxy = 0;
-  for (std::size_t i = 0; i < n; ++i) sxx += (x[i] - mx) * (x[i] - mx), sxy += (x[i] - mx) * (y[i] - my);
+  for (std::size_t i = 0; i < n; ++i) sxx += wt(i) * (x[i] - mx) * (x[i] - mx), sxy += wt(i) * (x[i] - mx) * (y[i] - my);
   if (!(sxx > 0)) return f;
   f.slope = sxy / sxx;
   f.intercept = my - f.slope * mx;
@@ -113,11 +115,12 @@ LineFit fit_line(std::span<const double> x, std::span<const double> y) {
     double ss = 0;
     for (std::size_t i = 0; i < n; ++i) {
       const double e = y[i] - f.intercept - f.slope * x[i];
-      ss += e * e;
+      ss += wt(i) * e * e;
     }
+    // Relative weights: the weighted scatter about the line sets the unit variance.
     const double s2 = ss / static_cast<double>(n - 2);
     f.slope_err = std::sqrt(s2 / sxx);
-    f.intercept_err = std::sqrt(s2 * (1.0 / static_cast<double>(n) + mx * mx / sxx));
+    f.intercept_err = std::sqrt(s2 * (1.0 / sw + mx * mx / sxx));
   }
   f.ok = true;
   return f;
@@ -320,14 +323,16 @@ std::vector<LogBin> log_histogram(std::span<const double> sizes, int bins_per_de
 
 PowerLawFit fit_power_law_lsq(std::span<const double> sizes, int bins_per_decade) {
   PowerLawFit f;
-  std::vector<double> lx, ly;
+  std::vector<double> lx, ly, w;
+  // Weighted by count: unweighted, the tail's bins of one or two avalanches pulled the pooled
+  // quick-run slope from -1.45 to -2.06 (docs/reproduction.md, fig. 5).
   for (const auto& bin : log_histogram(sizes, bins_per_decade))
-    if (bin.count > 0) lx.push_back(std::log10(bin.centre)), ly.push_back(std::log10(bin.density));
+    if (bin.count > 0) lx.push_back(std::log10(bin.centre)), ly.push_back(std::log10(bin.density)), w.push_back(bin.count);
   if (lx.size() < 3) {
     f.reason = "fewer than 3 non-empty log bins";
     return f;
   }
-  const LineFit L = fit_line(lx, ly);
+  const LineFit L = fit_line(lx, ly, w);
   if (!L.ok) {
     f.reason = "degenerate histogram";
     return f;
@@ -335,6 +340,7 @@ PowerLawFit fit_power_law_lsq(std::span<const double> sizes, int bins_per_decade
   f.ok = true;
   f.exponent = L.slope;
   f.error = L.slope_err;
+  f.log10_at_1 = L.intercept;
   f.x_min = 1.0;
   f.n_tail = positive_integers(sizes).size();
   return f;

@@ -74,25 +74,36 @@ HeapGrowthFindings report_heap_growth(const Runs& runs, const std::filesystem::p
 namespace {
 
 /// Fig. 5 and avalanche_histogram.csv: the pooled composite sizes in log bins, with the
-/// least-squares line and the paper's exponent drawn through the first bin.
+/// least-squares line (count-weighted, at its own intercept) and the paper's exponent drawn
+/// through the bins' count-weighted centre (the point every weighted line passes through).
+/// Before, both lines started at the first bin: the fit's line (m = -2.06 unweighted) then
+/// ran below the middle bins.
 void avalanche_size_figure(const AvalancheFindings& f, const std::filesystem::path& out) {
   std::ostringstream hist_csv;
   PlotSpec fig5{"Fig. 5: avalanche size distribution (composite, all seeds pooled)", "N_A (grains)", "h(N_A) (1/grains: fraction per unit size)", {}, true, true, 760, 460};
   Series h{"log-binned histogram", {}, {}, {}, true};
   hist_csv << "lo,hi,centre,count,density\n";
+  double sw = 0, cx = 0, cy = 0;  // count-weighted centre in log10
   for (const auto& b : log_histogram(f.sizes_composite)) {
     hist_csv << b.lo << ',' << b.hi << ',' << b.centre << ',' << b.count << ',' << b.density << '\n';
-    if (b.count > 0) h.x.push_back(b.centre), h.y.push_back(b.density), h.y_err.push_back(b.density / std::sqrt(b.count));
+    if (b.count > 0) {
+      h.x.push_back(b.centre), h.y.push_back(b.density), h.y_err.push_back(b.density / std::sqrt(b.count));
+      sw += b.count, cx += b.count * std::log10(b.centre), cy += b.count * std::log10(b.density);
+    }
   }
   fig5.series.push_back(h);
   if (!h.x.empty()) {
-    auto line = [&](double m, const std::string& label) {
+    cx /= sw, cy /= sw;
+    // The line of slope m through (10^x0, 10^y0) in log-log.
+    auto line = [&](double m, double x0, double y0, const std::string& label) {
       Series l{label, {}, {}, {}, false};
-      for (double x = 1; x <= h.x.back() * 1.01; x *= 1.2) l.x.push_back(x), l.y.push_back(h.y.front() * std::pow(x / h.x.front(), m));
+      for (double x = 1; x <= h.x.back() * 1.01; x *= 1.2) l.x.push_back(x), l.y.push_back(std::pow(10.0, y0 + m * (std::log10(x) - x0)));
       return l;
     };
-    if (f.pooled_lsq.ok) fig5.series.push_back(line(f.pooled_lsq.exponent, "least squares: m = " + f3(f.pooled_lsq.exponent, 2)));
-    fig5.series.push_back(line(-1.4, "paper: m = -1.4"));
+    if (f.pooled_lsq.ok)
+      fig5.series.push_back(line(f.pooled_lsq.exponent, 0.0, f.pooled_lsq.log10_at_1,
+                                 "least squares (count-weighted): m = " + f3(f.pooled_lsq.exponent, 2) + " ± " + f3(f.pooled_lsq.error, 2)));
+    fig5.series.push_back(line(-1.4, cx, cy, "paper: m = -1.4"));
   }
   write_file(out / "fig5_avalanche_sizes.svg", plot::render_plot(fig5));
   write_file(out / "avalanche_histogram.csv", hist_csv.str());

@@ -119,6 +119,7 @@ struct PowerLawFit {
   double error = 0.0;      ///< one standard error of m
   double x_min = 1.0;      ///< lower cut-off used
   std::size_t n_tail = 0;  ///< samples >= x_min
+  double log10_at_1 = 0.0; ///< LSQ: the fitted line's log10 density at size 1 (its intercept)
   double ks = 0.0;         ///< Kolmogorov-Smirnov distance of the fit (MLE)
   std::string reason;
 };
@@ -136,8 +137,9 @@ struct LogBin {
 };
 /// Logarithmic bins (edges b^k, b = 10^(1/bins_per_decade), rounded up to integers).
 std::vector<LogBin> log_histogram(std::span<const double> sizes, int bins_per_decade = 5);
-/// Least squares of log10(density) on log10(centre) over the non-empty bins; error is the
-/// standard error of the slope. Needs 3 non-empty bins.
+/// Least squares of log10(density) on log10(centre) over the non-empty bins, each weighted
+/// by its count (a bin of n events has a Poisson variance of log10 density of about
+/// 1/(n ln^2 10)); error is the standard error of the slope. Needs 3 non-empty bins.
 PowerLawFit fit_power_law_lsq(std::span<const double> sizes, int bins_per_decade = 5);
 /// Decades spanned by the sizes: log10(max/min).
 double decades_spanned(std::span<const double> sizes);
@@ -166,7 +168,9 @@ struct LineFit {
   bool ok = false;
   double intercept = 0.0, slope = 0.0, slope_err = 0.0, intercept_err = 0.0;
 };
-LineFit fit_line(std::span<const double> x, std::span<const double> y);
+/// Least squares of y on x; with `w` (one per point) weighted least squares, the weights
+/// relative (the residual scatter sets the errors, as without weights).
+LineFit fit_line(std::span<const double> x, std::span<const double> y, std::span<const double> w = {});
 struct MeanSd {
   double mean = 0.0, sd = 0.0, sem = 0.0;
   std::size_t n = 0;
