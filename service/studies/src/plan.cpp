@@ -64,14 +64,16 @@ ScenarioParams steady_drum(ScenarioParams p, double max_revolutions) {
 
 /// Standard runs over several sessions, each cut by a budget: the runs of the paper's
 /// central number start first, seed by seed (every drum model at Omega_0 for seed 1, then
-/// seed 2, ...), so that a cut study has the ratio with as many seeds as it afforded; then
-/// the Xi map, seed by seed; then the rest of Theta(Omega); then every other part, dearest
-/// first as before.
+/// seed 2, ...; within a seed the spheres, about 8 times cheaper, before the composite
+/// grains, so that a session starved of CPU still finishes runs), so that a cut study has
+/// the ratio with as many seeds as it afforded; then the Xi map, seed by seed; then the
+/// rest of Theta(Omega); then every other part, dearest first as before.
 void prioritise(Plan& plan) {
   const double om0 = plan.omegas.front();
   for (auto& j : plan.jobs) {
     const int seed = static_cast<int>(j.params.seed);
-    if (j.tag == "theta_omega" && drum_spec(j.params).omega == om0) j.priority = seed;
+    if (j.tag == "theta_omega" && drum_spec(j.params).omega == om0)
+      j.priority = 2 * seed + (j.params.grains.model == GrainModel::composite ? 1 : 0);
     else if (j.tag == "xi_map") j.priority = 100 + seed;
     else if (j.tag == "theta_omega") j.priority = 200 + seed;
     else j.priority = 1000;
