@@ -130,6 +130,12 @@ TEST(Reproduce, BadOptionsExitTwoAndSayWhy) {
   o.only = {"lammps", "fig7"};
   EXPECT_EQ(reproduce(o, log), 2);
   EXPECT_NE(log.str().find("unknown experiment 'fig7' in --only"), std::string::npos) << log.str();
+  // A budget bounds this process's pool; a daemon's runner runs the plan itself.
+  o.only = {"lammps"};
+  o.budget_minutes = 10;
+  o.runner = [](const std::vector<Job>&, const std::function<void(std::size_t, const RunOutput&)>&) { return std::vector<RunOutput>{}; };
+  EXPECT_EQ(reproduce(o, log), 2);
+  EXPECT_NE(log.str().find("--budget-minutes bounds the runs of this process"), std::string::npos) << log.str();
 }
 
 TEST(Reproduce, DryRunPrintsThePlanAndWritesNothing) {
