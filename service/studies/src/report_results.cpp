@@ -224,7 +224,8 @@ std::string issue_checks(const Findings& f, const Completeness& c) {
   return md.str();
 }
 
-/// Per-experiment cost, for the record.
+/// Per-experiment cost, for the record, and which builds ran the runs (a study resumed over
+/// several sessions may mix them).
 std::string cost_table(const Runs& runs) {
   std::map<std::string, std::pair<double, double>> cost;
   for (const auto& r : runs.all) {
@@ -240,6 +241,11 @@ std::string cost_table(const Runs& runs) {
       if (r.tag + " " + model_label(r.params) == k) dt = r.get("dt");
     md << "| " << k << " | " << v.second << " | " << f3(v.first, 0) << " | " << dt << " |\n";
   }
+  std::map<std::string, int> builds;
+  for (const auto& r : runs.all) ++builds[r.built_by.empty() ? "unknown" : r.built_by];
+  md << "\nRuns by build (commit, engine version):";
+  for (const auto& [b, n] : builds) md << " " << b << ": " << n << ";";
+  md << "\n";
   return md.str();
 }
 

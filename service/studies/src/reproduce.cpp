@@ -156,6 +156,7 @@ int reproduce(const ReproduceOptions& o, std::ostream& log) {
   totals.reused = static_cast<int>(plan.jobs.size() - todo.size());
   run_plan(todo, o, log, totals, [&](std::size_t k, RunOutput& r) {
     trim(todo[k], r);
+    r.built_by = built_here() + (o.runner ? " (through a daemon)" : "");
     save_run(runs_dir, todo[k], r);
     results[todo_index[k]] = std::move(r), have[todo_index[k]] = 1;
   });

@@ -47,6 +47,8 @@ std::string run_key(const Job& job) {
   return api::sha256_hex(job.tag + "\n" + canonical_params(job)).substr(0, 16);
 }
 
+std::string built_here() { return std::string(build_id()) + ", " + std::string(engine::engine_version()); }
+
 void trim_for_report(RunOutput& r, bool keep_series, bool keep_frame) {
   for (auto& [k, v] : r.summary) v = round9(v);
   std::erase_if(r.samples, [&](const scenes::Sample& s) {
@@ -146,6 +148,7 @@ std::optional<RunOutput> load_run(const std::filesystem::path& runs_dir, const J
     RunOutput r;
     r.params = job.params;
     r.tag = job.tag;
+    r.built_by = doc.value("build", "?") + ", " + doc.value("engine_version", "?");
     r.error = doc.at("error").get<std::string>();
     r.wall_seconds = number_of(doc.at("wall_seconds"));
     for (const auto& kv : doc.at("summary")) r.summary.emplace_back(kv.at(0).get<std::string>(), number_of(kv.at(1)));

@@ -14,6 +14,8 @@ namespace granular::studies {
 /// The commit this library was built from ("-dirty" when the tree had changes; "unknown"
 /// outside git). Generated at build time (cmake/build_id.cmake).
 std::string_view build_id();
+/// "<build_id>, <engine version>": what RunOutput::built_by says of a run made here.
+std::string built_here();
 
 /// 16 hex digits of the SHA-256 of the run's tag and canonical parameters (api's
 /// params_to_json: preset, seed and every scene parameter): the run file's name.

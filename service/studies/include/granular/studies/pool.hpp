@@ -22,6 +22,7 @@ struct RunOutput {
   std::string error;  ///< build error or engine failure; empty when fine
   double wall_seconds = 0.0;
   bool not_started = false;  ///< run_pool's budget ran out before this job could start
+  std::string built_by;      ///< reproduce: the commit and engine version that ran it (its run file's)
   double get(const std::string& key, double fallback = 0.0) const;
 };
 
