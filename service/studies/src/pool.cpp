@@ -4,6 +4,8 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cmath>
+#include <ctime>
 #include <cstdint>
 #include <mutex>
 #include <thread>
@@ -18,11 +20,21 @@ double RunOutput::get(const std::string& key, double fallback) const {
   return fallback;
 }
 
+namespace {
+/// CPU seconds of the calling thread: a run's cost apart from how busy the machine was.
+double thread_cpu_seconds() {
+  timespec ts{};
+  if (clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts) != 0) return std::nan("");
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+}  // namespace
+
 RunOutput run_to_completion(const ScenarioParams& params, const std::string& tag) {
   RunOutput out;
   out.params = params;
   out.tag = tag;
   const auto t0 = std::chrono::steady_clock::now();
+  const double cpu0 = thread_cpu_seconds();
   auto built = ScenarioRun::build(params);
   if (auto* e = std::get_if<BuildError>(&built)) {
     out.error = e->pointer + ": " + e->message;
@@ -47,6 +59,7 @@ RunOutput run_to_completion(const ScenarioParams& params, const std::string& tag
   out.summary = run.summary();
   out.final_frame = run.frame();
   out.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  out.cpu_seconds = params.threads > 1 ? std::nan("") : thread_cpu_seconds() - cpu0;  // more threads: not this thread's alone
   return out;
 }
 

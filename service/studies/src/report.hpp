@@ -105,7 +105,9 @@ std::string partial_markdown(const Completeness& c);
 struct RunTotals {
   int failures = 0;
   double wall_seconds = 0.0;  ///< of this reproduce's pool
-  double cpu_seconds = 0.0;   ///< the runs' wall seconds summed, reused runs included (one engine thread each: CPU seconds on an idle core)
+  double run_seconds = 0.0;   ///< the runs' wall seconds summed, reused runs included (one engine thread each)
+  double cpu_seconds = 0.0;   ///< their thread CPU seconds summed, over the `cpu_known` runs that recorded it
+  int cpu_known = 0;
   int reused = 0;
   Completeness completeness;
 };

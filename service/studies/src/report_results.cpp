@@ -153,8 +153,8 @@ std::string paper_table(const ReproduceOptions& o, const Runs& runs, const RunTo
   md << "# Reproduction: preset `" << o.preset << "`, " << (o.preset == "standard" ? std::max(5, o.seeds) : o.seeds) << " seed(s)\n\n"
      << "Values are mean ± seed-to-seed standard deviation (n = number of seeds). Runs: " << runs.all.size()
      << (c.complete() ? "" : " (PARTIAL: see \"Partial report\" below)") << ", failed: " << totals.failures << ", reused from runs/: "
-     << totals.reused << ", run time of all runs " << f3(totals.cpu_seconds / 3600.0, 2) << " h (their wall times summed, one engine thread each: "
-     << "their CPU time when each had a core to itself); this "
+     << totals.reused << ", run time of all runs " << f3(totals.run_seconds / 3600.0, 2) << " h (their wall times summed, one engine thread each), "
+     << "CPU time " << f3(totals.cpu_seconds / 3600.0, 2) << " h (of the " << totals.cpu_known << " runs that recorded it); this "
      << "reproduce's wall time " << f3(totals.wall_seconds / 60.0, 1) << " min on " << o.workers << " worker(s).\n\n"
      << "| quantity | paper's simulation | experiment cited | ours |\n|---|---|---|---|\n"
      << "| mean drum slope, composite grains, Omega = " << f3(om0, 5) << " (deg) | 19 | about 27 | " << pm(f.drum.theta_composite) << d0 << " |\n"

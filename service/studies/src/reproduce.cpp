@@ -163,7 +163,10 @@ int reproduce(const ReproduceOptions& o, std::ostream& log) {
   std::vector<RunOutput> done;
   for (std::size_t i = 0; i < plan.jobs.size(); ++i)
     if (have[i]) done.push_back(std::move(results[i]));
-  for (const auto& r : done) totals.failures += !r.error.empty(), totals.cpu_seconds += r.wall_seconds;
+  for (const auto& r : done) {
+    totals.failures += !r.error.empty(), totals.run_seconds += r.wall_seconds;
+    if (std::isfinite(r.cpu_seconds)) totals.cpu_seconds += r.cpu_seconds, ++totals.cpu_known;
+  }
   totals.completeness = completeness(plan, have);
   const Runs runs{done};
   Findings f;

@@ -80,6 +80,7 @@ void trim_for_report(RunOutput& r, bool keep_series, bool keep_frame) {
       for (auto& x : *v) x = round9(x);
   }
   r.wall_seconds = round9(r.wall_seconds);
+  r.cpu_seconds = round9(r.cpu_seconds);
 }
 
 void save_run(const std::filesystem::path& runs_dir, const Job& job, const RunOutput& r) {
@@ -111,6 +112,7 @@ void save_run(const std::filesystem::path& runs_dir, const Job& job, const RunOu
                     {"engine_version", std::string(engine::engine_version())},
                     {"error", r.error},
                     {"wall_seconds", number(r.wall_seconds)},
+                    {"cpu_seconds", number(r.cpu_seconds)},
                     {"summary", summary},
                     {"series", series},
                     {"events", events},
@@ -151,6 +153,7 @@ std::optional<RunOutput> load_run(const std::filesystem::path& runs_dir, const J
     r.built_by = doc.value("build", "?") + ", " + doc.value("engine_version", "?");
     r.error = doc.at("error").get<std::string>();
     r.wall_seconds = number_of(doc.at("wall_seconds"));
+    r.cpu_seconds = doc.contains("cpu_seconds") ? number_of(doc.at("cpu_seconds")) : std::nan("");  // files before it had none
     for (const auto& kv : doc.at("summary")) r.summary.emplace_back(kv.at(0).get<std::string>(), number_of(kv.at(1)));
     for (const auto& [name, s] : doc.at("series").items()) {
       const auto &t = s.at("t"), &v = s.at("v");

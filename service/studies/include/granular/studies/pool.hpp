@@ -4,6 +4,7 @@
 
 #include <cstddef>
 #include <functional>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -21,6 +22,7 @@ struct RunOutput {
   scenes::Frame final_frame;
   std::string error;  ///< build error or engine failure; empty when fine
   double wall_seconds = 0.0;
+  double cpu_seconds = std::numeric_limits<double>::quiet_NaN();  ///< CPU time of the thread that ran it (the engine's one thread); NaN when not known
   bool not_started = false;  ///< run_pool's budget ran out before this job could start
   std::string built_by;      ///< reproduce: the commit and engine version that ran it (its run file's)
   double get(const std::string& key, double fallback = 0.0) const;
