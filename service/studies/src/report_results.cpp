@@ -25,9 +25,13 @@ SlopeRatio composite_over_sphere(const DrumFindings& d, bool cundall_strack = fa
   const auto& Tc = d.theta_composite;
   const auto& Ts = cundall_strack ? d.theta_sphere_cs : d.theta_sphere;
   SlopeRatio r;
-  r.value = Ts.mean != 0 ? Tc.mean / Ts.mean : std::nan("");
+  r.value = Tc.n > 0 && Ts.n > 0 && Ts.mean != 0 ? Tc.mean / Ts.mean : std::nan("");
   r.error = std::fabs(r.value) * std::hypot(Tc.mean != 0 ? Tc.sem / Tc.mean : 0, Ts.mean != 0 ? Ts.sem / Ts.mean : 0);
   return r;
+}
+
+std::string ratio_text(const SlopeRatio& r) {
+  return std::isfinite(r.value) ? f3(r.value, 2) + " ± " + f3(r.error, 2) : "- (a model not measured)";
 }
 
 /// The bootstrap's verdict on m (sweeps.hpp), with the number of Omega values; a fit of a
@@ -160,8 +164,8 @@ std::string paper_table(const ReproduceOptions& o, const Runs& runs, const RunTo
      << "| mean drum slope, composite grains, Omega = " << f3(om0, 5) << " (deg) | 19 | about 27 | " << pm(f.drum.theta_composite) << d0 << " |\n"
      << "| mean drum slope, spheres with Coulomb friction (Haff-Werner) (deg) | 7 | | " << pm(f.drum.theta_sphere) << d0 << " |\n"
      << "| mean drum slope, spheres with static friction (Cundall-Strack) (deg) | not tried | | " << pm(f.drum.theta_sphere_cs) << d0 << " |\n"
-     << "| ratio composite / spheres (Haff-Werner) | 2.7 (19/7) | | " << f3(ratio.value, 2) << " ± " << f3(ratio.error, 2) << d0 << " |\n"
-     << "| ratio composite / spheres (Cundall-Strack) | not tried | | " << f3(ratio_cs.value, 2) << " ± " << f3(ratio_cs.error, 2) << d0 << " |\n"
+     << "| ratio composite / spheres (Haff-Werner) | 2.7 (19/7) | | " << ratio_text(ratio) << d0 << " |\n"
+     << "| ratio composite / spheres (Cundall-Strack) | not tried | | " << ratio_text(ratio_cs) << d0 << " |\n"
      << "| exponent m in Omega ~ (Theta - Theta_c)^m, composite | about 1.25 (stick-slip) | 0.5 ± 0.1 (continuous) | "
      << fit_text(f.drum.composite, c) << " |\n"
      << "| exponent m, spheres (Haff-Werner) | | | " << fit_text(f.drum.sphere, c) << " |\n"
@@ -209,7 +213,7 @@ std::string issue_checks(const Findings& f, const Completeness& c) {
   md << "## Checks of issue 3\n\nA verdict reads the number with its error (mean ± 2 standard errors over the seeds): "
         "holds / does not hold when that interval lies wholly on one side of the bound, not determined otherwise.\n\n"
         "| check | measured | verdict |\n|---|---|---|\n"
-     << "| composite drum slope >= 1.5 x sphere drum slope at the same Omega | ratio " << f3(ratio.value, 2) << " ± " << f3(ratio.error, 2)
+     << "| composite drum slope >= 1.5 x sphere drum slope at the same Omega | ratio " << ratio_text(ratio)
      << " | " << verdict_text(v1, c, {"theta_omega@Omega_0"}) << " |\n"
      << "| composite heap slope steady within 2 deg as the grain count doubles | change " << pm(dC) << " (sem " << f3(dC.sem, 1) << ") | "
      << verdict_text(v2a, c, {"heap_growth"}) << " |\n"
