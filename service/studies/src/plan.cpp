@@ -62,6 +62,24 @@ ScenarioParams steady_drum(ScenarioParams p, double max_revolutions) {
   return p;
 }
 
+/// Standard runs over several sessions, each cut by a budget: the runs of the paper's
+/// central number start first, seed by seed (every drum model at Omega_0 for seed 1, then
+/// seed 2, ...; within a seed the spheres, about 8 times cheaper, before the composite
+/// grains, so that a session starved of CPU still finishes runs), so that a cut study has
+/// the ratio with as many seeds as it afforded; then the Xi map, seed by seed; then the
+/// rest of Theta(Omega); then every other part, dearest first as before.
+void prioritise(Plan& plan) {
+  const double om0 = plan.omegas.front();
+  for (auto& j : plan.jobs) {
+    const int seed = static_cast<int>(j.params.seed);
+    if (j.tag == "theta_omega" && drum_spec(j.params).omega == om0)
+      j.priority = 2 * seed + (j.params.grains.model == GrainModel::composite ? 1 : 0);
+    else if (j.tag == "xi_map") j.priority = 100 + seed;
+    else if (j.tag == "theta_omega") j.priority = 200 + seed;
+    else j.priority = 1000;
+  }
+}
+
 }  // namespace
 
 std::vector<std::string> experiment_tags() {
@@ -97,6 +115,14 @@ Plan make_plan(const ReproduceOptions& o) {
     cs.grains.friction = engine::FrictionModel::cundall_strack;
     drum_models.push_back(cs);
   }
+  // The quick material's drums, stiffened: one material for every model, as the heaps'
+  // stiffen_for_overlap keeps their overlaps well inside the health limit (k_t with Y, so
+  // Cundall-Strack keeps its k_t = 2/7 Y).
+  if (quick || standard)
+    for (auto& m : drum_models) {
+      m.material.Y *= kDrumStiffening, m.material.alpha *= kDrumStiffening;
+      m.material.k_t *= kDrumStiffening;
+    }
   for (const auto& m : drum_models) {
     auto jobs = theta_omega_jobs(steady_drum(m, max_revolutions), plan.omegas, S);
     plan.jobs.insert(plan.jobs.end(), jobs.begin(), jobs.end());
@@ -171,6 +197,7 @@ Plan make_plan(const ReproduceOptions& o) {
   // Cross-check against LAMMPS (same scene in both presets: it is cheap).
   for (auto law : {engine::FrictionModel::haff_werner, engine::FrictionModel::cundall_strack})
     for (int s = 1; s <= std::max(3, S); ++s) plan.jobs.push_back(seeded_job(lammps_scene(law), s, "lammps", 3.0 * 300 * 80));
+  if (standard) prioritise(plan);
   return plan;
 }
 
