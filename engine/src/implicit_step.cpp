@@ -90,10 +90,13 @@ void half_kick(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw, boo
         m.cn[k] = touch ? nrm.damping(xi, meff) : 0.0;
         m.ct[k] = m.ct0[k] = touch && other && kFric ? hw.gamma_s * meff : 0.0;
         m.wn[k] = m.wt[k] = 0.0;
-        if (wall && mov && touch) {
+        if (wall && mov) {
           m.wn[k] = w.wvx[wi] * nx + w.wvy[wi] * ny;
-          m.wt[k] = -w.wvx[wi] * ny + w.wvy[wi] * nx + w.wspin[wi] * w.wr[wi];
+          m.wt[k] = touch ? -w.wvx[wi] * ny + w.wvy[wi] * nx + w.wspin[wi] * w.wr[wi] : 0.0;
         }
+        // A pair apart at x in the first half kick: a speculative slot (ct0 = -1, its gap in wt),
+        // see speculate().
+        if (!touch && !last) m.ct0[k] = -1.0, m.wt[k] = std::max(d - rsum, 0.0) + 1e-300;
         if (!touch || !last) continue;
         acc.touching(other, xi * std::max(ps.inv_r[i], wall ? 1.0 / w.wr[wi] : ps.inv_r[j]));
       }
@@ -113,7 +116,30 @@ void half_kick(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw, boo
     }
   });
 
-  // ---- the solve: v*, outer fixed point on the capped Haff-Werner contacts ----
+  // ---- the solve: v*, outer fixed point on the capped Haff-Werner contacts and the speculative set ----
+  // A contact that begins inside the drift would get its dashpot only at the next half kick,
+  // after the drift took it v_n dt deep; the paper's overdamped dashpot then holds that overlap
+  // for gamma m_eff / Y (several T), and friction on the excess normal force locks it in
+  // (docs/implicit.md "Contact onset"). So the first half kick puts the dashpot
+  // -c_n (v_n + gap / dt) on every pair its v* would close within the drift: the pair meets
+  // at rest relative to the dashpot, as an explicit step at small dt would have it.
+  const double dt_full = s.dt_;
+  auto speculate = [&] {
+    if (last) return 0.0;
+    double changed = 0.0;
+    for (std::uint32_t i = 0; i < N; ++i)
+      for (std::uint32_t k = c.rs[i]; k < c.rs[i + 1]; ++k) {
+        if (m.ct0[k] != -1.0) continue;
+        double rn, rt;
+        rel<kRot>(c, m, i, k, m.sx.data(), m.sy.data(), m.su.data(), rn, rt);
+        const bool on = rn - m.wn[k] + m.wt[k] / dt_full < 0.0;
+        if (on != (m.cn[k] > 0.0)) changed = 1.0;
+        m.cn[k] = on ? nrm.damping(0.0, s.pair_meff[k]) : 0.0;
+        m.fel[k] = -m.cn[k] * m.wt[k] / dt_full;
+      }
+    return changed;
+  };
+  speculate();
   int cg = 0, outer = 0;
   double res = 0.0, rz_ref = 0.0;  // rz_ref: the half kick's first residual
   for (;;) {
@@ -122,7 +148,12 @@ void half_kick(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw, boo
     cg += it;
     ++outer;
     tally.unconverged = tally.unconverged || it >= kMaxCg;
-    if (!kFric || outer >= kMaxOuter) break;
+    if (outer >= kMaxOuter) break;
+    const double spec_changed = speculate();
+    if (!kFric) {
+      if (spec_changed == 0.0) break;
+      continue;
+    }
     // Secant coefficient of each slot: gamma_s m_eff, or mu |F_n| / |v_t| where that is smaller.
     blocks(c, [&](std::size_t b) {
       double changed = 0.0;
@@ -140,7 +171,7 @@ void half_kick(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw, boo
         }
       m.part[b] = changed;
     });
-    if (ordered_sum(m.part) == 0.0) break;
+    if (ordered_sum(m.part) == 0.0 && spec_changed == 0.0) break;
   }
   tally.cg += cg;
   tally.outer = std::max(tally.outer, outer);
@@ -151,11 +182,14 @@ void half_kick(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw, boo
       for (std::uint32_t k = c.rs[i]; k < c.rs[i + 1]; ++k) {
         double rn, rt;
         rel<kRot>(c, m, i, k, m.sx.data(), m.sy.data(), m.su.data(), rn, rt);
-        const double fn = m.fel[k] - m.cn[k] * (rn - m.wn[k]);
+        const bool spec = m.ct0[k] == -1.0;
+        double fn = m.fel[k] - m.cn[k] * (rn - m.wn[k]);
+        if (spec) fn = std::max(fn, 0.0);  // never attracts (a bounded active set may end unsettled)
         const double ft = kFric && m.ct0[k] > 0.0 ? hw.force(rt - m.wt[k], s.pair_meff[k], fn) : 0.0;
         s.pfx[k] = fn * m.nx[k] - ft * m.ny[k];
         s.pfy[k] = fn * m.ny[k] + ft * m.nx[k];
         if constexpr (kFric) s.pft[k] = ft;
+        if (spec) m.fel[k] = 0.0, m.cn[k] = fn > 0.0 ? m.cn[k] : 0.0;  // all of it is dashpot, for the books
         m.fdx[k] = fn - m.fel[k];  // the normal damping force, for the books
         if constexpr (kFric) m.fdt[k] = ft;
       }

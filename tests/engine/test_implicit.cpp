@@ -361,4 +361,33 @@ TEST(ImplicitDamping, RefusesWhatItsSolveDoesNotCover) {
   EXPECT_NE(err->find("tolerance"), std::string::npos);
 }
 
+// A disk (R = 1, rho = 1) thrown at v0 = 3 onto a flat floor from a gap of 0.01, on the paper's
+// material (the defaults: Y = 1e4, gamma = 1.5e4), no friction: its overlap 1 T later.
+double overlap_after_drop(Scheme scheme, double safety) {
+  constexpr double kR = 1e4;
+  SimulationConfig c;
+  c.integrator.scheme = scheme;
+  c.integrator.safety = safety;
+  Simulation s(c);
+  s.add_wall_sphere({0.0, -kR}, kR);
+  s.add_sphere_grain({0.0, 1.01}, {0.0, -3.0}, 1.0, 1.0);
+  EXPECT_FALSE(s.prepare().has_value());
+  EXPECT_TRUE(s.advance(static_cast<std::uint64_t>(1.0 / s.dt())).ok);
+  return 1.0 - s.y()[0];
+}
+
+TEST(ImplicitDamping, ContactOnsetLeavesNoOverlapTheDashpotWouldHaveStopped) {
+  // A contact that began inside a step used to get its dashpot only at the next half kick, after
+  // the drift had taken it v_n dt deep (up to 0.027 here, nine times the static overlap
+  // m g / Y = 3.1e-3), where velocity Verlet's dashpot stops it within v0 m / (gamma m) = 2e-4.
+  // The paper's dashpot is overdamped, so that overlap relaxed only over gamma m / Y = 4.7 T:
+  // measured 1 T after the impact, 0.0079 against Verlet's 0.00076 (it fell to 0.0023, 0.0017,
+  // 0.0009 at safety 0.08, 0.025, 0.008). The speculative dashpot of the first half kick stops
+  // the pair at the contact: now 0.00074, 0.00071, 0.00080 at safety 0.25, 0.08, 0.025.
+  // Tolerance 10 % of the reference: what is left is the creep's O(dt) phase, those 3-7 %.
+  const double ref = overlap_after_drop(Scheme::velocity_verlet, 0.25);
+  const double imp = overlap_after_drop(kImp, 0.25);
+  EXPECT_NEAR(imp, ref, 0.1 * ref) << "implicit " << imp << " verlet " << ref;
+}
+
 }  // namespace
