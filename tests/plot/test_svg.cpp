@@ -205,3 +205,35 @@ TEST(Svg, SeriesCanShareAColour) {
   EXPECT_NE(tag.find("#1f77b4"), std::string::npos);  // palette entry 0, not entry 1
   EXPECT_NE(tag.find("stroke-dasharray"), std::string::npos);
 }
+
+namespace {
+std::size_t count_of(const std::string& s, const std::string& what) {
+  std::size_t n = 0;
+  for (std::size_t at = s.find(what); at != std::string::npos; at = s.find(what, at + 1)) ++n;
+  return n;
+}
+}  // namespace
+
+// Marker shapes and joined markers (the Xi map: one line per series through its points,
+// marker per law). Each shape is drawn once per valid point plus once in the legend; a
+// joined series draws its line and its legend sample carries both line and marker.
+TEST(Svg, MarkerShapesAndJoinedSeries) {
+  PlotSpec p;
+  Series sq{"squares", {1, 2, 3}, {1, 4, 2}, {}, true};
+  sq.shape = Marker::square, sq.joined = true;
+  Series tri{"triangles", {1, 2}, {3, 3}, {0.5, 0.5}, true};
+  tri.shape = Marker::triangle;
+  Series dia{"diamonds", {1.5, std::nan("")}, {2, 2}, {}, true};
+  dia.shape = Marker::diamond;
+  p.series = {sq, tri, dia};
+  const auto svg = render_plot(p);
+  EXPECT_TRUE(well_formed(svg));
+  EXPECT_EQ(count_of(svg, "<circle"), 0u);                 // no default circles for these shapes
+  EXPECT_EQ(count_of(svg, "width=\"6.4\""), 3u + 1u);      // 3 squares + legend
+  EXPECT_EQ(count_of(svg, "<polygon"), 2u + 1u + 1u + 1u);  // 2 triangles, 1 valid diamond, their legends
+  EXPECT_EQ(count_of(svg, "<polyline"), 1u);               // only the joined series has a line
+  // Legend: a line sample for the joined series only (the frame rect and legend box are rects, not lines).
+  const std::size_t legend = svg.rfind("fill-opacity");
+  ASSERT_NE(legend, std::string::npos);
+  EXPECT_EQ(count_of(svg.substr(legend), "<line"), 1u);
+}

@@ -56,6 +56,29 @@ const char* colour_of(const Series& s, std::size_t position) {
 
 const char* dash(const Series& s) { return s.dashed ? " stroke-dasharray=\"6,4\"" : ""; }
 
+bool draws_line(const Series& s) { return !s.markers || s.joined; }
+
+/// One open marker of radius 3.5 px (a square or triangle of the same visual size).
+void marker(std::ostringstream& o, Marker shape, double X, double Y, const char* colour) {
+  const std::string style = std::string("\" fill=\"none\" stroke=\"") + colour + "\" stroke-width=\"1.5\"/>\n";
+  switch (shape) {
+    case Marker::circle:
+      o << "<circle cx=\"" << num(X) << "\" cy=\"" << num(Y) << "\" r=\"3.5" << style;
+      break;
+    case Marker::square:
+      o << "<rect x=\"" << num(X - 3.2) << "\" y=\"" << num(Y - 3.2) << "\" width=\"6.4\" height=\"6.4" << style;
+      break;
+    case Marker::triangle:
+      o << "<polygon points=\"" << num(X) << ',' << num(Y - 4.5) << ' ' << num(X - 4) << ',' << num(Y + 3) << ' '
+        << num(X + 4) << ',' << num(Y + 3) << style;
+      break;
+    case Marker::diamond:
+      o << "<polygon points=\"" << num(X) << ',' << num(Y - 4.5) << ' ' << num(X - 4.5) << ',' << num(Y) << ' ' << num(X)
+        << ',' << num(Y + 4.5) << ' ' << num(X + 4.5) << ',' << num(Y) << style;
+      break;
+  }
+}
+
 /// Characters as drawn: UTF-8 continuation bytes do not count (e.g. "±", "Θ").
 std::size_t display_width(std::string_view s) {
   return static_cast<std::size_t>(std::count_if(s.begin(), s.end(), [](char c) {
@@ -204,7 +227,7 @@ Rendered render_with(const PlotSpec& spec, double headroom) {
     const auto& s = spec.series[k];
     const char* colour = colour_of(s, k);
     const std::size_t n = std::min(s.x.size(), s.y.size());
-    if (!s.markers) {
+    if (draws_line(s)) {
       std::string pts;
       auto flush = [&] {
         if (!pts.empty())
@@ -234,9 +257,7 @@ Rendered render_with(const PlotSpec& spec, double headroom) {
           << "\" y1=\"" << num(hi) << "\" x2=\"" << num(X + 3) << "\" y2=\"" << num(hi) << "\" stroke=\"" << colour
           << "\"/>\n";
       }
-      if (s.markers)
-        o << "<circle cx=\"" << num(X) << "\" cy=\"" << num(Y) << "\" r=\"3.5\" fill=\"none\" stroke=\"" << colour
-          << "\" stroke-width=\"1.5\"/>\n";
+      if (s.markers) marker(o, s.shape, X, Y, colour);
     }
   }
   o << "</svg>\n";
@@ -284,7 +305,7 @@ Rendered render_with(const PlotSpec& spec, double headroom) {
             for (int k = 1; k < steps; ++k) count += inside(X, hi + (lo - hi) * k / steps);
           }
           // A line hides the legend along its segments too: sample them every few pixels.
-          if (!s.markers && have_prev) {
+          if (draws_line(s) && have_prev) {
             const int steps = std::min(64, static_cast<int>(std::hypot(X - X0, Y - Y0) / 4.0));
             for (int k = 1; k < steps; ++k) {
               const double f = static_cast<double>(k) / steps;
@@ -311,12 +332,10 @@ Rendered render_with(const PlotSpec& spec, double headroom) {
       const auto& s = spec.series[k];
       if (s.label.empty()) continue;
       const char* colour = colour_of(s, k);
-      if (s.markers)
-        o << "<circle cx=\"" << num(lx + 10) << "\" cy=\"" << num(ly - 4) << "\" r=\"3.5\" fill=\"none\" stroke=\""
-          << colour << "\" stroke-width=\"1.5\"/>\n";
-      else
+      if (draws_line(s))
         o << "<line x1=\"" << num(lx) << "\" y1=\"" << num(ly - 4) << "\" x2=\"" << num(lx + 20) << "\" y2=\""
           << num(ly - 4) << "\" stroke=\"" << colour << "\" stroke-width=\"2\"" << dash(s) << "/>\n";
+      if (s.markers) marker(o, s.shape, lx + 10, ly - 4, colour);
       for (const auto& l : lines[k]) {
         o << "<text x=\"" << num(lx + 26) << "\" y=\"" << num(ly) << "\">" << esc(l) << "</text>\n";
         ly += 16;

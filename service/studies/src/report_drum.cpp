@@ -136,34 +136,99 @@ void theta_omega_figure(const DrumFindings& f, const std::filesystem::path& out)
   write_file(out / "theta_omega.csv", to_csv.str());
 }
 
-/// The Xi map (issue 15, item 4): mean Theta against the creep number Xi of every drum run
-/// (Theta(Omega) and xi_map), per model; xi_map.svg and xi_map.csv.
+/// The Xi map (issue 15, item 4): mean Theta of the sphere drums (Theta(Omega) and xi_map)
+/// against their creep number Xi; xi_map.svg and xi_map.csv. The plan varies mu, Omega and
+/// gamma_s at once, so points are drawn as one line per (law, mu, Omega) through its gamma_s
+/// values in Xi order: colour per (law, mu), marker per law, line style per Omega. Composite
+/// grains have no gamma_s and so no Xi: they are drawn as horizontal references per Omega.
 void xi_map_figure(const Runs& runs, const std::filesystem::path& out) {
-  PlotSpec fig{"Theta against the creep number Xi = 4 mu g / (gamma_s Omega D), mean ± s.e. over seeds",
-               "Xi (dimensionless; a label only for composite and Cundall-Strack)", "Theta (deg)", {}, true, false, 760, 460};
-  std::ostringstream csv;
-  csv << "model,creep_number,gamma_s,mu,omega,theta_mean_deg,theta_sd_deg,theta_sem_deg,n\n";
-  int k = 0;
-  for (const auto& dm : kDrumModels) {
-    // Runs of one model at one material and Omega share their Xi: keyed by those three.
-    std::map<std::tuple<double, double, double>, std::vector<double>> by;
-    std::map<std::tuple<double, double, double>, double> xi;
+  struct Law {
+    const char* label;
+    const char* name;
+    plot::Marker shape;
+    int colours[4];  ///< palette indices by the law's mu values, ascending
+  };
+  constexpr Law kLaws[] = {{"sphere_haff_werner", "Haff-Werner", plot::Marker::circle, {0, 9, 4, 8}},
+                           {"sphere_cundall_strack", "Cundall-Strack", plot::Marker::square, {1, 3, 5, 6}}};
+  // (mu, Omega) -> gamma_s -> (Xi, Theta per seed); std::map keeps mu and Omega ascending.
+  using Cell = std::pair<double, std::vector<double>>;
+  using Group = std::map<std::pair<double, double>, std::map<double, Cell>>;
+  auto collect = [&](const char* label) {
+    Group g;
     for (const char* tag : {"theta_omega", "xi_map"})
-      for (const auto* r : select_label(runs, tag, dm.label)) {
+      for (const auto* r : select_label(runs, tag, label)) {
         if (!r->error.empty() || !(r->get("creep_number") > 0)) continue;
-        const auto key = std::make_tuple(r->params.material.gamma_s, r->params.material.mu, drum_spec(r->params).omega);
-        by[key].push_back(r->get("theta_mean_deg"));
-        xi[key] = r->get("creep_number");
+        auto& cell = g[{r->params.material.mu, drum_spec(r->params).omega}][r->params.material.gamma_s];
+        cell.first = r->get("creep_number");
+        cell.second.push_back(r->get("theta_mean_deg"));
       }
-    Series s{dm.name, {}, {}, {}, true};
-    s.colour = k++;
-    for (const auto& [key, v] : by) {
-      const auto m = mean_sd(v);
-      s.x.push_back(xi[key]), s.y.push_back(m.mean), s.y_err.push_back(m.sem);
-      csv << dm.label << ',' << xi[key] << ',' << std::get<0>(key) << ',' << std::get<1>(key) << ',' << std::get<2>(key) << ','
-          << m.mean << ',' << m.sd << ',' << m.sem << ',' << m.n << '\n';
+    return g;
+  };
+  std::ostringstream csv;
+  csv << "law,mu,omega,gamma_s,xi,theta_mean_deg,theta_sem_deg,n,theta_sd_deg\n";
+  // Line style per Omega, over the Omegas with a line (two or more gamma_s): the lowest solid.
+  std::map<double, bool> dashed_at;
+  std::vector<std::pair<const Law*, Group>> groups;
+  for (const auto& law : kLaws) {
+    groups.emplace_back(&law, collect(law.label));
+    for (const auto& [mo, cells] : groups.back().second)
+      if (cells.size() > 1) dashed_at.emplace(mo.second, false);
+  }
+  bool first = true;
+  for (auto& [om, d] : dashed_at) d = !first, first = false;
+  PlotSpec fig{"Theta against Xi = 4 mu g / (gamma_s Omega D): lines join gamma_s at equal (law, mu, Omega)",
+               "Xi, creep number (dimensionless; only a label for Cundall-Strack)", "Theta (deg), mean ± s.e. over seeds", {},
+               true, false, 780, 520};
+  double xlo = 1e300, xhi = -1e300;
+  for (const auto& [law, g] : groups) {
+    std::map<double, int> colour_of_mu;
+    for (const auto& [mo, cells] : g) colour_of_mu.emplace(mo.first, 0);
+    int c = 0;
+    for (auto& [mu, col] : colour_of_mu) col = law->colours[std::min(c++, 3)];
+    std::map<double, bool> labelled;
+    for (const auto& [mo, cells] : g) {
+      const auto [mu, om] = mo;
+      Series s{"", {}, {}, {}, true};
+      s.colour = colour_of_mu[mu], s.shape = law->shape, s.joined = cells.size() > 1;
+      s.dashed = s.joined && dashed_at[om];
+      std::vector<std::pair<double, MeanSd>> pts;  // in Xi order, i.e. gamma_s descending
+      for (const auto& [gs, cell] : cells) {
+        const auto m = mean_sd(cell.second);
+        pts.emplace_back(cell.first, m);
+        csv << law->label << ',' << mu << ',' << om << ',' << gs << ',' << cell.first << ',' << m.mean << ',' << m.sem << ','
+            << m.n << ',' << m.sd << '\n';
+      }
+      std::sort(pts.begin(), pts.end(), [](const auto& p, const auto& q) { return p.first < q.first; });
+      for (const auto& [x, m] : pts) {
+        s.x.push_back(x), s.y.push_back(m.mean), s.y_err.push_back(m.sem);
+        xlo = std::min(xlo, x), xhi = std::max(xhi, x);
+      }
+      // One legend entry per (law, mu); a lone point (no line) names its Omega.
+      if (!labelled[mu]) s.label = std::string(law->name) + ", mu = " + f3(mu, 2), labelled[mu] = true;
+      if (!s.joined) s.label = std::string(law->name) + ", mu = " + f3(mu, 2) + ", Omega = " + f3(om, 4) + " 1/T";
+      fig.series.push_back(s);
     }
-    if (!s.x.empty()) fig.series.push_back(s);
+  }
+  for (const auto& [om, d] : dashed_at) {  // legend-only samples of the line styles
+    Series key{"Omega = " + f3(om, 4) + " 1/T", {}, {}, {}, false};
+    key.colour = 7, key.dashed = d;
+    fig.series.push_back(key);
+  }
+  // Composite grains: mean Theta per Omega over all their drum runs, drawn across the
+  // spheres' Xi range with its standard error at both ends.
+  std::map<double, std::vector<double>> comp;
+  for (const char* tag : {"theta_omega", "xi_map"})
+    for (const auto* r : select_label(runs, tag, "composite"))
+      if (r->error.empty() && std::isfinite(r->get("theta_mean_deg"))) comp[drum_spec(r->params).omega].push_back(r->get("theta_mean_deg"));
+  int ck = 0;
+  for (const auto& [om, v] : comp) {
+    const auto m = mean_sd(v);
+    csv << "composite,," << om << ",,," << m.mean << ',' << m.sem << ',' << m.n << ',' << m.sd << '\n';
+    if (!(xlo < xhi)) continue;
+    Series s{"composite, Omega = " + f3(om, 4) + " 1/T (no gamma_s, not on the Xi axis)", {xlo, xhi}, {m.mean, m.mean},
+             {m.sem, m.sem}, true};
+    s.colour = 2, s.shape = plot::Marker::triangle, s.joined = true, s.dashed = ck++ > 0;
+    fig.series.push_back(s);
   }
   write_file(out / "xi_map.svg", plot::render_plot(fig));
   write_file(out / "xi_map.csv", csv.str());

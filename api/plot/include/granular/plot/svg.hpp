@@ -9,6 +9,9 @@
 
 namespace granular::plot {
 
+/// Marker shapes, so that series told apart by shape stay apart in grey print.
+enum class Marker { circle, square, triangle, diamond };
+
 struct Series {
   std::string label;
   std::vector<double> x, y;
@@ -16,6 +19,8 @@ struct Series {
   bool markers = false;       ///< points instead of a line
   int colour = -1;            ///< palette index; -1: the series' position (a fit can share its points' colour)
   bool dashed = false;        ///< dashed line, e.g. a fit drawn in its data's colour
+  Marker shape = Marker::circle;  ///< of the markers (and of the legend's sample)
+  bool joined = false;        ///< with markers: also a line through the points in their order
 };
 
 struct PlotSpec {
