@@ -1,5 +1,5 @@
 // granulard reproduce [--preset quick|standard|paper|smoke] [--seeds N] [--workers N | --url URL [--token T]]
-//                    [--only TAGS] [--budget-minutes M] [--dry-run] --out DIR
+//                    [--only TAGS] [--budget-minutes M | --report-only] [--dry-run] --out DIR
 // Thin: parses options and calls granular::studies::reproduce (service/studies), with the
 // daemon runner (reproduce_dispatch.cpp) when --url names a daemon.
 #include <cstdio>
@@ -19,7 +19,7 @@ int usage(FILE* out) {
   std::fprintf(out,
                "usage: granulard reproduce [--preset quick|standard|paper|smoke] [--seeds N]\n"
                "                          [--workers N | --url URL [--token T]]\n"
-               "                          [--only TAGS] [--budget-minutes M] [--dry-run] --out DIR\n"
+               "                          [--only TAGS] [--budget-minutes M | --report-only] [--dry-run] --out DIR\n"
                "  Runs the paper's experiments (drum Theta(t), Theta(Omega), heap growth, heap on a platform with\n"
                "  avalanches, Phi(S) at constant mass, LAMMPS cross-check) and writes SVG figures 2-6, CSV data\n"
                "  and results.md (the paper's numbers beside ours) into DIR. Each finished run is kept at once in\n"
@@ -36,10 +36,13 @@ int usage(FILE* out) {
                "             Idempotency-Key from its resolved request and seed, so a rerun after an interruption\n"
                "             reuses the runs submitted before; the report is built from the daemon's store\n"
                "  --token    the daemon's bearer token (default: $GRANULARD_TOKEN)\n"
-               "  --only     comma-separated experiments: theta_omega, xi_map, heap_growth, heap_platform,\n"
-               "             phi_shape, phi_shape_paper_y, lammps (default all; the report leaves the others empty)\n"
+               "  --only     comma-separated experiments: theta_omega, theta_stiffness, xi_map, heap_growth,\n"
+               "             heap_platform, phi_shape, phi_shape_paper_y, lammps (default all; the report leaves the\n"
+               "             others empty)\n"
                "  --budget-minutes M  start no run after M minutes (local runs): the report is then written from\n"
                "             the runs done and says which parts are partial (exit status 3); rerun to go on\n"
+               "  --report-only  write the report from DIR/runs/ and start no run (missing runs are listed as\n"
+               "             for a budget, exit status 3)\n"
                "  --dry-run  print the plan and the time estimate only\n");
   return out == stderr ? 2 : 0;
 }
@@ -60,6 +63,8 @@ int cmd_reproduce(int argc, char** argv) {
     if (a == "--help" || a == "-h") return usage(stdout);
     if (a == "--dry-run") {
       o.dry_run = true;
+    } else if (a == "--report-only") {
+      o.report_only = true;
     } else if (a == "--budget-minutes") {
       const char* v = value(argv[i]);
       if (!v) return 2;

@@ -3,6 +3,7 @@
 // wraps run_pool to count the runs each reproduce starts.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -23,16 +24,18 @@ struct Counted {
   std::string log;
 };
 
-Counted run_smoke(const fs::path& out, std::vector<std::string> only = {}, double budget_minutes = 0) {
+Counted run_smoke(const fs::path& out, std::vector<std::string> only = {}, double budget_minutes = 0, bool report_only = false,
+                  int seeds = 2) {
   ReproduceOptions o;
   o.preset = "smoke";
-  o.seeds = 2;  // 4 drums (2 Omega x 2 seeds), 2 heaps
+  o.seeds = seeds;  // 2: 4 drums (2 Omega x 2 seeds), 2 heaps
   o.workers = 1;
   o.out_dir = out.string();
   o.only = std::move(only);
   o.budget_minutes = budget_minutes;
+  o.report_only = report_only;
   Counted c;
-  if (budget_minutes == 0)  // a budget is the pool's own (not a runner's)
+  if (budget_minutes == 0 && !report_only)  // a budget is the pool's own (not a runner's); report_only runs nothing
     o.runner = [&](const std::vector<Job>& jobs, const std::function<void(std::size_t, const RunOutput&)>& on_done) {
       c.started += static_cast<int>(jobs.size());
       return run_pool(jobs, 1, on_done);
@@ -140,5 +143,73 @@ TEST(Resume, ABudgetWritesAReportThatSaysWhichPartsArePartial) {
   EXPECT_EQ(rest.status, 0) << rest.log;
   EXPECT_EQ(rest.started, 2);
   EXPECT_EQ(slurp(a / "results.md").find("Partial report"), std::string::npos);
+  fs::remove_all(a);
+}
+
+TEST(Resume, ReportOnlyWritesTheReportFromTheRunFilesAndStartsNone) {
+  const auto a = fresh_dir("d");
+  ASSERT_EQ(run_smoke(a, {"theta_omega"}).status, 0);
+  ASSERT_EQ(run_files(a).size(), 4u);
+  // The whole plan, report only: the 4 drums read back, the 2 heaps listed as missing, none
+  // started (the pool would have written their files), exit 3 as for a budget.
+  const auto cut = run_smoke(a, {}, 0, true);
+  EXPECT_EQ(cut.status, 3) << cut.log;
+  EXPECT_NE(cut.log.find("reused 4 of 6 runs"), std::string::npos) << cut.log;
+  EXPECT_NE(cut.log.find("2 not run (--report-only: none started)"), std::string::npos) << cut.log;
+  EXPECT_EQ(cut.log.find("  [1/"), std::string::npos) << "a progress line means a run ended: " << cut.log;
+  EXPECT_EQ(run_files(a).size(), 4u);
+  const std::string md = slurp(a / "results.md");
+  EXPECT_NE(md.find("heap_platform: partial: 0 of 2 runs; missing:** composite P 20: seed 1,2"), std::string::npos) << md;
+  // The report of the whole plan, then again report only: the same report.
+  ASSERT_EQ(run_smoke(a).status, 0);
+  const std::string csv = slurp(a / "theta_omega.csv"), fig = slurp(a / "fig2_theta_t.svg");
+  const auto whole = run_smoke(a, {}, 0, true);
+  EXPECT_EQ(whole.status, 0) << whole.log;
+  EXPECT_NE(whole.log.find("reused 6 of 6 runs"), std::string::npos) << whole.log;
+  EXPECT_EQ(slurp(a / "theta_omega.csv"), csv);
+  EXPECT_EQ(slurp(a / "fig2_theta_t.svg"), fig);
+  fs::remove_all(a);
+}
+
+TEST(Resume, ReportOnlyTakesNoOptionThatRuns) {
+  ReproduceOptions o;
+  o.preset = "smoke";
+  o.out_dir = "unused";
+  o.report_only = true;
+  o.budget_minutes = 1;
+  std::ostringstream log;
+  EXPECT_EQ(reproduce(o, log), 2);
+  EXPECT_NE(log.str().find("--report-only starts no run"), std::string::npos) << log.str();
+  EXPECT_FALSE(fs::exists("unused"));
+}
+
+TEST(Resume, OneSeedIsReportedAsNEqualsOneWithoutAnError) {
+  // One seed per point: every mean over seeds has n = 1, whose sd and sem of 0 are no error.
+  const auto a = fresh_dir("e");
+  const auto one = run_smoke(a, {}, 0, false, 1);
+  ASSERT_EQ(one.status, 0) << one.log;
+  const std::string md = slurp(a / "results.md");
+  const auto row = [&](const std::string& start) {
+    const auto i = md.find(start);
+    return i == std::string::npos ? std::string{} : md.substr(i, md.find('\n', i) - i);
+  };
+  for (const char* start : {"| mean drum slope, composite grains", "| ratio composite / spheres (Haff-Werner)"}) {
+    const std::string r = row(start);
+    ASSERT_FALSE(r.empty()) << start << " in\n" << md;
+    EXPECT_EQ(r.find("±"), std::string::npos) << r;
+  }
+  EXPECT_NE(row("| mean drum slope, composite grains").find("(n = 1)"), std::string::npos) << md;
+  // No sphere drum in the smoke plan: the ratio is not measured, not a number with an error.
+  EXPECT_NE(row("| ratio composite / spheres (Haff-Werner)").find("- (a model not measured)"), std::string::npos) << md;
+  // theta_omega.csv: model,omega,mean,sd,sem,n; sd and sem empty for n = 1.
+  std::istringstream csv(slurp(a / "theta_omega.csv"));
+  std::string line;
+  std::getline(csv, line);
+  int rows = 0;
+  while (std::getline(csv, line)) {
+    ++rows;
+    EXPECT_EQ(line.substr(line.size() - 4), ",,,1") << line;
+  }
+  EXPECT_EQ(rows, 2);  // the smoke plan's two Omega
   fs::remove_all(a);
 }

@@ -3,8 +3,10 @@
 // and dry run.
 #include <gtest/gtest.h>
 
-#include <filesystem>
+#include <algorithm>
 #include <cmath>
+#include <filesystem>
+#include <fstream>
 #include <map>
 #include <random>
 #include <sstream>
@@ -116,7 +118,7 @@ TEST(Sweeps, PhiShapeSplitsTheBranchesAtTheShapeMaximum) {
   ASSERT_EQ(sw.above.size(), 2u);  // L/r = 9.657 and 14: the maximum sits on both branches
   EXPECT_DOUBLE_EQ(sw.below[1].x, scenes::kShapeMax);
   EXPECT_DOUBLE_EQ(sw.ratio_at_max, scenes::kShapeRatioMax);
-  EXPECT_DOUBLE_EQ(sw.phi_max, 25.0);
+  EXPECT_DOUBLE_EQ(sw.phi_max.mean, 25.0);
 }
 
 TEST(Reproduce, BadOptionsExitTwoAndSayWhy) {
@@ -234,4 +236,157 @@ TEST(Reproduce, StandardPresetMeetsTheIssuesSizesAndPrintsItsCost) {
   EXPECT_NE(s.find("  phi_shape/composite: 35 runs"), std::string::npos) << s;
   EXPECT_NE(s.find("  part xi_map: 120 runs"), std::string::npos) << s;
   EXPECT_NE(s.find("estimated cost: "), std::string::npos) << s;
+}
+
+TEST(Reproduce, StandardPlanChecksTheDrumsStiffnessAndSaysWhatItCosts) {
+  ReproduceOptions o;
+  o.preset = "standard";
+  o.dry_run = true;
+  o.out_dir = "unused";
+  o.only = {"theta_stiffness"};
+  std::ostringstream log;
+  EXPECT_EQ(reproduce(o, log), 0);
+  const auto s = log.str();
+  // 3 models x 2 factors (x 16, x 64; theta_omega's own runs are x 4) x seeds 1-3.
+  EXPECT_NE(s.find("preset standard, 5 seed(s), 18 runs"), std::string::npos) << s;
+  for (const char* m : {"composite", "sphere_haff_werner", "sphere_cundall_strack"})
+    for (const char* y : {" Y x16: 3 runs", " Y x64: 3 runs"})
+      EXPECT_NE(s.find("  theta_stiffness/" + std::string(m) + y), std::string::npos) << m << y << "\n" << s;
+}
+
+TEST(Reproduce, StiffnessJobsAreTheOmega0DrumsStiffenedAndStartAfterItsSeedsOneToThree) {
+  const auto dir = std::filesystem::temp_directory_path() / ("granular-studies-stiffness-" + std::to_string(::getpid()));
+  std::filesystem::remove_all(dir);
+  ReproduceOptions o;
+  o.preset = "standard";
+  o.out_dir = dir.string();
+  o.only = {"theta_omega", "theta_stiffness", "xi_map"};
+  std::vector<Job> seen;
+  o.runner = [&](const std::vector<Job>& jobs, const std::function<void(std::size_t, const RunOutput&)>&) {
+    seen = jobs;  // runs none: the report is then partial
+    return std::vector<RunOutput>(jobs.size());
+  };
+  std::ostringstream log;
+  EXPECT_EQ(reproduce(o, log), 3) << log.str();
+  std::vector<const Job*> stiff, omega0;
+  double om0 = 1e300;
+  for (const auto& j : seen)
+    if (j.tag == "theta_omega") om0 = std::min(om0, scenes::drum_spec(j.params).omega);
+  for (const auto& j : seen) {
+    if (j.tag == "theta_stiffness") stiff.push_back(&j);
+    if (j.tag == "theta_omega" && scenes::drum_spec(j.params).omega == om0) omega0.push_back(&j);
+  }
+  ASSERT_EQ(stiff.size(), 18u);
+  ASSERT_EQ(omega0.size(), 15u);
+  std::map<std::pair<std::string, double>, int> per_factor;
+  for (const auto* j : stiff) {
+    // Its twin: theta_omega's drum of the same model and seed at Omega_0.
+    const Job* twin = nullptr;
+    for (const auto* t : omega0)
+      if (t->params.seed == j->params.seed && t->params.grains.model == j->params.grains.model &&
+          t->params.grains.friction == j->params.grains.friction)
+        twin = t;
+    ASSERT_NE(twin, nullptr);
+    const auto &p = j->params, &q = twin->params;
+    const double extra = p.material.Y / q.material.Y;
+    EXPECT_TRUE(extra == 4.0 || extra == 16.0) << extra;  // x 16 and x 64 over x 4
+    EXPECT_EQ(p.material.alpha, q.material.alpha * extra);
+    EXPECT_EQ(p.material.k_t, q.material.k_t * extra);
+    EXPECT_EQ(p.material.gamma, q.material.gamma);
+    EXPECT_EQ(p.material.gamma_s, q.material.gamma_s);
+    EXPECT_EQ(p.material.mu, q.material.mu);
+    EXPECT_EQ(p.grains.count, q.grains.count);
+    EXPECT_EQ(p.grains.size_sd, q.grains.size_sd);
+    EXPECT_EQ(scenes::drum_spec(p).omega, om0);
+    EXPECT_EQ(scenes::drum_spec(p).diameter, scenes::drum_spec(q).diameter);
+    EXPECT_EQ(scenes::drum_spec(p).max_revolutions, scenes::drum_spec(q).max_revolutions);
+    EXPECT_EQ(scenes::drum_spec(p).revolutions_after_transient, scenes::drum_spec(q).revolutions_after_transient);
+    EXPECT_EQ(p.integrator.scheme, q.integrator.scheme);
+    EXPECT_LE(p.seed, 3u);
+    ++per_factor[{std::to_string(static_cast<int>(p.grains.model)) + std::string(engine::friction_name(p.grains.friction)), extra}];
+    // Order: after every drum at Omega_0 of seeds 1-3, before its seeds 4-5 and the Xi map.
+    for (const auto* t : omega0) {
+      if (t->params.seed <= 3) {
+        EXPECT_LT(t->priority, j->priority);
+      } else {
+        EXPECT_GT(t->priority, j->priority);
+      }
+    }
+    for (const auto& x : seen) {
+      if (x.tag == "xi_map") {
+        EXPECT_GT(x.priority, j->priority);
+      }
+    }
+  }
+  EXPECT_EQ(per_factor.size(), 6u);
+  std::filesystem::remove_all(dir);
+}
+
+namespace {
+
+std::filesystem::path copy_committed_runs(const std::string& name, const std::vector<std::string>& keys) {
+  const auto dir = std::filesystem::temp_directory_path() / ("granular-studies-" + name + "-" + std::to_string(::getpid()));
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir / "runs");
+  for (const auto& e : std::filesystem::directory_iterator(STANDARD_RUNS_DIR)) {
+    const auto key = e.path().stem().string();
+    if (keys.empty() || std::find(keys.begin(), keys.end(), key) != keys.end())
+      std::filesystem::copy_file(e.path(), dir / "runs" / e.path().filename());
+  }
+  return dir;
+}
+
+std::string slurp_file(const std::filesystem::path& p) {
+  std::ifstream f(p);
+  std::stringstream s;
+  s << f.rdbuf();
+  return s.str();
+}
+
+}  // namespace
+
+TEST(Reproduce, StandardPlanStillReadsEveryCommittedRunOfTheStandardStudy) {
+  // The committed runs (docs/reproduction/standard/runs/) are named by their keys, made by
+  // the plan before the stiffness check was added: the plan must still ask for every one
+  // (a change of an existing job's parameters or tag would leave its file unread).
+  const auto dir = copy_committed_runs("committed", {});
+  std::size_t files = 0;
+  for ([[maybe_unused]] const auto& e : std::filesystem::directory_iterator(dir / "runs")) ++files;
+  ASSERT_GE(files, 80u);
+  ReproduceOptions o;
+  o.preset = "standard";
+  o.out_dir = dir.string();
+  o.only = {"theta_omega", "theta_stiffness", "xi_map"};
+  o.report_only = true;
+  std::ostringstream log;
+  EXPECT_EQ(reproduce(o, log), 3) << log.str();
+  EXPECT_NE(log.str().find("reused " + std::to_string(files) + " of 228 runs"), std::string::npos) << log.str();
+  EXPECT_EQ(log.str().find("ignored"), std::string::npos) << log.str();
+  std::filesystem::remove_all(dir);
+}
+
+TEST(Reproduce, AMeanOfOneSeedHasNoErrorAndNoRatioError) {
+  // Omega_0's composite drum of seed 1 and the Haff-Werner spheres of seeds 1 and 2 (keys of
+  // the committed runs): the composite mean has n = 1, so neither it nor the ratio has an error.
+  const auto dir = copy_committed_runs("one-seed", {"cce2e449b7d88746", "cb63f33fb542154a", "a2c620546ea107a9"});
+  ReproduceOptions o;
+  o.preset = "standard";
+  o.out_dir = dir.string();
+  o.only = {"theta_omega", "theta_stiffness"};
+  o.report_only = true;
+  std::ostringstream log;
+  EXPECT_EQ(reproduce(o, log), 3) << log.str();
+  EXPECT_NE(log.str().find("reused 3 of 108 runs"), std::string::npos) << log.str();
+  const auto md = slurp_file(dir / "results.md");
+  EXPECT_EQ(md.find("± 0.0"), std::string::npos) << md;
+  // The slopes and ratio at Omega_0, then the stiffness table's x 4 points (no verdict while
+  // the part is partial).
+  for (const char* want : {"| 19 | about 27 | 28.6 (n = 1) (partial", "| 7 | | 26.0 ± 0.3 (n = 2) (partial",
+                           "| 2.7 (19/7) | | 1.10 (n = 1 composite, 2 spheres: no error)",
+                           "| composite | 28.64 (n = 1) | - (not run or no result) |", "| sphere_haff_werner | 25.96 ± 0.27 (n = 2) |",
+                           "not determined (part theta_stiffness partial: 0 of 18 runs; not final)"})
+    EXPECT_NE(md.find(want), std::string::npos) << want << "\n" << md;
+  const auto csv = slurp_file(dir / "theta_stiffness.csv");
+  EXPECT_NE(csv.find("\ncomposite,4,28.645,,,1\n"), std::string::npos) << csv;
+  std::filesystem::remove_all(dir);
 }

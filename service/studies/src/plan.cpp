@@ -66,14 +66,19 @@ ScenarioParams steady_drum(ScenarioParams p, double max_revolutions) {
 /// central number start first, seed by seed (every drum model at Omega_0 for seed 1, then
 /// seed 2, ...; within a seed the spheres, about 8 times cheaper, before the composite
 /// grains, so that a session starved of CPU still finishes runs), so that a cut study has
-/// the ratio with as many seeds as it afforded; then the Xi map, seed by seed; then the
-/// rest of Theta(Omega); then every other part, dearest first as before.
+/// the ratio with as many seeds as it afforded. After seeds 1-3 the stiffness check at
+/// Omega_0, seed by seed in the same model order (no ratio can be quoted before the spheres'
+/// slope is shown converged in Y), then seeds 4 and 5 at Omega_0; then the Xi map, seed by
+/// seed; then the rest of Theta(Omega); then every other part, dearest first as before.
+/// Priorities are not part of a run's key: reordering keeps every run file.
 void prioritise(Plan& plan) {
   const double om0 = plan.omegas.front();
   for (auto& j : plan.jobs) {
     const int seed = static_cast<int>(j.params.seed);
+    const int composite_last = j.params.grains.model == GrainModel::composite ? 1 : 0;
     if (j.tag == "theta_omega" && drum_spec(j.params).omega == om0)
-      j.priority = 2 * seed + (j.params.grains.model == GrainModel::composite ? 1 : 0);
+      j.priority = 2 * seed + composite_last + (seed > kStiffnessSeeds ? 40 : 0);
+    else if (j.tag == "theta_stiffness") j.priority = 20 + 2 * seed + composite_last;
     else if (j.tag == "xi_map") j.priority = 100 + seed;
     else if (j.tag == "theta_omega") j.priority = 200 + seed;
     else j.priority = 1000;
@@ -83,8 +88,10 @@ void prioritise(Plan& plan) {
 }  // namespace
 
 std::vector<std::string> experiment_tags() {
-  return {"theta_omega", "xi_map", "heap_growth", "heap_platform", "phi_shape", "phi_shape_paper_y", "lammps"};
+  return {"theta_omega", "theta_stiffness", "xi_map", "heap_growth", "heap_platform", "phi_shape", "phi_shape_paper_y", "lammps"};
 }
+
+double drum_stiffening(const ScenarioParams& p) { return p.material.Y / preset("drum", "quick")->material.Y; }
 
 std::string material_preset(const std::string& preset) { return preset == "standard" ? "quick" : preset; }
 
@@ -127,6 +134,21 @@ Plan make_plan(const ReproduceOptions& o) {
     auto jobs = theta_omega_jobs(steady_drum(m, max_revolutions), plan.omegas, S);
     plan.jobs.insert(plan.jobs.end(), jobs.begin(), jobs.end());
   }
+  // Stiffness convergence (standard): every drum model at Omega_0 as theta_omega's drums
+  // but with Y, alpha and k_t x kStiffnessFactors / kDrumStiffening more (x 16 and x 64 of
+  // the quick material; theta_omega's own runs are the x 4 point), seeds 1-3: the spheres'
+  // slope fell with Y at 16 Omega_0 (docs/scenes.md, "Stiffness of the reproduction's
+  // drums"), so the study's x 4 must be shown converged before a ratio is quoted.
+  if (standard)
+    for (const auto& m : drum_models)
+      for (double factor : kStiffnessFactors) {
+        ScenarioParams p = steady_drum(m, max_revolutions);
+        const double extra = factor / kDrumStiffening;
+        p.material.Y *= extra, p.material.alpha *= extra, p.material.k_t *= extra;
+        auto jobs = theta_omega_jobs(p, {om0}, kStiffnessSeeds);
+        for (auto& j : jobs) j.tag = "theta_stiffness";
+        plan.jobs.insert(plan.jobs.end(), jobs.begin(), jobs.end());
+      }
   // The Xi map (standard): spheres of both friction laws over 3.5 decades of Xi = 4 mu g /
   // (gamma_s Omega D), varying gamma_s (x 0.01, 0.1, 1), mu (0.25, 1) and Omega (2 and 16
   // Omega_0); the composite grains have no tangential law, so their Theta(Omega) runs are

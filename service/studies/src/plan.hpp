@@ -20,6 +20,16 @@ inline constexpr double kThinnestCornerRatio = 24.0;
 /// (the damping, not Y, bounds it there).
 inline constexpr double kDrumStiffening = 4.0;
 
+/// The stiffness check of the standard drums (tag theta_stiffness): the factors on the quick
+/// material's Y, alpha and k_t run beside theta_omega's own kDrumStiffening, at Omega_0, with
+/// seeds 1 to kStiffnessSeeds.
+inline constexpr double kStiffnessFactors[] = {16.0, 64.0};
+inline constexpr int kStiffnessSeeds = 3;
+
+/// A drum's Y over the quick material's (the factor theta_stiffness varies; 4 for
+/// theta_omega's drums).
+double drum_stiffening(const scenes::ScenarioParams& p);
+
 struct Plan {
   std::vector<Job> jobs;
   std::vector<double> omegas;  ///< Theta(Omega); the first is fig. 2's Omega_0 (unit: 1/T)

@@ -24,8 +24,14 @@ struct Runs {
 // ---- text and files ----
 /// `v` with `prec` decimals (printf %.*f).
 std::string f3(double v, int prec = 3);
-/// "mean ± sd (n=N)", or a note that nothing was measured.
+/// "mean ± sd (n = N)"; "mean (n = 1)" for one seed, which has no spread; or a note that
+/// nothing was measured.
 std::string pm(const scenes::MeanSd& m, int prec = 1);
+/// The standard error of a mean over seeds for an error bar: NaN (no bar) for fewer than 2
+/// seeds, whose sem of 0 is not a measured error.
+double seed_error(const scenes::MeanSd& m);
+/// A spread or standard error for a CSV cell: empty for fewer than 2 seeds.
+std::string csv_error(double e, std::size_t n);
 /// "composite" or "sphere_<friction law>": the report's name of a run's grain model.
 std::string model_label(const scenes::ScenarioParams& p);
 void write_file(const std::filesystem::path& p, const std::string& s);
@@ -43,9 +49,13 @@ const std::vector<double>& values_of(const std::map<Key, std::vector<double>>& b
 struct DrumFindings {
   ThetaOmegaSweep composite, sphere, sphere_cs;    ///< Theta(Omega) and its fit: composite, Haff-Werner, Cundall-Strack
   scenes::MeanSd theta_composite, theta_sphere, theta_sphere_cs;  ///< mean Theta at Omega_0 over seeds (deg)
-  std::vector<const RunOutput*> runs;              ///< every drum run of Theta(Omega) and the Xi map
+  std::vector<const RunOutput*> runs;              ///< every drum run of Theta(Omega), the stiffness check and the Xi map
+  /// Theta at Omega_0 (deg) over seeds 1 to kStiffnessSeeds, by model_label and drum_stiffening
+  /// (theta_omega's runs at 4, theta_stiffness's above).
+  std::map<std::string, std::map<double, scenes::MeanSd>> stiffness;
 };
-/// Fig. 2 (Theta(t), v_bar(t) at Omega_0), fig. 3 (Theta(Omega) and the fit) and their CSV.
+/// Fig. 2 (Theta(t), v_bar(t) at Omega_0), fig. 3 (Theta(Omega) and the fit), the Xi map,
+/// the stiffness check (theta_stiffness.svg) and their CSV.
 DrumFindings report_drum(const Runs& runs, double omega0, const std::filesystem::path& out);
 
 struct HeapGrowthFindings {

@@ -1,7 +1,9 @@
 // What every report section shares: the run lookup, number formatting, file output, and
 // the snapshots of the runs' final states.
+#include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <sstream>
 
 #include "drum/drum.hpp"
 #include "granular/plot/svg.hpp"
@@ -33,7 +35,17 @@ std::string f3(double v, int prec) {
 
 std::string pm(const MeanSd& m, int prec) {
   if (m.n == 0) return "- (not run or no result)";
-  return f3(m.mean, prec) + " ± " + f3(m.sd, prec) + " (n=" + std::to_string(m.n) + ")";
+  if (m.n == 1) return f3(m.mean, prec) + " (n = 1)";
+  return f3(m.mean, prec) + " ± " + f3(m.sd, prec) + " (n = " + std::to_string(m.n) + ")";
+}
+
+double seed_error(const MeanSd& m) { return m.n > 1 ? m.sem : std::nan(""); }
+
+std::string csv_error(double e, std::size_t n) {
+  if (n < 2) return "";
+  std::ostringstream s;
+  s << e;
+  return s.str();
 }
 
 std::string model_label(const ScenarioParams& p) {

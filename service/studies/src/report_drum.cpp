@@ -42,14 +42,14 @@ std::vector<const RunOutput*> select_label(const Runs& runs, const std::string& 
 /// marked by a dashed line in its colour).
 void drum_time_series(const Runs& runs, double om0, const std::filesystem::path& out) {
   std::ostringstream drum_csv, ts_csv;
-  drum_csv << "tag,model,omega,seed,steady_state,transient_time,transient_revolutions,revolutions_measured,theta_mean_deg,"
+  drum_csv << "tag,model,omega,stiffening,seed,steady_state,transient_time,transient_revolutions,revolutions_measured,theta_mean_deg,"
               "theta_sem_deg,theta_sd_deg,slip_events,slip_size_mean_deg,v_bar_mean,creep_number,dt,steps,wall_seconds,"
               "energy_residual_relative,max_overlap,error\n";
   ts_csv << "model,seed,t_since_rotation,theta_rad,v_bar\n";
-  for (const char* tag : {"theta_omega", "xi_map"})
+  for (const char* tag : {"theta_omega", "theta_stiffness", "xi_map"})
     for (const auto* r : runs.select(tag)) {
       const double om = drum_spec(r->params).omega;
-      drum_csv << tag << ',' << model_label(r->params) << ',' << om << ',' << r->params.seed << ',' << r->get("steady_state")
+      drum_csv << tag << ',' << model_label(r->params) << ',' << om << ',' << drum_stiffening(r->params) << ',' << r->params.seed << ',' << r->get("steady_state")
                << ',' << r->get("transient_time") << ',' << r->get("transient_time") * om / (2 * std::numbers::pi) << ','
                << r->get("revolutions_measured") << ',' << r->get("theta_mean_deg") << ',' << r->get("theta_sem_deg") << ','
                << r->get("theta_sd_deg") << ',' << r->get("slip_events") << ',' << r->get("slip_size_mean_deg") << ','
@@ -103,7 +103,7 @@ void drum_time_series(const Runs& runs, double om0, const std::filesystem::path&
 /// seeds) with the fit drawn over their range when m is determined.
 void theta_omega_figure(const DrumFindings& f, const std::filesystem::path& out) {
   std::ostringstream to_csv;
-  PlotSpec fig3{"Fig. 3: Theta(Omega), mean ± standard error over seeds; fit Omega ~ (Theta - Theta_c)^m",
+  PlotSpec fig3{"Fig. 3: Theta(Omega), mean ± s.e. over seeds (no bar: one seed); fit Omega ~ (Theta - Theta_c)^m",
                 "Omega (1/T)", "Theta (deg)", {}, true, false, 760, 460};
   to_csv << "model,omega,theta_mean_deg,theta_sd_deg,theta_sem_deg,n\n";
   const ThetaOmegaSweep* sweeps[] = {&f.composite, &f.sphere, &f.sphere_cs};
@@ -113,8 +113,9 @@ void theta_omega_figure(const DrumFindings& f, const std::filesystem::path& out)
     Series s{kDrumModels[k].name, {}, {}, {}, true};
     s.colour = k;
     for (const auto& p : sw.points) {
-      s.x.push_back(p.x), s.y.push_back(p.y.mean), s.y_err.push_back(p.y.sem);
-      to_csv << kDrumModels[k].label << ',' << p.x << ',' << p.y.mean << ',' << p.y.sd << ',' << p.y.sem << ',' << p.y.n << '\n';
+      s.x.push_back(p.x), s.y.push_back(p.y.mean), s.y_err.push_back(seed_error(p.y));
+      to_csv << kDrumModels[k].label << ',' << p.x << ',' << p.y.mean << ',' << csv_error(p.y.sd, p.y.n) << ','
+             << csv_error(p.y.sem, p.y.n) << ',' << p.y.n << '\n';
     }
     fig3.series.push_back(s);
     // The legend says only m and its interval (or that it is not determined); results.md
@@ -177,7 +178,7 @@ void xi_map_figure(const Runs& runs, const std::filesystem::path& out) {
   bool first = true;
   for (auto& [om, d] : dashed_at) d = !first, first = false;
   PlotSpec fig{"Theta against Xi = 4 mu g / (gamma_s Omega D): lines join gamma_s at equal (law, mu, Omega)",
-               "Xi, creep number (dimensionless; only a label for Cundall-Strack)", "Theta (deg), mean ± s.e. over seeds", {},
+               "Xi, creep number (dimensionless; only a label for Cundall-Strack)", "Theta (deg), mean ± s.e. over seeds (no bar: one seed)", {},
                true, false, 780, 520};
   double xlo = 1e300, xhi = -1e300;
   for (const auto& [law, g] : groups) {
@@ -195,12 +196,12 @@ void xi_map_figure(const Runs& runs, const std::filesystem::path& out) {
       for (const auto& [gs, cell] : cells) {
         const auto m = mean_sd(cell.second);
         pts.emplace_back(cell.first, m);
-        csv << law->label << ',' << mu << ',' << om << ',' << gs << ',' << cell.first << ',' << m.mean << ',' << m.sem << ','
-            << m.n << ',' << m.sd << '\n';
+        csv << law->label << ',' << mu << ',' << om << ',' << gs << ',' << cell.first << ',' << m.mean << ','
+            << csv_error(m.sem, m.n) << ',' << m.n << ',' << csv_error(m.sd, m.n) << '\n';
       }
       std::sort(pts.begin(), pts.end(), [](const auto& p, const auto& q) { return p.first < q.first; });
       for (const auto& [x, m] : pts) {
-        s.x.push_back(x), s.y.push_back(m.mean), s.y_err.push_back(m.sem);
+        s.x.push_back(x), s.y.push_back(m.mean), s.y_err.push_back(seed_error(m));
         xlo = std::min(xlo, x), xhi = std::max(xhi, x);
       }
       // One legend entry per (law, mu); a lone point (no line) names its Omega.
@@ -223,15 +224,53 @@ void xi_map_figure(const Runs& runs, const std::filesystem::path& out) {
   int ck = 0;
   for (const auto& [om, v] : comp) {
     const auto m = mean_sd(v);
-    csv << "composite,," << om << ",,," << m.mean << ',' << m.sem << ',' << m.n << ',' << m.sd << '\n';
+    csv << "composite,," << om << ",,," << m.mean << ',' << csv_error(m.sem, m.n) << ',' << m.n << ',' << csv_error(m.sd, m.n) << '\n';
     if (!(xlo < xhi)) continue;
-    Series s{"composite, Omega = " + f3(om, 4) + " 1/T (no gamma_s, not on the Xi axis)", {xlo, xhi}, {m.mean, m.mean},
-             {m.sem, m.sem}, true};
+    Series s{"composite, Omega = " + f3(om, 4) + " 1/T (no gamma_s, not on the Xi axis)" + (m.n == 1 ? ", n = 1" : ""),
+             {xlo, xhi}, {m.mean, m.mean}, {seed_error(m), seed_error(m)}, true};
     s.colour = 2, s.shape = plot::Marker::triangle, s.joined = true, s.dashed = ck++ > 0;
     fig.series.push_back(s);
   }
   write_file(out / "xi_map.svg", plot::render_plot(fig));
   write_file(out / "xi_map.csv", csv.str());
+}
+
+/// The stiffness check (theta_stiffness.svg, theta_stiffness.csv): Theta at Omega_0 per model
+/// against the drum's stiffening, mean ± s.e. over seeds 1 to kStiffnessSeeds; the x 4 point
+/// is theta_omega's own runs of those seeds (seeds 4 and 5 there are left out, so that every
+/// factor has the same seeds).
+void stiffness_figure(const Runs& runs, double om0, DrumFindings& f, const std::filesystem::path& out) {
+  std::map<std::string, std::map<double, std::vector<double>>> by;
+  for (const char* tag : {"theta_omega", "theta_stiffness"})
+    for (const auto* r : runs.select(tag))
+      if (r->error.empty() && drum_spec(r->params).omega == om0 && r->params.seed <= static_cast<std::uint64_t>(kStiffnessSeeds))
+        by[model_label(r->params)][drum_stiffening(r->params)].push_back(r->get("theta_mean_deg"));
+  std::ostringstream csv;
+  csv << "model,stiffening,theta_mean_deg,theta_sd_deg,theta_sem_deg,n\n";
+  PlotSpec fig{"Theta at Omega = " + f3(om0, 5) + " 1/T against the stiffness, mean ± s.e. over seeds (no bar: one seed)",
+               "stiffening: Y, alpha and k_t over the quick material's (factor)", "Theta (deg)", {}, true, false, 760, 460};
+  int k = 0;
+  for (const auto& dm : kDrumModels) {
+    const auto it = by.find(dm.label);
+    if (it != by.end()) {
+      Series s{dm.name, {}, {}, {}, true};
+      s.colour = k, s.joined = it->second.size() > 1;
+      std::string ns;
+      for (const auto& [factor, v] : it->second) {
+        const auto m = mean_sd(v);
+        f.stiffness[dm.label][factor] = m;
+        csv << dm.label << ',' << factor << ',' << m.mean << ',' << csv_error(m.sd, m.n) << ',' << csv_error(m.sem, m.n) << ','
+            << m.n << '\n';
+        s.x.push_back(factor), s.y.push_back(m.mean), s.y_err.push_back(seed_error(m));
+        ns += (ns.empty() ? "" : ", ") + std::to_string(m.n);
+      }
+      s.label += " (n = " + ns + ")";
+      fig.series.push_back(s);
+    }
+    ++k;
+  }
+  write_file(out / "theta_stiffness.svg", plot::render_plot(fig));
+  write_file(out / "theta_stiffness.csv", csv.str());
 }
 
 }  // namespace
@@ -244,13 +283,14 @@ DrumFindings report_drum(const Runs& runs, double omega0, const std::filesystem:
   f.sphere_cs = theta_omega_analyse(select_label(runs, "theta_omega", "sphere_cundall_strack"));
   theta_omega_figure(f, out);
   xi_map_figure(runs, out);
+  stiffness_figure(runs, omega0, f, out);
   std::map<std::string, std::vector<double>> at0;
   for (const auto* r : runs.select("theta_omega"))
     if (drum_spec(r->params).omega == omega0 && r->error.empty()) at0[model_label(r->params)].push_back(r->get("theta_mean_deg"));
   f.theta_composite = mean_sd(values_of(at0, std::string("composite")));
   f.theta_sphere = mean_sd(values_of(at0, std::string("sphere_haff_werner")));
   f.theta_sphere_cs = mean_sd(values_of(at0, std::string("sphere_cundall_strack")));
-  for (const char* tag : {"theta_omega", "xi_map"})
+  for (const char* tag : {"theta_omega", "theta_stiffness", "xi_map"})
     for (const auto* r : runs.select(tag)) f.runs.push_back(r);
   return f;
 }

@@ -5,6 +5,7 @@
 
 #include "drum/drum.hpp"
 #include "heap/heap.hpp"
+#include "plan.hpp"
 #include "report.hpp"
 
 namespace granular::studies {
@@ -20,6 +21,7 @@ std::string point_of(const Job& j) {
   if (p.scenario == "drum") {
     s += " Omega " + f3(drum_spec(p).omega, 5);
     if (j.tag == "xi_map") s += " mu " + f3(p.material.mu, 2) + " gamma_s " + f3(p.material.gamma_s, 3);
+    if (j.tag == "theta_stiffness") s += " Y x" + f3(drum_stiffening(p), 0);
   } else if (j.tag == "heap_growth") {
     s += " N " + std::to_string(p.grains.count);
   } else if (j.tag == "heap_platform") {

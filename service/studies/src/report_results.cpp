@@ -16,7 +16,8 @@ using namespace scenes;
 namespace {
 
 struct SlopeRatio {
-  double value = 0.0, error = 0.0;
+  double value = 0.0, error = 0.0;  ///< error NaN when a model has one seed (no error to propagate)
+  std::size_t n_composite = 0, n_sphere = 0;
 };
 
 /// Composite over sphere drum slope at Omega_0, its error from the two standard errors
@@ -25,13 +26,18 @@ SlopeRatio composite_over_sphere(const DrumFindings& d, bool cundall_strack = fa
   const auto& Tc = d.theta_composite;
   const auto& Ts = cundall_strack ? d.theta_sphere_cs : d.theta_sphere;
   SlopeRatio r;
+  r.n_composite = Tc.n, r.n_sphere = Ts.n;
   r.value = Tc.n > 0 && Ts.n > 0 && Ts.mean != 0 ? Tc.mean / Ts.mean : std::nan("");
-  r.error = std::fabs(r.value) * std::hypot(Tc.mean != 0 ? Tc.sem / Tc.mean : 0, Ts.mean != 0 ? Ts.sem / Ts.mean : 0);
+  r.error = Tc.n < 2 || Ts.n < 2 ? std::nan("")
+                                 : std::fabs(r.value) * std::hypot(Tc.mean != 0 ? Tc.sem / Tc.mean : 0, Ts.mean != 0 ? Ts.sem / Ts.mean : 0);
   return r;
 }
 
 std::string ratio_text(const SlopeRatio& r) {
-  return std::isfinite(r.value) ? f3(r.value, 2) + " ± " + f3(r.error, 2) : "- (a model not measured)";
+  if (!std::isfinite(r.value)) return "- (a model not measured)";
+  if (!std::isfinite(r.error))
+    return f3(r.value, 2) + " (n = " + std::to_string(r.n_composite) + " composite, " + std::to_string(r.n_sphere) + " spheres: no error)";
+  return f3(r.value, 2) + " ± " + f3(r.error, 2);
 }
 
 /// The bootstrap's verdict on m (sweeps.hpp), with the number of Omega values; a fit of a
@@ -100,6 +106,77 @@ Verdict phi_max_verdict(const PhiShapeSweep& ps) {
   return not_determined("the steepest heap in the window is not 2 sigma above every heap outside it");
 }
 
+/// Whether a model's Theta at the study's stiffness (x kDrumStiffening) is within 2 standard
+/// errors of the difference (hypot of the two seed s.e.) of its Theta at the stiffest factor:
+/// the stiffness check's question (theta_stiffness). "yes" says the x 4 slope is not shown to
+/// differ; "no" that it moves with Y beyond its errors.
+struct Convergence {
+  std::string verdict;  ///< "yes ...", "no ..." or "not determined (...)"
+  bool converged = false;
+};
+Convergence stiffness_convergence(const DrumFindings& d, const std::string& label, const Completeness& c) {
+  const double stiffest = std::end(kStiffnessFactors)[-1];
+  const auto it = d.stiffness.find(label);
+  const auto at = [&](double factor) {
+    if (it == d.stiffness.end()) return MeanSd{};
+    const auto p = it->second.find(factor);
+    return p == it->second.end() ? MeanSd{} : p->second;
+  };
+  const auto a = at(kDrumStiffening), b = at(stiffest);
+  const std::string x4 = "x " + f3(kDrumStiffening, 0), x64 = "x " + f3(stiffest, 0);
+  if (c.partial("theta_stiffness")) return {"not determined (part theta_stiffness partial: " + c.mark("theta_stiffness").substr(11), false};
+  if (a.n < static_cast<std::size_t>(kStiffnessSeeds))
+    return {"not determined (" + x4 + ": " + std::to_string(a.n) + " of " + std::to_string(kStiffnessSeeds) + " seeds)", false};
+  if (b.n < 2) return {"not determined (" + x64 + ": fewer than 2 seeds)", false};
+  const double diff = a.mean - b.mean, err = std::hypot(a.sem, b.sem);
+  const std::string d_text = x4 + " - " + x64 + " = " + f3(diff, 2) + " ± " + f3(err, 2) + " deg";
+  if (std::fabs(diff) <= 2 * err) return {"yes: " + d_text + ", within 2 s.e.", true};
+  return {"no: " + d_text + ", beyond 2 s.e. (not converged at " + x4 + ")", false};
+}
+
+/// The stiffness check: Theta at Omega_0 per model at every factor, and its verdict.
+std::string stiffness_table(const DrumFindings& d, const Completeness& c, double om0) {
+  if (!c.parts.contains("theta_stiffness")) return {};  // not in the plan (quick, paper, --only without it)
+  std::ostringstream md;
+  md << "## Stiffness convergence at Omega_0 (theta_stiffness)\n\n"
+        "Theta at Omega = " << f3(om0, 5) << " 1/T, mean ± seed-to-seed standard deviation over seeds 1-"
+     << kStiffnessSeeds << " (the x " << f3(kDrumStiffening, 0) << " runs are theta_omega's own), with Y, alpha and k_t "
+        "times the factor over the quick material's; the question is whether the study's x "
+     << f3(kDrumStiffening, 0) << " slope is within 2 standard errors of the stiffest one (theta_stiffness.svg, .csv).\n\n"
+        "| model |";
+  std::vector<double> factors{kDrumStiffening};
+  factors.insert(factors.end(), std::begin(kStiffnessFactors), std::end(kStiffnessFactors));
+  for (double x : factors) md << " Y x " << f3(x, 0) << " (deg) |";
+  md << " x " << f3(kDrumStiffening, 0) << " within 2 s.e. of x " << f3(factors.back(), 0) << " |\n|---|";
+  for (std::size_t i = 0; i <= factors.size(); ++i) md << "---|";
+  md << "\n";
+  for (const char* label : {"composite", "sphere_haff_werner", "sphere_cundall_strack"}) {
+    md << "| " << label << " |";
+    const auto it = d.stiffness.find(label);
+    for (double x : factors) {
+      MeanSd m;
+      if (it != d.stiffness.end())
+        if (const auto p = it->second.find(x); p != it->second.end()) m = p->second;
+      md << " " << pm(m, 2) << " |";
+    }
+    md << " " << stiffness_convergence(d, label, c).verdict << " |\n";
+  }
+  md << "\n";
+  return md.str();
+}
+
+/// " (sem x)" of a mean over seeds, nothing for one seed (no error).
+std::string sem_text(const MeanSd& m) { return m.n > 1 ? " (sem " + f3(m.sem, 1) + ")" : ""; }
+
+/// The ratio rows' note while the stiffness check has not shown the slopes converged in Y
+/// (the ratio at x kDrumStiffening is that material's, not the model's).
+std::string convergence_note(const DrumFindings& d, const Completeness& c, const char* sphere_label) {
+  std::string unshown;
+  for (const char* label : {"composite", sphere_label})
+    if (!stiffness_convergence(d, label, c).converged) unshown += std::string(unshown.empty() ? "" : ", ") + label;
+  return unshown.empty() ? "" : " (slope not shown converged in Y: " + unshown + "; see Stiffness convergence)";
+}
+
 /// Every drum run of the steady-state protocol: its transient and how much it measured.
 std::string drum_runs_table(const DrumFindings& d) {
   std::ostringstream md;
@@ -108,7 +185,8 @@ std::string drum_runs_table(const DrumFindings& d) {
         "|---|---|---|---|---|---|---|---|---|\n";
   for (const auto* r : d.runs) {
     const double om = drum_spec(r->params).omega, rev = om > 0 ? 2 * std::numbers::pi / om : 0.0;
-    md << "| " << r->tag << " | " << model_label(r->params) << " | " << f3(om, 5) << " | " << r->params.seed << " | ";
+    md << "| " << r->tag << (r->tag == "theta_stiffness" ? " (Y x " + f3(drum_stiffening(r->params), 0) + ")" : "") << " | "
+       << model_label(r->params) << " | " << f3(om, 5) << " | " << r->params.seed << " | ";
     if (!r->error.empty()) {
       md << "failed: " << r->error << " | | | | |\n";
       continue;
@@ -133,10 +211,9 @@ std::string paper_table(const ReproduceOptions& o, const Runs& runs, const RunTo
   const auto dC = mean_sd(values_of(g.phi_change, GrainModel::composite)), dS = mean_sd(values_of(g.phi_change, GrainModel::sphere));
   const auto Pc_half = mean_sd(values_of(g.phi_half, GrainModel::composite)), Pc_full = mean_sd(values_of(g.phi_full, GrainModel::composite));
   const auto Ps_half = mean_sd(values_of(g.phi_half, GrainModel::sphere)), Ps_full = mean_sd(values_of(g.phi_full, GrainModel::sphere));
-  double phi_sm = std::nan(""), phi_sm_sd = 0;
-  int phi_sm_n = 0;
+  MeanSd phi_sm;
   for (const auto& p : ps.below)
-    if (std::fabs(p.x - kShapeMax) < 1e-6) phi_sm = p.y.mean, phi_sm_sd = p.y.sd, phi_sm_n = static_cast<int>(p.y.n);
+    if (std::fabs(p.x - kShapeMax) < 1e-6) phi_sm = p.y;
   const auto mle_c = mean_sd(values_of(av.mle, GrainModel::composite)), lsq_c = mean_sd(values_of(av.lsq, GrainModel::composite));
   const auto dec_c = mean_sd(values_of(av.decades, GrainModel::composite));
   const auto cnt_c = mean_sd(values_of(av.counts, GrainModel::composite)), cnt_s = mean_sd(values_of(av.counts, GrainModel::sphere));
@@ -155,7 +232,7 @@ std::string paper_table(const ReproduceOptions& o, const Runs& runs, const RunTo
   }
   std::ostringstream md;
   md << "# Reproduction: preset `" << o.preset << "`, " << (o.preset == "standard" ? std::max(5, o.seeds) : o.seeds) << " seed(s)\n\n"
-     << "Values are mean ± seed-to-seed standard deviation (n = number of seeds). Runs: " << runs.all.size()
+     << "Values are mean ± seed-to-seed standard deviation (n = number of seeds; one seed: its value, \"(n = 1)\", no spread). Runs: " << runs.all.size()
      << (c.complete() ? "" : " (PARTIAL: see \"Partial report\" below)") << ", failed: " << totals.failures << ", reused from runs/: "
      << totals.reused << ", run time of all runs " << f3(totals.run_seconds / 3600.0, 2) << " h (their wall times summed, one engine thread each), "
      << "CPU time " << f3(totals.cpu_seconds / 3600.0, 2) << " h (of the " << totals.cpu_known << " runs that recorded it); this "
@@ -164,8 +241,10 @@ std::string paper_table(const ReproduceOptions& o, const Runs& runs, const RunTo
      << "| mean drum slope, composite grains, Omega = " << f3(om0, 5) << " (deg) | 19 | about 27 | " << pm(f.drum.theta_composite) << d0 << " |\n"
      << "| mean drum slope, spheres with Coulomb friction (Haff-Werner) (deg) | 7 | | " << pm(f.drum.theta_sphere) << d0 << " |\n"
      << "| mean drum slope, spheres with static friction (Cundall-Strack) (deg) | not tried | | " << pm(f.drum.theta_sphere_cs) << d0 << " |\n"
-     << "| ratio composite / spheres (Haff-Werner) | 2.7 (19/7) | | " << ratio_text(ratio) << d0 << " |\n"
-     << "| ratio composite / spheres (Cundall-Strack) | not tried | | " << ratio_text(ratio_cs) << d0 << " |\n"
+     << "| ratio composite / spheres (Haff-Werner) | 2.7 (19/7) | | " << ratio_text(ratio) << d0
+     << convergence_note(f.drum, c, "sphere_haff_werner") << " |\n"
+     << "| ratio composite / spheres (Cundall-Strack) | not tried | | " << ratio_text(ratio_cs) << d0
+     << convergence_note(f.drum, c, "sphere_cundall_strack") << " |\n"
      << "| exponent m in Omega ~ (Theta - Theta_c)^m, composite | about 1.25 (stick-slip) | 0.5 ± 0.1 (continuous) | "
      << fit_text(f.drum.composite, c) << " |\n"
      << "| exponent m, spheres (Haff-Werner) | | | " << fit_text(f.drum.sphere, c) << " |\n"
@@ -179,11 +258,10 @@ std::string paper_table(const ReproduceOptions& o, const Runs& runs, const RunTo
      << "| avalanches per run (composite / spheres) | spheres: none | | " << pm(cnt_c, 0) << " / " << pm(cnt_s, 0) << hp << " |\n"
      << "| decades spanned by avalanche sizes (per seed / pooled) | about 1.5 (fig. 5) | | " << pm(dec_c, 2) << " / "
      << f3(pooled_decades, 2) << hp << " |\n"
-     << "| heap slope at S = S_m, Y x " << f3(stiff, 0) << " (deg) | 23.1 | about 25 | " << f3(phi_sm, 1) << " ± " << f3(phi_sm_sd, 1) << " (n=" << phi_sm_n
-     << ")" << ph << " |\n"
+     << "| heap slope at S = S_m, Y x " << f3(stiff, 0) << " (deg) | 23.1 | about 25 | " << pm(phi_sm) << ph << " |\n"
      << stiffness_rows
      << "| S of the steepest heap, Y x " << f3(stiff, 0) << " | S_m = 0.255 | | " << f3(ps.s_at_max, 3) << " (L/r = " << f3(ps.ratio_at_max, 2) << ", Phi = "
-     << f3(ps.phi_max, 1) << " ± " << f3(ps.phi_max_sd, 1) << ")" << ph << " |\n"
+     << pm(ps.phi_max) << ")" << ph << " |\n"
      << "| heap of composite grains: Phi at N/2 -> N (deg) | independent of N | | " << pm(Pc_half) << " -> " << pm(Pc_full)
      << "; change " << pm(dC) << hg << " |\n"
      << "| heap of spheres: Phi at N/2 -> N (deg) | falls as the heap grows | | " << pm(Ps_half) << " -> " << pm(Ps_full)
@@ -202,7 +280,10 @@ std::string issue_checks(const Findings& f, const Completeness& c) {
   const double pooled_decades = decades_spanned(sizes_c);
   const auto dec_c = mean_sd(values_of(f.avalanches.decades, GrainModel::composite));
   const auto& ps = f.phi_shape.stiffened;
-  const auto v1 = verdict_bound(ratio.value, ratio.error, 1.5, true);
+  // The ratio is the models' only where both slopes are shown converged in Y.
+  const auto v1 = !convergence_note(f.drum, c, "sphere_haff_werner").empty()
+                      ? not_determined("a slope not shown converged in Y: see Stiffness convergence")
+                      : verdict_bound(ratio.value, ratio.error, 1.5, true);
   // |change| <= 2: the interval of |mean| (|mean| +- 2 sem) against 2.
   const auto v2a = dC.n == 0 ? not_determined("not measured") : verdict_bound(std::fabs(dC.mean), dC.n > 1 ? dC.sem : 0.0, 2.0, false);
   const auto v2b = dS.n == 0 ? not_determined("not measured") : verdict_bound(dS.mean, dS.n > 1 ? dS.sem : 0.0, 0.0, false);
@@ -215,16 +296,17 @@ std::string issue_checks(const Findings& f, const Completeness& c) {
         "| check | measured | verdict |\n|---|---|---|\n"
      << "| composite drum slope >= 1.5 x sphere drum slope at the same Omega | ratio " << ratio_text(ratio)
      << " | " << verdict_text(v1, c, {"theta_omega@Omega_0"}) << " |\n"
-     << "| composite heap slope steady within 2 deg as the grain count doubles | change " << pm(dC) << " (sem " << f3(dC.sem, 1) << ") | "
+     << "| composite heap slope steady within 2 deg as the grain count doubles | change " << pm(dC) << sem_text(dC) << " | "
      << verdict_text(v2a, c, {"heap_growth"}) << " |\n"
-     << "| sphere heap slope falls as the grain count doubles | change " << pm(dS) << " (sem " << f3(dS.sem, 1) << ") | "
+     << "| sphere heap slope falls as the grain count doubles | change " << pm(dS) << sem_text(dS) << " | "
      << verdict_text(v2b, c, {"heap_growth"}) << " |\n"
      << "| avalanche distribution spans >= 1.5 decades | pooled " << f3(pooled_decades, 2) << " decades (per seed " << pm(dec_c, 2)
      << ") | " << verdict_text(v3, c, {"heap_platform"}) << " |\n"
      << "| Phi(S) highest near S_m (L/r 6 to 14), by more than 2 sigma | steepest at S = " << f3(ps.s_at_max, 3) << " (L/r = "
      << f3(ps.ratio_at_max, 2) << ") | " << verdict_text(v4, c, {"phi_shape"}) << " |\n\n"
      << "Files: fig2_theta_t.svg, fig2_vbar_t.svg, fig3_theta_omega.svg, fig4_heap_mass.svg, fig5_avalanche_sizes.svg, "
-        "fig6_phi_shape.svg, heap_growth.svg, phi_n.svg, xi_map.svg, snapshot_*.svg; CSV: drum_runs, drum_timeseries, theta_omega, xi_map, heap_growth, phi_n, "
+        "fig6_phi_shape.svg, heap_growth.svg, phi_n.svg, xi_map.svg, theta_stiffness.svg, snapshot_*.svg; CSV: drum_runs, drum_timeseries, theta_omega, "
+        "theta_stiffness, xi_map, heap_growth, phi_n, "
         "heap_mass, avalanches, avalanche_histogram, phi_shape, lammps_check.\n";
   return md.str();
 }
@@ -258,7 +340,8 @@ std::string cost_table(const Runs& runs) {
 
 std::string results_markdown(const ReproduceOptions& o, const Runs& runs, const RunTotals& totals, double omega0,
                              const Findings& f) {
-  return paper_table(o, runs, totals, omega0, f) + partial_markdown(totals.completeness) + drum_runs_table(f.drum) +
+  return paper_table(o, runs, totals, omega0, f) + partial_markdown(totals.completeness) +
+         stiffness_table(f.drum, totals.completeness, omega0) + drum_runs_table(f.drum) +
          issue_checks(f, totals.completeness) + cost_table(runs);
 }
 

@@ -26,6 +26,8 @@ std::string bad_options(const ReproduceOptions& o) {
   if (o.seeds < 1 || o.out_dir.empty()) return "need --seeds >= 1 and --out DIR";
   if (!(o.budget_minutes >= 0)) return "--budget-minutes must be >= 0";
   if (o.budget_minutes > 0 && o.runner) return "--budget-minutes bounds the runs of this process; with --url the daemon runs them";
+  if (o.report_only && (o.dry_run || o.budget_minutes > 0 || o.runner))
+    return "--report-only starts no run: it takes none of --dry-run, --budget-minutes, --url";
   const auto tags = experiment_tags();
   for (const auto& tag : o.only)
     if (std::find(tags.begin(), tags.end(), tag) == tags.end()) return "unknown experiment '" + tag + "' in --only";
@@ -42,7 +44,9 @@ void print_estimate(const Plan& plan, const ReproduceOptions& o, std::ostream& l
   };
   std::map<std::string, PerKey> per_key;
   for (const auto& j : plan.jobs) {
-    const std::string key = j.tag + "/" + model_label(j.params);
+    // The stiffness check's factors apart: their dt differ when Y, not the damping, bounds it.
+    const std::string key = j.tag + "/" + model_label(j.params) +
+                            (j.tag == "theta_stiffness" ? " Y x" + f3(drum_stiffening(j.params), 0) : "");
     auto& k = per_key[key];
     auto e = estimate(j.params, k.runs > 0 ? &k.first : nullptr);
     if (auto* est = std::get_if<Estimate>(&e)) {
@@ -127,7 +131,7 @@ int reproduce(const ReproduceOptions& o, std::ostream& log) {
   // What the report reads of each run (run_files.hpp): fig. 2's series only at Omega_0,
   // every heap's series, the final frame where a snapshot is drawn.
   const auto trim = [&](const Job& j, RunOutput& r) {
-    const bool drum = j.tag == "theta_omega" || j.tag == "xi_map" || j.tag == "lammps";
+    const bool drum = j.tag == "theta_omega" || j.tag == "theta_stiffness" || j.tag == "xi_map" || j.tag == "lammps";
     const bool series = !drum || (j.tag == "theta_omega" && drum_spec(j.params).omega == om0);
     const bool frame = j.params.seed == 1 && (j.tag == "theta_omega" ? drum_spec(j.params).omega == om0
                                                                       : j.tag == "heap_growth" || j.tag == "heap_platform");
@@ -148,18 +152,19 @@ int reproduce(const ReproduceOptions& o, std::ostream& log) {
     todo.push_back(plan.jobs[i]), todo_index.push_back(i);
   }
   log << "reproduce: reused " << plan.jobs.size() - todo.size() << " of " << plan.jobs.size() << " runs (" << runs_dir.string()
-      << "), " << todo.size() << " to run";
+      << "), " << todo.size() << (o.report_only ? " not run (--report-only: none started)" : " to run");
   if (o.budget_minutes > 0) log << ", none started after " << f3(o.budget_minutes, 1) << " min";
   log << "\n";
   log.flush();
   RunTotals totals;
   totals.reused = static_cast<int>(plan.jobs.size() - todo.size());
-  run_plan(todo, o, log, totals, [&](std::size_t k, RunOutput& r) {
-    trim(todo[k], r);
-    r.built_by = built_here() + (o.runner ? " (through a daemon)" : "");
-    save_run(runs_dir, todo[k], r);
-    results[todo_index[k]] = std::move(r), have[todo_index[k]] = 1;
-  });
+  if (!o.report_only)
+    run_plan(todo, o, log, totals, [&](std::size_t k, RunOutput& r) {
+      trim(todo[k], r);
+      r.built_by = built_here() + (o.runner ? " (through a daemon)" : "");
+      save_run(runs_dir, todo[k], r);
+      results[todo_index[k]] = std::move(r), have[todo_index[k]] = 1;
+    });
   std::vector<RunOutput> done;
   for (std::size_t i = 0; i < plan.jobs.size(); ++i)
     if (have[i]) done.push_back(std::move(results[i]));

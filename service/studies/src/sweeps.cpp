@@ -151,8 +151,7 @@ PhiShapeSweep phi_shape_analyse(const std::vector<const RunOutput*>& runs) {
       best = p.y.mean;
       sw.s_at_max = p.x;
       sw.ratio_at_max = x;
-      sw.phi_max = p.y.mean;
-      sw.phi_max_sd = p.y.sd;
+      sw.phi_max = p.y;
     }
   }
   return sw;

@@ -26,8 +26,12 @@ struct ReproduceOptions {
   /// then written from the runs done (OUT/runs/ keeps them for the next reproduce) and
   /// says which parts are partial. Local runs only (not with `runner`).
   double budget_minutes = 0.0;
-  /// Experiments to run (tags: theta_omega, heap_growth, heap_platform, phi_shape,
-  /// phi_shape_paper_y, lammps); empty = all. The report leaves the others empty.
+  /// Write the report from the runs in out_dir/runs/ and start none (the missing ones are
+  /// listed as for a budget; exit status 3 when some are missing).
+  bool report_only = false;
+  /// Experiments to run (experiment_tags(): theta_omega, theta_stiffness, xi_map,
+  /// heap_growth, heap_platform, phi_shape, phi_shape_paper_y, lammps); empty = all. The
+  /// report leaves the others empty.
   std::vector<std::string> only;
   PlanRunner runner;             ///< empty: run_pool on `workers` threads in this process
 };
@@ -36,7 +40,8 @@ std::vector<std::string> experiment_tags();
 /// Runs the paper's experiments, writes figures (SVG), raw data (CSV) and results.md into
 /// out_dir, and each finished run to out_dir/runs/<key>.json as it ends; a run whose file
 /// there matches (tag and every parameter) is read back instead of run again. Returns 0 on
-/// success, 1 when runs failed, 3 when the budget left runs not run, 2 on bad options.
+/// success, 1 when runs failed, 3 when the budget (or report_only) left runs not run, 2 on
+/// bad options.
 int reproduce(const ReproduceOptions& options, std::ostream& log);
 
 }  // namespace granular::studies

@@ -62,7 +62,7 @@ struct PhiShapeSweep {
   std::vector<SweepPoint> below, above;  ///< x = S; L/r <= 9.657 and L/r >= 9.657
   double s_at_max = 0.0;                 ///< S of the highest mean Phi
   double ratio_at_max = 0.0;
-  double phi_max = 0.0, phi_max_sd = 0.0;
+  scenes::MeanSd phi_max;                ///< Phi over seeds at that ratio (deg)
 };
 PhiShapeSweep phi_shape_analyse(const std::vector<const RunOutput*>& runs);
 
