@@ -31,6 +31,7 @@ struct ConnState {
   Clock::time_point deadline{};
   bool timed_out = false;
   bool evicted = false;  // timed out because a newer request took its place
+  bool read_after_evict = false;  // the one read of arrived bytes an evicted request gets
 };
 thread_local ConnState* t_conn = nullptr;
 
@@ -109,8 +110,17 @@ class ConnStream final : public httplib::Stream {
     for (;;) {
       if (server_sock_ == INVALID_SOCKET) return false;  // the server is stopping
       // Closed to make room for a newer request: its reads end (and the keep-alive wait for
-      // the next request); the answer that says so is still written.
+      // the next request); the answer that says so is still written. Bytes that have arrived
+      // are read once more, so that a request is answered (408, or served if it is whole)
+      // even when the eviction came before its thread read anything: on a loaded machine
+      // --max-pending newer connections can be counted between this one's count and its
+      // first read, and it was closed unanswered. A connection with nothing sent is closed
+      // without an answer, as an idle keep-alive connection may be.
       if (st && st->counted && st->evict && (reading || events == POLLIN)) {
+        pollfd p{sock_, POLLIN, 0};
+        const bool ready = ::poll(&p, 1, 0) > 0;
+        if (ready && !reading) return true;
+        if (ready && !st->read_after_evict) return st->read_after_evict = true;
         if (reading) st->timed_out = st->evicted = true;
         return false;
       }
