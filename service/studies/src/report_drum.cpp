@@ -103,7 +103,7 @@ void drum_time_series(const Runs& runs, double om0, const std::filesystem::path&
 /// seeds) with the fit drawn over their range when m is determined.
 void theta_omega_figure(const DrumFindings& f, const std::filesystem::path& out) {
   std::ostringstream to_csv;
-  PlotSpec fig3{"Fig. 3: Theta(Omega), mean ± s.e. over seeds (no bar: one seed); fit Omega ~ (Theta - Theta_c)^m",
+  PlotSpec fig3{"Fig. 3: Theta(Omega), mean ± s.e. over seeds (no bar: n = 1); fit Omega ~ (Theta - Theta_c)^m",
                 "Omega (1/T)", "Theta (deg)", {}, true, false, 760, 460};
   to_csv << "model,omega,theta_mean_deg,theta_sd_deg,theta_sem_deg,n\n";
   const ThetaOmegaSweep* sweeps[] = {&f.composite, &f.sphere, &f.sphere_cs};

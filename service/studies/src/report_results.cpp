@@ -260,8 +260,10 @@ std::string paper_table(const ReproduceOptions& o, const Runs& runs, const RunTo
      << f3(pooled_decades, 2) << hp << " |\n"
      << "| heap slope at S = S_m, Y x " << f3(stiff, 0) << " (deg) | 23.1 | about 25 | " << pm(phi_sm) << ph << " |\n"
      << stiffness_rows
-     << "| S of the steepest heap, Y x " << f3(stiff, 0) << " | S_m = 0.255 | | " << f3(ps.s_at_max, 3) << " (L/r = " << f3(ps.ratio_at_max, 2) << ", Phi = "
-     << pm(ps.phi_max) << ")" << ph << " |\n"
+     << "| S of the steepest heap, Y x " << f3(stiff, 0) << " | S_m = 0.255 | | "
+     << (ps.phi_max.n == 0 ? pm(ps.phi_max)
+                           : f3(ps.s_at_max, 3) + " (L/r = " + f3(ps.ratio_at_max, 2) + ", Phi = " + pm(ps.phi_max) + ")")
+     << ph << " |\n"
      << "| heap of composite grains: Phi at N/2 -> N (deg) | independent of N | | " << pm(Pc_half) << " -> " << pm(Pc_full)
      << "; change " << pm(dC) << hg << " |\n"
      << "| heap of spheres: Phi at N/2 -> N (deg) | falls as the heap grows | | " << pm(Ps_half) << " -> " << pm(Ps_full)
