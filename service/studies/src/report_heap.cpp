@@ -56,14 +56,15 @@ HeapGrowthFindings report_heap_growth(const Runs& runs, const std::filesystem::p
       by_n[{model_label(r->params), r->params.grains.count}].push_back(r->get("phi_mean_deg", r->get("phi_deg")));
   std::ostringstream pn_csv;
   pn_csv << "model,grains,phi_mean_deg,phi_sd_deg,phi_sem_deg,n\n";
-  PlotSpec pn{"Phi(N): heap slope against the final grain count (unbounded plane), mean ± s.e. over seeds",
+  PlotSpec pn{"Phi(N): heap slope on an unbounded plane, mean ± s.e. over seeds (no bar: n = 1)",
               "final grain count N (count)", "Phi (deg)", {}, true, false, 760, 440};
   std::map<std::string, Series> per_model;
   for (const auto& [key, v] : by_n) {
     const auto m = mean_sd(v);
-    pn_csv << key.first << ',' << key.second << ',' << m.mean << ',' << m.sd << ',' << m.sem << ',' << m.n << '\n';
+    pn_csv << key.first << ',' << key.second << ',' << m.mean << ',' << csv_error(m.sd, m.n) << ',' << csv_error(m.sem, m.n) << ','
+           << m.n << '\n';
     auto& s = per_model.try_emplace(key.first, Series{key.first, {}, {}, {}, true}).first->second;
-    s.x.push_back(key.second), s.y.push_back(m.mean), s.y_err.push_back(m.sem);
+    s.x.push_back(key.second), s.y.push_back(m.mean), s.y_err.push_back(seed_error(m));
   }
   for (auto& [label, s] : per_model) pn.series.push_back(s);
   write_file(out / "phi_n.svg", plot::render_plot(pn));
@@ -167,16 +168,16 @@ PhiShapeFindings report_phi_shape(const Runs& runs, const HeapGrowthFindings& gr
   write_file(out / "phi_shape.csv", psc.str());
   const auto sphere_phi = mean_sd(values_of(growth.phi_half, GrainModel::sphere));
   f.paper_y = phi_shape_analyse(runs.select("phi_shape_paper_y"));
-  PlotSpec fig6{"Fig. 6: heap slope Phi against S at constant grain mass (mean ± standard error over seeds)",
+  PlotSpec fig6{"Fig. 6: Phi(S) at constant grain mass, mean ± s.e. over seeds (no bar: n = 1)",
                 "shape value S (dimensionless)", "Phi (deg)", {}, false, false, 760, 460};
   const std::string material = ", Y x " + f3(phi_shape_stiffening(kThinnestCornerRatio), 0);
   Series b{"L/r <= 9.657 (paper: circles)" + material, {}, {}, {}, true}, a{"L/r >= 9.657 (paper: +)" + material, {}, {}, {}, true};
-  for (const auto& p : f.stiffened.below) b.x.push_back(p.x), b.y.push_back(p.y.mean), b.y_err.push_back(p.y.sem);
-  for (const auto& p : f.stiffened.above) a.x.push_back(p.x), a.y.push_back(p.y.mean), a.y_err.push_back(p.y.sem);
+  for (const auto& p : f.stiffened.below) b.x.push_back(p.x), b.y.push_back(p.y.mean), b.y_err.push_back(seed_error(p.y));
+  for (const auto& p : f.stiffened.above) a.x.push_back(p.x), a.y.push_back(p.y.mean), a.y_err.push_back(seed_error(p.y));
   fig6.series.push_back(b);
   fig6.series.push_back(a);
   Series py{"paper's Y (thinner corners end on the overlap limit)", {}, {}, {}, true};
-  for (const auto& p : f.paper_y.below) py.x.push_back(p.x), py.y.push_back(p.y.mean), py.y_err.push_back(p.y.sem);
+  for (const auto& p : f.paper_y.below) py.x.push_back(p.x), py.y.push_back(p.y.mean), py.y_err.push_back(seed_error(p.y));
   if (!py.x.empty()) fig6.series.push_back(py);
   if (sphere_phi.n > 0)
     fig6.series.push_back({"spheres (Haff-Werner), same grain count", {0.0, kShapeMax}, {sphere_phi.mean, sphere_phi.mean}, {}, false});
