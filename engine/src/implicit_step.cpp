@@ -17,10 +17,12 @@
 // block, so results do not depend on the thread count; nothing is stored across steps (the
 // geometry at x is recomputed by the next step's first half kick).
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <limits>
 #include <type_traits>
+#include <vector>
 
 #include "implicit_solve.hpp"
 #include "law_dispatch.hpp"
@@ -71,6 +73,19 @@ void half_kick(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw, boo
   // ---- geometry and coefficients at x (and, in the last half kick, the step's diagnostics) ----
   const Walls& w = s.walls;
   const bool mov = s.moving();
+  // The first half kick's velocity is the drift's: at a moving wall its dashpot acts on the gap's
+  // change over the step, with the wall at its true end position (walls.advance's angle, so the
+  // same bits) and the grain's drift linearised about its present velocity (docs/implicit.md,
+  // "The turning wall"). v . n against the wall's velocity at t alone misses the wall's arc
+  // against the grain's straight drift, (Omega dt)^2 r / 2 a step for a grain the wall carries,
+  // which the overdamped dashpot turns into a normal force error gamma m_eff Omega^2 r dt / 2.
+  const bool ahead = mov && !last;
+  std::vector<std::array<double, 2>>& turn = m.turn;  // cos, sin of each motion's angle at t + dt
+  turn.resize(ahead ? w.motions.size() : 0);
+  for (std::size_t q = 0; q < turn.size(); ++q) {
+    const double phi = w.motion_phi[q] + w.motions[q].omega * s.dt_;
+    turn[q] = {std::cos(phi), std::sin(phi)};
+  }
   blocks(c, [&](std::size_t b) {
     RowSums acc;
     for (std::uint32_t i = c.first(b); i < c.last(b); ++i)
@@ -92,6 +107,17 @@ void half_kick(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw, boo
         m.wn[k] = m.wt[k] = 0.0;
         if (wall && mov) {
           m.wn[k] = w.wvx[wi] * nx + w.wvy[wi] * ny;
+          if (ahead && w.wmotion[wi] >= 0) {
+            // (xi(t + dt) - xi(t)) / dt = -(n . v* - wn) to first order in v* - v, with
+            // wn = n . v + (d - |x + dt v - x_w(t + dt)|) / dt.
+            const auto q = static_cast<std::size_t>(w.wmotion[wi]);
+            const WallMotion& mo = w.motions[q];
+            const double ox = w.wx0[wi] - mo.centre.x, oy = w.wy0[wi] - mo.centre.y;
+            const double x1 = mo.centre.x + turn[q][0] * ox - turn[q][1] * oy;
+            const double y1 = mo.centre.y + turn[q][1] * ox + turn[q][0] * oy;
+            const double px = ps.x[i] + s.dt_ * ps.vx[i] - x1, py = ps.y[i] + s.dt_ * ps.vy[i] - y1;
+            m.wn[k] = ps.vx[i] * nx + ps.vy[i] * ny + (d - std::sqrt(px * px + py * py)) / s.dt_;
+          }
           m.wt[k] = touch ? -w.wvx[wi] * ny + w.wvy[wi] * nx + w.wspin[wi] * w.wr[wi] : 0.0;
         }
         // A pair apart at x in the first half kick: a speculative slot (ct0 = -1, its gap in wt),

@@ -16,6 +16,7 @@
 #pragma once
 
 #include <algorithm>
+#include <array>
 #include <cstdint>
 #include <memory>
 #include <optional>
@@ -103,6 +104,7 @@ class SimulationImpl {
     std::vector<double> part, part_weight;                              // per block of grains
     std::vector<double> binv;                                           // per grain: inverse of its block of A
     std::vector<std::size_t> boff;                                      // offset of each grain's block in binv
+    std::vector<std::array<double, 2>> turn;                            // per wall motion: cos, sin at t + dt
     std::uint64_t boff_list = ~std::uint64_t{0};                        // the list build (rebuilds) boff is of
   } imp;
   SolverStats solver;

@@ -390,4 +390,39 @@ TEST(ImplicitDamping, ContactOnsetLeavesNoOverlapTheDashpotWouldHaveStopped) {
   EXPECT_NEAR(imp, ref, 0.1 * ref) << "implicit " << imp << " verlet " << ref;
 }
 
+// One unit disk (R = 1, rho = 1, the paper's material, Haff-Werner friction, rotation) set at
+// (0, -4.9) into a ring of wall disks (R = 6, r_w = 0.5) turning at Omega = 0.2: the ring
+// carries it; its largest overlap (fraction of r_w) at t = 3 T, still creeping towards its
+// static value over gamma m / Y = 4.7 T.
+double overlap_on_turning_ring(Scheme scheme, double safety) {
+  SimulationConfig c;
+  c.integrator.scheme = scheme;
+  c.integrator.safety = safety;
+  c.effects.friction = FrictionModel::haff_werner;
+  c.effects.rotation = true;
+  c.effects.moving_walls = true;
+  Simulation s(c);
+  const int motion = s.add_wall_motion({{0.0, 0.0}, 0.2});
+  add_ring(s, {0.0, 0.0}, 6.0, 0.5, motion);
+  s.add_sphere_grain({0.0, -4.9}, {0.0, 0.0}, 1.0, 1.0);
+  EXPECT_FALSE(s.prepare().has_value());
+  EXPECT_TRUE(s.advance(static_cast<std::uint64_t>(std::llround(3.0 / s.dt()))).ok);
+  return s.max_overlap_fraction();
+}
+
+TEST(ImplicitDamping, TurningWallCarriesADiskAtVelocityVerletsOverlap) {
+  // The first half kick's dashpot used to act on n . (v* - v_wall(t)). The wall turns on an arc
+  // while the drift moves the disk on a straight line: for a disk the wall carries that closes
+  // the gap by (Omega dt)^2 |r . n| / 2 a step, which the overdamped dashpot took as a normal
+  // force error of gamma m Omega^2 |r . n| dt / 2 = 28 (the disk's weight is 31) at safety
+  // 0.25. Measured at 3 T: velocity Verlet 0.00288; implicit_damping 0.0062, 0.0040, 0.0032
+  // at safety 0.25, 0.08, 0.025 (first order in dt); with the dashpot on the gap's change
+  // over the step (the wall at its end position) 0.00283, 0.00299, 0.00287. Tolerance 10 %
+  // of Verlet's: what is left is 2-4 %, the old error at 0.25 was 115 % (and 11 % at 0.025).
+  const double ref = overlap_on_turning_ring(Scheme::velocity_verlet, 0.25);
+  const double imp = overlap_on_turning_ring(kImp, 0.25);
+  EXPECT_NEAR(imp, ref, 0.1 * ref) << "implicit " << imp << " verlet " << ref;
+}
+
 }  // namespace
+
