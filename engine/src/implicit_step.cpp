@@ -9,11 +9,11 @@
 // Undamped it is velocity Verlet exactly; overdamped its end velocity is the creep velocity
 // F_el/C (an explicit last half kick would leave h F_el/m in it). The kick applies the solved
 // forces pairwise, so momentum is conserved to round-off however far the solve converged;
-// v_1/2 = v* when it converged and no cap is active. The capped Haff-Werner contacts take the
-// secant coefficient c = mu |F_n| / |v_t| (an outer fixed point, at most kMaxOuter solves a
-// half kick): the system stays symmetric positive definite, and the final force is the law
-// itself at v*. Dissipation is booked as the work of the damping forces on each half kick's
-// mean velocity. Every loop runs over fixed blocks of grains and every sum is ordered by
+// v_1/2 = v* when it converged. The capped Haff-Werner contacts take the secant coefficient
+// c = mu |F_n| / |v_t| (an outer fixed point, at most kMaxOuter solves a half kick): the
+// system stays symmetric positive definite, and the kick applies the last solve's forces (the
+// law at v* once the fixed point settles), so that v_1/2 = v* there too. Dissipation is
+// booked as the work of the damping forces on each half kick's mean velocity. Every loop runs over fixed blocks of grains and every sum is ordered by
 // block, so results do not depend on the thread count; nothing is stored across steps (the
 // geometry at x is recomputed by the next step's first half kick).
 #include <algorithm>
@@ -180,11 +180,14 @@ void half_kick(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw, boo
       if (spec_changed == 0.0) break;
       continue;
     }
-    // Secant coefficient of each slot: gamma_s m_eff, or mu |F_n| / |v_t| where that is smaller.
+    // Secant coefficient of each slot: gamma_s m_eff, or mu |F_n| / |v_t| where that is smaller,
+    // into ctn; it replaces ct only if another solve follows (the kick applies the last solve's).
+    m.ctn.resize(P);
     blocks(c, [&](std::size_t b) {
       double changed = 0.0;
       for (std::uint32_t i = c.first(b); i < c.last(b); ++i)
         for (std::uint32_t k = c.rs[i]; k < c.rs[i + 1]; ++k) {
+          m.ctn[k] = m.ct[k];  // the frictionless slots keep theirs
           if (!(m.ct0[k] > 0.0)) continue;
           double rn, rt;
           rel<kRot>(c, m, i, k, m.sx.data(), m.sy.data(), m.su.data(), rn, rt);
@@ -193,11 +196,13 @@ void half_kick(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw, boo
           const double cap = hw.mu * std::abs(m.fel[k] - m.cn[k] * rn);
           const double cnew = m.ct0[k] * std::abs(rt) > cap ? cap / std::abs(rt) : m.ct0[k];
           if (std::abs(cnew - m.ct[k]) > kCapTol * m.ct[k]) changed = 1.0;
-          m.ct[k] = cnew;
+          m.ctn[k] = cnew;
         }
       m.part[b] = changed;
     });
-    if (ordered_sum(m.part) == 0.0 && spec_changed == 0.0) break;
+    const bool settled = ordered_sum(m.part) == 0.0;
+    if (settled && spec_changed == 0.0) break;
+    if (!settled) std::swap(m.ct, m.ctn);
   }
   tally.cg += cg;
   tally.outer = std::max(tally.outer, outer);
@@ -211,7 +216,12 @@ void half_kick(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw, boo
         const bool spec = m.ct0[k] == -1.0;
         double fn = m.fel[k] - m.cn[k] * (rn - m.wn[k]);
         if (spec) fn = std::max(fn, 0.0);  // never attracts (a bounded active set may end unsettled)
-        const double ft = kFric && m.ct0[k] > 0.0 ? hw.force(rt - m.wt[k], s.pair_meff[k], fn) : 0.0;
+        // The friction the last solve had, its secant force: the law at v* to kCapTol where the
+        // fixed point settled. Not the law itself: where the outer bound ends the fixed point the
+        // two differ, the kick's v_1/2 would then differ from the v* the normal dashpots were
+        // solved with, and the overdamped dashpot turns that into a normal force error gamma h
+        // times the friction's (docs/implicit.md, "The turning wall").
+        const double ft = kFric && m.ct0[k] > 0.0 ? -m.ct[k] * (rt - m.wt[k]) : 0.0;
         s.pfx[k] = fn * m.nx[k] - ft * m.ny[k];
         s.pfy[k] = fn * m.ny[k] + ft * m.nx[k];
         if constexpr (kFric) s.pft[k] = ft;
