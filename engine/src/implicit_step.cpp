@@ -13,7 +13,8 @@
 // c = mu |F_n| / |v_t| (an outer fixed point, at most kMaxOuter solves a half kick): the
 // system stays symmetric positive definite, and the kick applies the last solve's forces (the
 // law at v* once the fixed point settles), so that v_1/2 = v* there too. Dissipation is
-// booked as the work of the damping forces on each half kick's mean velocity. Every loop runs over fixed blocks of grains and every sum is ordered by
+// booked as the work of the damping forces on each half kick's mean velocity. Every loop runs
+// over fixed blocks of grains and every sum is ordered by
 // block, so results do not depend on the thread count; nothing is stored across steps (the
 // geometry at x is recomputed by the next step's first half kick).
 #include <algorithm>
@@ -61,6 +62,9 @@ void half_kick(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw, boo
   }
   const std::size_t P = s.nl.size();
   for (auto* v : {&m.nx, &m.ny, &m.cn, &m.ct, &m.ct0, &m.fel, &m.wn, &m.wt, &m.fdx, &m.fdy}) v->resize(P);
+  m.spec.resize(P);
+  m.gap.resize(last ? 0 : P);
+  m.cspec.resize(last ? 0 : P);
   m.fdt.resize(kFric ? P : 0);
   const bool springs = s.cfg.effects.springs;
   for (auto* v : {&m.snx, &m.sny, &m.sc, &m.sfel}) v->resize(springs ? 8 * G : 0);
@@ -120,9 +124,17 @@ void half_kick(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw, boo
           }
           m.wt[k] = touch ? -w.wvx[wi] * ny + w.wvy[wi] * nx + w.wspin[wi] * w.wr[wi] : 0.0;
         }
-        // A pair apart at x in the first half kick: a speculative slot (ct0 = -1, its gap in wt),
-        // see speculate().
-        if (!touch && !last) m.ct0[k] = -1.0, m.wt[k] = std::max(d - rsum, 0.0) + 1e-300;
+        // A pair apart at x in the first half kick: a speculative slot with its gap and its
+        // dashpot, see speculate(). The dashpot is the law's at the overlap the drift at the
+        // present velocity would reach: a damping that grows with the overlap (Hertz: sqrt(xi))
+        // has none at xi = 0.
+        m.spec[k] = !touch && !last;
+        if (!last) {
+          m.gap[k] = touch ? 0.0 : d - rsum;
+          double rn0 = 0.0, rt0;
+          if (!touch) rel<kRot>(c, m, i, k, m.ox.data(), m.oy.data(), m.ou.data(), rn0, rt0);
+          m.cspec[k] = touch ? 0.0 : nrm.damping(std::max(-(m.gap[k] + s.dt_ * (rn0 - m.wn[k])), 0.0), meff);
+        }
         if (!touch || !last) continue;
         acc.touching(other, xi * std::max(ps.inv_r[i], wall ? 1.0 / w.wr[wi] : ps.inv_r[j]));
       }
@@ -152,18 +164,21 @@ void half_kick(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw, boo
   const double dt_full = s.dt_;
   auto speculate = [&] {
     if (last) return 0.0;
-    double changed = 0.0;
-    for (std::uint32_t i = 0; i < N; ++i)
-      for (std::uint32_t k = c.rs[i]; k < c.rs[i + 1]; ++k) {
-        if (m.ct0[k] != -1.0) continue;
-        double rn, rt;
-        rel<kRot>(c, m, i, k, m.sx.data(), m.sy.data(), m.su.data(), rn, rt);
-        const bool on = rn - m.wn[k] + m.wt[k] / dt_full < 0.0;
-        if (on != (m.cn[k] > 0.0)) changed = 1.0;
-        m.cn[k] = on ? nrm.damping(0.0, s.pair_meff[k]) : 0.0;
-        m.fel[k] = -m.cn[k] * m.wt[k] / dt_full;
-      }
-    return changed;
+    blocks(c, [&](std::size_t b) {
+      double changed = 0.0;
+      for (std::uint32_t i = c.first(b); i < c.last(b); ++i)
+        for (std::uint32_t k = c.rs[i]; k < c.rs[i + 1]; ++k) {
+          if (!m.spec[k]) continue;
+          double rn, rt;
+          rel<kRot>(c, m, i, k, m.sx.data(), m.sy.data(), m.su.data(), rn, rt);
+          const bool on = rn - m.wn[k] + m.gap[k] / dt_full < 0.0 && m.cspec[k] > 0.0;
+          if (on != (m.cn[k] > 0.0)) changed = 1.0;
+          m.cn[k] = on ? m.cspec[k] : 0.0;
+          m.fel[k] = -m.cn[k] * m.gap[k] / dt_full;
+        }
+      m.part[b] = changed;
+    });
+    return ordered_sum(m.part);
   };
   speculate();
   int cg = 0, outer = 0;
@@ -213,7 +228,7 @@ void half_kick(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw, boo
       for (std::uint32_t k = c.rs[i]; k < c.rs[i + 1]; ++k) {
         double rn, rt;
         rel<kRot>(c, m, i, k, m.sx.data(), m.sy.data(), m.su.data(), rn, rt);
-        const bool spec = m.ct0[k] == -1.0;
+        const bool spec = m.spec[k] != 0;
         double fn = m.fel[k] - m.cn[k] * (rn - m.wn[k]);
         if (spec) fn = std::max(fn, 0.0);  // never attracts (a bounded active set may end unsettled)
         // The friction the last solve had, its secant force: the law at v* to kCapTol where the

@@ -97,7 +97,8 @@ class SimulationImpl {
 
   // ---- implicit_damping (implicit_step.cpp): scratch per listed pair, per sphere, per spring ----
   struct ImplicitScratch {
-    std::vector<double> nx, ny, cn, ct, ctn, ct0, fel, wn, wt, fdx, fdy, fdt;  // per pair slot
+    std::vector<double> nx, ny, cn, ct, ctn, ct0, fel, wn, wt, fdx, fdy, fdt, gap, cspec;  // per pair slot
+    std::vector<std::uint8_t> spec;  // per pair slot: apart at x in the first half kick (speculative dashpot)
     std::vector<double> ox, oy, ou, sx, sy, su, bx, by, bu, rx, ry, ru, zx, zy, zu, px, py, pu, qx, qy,
         qu;                                                             // per sphere
     std::vector<double> snx, sny, sc, sfel;                             // per spring (8 per grain)

@@ -363,11 +363,12 @@ TEST(ImplicitDamping, RefusesWhatItsSolveDoesNotCover) {
 
 // A disk (R = 1, rho = 1) thrown at v0 = 3 onto a flat floor from a gap of 0.01, on the paper's
 // material (the defaults: Y = 1e4, gamma = 1.5e4), no friction: its overlap 1 T later.
-double overlap_after_drop(Scheme scheme, double safety) {
+double overlap_after_drop(Scheme scheme, double safety, bool hertz = false) {
   constexpr double kR = 1e4;
   SimulationConfig c;
   c.integrator.scheme = scheme;
   c.integrator.safety = safety;
+  if (hertz) c.contact.normal_law = "hertz";
   Simulation s(c);
   s.add_wall_sphere({0.0, -kR}, kR);
   s.add_sphere_grain({0.0, 1.01}, {0.0, -3.0}, 1.0, 1.0);
@@ -422,6 +423,34 @@ TEST(ImplicitDamping, TurningWallCarriesADiskAtVelocityVerletsOverlap) {
   const double ref = overlap_on_turning_ring(Scheme::velocity_verlet, 0.25);
   const double imp = overlap_on_turning_ring(kImp, 0.25);
   EXPECT_NEAR(imp, ref, 0.1 * ref) << "implicit " << imp << " verlet " << ref;
+}
+
+TEST(ImplicitDamping, ContactOnsetUnderHertzTakesTheDashpotOfTheOverlapItWouldReach) {
+  // Hertz's damping sqrt(xi) gamma_n m_eff is zero at xi = 0, so a speculative dashpot taken at
+  // the contact (xi = 0) was none: the drift took the pair v_n dt deep as before the speculative
+  // dashpot, and the overdamped contact (gamma_n = 1.5e5: sqrt(xi) gamma_n = 8e3 at xi = 3e-3)
+  // held it. The speculative dashpot is now the law's at the overlap the drift at the present
+  // velocity would reach. The drop of ContactOnset..., Hertz's defaults, overlap 1 T later:
+  // Verlet 0.00224; implicit before 0.0074 at safety 0.25 (0.0027, 0.0024 at 0.08, 0.025), now
+  // 0.00201, 0.00213, 0.00237. Tolerance 15 %: the pair now meets at rest at the contact, where
+  // Verlet's, with no damping at first touch, goes in by about (1.5 v0 / gamma_n)^(2/3) = 1e-3
+  // before it creeps (-10 % at 0.25, +6 % at 0.025).
+  const double ref = overlap_after_drop(Scheme::velocity_verlet, 0.25, true);
+  for (double safety : {0.25, 0.025}) {
+    const double imp = overlap_after_drop(kImp, safety, true);
+    EXPECT_NEAR(imp, ref, 0.15 * ref) << "safety " << safety << ": implicit " << imp << " verlet " << ref;
+  }
+}
+
+// The speculative set is settled in blocks of grains like the rest of the step: the same bits on
+// 1 and 2 threads where the blocks run in parallel (above 2000 spheres), with contacts beginning.
+TEST(ImplicitDamping, SpeculativeDashpotSameOnOneAndTwoThreads) {
+  Simulation a = cloud(1, 1.5e4, FrictionModel::haff_werner, 48), b = cloud(2, 1.5e4, FrictionModel::haff_werner, 48);
+  ASSERT_GT(a.sphere_count(), 2000u);
+  for (Simulation* s : {&a, &b}) ASSERT_TRUE(s->advance(60).ok);
+  EXPECT_GT(a.contact_count(), 100u);  // contacts began during the run: speculative pairs were settled
+  EXPECT_TRUE(same_state(a, b));
+  EXPECT_EQ(a.energy().dissipated, b.energy().dissipated);
 }
 
 }  // namespace
