@@ -453,5 +453,46 @@ TEST(ImplicitDamping, SpeculativeDashpotSameOnOneAndTwoThreads) {
   EXPECT_EQ(a.energy().dissipated, b.energy().dissipated);
 }
 
+// Twelve frictional disks (R uniform on [0.6, 1.5], seed 5, the paper's material) let fall into
+// a ring of wall disks (R = 8, r_w = 0.4) turning at Omega = 0.5: the ring carries them up and
+// wedges them. Largest overlap over 5 T (fraction of the smaller radius).
+double wedged_in_turning_ring(Scheme scheme, double safety) {
+  SimulationConfig c;
+  c.integrator.scheme = scheme;
+  c.integrator.safety = safety;
+  c.effects.friction = FrictionModel::haff_werner;
+  c.effects.rotation = true;
+  c.effects.moving_walls = true;
+  Simulation s(c);
+  const int motion = s.add_wall_motion({{0.0, 0.0}, 0.5});
+  add_ring(s, {0.0, 0.0}, 8.0, 0.4, motion);
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> U(0.0, 1.0);
+  for (int k = 0; k < 12; ++k)
+    s.add_sphere_grain({-5.0 + 3.2 * (k % 4), -4.0 + 3.2 * (k / 4)}, {0.0, 0.0}, 0.6 + 0.9 * U(rng), 1.0);
+  EXPECT_FALSE(s.prepare().has_value());
+  double worst = 0.0;
+  const auto chunk = static_cast<std::uint64_t>(0.1 / s.dt());
+  while (s.time() < 5.0) {
+    EXPECT_TRUE(s.advance(chunk).ok);
+    worst = std::max(worst, s.max_overlap_fraction());
+  }
+  return worst;
+}
+
+TEST(ImplicitDamping, KickKeepsTheFrictionTheSolveHadOnWedgedDisks) {
+  // Where the bound of 4 outer solves ends Haff-Werner's fixed point unsettled, the law's friction
+  // at v* differs from the secant force the last solve had; applying the law made the drift's
+  // v_1/2 differ from the v* the normal dashpots were solved with, and the overdamped dashpot
+  // (gamma h = 27 at safety 0.25) turned that into normal forces that pressed wedged disks into
+  // the wall (docs/implicit.md, "The turning wall"). Measured: velocity Verlet 0.0139; the law
+  // applied 0.144; the solve's force 0.0174 (0.0154 at safety 0.08, over 10 T). Bound 1.5x
+  // Verlet's: a maximum over a chaotic run of frictional disks is a noisy measure (+25 % here),
+  // the error was 10x.
+  const double ref = wedged_in_turning_ring(Scheme::velocity_verlet, 0.25);
+  const double imp = wedged_in_turning_ring(kImp, 0.25);
+  EXPECT_LT(imp, 1.5 * ref) << "implicit " << imp << " verlet " << ref;
+}
+
 }  // namespace
 
