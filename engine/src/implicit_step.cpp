@@ -9,18 +9,21 @@
 // Undamped it is velocity Verlet exactly; overdamped its end velocity is the creep velocity
 // F_el/C (an explicit last half kick would leave h F_el/m in it). The kick applies the solved
 // forces pairwise, so momentum is conserved to round-off however far the solve converged;
-// v_1/2 = v* when it converged and no cap is active. The capped Haff-Werner contacts take the
-// secant coefficient c = mu |F_n| / |v_t| (an outer fixed point, at most kMaxOuter solves a
-// half kick): the system stays symmetric positive definite, and the final force is the law
-// itself at v*. Dissipation is booked as the work of the damping forces on each half kick's
-// mean velocity. Every loop runs over fixed blocks of grains and every sum is ordered by
+// v_1/2 = v* when it converged. The capped Haff-Werner contacts take the secant coefficient
+// c = mu |F_n| / |v_t| (an outer fixed point, at most kMaxOuter solves a half kick): the
+// system stays symmetric positive definite, and the kick applies the last solve's forces (the
+// law at v* once the fixed point settles), so that v_1/2 = v* there too. Dissipation is
+// booked as the work of the damping forces on each half kick's mean velocity. Every loop runs
+// over fixed blocks of grains and every sum is ordered by
 // block, so results do not depend on the thread count; nothing is stored across steps (the
 // geometry at x is recomputed by the next step's first half kick).
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <limits>
 #include <type_traits>
+#include <vector>
 
 #include "implicit_solve.hpp"
 #include "law_dispatch.hpp"
@@ -59,6 +62,9 @@ void half_kick(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw, boo
   }
   const std::size_t P = s.nl.size();
   for (auto* v : {&m.nx, &m.ny, &m.cn, &m.ct, &m.ct0, &m.fel, &m.wn, &m.wt, &m.fdx, &m.fdy}) v->resize(P);
+  m.spec.resize(P);
+  m.gap.resize(last ? 0 : P);
+  m.cspec.resize(last ? 0 : P);
   m.fdt.resize(kFric ? P : 0);
   const bool springs = s.cfg.effects.springs;
   for (auto* v : {&m.snx, &m.sny, &m.sc, &m.sfel}) v->resize(springs ? 8 * G : 0);
@@ -71,6 +77,19 @@ void half_kick(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw, boo
   // ---- geometry and coefficients at x (and, in the last half kick, the step's diagnostics) ----
   const Walls& w = s.walls;
   const bool mov = s.moving();
+  // The first half kick's velocity is the drift's: at a moving wall its dashpot acts on the gap's
+  // change over the step, with the wall at its true end position (walls.advance's angle, so the
+  // same bits) and the grain's drift linearised about its present velocity (docs/implicit.md,
+  // "The turning wall"). v . n against the wall's velocity at t alone misses the wall's arc
+  // against the grain's straight drift, (Omega dt)^2 r / 2 a step for a grain the wall carries,
+  // which the overdamped dashpot turns into a normal force error gamma m_eff Omega^2 r dt / 2.
+  const bool ahead = mov && !last;
+  std::vector<std::array<double, 2>>& turn = m.turn;  // cos, sin of each motion's angle at t + dt
+  turn.resize(ahead ? w.motions.size() : 0);
+  for (std::size_t q = 0; q < turn.size(); ++q) {
+    const double phi = w.motion_phi[q] + w.motions[q].omega * s.dt_;
+    turn[q] = {std::cos(phi), std::sin(phi)};
+  }
   blocks(c, [&](std::size_t b) {
     RowSums acc;
     for (std::uint32_t i = c.first(b); i < c.last(b); ++i)
@@ -92,11 +111,30 @@ void half_kick(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw, boo
         m.wn[k] = m.wt[k] = 0.0;
         if (wall && mov) {
           m.wn[k] = w.wvx[wi] * nx + w.wvy[wi] * ny;
+          if (ahead && w.wmotion[wi] >= 0) {
+            // (xi(t + dt) - xi(t)) / dt = -(n . v* - wn) to first order in v* - v, with
+            // wn = n . v + (d - |x + dt v - x_w(t + dt)|) / dt.
+            const auto q = static_cast<std::size_t>(w.wmotion[wi]);
+            const WallMotion& mo = w.motions[q];
+            const double ox = w.wx0[wi] - mo.centre.x, oy = w.wy0[wi] - mo.centre.y;
+            const double x1 = mo.centre.x + turn[q][0] * ox - turn[q][1] * oy;
+            const double y1 = mo.centre.y + turn[q][1] * ox + turn[q][0] * oy;
+            const double px = ps.x[i] + s.dt_ * ps.vx[i] - x1, py = ps.y[i] + s.dt_ * ps.vy[i] - y1;
+            m.wn[k] = ps.vx[i] * nx + ps.vy[i] * ny + (d - std::sqrt(px * px + py * py)) / s.dt_;
+          }
           m.wt[k] = touch ? -w.wvx[wi] * ny + w.wvy[wi] * nx + w.wspin[wi] * w.wr[wi] : 0.0;
         }
-        // A pair apart at x in the first half kick: a speculative slot (ct0 = -1, its gap in wt),
-        // see speculate().
-        if (!touch && !last) m.ct0[k] = -1.0, m.wt[k] = std::max(d - rsum, 0.0) + 1e-300;
+        // A pair apart at x in the first half kick: a speculative slot with its gap and its
+        // dashpot, see speculate(). The dashpot is the law's at the overlap the drift at the
+        // present velocity would reach: a damping that grows with the overlap (Hertz: sqrt(xi))
+        // has none at xi = 0.
+        m.spec[k] = !touch && !last;
+        if (!last) {
+          m.gap[k] = touch ? 0.0 : d - rsum;
+          double rn0 = 0.0, rt0;
+          if (!touch) rel<kRot>(c, m, i, k, m.ox.data(), m.oy.data(), m.ou.data(), rn0, rt0);
+          m.cspec[k] = touch ? 0.0 : nrm.damping(std::max(-(m.gap[k] + s.dt_ * (rn0 - m.wn[k])), 0.0), meff);
+        }
         if (!touch || !last) continue;
         acc.touching(other, xi * std::max(ps.inv_r[i], wall ? 1.0 / w.wr[wi] : ps.inv_r[j]));
       }
@@ -126,18 +164,21 @@ void half_kick(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw, boo
   const double dt_full = s.dt_;
   auto speculate = [&] {
     if (last) return 0.0;
-    double changed = 0.0;
-    for (std::uint32_t i = 0; i < N; ++i)
-      for (std::uint32_t k = c.rs[i]; k < c.rs[i + 1]; ++k) {
-        if (m.ct0[k] != -1.0) continue;
-        double rn, rt;
-        rel<kRot>(c, m, i, k, m.sx.data(), m.sy.data(), m.su.data(), rn, rt);
-        const bool on = rn - m.wn[k] + m.wt[k] / dt_full < 0.0;
-        if (on != (m.cn[k] > 0.0)) changed = 1.0;
-        m.cn[k] = on ? nrm.damping(0.0, s.pair_meff[k]) : 0.0;
-        m.fel[k] = -m.cn[k] * m.wt[k] / dt_full;
-      }
-    return changed;
+    blocks(c, [&](std::size_t b) {
+      double changed = 0.0;
+      for (std::uint32_t i = c.first(b); i < c.last(b); ++i)
+        for (std::uint32_t k = c.rs[i]; k < c.rs[i + 1]; ++k) {
+          if (!m.spec[k]) continue;
+          double rn, rt;
+          rel<kRot>(c, m, i, k, m.sx.data(), m.sy.data(), m.su.data(), rn, rt);
+          const bool on = rn - m.wn[k] + m.gap[k] / dt_full < 0.0 && m.cspec[k] > 0.0;
+          if (on != (m.cn[k] > 0.0)) changed = 1.0;
+          m.cn[k] = on ? m.cspec[k] : 0.0;
+          m.fel[k] = -m.cn[k] * m.gap[k] / dt_full;
+        }
+      m.part[b] = changed;
+    });
+    return ordered_sum(m.part);
   };
   speculate();
   int cg = 0, outer = 0;
@@ -154,11 +195,14 @@ void half_kick(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw, boo
       if (spec_changed == 0.0) break;
       continue;
     }
-    // Secant coefficient of each slot: gamma_s m_eff, or mu |F_n| / |v_t| where that is smaller.
+    // Secant coefficient of each slot: gamma_s m_eff, or mu |F_n| / |v_t| where that is smaller,
+    // into ctn; it replaces ct only if another solve follows (the kick applies the last solve's).
+    m.ctn.resize(P);
     blocks(c, [&](std::size_t b) {
       double changed = 0.0;
       for (std::uint32_t i = c.first(b); i < c.last(b); ++i)
         for (std::uint32_t k = c.rs[i]; k < c.rs[i + 1]; ++k) {
+          m.ctn[k] = m.ct[k];  // the frictionless slots keep theirs
           if (!(m.ct0[k] > 0.0)) continue;
           double rn, rt;
           rel<kRot>(c, m, i, k, m.sx.data(), m.sy.data(), m.su.data(), rn, rt);
@@ -167,11 +211,13 @@ void half_kick(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw, boo
           const double cap = hw.mu * std::abs(m.fel[k] - m.cn[k] * rn);
           const double cnew = m.ct0[k] * std::abs(rt) > cap ? cap / std::abs(rt) : m.ct0[k];
           if (std::abs(cnew - m.ct[k]) > kCapTol * m.ct[k]) changed = 1.0;
-          m.ct[k] = cnew;
+          m.ctn[k] = cnew;
         }
       m.part[b] = changed;
     });
-    if (ordered_sum(m.part) == 0.0 && spec_changed == 0.0) break;
+    const bool settled = ordered_sum(m.part) == 0.0;
+    if (settled && spec_changed == 0.0) break;
+    if (!settled) std::swap(m.ct, m.ctn);
   }
   tally.cg += cg;
   tally.outer = std::max(tally.outer, outer);
@@ -182,10 +228,15 @@ void half_kick(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw, boo
       for (std::uint32_t k = c.rs[i]; k < c.rs[i + 1]; ++k) {
         double rn, rt;
         rel<kRot>(c, m, i, k, m.sx.data(), m.sy.data(), m.su.data(), rn, rt);
-        const bool spec = m.ct0[k] == -1.0;
+        const bool spec = m.spec[k] != 0;
         double fn = m.fel[k] - m.cn[k] * (rn - m.wn[k]);
         if (spec) fn = std::max(fn, 0.0);  // never attracts (a bounded active set may end unsettled)
-        const double ft = kFric && m.ct0[k] > 0.0 ? hw.force(rt - m.wt[k], s.pair_meff[k], fn) : 0.0;
+        // The friction the last solve had, its secant force: the law at v* to kCapTol where the
+        // fixed point settled. Not the law itself: where the outer bound ends the fixed point the
+        // two differ, the kick's v_1/2 would then differ from the v* the normal dashpots were
+        // solved with, and the overdamped dashpot turns that into a normal force error gamma h
+        // times the friction's (docs/implicit.md, "The turning wall").
+        const double ft = kFric && m.ct0[k] > 0.0 ? -m.ct[k] * (rt - m.wt[k]) : 0.0;
         s.pfx[k] = fn * m.nx[k] - ft * m.ny[k];
         s.pfy[k] = fn * m.ny[k] + ft * m.nx[k];
         if constexpr (kFric) s.pft[k] = ft;

@@ -16,6 +16,7 @@
 #pragma once
 
 #include <algorithm>
+#include <array>
 #include <cstdint>
 #include <memory>
 #include <optional>
@@ -96,13 +97,15 @@ class SimulationImpl {
 
   // ---- implicit_damping (implicit_step.cpp): scratch per listed pair, per sphere, per spring ----
   struct ImplicitScratch {
-    std::vector<double> nx, ny, cn, ct, ct0, fel, wn, wt, fdx, fdy, fdt;  // per pair slot
+    std::vector<double> nx, ny, cn, ct, ctn, ct0, fel, wn, wt, fdx, fdy, fdt, gap, cspec;  // per pair slot
+    std::vector<std::uint8_t> spec;  // per pair slot: apart at x in the first half kick (speculative dashpot)
     std::vector<double> ox, oy, ou, sx, sy, su, bx, by, bu, rx, ry, ru, zx, zy, zu, px, py, pu, qx, qy,
         qu;                                                             // per sphere
     std::vector<double> snx, sny, sc, sfel;                             // per spring (8 per grain)
     std::vector<double> part, part_weight;                              // per block of grains
     std::vector<double> binv;                                           // per grain: inverse of its block of A
     std::vector<std::size_t> boff;                                      // offset of each grain's block in binv
+    std::vector<std::array<double, 2>> turn;                            // per wall motion: cos, sin at t + dt
     std::uint64_t boff_list = ~std::uint64_t{0};                        // the list build (rebuilds) boff is of
   } imp;
   SolverStats solver;

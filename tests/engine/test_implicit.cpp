@@ -363,11 +363,12 @@ TEST(ImplicitDamping, RefusesWhatItsSolveDoesNotCover) {
 
 // A disk (R = 1, rho = 1) thrown at v0 = 3 onto a flat floor from a gap of 0.01, on the paper's
 // material (the defaults: Y = 1e4, gamma = 1.5e4), no friction: its overlap 1 T later.
-double overlap_after_drop(Scheme scheme, double safety) {
+double overlap_after_drop(Scheme scheme, double safety, bool hertz = false) {
   constexpr double kR = 1e4;
   SimulationConfig c;
   c.integrator.scheme = scheme;
   c.integrator.safety = safety;
+  if (hertz) c.contact.normal_law = "hertz";
   Simulation s(c);
   s.add_wall_sphere({0.0, -kR}, kR);
   s.add_sphere_grain({0.0, 1.01}, {0.0, -3.0}, 1.0, 1.0);
@@ -390,4 +391,108 @@ TEST(ImplicitDamping, ContactOnsetLeavesNoOverlapTheDashpotWouldHaveStopped) {
   EXPECT_NEAR(imp, ref, 0.1 * ref) << "implicit " << imp << " verlet " << ref;
 }
 
+// One unit disk (R = 1, rho = 1, the paper's material, Haff-Werner friction, rotation) set at
+// (0, -4.9) into a ring of wall disks (R = 6, r_w = 0.5) turning at Omega = 0.2: the ring
+// carries it; its largest overlap (fraction of r_w) at t = 3 T, still creeping towards its
+// static value over gamma m / Y = 4.7 T.
+double overlap_on_turning_ring(Scheme scheme, double safety) {
+  SimulationConfig c;
+  c.integrator.scheme = scheme;
+  c.integrator.safety = safety;
+  c.effects.friction = FrictionModel::haff_werner;
+  c.effects.rotation = true;
+  c.effects.moving_walls = true;
+  Simulation s(c);
+  const int motion = s.add_wall_motion({{0.0, 0.0}, 0.2});
+  add_ring(s, {0.0, 0.0}, 6.0, 0.5, motion);
+  s.add_sphere_grain({0.0, -4.9}, {0.0, 0.0}, 1.0, 1.0);
+  EXPECT_FALSE(s.prepare().has_value());
+  EXPECT_TRUE(s.advance(static_cast<std::uint64_t>(std::llround(3.0 / s.dt()))).ok);
+  return s.max_overlap_fraction();
+}
+
+TEST(ImplicitDamping, TurningWallCarriesADiskAtVelocityVerletsOverlap) {
+  // The first half kick's dashpot used to act on n . (v* - v_wall(t)). The wall turns on an arc
+  // while the drift moves the disk on a straight line: for a disk the wall carries that closes
+  // the gap by (Omega dt)^2 |r . n| / 2 a step, which the overdamped dashpot took as a normal
+  // force error of gamma m Omega^2 |r . n| dt / 2 = 28 (the disk's weight is 31) at safety
+  // 0.25. Measured at 3 T: velocity Verlet 0.00288; implicit_damping 0.0062, 0.0040, 0.0032
+  // at safety 0.25, 0.08, 0.025 (first order in dt); with the dashpot on the gap's change
+  // over the step (the wall at its end position) 0.00283, 0.00299, 0.00287. Tolerance 10 %
+  // of Verlet's: what is left is 2-4 %, the old error at 0.25 was 115 % (and 11 % at 0.025).
+  const double ref = overlap_on_turning_ring(Scheme::velocity_verlet, 0.25);
+  const double imp = overlap_on_turning_ring(kImp, 0.25);
+  EXPECT_NEAR(imp, ref, 0.1 * ref) << "implicit " << imp << " verlet " << ref;
+}
+
+TEST(ImplicitDamping, ContactOnsetUnderHertzTakesTheDashpotOfTheOverlapItWouldReach) {
+  // Hertz's damping sqrt(xi) gamma_n m_eff is zero at xi = 0, so a speculative dashpot taken at
+  // the contact (xi = 0) was none: the drift took the pair v_n dt deep as before the speculative
+  // dashpot, and the overdamped contact (gamma_n = 1.5e5: sqrt(xi) gamma_n = 8e3 at xi = 3e-3)
+  // held it. The speculative dashpot is now the law's at the overlap the drift at the present
+  // velocity would reach. The drop of ContactOnset..., Hertz's defaults, overlap 1 T later:
+  // Verlet 0.00224; implicit before 0.0074 at safety 0.25 (0.0027, 0.0024 at 0.08, 0.025), now
+  // 0.00201, 0.00213, 0.00237. Tolerance 15 %: the pair now meets at rest at the contact, where
+  // Verlet's, with no damping at first touch, goes in by about (1.5 v0 / gamma_n)^(2/3) = 1e-3
+  // before it creeps (-10 % at 0.25, +6 % at 0.025).
+  const double ref = overlap_after_drop(Scheme::velocity_verlet, 0.25, true);
+  for (double safety : {0.25, 0.025}) {
+    const double imp = overlap_after_drop(kImp, safety, true);
+    EXPECT_NEAR(imp, ref, 0.15 * ref) << "safety " << safety << ": implicit " << imp << " verlet " << ref;
+  }
+}
+
+// The speculative set is settled in blocks of grains like the rest of the step: the same bits on
+// 1 and 2 threads where the blocks run in parallel (above 2000 spheres), with contacts beginning.
+TEST(ImplicitDamping, SpeculativeDashpotSameOnOneAndTwoThreads) {
+  Simulation a = cloud(1, 1.5e4, FrictionModel::haff_werner, 48), b = cloud(2, 1.5e4, FrictionModel::haff_werner, 48);
+  ASSERT_GT(a.sphere_count(), 2000u);
+  for (Simulation* s : {&a, &b}) ASSERT_TRUE(s->advance(60).ok);
+  EXPECT_GT(a.contact_count(), 100u);  // contacts began during the run: speculative pairs were settled
+  EXPECT_TRUE(same_state(a, b));
+  EXPECT_EQ(a.energy().dissipated, b.energy().dissipated);
+}
+
+// Twelve frictional disks (R uniform on [0.6, 1.5], seed 5, the paper's material) let fall into
+// a ring of wall disks (R = 8, r_w = 0.4) turning at Omega = 0.5: the ring carries them up and
+// wedges them. Largest overlap over 5 T (fraction of the smaller radius).
+double wedged_in_turning_ring(Scheme scheme, double safety) {
+  SimulationConfig c;
+  c.integrator.scheme = scheme;
+  c.integrator.safety = safety;
+  c.effects.friction = FrictionModel::haff_werner;
+  c.effects.rotation = true;
+  c.effects.moving_walls = true;
+  Simulation s(c);
+  const int motion = s.add_wall_motion({{0.0, 0.0}, 0.5});
+  add_ring(s, {0.0, 0.0}, 8.0, 0.4, motion);
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> U(0.0, 1.0);
+  for (int k = 0; k < 12; ++k)
+    s.add_sphere_grain({-5.0 + 3.2 * (k % 4), -4.0 + 3.2 * (k / 4)}, {0.0, 0.0}, 0.6 + 0.9 * U(rng), 1.0);
+  EXPECT_FALSE(s.prepare().has_value());
+  double worst = 0.0;
+  const auto chunk = static_cast<std::uint64_t>(0.1 / s.dt());
+  while (s.time() < 5.0) {
+    EXPECT_TRUE(s.advance(chunk).ok);
+    worst = std::max(worst, s.max_overlap_fraction());
+  }
+  return worst;
+}
+
+TEST(ImplicitDamping, KickKeepsTheFrictionTheSolveHadOnWedgedDisks) {
+  // Where the bound of 4 outer solves ends Haff-Werner's fixed point unsettled, the law's friction
+  // at v* differs from the secant force the last solve had; applying the law made the drift's
+  // v_1/2 differ from the v* the normal dashpots were solved with, and the overdamped dashpot
+  // (gamma h = 27 at safety 0.25) turned that into normal forces that pressed wedged disks into
+  // the wall (docs/implicit.md, "The turning wall"). Measured: velocity Verlet 0.0139; the law
+  // applied 0.144; the solve's force 0.0174 (0.0154 at safety 0.08, over 10 T). Bound 1.5x
+  // Verlet's: a maximum over a chaotic run of frictional disks is a noisy measure (+25 % here),
+  // the error was 10x.
+  const double ref = wedged_in_turning_ring(Scheme::velocity_verlet, 0.25);
+  const double imp = wedged_in_turning_ring(kImp, 0.25);
+  EXPECT_LT(imp, 1.5 * ref) << "implicit " << imp << " verlet " << ref;
+}
+
 }  // namespace
+
