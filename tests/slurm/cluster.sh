@@ -68,11 +68,14 @@ munged --socket="$dir/munge/munge.socket" --key-file="$dir/munge/munge.key" \
 export SLURM_CONF="$dir/slurm.conf"
 slurmctld -f "$SLURM_CONF"
 slurmd -f "$SLURM_CONF"
-# The node registers within a few seconds; a job can start once it is idle.
-for _ in $(seq 100); do
+# The node registers within a few seconds on an idle machine; a job can start once it is
+# idle. On a loaded 2-core machine (builds beside the suite) registering took over 20 s, so
+# the bound is a minute of wall time.
+deadline=$(( $(date +%s) + 60 ))
+while [ "$(date +%s)" -lt "$deadline" ]; do
   if sinfo -h -o %t 2>/dev/null | grep -qx idle; then echo "SLURM_CONF=$SLURM_CONF"; exit 0; fi
   sleep 0.2
 done
-echo "cluster: the node did not become idle in 20 s; see $dir/log" >&2
+echo "cluster: the node did not become idle in 60 s; see $dir/log" >&2
 stop
 exit 1
