@@ -23,6 +23,13 @@ stop() {
 
 if [ "$cmd" = stop ]; then stop; exit; fi
 [ "$(id -u)" = 0 ] || { echo "cluster: needs root (slurmd runs jobs as their user)" >&2; exit 77; }
+# Two suites on one machine (two checkouts) would start clusters on the same ports, and the
+# second cluster's node never registers: move on by 100 while either port answers.
+listening() { (exec 3<>"/dev/tcp/127.0.0.1/$1") 2>/dev/null; }
+for _ in $(seq 50); do
+  listening "$port" || listening $((port + 1)) || break
+  port=$((port + 100))
+done
 mkdir -p "$dir"/{munge,spool/ctld,spool/d,log,run}
 chmod 700 "$dir/munge"
 dd if=/dev/urandom of="$dir/munge/munge.key" bs=1024 count=1 status=none
