@@ -132,23 +132,28 @@ template <class I, bool kRot, bool kSprings, bool kFric, bool kRound, bool kFold
   }
 }
 
-// Grains list[0..count) or, without a list, g0..g0+count-1. The local copy of the
-// pointers cannot be reached through the state pointers, so it stays in registers.
-template <class I, bool kRot, bool kSprings, bool kFric, bool kRound>
-void correct_grains(const CorrPtrs& p_in, bool fold, const std::uint32_t* list, std::size_t g0, std::size_t count,
-                    PassDisp& pd_out) {
+// Grains list[0..count) or, without a list, g0..g0+count-1. The local copies of the
+// pointers and of the maxima cannot be reached through the state pointers, so they stay in
+// registers (a lambda's captures by reference were reloaded after every store: +29
+// instructions and +20 loads a sphere-step, cachegrind).
+template <class I, bool kRot, bool kSprings, bool kFric, bool kRound, bool kFold>
+PassDisp correct_range(const CorrPtrs& p_in, const std::uint32_t* list, std::size_t g0, std::size_t count) {
   const CorrPtrs p = p_in;
-  PassDisp pd = pd_out;
-  auto run = [&](auto kFold) {
-    constexpr bool kF = decltype(kFold)::value;
-    if (list)
-      for (std::size_t q = 0; q < count; ++q) correct_grain<I, kRot, kSprings, kFric, kRound, kF>(p, list[q], pd);
-    else
-      for (std::size_t q = 0; q < count; ++q) correct_grain<I, kRot, kSprings, kFric, kRound, kF>(p, g0 + q, pd);
-  };
-  if (fold) run(std::true_type{});
-  else run(std::false_type{});
-  pd_out = pd;
+  PassDisp pd;
+  if (list)
+    for (std::size_t q = 0; q < count; ++q) correct_grain<I, kRot, kSprings, kFric, kRound, kFold>(p, list[q], pd);
+  else
+    for (std::size_t q = 0; q < count; ++q) correct_grain<I, kRot, kSprings, kFric, kRound, kFold>(p, g0 + q, pd);
+  return pd;
+}
+
+template <class I, bool kRot, bool kSprings, bool kFric, bool kRound>
+void correct_grains(const CorrPtrs& p, bool fold, const std::uint32_t* list, std::size_t g0, std::size_t count,
+                    PassDisp& pd) {
+  const PassDisp d = fold ? correct_range<I, kRot, kSprings, kFric, kRound, true>(p, list, g0, count)
+                          : correct_range<I, kRot, kSprings, kFric, kRound, false>(p, list, g0, count);
+  pd.since_build = std::max(pd.since_build, d.since_build);
+  pd.in_pass = std::max(pd.in_pass, d.in_pass);
 }
 
 // ---- the fused force + correction pass ----
