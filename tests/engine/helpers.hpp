@@ -81,6 +81,22 @@ inline void run_with_events(Simulation& s, std::uint64_t from, std::uint64_t to,
   }
 }
 
+/// 4500 disks (r in [0.4, 0.5], seed 3) on a 100 x 100 box, above the sizes where the step
+/// runs on a team of `threads`; frictional (`f`), renumbered every `reorder_interval` steps.
+inline Simulation big_packing(int threads, std::uint64_t reorder_interval = 0,
+                              FrictionModel f = FrictionModel::haff_werner) {
+  SimulationConfig c = frictional(f);
+  c.threads = threads;
+  c.reorder_interval = reorder_interval;
+  Simulation s(c);
+  add_box(s, -50.0, 50.0, 0.0, 100.0, 0.5);
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> U(0.4, 0.5);
+  for (int k = 0; k < 4500; ++k) s.add_sphere_grain({-49.5 + 1.0 * (k % 100), 0.5 + 0.88 * (k / 100)}, {0, 0}, U(rng), 1.0);
+  EXPECT_FALSE(s.prepare().has_value());
+  return s;
+}
+
 /// The default dt of config `c` for grains of radius 0.8 (unit mass), as prepare() picks it:
 /// read from a probe holding one such grain.
 inline double default_dt(const SimulationConfig& c) {

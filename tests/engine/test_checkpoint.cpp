@@ -241,19 +241,6 @@ TEST(Checkpoint, RejectsWrongMagicAndUnknownVersion) {
   EXPECT_THROW(Simulation::load(bad), std::runtime_error);
 }
 
-Simulation big_packing(int threads, std::uint64_t reorder_interval = 0) {
-  SimulationConfig c = frictional(FrictionModel::haff_werner);
-  c.threads = threads;
-  c.reorder_interval = reorder_interval;
-  Simulation s(c);
-  add_box(s, -50.0, 50.0, 0.0, 100.0, 0.5);
-  std::mt19937_64 rng(3);
-  std::uniform_real_distribution<double> U(0.4, 0.5);
-  for (int k = 0; k < 4500; ++k) s.add_sphere_grain({-49.5 + 1.0 * (k % 100), 0.5 + 0.88 * (k / 100)}, {0, 0}, U(rng), 1.0);
-  EXPECT_FALSE(s.prepare().has_value());
-  return s;
-}
-
 TEST(Determinism, SameResultOnOneAndTwoThreads) {
   // 4500 spheres: above the sizes where the predictor, pair kernel and corrector go
   // parallel. Pair forces are gathered per sphere in partner order, so the sums do not

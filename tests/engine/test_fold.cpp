@@ -3,8 +3,6 @@
 // that fails must stop at the corrected state of its last step.
 #include <gtest/gtest.h>
 
-#include <random>
-
 #include "helpers.hpp"
 
 namespace granular::engine::testing {
@@ -43,17 +41,7 @@ TEST(FoldedPrediction, Gear6CundallStrackSameBitsAsSingleSteps) {
 // Above the sizes where the step runs on a team: the folded prediction of grains corrected
 // after the barrier, on two and three threads.
 TEST(FoldedPrediction, ThreadedBedSameBitsAsSingleSteps) {
-  auto make = [](int threads) {
-    SimulationConfig c = frictional(FrictionModel::cundall_strack);
-    c.threads = threads;
-    Simulation s(c);
-    add_box(s, -50.0, 50.0, 0.0, 100.0, 0.5);
-    std::mt19937_64 rng(5);
-    std::uniform_real_distribution<double> U(0.4, 0.5);
-    for (int k = 0; k < 4500; ++k) s.add_sphere_grain({-49.5 + 1.0 * (k % 100), 0.5 + 0.88 * (k / 100)}, {0, 0}, U(rng), 1.0);
-    EXPECT_FALSE(s.prepare().has_value());
-    return s;
-  };
+  auto make = [](int threads) { return big_packing(threads, 0, FrictionModel::cundall_strack); };
   Simulation one = make(1);
   for (int k = 0; k < 120; ++k) ASSERT_TRUE(one.advance(1).ok);
   for (int threads : {2, 3}) {
