@@ -126,6 +126,10 @@ class SimulationImpl {
   // ---- scratch of the fused step ----
   std::vector<RowSums> blocks;
   std::vector<std::vector<std::uint32_t>> deferred, tile_list;
+  // Per thread t: 1 + the largest sphere listed as a partner in the rows of threads before t
+  // (grains from there on never wait), for the list build `wait_end_of` and team size.
+  std::vector<std::uint32_t> wait_end;
+  std::uint64_t wait_end_of = ~std::uint64_t{0};
 
   std::size_t n() const { return ps.n(); }
   int threads() const { return cfg.threads; }

@@ -170,6 +170,25 @@ constexpr std::size_t kBlockGrains = 256;  // unit of the diagnostic sums and of
 // the hardware prefetch streams. 16384 grains (~4 MB of state) still fit the LL.
 constexpr std::size_t kTileBlocks = 64;
 
+// Grains ga..ge-1 of a thread after the first: into `now` (returns their count) those no row
+// of an earlier thread lists, into `later` the others. Run only below wait_end: over every
+// grain of the second thread's range it took 41 instructions a sphere there alone (inside
+// on_team's lambda; 32 as this function), an imbalance of ~7 % that the first thread waited
+// out (callgrind, 2 threads, frictional 1e5).
+std::size_t split_waiting(const GrainInfo* GR, const std::uint32_t* cs, const std::uint32_t* ce, std::uint32_t slot_lo,
+                          std::size_t ga, std::size_t ge, std::uint32_t* __restrict now,
+                          std::vector<std::uint32_t>& later) {
+  std::size_t cnt = 0;
+  for (std::size_t gq = ga; gq < ge; ++gq) {
+    const std::uint32_t f = GR[gq].first_sphere, e = f + GR[gq].sphere_count;
+    bool wait = false;
+    for (std::uint32_t sp = f; sp < e; ++sp) wait = wait || (cs[sp] < cs[sp + 1] && ce[cs[sp]] < slot_lo);
+    if (wait) later.push_back(static_cast<std::uint32_t>(gq));
+    else now[cnt++] = static_cast<std::uint32_t>(gq);
+  }
+  return cnt;
+}
+
 template <class Fr, class Nrm, bool kRot, bool kMoving, class I, bool kSprings, bool kRound>
 void fused_step(SimulationImpl& s, const Fr& fr, const Nrm& nrm, bool fold) {
   const PairPtrs pp = pair_ptrs<Fr, kRot, kMoving>(s);
@@ -190,6 +209,25 @@ void fused_step(SimulationImpl& s, const Fr& fr, const Nrm& nrm, bool fold) {
   auto& deferred = s.deferred;
   auto& tile_list = s.tile_list;
   std::array<PassDisp, kMaxTeam> part{};
+  // Rows list partners in increasing order, grain partners before walls: the last grain
+  // partner of each row bounds the spheres an earlier thread's rows read. Once per list
+  // build and team size (the key packs both; rebuild counts stay far below 2^56).
+  const std::uint64_t key = (s.rebuilds << 8) | static_cast<std::uint64_t>(T);
+  if (s.wait_end_of != key || s.wait_end.size() != static_cast<std::size_t>(T)) {
+    s.wait_end.assign(static_cast<std::size_t>(T), 0);
+    const std::uint32_t* rw = s.nl.row_wall.data();
+    const std::uint32_t* pa = s.nl.partner.data();
+    std::uint32_t end = 0, i = 0;
+    for (std::size_t t = 1; t < static_cast<std::size_t>(T); ++t) {
+      const std::size_t b0 = NB * t / static_cast<std::size_t>(T);
+      const std::uint32_t i_lo = b0 * kBlockGrains < G ? GR[b0 * kBlockGrains].first_sphere : N;
+      for (; i < i_lo; ++i)
+        if (rw[i] > rs[i]) end = std::max(end, pa[rw[i] - 1] + 1);
+      s.wait_end[t] = end;
+    }
+    s.wait_end_of = key;
+  }
+  const std::uint32_t* WE = s.wait_end.data();
   on_team(T, [&](int team_t, int team_nt) {
     const auto t = static_cast<std::size_t>(team_t);
     const auto nt = static_cast<std::size_t>(team_nt);
@@ -215,15 +253,14 @@ void fused_step(SimulationImpl& s, const Fr& fr, const Nrm& nrm, bool fold) {
           correct_grains<I, kRot, kSprings, Fr::kActive, kRound>(cp, fold, nullptr, ga, ge - ga, pd);
           continue;
         }
-        std::size_t cnt = 0;
-        for (std::size_t gq = ga; gq < ge; ++gq) {
-          const std::uint32_t f = GR[gq].first_sphere, e = f + GR[gq].sphere_count;
-          bool wait = false;
-          for (std::uint32_t sp = f; sp < e; ++sp) wait = wait || (cs[sp] < cs[sp + 1] && ce[cs[sp]] < slot_lo);
-          if (wait) later.push_back(static_cast<std::uint32_t>(gq));
-          else now[cnt++] = static_cast<std::uint32_t>(gq);
+        // Only grains below WE[t] can wait; the rest of the tile is corrected as one range.
+        std::size_t gc = ga;
+        while (gc < ge && GR[gc].first_sphere < WE[t]) ++gc;
+        if (gc > ga) {
+          const std::size_t cnt = split_waiting(GR, cs, ce, slot_lo, ga, gc, now.data(), later);
+          correct_grains<I, kRot, kSprings, Fr::kActive, kRound>(cp, fold, now.data(), 0, cnt, pd);
         }
-        correct_grains<I, kRot, kSprings, Fr::kActive, kRound>(cp, fold, now.data(), 0, cnt, pd);
+        correct_grains<I, kRot, kSprings, Fr::kActive, kRound>(cp, fold, nullptr, gc, ge - gc, pd);
       }
     }
     team_barrier(team_nt);
