@@ -134,19 +134,9 @@ StepStatus SimulationImpl::advance(std::uint64_t steps) {
     step_ += steps;
     return {};
   }
-  // The folded prediction's bound (fold_safe): nothing is known of the displacements since
-  // the last overlaps were measured (bodies may have changed between the calls).
-  moved_since_measured = walls_moved_since_measured = std::numeric_limits<double>::infinity();
-  r_min = std::numeric_limits<double>::infinity();
-  for (double v : ps.r) r_min = std::min(r_min, v);
-  for (double v : walls.wr) r_min = std::min(r_min, v);
   for (std::uint64_t s = 0; s < steps; ++s) {
     if (cfg.reorder_interval > 0 && step_ % cfg.reorder_interval == 0 && step_ > 0) reorder();
-    // The next step may be predicted in this one's pass when nothing reads the state between.
-    const std::uint64_t next = step_ + 1;
-    const bool may_fold = s + 1 < steps && next % kHealthInterval != 0 &&
-                          !(cfg.reorder_interval > 0 && next % cfg.reorder_interval == 0);
-    step(may_fold);
+    step();
     if (last_max_ovl > cfg.health.max_overlap_fraction)
       return {false, "overlap " + fmt(last_max_ovl) + " of the smaller radius exceeds the limit " +
                          fmt(cfg.health.max_overlap_fraction) + " at step " + std::to_string(step_)};
@@ -220,7 +210,6 @@ double Simulation::mean_overlap_fraction() const { return impl_->last_mean_ovl; 
 double Simulation::max_intra_grain_overlap_fraction() const { return impl_->last_max_intra_ovl; }
 std::size_t Simulation::neighbor_rebuilds() const { return impl_->rebuilds; }
 std::size_t Simulation::reorders() const { return impl_->reorders; }
-std::size_t Simulation::folded_steps() const { return impl_->folded; }
 SolverStats Simulation::solver_stats() const { return impl_->solver; }
 std::size_t Simulation::neighbor_pairs() const { return impl_->nl.size(); }
 

@@ -12,15 +12,11 @@
 //      rebuilt; grain_forces.hpp), add springs and gravity, correct.
 //   2 and 3 run in one pass over blocks of grains (fused_step): a grain is corrected right
 //   after its own rows while its data is in cache, or after a barrier when a row of an
-//   earlier thread still needs its predicted state. Inside advance() the pass also predicts
-//   the next step (step 1 of that step is then skipped), unless an observer reads the state
-//   after this step (the last step of the call, a health check, a re-sort) or its overlap
-//   check could fail (fold_safe).
+//   earlier thread still needs its predicted state.
 #pragma once
 
 #include <algorithm>
 #include <cstdint>
-#include <limits>
 #include <memory>
 #include <optional>
 #include <span>
@@ -84,18 +80,6 @@ class SimulationImpl {
   std::vector<double> bx, by, bwx, bwy;  // positions at the last build
   std::uint64_t rebuilds = 0;
   double pred_disp2 = 0.0;  // max squared displacement of the predicted positions since the build
-  bool tracks_displacement() const { return nl_valid && bx.size() == n(); }
-
-  // ---- the folded prediction (step.cpp) ----
-  // The state holds the next step's prediction, made by the last pass (fold_safe); never so
-  // outside advance(), where observers, checkpoints and the books read the corrected state.
-  bool predicted = false;
-  // Largest displacement of a sphere / wall sphere (unit: L) since the positions last_max_ovl
-  // was measured at; infinite when not known. r_min: the smallest sphere or wall radius.
-  double moved_since_measured = std::numeric_limits<double>::infinity();
-  double walls_moved_since_measured = std::numeric_limits<double>::infinity();
-  double r_min = 0.0;
-  std::uint64_t folded = 0;  // steps that folded (diagnostic)
   std::vector<double> pfx, pfy, pft;  // force on the owner per listed pair; pft only with friction
   std::vector<double> pair_meff;      // m_eff of each listed pair (unit: M), set at the list build
   ContactHistory hist;                // only with Cundall-Strack
@@ -127,7 +111,7 @@ class SimulationImpl {
   std::vector<RowSums> blocks;
   std::vector<std::vector<std::uint32_t>> deferred, tile_list;
   // Per thread t: 1 + the largest sphere listed as a partner in the rows of threads before t
-  // (grains from there on never wait), for the list build `wait_end_of` and team size.
+  // (grains from there on never wait), for the list build and team size `wait_end_of`.
   std::vector<std::uint32_t> wait_end;
   std::uint64_t wait_end_of = ~std::uint64_t{0};
 
@@ -161,8 +145,7 @@ class SimulationImpl {
 
   // ---- forces and the step (step.cpp) ----
   void forces();  // pair forces alone (the setup pass)
-  void step(bool may_fold = false);  // may_fold: the caller steps again next, with nothing between
-  bool fold_safe() const;            // this step's overlap check cannot fail
+  void step();
   void implicit_step();  // implicit_step.cpp
   void book_step(bool spring_diss);  // the block sums of the step just taken into the books
   void gather_accelerations(std::vector<double>& ax, std::vector<double>& ay, std::vector<double>& al) const;

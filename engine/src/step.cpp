@@ -1,6 +1,5 @@
-// The step: predictor over all spheres (unless the last pass folded it into its corrections),
-// then the fused pass of pair forces and per-grain gather + correction over blocks of grains,
-// its ordered diagnostic sums; and the setup force pass.
+// The step: predictor over all spheres, then the fused pass of pair forces and per-grain
+// gather + correction over blocks of grains, its ordered diagnostic sums; and the setup force pass.
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -58,9 +57,7 @@ struct CorrPtrs {
   double* DT[4];
   double *X, *Y, *VX, *VY, *TH, *OM;
   const double *IM, *R;
-  double* GD;               // per-grain spring dissipation
-  const double *BX, *BY;    // positions at the last list build (the folded prediction's tracking)
-  bool track;
+  double* GD;  // per-grain spring dissipation
 };
 template <bool kRot>
 CorrPtrs corr_ptrs(SimulationImpl& s) {
@@ -68,7 +65,7 @@ CorrPtrs corr_ptrs(SimulationImpl& s) {
   CorrPtrs c{gather_ptrs(s), step_constants(s.cfg.integrator.scheme, s.cfg.integrator.corrector, s.dt_), s.g(),
              {nullptr, nullptr, nullptr, nullptr}, {nullptr, nullptr, nullptr, nullptr}, {nullptr, nullptr, nullptr, nullptr},
              p.x.data(), p.y.data(), p.vx.data(), p.vy.data(), kRot ? p.th.data() : nullptr, kRot ? p.om.data() : nullptr,
-             p.inv_m.data(), p.r.data(), s.grain_diss.data(), s.bx.data(), s.by.data(), s.tracks_displacement()};
+             p.inv_m.data(), p.r.data(), s.grain_diss.data()};
   for (int k = 0; k < p.nd; ++k) {
     c.DX[k] = p.dx[k].data();
     c.DY[k] = p.dy[k].data();
@@ -77,17 +74,9 @@ CorrPtrs corr_ptrs(SimulationImpl& s) {
   return c;
 }
 
-// Largest squared displacements a pass saw: since the last list build (of the folded
-// prediction, for list_stale) and from the pass's start (the bound of fold_safe).
-struct PassDisp {
-  double since_build = 0.0, in_pass = 0.0;
-};
-
-// Gathers the forces on grain gq (grain_forces.hpp), adds gravity, corrects; with kFold also
-// predicts the next step (the same arithmetic as predict_all, done while the state is in
-// cache: the next step's rows read it only after this step's pass has ended).
-template <class I, bool kRot, bool kSprings, bool kFric, bool kRound, bool kFold>
-[[gnu::always_inline]] inline void correct_grain(const CorrPtrs& p, std::size_t gq, PassDisp& pd) {
+// Gathers the forces on grain gq (grain_forces.hpp), adds gravity, corrects.
+template <class I, bool kRot, bool kSprings, bool kFric, bool kRound>
+[[gnu::always_inline]] inline void correct_grain(const CorrPtrs& p, std::size_t gq) {
   double* __restrict X = p.X;
   double* __restrict Yp = p.Y;
   double* __restrict VX = p.VX;
@@ -100,14 +89,11 @@ template <class I, bool kRot, bool kSprings, bool kFric, bool kRound, bool kFold
   // Local copies: stores through the state pointers could alias doubles of `p`.
   const StepConstants& k = p.k;
   const double gx = p.gg.x, gy = p.gg.y;
-  // Verlet's correction leaves x alone: an unfolded Verlet pass moves nothing.
-  constexpr bool kMoves = kFold || !std::is_same_v<I, VelocityVerlet>;
   double Fx[5], Fy[5], Tq[5];
   const double diss = grain_forces<kFric, kSprings, kRound>(p.g, gq, X, Yp, VX, VY, IM, k.dt, Fx, Fy, Tq);
   if constexpr (kSprings) p.GD[gq] = diss;
   for (std::uint32_t a = 0; a < cnt; ++a) {
     const std::uint32_t s = f + a;
-    const double x0 = X[s], y0 = Yp[s];
     const double ax = Fx[a] * IM[s] + gx, ay = Fy[a] * IM[s] + gy;
     I::correct(X[s], VX[s], p.DX, s, ax, k);
     I::correct(Yp[s], VY[s], p.DY, s, ay, k);
@@ -116,44 +102,18 @@ template <class I, bool kRot, bool kSprings, bool kFric, bool kRound, bool kFold
       const double alpha = kFric ? -2.0 * Tq[a] * IM[s] / p.R[s] : 0.0;
       I::correct(TH[s], OM[s], p.DT, s, alpha, k);
     }
-    if constexpr (kFold) {
-      I::predict(X[s], VX[s], p.DX, s, k);
-      I::predict(Yp[s], VY[s], p.DY, s, k);
-      if constexpr (kRot) I::predict(TH[s], OM[s], p.DT, s, k);
-      if (p.track) {
-        const double ex = X[s] - p.BX[s], ey = Yp[s] - p.BY[s];
-        pd.since_build = std::max(pd.since_build, ex * ex + ey * ey);
-      }
-    }
-    if constexpr (kMoves) {
-      const double ex = X[s] - x0, ey = Yp[s] - y0;
-      pd.in_pass = std::max(pd.in_pass, ex * ex + ey * ey);
-    }
   }
 }
 
-// Grains list[0..count) or, without a list, g0..g0+count-1. The local copies of the
-// pointers and of the maxima cannot be reached through the state pointers, so they stay in
-// registers (a lambda's captures by reference were reloaded after every store: +29
-// instructions and +20 loads a sphere-step, cachegrind).
-template <class I, bool kRot, bool kSprings, bool kFric, bool kRound, bool kFold>
-PassDisp correct_range(const CorrPtrs& p_in, const std::uint32_t* list, std::size_t g0, std::size_t count) {
-  const CorrPtrs p = p_in;
-  PassDisp pd;
-  if (list)
-    for (std::size_t q = 0; q < count; ++q) correct_grain<I, kRot, kSprings, kFric, kRound, kFold>(p, list[q], pd);
-  else
-    for (std::size_t q = 0; q < count; ++q) correct_grain<I, kRot, kSprings, kFric, kRound, kFold>(p, g0 + q, pd);
-  return pd;
-}
-
+// Grains list[0..count) or, without a list, g0..g0+count-1. The local copy of the
+// pointers cannot be reached through the state pointers, so it stays in registers.
 template <class I, bool kRot, bool kSprings, bool kFric, bool kRound>
-void correct_grains(const CorrPtrs& p, bool fold, const std::uint32_t* list, std::size_t g0, std::size_t count,
-                    PassDisp& pd) {
-  const PassDisp d = fold ? correct_range<I, kRot, kSprings, kFric, kRound, true>(p, list, g0, count)
-                          : correct_range<I, kRot, kSprings, kFric, kRound, false>(p, list, g0, count);
-  pd.since_build = std::max(pd.since_build, d.since_build);
-  pd.in_pass = std::max(pd.in_pass, d.in_pass);
+void correct_grains(const CorrPtrs& p_in, const std::uint32_t* list, std::size_t g0, std::size_t count) {
+  const CorrPtrs p = p_in;
+  if (list)
+    for (std::size_t q = 0; q < count; ++q) correct_grain<I, kRot, kSprings, kFric, kRound>(p, list[q]);
+  else
+    for (std::size_t q = 0; q < count; ++q) correct_grain<I, kRot, kSprings, kFric, kRound>(p, g0 + q);
 }
 
 // ---- the fused force + correction pass ----
@@ -190,7 +150,7 @@ std::size_t split_waiting(const GrainInfo* GR, const std::uint32_t* cs, const st
 }
 
 template <class Fr, class Nrm, bool kRot, bool kMoving, class I, bool kSprings, bool kRound>
-void fused_step(SimulationImpl& s, const Fr& fr, const Nrm& nrm, bool fold) {
+void fused_step(SimulationImpl& s, const Fr& fr, const Nrm& nrm) {
   const PairPtrs pp = pair_ptrs<Fr, kRot, kMoving>(s);
   const CorrPtrs cp = corr_ptrs<kRot>(s);
   const double dt = s.dt_;
@@ -208,7 +168,6 @@ void fused_step(SimulationImpl& s, const Fr& fr, const Nrm& nrm, bool fold) {
   const auto N = static_cast<std::uint32_t>(s.n());
   auto& deferred = s.deferred;
   auto& tile_list = s.tile_list;
-  std::array<PassDisp, kMaxTeam> part{};
   // Rows list partners in increasing order, grain partners before walls: the last grain
   // partner of each row bounds the spheres an earlier thread's rows read. Once per list
   // build and team size (the key packs both; rebuild counts stay far below 2^56).
@@ -235,7 +194,6 @@ void fused_step(SimulationImpl& s, const Fr& fr, const Nrm& nrm, bool fold) {
     later.clear();
     std::vector<std::uint32_t>& now = tile_list[t];
     now.resize(kBlockGrains * kTileBlocks);
-    PassDisp pd;
     const std::size_t b0 = NB * t / nt, b1 = NB * (t + 1) / nt;
     if (b0 < b1) {
       // Slots below this belong to rows of earlier threads.
@@ -250,7 +208,7 @@ void fused_step(SimulationImpl& s, const Fr& fr, const Nrm& nrm, bool fold) {
         }
         const std::size_t ga = bt * kBlockGrains, ge = std::min(G, bt1 * kBlockGrains);
         if (t == 0) {  // no earlier rows: nothing waits
-          correct_grains<I, kRot, kSprings, Fr::kActive, kRound>(cp, fold, nullptr, ga, ge - ga, pd);
+          correct_grains<I, kRot, kSprings, Fr::kActive, kRound>(cp, nullptr, ga, ge - ga);
           continue;
         }
         // Only grains below WE[t] can wait; the rest of the tile is corrected as one range.
@@ -258,26 +216,14 @@ void fused_step(SimulationImpl& s, const Fr& fr, const Nrm& nrm, bool fold) {
         while (gc < ge && GR[gc].first_sphere < WE[t]) ++gc;
         if (gc > ga) {
           const std::size_t cnt = split_waiting(GR, cs, ce, slot_lo, ga, gc, now.data(), later);
-          correct_grains<I, kRot, kSprings, Fr::kActive, kRound>(cp, fold, now.data(), 0, cnt, pd);
+          correct_grains<I, kRot, kSprings, Fr::kActive, kRound>(cp, now.data(), 0, cnt);
         }
-        correct_grains<I, kRot, kSprings, Fr::kActive, kRound>(cp, fold, nullptr, gc, ge - gc, pd);
+        correct_grains<I, kRot, kSprings, Fr::kActive, kRound>(cp, nullptr, gc, ge - gc);
       }
     }
     team_barrier(team_nt);
-    correct_grains<I, kRot, kSprings, Fr::kActive, kRound>(cp, fold, later.data(), 0, later.size(), pd);
-    part[t] = pd;
+    correct_grains<I, kRot, kSprings, Fr::kActive, kRound>(cp, later.data(), 0, later.size());
   });
-  // Maxima: order-independent, so the same for every thread count.
-  PassDisp all;
-  for (const PassDisp& d : part) {
-    all.since_build = std::max(all.since_build, d.since_build);
-    all.in_pass = std::max(all.in_pass, d.in_pass);
-  }
-  s.moved_since_measured = std::sqrt(all.in_pass);
-  s.walls_moved_since_measured = 0.0;
-  s.predicted = fold;
-  s.folded += fold ? 1 : 0;
-  if (fold) s.pred_disp2 = cp.track ? all.since_build : std::numeric_limits<double>::infinity();
 }
 
 template <class I, bool kRot>
@@ -299,21 +245,19 @@ void predict_all(SimulationImpl& s) {
   double* __restrict VY = ps.vy.data();
   double* __restrict TH = kRot ? ps.th.data() : nullptr;
   double* __restrict OM = kRot ? ps.om.data() : nullptr;
-  const bool track = s.tracks_displacement();
+  const bool track = s.nl_valid && s.bx.size() == s.n();
   const double* BX = s.bx.data();
   const double* BY = s.by.data();
-  // Per thread: a contiguous range, its largest displacements (since the list build, and by
-  // this prediction); max is order-independent.
-  std::array<double, kMaxTeam> part{}, moved{};
+  // Per thread: a contiguous range, its largest displacement; max is order-independent.
+  std::array<double, kMaxTeam> part{};
   const int T = N > 4096 ? std::min(s.threads(), kMaxTeam) : 1;
   on_team(T, [&, k](int t, int nt) {
     // k by value: each thread's own copy of the constants; the shared one is reached through
     // a pointer that the stores through X, VX, ... could alias, so it was reloaded per sphere.
     const std::int64_t lo = N * t / nt, hi = N * (t + 1) / nt;
-    double d2max = 0.0, m2max = 0.0;
+    double d2max = 0.0;
     for (std::int64_t i = lo; i < hi; ++i) {
       const auto q = static_cast<std::size_t>(i);
-      const double x0 = X[q], y0 = Yp[q];
       I::predict(X[q], VX[q], DX, q, k);
       I::predict(Yp[q], VY[q], DY, q, k);
       if constexpr (kRot) I::predict(TH[q], OM[q], DT, q, k);
@@ -321,30 +265,20 @@ void predict_all(SimulationImpl& s) {
         const double ex = X[q] - BX[q], ey = Yp[q] - BY[q];
         d2max = std::max(d2max, ex * ex + ey * ey);
       }
-      const double mx = X[q] - x0, my = Yp[q] - y0;
-      m2max = std::max(m2max, mx * mx + my * my);
     }
     part[static_cast<std::size_t>(t)] = d2max;
-    moved[static_cast<std::size_t>(t)] = m2max;
   });
-  double d2max = 0.0, m2max = 0.0;
+  double d2max = 0.0;
   for (double v : part) d2max = std::max(d2max, v);
-  for (double v : moved) m2max = std::max(m2max, v);
   s.pred_disp2 = track ? d2max : std::numeric_limits<double>::infinity();
-  s.moved_since_measured += std::sqrt(m2max);
 }
 
 template <class I>
-void step_with(SimulationImpl& s, bool may_fold) {
-  // The last pass folded this step's prediction into its correction (fold below).
-  if (!s.predicted) {
-    if (s.rotation()) predict_all<I, true>(s);
-    else predict_all<I, false>(s);
-  }
-  s.predicted = false;
-  if (s.moving()) s.walls_moved_since_measured += s.walls.advance(s.dt_);
+void step_with(SimulationImpl& s) {
+  if (s.rotation()) predict_all<I, true>(s);
+  else predict_all<I, false>(s);
+  if (s.moving()) s.walls.advance(s.dt_);
   if (s.list_stale()) s.rebuild_list();
-  const bool fold = may_fold && s.fold_safe();
   const bool spr = s.cfg.effects.springs;
   if (spr) s.grain_diss.resize(s.ps.grains.size());
   // Scenes of round grains alone take a loop with no test for pairs inside a grain (fewer
@@ -355,9 +289,9 @@ void step_with(SimulationImpl& s, bool may_fold) {
     using Nrm = std::decay_t<decltype(nrm)>;
     with_flags(s.rotation(), s.moving(), [&](auto rot, auto mov) {
       constexpr bool kR = decltype(rot)::value, kM = decltype(mov)::value;
-      if (shape == 0) fused_step<Fr, Nrm, kR, kM, I, true, false>(s, fr, nrm, fold);
-      else if (shape == 1) fused_step<Fr, Nrm, kR, kM, I, false, true>(s, fr, nrm, fold);
-      else fused_step<Fr, Nrm, kR, kM, I, false, false>(s, fr, nrm, fold);
+      if (shape == 0) fused_step<Fr, Nrm, kR, kM, I, true, false>(s, fr, nrm);
+      else if (shape == 1) fused_step<Fr, Nrm, kR, kM, I, false, true>(s, fr, nrm);
+      else fused_step<Fr, Nrm, kR, kM, I, false, false>(s, fr, nrm);
     });
   });
   s.book_step(spr);
@@ -390,20 +324,9 @@ void SimulationImpl::book_step(bool spring_diss) {
   ++step_;
 }
 
-void SimulationImpl::step(bool may_fold) {
+void SimulationImpl::step() {
   if (cfg.integrator.scheme == Scheme::implicit_damping) return implicit_step();
-  with_scheme(cfg.integrator.scheme, [&](auto integrator) { step_with<decltype(integrator)>(*this, may_fold); });
-}
-
-// A step may leave the next step's prediction in the state only when its own overlap check
-// cannot fail (the caller then returns with the state it reached). Every pair's overlap grows
-// by at most the displacements of its two bodies since the overlaps of last_max_ovl were
-// measured, and the fraction divides it by the smaller radius, at least r_min.
-bool SimulationImpl::fold_safe() const {
-  if (!(r_min > 0.0)) return false;
-  const double grow = std::max(2.0 * moved_since_measured, moved_since_measured + walls_moved_since_measured);
-  // 1e-9: far above the rounding of the computed overlaps (a few ulps of the radii).
-  return last_max_ovl + grow / r_min + 1e-9 < cfg.health.max_overlap_fraction;
+  with_scheme(cfg.integrator.scheme, [&](auto integrator) { step_with<decltype(integrator)>(*this); });
 }
 
 // The pair forces alone (the setup force pass of prepare()): slots and max overlap.

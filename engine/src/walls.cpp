@@ -2,7 +2,6 @@
 // rotation of each set of wall spheres about its centre.
 #include "walls.hpp"
 
-#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
@@ -77,19 +76,11 @@ std::size_t Walls::add_sphere(Vec2 p, double radius, int motion) {
   return wx.size() - 1;
 }
 
-double Walls::advance(double dt) {
-  double d2 = 0.0;
+void Walls::advance(double dt) {
   for (std::size_t q = 0; q < motions.size(); ++q) {
     motion_phi[q] += motions[q].omega * dt;
-    const double c = std::cos(motion_phi[q]), s = std::sin(motion_phi[q]);
-    for (std::size_t w = 0; w < wx.size(); ++w) {
-      if (wmotion[w] != static_cast<std::int32_t>(q)) continue;
-      const double x0 = wx[w], y0 = wy[w];
-      place_one(w, motions[q], c, s);
-      d2 = std::max(d2, (wx[w] - x0) * (wx[w] - x0) + (wy[w] - y0) * (wy[w] - y0));
-    }
+    place(static_cast<int>(q));
   }
-  return std::sqrt(d2);
 }
 
 }  // namespace granular::engine

@@ -27,9 +27,8 @@ struct Walls {
   void place(int motion);
   /// Places sphere w of a motion turned by the angle of cosine c and sine s (and its velocity).
   void place_one(std::size_t w, const WallMotion& mo, double c, double s);
-  /// Turns every motion by omega dt and places its spheres; the largest distance a wall
-  /// sphere moved (unit: L).
-  double advance(double dt);
+  /// Turns every motion by omega dt and places its spheres.
+  void advance(double dt);
 };
 
 }  // namespace granular::engine

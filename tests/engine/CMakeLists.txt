@@ -16,7 +16,6 @@ add_executable(engine_tests
   test_hertz.cpp
   test_literal_damping.cpp
   test_implicit.cpp
-  test_fold.cpp
 )
 target_link_libraries(engine_tests PRIVATE granular::engine granular::options GTest::gtest_main)
 # Checkpoints of an earlier engine, loaded by test_checkpoint_fixture.cpp.

@@ -251,7 +251,6 @@ class Simulation {
   void set_threads(int threads);
   std::size_t neighbor_rebuilds() const;  ///< Verlet-list rebuilds so far (diagnostic)
   std::size_t reorders() const;           ///< renumberings by reorder_interval in this object (diagnostic; not checkpointed)
-  std::size_t folded_steps() const;       ///< steps whose pass also predicted the next one (diagnostic; not checkpointed)
   std::size_t neighbor_pairs() const;     ///< pairs in the current Verlet list (diagnostic)
   SolverStats solver_stats() const;       ///< implicit_damping's solver work (diagnostic)
 
