@@ -36,7 +36,9 @@ for _ in $(seq 1200); do
   kill -0 "$first" 2>/dev/null || { cat "$dir/first.log" >&2; fail "the first reproduce ended before its third run"; }
   sleep 0.1
 done
-kill -9 "$first"; wait "$first" 2>/dev/null || true
+# On an idle machine the smoke plan can finish between two polls: then there is nothing to
+# kill, and the rerun below finds every run done.
+kill -9 "$first" 2>/dev/null || true; wait "$first" 2>/dev/null || true
 runs() { curl -sf "$URL_d/runs?page_size=500" | jq -c '[.runs[] | {id, status}]'; }
 done_at_kill=$(runs | jq '[.[] | select(.status == "succeeded")] | length')
 [ "$(runs | jq length)" = 6 ] || fail "the first reproduce submitted $(runs | jq length) runs, wanted 6"
