@@ -391,18 +391,23 @@ TEST(ImplicitDamping, ContactOnsetLeavesNoOverlapTheDashpotWouldHaveStopped) {
   EXPECT_NEAR(imp, ref, 0.1 * ref) << "implicit " << imp << " verlet " << ref;
 }
 
-// One unit disk (R = 1, rho = 1, the paper's material, Haff-Werner friction, rotation) set at
-// (0, -4.9) into a ring of wall disks (R = 6, r_w = 0.5) turning at Omega = 0.2: the ring
-// carries it; its largest overlap (fraction of r_w) at t = 3 T, still creeping towards its
-// static value over gamma m / Y = 4.7 T.
-double overlap_on_turning_ring(Scheme scheme, double safety) {
+// Haff-Werner disks with rotation beside a turning wall: the setting of the two ring tests below.
+SimulationConfig turning_wall_config(Scheme scheme, double safety) {
   SimulationConfig c;
   c.integrator.scheme = scheme;
   c.integrator.safety = safety;
   c.effects.friction = FrictionModel::haff_werner;
   c.effects.rotation = true;
   c.effects.moving_walls = true;
-  Simulation s(c);
+  return c;
+}
+
+// One unit disk (R = 1, rho = 1, the paper's material, Haff-Werner friction, rotation) set at
+// (0, -4.9) into a ring of wall disks (R = 6, r_w = 0.5) turning at Omega = 0.2: the ring
+// carries it; its largest overlap (fraction of r_w) at t = 3 T, still creeping towards its
+// static value over gamma m / Y = 4.7 T.
+double overlap_on_turning_ring(Scheme scheme, double safety) {
+  Simulation s(turning_wall_config(scheme, safety));
   const int motion = s.add_wall_motion({{0.0, 0.0}, 0.2});
   add_ring(s, {0.0, 0.0}, 6.0, 0.5, motion);
   s.add_sphere_grain({0.0, -4.9}, {0.0, 0.0}, 1.0, 1.0);
@@ -457,13 +462,7 @@ TEST(ImplicitDamping, SpeculativeDashpotSameOnOneAndTwoThreads) {
 // a ring of wall disks (R = 8, r_w = 0.4) turning at Omega = 0.5: the ring carries them up and
 // wedges them. Largest overlap over 5 T (fraction of the smaller radius).
 double wedged_in_turning_ring(Scheme scheme, double safety) {
-  SimulationConfig c;
-  c.integrator.scheme = scheme;
-  c.integrator.safety = safety;
-  c.effects.friction = FrictionModel::haff_werner;
-  c.effects.rotation = true;
-  c.effects.moving_walls = true;
-  Simulation s(c);
+  Simulation s(turning_wall_config(scheme, safety));
   const int motion = s.add_wall_motion({{0.0, 0.0}, 0.5});
   add_ring(s, {0.0, 0.0}, 8.0, 0.4, motion);
   std::mt19937_64 rng(5);
