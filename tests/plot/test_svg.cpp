@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <limits>
 #include <string>
 #include <utility>
@@ -86,6 +87,13 @@ TEST(Svg, LogAxesSkipNonPositiveValues) {
 
 TEST(Svg, EmptyPlotIsWellFormed) {
   EXPECT_TRUE(well_formed(render_plot(PlotSpec{})));
+  // An empty frame says that it has no data (a report's part not run drew a blank frame
+  // with a legend), and a plot with data does not.
+  PlotSpec p;
+  p.series.push_back({"not run", {}, {}, {}, true});
+  EXPECT_NE(render_plot(p).find(">no data</text>"), std::string::npos);
+  p.series.push_back({"run", {1}, {2}, {}, true});
+  EXPECT_EQ(render_plot(p).find(">no data</text>"), std::string::npos);
 }
 
 TEST(Svg, SnapshotDrawsEveryDisk) {
@@ -189,6 +197,71 @@ TEST(Svg, LegendMakesRoomWhenEveryCornerHoldsData) {
     ++markers;
   }
   EXPECT_EQ(markers, 7);
+}
+
+namespace {
+/// The legend box (x, y, width, height): the last rect, the only one with a fill-opacity.
+std::vector<double> legend_box(const std::string& svg) {
+  const std::size_t at = svg.rfind("<rect x=\"");
+  const std::string rect = svg.substr(at, svg.find('>', at) - at);
+  auto attr = [&](const char* name) { return std::stod(rect.substr(rect.find(std::string(" ") + name + "=\"") + std::strlen(name) + 3)); };
+  return {attr("x"), attr("y"), attr("width"), attr("height")};
+}
+/// The centres of the data markers (circles drawn before the legend box).
+std::vector<std::pair<double, double>> marker_centres(const std::string& svg) {
+  std::vector<std::pair<double, double>> c;
+  const std::size_t legend = svg.rfind("<rect x=\"");
+  for (std::size_t at = svg.find("<circle cx=\""); at != std::string::npos && at < legend; at = svg.find("<circle cx=\"", at + 1))
+    c.emplace_back(std::stod(svg.substr(at + 12)), std::stod(svg.substr(svg.find("cy=\"", at) + 4)));
+  return c;
+}
+}  // namespace
+
+TEST(Svg, LegendHidesNoMarkerWhenOneCornerIsCrowded) {
+  // Markers crowd the top right (a 10 x 10 grid over its quarter) and one sits in each other
+  // corner, and the legend has 16 entries (264 px of a 344 px frame): every corner hides a
+  // point, and room above the data (the writer's old way, at most 60 % of the height) hid
+  // some of the crowd. The legend now goes outside the frame: no marker's centre in its box.
+  PlotSpec p;
+  Series crowd{"crowd", {}, {}, {}, true};
+  for (int i = 0; i < 10; ++i)
+    for (int j = 0; j < 10; ++j) crowd.x.push_back(5.0 + 0.5 * i), crowd.y.push_back(5.0 + 0.5 * j);
+  p.series.push_back(crowd);
+  p.series.push_back({"corners", {0, 0, 10}, {0, 10, 0}, {}, true});
+  for (int k = 0; k < 14; ++k) p.series.push_back({"entry " + std::to_string(k), {}, {}, {}, false});
+  const auto svg = render_plot(p);
+  EXPECT_TRUE(well_formed(svg));
+  const auto b = legend_box(svg);
+  const auto centres = marker_centres(svg);
+  EXPECT_EQ(centres.size(), 103u);
+  for (const auto& [cx, cy] : centres)
+    EXPECT_FALSE(cx >= b[0] && cx <= b[0] + b[2] && cy >= b[1] && cy <= b[1] + b[3]) << "marker at " << cx << ", " << cy;
+  // Outside the frame and inside the document.
+  EXPECT_GE(b[0] + b[2], 0.0);
+  EXPECT_LE(b[0] + b[2], p.width);
+  EXPECT_LE(b[1] + b[3], p.height);
+}
+
+TEST(Svg, LegendKeepsClearOfMarkersOnItsEdge) {
+  // Fig. 3 of the standard study: three points at the highest Omega, 4 px left of the
+  // top-right box, were half hidden (their centres just outside it) while the top left was
+  // free. A marker's half-size (4.5 px) around the box counts: the legend takes the top left.
+  PlotSpec p{"Theta(Omega)", "Omega (1/T)", "Theta (deg)", {}, true, false, 760, 460};
+  const std::vector<double> om = {0.0036, 0.0072, 0.0144, 0.0288, 0.0577, 0.1154};
+  const double th[3][6] = {{27.64, 27.11, 28.63, 28.97, 31.36, 34.46},
+                           {26.03, 27.33, 28.49, 29.81, 31.70, 36.52},
+                           {27.87, 28.58, 29.06, 30.00, 30.76, 36.28}};
+  const char* names[] = {"composite", "spheres, Haff-Werner", "spheres, Cundall-Strack"};
+  for (int k = 0; k < 3; ++k) {
+    p.series.push_back({names[k], om, std::vector<double>(th[k], th[k] + 6), {}, true});
+    p.series.push_back({"fit: m not determined", {}, {}, {}, false});
+  }
+  const auto svg = render_plot(p);
+  const auto b = legend_box(svg);
+  for (const auto& [cx, cy] : marker_centres(svg))
+    EXPECT_FALSE(cx >= b[0] - 4.5 && cx <= b[0] + b[2] + 4.5 && cy >= b[1] - 4.5 && cy <= b[1] + b[3] + 4.5)
+        << "marker at " << cx << ", " << cy;
+  EXPECT_LT(b[0], p.width / 2.0);
 }
 
 TEST(Svg, SeriesCanShareAColour) {

@@ -8,6 +8,7 @@
 #include <limits>
 #include <sstream>
 #include <string_view>
+#include <tuple>
 #include <utility>
 
 namespace granular::plot {
@@ -54,7 +55,9 @@ const char* colour_of(const Series& s, std::size_t position) {
   return kColours[k % std::size(kColours)];
 }
 
-const char* dash(const Series& s) { return s.dashed ? " stroke-dasharray=\"6,4\"" : ""; }
+const char* dash(const Series& s) {
+  return s.dashed ? " stroke-dasharray=\"6,4\"" : s.dotted ? " stroke-dasharray=\"1.5,3\"" : "";
+}
 
 bool draws_line(const Series& s) { return !s.markers || s.joined; }
 
@@ -160,17 +163,65 @@ namespace {
 
 struct Rendered {
   std::string svg;
-  std::size_t hidden = 0;   ///< drawn points and line samples under the legend
-  double legend_height = 0;  ///< with its inset (px)
-  double plot_height = 1;    ///< of the plot area (px)
+  std::size_t hidden = 0;  ///< drawn points, bar and line samples under the legend (with its margin)
+  bool fits = true;        ///< beside the frame: the legend is no taller than the document
 };
 
-/// The plot with `headroom` (a fraction of the plot area's height) left free above the
-/// data, for a legend that would otherwise hide some of it.
-Rendered render_with(const PlotSpec& spec, double headroom) {
+/// Where the legend goes: in one of the frame's corners, or outside it, right of or below
+/// a frame shrunk to make room.
+enum class Place { corner, right, below };
+
+/// The legend's labels wrapped into lines of at most max_chars characters, and its box size.
+struct LegendLayout {
+  std::vector<std::vector<std::string>> lines;  ///< per series (empty for an unlabelled one)
+  double width = 0, height = 0;                 ///< of the box (px); 0 when nothing is labelled
+};
+
+LegendLayout legend_layout(const PlotSpec& spec, double max_width) {
+  LegendLayout l;
+  const auto max_chars = static_cast<std::size_t>(std::max(8.0, (max_width - 36) / 7.0));
+  l.lines.resize(spec.series.size());
+  std::size_t longest = 0, line_count = 0;
+  for (std::size_t k = 0; k < spec.series.size(); ++k) {
+    if (spec.series[k].label.empty()) continue;
+    l.lines[k] = wrap_label(spec.series[k].label, max_chars);
+    for (const auto& line : l.lines[k]) longest = std::max(longest, display_width(line)), ++line_count;
+  }
+  if (line_count > 0) {
+    l.width = std::min(36 + 7.0 * static_cast<double>(longest), max_width);
+    l.height = 16.0 * static_cast<double>(line_count) + 8;
+  }
+  return l;
+}
+
+/// The plot with its legend at `place`: in a corner, the one whose box (with a margin of a
+/// marker's size) covers the fewest drawn points, error-bar and line samples (the first
+/// free one of top right, top left, bottom right, bottom left); outside, beside or under a
+/// frame made smaller by the legend's size (the document grows only when the frame would
+/// keep less than half its height; beside it, `fits` says whether the legend fits the height).
+Rendered render_with(const PlotSpec& spec, Place place) {
   Rendered out;
-  const double W = std::max(200, spec.width), H = std::max(150, spec.height);
-  const double ml = 78, mr = 20, mt = 40, mb = 56;
+  const double W = std::max(200, spec.width);
+  double H = std::max(150, spec.height);
+  const double ml = 78, mr = 20, mt = 40, mb = 56, inset = 6, gap = 10;
+  double pw = W - ml - mr, ph = H - mt - mb;
+  LegendLayout legend;
+  double lx0 = 0, ly0 = 0;  // the legend box's corner when outside the frame
+  if (place == Place::corner) {
+    legend = legend_layout(spec, pw - 2 * inset);
+  } else if (place == Place::right) {
+    legend = legend_layout(spec, 0.4 * pw);
+    pw -= legend.width + gap;
+    lx0 = ml + pw + gap, ly0 = mt;
+    out.fits = mt + legend.height + inset <= H;
+  } else {
+    legend = legend_layout(spec, pw);
+    const double keep = std::max(ph - legend.height - gap, 0.5 * ph);
+    H += keep - (ph - legend.height - gap);
+    ph = keep;
+    lx0 = ml, ly0 = mt + ph + mb;
+  }
+  const double x_label_y = mt + ph + mb - 14;
   Axis ax{spec.log_x}, ay{spec.log_y};
   double xlo = std::numeric_limits<double>::infinity(), xhi = -xlo, ylo = xlo, yhi = -xlo;
   for (const auto& s : spec.series)
@@ -181,16 +232,11 @@ Rendered render_with(const PlotSpec& spec, double headroom) {
       const double y0 = ay.valid(s.y[i] - e) ? s.y[i] - e : s.y[i];
       ylo = std::min(ylo, y0), yhi = std::max(yhi, s.y[i] + e);
     }
+  const bool no_data = !(xlo <= xhi);
   fit_range(ax, xlo, xhi);
   fit_range(ay, ylo, yhi);
-  if (headroom > 0 && headroom < 1) {  // the data keep the lower 1 - headroom of the height
-    const double span = (ay.hi - ay.lo) / (1.0 - headroom);
-    ay.hi = ay.lo + span;
-  }
-  const double pw = W - ml - mr, ph = H - mt - mb;
   auto px = [&](double v) { return ml + (ax.to(v) - ax.lo) / (ax.hi - ax.lo) * pw; };
   auto py = [&](double v) { return mt + ph - (ay.to(v) - ay.lo) / (ay.hi - ay.lo) * ph; };
-
   std::ostringstream o;
   o << "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n"
     << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << num(W) << "\" height=\"" << num(H)
@@ -217,7 +263,7 @@ Rendered render_with(const PlotSpec& spec, double headroom) {
       << "\" y2=\"" << num(Y) << "\" stroke=\"black\"/>\n<text x=\"" << num(ml - 8) << "\" y=\"" << num(Y + 4)
       << "\" text-anchor=\"end\">" << esc(tick_label(v)) << "</text>\n";
   }
-  o << "<text x=\"" << num(ml + pw / 2) << "\" y=\"" << num(H - 14) << "\" text-anchor=\"middle\">"
+  o << "<text x=\"" << num(ml + pw / 2) << "\" y=\"" << num(x_label_y) << "\" text-anchor=\"middle\">"
     << esc(spec.x_label) << "</text>\n";
   o << "<text transform=\"translate(18," << num(mt + ph / 2) << ") rotate(-90)\" text-anchor=\"middle\">"
     << esc(spec.y_label) << "</text>\n";
@@ -261,31 +307,17 @@ Rendered render_with(const PlotSpec& spec, double headroom) {
     }
   }
   o << "</svg>\n";
-  // Legend inside the plot area, sized to its longest label, in the corner that hides the
-  // fewest drawn points (top right when several are equally free), on a translucent box.
-  // Labels longer than the box can hold are wrapped at spaces into lines (a word longer
-  // than a line is cut), so the text stays inside the frame however long the label.
-  const double inset = 6;
-  const auto max_chars = static_cast<std::size_t>(std::max(8.0, (pw - 2 * inset - 36) / 7.0));
-  std::vector<std::vector<std::string>> lines(spec.series.size());
-  std::size_t labelled = 0, longest = 0, line_count = 0;
-  for (std::size_t k = 0; k < spec.series.size(); ++k) {
-    const auto& label = spec.series[k].label;
-    if (label.empty()) continue;
-    ++labelled;
-    lines[k] = wrap_label(label, max_chars);
-    for (const auto& l : lines[k]) longest = std::max(longest, display_width(l)), ++line_count;
-  }
-  if (labelled > 0) {
-    const double lw = std::min(36 + 7.0 * static_cast<double>(longest), pw - 2 * inset);
-    const double lh = 16.0 * static_cast<double>(line_count) + 8;
-    const std::pair<double, double> corners[] = {{ml + pw - inset - lw, mt + inset},
-                                                 {ml + inset, mt + inset},
-                                                 {ml + pw - inset - lw, mt + ph - inset - lh},
-                                                 {ml + inset, mt + ph - inset - lh}};
+  if (no_data)  // an empty frame is not a result: say so (e.g. a part that was not run)
+    o << "<text x=\"" << num(ml + pw / 2) << "\" y=\"" << num(mt + ph / 2) << "\" text-anchor=\"middle\" fill=\"#808080\">no data</text>\n";
+  if (legend.height > 0) {
+    const double lw = legend.width, lh = legend.height;
     auto hidden = [&](double bx, double by) {
       std::size_t count = 0;
-      auto inside = [&](double X, double Y) { return X >= bx && X <= bx + lw && Y >= by && Y <= by + lh; };
+      // A marker's half-size (4.5 px) around the box: a point on its edge is half hidden.
+      constexpr double margin = 5.0;
+      auto inside = [&](double X, double Y) {
+        return X >= bx - margin && X <= bx + lw + margin && Y >= by - margin && Y <= by + lh + margin;
+      };
       for (const auto& s : spec.series) {
         const std::size_t n = std::min(s.x.size(), s.y.size());
         bool have_prev = false;
@@ -317,13 +349,21 @@ Rendered render_with(const PlotSpec& spec, double headroom) {
       }
       return count;
     };
-    auto [bx, by] = corners[0];
-    std::size_t best = hidden(bx, by);
-    for (const auto& [cx, cy] : corners) {
-      const std::size_t h = hidden(cx, cy);
-      if (h < best) best = h, bx = cx, by = cy;
+    double bx = lx0, by = ly0;
+    if (place == Place::corner) {
+      const std::pair<double, double> corners[] = {{ml + pw - inset - lw, mt + inset},
+                                                   {ml + inset, mt + inset},
+                                                   {ml + pw - inset - lw, mt + ph - inset - lh},
+                                                   {ml + inset, mt + ph - inset - lh}};
+      std::tie(bx, by) = corners[0];
+      std::size_t best = hidden(bx, by);
+      for (const auto& [cx, cy] : corners) {
+        if (best == 0) break;
+        const std::size_t h = hidden(cx, cy);
+        if (h < best) best = h, bx = cx, by = cy;
+      }
+      out.hidden = best;
     }
-    out.hidden = best, out.legend_height = lh + 2 * inset;
     o << "<rect x=\"" << num(bx) << "\" y=\"" << num(by) << "\" width=\"" << num(lw) << "\" height=\"" << num(lh)
       << "\" fill=\"white\" fill-opacity=\"0.85\" stroke=\"#c0c0c0\"/>\n";
     double ly = by + 18;
@@ -336,7 +376,7 @@ Rendered render_with(const PlotSpec& spec, double headroom) {
         o << "<line x1=\"" << num(lx) << "\" y1=\"" << num(ly - 4) << "\" x2=\"" << num(lx + 20) << "\" y2=\""
           << num(ly - 4) << "\" stroke=\"" << colour << "\" stroke-width=\"2\"" << dash(s) << "/>\n";
       if (s.markers) marker(o, s.shape, lx + 10, ly - 4, colour);
-      for (const auto& l : lines[k]) {
+      for (const auto& l : legend.lines[k]) {
         o << "<text x=\"" << num(lx + 26) << "\" y=\"" << num(ly) << "\">" << esc(l) << "</text>\n";
         ly += 16;
       }
@@ -344,20 +384,18 @@ Rendered render_with(const PlotSpec& spec, double headroom) {
   }
   o << "</svg>\n";
   out.svg = o.str();
-  out.plot_height = ph;
   return out;
 }
 
 }  // namespace
 
 std::string render_plot(const PlotSpec& spec) {
-  Rendered r = render_with(spec, 0.0);
-  // A legend that hides data in every corner: make room for it above the data.
-  if (r.hidden > 0) {
-    Rendered roomy = render_with(spec, std::min(0.6, r.legend_height / r.plot_height));
-    if (roomy.hidden < r.hidden) r = std::move(roomy);
-  }
-  return r.svg;
+  Rendered r = render_with(spec, Place::corner);
+  if (r.hidden == 0) return r.svg;
+  // Every corner hides data: the legend goes outside, beside the frame when it fits in 40 %
+  // of the width without making the document taller, else under it.
+  Rendered right = render_with(spec, Place::right);
+  return right.fits ? right.svg : render_with(spec, Place::below).svg;
 }
 
 std::string render_snapshot(const Disks& f, const std::string& title) {

@@ -71,12 +71,15 @@ std::vector<double> samples_of(const RunOutput& r, const std::string& name, std:
 void write_snapshots(const Runs& runs, double omega0, const std::filesystem::path& out) {
   for (const auto& r : runs.all) {
     if (r.params.seed != 1 || r.final_frame.x.empty()) continue;
-    std::string name;
-    if (r.tag == "theta_omega" && drum_spec(r.params).omega == omega0) name = "snapshot_drum_" + model_label(r.params) + ".svg";
-    if (r.tag == "heap_growth") name = "snapshot_heap_" + model_label(r.params) + ".svg";
-    if (r.tag == "heap_platform") name = "snapshot_platform_" + model_label(r.params) + ".svg";
+    std::string name, what;  // the file, and its title: what the frame shows
+    if (r.tag == "theta_omega" && drum_spec(r.params).omega == omega0)
+      name = "snapshot_drum_", what = "drum, Omega = " + f3(omega0, 5) + " 1/T";
+    if (r.tag == "heap_growth") name = "snapshot_heap_", what = "heap on an unbounded plane";
+    if (r.tag == "heap_platform") name = "snapshot_platform_", what = "heap on a platform";
+    if (name.empty()) continue;
     const auto& f = r.final_frame;
-    if (!name.empty()) write_file(out / name, plot::render_snapshot({f.t, f.x, f.y, f.radius, f.grain}, name));
+    const std::string title = what + ", " + model_label(r.params) + ", seed 1, last frame (walls grey)";
+    write_file(out / (name + model_label(r.params) + ".svg"), plot::render_snapshot({f.t, f.x, f.y, f.radius, f.grain}, title));
   }
 }
 

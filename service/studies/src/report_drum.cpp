@@ -5,6 +5,7 @@
 #include <map>
 #include <tuple>
 #include <numbers>
+#include <set>
 #include <sstream>
 
 #include "drum/drum.hpp"
@@ -25,10 +26,11 @@ constexpr double kDeg = 180.0 / std::numbers::pi;
 struct DrumModel {
   const char* label;
   const char* name;
+  plot::Marker shape;  ///< as in the Xi map, so that the models stay apart in grey print
 };
-constexpr DrumModel kDrumModels[] = {{"composite", "composite"},
-                                     {"sphere_haff_werner", "spheres, Haff-Werner"},
-                                     {"sphere_cundall_strack", "spheres, Cundall-Strack"}};
+constexpr DrumModel kDrumModels[] = {{"composite", "composite", plot::Marker::triangle},
+                                     {"sphere_haff_werner", "spheres, Haff-Werner", plot::Marker::circle},
+                                     {"sphere_cundall_strack", "spheres, Cundall-Strack", plot::Marker::square}};
 
 std::vector<const RunOutput*> select_label(const Runs& runs, const std::string& tag, const std::string& label) {
   std::vector<const RunOutput*> v;
@@ -111,7 +113,7 @@ void theta_omega_figure(const DrumFindings& f, const std::filesystem::path& out)
     const auto& sw = *sweeps[k];
     if (sw.points.empty()) continue;
     Series s{kDrumModels[k].name, {}, {}, {}, true};
-    s.colour = k;
+    s.colour = k, s.shape = kDrumModels[k].shape;
     for (const auto& p : sw.points) {
       s.x.push_back(p.x), s.y.push_back(p.y.mean), s.y_err.push_back(seed_error(p.y));
       to_csv << kDrumModels[k].label << ',' << p.x << ',' << p.y.mean << ',' << csv_error(p.y.sd, p.y.n) << ','
@@ -142,7 +144,11 @@ void theta_omega_figure(const DrumFindings& f, const std::filesystem::path& out)
 /// gamma_s at once, so points are drawn as one line per (law, mu, Omega) through its gamma_s
 /// values in Xi order: colour per (law, mu), marker per law, line style per Omega. Composite
 /// grains have no gamma_s and so no Xi: they are drawn as horizontal references per Omega.
-void xi_map_figure(const Runs& runs, const std::filesystem::path& out) {
+/// Only the Xi map's own Omegas and Omega_0 are drawn (Theta(Omega)'s other Omegas added a
+/// legend entry each, and the legend covered the plot); xi_map.csv has every Omega.
+void xi_map_figure(const Runs& runs, double om0, const std::filesystem::path& out) {
+  std::set<double> drawn{om0};
+  for (const auto* r : runs.select("xi_map")) drawn.insert(drum_spec(r->params).omega);
   struct Law {
     const char* label;
     const char* name;
@@ -173,7 +179,7 @@ void xi_map_figure(const Runs& runs, const std::filesystem::path& out) {
   for (const auto& law : kLaws) {
     groups.emplace_back(&law, collect(law.label));
     for (const auto& [mo, cells] : groups.back().second)
-      if (cells.size() > 1) dashed_at.emplace(mo.second, false);
+      if (cells.size() > 1 && drawn.count(mo.second)) dashed_at.emplace(mo.second, false);
   }
   bool first = true;
   for (auto& [om, d] : dashed_at) d = !first, first = false;
@@ -199,14 +205,16 @@ void xi_map_figure(const Runs& runs, const std::filesystem::path& out) {
         csv << law->label << ',' << mu << ',' << om << ',' << gs << ',' << cell.first << ',' << m.mean << ','
             << csv_error(m.sem, m.n) << ',' << m.n << ',' << csv_error(m.sd, m.n) << '\n';
       }
+      if (!drawn.count(om)) continue;
       std::sort(pts.begin(), pts.end(), [](const auto& p, const auto& q) { return p.first < q.first; });
       for (const auto& [x, m] : pts) {
         s.x.push_back(x), s.y.push_back(m.mean), s.y_err.push_back(seed_error(m));
         xlo = std::min(xlo, x), xhi = std::max(xhi, x);
       }
-      // One legend entry per (law, mu); a lone point (no line) names its Omega.
-      if (!labelled[mu]) s.label = std::string(law->name) + ", mu = " + f3(mu, 2), labelled[mu] = true;
-      if (!s.joined) s.label = std::string(law->name) + ", mu = " + f3(mu, 2) + ", Omega = " + f3(om, 4) + " 1/T";
+      // One legend entry per (law, mu); lone points (one gamma_s) say so.
+      if (!labelled[mu])
+        s.label = std::string(law->name) + ", mu = " + f3(mu, 2) + (s.joined ? "" : " (one gamma_s: a point per Omega)"),
+        labelled[mu] = true;
       fig.series.push_back(s);
     }
   }
@@ -221,14 +229,17 @@ void xi_map_figure(const Runs& runs, const std::filesystem::path& out) {
   for (const char* tag : {"theta_omega", "xi_map"})
     for (const auto* r : select_label(runs, tag, "composite"))
       if (r->error.empty() && std::isfinite(r->get("theta_mean_deg"))) comp[drum_spec(r->params).omega].push_back(r->get("theta_mean_deg"));
-  int ck = 0;
   for (const auto& [om, v] : comp) {
     const auto m = mean_sd(v);
     csv << "composite,," << om << ",,," << m.mean << ',' << csv_error(m.sem, m.n) << ',' << m.n << ',' << csv_error(m.sd, m.n) << '\n';
-    if (!(xlo < xhi)) continue;
-    Series s{"composite, Omega = " + f3(om, 4) + " 1/T (no gamma_s, not on the Xi axis)" + (m.n == 1 ? ", n = 1" : ""),
+    if (!(xlo < xhi) || !drawn.count(om)) continue;
+    // In the line style of the spheres' lines at its Omega; dotted at an Omega without any.
+    Series s{"composite, Omega = " + f3(om, 4) + " 1/T (no Xi: a level)" + (m.n == 1 ? ", n = 1" : ""),
              {xlo, xhi}, {m.mean, m.mean}, {seed_error(m), seed_error(m)}, true};
-    s.colour = 2, s.shape = plot::Marker::triangle, s.joined = true, s.dashed = ck++ > 0;
+    s.colour = 2, s.shape = plot::Marker::triangle, s.joined = true;
+    const auto style = dashed_at.find(om);
+    if (style == dashed_at.end()) s.dotted = true;
+    else s.dashed = style->second;
     fig.series.push_back(s);
   }
   write_file(out / "xi_map.svg", plot::render_plot(fig));
@@ -254,7 +265,7 @@ void stiffness_figure(const Runs& runs, double om0, DrumFindings& f, const std::
     const auto it = by.find(dm.label);
     if (it != by.end()) {
       Series s{dm.name, {}, {}, {}, true};
-      s.colour = k, s.joined = it->second.size() > 1;
+      s.colour = k, s.shape = dm.shape, s.joined = it->second.size() > 1;
       std::string ns;
       for (const auto& [factor, v] : it->second) {
         const auto m = mean_sd(v);
@@ -282,7 +293,7 @@ DrumFindings report_drum(const Runs& runs, double omega0, const std::filesystem:
   f.sphere = theta_omega_analyse(select_label(runs, "theta_omega", "sphere_haff_werner"));
   f.sphere_cs = theta_omega_analyse(select_label(runs, "theta_omega", "sphere_cundall_strack"));
   theta_omega_figure(f, out);
-  xi_map_figure(runs, out);
+  xi_map_figure(runs, omega0, out);
   stiffness_figure(runs, omega0, f, out);
   std::map<std::string, std::vector<double>> at0;
   for (const auto* r : runs.select("theta_omega"))

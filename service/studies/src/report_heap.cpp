@@ -118,7 +118,7 @@ AvalancheFindings report_platform(const Runs& runs, const std::filesystem::path&
   av_csv << "model,seed,t,size_grains,mass\n";
   const auto platform_runs = runs.select("heap_platform");
   const double P_used = platform_runs.empty() ? 0.0 : heap_spec(platform_runs.front()->params).platform_length;
-  PlotSpec fig4{"Fig. 4: heap mass on a platform of length P = " + f3(P_used, 0) + " (composite, seed 1)",
+  PlotSpec fig4{"Fig. 4: heap mass on a platform" + (platform_runs.empty() ? std::string(" (not run)") : " of length P = " + f3(P_used, 0) + " L (composite, seed 1)"),
                 "t (T)", "m_h (M)", {}, false, false, 760, 440};
   AvalancheFindings f;
   for (const auto* r : platform_runs) {

@@ -19,6 +19,7 @@ struct Series {
   bool markers = false;       ///< points instead of a line
   int colour = -1;            ///< palette index; -1: the series' position (a fit can share its points' colour)
   bool dashed = false;        ///< dashed line, e.g. a fit drawn in its data's colour
+  bool dotted = false;        ///< dotted line (when not dashed): a third line style
   Marker shape = Marker::circle;  ///< of the markers (and of the legend's sample)
   bool joined = false;        ///< with markers: also a line through the points in their order
 };
