@@ -20,6 +20,8 @@ add_library(granular_studies
   src/report_partial.cpp
   src/run_files.cpp
   src/reproduce.cpp
+  src/units.cpp
+  src/report_units.cpp
   ${build_id_cpp}
 )
 add_dependencies(granular_studies granular_studies_build_id)

@@ -81,6 +81,9 @@ void prioritise(Plan& plan) {
     else if (j.tag == "theta_stiffness") j.priority = 20 + 2 * seed + composite_last;
     else if (j.tag == "xi_map") j.priority = 100 + seed;
     else if (j.tag == "theta_omega") j.priority = 200 + seed;
+    else if (j.tag == "units")  // after every existing part: the plain law before its variants, seed by seed, by rank
+      j.priority = 2000 + (j.params.material.clip_attractive || j.params.material.normal_law != "linear" ? 100 : 0) + 10 * seed +
+                   hypothesis_of(j.params)->rank;
     else j.priority = 1000;
   }
 }
@@ -88,7 +91,7 @@ void prioritise(Plan& plan) {
 }  // namespace
 
 std::vector<std::string> experiment_tags() {
-  return {"theta_omega", "theta_stiffness", "xi_map", "heap_growth", "heap_platform", "phi_shape", "phi_shape_paper_y", "lammps"};
+  return {"theta_omega", "theta_stiffness", "xi_map", "heap_growth", "heap_platform", "phi_shape", "phi_shape_paper_y", "lammps", "units"};
 }
 
 double drum_stiffening(const ScenarioParams& p) { return p.material.Y / preset("drum", "quick")->material.Y; }
@@ -215,6 +218,19 @@ Plan make_plan(const ReproduceOptions& o) {
       std::erase_if(paper_y, [](const Job& j) { return !(heap_static_overlap(j.params).overlap < 0.5 * j.params.health.max_overlap); });
     for (auto& j : paper_y) j.tag = "phi_shape_paper_y";
     plan.jobs.insert(plan.jobs.end(), paper_y.begin(), paper_y.end());
+  }
+  // The unit hypotheses (standard; issue 15, item 6): the study's own drum at Omega_0 at each
+  // hypothesis' dimensionless point, composite against Haff-Werner spheres, plain, with
+  // clip_attractive and with the literal damping; fig. 2's drum only estimated (units.hpp).
+  if (standard) {
+    auto at_om0 = [&](const ScenarioParams& m) {
+      ScenarioParams p = steady_drum(m, max_revolutions);
+      drum_spec(p).omega = om0;
+      return p;
+    };
+    auto jobs = units_jobs(at_om0(drum_models[0]), at_om0(drum_models[1]), preset_of("drum", "paper", GrainModel::composite),
+                           kUnitsSeeds, plan.units);
+    plan.jobs.insert(plan.jobs.end(), jobs.begin(), jobs.end());
   }
   // Cross-check against LAMMPS (same scene in both presets: it is cheap).
   for (auto law : {engine::FrictionModel::haff_werner, engine::FrictionModel::cundall_strack})

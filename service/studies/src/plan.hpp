@@ -7,6 +7,7 @@
 
 #include "granular/studies/pool.hpp"
 #include "granular/studies/reproduce.hpp"
+#include "units.hpp"
 
 namespace granular::studies {
 
@@ -35,6 +36,7 @@ struct Plan {
   std::vector<double> omegas;  ///< Theta(Omega); the first is fig. 2's Omega_0 (unit: 1/T)
   std::vector<double> ratios;  ///< Phi(S): the L/r of the stiffened series
   int seeds = 0;               ///< per point (standard: at least 5)
+  std::vector<UnitPoint> units;  ///< standard: the unit hypotheses, run or not (part `units`)
 };
 
 /// Every experiment of `o.preset` with `o.seeds` seeds (the LAMMPS check has at least 3;

@@ -57,6 +57,11 @@ RunOutput run_to_completion(const ScenarioParams& params, const std::string& tag
   auto e = run.drain_events();
   out.events.insert(out.events.end(), e.begin(), e.end());
   out.summary = run.summary();
+  // The energy books' totals (M L^2/T^2), beside the residual the summary has: what the
+  // literal damping's net dissipation is against the walls' work (issue 15, item 6).
+  const auto books = run.simulation().energy();
+  out.summary.emplace_back("energy_dissipated", books.dissipated);
+  out.summary.emplace_back("energy_wall_work", books.wall_work);
   out.final_frame = run.frame();
   out.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   out.cpu_seconds = params.threads > 1 ? std::nan("") : thread_cpu_seconds() - cpu0;  // more threads: not this thread's alone

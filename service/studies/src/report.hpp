@@ -121,6 +121,11 @@ struct RunTotals {
   int reused = 0;
   Completeness completeness;
 };
+/// results.md's section on the unit hypotheses (report_units.cpp) and units.csv; empty when
+/// the plan has none.
+std::string units_markdown(const Runs& runs, const std::vector<UnitPoint>& points, const Completeness& c,
+                           const std::filesystem::path& out);
+
 /// results.md: the paper's numbers beside ours, the checks, the files, the cost.
 std::string results_markdown(const ReproduceOptions& o, const Runs& runs, const RunTotals& totals, double omega0,
                              const Findings& f);

@@ -22,6 +22,7 @@ std::string point_of(const Job& j) {
     s += " Omega " + f3(drum_spec(p).omega, 5);
     if (j.tag == "xi_map") s += " mu " + f3(p.material.mu, 2) + " gamma_s " + f3(p.material.gamma_s, 3);
     if (j.tag == "theta_stiffness") s += " Y x" + f3(drum_stiffening(p), 0);
+    if (const auto* h = j.tag == "units" ? hypothesis_of(p) : nullptr) s = h->name + " " + units_config(p);
   } else if (j.tag == "heap_growth") {
     s += " N " + std::to_string(p.grains.count);
   } else if (j.tag == "heap_platform") {

@@ -45,8 +45,8 @@ void print_estimate(const Plan& plan, const ReproduceOptions& o, std::ostream& l
   std::map<std::string, PerKey> per_key;
   for (const auto& j : plan.jobs) {
     // The stiffness check's factors apart: their dt differ when Y, not the damping, bounds it.
-    const std::string key = j.tag + "/" + model_label(j.params) +
-                            (j.tag == "theta_stiffness" ? " Y x" + f3(drum_stiffening(j.params), 0) : "");
+    std::string key = j.tag + "/" + model_label(j.params) + (j.tag == "theta_stiffness" ? " Y x" + f3(drum_stiffening(j.params), 0) : "");
+    if (const auto* h = j.tag == "units" ? hypothesis_of(j.params) : nullptr) key = j.tag + "/" + h->name + " " + units_config(j.params);
     auto& k = per_key[key];
     auto e = estimate(j.params, k.runs > 0 ? &k.first : nullptr);
     if (auto* est = std::get_if<Estimate>(&e)) {
@@ -75,6 +75,14 @@ void print_estimate(const Plan& plan, const ReproduceOptions& o, std::ostream& l
   }
   for (const auto& [tag, part] : per_part)
     log << "  part " << tag << ": " << part.first << " runs, " << readable(part.second) << " of one core\n";
+  for (const auto& u : plan.units)  // every hypothesis, run or not (units.hpp)
+    log << "  units " << u.hypothesis.name << ": Fr " << f3(u.study.froude, 5) << ", strain " << u.study.strain << ", damping ratio "
+        << u.study.damping_ratio << ", Xi " << u.study.xi << " (fig. 2's drum: " << u.paper.xi << "), base overlap "
+        << f3(u.study.base_overlap, 4)
+        << (!u.study.healthy ? " OVER THE LIMIT" : u.study.well_inside ? "" : " (healthy, not well inside: over a quarter of the limit)")
+        << "; fig. 2 at D = 260 ~" << readable(u.fig2_seconds) << "; "
+        << (u.planned ? "planned, dearest run ~" + readable(u.run_seconds_max) + ", all ~" + readable(u.total_seconds) : "not planned")
+        << (u.why_not.empty() ? "" : "; " + u.why_not) << "\n";
   log << "estimated cost: " << readable(total) << " of one core; ";
   log << "estimated time: " << f3(total / 3600.0 / std::max(1, o.workers), 1) << " h on " << o.workers
       << " worker(s) (" << f3(total / 86400.0 / 365.0 / std::max(1, o.workers), 2) << " years)\n";
@@ -181,7 +189,7 @@ int reproduce(const ReproduceOptions& o, std::ostream& log) {
   f.phi_shape = report_phi_shape(runs, f.growth, out);
   f.lammps = report_lammps(runs, out);
   write_snapshots(runs, om0, out);
-  const std::string md = results_markdown(o, runs, totals, om0, f);
+  const std::string md = results_markdown(o, runs, totals, om0, f) + units_markdown(runs, plan.units, totals.completeness, out);
   write_file(out / "results.md", md);
   log << md;
   return totals.failures ? 1 : totals.completeness.complete() ? 0 : 3;

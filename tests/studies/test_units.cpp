@@ -1,0 +1,92 @@
+// The unit hypotheses' plan part (issue 15, item 6): its jobs, that it leaves the other parts'
+// jobs alone, and that a hypothesis over the overlap limit is listed and not run.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <map>
+#include <set>
+#include <sstream>
+#include <unistd.h>
+
+#include "drum/drum.hpp"
+#include "granular/studies/pool.hpp"
+#include "granular/studies/reproduce.hpp"
+
+using namespace granular;
+using namespace granular::studies;
+
+namespace {
+
+/// The standard plan's jobs (of `only`), captured by a runner that runs none.
+std::vector<Job> standard_jobs(const std::vector<std::string>& only, std::string* log_out = nullptr) {
+  const auto dir = std::filesystem::temp_directory_path() / ("granular-studies-units-" + std::to_string(::getpid()));
+  std::filesystem::remove_all(dir);
+  ReproduceOptions o;
+  o.preset = "standard";
+  o.out_dir = dir.string();
+  o.only = only;
+  std::vector<Job> seen;
+  o.runner = [&](const std::vector<Job>& jobs, const std::function<void(std::size_t, const RunOutput&)>&) {
+    seen = jobs;
+    return std::vector<RunOutput>(jobs.size());
+  };
+  std::ostringstream log;
+  EXPECT_EQ(reproduce(o, log), 3) << log.str();
+  if (log_out) *log_out = log.str();
+  std::filesystem::remove_all(dir);
+  return seen;
+}
+
+}  // namespace
+
+TEST(Units, PlanRunsEveryHealthyHypothesisAndListsTheOneOverTheOverlapLimit) {
+  std::string report;
+  const auto jobs = standard_jobs({"units"}, &report);
+  // Healthy: m_rho1 (g = 9.81, rho = 1), mm_glass (9810, 5e-6), g1 (1, 1); composite and
+  // Haff-Werner spheres, each plain, clip_attractive and literal damping, seeds 1-3.
+  std::map<std::pair<double, double>, int> per_hypothesis;
+  std::set<std::string> configs;
+  for (const auto& j : jobs) {
+    ASSERT_EQ(j.tag, "units");
+    ++per_hypothesis[{j.params.material.g, j.params.grains.density}];
+    // The paper's material at the study's drum and Omega_0 (fig. 2's Omega sqrt(D/g)).
+    EXPECT_EQ(j.params.material.Y, 1e4);
+    EXPECT_EQ(j.params.material.gamma, 1.5e4);
+    EXPECT_EQ(j.params.material.gamma_s, 3e4);
+    EXPECT_EQ(scenes::drum_spec(j.params).diameter, 80.0);
+    EXPECT_EQ(j.params.grains.count, 100);
+    EXPECT_NEAR(scenes::drum_spec(j.params).omega, 0.002 * std::sqrt(260.0 / 80.0), 1e-12);
+    EXPECT_GE(j.params.seed, 1u);
+    EXPECT_LE(j.params.seed, 3u);
+    configs.insert(std::string(j.params.grains.model == scenes::GrainModel::composite ? "c" : "s") +
+                   (j.params.material.clip_attractive ? "+clip" : "") + "/" + j.params.material.normal_law);
+  }
+  EXPECT_EQ(jobs.size(), 54u);
+  EXPECT_EQ(per_hypothesis.size(), 3u);
+  for (const auto& [h, n] : per_hypothesis) EXPECT_EQ(n, 18) << h.first << " " << h.second;
+  EXPECT_EQ(configs, (std::set<std::string>{"c/linear", "c+clip/linear", "c/linear_literal_damping", "s/linear",
+                                            "s+clip/linear", "s/linear_literal_damping"}));
+  // m_glass (glass disks of metre size: 5000 kg/m^2) crushes the bed: listed, not run.
+  EXPECT_EQ(per_hypothesis.count({9.81, 5000.0}), 0u);
+  EXPECT_NE(report.find("### m_glass"), std::string::npos) << report;
+  EXPECT_NE(report.find("over the health limit 0.80: not run"), std::string::npos) << report;
+  EXPECT_NE(report.find("Which hypothesis gives the paper's 19 and 7 deg"), std::string::npos) << report;
+}
+
+TEST(Units, PartStartsAfterEveryOtherPartAndTheDryRunSaysWhatItCosts) {
+  const auto all = standard_jobs({});
+  int last_other = -1000000, first_units = 1000000;
+  for (const auto& j : all) (j.tag == "units" ? first_units : last_other) = j.tag == "units" ? std::min(first_units, j.priority) : std::max(last_other, j.priority);
+  EXPECT_GT(first_units, last_other);
+  std::ostringstream dry;
+  EXPECT_EQ(reproduce({.preset = "standard", .out_dir = "unused", .dry_run = true, .only = {"units"}, .runner = {}}, dry), 0);
+  const auto s = dry.str();
+  EXPECT_NE(s.find("part units: 54 runs"), std::string::npos) << s;
+  EXPECT_NE(s.find("units m_glass: "), std::string::npos) << s;
+  EXPECT_NE(s.find("OVER THE LIMIT"), std::string::npos) << s;
+  for (const char* k : {"units/mm_glass composite: 3 runs", "units/g1 spheres_haff_werner literal_damping: 3 runs",
+                        "units/m_rho1 composite clip_attractive: 3 runs"})
+    EXPECT_NE(s.find(k), std::string::npos) << k << "\n" << s;
+}
