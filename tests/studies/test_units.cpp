@@ -90,3 +90,35 @@ TEST(Units, PartStartsAfterEveryOtherPartAndTheDryRunSaysWhatItCosts) {
                         "units/m_rho1 composite clip_attractive: 3 runs"})
     EXPECT_NE(s.find(k), std::string::npos) << k << "\n" << s;
 }
+
+TEST(Units, ReportNamesTheHypothesisWhoseSlopesReadAsThePapers) {
+  // The report's reading, on made-up slopes (no engine run): at mm_glass the plain composite
+  // grains stand at 19 +- 0.5 deg and the spheres at 7 +- 0.5 over the seeds, everywhere
+  // else both at 27; the line names mm_glass plain and nothing else, and the table gives
+  // the ratio 19/7 = 2.71 with its error.
+  const auto dir = std::filesystem::temp_directory_path() / ("granular-studies-units-report-" + std::to_string(::getpid()));
+  std::filesystem::remove_all(dir);
+  ReproduceOptions o;
+  o.preset = "standard";
+  o.out_dir = dir.string();
+  o.only = {"units"};
+  o.runner = [](const std::vector<Job>& jobs, const std::function<void(std::size_t, const RunOutput&)>& on_done) {
+    std::vector<RunOutput> out(jobs.size());
+    for (std::size_t i = 0; i < jobs.size(); ++i) {
+      const auto& p = jobs[i].params;
+      const bool paper_point = p.material.g == 9810.0 && !p.material.clip_attractive && p.material.normal_law == "linear";
+      const double base = !paper_point ? 27.0 : p.grains.model == scenes::GrainModel::composite ? 19.0 : 7.0;
+      out[i].params = p, out[i].tag = jobs[i].tag;
+      out[i].summary = {{"theta_mean_deg", base + 0.5 * (static_cast<double>(p.seed) - 2.0)}, {"steady_state", 1.0}};
+      on_done(i, out[i]);
+    }
+    return out;
+  };
+  std::ostringstream log;
+  EXPECT_EQ(reproduce(o, log), 0) << log.str();
+  const auto s = log.str();
+  EXPECT_NE(s.find("2 deg of them, n >= 2): mm_glass plain.\n"), std::string::npos) << s;
+  EXPECT_NE(s.find("| plain (linear, no clipping) | 19.0 ± 0.3 (n = 3) | 7.0 ± 0.3 (n = 3) | 2.71 ± 0.12 |"), std::string::npos) << s;
+  EXPECT_TRUE(std::filesystem::exists(dir / "units.csv"));
+  std::filesystem::remove_all(dir);
+}
