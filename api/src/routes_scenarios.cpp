@@ -3,6 +3,7 @@
 #include "routes.hpp"
 
 #include "granular/engine/stability_region.hpp"
+#include "granular/scenes/scene.hpp"
 
 namespace granular::api::detail {
 namespace {
@@ -67,7 +68,8 @@ json scenario_json(const std::string& s) {
     presets.push_back({{"name", name}, {"description", scenes::preset_description(s, name)}, {"overrides", values}});
   }
   // What each grain model gets by default (scenes::use_model, applied under the fields given):
-  // every field whose value depends on the model, per model.
+  // every field whose value depends on the model, per model, and the size distribution in
+  // full (its sd too, though both models have 1) with a sentence saying it.
   json models = json::array();
   {
     std::vector<scenes::ScenarioParams> by_model;
@@ -77,12 +79,20 @@ json scenario_json(const std::string& s) {
     }
     std::vector<const scenes::ParamInfo*> varying;
     for (const auto& info : scenes::parameter_table(s))
-      if (scenes::get_param(by_model[0], info) != scenes::get_param(by_model[1], info) || info.pointer == "/grains/friction")
+      if (scenes::get_param(by_model[0], info) != scenes::get_param(by_model[1], info) || info.pointer == "/grains/friction" ||
+          info.pointer == "/grains/size_sd")
         varying.push_back(&info);
     for (const auto& q : by_model) {
       json values = json::object();
       for (const auto* info : varying) values[info->pointer] = value_json(scenes::get_param(q, *info));
-      models.push_back({{"name", q.grains.model == scenes::GrainModel::sphere ? "sphere" : "composite"}, {"defaults", values}});
+      const bool sphere = q.grains.model == scenes::GrainModel::sphere;
+      const auto& g = q.grains;
+      const std::string what = std::string(sphere ? "spheres of radius R" : "composite grains of side L") + " ~ N(" +
+                               scenes::fmt_num(g.size_mean, 6) + ", " + scenes::fmt_num(g.size_sd, 6) + ") truncated to [" + scenes::fmt_num(g.size_min, 6) +
+                               ", " + scenes::fmt_num(g.size_max, 6) + "] (unit: L), friction " +
+                               std::string(engine::friction_name(g.friction)) +
+                               (sphere ? " (the paper's spheres)" : " (no tangential law: their friction is their shape)");
+      models.push_back({{"name", sphere ? "sphere" : "composite"}, {"description", what}, {"defaults", values}});
     }
   }
   json obs = json::array();

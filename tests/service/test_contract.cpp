@@ -412,8 +412,19 @@ TEST_F(Contract, ScenariosHealthAndOpenApi) {
   EXPECT_EQ(models["sphere"]["/grains/friction"], "haff_werner");
   EXPECT_EQ(models["sphere"]["/grains/size_mean"], 1.0);
   EXPECT_EQ(models["sphere"]["/grains/size_min"], 0.5);
+  EXPECT_EQ(models["sphere"]["/grains/size_max"], 2.0);
+  EXPECT_EQ(models["sphere"]["/grains/size_sd"], 1.0);  // R ~ N(1, 1): the sd was not listed (equal in both models)
   EXPECT_EQ(models["composite"]["/grains/friction"], "none");
   EXPECT_EQ(models["composite"]["/grains/size_mean"], 3.0);
+  EXPECT_EQ(models["composite"]["/grains/size_sd"], 1.0);
+  std::map<std::string, std::string> said;
+  for (const auto& m : drum["models"]) said[m["name"]] = m["description"];
+  EXPECT_EQ(said["sphere"], "spheres of radius R ~ N(1, 1) truncated to [0.5, 2] (unit: L), friction haff_werner (the paper's spheres)");
+  // The heap lists the same models (every scene gets them from scenes::use_model).
+  auto heap = body_json(c.Get("/scenarios/heap"));
+  std::map<std::string, json> heap_models;
+  for (const auto& m : heap["models"]) heap_models[m["name"]] = m["defaults"];
+  EXPECT_EQ(heap_models["sphere"], models["sphere"]) << heap["models"].dump();
   // Every scheme says whether it has a strictly stable region, and what it enforces if not.
   std::map<std::string, bool> strict;
   for (const auto& v : drum["integrators"]) {
