@@ -19,23 +19,34 @@ using namespace granular::studies;
 
 namespace {
 
-/// The standard plan's jobs (of `only`), captured by a runner that runs none.
-std::vector<Job> standard_jobs(const std::vector<std::string>& only, std::string* log_out = nullptr) {
+/// reproduce --preset standard --only `only` with `runner` into a fresh folder, which
+/// `inspect` sees before it is removed; the exit status, and the log into `log`.
+int reproduce_standard(const std::vector<std::string>& only, PlanRunner runner, std::string& log,
+                       const std::function<void(const std::filesystem::path&)>& inspect = {}) {
   const auto dir = std::filesystem::temp_directory_path() / ("granular-studies-units-" + std::to_string(::getpid()));
   std::filesystem::remove_all(dir);
   ReproduceOptions o;
   o.preset = "standard";
   o.out_dir = dir.string();
   o.only = only;
-  std::vector<Job> seen;
-  o.runner = [&](const std::vector<Job>& jobs, const std::function<void(std::size_t, const RunOutput&)>&) {
-    seen = jobs;
-    return std::vector<RunOutput>(jobs.size());
-  };
-  std::ostringstream log;
-  EXPECT_EQ(reproduce(o, log), 3) << log.str();
-  if (log_out) *log_out = log.str();
+  o.runner = std::move(runner);
+  std::ostringstream out;
+  const int status = reproduce(o, out);
+  log = out.str();
+  if (inspect) inspect(dir);
   std::filesystem::remove_all(dir);
+  return status;
+}
+
+/// The standard plan's jobs (of `only`), captured by a runner that runs none.
+std::vector<Job> standard_jobs(const std::vector<std::string>& only, std::string* log_out = nullptr) {
+  std::vector<Job> seen;
+  std::string log;
+  EXPECT_EQ(reproduce_standard(only, [&](const std::vector<Job>& jobs, const std::function<void(std::size_t, const RunOutput&)>&) {
+              seen = jobs;
+              return std::vector<RunOutput>(jobs.size());
+            }, log), 3) << log;
+  if (log_out) *log_out = log;
   return seen;
 }
 
@@ -96,13 +107,7 @@ TEST(Units, ReportNamesTheHypothesisWhoseSlopesReadAsThePapers) {
   // grains stand at 19 +- 0.5 deg and the spheres at 7 +- 0.5 over the seeds, everywhere
   // else both at 27; the line names mm_glass plain and nothing else, and the table gives
   // the ratio 19/7 = 2.71 with its error.
-  const auto dir = std::filesystem::temp_directory_path() / ("granular-studies-units-report-" + std::to_string(::getpid()));
-  std::filesystem::remove_all(dir);
-  ReproduceOptions o;
-  o.preset = "standard";
-  o.out_dir = dir.string();
-  o.only = {"units"};
-  o.runner = [](const std::vector<Job>& jobs, const std::function<void(std::size_t, const RunOutput&)>& on_done) {
+  const auto made_up = [](const std::vector<Job>& jobs, const std::function<void(std::size_t, const RunOutput&)>& on_done) {
     std::vector<RunOutput> out(jobs.size());
     for (std::size_t i = 0; i < jobs.size(); ++i) {
       const auto& p = jobs[i].params;
@@ -114,11 +119,8 @@ TEST(Units, ReportNamesTheHypothesisWhoseSlopesReadAsThePapers) {
     }
     return out;
   };
-  std::ostringstream log;
-  EXPECT_EQ(reproduce(o, log), 0) << log.str();
-  const auto s = log.str();
+  std::string s;
+  EXPECT_EQ(reproduce_standard({"units"}, made_up, s, [](const auto& dir) { EXPECT_TRUE(std::filesystem::exists(dir / "units.csv")); }), 0) << s;
   EXPECT_NE(s.find("2 deg of them, n >= 2): mm_glass plain.\n"), std::string::npos) << s;
   EXPECT_NE(s.find("| plain (linear, no clipping) | 19.0 ± 0.3 (n = 3) | 7.0 ± 0.3 (n = 3) | 2.71 ± 0.12 |"), std::string::npos) << s;
-  EXPECT_TRUE(std::filesystem::exists(dir / "units.csv"));
-  std::filesystem::remove_all(dir);
 }
