@@ -8,9 +8,6 @@
 #include <cstdint>
 #include <vector>
 
-#include <Eigen/Cholesky>
-#include <Eigen/Dense>
-
 #include "grain_forces.hpp"
 #include "simulation_impl.hpp"
 
@@ -238,10 +235,45 @@ int solve(const Ctx& c, const Norms& nb, double& rel_res, double& rz_ref) {
 // contacts and springs inside the grain with their couplings, inverted per grain. It takes the
 // stiff intra-grain dashpots (gamma_sp) and the translation-rotation coupling of friction out of
 // the CG's spectrum; what is left is the coupling between grains.
-using Block = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 15, 15>;
+//
+// In place: the row-major n x n block A (symmetric positive definite: M + dt J^T C J, C >= 0)
+// becomes its inverse, by a Cholesky factor L, W = L^-1 and A^-1 = W^T W: about n^3/2
+// multiply-adds. Eigen's LLT and solve(Identity) on a dynamic-size block took n^3/6 + n^3 with
+// its overhead, a third of the CPU of a pour of the paper drum (perf, 1500 spheres). The
+// inverse, not the factor, is what precondition() applies: a dense product, where the factor's
+// two triangular sweeps are a chain of dependent rows (measured 1.32x slower a step).
+inline void invert_spd_in_place(double* a, int n) {
+  double w[15 * 15];
+  for (int j = 0; j < n; ++j) {  // L, its diagonal stored inverted, in a's lower triangle
+    double d = a[j * n + j];
+    for (int k = 0; k < j; ++k) d -= a[j * n + k] * a[j * n + k];
+    const double inv = 1.0 / std::sqrt(d);
+    a[j * n + j] = inv;
+    for (int i = j + 1; i < n; ++i) {
+      double v = a[i * n + j];
+      for (int k = 0; k < j; ++k) v -= a[i * n + k] * a[j * n + k];
+      a[i * n + j] = v * inv;
+    }
+  }
+  for (int j = 0; j < n; ++j) {  // W = L^-1, lower triangular
+    w[j * n + j] = a[j * n + j];
+    for (int i = j + 1; i < n; ++i) {
+      double v = 0.0;
+      for (int k = j; k < i; ++k) v += a[i * n + k] * w[k * n + j];
+      w[i * n + j] = -v * a[i * n + i];
+    }
+  }
+  for (int i = 0; i < n; ++i)  // A^-1 = W^T W
+    for (int j = i; j < n; ++j) {
+      double v = 0.0;
+      for (int k = j; k < n; ++k) v += w[k * n + i] * w[k * n + j];
+      a[i * n + j] = a[j * n + i] = v;
+    }
+}
 
+// The grain's block of A into A (n x n, row-major), inverted.
 template <bool kFric, bool kRot>
-void grain_block(const Ctx& c, std::size_t q, double* inv) {
+void grain_block(const Ctx& c, std::size_t q, double* A) {
   constexpr int nd = kRot ? 3 : 2;
   const auto& m = c.s.imp;
   const Particles& ps = c.s.ps;
@@ -249,12 +281,13 @@ void grain_block(const Ctx& c, std::size_t q, double* inv) {
   const std::uint32_t f = gi.first_sphere, cnt = gi.sphere_count;
   const int n = static_cast<int>(cnt) * nd;
   const double dt = c.dt;
-  Block A = Block::Zero(n, n);
+  std::fill(A, A + n * n, 0.0);
+  auto at = [&](int r, int cc) -> double& { return A[r * n + cc]; };
   for (std::uint32_t a = 0; a < cnt; ++a) {
     const double mi = ps.m[f + a];
-    A(a * nd, a * nd) = mi;
-    A(a * nd + 1, a * nd + 1) = mi;
-    if constexpr (kRot) A(a * nd + 2, a * nd + 2) = 0.5 * mi;
+    at(a * nd, a * nd) = mi;
+    at(a * nd + 1, a * nd + 1) = mi;
+    if constexpr (kRot) at(a * nd + 2, a * nd + 2) = 0.5 * mi;
   }
   // Rows of J of slot k on a sphere: sign +1 for the owner, -1 for the partner.
   auto jac = [&](std::uint32_t k, double sg, double (&Jn)[3], double (&Jt)[3]) {
@@ -267,7 +300,7 @@ void grain_block(const Ctx& c, std::size_t q, double* inv) {
     jac(k, sb, Nb, Tb);
     for (int r = 0; r < nd; ++r)
       for (int cc = 0; cc < nd; ++cc)
-        A(ra * nd + r, rb * nd + cc) += dt * (m.cn[k] * Na[r] * Nb[cc] + (kFric ? m.ct[k] * Ta[r] * Tb[cc] : 0.0));
+        at(ra * nd + r, rb * nd + cc) += dt * (m.cn[k] * Na[r] * Nb[cc] + (kFric ? m.ct[k] * Ta[r] * Tb[cc] : 0.0));
   };
   for (std::uint32_t a = 0; a < cnt; ++a) {
     const std::uint32_t i = f + a;
@@ -291,15 +324,13 @@ void grain_block(const Ctx& c, std::size_t q, double* inv) {
       for (int r = 0; r < 2; ++r)
         for (int cc = 0; cc < 2; ++cc) {
           const double v = dt * m.sc[e] * nn[r] * nn[cc];
-          A(a * nd + r, a * nd + cc) += v;
-          A(b * nd + r, b * nd + cc) += v;
-          A(a * nd + r, b * nd + cc) -= v;
-          A(b * nd + r, a * nd + cc) -= v;
+          at(a * nd + r, a * nd + cc) += v;
+          at(b * nd + r, b * nd + cc) += v;
+          at(a * nd + r, b * nd + cc) -= v;
+          at(b * nd + r, a * nd + cc) -= v;
         }
     }
-  const Block Ai = A.llt().solve(Block::Identity(n, n));
-  for (int r = 0; r < n; ++r)
-    for (int cc = 0; cc < n; ++cc) inv[r * n + cc] = Ai(r, cc);
+  invert_spd_in_place(A, n);
 }
 
 // z = B^-1 r per grain; returns r.z (ordered block sums).
@@ -341,9 +372,10 @@ double precondition(const Ctx& c) {
 // Right-hand side b = M v + dt (F_el + M g + the walls' constant damping parts) and the grain
 // blocks of the preconditioner, for the current coefficients; returns b's size in the Jacobi
 // norm, sum b_i^2 / A_ii (solve()'s round-off floor), and the weights' dt m g in the same norm
-// (its absolute floor), both as ordered block sums.
+// (its absolute floor), both as ordered block sums. The blocks only when `factor` (see the
+// half kick: a preconditioner need not be of this very matrix).
 template <bool kFric, bool kRot>
-Norms assemble(const Ctx& c) {
+Norms assemble(const Ctx& c, bool factor) {
   auto& m = c.s.imp;
   const double dt = c.dt;
   const Particles& ps = c.s.ps;
@@ -403,7 +435,7 @@ Norms assemble(const Ctx& c) {
         }
         floor += v;
       }
-      grain_block<kFric, kRot>(c, q, m.binv.data() + m.boff[q]);
+      if (factor) grain_block<kFric, kRot>(c, q, m.binv.data() + m.boff[q]);
     }
     m.part[b] = floor;
     m.part_weight[b] = weight;

@@ -54,11 +54,16 @@ void half_kick(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw, boo
   const auto N = static_cast<std::uint32_t>(s.n());
   const std::size_t G = ps.grains.size();
   const int T = s.n() > 2000 ? std::max(1, s.threads()) : 1;
-  // The old velocities, kept for the kick and the books; the solve starts from them.
+  // The old velocities, kept for the kick and the books. The first half kick's solve starts from
+  // them; the second from v_1/2 plus the first half kick's change (m.o* still hold the step's
+  // v): the acceleration at x' is the one at x to first order, so that is v' to O(dt^2).
   for (std::uint32_t i = 0; i < N; ++i) {
-    m.sx[i] = m.ox[i] = ps.vx[i];
-    m.sy[i] = m.oy[i] = ps.vy[i];
-    if constexpr (kRot) m.su[i] = m.ou[i] = ps.r[i] * ps.om[i];
+    const double u = kRot ? ps.r[i] * ps.om[i] : 0.0;
+    m.sx[i] = last ? 2.0 * ps.vx[i] - m.ox[i] : ps.vx[i];
+    m.sy[i] = last ? 2.0 * ps.vy[i] - m.oy[i] : ps.vy[i];
+    m.ox[i] = ps.vx[i];
+    m.oy[i] = ps.vy[i];
+    if constexpr (kRot) m.su[i] = last ? 2.0 * u - m.ou[i] : u, m.ou[i] = u;
   }
   const std::size_t P = s.nl.size();
   for (auto* v : {&m.nx, &m.ny, &m.cn, &m.ct, &m.ct0, &m.fel, &m.wn, &m.wt, &m.fdx, &m.fdy}) v->resize(P);
@@ -184,7 +189,15 @@ void half_kick(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw, boo
   int cg = 0, outer = 0;
   double res = 0.0, rz_ref = 0.0;  // rz_ref: the half kick's first residual
   for (;;) {
-    const Norms nb = assemble<kFric, kRot>(c);
+    // The grain blocks of the preconditioner are inverted once a step, in the first solve, and
+    // kept for the step's later solves while the list is the same (same slots and grains): the
+    // positions move by v dt between the two half kicks and a preconditioner need not be of the
+    // very matrix it preconditions (CG stays exact with any fixed SPD one). The inversion was
+    // 18 % of a step's CPU on the paper drum. On Haff-Werner's outer fixed point the capped
+    // contacts' secant coefficients change the matrix by far more: there they are inverted again.
+    const bool factor = (!last && outer == 0) || m.binv_of != s.rebuilds || kFric;
+    if (factor) m.binv_of = s.rebuilds;
+    const Norms nb = assemble<kFric, kRot>(c, factor);
     const int it = solve<kFric, kRot>(c, nb, res, rz_ref);
     cg += it;
     ++outer;
