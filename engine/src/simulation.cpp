@@ -121,7 +121,16 @@ void SimulationImpl::remove_grain(std::int64_t id) {
 
 StepStatus SimulationImpl::advance(std::uint64_t steps) {
   if (!prepared || prepared_dirty) {
-    if (!prepared || cfg.integrator.dt > 0.0 || dt_ > stability().dt_limit || tolerance_missed()) {
+    const StabilityInfo st = prepared ? stability() : StabilityInfo{};
+    // implicit_damping with an auto dt: re-derived (downwards: bodies were added) also when
+    // the new bodies put dt above the safety's fraction of their limit, so that a run asked for
+    // safety s runs at <= s of its limit however light its later grains are (the paper drum ran
+    // at 0.77 asked 0.25: its first row's lightest grain is ~3x heavier than later ones). Only
+    // this scheme: the explicit schemes' safety is a rule for the elastic collisions' accuracy
+    // measured with the first rule, and their golden series would move (docs/implicit.md).
+    const bool over_safety = prepared && cfg.integrator.scheme == Scheme::implicit_damping &&
+                             cfg.integrator.dt == 0.0 && cfg.integrator.tolerance == 0.0 && dt_ > st.dt_default;
+    if (!prepared || cfg.integrator.dt > 0.0 || dt_ > st.dt_limit || over_safety || tolerance_missed()) {
       // Bodies changed: an explicit dt must still be below the limit; an auto dt is
       // re-derived only when the new bodies made the old one unstable, or (tolerance
       // runs) pushed its predicted error above the tolerance.

@@ -280,6 +280,38 @@ TEST(ImplicitDamping, CoulombCapHoldsOnASlidingDisk) {
   }
 }
 
+TEST(ImplicitDamping, LighterGrainAddedLaterLowersDtToTheSafetysFraction) {
+  // A drum's first row of grains sets dt; a lighter grain poured later lowers the springs'
+  // limit. implicit_damping re-derives dt there whenever dt would exceed safety x the new limit
+  // (so a run asked for safety 0.25 runs at <= 0.25 of its limit: the paper drum ran at 0.77);
+  // velocity Verlet keeps its first rule (re-derived only past the limit itself).
+  for (const Scheme sch : {kImp, Scheme::velocity_verlet}) {
+    SimulationConfig c;
+    c.integrator.scheme = sch;
+    c.integrator.safety = 0.25;
+    c.gravity = {0.0, 0.0};
+    c.contact.gamma = 1.0;  // the springs bound both schemes (on the paper's damping Verlet's limit is the dashpot's, mass-free)
+    Simulation s(c);
+    s.add_sphere_grain({0.0, 0.0}, {0.0, 0.0}, 2.0, 1.0);
+    ASSERT_TRUE(s.advance(10).ok);
+    const double dt0 = s.dt();
+    EXPECT_DOUBLE_EQ(dt0, 0.25 * s.stability().dt_limit);
+    s.add_sphere_grain({10.0, 0.0}, {0.0, 0.0}, 0.6, 1.0);  // 11x lighter: the limit falls 3.3x
+    ASSERT_TRUE(s.advance(10).ok);
+    const double f = s.dt() / s.stability().dt_limit;
+    if (sch == kImp) {
+      EXPECT_DOUBLE_EQ(f, 0.25);
+    } else {
+      EXPECT_EQ(s.dt(), dt0);  // 3.3 x 0.25 = 0.83 of its limit: not past it
+      EXPECT_GT(f, 0.8);
+    }
+    s.add_sphere_grain({-10.0, 0.0}, {0.0, 0.0}, 1.0, 1.0);  // heavier again: dt is never raised
+    const double dt1 = s.dt();
+    ASSERT_TRUE(s.advance(10).ok);
+    EXPECT_EQ(s.dt(), dt1);
+  }
+}
+
 // Composite and round grains with Haff-Werner friction and rotation in a rotating drum,
 // insertion and removal: everything the scheme supports at once.
 Simulation busy(int threads, int grains_side) {

@@ -175,7 +175,9 @@ std::variant<Estimate, BuildError> estimate_validated(const ScenarioParams& para
       size = s[i];
       lightest = probe_of(size);
       if (auto msg = lightest->prepare()) return BuildError{"/integrator/dt", *msg};
-      if (lightest->stability().dt_limit < probe->dt()) probe = std::move(lightest);
+      // advance()'s rule: past the limit, or (implicit_damping, auto dt) past safety x limit.
+      const bool implicit = config.integrator.scheme == engine::Scheme::implicit_damping && config.integrator.dt == 0.0;
+      if ((implicit ? lightest->dt() : lightest->stability().dt_limit) < probe->dt()) probe = std::move(lightest);
     }
   } else {
     probe = probe_of(g.size_sd > 0.0 ? g.size_min : g.size_mean);
