@@ -61,14 +61,24 @@ struct Scene {
   double diameter;
   FrictionModel friction;
   double settle_time, turn_time;  // T
+  double ramp_time;  // T: g grows linearly from 0 over the first ramp_time of settling (0: at once)
 };
 
+// The 300-disk drums keep the reference's protocol, g at once. The 5000-disk bed (~120 L
+// deep, Y = 1e4) released under full g fell into its own compression and overshot to about
+// twice its static strain (a seed stopped at the 0.95 overlap bound): its compression wave
+// crosses it in ~1 T (c ~ 2 r sqrt(Y/m) ~ 110 L/T), so its slowest mode has a period of
+// ~4 H / c ~ 4.3 T. A linear ramp over t_r leaves that mode at most P / (pi t_r) of the static
+// strain (undamped): 0.14 at t_r = 10 T, the first half of the settling; the second half
+// settles at full g.
 constexpr Scene kScenes[] = {
-    {"drum300_haff_werner", 300, 60.0, FrictionModel::haff_werner, 20.0, 60.0},
-    {"drum300_cundall_strack", 300, 60.0, FrictionModel::cundall_strack, 20.0, 60.0},
-    {"drum5000_haff_werner", 5000, 200.0, FrictionModel::haff_werner, 20.0, 10.0},
-    {"drum5000_cundall_strack", 5000, 200.0, FrictionModel::cundall_strack, 20.0, 10.0},
+    {"drum300_haff_werner", 300, 60.0, FrictionModel::haff_werner, 20.0, 60.0, 0.0},
+    {"drum300_cundall_strack", 300, 60.0, FrictionModel::cundall_strack, 20.0, 60.0, 0.0},
+    {"drum5000_haff_werner", 5000, 200.0, FrictionModel::haff_werner, 20.0, 10.0, 10.0},
+    {"drum5000_cundall_strack", 5000, 200.0, FrictionModel::cundall_strack, 20.0, 10.0, 10.0},
 };
+// The engine's largest overlap is sampled every this many steps (0.01 T) while settling.
+constexpr std::uint64_t kOverlapEvery = 25;
 
 struct Disk {
   double x, y, r;
@@ -156,6 +166,7 @@ struct Run {
   double loop_seconds = 0;
   std::uint64_t steps = 0;
   std::uint64_t neighbor_builds = 0;
+  double max_overlap = NAN;  // largest overlap / smaller radius seen (engine only)
   std::vector<double> theta_t, theta_deg;  // during turning, t from the start of rotation
   std::string error;
   double rate(int grains) const { return grains * static_cast<double>(steps) / loop_seconds; }
@@ -181,6 +192,7 @@ Run run_granulard(const Scene& sc, const Geometry& g) {
   c.effects.rotation = true;
   c.effects.moving_walls = true;
   c.gravity = {0.0, -kG};
+  c.gravity_ramp = sc.ramp_time;
   c.contact.Y = kY;
   c.contact.gamma = kGamma;
   c.contact.gamma_s = kGamma;
@@ -207,10 +219,13 @@ Run run_granulard(const Scene& sc, const Geometry& g) {
     out.loop_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     out.steps += s.step_count() - step0;  // a health stop ends early
     if (!st.ok && out.error.empty()) out.error = st.reason;
+    out.max_overlap = std::isnan(out.max_overlap) ? s.max_overlap_fraction()
+                                                  : std::max(out.max_overlap, s.max_overlap_fraction());
   };
   const auto settle = static_cast<std::uint64_t>(std::llround(sc.settle_time / kDt));
   const auto turn = static_cast<std::uint64_t>(std::llround(sc.turn_time / kDt));
-  timed(settle);
+  for (std::uint64_t done = 0; done < settle && out.error.empty(); done += kOverlapEvery)
+    timed(std::min(kOverlapEvery, settle - done));
   s.set_wall_omega(motion, -kOmega);
   for (std::uint64_t done = 0; done < turn && out.error.empty();) {
     const std::uint64_t chunk = std::min(kSampleEvery, turn - done);
@@ -256,9 +271,15 @@ void write_lammps(const Scene& sc, const Geometry& g, std::uint64_t seed, const 
     in << "pair_style gran/hooke " << kY << " NULL " << kGamma << ' ' << kGamma << ' ' << kMu << " 1\n";
   in << "pair_coeff * *\ntimestep " << kDt << "\n"
      << "group grains type 1\ngroup walls type 2\n"
-     << "fix integrate grains nve/sphere disc\n"
-     << "fix gravity grains gravity " << kG << " vector 0 -1 0\n"
-     << "fix plane all enforce2d\n"
+     << "fix integrate grains nve/sphere disc\n";
+  // The engine's gravity_ramp: g(t) = g min(1, t / t_r), evaluated by fix gravity every step
+  // at the step's force time (LAMMPS's `time`, which runs on through the second run).
+  if (sc.ramp_time > 0)
+    in << "variable gmag equal " << kG << "*min(1.0,time/" << sc.ramp_time << ")\n"
+       << "fix gravity grains gravity v_gmag vector 0 -1 0\n";
+  else
+    in << "fix gravity grains gravity " << kG << " vector 0 -1 0\n";
+  in << "fix plane all enforce2d\n"
      << "fix walls walls move linear 0 0 0\n"
      << "thermo 10000\nthermo_style custom step atoms ke\n"
      << "run " << settle << "\n"
@@ -347,7 +368,8 @@ int bench_peers(int argc, char** argv) {
                  "  LAMMPS run and one granulard run in turn (a timed pair); prints rates (grain-steps per second of\n"
                  "  loop time, wall disks not counted), their median ratio and the mean slopes Theta of both codes.\n"
                  "  Scenes: drum300_haff_werner, drum300_cundall_strack (300 disks, D = 60, 60 T turning),\n"
-                 "  drum5000_haff_werner, drum5000_cundall_strack (5000 disks, D = 200, 10 T turning); default all.\n"
+                 "  drum5000_haff_werner, drum5000_cundall_strack (5000 disks, D = 200, g ramped from 0 over the first\n"
+                 "  10 T of settling, 10 T turning); default all.\n"
                  "  --keep DIR leaves the LAMMPS inputs, data and logs there (one folder per scene and seed).\n");
   };
   auto text = [](std::string& into) { return [&into](const char* v) { return into = v, true; }; };
@@ -384,9 +406,10 @@ int bench_peers(int argc, char** argv) {
     std::vector<double> ratios, ours, theirs, th_ours, th_theirs;
     nlohmann::json rows = nlohmann::json::array();
     if (!json)
-      std::printf("%s: %d disks, D = %g, %s, settle %g T, turn %g T at Omega = %g, dt %g\n", sc->name, sc->grains,
-                  sc->diameter, sc->friction == FrictionModel::cundall_strack ? "Cundall-Strack" : "Haff-Werner",
-                  sc->settle_time, sc->turn_time, kOmega, kDt);
+      std::printf("%s: %d disks, D = %g, %s, settle %g T (g ramped over %g T), turn %g T at Omega = %g, dt %g\n",
+                  sc->name, sc->grains, sc->diameter,
+                  sc->friction == FrictionModel::cundall_strack ? "Cundall-Strack" : "Haff-Werner", sc->settle_time,
+                  sc->ramp_time, sc->turn_time, kOmega, kDt);
     for (int k = 1; k <= seeds; ++k) {
       const auto seed = static_cast<std::uint64_t>(k);
       const auto g = build_geometry(*sc, seed);
@@ -411,6 +434,7 @@ int bench_peers(int argc, char** argv) {
                               {"neighbor_builds", r.neighbor_builds},
                               {"grain_steps_per_s", r.rate(sc->grains)},
                               {"theta_mean_deg", r.theta_mean(sc->turn_time)},
+                              {"max_overlap", std::isnan(r.max_overlap) ? nlohmann::json(nullptr) : nlohmann::json(r.max_overlap)},
                               {"error", r.error}};
       };
       row["granulard"] = describe(gr);
@@ -429,8 +453,9 @@ int bench_peers(int argc, char** argv) {
         row["ratio"] = ratios.back();
       }
       if (!json) {
-        std::printf("  seed %d: granulard %.3g grain-steps/s, Theta %.2f deg, %llu list builds", k, gr.rate(sc->grains),
-                    gr.theta_mean(sc->turn_time), static_cast<unsigned long long>(gr.neighbor_builds));
+        std::printf("  seed %d: granulard %.3g grain-steps/s, Theta %.2f deg, %llu list builds, max overlap %.3f", k,
+                    gr.rate(sc->grains), gr.theta_mean(sc->turn_time), static_cast<unsigned long long>(gr.neighbor_builds),
+                    gr.max_overlap);
         if (lr)
           std::printf(" | LAMMPS %.3g, Theta %.2f deg, %llu list builds | ratio %.2f", lr->rate(sc->grains),
                       lr->theta_mean(sc->turn_time), static_cast<unsigned long long>(lr->neighbor_builds),
@@ -451,6 +476,7 @@ int bench_peers(int argc, char** argv) {
                      {"grains", sc->grains},
                      {"diameter", sc->diameter},
                      {"settle_time", sc->settle_time},
+                     {"gravity_ramp", sc->ramp_time},
                      {"turn_time", sc->turn_time},
                      {"seeds", rows},
                      {"granulard_median_rate", median(ours)},

@@ -3,7 +3,9 @@
 //
 // Versions: 1; 2 added integrator.tolerance and the intra-grain overlap; 3 the renumbering
 // interval; 4 the normal law's keyword and own parameters (older blobs: "linear"); 5 the implicit
-// solver's tolerance (older blobs: 0, the relative criterion they ran with). Every older version still loads (tests/engine/fixtures holds blobs of engine 1.3.0).
+// solver's tolerance (older blobs: 0, the relative criterion they ran with); 6 the gravity ramp
+// and its work (older blobs: none). Every older version still loads (tests/engine/fixtures holds blobs of engine 1.3.0).
+#include <cmath>
 #include <cstddef>
 #include <cstring>
 #include <stdexcept>
@@ -53,6 +55,7 @@ void write_config(ByteWriter& w, const SimulationConfig& c) {
     w.put(value);
   }
   w.put(c.integrator.solver_tolerance);
+  w.put(c.gravity_ramp);
 }
 
 SimulationConfig read_config(ByteReader& rd) {
@@ -92,6 +95,10 @@ SimulationConfig read_config(ByteReader& rd) {
     }
   }
   c.integrator.solver_tolerance = rd.version() >= 5 ? rd.get<double>() : 0.0;
+  if (rd.version() >= 6) {
+    c.gravity_ramp = rd.get<double>();
+    if (!(c.gravity_ramp >= 0.0) || !std::isfinite(c.gravity_ramp)) rd.fail("bad gravity ramp");
+  }
   return c;
 }
 
@@ -118,6 +125,7 @@ std::vector<std::uint8_t> SimulationImpl::save() const {
   w.put(books.E_start); w.put(books.E_grav_start); w.put(books.E_free_start);
   w.put(last_max_ovl); w.put(last_mean_ovl); w.put<std::uint64_t>(last_contacts);
   w.put(last_max_intra_ovl);
+  w.put(books.gravity_work);
   w.vec(user_data);
   return std::move(w).take();
 }
@@ -148,6 +156,7 @@ std::unique_ptr<SimulationImpl> SimulationImpl::load(std::span<const std::uint8_
   s->last_max_ovl = rd.get<double>(); s->last_mean_ovl = rd.get<double>();
   s->last_contacts = static_cast<std::size_t>(rd.get<std::uint64_t>());
   if (rd.version() >= 2) s->last_max_intra_ovl = rd.get<double>();
+  if (rd.version() >= 6) b.gravity_work = rd.get<double>();
   rd.vec(s->user_data);
   const std::size_t N = p.x.size();
   bool ok = p.y.size() == N && p.vx.size() == N && p.vy.size() == N && p.r.size() == N && p.m.size() == N &&

@@ -93,12 +93,13 @@ EnergyLedger SimulationImpl::energy_now() {
   e.wall_work = b.wall_work;
   e.inserted = b.inserted;
   e.removed = b.removed;
+  e.gravity_work = b.gravity_work;
   const double E = e.kinetic + e.rotational + e.elastic_contact + e.elastic_spring + e.gravitational;
   if (prepared) {
-    e.residual = (E + b.dissipated + b.removed) - (b.E_start + b.wall_work + b.inserted);
+    e.residual = (E + b.dissipated + b.removed) - (b.E_start + b.wall_work + b.inserted + b.gravity_work);
     const double free_now = E - e.gravitational;
     e.moved = std::max(b.E_free_start, free_now) + b.dissipated + std::abs(b.wall_work) + std::abs(b.inserted) +
-              std::abs(b.removed) + std::abs(e.gravitational - b.E_grav_start);
+              std::abs(b.removed) + std::abs(e.gravitational - b.E_grav_start) + std::abs(b.gravity_work);
   }
   return e;
 }

@@ -20,7 +20,11 @@ SimulationImpl::SimulationImpl(const SimulationConfig& c) : cfg(c), normal(resol
   if (cfg.threads < 1) cfg.threads = 1;
   if (cfg.effects.friction == FrictionModel::cundall_strack && !(cfg.contact.k_t > 0))
     throw std::invalid_argument("cundall_strack friction needs k_t > 0");
+  if (!(cfg.gravity_ramp >= 0.0) || !std::isfinite(cfg.gravity_ramp))
+    throw std::invalid_argument("gravity_ramp must be a finite time >= 0 (unit: T)");
   if (cfg.integrator.scheme == Scheme::implicit_damping) {
+    // Its half kicks read g at the step's start; a growing g would lag there by a step.
+    if (cfg.gravity_ramp > 0.0) throw std::invalid_argument("implicit_damping does not support gravity_ramp yet");
     // Not yet in its solve (docs/implicit.md): the friction spring's history and the clipped
     // normal force would need their own nonlinear treatment.
     if (cfg.effects.friction == FrictionModel::cundall_strack)
@@ -57,6 +61,7 @@ void SimulationImpl::grain_added(std::size_t first) {
     books.inserted += contact_energy_of(first, n() - first);  // a grain dropped into contact
   }
   prepared_dirty = prepared;
+  ramp_moment_step = ~std::uint64_t{0};  // the masses changed
 }
 
 std::int64_t SimulationImpl::add_sphere_grain(Vec2 c, Vec2 v, double R, double rho) {
@@ -116,6 +121,7 @@ void SimulationImpl::remove_grain(std::int64_t id) {
   if (prepared) e += contact_energy_of(f, cnt);  // its contacts vanish with it
   if (prepared) books.removed += e;
   ps.erase_grain(gpos);
+  ramp_moment_step = ~std::uint64_t{0};
   // The removed spheres' springs stay in the store: their uids never come back.
 }
 

@@ -53,7 +53,7 @@ struct RowSums {
 
 /// The energy books (unit: M L^2/T^2): cumulative flows and the energy at prepare().
 struct EnergyBooks {
-  double dissipated = 0.0, wall_work = 0.0, inserted = 0.0, removed = 0.0;
+  double dissipated = 0.0, wall_work = 0.0, inserted = 0.0, removed = 0.0, gravity_work = 0.0;
   double E_start = 0.0, E_grav_start = 0.0, E_free_start = 0.0;
 };
 
@@ -93,6 +93,10 @@ class SimulationImpl {
   std::uint64_t reorders = 0;
 
   EnergyBooks books;
+  // gravity_ramp: sum of m x, m y (unit: M L) after step ramp_moment_step, for the ramp's work
+  // (recomputed when it is not of the present state: after a load or a change of bodies).
+  Vec2 ramp_moment;
+  std::uint64_t ramp_moment_step = ~std::uint64_t{0};
   std::vector<std::uint8_t> user_data;
 
   // ---- implicit_damping (implicit_step.cpp): scratch per listed pair, per sphere, per spring ----
@@ -124,7 +128,16 @@ class SimulationImpl {
   bool friction() const { return cfg.effects.friction != FrictionModel::none; }
   bool history() const { return cfg.effects.friction == FrictionModel::cundall_strack; }
   bool moving() const { return cfg.effects.moving_walls; }
-  Vec2 g() const { return cfg.effects.gravity ? cfg.gravity : Vec2{0.0, 0.0}; }
+  /// Gravity at time t (unit: L/T^2): cfg.gravity, grown linearly over cfg.gravity_ramp.
+  Vec2 g_at(double t) const {
+    if (!cfg.effects.gravity) return {0.0, 0.0};
+    if (!(t < cfg.gravity_ramp)) return cfg.gravity;
+    const double f = t / cfg.gravity_ramp;
+    return {cfg.gravity.x * f, cfg.gravity.y * f};
+  }
+  Vec2 g() const { return g_at(time_); }  // of the present state
+  bool ramping() const { return cfg.effects.gravity && time_ < cfg.gravity_ramp; }
+  Vec2 mass_moment() const;  // sum of m x, m y over the spheres, in index order
 
   // ---- building (simulation.cpp) ----
   void init_derivs(std::size_t i);

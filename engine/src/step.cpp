@@ -62,7 +62,9 @@ struct CorrPtrs {
 template <bool kRot>
 CorrPtrs corr_ptrs(SimulationImpl& s) {
   Particles& p = s.ps;
-  CorrPtrs c{gather_ptrs(s), step_constants(s.cfg.integrator.scheme, s.cfg.integrator.corrector, s.dt_), s.g(),
+  // The correction takes the accelerations at the step's end, t + dt (gravity_ramp).
+  CorrPtrs c{gather_ptrs(s), step_constants(s.cfg.integrator.scheme, s.cfg.integrator.corrector, s.dt_),
+             s.g_at(s.time_ + s.dt_),
              {nullptr, nullptr, nullptr, nullptr}, {nullptr, nullptr, nullptr, nullptr}, {nullptr, nullptr, nullptr, nullptr},
              p.x.data(), p.y.data(), p.vx.data(), p.vy.data(), kRot ? p.th.data() : nullptr, kRot ? p.om.data() : nullptr,
              p.inv_m.data(), p.r.data(), s.grain_diss.data()};
@@ -324,9 +326,30 @@ void SimulationImpl::book_step(bool spring_diss) {
   ++step_;
 }
 
+Vec2 SimulationImpl::mass_moment() const {
+  double mx = 0.0, my = 0.0;
+  for (std::size_t i = 0; i < n(); ++i) {
+    mx += ps.m[i] * ps.x[i];
+    my += ps.m[i] * ps.y[i];
+  }
+  return {mx, my};
+}
+
 void SimulationImpl::step() {
   if (cfg.integrator.scheme == Scheme::implicit_damping) return implicit_step();
+  // While g grows, the potential -m g(t).x gains -m x.dg a step: booked with the trapezoid
+  // of sum m x over the step, so the energy check sees a source (two O(N) sums a step, paid
+  // only during the ramp).
+  const bool ramp = ramping();
+  if (ramp && ramp_moment_step != step_) ramp_moment = mass_moment();
+  const Vec2 g0 = g();
   with_scheme(cfg.integrator.scheme, [&](auto integrator) { step_with<decltype(integrator)>(*this); });
+  if (ramp) {
+    const Vec2 g1 = g(), S = mass_moment();
+    books.gravity_work -= 0.5 * ((g1.x - g0.x) * (ramp_moment.x + S.x) + (g1.y - g0.y) * (ramp_moment.y + S.y));
+    ramp_moment = S;
+    ramp_moment_step = step_;
+  }
 }
 
 // The pair forces alone (the setup force pass of prepare()): slots and max overlap.

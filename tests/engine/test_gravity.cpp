@@ -1,10 +1,13 @@
-// Gravity: free fall, and the static overlaps of a resting column (physics.md, "Analytic
+// Gravity: free fall, the ramped g (gravity_ramp), and the static overlaps of a resting column (physics.md, "Analytic
 // checks": the overlaps follow from the weight above each contact).
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
+#include <stdexcept>
+#include <vector>
 #include <numbers>
 
 #include "granular/engine/simulation.hpp"
@@ -68,6 +71,82 @@ TEST_P(Gravity, RestingColumnOverlapsCarryTheWeightAbove) {
   EXPECT_EQ(s.contact_count(), static_cast<std::size_t>(N));
   EXPECT_NEAR(s.max_overlap_fraction(), N * m * g / c.contact.Y, 1e-8 * N * m * g / c.contact.Y);
   EXPECT_LT(s.energy().kinetic, 1e-12 * s.energy().dissipated);  // at rest
+}
+
+// gravity_ramp: g(t) = g min(1, t / t_r). Velocity Verlet's kick is the trapezoid of a(t)
+// over each step, exact for a piecewise-linear a whose kink falls on a step (t_r = 1000 dt):
+// v_y(t) = -g t^2 / (2 t_r) during the ramp and -(g t_r / 2 + g (t - t_r)) after it, up to
+// round-off of the time's sum and the products (1e-12 relative).
+TEST(GravityRamp, FreeParticleVelocityFollowsTheRampedG) {
+  SimulationConfig c;
+  c.integrator.scheme = Scheme::velocity_verlet;
+  c.integrator.dt = 1e-3;
+  c.contact.gamma = 0.0;  // no contacts: dt is bounded by the stiffness alone (Verlet: 2 / sqrt(Y / (m/2)) = 2.5e-2)
+  c.gravity_ramp = 1.0;
+  Simulation s(c);
+  const double y0 = 100.0, vx0 = 0.5, g = 9.81, tr = 1.0;
+  s.add_sphere_grain({0.0, y0}, {vx0, 0.0}, 1.0, 1.0);
+  const auto err = s.prepare();
+  ASSERT_FALSE(err.has_value()) << *err;
+  ASSERT_TRUE(s.advance(500).ok);
+  double t = s.time();
+  EXPECT_NEAR(s.vy()[0], -g * t * t / (2 * tr), 1e-12 * g * t);
+  ASSERT_TRUE(s.advance(1000).ok);
+  t = s.time();
+  EXPECT_NEAR(s.vy()[0], -(g * tr / 2 + g * (t - tr)), 1e-12 * g * t);
+  EXPECT_NEAR(s.vx()[0], vx0, 1e-15);
+  // The books credit the ramp's work -m x.dg: over the ramp m g / t_r times the integral of
+  // y, y(t) = y0 - g t^3 / (6 t_r), so W = m g (y0 - g t_r^2 / 24). Verlet's positions and the
+  // trapezoid of sum m y are second order in dt: (dt / t_r)^2 = 1e-6 relative.
+  const EnergyLedger e = s.energy();
+  const double m = std::numbers::pi, W = m * g * (y0 - g * tr * tr / 24);
+  EXPECT_NEAR(e.gravity_work, W, 1e-6 * W);
+  // Without that credit the potential's growth (~m g y0 = 3e3) would be an energy gain; with
+  // it only the integrator's error is left.
+  EXPECT_LT(std::abs(e.residual), 1e-6 * e.moved);
+}
+
+TEST(GravityRamp, CheckpointMidRampResumesBitForBit) {
+  // A Cundall-Strack column on a floor disk under a ramp of 0.5 T: saved at 0.2 T and run on
+  // to 0.8 T, it must equal the uninterrupted run bit for bit (state and the ramp's work).
+  SimulationConfig c;
+  c.integrator.scheme = Scheme::velocity_verlet;
+  c.integrator.dt = 2e-4;
+  c.effects.friction = FrictionModel::cundall_strack;
+  c.effects.rotation = true;
+  c.contact.gamma = 50.0;
+  c.contact.gamma_s = 50.0;
+  c.gravity_ramp = 0.5;
+  Simulation a(c);
+  a.add_wall_sphere({0.0, -1.0}, 1.0);
+  for (int k = 0; k < 6; ++k) a.add_sphere_grain({0.05 * k, 1.0 + 2.0 * k}, {0, 0}, 1.0, 1.0);
+  const auto err = a.prepare();
+  ASSERT_FALSE(err.has_value()) << *err;
+  ASSERT_TRUE(a.advance(1000).ok);
+  const std::vector<std::uint8_t> blob = a.save();
+  ASSERT_TRUE(a.advance(3000).ok);
+  Simulation b = Simulation::load(blob);
+  ASSERT_TRUE(b.advance(3000).ok);
+  ASSERT_GT(a.contact_count(), 0u);
+  for (std::size_t i = 0; i < a.sphere_count(); ++i) {
+    EXPECT_EQ(a.x()[i], b.x()[i]);
+    EXPECT_EQ(a.vy()[i], b.vy()[i]);
+    EXPECT_EQ(a.omega()[i], b.omega()[i]);
+  }
+  EXPECT_EQ(a.energy().gravity_work, b.energy().gravity_work);
+  EXPECT_GT(a.energy().gravity_work, 0.0);
+  EXPECT_EQ(b.config().gravity_ramp, 0.5);
+}
+
+TEST(GravityRamp, BadRampIsRefused) {
+  SimulationConfig c;
+  c.gravity_ramp = -1.0;
+  EXPECT_THROW(Simulation{c}, std::invalid_argument);
+  c.gravity_ramp = std::numeric_limits<double>::infinity();
+  EXPECT_THROW(Simulation{c}, std::invalid_argument);
+  c.gravity_ramp = 1.0;
+  c.integrator.scheme = Scheme::implicit_damping;
+  EXPECT_THROW(Simulation{c}, std::invalid_argument);
 }
 
 INSTANTIATE_TEST_SUITE_P(Schemes, Gravity,

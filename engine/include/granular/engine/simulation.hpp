@@ -99,6 +99,10 @@ struct SimulationConfig {
   ContactLaw contact;
   SpringLaw spring;
   Vec2 gravity{0.0, -9.81};  ///< gravitational acceleration (unit: L/T^2)
+  /// Time t_r over which gravity grows linearly from 0 at t = 0 to `gravity` (unit: T):
+  /// g(t) = gravity min(1, t / t_r), so a soft bed packed at zero stress compresses
+  /// quasi-statically instead of falling into its own compression. 0 = full g from the start.
+  double gravity_ramp = 0.0;
   Effects effects;
   IntegratorConfig integrator;
   HealthLimits health;
@@ -127,7 +131,10 @@ struct EnergyLedger {   ///< all in M L^2/T^2
   double wall_work = 0.0;      ///< cumulative work done by moving walls on the grains
   double inserted = 0.0;       ///< cumulative mechanical energy of grains added after start
   double removed = 0.0;        ///< cumulative mechanical energy of grains removed
-  /// (E_now + dissipated + removed) - (E_start + wall_work + inserted)
+  /// Cumulative energy the growth of g adds to the potential -m g(t).x (gravity_ramp):
+  /// -sum_i m_i x_i . dg, zero without a ramp.
+  double gravity_work = 0.0;
+  /// (E_now + dissipated + removed) - (E_start + wall_work + inserted + gravity_work)
   double residual = 0.0;
   /// Scale for relative residuals: the larger of |E| moved through the books.
   double moved = 0.0;
@@ -289,7 +296,7 @@ struct SchemeLimits {
 SchemeLimits scheme_limits(Scheme scheme, Corrector corrector);
 
 /// Version of the checkpoint layout the engine writes (checkpoint.cpp lists what each added).
-inline constexpr std::uint32_t kCheckpointVersion = 5;
+inline constexpr std::uint32_t kCheckpointVersion = 6;
 /// Engine version string stored with every run; names kCheckpointVersion as "blob vN".
 std::string_view engine_version();
 
