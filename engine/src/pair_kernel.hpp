@@ -90,16 +90,19 @@ template <class Fr, class Nrm, bool kWall>
 // Two grain-grain pairs of contact_law at once, in SSE2 lanes: the same operations in
 // the same order (IEEE sqrt and division are exact in either form; the laws' force2 keep
 // their scalar operand order), so the results are bit for bit the scalar law's. Only for
-// laws that declare lanes (kLanes) and keep no history.
+// laws that declare lanes (kLanes); a law with history (Cundall-Strack) gets the two springs
+// s_old and returns the new ones in s, as contact_law does (zero where a lane does not touch
+// or lies inside a grain, the spring's energy then booked as dissipated).
 struct ContactOut2 {
-  __m128d fx, fy, ft, diss, xi_ov;
+  __m128d fx, fy, ft, s, diss, xi_ov;
   int touch;  // bit l: lane l touches
 };
 template <class Fr, class Nrm>
 [[gnu::always_inline]] inline ContactOut2 contact_law2(const Fr& fr, const Nrm& nrm, double dt, __m128d ex,
                                                        __m128d ey, __m128d rsum, __m128d rvx, __m128d rvy,
-                                                       __m128d spin_i, __m128d spin_j, __m128d meff, __m128d fric) {
-  static_assert(!Fr::kHistory && Fr::kLanes && Nrm::kLanes);
+                                                       __m128d spin_i, __m128d spin_j, __m128d meff, __m128d fric,
+                                                       __m128d s_old) {
+  static_assert(Fr::kLanes && Nrm::kLanes);
   const __m128d sign = _mm_set1_pd(-0.0), zero = _mm_setzero_pd(), vdt = _mm_set1_pd(dt);
   const __m128d d2 = _mm_add_pd(_mm_mul_pd(ex, ex), _mm_mul_pd(ey, ey));
   const __m128d touch = _mm_cmplt_pd(d2, _mm_mul_pd(rsum, rsum));
@@ -111,19 +114,26 @@ template <class Fr, class Nrm>
   __m128d fn, ndiss;
   nrm.force2(xi_ov, vn, meff, fn, ndiss);
   __m128d diss = _mm_mul_pd(ndiss, vdt);
-  __m128d ft = zero;
+  __m128d ft = zero, s = zero;
   if constexpr (Fr::kActive) {
     const __m128d vt0 = _mm_mul_pd(_mm_add_pd(_mm_mul_pd(_mm_xor_pd(rvx, sign), ey), _mm_mul_pd(rvy, ex)), inv_d);
     const __m128d vt = _mm_sub_pd(vt0, _mm_add_pd(spin_i, spin_j));
     __m128d fdiss;
-    fr.force2(vt, meff, fn, ft, fdiss);
-    fdiss = _mm_mul_pd(fdiss, vdt);
+    if constexpr (Fr::kHistory) {
+      fr.update2(s_old, vt, meff, fn, dt, ft, s, fdiss);
+      s = _mm_and_pd(_mm_and_pd(touch, fric), s);
+    } else {
+      fr.force2(vt, meff, fn, ft, fdiss);
+      fdiss = _mm_mul_pd(fdiss, vdt);
+    }
     ft = _mm_and_pd(fric, ft);
     diss = _mm_add_pd(diss, _mm_and_pd(fric, fdiss));
   }
+  diss = _mm_and_pd(touch, diss);
+  if constexpr (Fr::kHistory) diss = _mm_or_pd(diss, _mm_andnot_pd(touch, fr.energy2(s_old)));  // spring lost
   return {_mm_and_pd(touch, _mm_sub_pd(_mm_mul_pd(fn, nx), _mm_mul_pd(ft, ny))),
-          _mm_and_pd(touch, _mm_add_pd(_mm_mul_pd(fn, ny), _mm_mul_pd(ft, nx))), _mm_and_pd(touch, ft),
-          _mm_and_pd(touch, diss), xi_ov, _mm_movemask_pd(touch)};
+          _mm_and_pd(touch, _mm_add_pd(_mm_mul_pd(fn, ny), _mm_mul_pd(ft, nx))), _mm_and_pd(touch, ft), s,
+          diss, xi_ov, _mm_movemask_pd(touch)};
 }
 inline constexpr bool kPairLanes = true;
 #else
@@ -132,7 +142,7 @@ inline constexpr bool kPairLanes = false;
 
 // Owner rows i0..i1-1: a force per listed pair, written to the pair's slot. Grain
 // partners first, then walls (one contact law for both). Grain pairs go two at a time
-// through SSE2 lanes where both laws allow it (kPairLanes, kLanes, no history); a grain pair left
+// through SSE2 lanes where both laws allow it (kPairLanes, kLanes); a grain pair left
 // over at the end of a row waits for the next row's first one. Diagnostics are added to
 // `sums` in slot order, the grain pairs' first, then the walls': so the sums do not
 // depend on which pairs that do not touch are listed (a restored run rebuilds its list
@@ -184,7 +194,7 @@ void pair_rows(const PairPtrs& p, const Fr& fr_in, const Nrm& nrm_in, double dt,
   [[maybe_unused]] bool held = false;  // a grain pair waiting for a second lane
   for (std::uint32_t i = i0; i < i1; ++i) {
     const std::uint32_t kw = rw[i], kend = rs[i + 1];
-    if constexpr (kPairLanes && !Fr::kHistory && Fr::kLanes && Nrm::kLanes) {
+    if constexpr (kPairLanes && Fr::kLanes && Nrm::kLanes) {
 #if defined(__SSE2__)
       for (std::uint32_t k = rs[i]; k < kw; ++k) {
         if (!held) {
@@ -204,7 +214,8 @@ void pair_rows(const PairPtrs& p, const Fr& fr_in, const Nrm& nrm_in, double dt,
             _mm_add_pd(lanes(R, ia, i), lanes(R, ja, jb)), _mm_sub_pd(lanes(VX, ia, i), lanes(VX, ja, jb)),
             _mm_sub_pd(lanes(VY, ia, i), lanes(VY, ja, jb)),
             kRot ? _mm_mul_pd(lanes(R, ia, i), lanes(OM, ia, i)) : zero,
-            kRot ? _mm_mul_pd(lanes(R, ja, jb), lanes(OM, ja, jb)) : zero, lanes(ME, ka, k), fric);
+            kRot ? _mm_mul_pd(lanes(R, ja, jb), lanes(OM, ja, jb)) : zero, lanes(ME, ka, k), fric,
+            Fr::kHistory ? lanes(hs, ka, k) : zero);
         _mm_storel_pd(fx + ka, c.fx);
         _mm_storeh_pd(fx + k, c.fx);
         _mm_storel_pd(fy + ka, c.fy);
@@ -212,6 +223,10 @@ void pair_rows(const PairPtrs& p, const Fr& fr_in, const Nrm& nrm_in, double dt,
         if constexpr (Fr::kActive) {
           _mm_storel_pd(ftv + ka, c.ft);
           _mm_storeh_pd(ftv + k, c.ft);
+        }
+        if constexpr (Fr::kHistory) {
+          _mm_storel_pd(hs + ka, c.s);
+          _mm_storeh_pd(hs + k, c.s);
         }
         grain_diag(ia, ja, oa, (c.touch & 1) != 0, _mm_cvtsd_f64(c.diss), _mm_cvtsd_f64(c.xi_ov));
         grain_diag(i, jb, ob, (c.touch & 2) != 0, _mm_cvtsd_f64(_mm_unpackhi_pd(c.diss, c.diss)),

@@ -246,8 +246,9 @@ namespace {
 // the same absolute positions so every subtraction rounds alike. Two kinds of
 // collision: two unequal disks, oblique; a disk thrown at a composite grain that lies
 // against a wall sphere (pairs inside a grain, so no friction in their lanes; rows with
-// several partners; wall pairs). Friction on and off, clipped attraction on and off. A
-// swapped lane or mask shows as an O(1) difference.
+// several partners; wall pairs). Friction off, Haff-Werner and Cundall-Strack (its springs
+// go through the lanes too), clipped attraction on and off. A swapped lane or mask shows as
+// an O(1) difference.
 TEST(PairLanes, ManyCollisionsTogetherEqualEachAloneBitForBit) {
   struct Disk { Vec2 p, v; double r, rho; };
   struct Cluster {
@@ -272,7 +273,7 @@ TEST(PairLanes, ManyCollisionsTogetherEqualEachAloneBitForBit) {
     }
     clusters.push_back(cl);
   }
-  for (FrictionModel fr : {FrictionModel::none, FrictionModel::haff_werner})
+  for (FrictionModel fr : {FrictionModel::none, FrictionModel::haff_werner, FrictionModel::cundall_strack})
     for (bool clip : {false, true}) {
       SimulationConfig c;
       c.effects.gravity = false;

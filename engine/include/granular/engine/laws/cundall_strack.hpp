@@ -5,6 +5,10 @@
 #include <cmath>
 #include <span>
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 #include "granular/engine/laws/law.hpp"
 #include "granular/engine/simulation.hpp"
 
@@ -23,7 +27,6 @@ namespace granular::engine::law {
 struct CundallStrack {
   static constexpr bool kActive = true;
   static constexpr bool kHistory = true;
-  static constexpr bool kLanes = false;
   double k_t = 0.0;      ///< tangential stiffness (unit: M/T^2)
   double gamma_s = 0.0;  ///< tangential damping rate (unit: 1/T)
   double mu = 0.0;       ///< Coulomb coefficient mu (static = dynamic)
@@ -51,6 +54,38 @@ struct CundallStrack {
     return {f_t, s, diss};
   }
   double energy(double s) const { return 0.5 * k_t * s * s; }
+
+#if defined(__SSE2__)
+  /// Two pairs in SSE2 lanes, bit for bit update() and energy(): the same operations in the
+  /// same order, the two caps by masks (copysign by sign bits). The spring's truncation
+  /// divides only when a lane slides (rare next to sticking contacts).
+  static constexpr bool kLanes = true;
+  void update2(__m128d s_old, __m128d v_t, __m128d m_eff, __m128d f_n, double dt, __m128d& f_t, __m128d& s_new,
+               __m128d& diss) const {
+    const __m128d sign = _mm_set1_pd(-0.0), kt = _mm_set1_pd(k_t), vdt = _mm_set1_pd(dt);
+    const __m128d cap = _mm_mul_pd(_mm_set1_pd(mu), _mm_andnot_pd(sign, f_n));
+    __m128d s = _mm_add_pd(s_old, _mm_mul_pd(v_t, vdt));
+    const __m128d slide = _mm_cmpgt_pd(_mm_andnot_pd(sign, _mm_mul_pd(kt, s)), cap);
+    if (_mm_movemask_pd(slide)) {  // s = copysign(cap / k_t, s) in the sliding lanes
+      const __m128d trunc = _mm_or_pd(_mm_andnot_pd(sign, _mm_div_pd(cap, kt)), _mm_and_pd(sign, s));
+      s = _mm_or_pd(_mm_and_pd(slide, trunc), _mm_andnot_pd(slide, s));
+    }
+    __m128d f = _mm_xor_pd(sign, _mm_add_pd(_mm_mul_pd(kt, s), _mm_mul_pd(_mm_mul_pd(_mm_set1_pd(gamma_s), m_eff), v_t)));
+    const __m128d over = _mm_cmpgt_pd(_mm_andnot_pd(sign, f), cap);
+    f = _mm_or_pd(_mm_andnot_pd(over, f), _mm_and_pd(over, _mm_or_pd(cap, _mm_and_pd(sign, f))));
+    const __m128d work = _mm_mul_pd(_mm_mul_pd(_mm_xor_pd(f, sign), v_t), vdt);
+    const __m128d spring = _mm_mul_pd(_mm_mul_pd(_mm_set1_pd(0.5), kt),
+                                      _mm_sub_pd(_mm_mul_pd(s, s), _mm_mul_pd(s_old, s_old)));
+    f_t = f;
+    s_new = s;
+    diss = _mm_sub_pd(work, spring);
+  }
+  __m128d energy2(__m128d s) const {
+    return _mm_mul_pd(_mm_mul_pd(_mm_mul_pd(_mm_set1_pd(0.5), _mm_set1_pd(k_t)), s), s);
+  }
+#else
+  static constexpr bool kLanes = false;
+#endif
   /// Spring k_t and damping gamma_s.
   LawRates rates() const { return {k_t, gamma_s}; }
 };
