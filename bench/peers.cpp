@@ -273,9 +273,11 @@ void write_lammps(const Scene& sc, const Geometry& g, std::uint64_t seed, const 
      << "group grains type 1\ngroup walls type 2\n"
      << "fix integrate grains nve/sphere disc\n";
   // The engine's gravity_ramp: g(t) = g min(1, t / t_r), evaluated by fix gravity every step
-  // at the step's force time (LAMMPS's `time`, which runs on through the second run).
+  // at the step's force time (LAMMPS's `time`, which runs on through the second run). Debian's
+  // LAMMPS has no two-argument min() in formulas: the comparisons are 1 or 0.
   if (sc.ramp_time > 0)
-    in << "variable gmag equal " << kG << "*min(1.0,time/" << sc.ramp_time << ")\n"
+    in << "variable gmag equal " << kG << "*(time/" << sc.ramp_time << "*(time<" << sc.ramp_time << ")+(time>="
+       << sc.ramp_time << "))\n"
        << "fix gravity grains gravity v_gmag vector 0 -1 0\n";
   else
     in << "fix gravity grains gravity " << kG << " vector 0 -1 0\n";
