@@ -84,6 +84,8 @@ class SimulationImpl {
   std::vector<double> pfx, pfy, pft;  // force on the owner per listed pair; pft only with friction
   std::vector<double> pair_meff;      // m_eff of each listed pair (unit: M), set at the list build
   ContactHistory hist;                // only with Cundall-Strack
+  NeighborList nl_prev;               // Cundall-Strack: the list before the last rebuild, and
+  std::vector<double> slot_prev;      // its springs, while they are carried to the new one
 
   // ---- diagnostics of the last step ----
   std::vector<double> grain_diss;  // per-grain spring dissipation
