@@ -356,11 +356,14 @@ TEST(Reproduce, StandardPlanStillReadsEveryCommittedRunOfTheStandardStudy) {
   ReproduceOptions o;
   o.preset = "standard";
   o.out_dir = dir.string();
-  o.only = {"theta_omega", "theta_stiffness", "xi_map"};
+  // Every part the study has committed runs of; the study grows session by session, so the
+  // report is complete (0) or partial (3), and every committed file must be among the reused.
+  o.only = {"theta_omega", "theta_stiffness", "xi_map", "heap_platform", "lammps"};
   o.report_only = true;
   std::ostringstream log;
-  EXPECT_EQ(reproduce(o, log), 3) << log.str();
-  EXPECT_NE(log.str().find("reused " + std::to_string(files) + " of 228 runs"), std::string::npos) << log.str();
+  const int status = reproduce(o, log);
+  EXPECT_TRUE(status == 0 || status == 3) << log.str();
+  EXPECT_NE(log.str().find("reused " + std::to_string(files) + " of 248 runs"), std::string::npos) << log.str();
   EXPECT_EQ(log.str().find("ignored"), std::string::npos) << log.str();
   std::filesystem::remove_all(dir);
 }
