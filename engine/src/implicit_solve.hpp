@@ -242,8 +242,12 @@ int solve(const Ctx& c, const Norms& nb, double& rel_res, double& rz_ref) {
 // its overhead, a third of the CPU of a pour of the paper drum (perf, 1500 spheres). The
 // inverse, not the factor, is what precondition() applies: a dense product, where the factor's
 // two triangular sweeps are a chain of dependent rows (measured 1.32x slower a step).
+// The largest grain block: a composite grain's 5 spheres x (x, y, r omega). The scratch arrays
+// of the inversion and of precondition() are sized by it.
+inline constexpr int kMaxGrainBlock = 15;
+
 inline void invert_spd_in_place(double* a, int n) {
-  double w[15 * 15];
+  double w[kMaxGrainBlock * kMaxGrainBlock];
   for (int j = 0; j < n; ++j) {  // L, its diagonal stored inverted, in a's lower triangle
     double d = a[j * n + j];
     for (int k = 0; k < j; ++k) d -= a[j * n + k] * a[j * n + k];
@@ -345,7 +349,7 @@ double precondition(const Ctx& c) {
       const GrainInfo& gi = c.GR[q];
       const std::uint32_t f = gi.first_sphere;
       const int n = static_cast<int>(gi.sphere_count) * nd;
-      double r[15], z[15];
+      double r[kMaxGrainBlock], z[kMaxGrainBlock];
       for (std::uint32_t a = 0; a < gi.sphere_count; ++a) {
         r[a * nd] = m.rx[f + a];
         r[a * nd + 1] = m.ry[f + a];
