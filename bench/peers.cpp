@@ -1,4 +1,5 @@
-// `granulard bench peers [--json] [--seeds N] [--scene NAME] [--lmp PATH] [--keep DIR]`
+// `granulard bench peers [--json] [--seeds N] [--scene NAME] [--lmp PATH] [--keep DIR]
+//                        [--cpu N | --no-pin]`
 //
 // granulard against LAMMPS on the same scene, run by this command: it builds a drum
 // (geometry, radii and wall ring from a seed), writes it as a LAMMPS data file with an
@@ -9,9 +10,13 @@
 // advance() calls), settling and turning together, one core each. Seeds alternate the two
 // codes (LAMMPS, then granulard, per seed), so every seed is one timed pair; ratios are
 // medians over the pairs. The slopes must agree within their scatter over the seeds, or
-// the speed comparison is void (a different scene would be timed).
+// the speed comparison is void (a different scene would be timed). The command pins itself
+// to one CPU before it starts either code (lmp inherits the mask through fork and exec), so
+// both run on the same core: on this 2-core VM unpinned pairs put the two codes in different
+// machine states.
 #include <algorithm>
 #include <chrono>
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -25,6 +30,7 @@
 #include <string>
 #include <vector>
 
+#include <sched.h>
 #include <unistd.h>
 
 #include <nlohmann/json.hpp>
@@ -167,6 +173,8 @@ struct Run {
   std::uint64_t steps = 0;
   std::uint64_t neighbor_builds = 0;
   double max_overlap = NAN;  // largest overlap / smaller radius seen (engine only)
+  // Largest overlap / smaller radius at the end of settling and at the end of turning (both codes).
+  double overlap_settled = NAN, overlap_end = NAN;
   std::vector<double> theta_t, theta_deg;  // during turning, t from the start of rotation
   std::string error;
   double rate(int grains) const { return grains * static_cast<double>(steps) / loop_seconds; }
@@ -226,6 +234,7 @@ Run run_granulard(const Scene& sc, const Geometry& g) {
   const auto turn = static_cast<std::uint64_t>(std::llround(sc.turn_time / kDt));
   for (std::uint64_t done = 0; done < settle && out.error.empty(); done += kOverlapEvery)
     timed(std::min(kOverlapEvery, settle - done));
+  if (out.error.empty()) out.overlap_settled = s.max_overlap_fraction();  // the last step's
   s.set_wall_omega(motion, -kOmega);
   for (std::uint64_t done = 0; done < turn && out.error.empty();) {
     const std::uint64_t chunk = std::min(kSampleEvery, turn - done);
@@ -237,6 +246,7 @@ Run run_granulard(const Scene& sc, const Geometry& g) {
     out.theta_t.push_back(static_cast<double>(done) * kDt);
     out.theta_deg.push_back(theta_deg(cx / M, cy / M));
   }
+  if (out.error.empty()) out.overlap_end = s.max_overlap_fraction();
   out.neighbor_builds = s.neighbor_rebuilds();
   return out;
 }
@@ -284,7 +294,18 @@ void write_lammps(const Scene& sc, const Geometry& g, std::uint64_t seed, const 
   in << "fix plane all enforce2d\n"
      << "fix walls walls move linear 0 0 0\n"
      << "thermo 10000\nthermo_style custom step atoms ke\n"
+     // Overlaps at the end of each run: every pair within the force cutoff with its atom ids
+     // and distance (the radii are the data file's), dumped at the run's last step (and at step
+     // 0: a dump writes at multiples of its interval); write_dump after a run refuses computes
+     // that are not current. Once per run: sampled as often as the engine's (every 25 steps)
+     // it would write ~1e4 pairs each time inside the Loop time (LAMMPS has no per-pair
+     // overlap to reduce to a maximum without a file).
+     << "compute ovd all pair/local dist\n"
+     << "compute ovp all property/local patom1 patom2\n"
+     << "dump ov all local " << settle << " overlap_settled.txt c_ovp[1] c_ovp[2] c_ovd\n"
      << "run " << settle << "\n"
+     << "undump ov\n"
+     << "dump ov all local " << settle + turn << " overlap_end.txt c_ovp[1] c_ovp[2] c_ovd\n"
      << "unfix walls\n"
      << "fix walls walls move rotate 0 0 0 0 0 -1 " << 2 * std::numbers::pi / kOmega << "\n"
      << "compute com grains com\n"
@@ -292,6 +313,34 @@ void write_lammps(const Scene& sc, const Geometry& g, std::uint64_t seed, const 
      << "variable theta equal atan2(-c_com[1],-c_com[2])*180/PI\n"
      << "fix out all print " << kSampleEvery << " \"${tr} ${theta}\" file theta.txt screen no\n"
      << "run " << turn << "\n";
+}
+
+/// The largest overlap / smaller radius in the last snapshot of a local dump of (id, id,
+/// distance), over grain-grain and grain-wall pairs (ids 1..grains are the grains, then the
+/// walls, as in write_lammps); NaN without the file.
+double lammps_overlap(const fs::path& file, const Geometry& g) {
+  std::ifstream in(file);
+  if (!in) return NAN;
+  std::string line;
+  bool entries = false;
+  double worst = 0.0;
+  const std::size_t G = g.grains.size(), W = g.walls.size();
+  auto radius = [&](unsigned long long id) { return id <= G ? g.grains[id - 1].r : g.walls[id - 1 - G].r; };
+  while (std::getline(in, line)) {
+    if (line.rfind("ITEM: TIMESTEP", 0) == 0) entries = false, worst = 0.0;
+    if (line.rfind("ITEM: ENTRIES", 0) == 0) {
+      entries = true;
+      continue;
+    }
+    if (!entries) continue;
+    unsigned long long a = 0, b = 0;
+    double d = 0;
+    if (std::sscanf(line.c_str(), "%llu %llu %lf", &a, &b, &d) != 3) continue;
+    if (a == 0 || b == 0 || a > G + W || b > G + W || (a > G && b > G)) continue;  // wall-wall: not a contact
+    const double ra = radius(a), rb = radius(b);
+    worst = std::max(worst, (ra + rb - d) / std::min(ra, rb));
+  }
+  return entries ? worst : NAN;
 }
 
 struct Lammps {
@@ -309,7 +358,7 @@ std::optional<Lammps> find_lammps(const std::string& wanted) {
   return std::nullopt;
 }
 
-Run run_lammps(const Lammps& l, const fs::path& dir, std::string& version) {
+Run run_lammps(const Lammps& l, const fs::path& dir, const Geometry& g, std::string& version) {
   Run out;
   // One process, one OpenMP thread: the same single core the engine gets.
   const std::string cmd = "cd '" + dir.string() + "' && OMP_NUM_THREADS=1 '" + l.binary +
@@ -337,8 +386,97 @@ Run run_lammps(const Lammps& l, const fs::path& dir, std::string& version) {
     if (std::sscanf(line.c_str(), "%lf %lf", &t, &v) == 2) out.theta_t.push_back(t), out.theta_deg.push_back(v);
   }
   if (out.steps == 0) out.error = "no loop time in log.lammps";
+  out.overlap_settled = lammps_overlap(dir / "overlap_settled.txt", g);
+  out.overlap_end = lammps_overlap(dir / "overlap_end.txt", g);
   return out;
 }
+
+// ---- one CPU for both codes ----
+struct Pinning {
+  int asked = -1;        // the CPU asked for with --cpu, -1 for the default
+  bool off = false;      // --no-pin
+  int cpu = -1;          // the CPU the process runs on from here, -1 when unpinned
+  std::string allowed;   // the allowed set before pinning, as a list ("0-1")
+  std::string how;       // why this CPU
+  std::string error;     // why pinning failed (the command goes on unpinned)
+};
+
+std::string cpu_list(const cpu_set_t& set) {
+  std::string out;
+  for (int c = 0; c < CPU_SETSIZE; ++c) {
+    if (!CPU_ISSET(c, &set)) continue;
+    int e = c;
+    while (e + 1 < CPU_SETSIZE && CPU_ISSET(e + 1, &set)) ++e;
+    if (!out.empty()) out += ',';
+    out += std::to_string(c);
+    if (e > c) out += '-' + std::to_string(e);
+    c = e;
+  }
+  return out;
+}
+
+/// Pins this process to one CPU of its allowed set: `asked`, or by default the first of the
+/// set. Never fails the command: an error is returned in the result and the run goes on
+/// unpinned.
+Pinning pin_process(int asked, bool off) {
+  Pinning p;
+  p.asked = asked;
+  p.off = off;
+  if (off) {
+    p.how = "not pinned (--no-pin)";
+    return p;
+  }
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  if (sched_getaffinity(0, sizeof set, &set) != 0) {
+    p.error = std::string("could not read this process's CPU set (") + std::strerror(errno) + "): running unpinned";
+    return p;
+  }
+  p.allowed = cpu_list(set);
+  int cpu = asked;
+  if (cpu < 0) {
+    // The first CPU of the allowed set: the same core in every run (reruns and scenes time the
+    // same CPU), inside any set the caller gave (taskset, cgroups), and the one the pinned
+    // comparison in docs/engine.md used (taskset -c 0); on this VM it also takes few of the
+    // device interrupts (the disk's queue is served by CPU 1).
+    for (int c = 0; c < CPU_SETSIZE && cpu < 0; ++c)
+      if (CPU_ISSET(c, &set)) cpu = c;
+    p.how = "the first CPU of the allowed set " + p.allowed + " (--cpu N to choose, --no-pin for none)";
+  } else {
+    p.how = "asked with --cpu (allowed set " + p.allowed + ")";
+  }
+  if (cpu < 0 || !CPU_ISSET(cpu, &set)) {
+    p.error = "CPU " + std::to_string(cpu) + " is not in this process's allowed set (" + p.allowed +
+              "): running unpinned";
+    return p;
+  }
+  cpu_set_t one;
+  CPU_ZERO(&one);
+  CPU_SET(cpu, &one);
+  if (sched_setaffinity(0, sizeof one, &one) != 0) {
+    p.error = "could not pin to CPU " + std::to_string(cpu) + " (" + std::strerror(errno) + "): running unpinned";
+    return p;
+  }
+  // Read back: what lmp will inherit.
+  cpu_set_t now;
+  CPU_ZERO(&now);
+  if (sched_getaffinity(0, sizeof now, &now) != 0 || !CPU_EQUAL(&now, &one)) {
+    p.error = "pinning to CPU " + std::to_string(cpu) + " did not take (the set reads " + cpu_list(now) +
+              "): running unpinned";
+    sched_setaffinity(0, sizeof set, &set);
+    return p;
+  }
+  p.cpu = cpu;
+  return p;
+}
+
+std::string describe_pinning(const Pinning& p) {
+  if (p.cpu >= 0) return "CPU " + std::to_string(p.cpu) + ", " + p.how;
+  if (p.off) return p.how;
+  return "unpinned: " + p.error;
+}
+
+nlohmann::json number_or_null(double v) { return std::isnan(v) ? nlohmann::json(nullptr) : nlohmann::json(v); }
 
 double median(std::vector<double> v) {
   if (v.empty()) return NAN;
@@ -360,11 +498,13 @@ scenes::MeanSd seed_stats(const std::vector<double>& v) {
 int bench_peers(int argc, char** argv) {
   bool json = false;
   int seeds = 5;
+  bool no_pin = false;
   std::string only, lmp_name, keep;
+  std::optional<std::string> cpu_text;
   auto usage = [](std::FILE* f) {
     std::fprintf(f,
                  "usage: granulard bench peers [--json] [--seeds N (5, at least 3)] [--scene NAME] [--lmp PATH]\n"
-                 "         [--keep DIR]\n"
+                 "         [--keep DIR] [--cpu N | --no-pin]\n"
                  "  granulard against LAMMPS (Debian's lmp) on the same drum: the same initial state, force law,\n"
                  "  damping, dt 4e-4, 20 T settling and then turning at Omega = 0.02, one core each. Per seed one\n"
                  "  LAMMPS run and one granulard run in turn (a timed pair); prints rates (grain-steps per second of\n"
@@ -372,7 +512,14 @@ int bench_peers(int argc, char** argv) {
                  "  Scenes: drum300_haff_werner, drum300_cundall_strack (300 disks, D = 60, 60 T turning),\n"
                  "  drum5000_haff_werner, drum5000_cundall_strack (5000 disks, D = 200, g ramped from 0 over the first\n"
                  "  10 T of settling, 10 T turning); default all.\n"
-                 "  --keep DIR leaves the LAMMPS inputs, data and logs there (one folder per scene and seed).\n");
+                 "  --keep DIR leaves the LAMMPS inputs, data and logs there (one folder per scene and seed).\n"
+                 "  The command pins itself to one CPU before it starts either code, so that both run on the same\n"
+                 "  core (lmp inherits the pinning): by default the first CPU of its allowed set, --cpu N that one,\n"
+                 "  --no-pin none. The CPU is printed with the fixed settings; when pinning fails (a CPU outside the\n"
+                 "  allowed set, an error) the command says so and runs unpinned.\n"
+                 "  Overlaps (largest overlap / smaller radius over grain-grain and grain-wall pairs) are printed for\n"
+                 "  both codes at the end of settling and at the end of turning; the engine's also as its largest\n"
+                 "  over the run (sampled every 25 steps while settling, 250 while turning).\n");
   };
   auto text = [](std::string& into) { return [&into](const char* v) { return into = v, true; }; };
   if (auto stop = parse_cli(argc, argv, "peers",
@@ -380,9 +527,27 @@ int bench_peers(int argc, char** argv) {
                              {"--seeds", [&](const char* v) { return seeds = std::atoi(v), true; }},
                              {"--scene", text(only)},
                              {"--lmp", text(lmp_name)},
-                             {"--keep", text(keep)}},
+                             {"--keep", text(keep)},
+                             {"--cpu", [&](const char* v) { return cpu_text = v, true; }},
+                             {"--no-pin", [&](const char*) { return no_pin = true; }, true}},
                             usage))
     return *stop;
+  int cpu = -1;
+  if (cpu_text) {
+    char* end = nullptr;
+    errno = 0;
+    const long v = std::strtol(cpu_text->c_str(), &end, 10);
+    if (errno != 0 || end == cpu_text->c_str() || *end != '\0' || v < 0 || v >= CPU_SETSIZE) {
+      std::fprintf(stderr, "granulard bench peers: --cpu must be a CPU number 0..%d (got '%s')\n", CPU_SETSIZE - 1,
+                   cpu_text->c_str());
+      return 2;
+    }
+    cpu = static_cast<int>(v);
+  }
+  if (no_pin && cpu >= 0) {
+    std::fprintf(stderr, "granulard bench peers: --cpu and --no-pin exclude each other\n");
+    return 2;
+  }
   if (seeds < 3 || seeds > 100) {
     std::fprintf(stderr, "granulard bench peers: --seeds must be 3..100 (a slope's scatter needs 3)\n");
     return 2;
@@ -395,6 +560,10 @@ int bench_peers(int argc, char** argv) {
     usage(stderr);
     return 2;
   }
+  // Before either code starts: lmp, started by std::system, inherits the mask.
+  const Pinning pin = pin_process(cpu, no_pin);
+  if (!pin.error.empty()) std::fprintf(stderr, "granulard bench peers: %s\n", pin.error.c_str());
+  if (!json) std::printf("pinning: %s\n", describe_pinning(pin).c_str());
   const auto lammps = find_lammps(lmp_name);
   if (!lammps)
     std::fprintf(stderr,
@@ -426,7 +595,7 @@ int bench_peers(int argc, char** argv) {
                                           : fs::path(keep) / (std::string(sc->name) + "_seed" + std::to_string(seed));
         fs::create_directories(dir);
         write_lammps(*sc, *g, seed, dir);
-        lr = run_lammps(*lammps, dir, version);
+        lr = run_lammps(*lammps, dir, *g, version);
         if (keep.empty()) fs::remove_all(dir);
       }
       const Run gr = run_granulard(*sc, *g);
@@ -436,7 +605,9 @@ int bench_peers(int argc, char** argv) {
                               {"neighbor_builds", r.neighbor_builds},
                               {"grain_steps_per_s", r.rate(sc->grains)},
                               {"theta_mean_deg", r.theta_mean(sc->turn_time)},
-                              {"max_overlap", std::isnan(r.max_overlap) ? nlohmann::json(nullptr) : nlohmann::json(r.max_overlap)},
+                              {"max_overlap", number_or_null(r.max_overlap)},
+                              {"overlap_settled", number_or_null(r.overlap_settled)},
+                              {"overlap_end", number_or_null(r.overlap_end)},
                               {"error", r.error}};
       };
       row["granulard"] = describe(gr);
@@ -462,6 +633,8 @@ int bench_peers(int argc, char** argv) {
           std::printf(" | LAMMPS %.3g, Theta %.2f deg, %llu list builds | ratio %.2f", lr->rate(sc->grains),
                       lr->theta_mean(sc->turn_time), static_cast<unsigned long long>(lr->neighbor_builds),
                       gr.rate(sc->grains) / lr->rate(sc->grains));
+        std::printf(" | overlap settled %.3f, end %.3f", gr.overlap_settled, gr.overlap_end);
+        if (lr) std::printf(" (LAMMPS %.3f, %.3f)", lr->overlap_settled, lr->overlap_end);
         if (!counted) std::printf(" | not counted");
         if (!gr.error.empty()) std::printf(" | granulard: %s", gr.error.c_str());
         if (lr && !lr->error.empty()) std::printf(" | LAMMPS: %s", lr->error.c_str());
@@ -515,19 +688,30 @@ int bench_peers(int argc, char** argv) {
               {"neigh_modify", "delay 0 every 1 check yes"},
               {"newton", "off"},
               {"thermo", 10000},
-              {"threads", "one process, OMP_NUM_THREADS=1"}}}};
+              {"threads", "one process, OMP_NUM_THREADS=1"},
+              {"cpu", pin.cpu >= 0 ? nlohmann::json(pin.cpu) : nlohmann::json("unpinned")}}}};
+    nlohmann::json affinity{{"pinned", pin.cpu >= 0},
+                            {"cpu", pin.cpu >= 0 ? nlohmann::json(pin.cpu) : nlohmann::json(nullptr)},
+                            {"asked", pin.asked >= 0 ? nlohmann::json(pin.asked) : nlohmann::json(nullptr)},
+                            {"allowed", pin.allowed},
+                            {"how", pin.how},
+                            {"error", pin.error.empty() ? nlohmann::json(nullptr) : nlohmann::json(pin.error)}};
     std::printf("%s\n", nlohmann::json{{"benchmark", "peers"},
                                        {"engine", std::string(engine::engine_version())},
                                        {"timing", "wall time of the stepping loops (LAMMPS Loop time), settling and "
                                                   "turning, one core each, seeds alternating the two codes"},
+                                       {"affinity", affinity},
                                        {"lammps", lj},
                                        {"scenes", out_scenes}}
                             .dump(2)
                             .c_str());
   } else if (lammps) {
     std::printf("LAMMPS: %s (%s), neighbor %g bin, neigh_modify delay 0 every 1 check yes, newton off, thermo 10000, "
-                "OMP_NUM_THREADS=1\n",
-                lammps->binary.c_str(), version.c_str(), kSkin);
+                "OMP_NUM_THREADS=1; both codes on %s\n",
+                lammps->binary.c_str(), version.c_str(), kSkin,
+                pin.cpu >= 0 ? ("CPU " + std::to_string(pin.cpu)).c_str() : "no pinned CPU");
+  } else {
+    std::printf("granulard on %s\n", describe_pinning(pin).c_str());
   }
   return failures ? 1 : 0;
 }
