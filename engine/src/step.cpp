@@ -189,6 +189,7 @@ void fused_step(SimulationImpl& s, const Fr& fr, const Nrm& nrm) {
     s.wait_end_of = key;
   }
   const std::uint32_t* WE = s.wait_end.data();
+  TeamFlags rows_done;  // a thread's rows are all computed
   on_team(T, [&](int team_t, int team_nt) {
     const auto t = static_cast<std::size_t>(team_t);
     const auto nt = static_cast<std::size_t>(team_nt);
@@ -208,6 +209,7 @@ void fused_step(SimulationImpl& s, const Fr& fr, const Nrm& nrm) {
           const std::uint32_t i1 = g1 < G ? GR[g1].first_sphere : N;
           pair_rows<Fr, Nrm, kRot, kMoving, kRound>(pp, fr, nrm, dt, i0, i1, BS[b]);
         }
+        if (bt1 == b1) rows_done.set(team_t);  // before the last tile's corrections
         const std::size_t ga = bt * kBlockGrains, ge = std::min(G, bt1 * kBlockGrains);
         if (t == 0) {  // no earlier rows: nothing waits
           correct_grains<I, kRot, kSprings, Fr::kActive, kRound>(cp, nullptr, ga, ge - ga);
@@ -222,8 +224,15 @@ void fused_step(SimulationImpl& s, const Fr& fr, const Nrm& nrm) {
         }
         correct_grains<I, kRot, kSprings, Fr::kActive, kRound>(cp, nullptr, gc, ge - gc);
       }
+    } else {
+      rows_done.set(team_t);
     }
-    team_barrier(team_nt);
+    // The grains that waited are read only by earlier threads' rows: once those are done (not
+    // their corrections, as the team barrier here waited for) they are corrected. The first
+    // thread's rows end long before its corrections, so the second thread no longer adds its
+    // waiting grains (~200 a step, 2.25 instructions a sphere-step) after the first thread's
+    // whole pass (callgrind, 2 threads, composite 1e5: the critical path 205.3 -> 203.0).
+    rows_done.wait_below(team_t);
     correct_grains<I, kRot, kSprings, Fr::kActive, kRound>(cp, later.data(), 0, later.size());
   });
 }
