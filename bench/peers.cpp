@@ -251,6 +251,20 @@ Run run_granulard(const Scene& sc, const Geometry& g) {
   return out;
 }
 
+// The overlaps after each run, outside the Loop time: every pair within the force cutoff with
+// its atom ids and distance (the radii are the data file's), as a local dump written by the
+// setup of a `run 0` (write_dump after a run refuses computes that are not current). That
+// setup recomputes the forces of the same state and advances nothing (gran/hooke/history does
+// not update its springs in a setup): the Theta series of seeds 1-3 of the 300-disk drum were
+// identical to the last digit with and without it. The Theta print is removed before the last
+// one, which would repeat the last sample. Sampled as often as the engine's (every 25 steps)
+// the dump would write ~1e4 pairs each time inside the Loop time (LAMMPS has no per-pair
+// overlap to reduce to a maximum).
+std::string overlap_dump(const char* file) {
+  return std::string("compute ovd all pair/local dist\ncompute ovp all property/local patom1 patom2\n") +
+         "dump ov all local 1 " + file + " c_ovp[1] c_ovp[2] c_ovd\nrun 0\nundump ov\nuncompute ovd\nuncompute ovp\n";
+}
+
 void write_lammps(const Scene& sc, const Geometry& g, std::uint64_t seed, const fs::path& dir) {
   const double box = sc.diameter / 2 + 2 * kRmax + 1;
   std::ofstream data(dir / "drum.data");
@@ -294,25 +308,17 @@ void write_lammps(const Scene& sc, const Geometry& g, std::uint64_t seed, const 
   in << "fix plane all enforce2d\n"
      << "fix walls walls move linear 0 0 0\n"
      << "thermo 10000\nthermo_style custom step atoms ke\n"
-     // Overlaps at the end of each run: every pair within the force cutoff with its atom ids
-     // and distance (the radii are the data file's), dumped at the run's last step (and at step
-     // 0: a dump writes at multiples of its interval); write_dump after a run refuses computes
-     // that are not current. Once per run: sampled as often as the engine's (every 25 steps)
-     // it would write ~1e4 pairs each time inside the Loop time (LAMMPS has no per-pair
-     // overlap to reduce to a maximum without a file).
-     << "compute ovd all pair/local dist\n"
-     << "compute ovp all property/local patom1 patom2\n"
-     << "dump ov all local " << settle << " overlap_settled.txt c_ovp[1] c_ovp[2] c_ovd\n"
      << "run " << settle << "\n"
-     << "undump ov\n"
-     << "dump ov all local " << settle + turn << " overlap_end.txt c_ovp[1] c_ovp[2] c_ovd\n"
+     << overlap_dump("overlap_settled.txt")
      << "unfix walls\n"
      << "fix walls walls move rotate 0 0 0 0 0 -1 " << 2 * std::numbers::pi / kOmega << "\n"
      << "compute com grains com\n"
      << "variable tr equal (step-" << settle << ")*dt\n"
      << "variable theta equal atan2(-c_com[1],-c_com[2])*180/PI\n"
      << "fix out all print " << kSampleEvery << " \"${tr} ${theta}\" file theta.txt screen no\n"
-     << "run " << turn << "\n";
+     << "run " << turn << "\n"
+     << "unfix out\n"
+     << overlap_dump("overlap_end.txt");
 }
 
 /// The largest overlap / smaller radius in the last snapshot of a local dump of (id, id,
@@ -369,15 +375,18 @@ Run run_lammps(const Lammps& l, const fs::path& dir, const Geometry& g, std::str
   }
   std::ifstream log(dir / "log.lammps");
   std::string line;
+  bool timed_run = false;  // the overlap dumps' `run 0`s are not counted
   while (std::getline(log, line)) {
     if (line.rfind("LAMMPS (", 0) == 0 && version.empty()) version = line;
     double secs = 0;
     int procs = 0;
     unsigned long long steps = 0;
-    if (std::sscanf(line.c_str(), "Loop time of %lf on %d procs for %llu steps", &secs, &procs, &steps) == 3)
-      out.loop_seconds += secs, out.steps += steps;
+    if (std::sscanf(line.c_str(), "Loop time of %lf on %d procs for %llu steps", &secs, &procs, &steps) == 3) {
+      timed_run = steps > 0;
+      if (timed_run) out.loop_seconds += secs, out.steps += steps;
+    }
     unsigned long long builds = 0;
-    if (std::sscanf(line.c_str(), "Neighbor list builds = %llu", &builds) == 1) out.neighbor_builds += builds;
+    if (timed_run && std::sscanf(line.c_str(), "Neighbor list builds = %llu", &builds) == 1) out.neighbor_builds += builds;
   }
   std::ifstream th(dir / "theta.txt");
   while (std::getline(th, line)) {
