@@ -15,18 +15,20 @@ namespace granular::engine::implicit {
 
 constexpr std::size_t kBlock = 256;  // grains per block: the unit of the ordered sums and of the thread split
 constexpr int kMaxCg = 100;          // CG iterations per solve (bound; counted in SolverStats)
-constexpr int kMaxOuter = 4;         // solves per step on Haff-Werner's capped set
+constexpr int kMaxOuter = 4;         // solves per half kick on Haff-Werner's set or the speculative set (+1 if unsettled)
 // Relative preconditioned residual that ends a solve, against the step's first residual (unless
 // the absolute floor of IntegratorConfig::solver_tolerance ends it first): the
 // kick applies the pair forces at v*, so an inexact v* costs neither momentum nor the books'
 // closure, only an error of this size in the damping forces.
 constexpr double kCgTol = 1e-6;
+// A step of Haff-Werner's friction is taken as the last once, at its end, no contact's
+// friction in the solved system is off the law's (at the fixed cap) by more than this of its cap.
 constexpr double kCapTol = 1e-2;
 
 // What assemble() measures for solve()'s stops: b's size and the weights' (both in the Jacobi norm).
 struct Norms {
   double rhs = 0.0, weight = 0.0;
-};     // relative change of a secant coefficient that asks for another solve
+};
 
 struct Ctx {
   SimulationImpl& s;
@@ -388,9 +390,10 @@ Norms assemble(const Ctx& c, bool factor) {
   const bool weigh = c.s.cfg.integrator.solver_tolerance > 0.0;
   const double g2 = gg.x * gg.x + gg.y * gg.y;
   const GatherPtrs gp = slot_forces<kFric>(c, [&](std::uint32_t, std::uint32_t k, double& fn, double& ft) {
-    // The explicit force on the owner: elastic, plus c (v_wall . n) n + c_t (v_wall . t) t at a wall.
+    // The explicit force on the owner: elastic, plus c (v_wall . n) n + c_t (v_wall . t) t at a wall,
+    // plus the fixed friction of a half kick that ended unsettled (implicit_coulomb.hpp).
     fn = m.fel[k] + m.cn[k] * m.wn[k];
-    ft = kFric ? m.ct[k] * m.wt[k] : 0.0;
+    ft = kFric ? m.ct[k] * m.wt[k] + m.fts[k] : 0.0;
   });
   blocks(c, [&](std::size_t b) {
     double floor = 0.0, weight = 0.0;

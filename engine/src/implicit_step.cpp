@@ -9,10 +9,10 @@
 // Undamped it is velocity Verlet exactly; overdamped its end velocity is the creep velocity
 // F_el/C (an explicit last half kick would leave h F_el/m in it). The kick applies the solved
 // forces pairwise, so momentum is conserved to round-off however far the solve converged;
-// v_1/2 = v* when it converged. The capped Haff-Werner contacts take the secant coefficient
-// c = mu |F_n| / |v_t| (an outer fixed point, at most kMaxOuter solves a half kick): the
-// system stays symmetric positive definite, and the kick applies the last solve's forces (the
-// law at v* once the fixed point settles), so that v_1/2 = v* there too. Dissipation is
+// v_1/2 = v* when it converged. Haff-Werner's cap is fixed for the half kick from the normal
+// force at its start velocity, so v* minimises a convex function (implicit_coulomb.hpp: Newton
+// steps with a line search, at most kMaxOuter a half kick) and the kick applies the law at v*
+// with that cap: |F_t| <= cap by construction. Dissipation is
 // booked as the work of the damping forces on each half kick's mean velocity. Every loop runs
 // over fixed blocks of grains and every sum is ordered by
 // block, so results do not depend on the thread count; nothing is stored across steps (the
@@ -25,6 +25,7 @@
 #include <type_traits>
 #include <vector>
 
+#include "implicit_coulomb.hpp"
 #include "implicit_solve.hpp"
 #include "law_dispatch.hpp"
 #include "simulation_impl.hpp"
@@ -34,6 +35,7 @@ namespace granular::engine {
 namespace {
 
 using namespace implicit;
+
 
 // The solver work of a step's two half kicks.
 struct SolveTally {
@@ -185,52 +187,68 @@ void half_kick(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw, boo
     });
     return ordered_sum(m.part);
   };
-  speculate();
   int cg = 0, outer = 0;
   double res = 0.0, rz_ref = 0.0;  // rz_ref: the half kick's first residual
-  for (;;) {
-    // The grain blocks of the preconditioner are inverted once a step, in the first solve, and
-    // kept for the step's later solves while the list is the same (same slots and grains): the
-    // positions move by v dt between the two half kicks and a preconditioner need not be of the
-    // very matrix it preconditions (CG stays exact with any fixed SPD one). The inversion was
-    // 18 % of a step's CPU on the paper drum. On Haff-Werner's outer fixed point the capped
-    // contacts' secant coefficients change the matrix by far more: there they are inverted again.
-    const bool factor = (!last && outer == 0) || m.binv_of != s.rebuilds || kFric;
-    if (factor) m.binv_of = s.rebuilds;
-    const Norms nb = assemble<kFric, kRot>(c, factor);
-    const int it = solve<kFric, kRot>(c, nb, res, rz_ref);
-    cg += it;
-    ++outer;
-    tally.unconverged = tally.unconverged || it >= kMaxCg;
-    if (outer >= kMaxOuter) break;
-    const double spec_changed = speculate();
-    if (!kFric) {
-      if (spec_changed == 0.0) break;
-      continue;
-    }
-    // Secant coefficient of each slot: gamma_s m_eff, or mu |F_n| / |v_t| where that is smaller,
-    // into ctn; it replaces ct only if another solve follows (the kick applies the last solve's).
+  speculate();
+  bool fixed = false;  // the kick applies the fixed friction m.fts (the iteration ended unsettled)
+  if constexpr (kFric) {
+    // Haff-Werner: the caps fixed from the start velocity, then the convex Phi minimised by
+    // secant (majorising) steps with an exact line search (implicit_coulomb.hpp); the grain
+    // blocks inverted for every system (the secant coefficients change the matrix).
+    m.cap.resize(P);
+    m.fts.resize(P);
     m.ctn.resize(P);
-    blocks(c, [&](std::size_t b) {
-      double changed = 0.0;
-      for (std::uint32_t i = c.first(b); i < c.last(b); ++i)
-        for (std::uint32_t k = c.rs[i]; k < c.rs[i + 1]; ++k) {
-          m.ctn[k] = m.ct[k];  // the frictionless slots keep theirs
-          if (!(m.ct0[k] > 0.0)) continue;
-          double rn, rt;
-          rel<kRot>(c, m, i, k, m.sx.data(), m.sy.data(), m.su.data(), rn, rt);
-          rn -= m.wn[k];
-          rt -= m.wt[k];
-          const double cap = hw.mu * std::abs(m.fel[k] - m.cn[k] * rn);
-          const double cnew = m.ct0[k] * std::abs(rt) > cap ? cap / std::abs(rt) : m.ct0[k];
-          if (std::abs(cnew - m.ct[k]) > kCapTol * m.ct[k]) changed = 1.0;
-          m.ctn[k] = cnew;
+    for (auto* v : {&m.vpx, &m.vpy}) v->resize(N);
+    m.vpu.resize(kRot ? N : 0);
+    fix_caps<kRot>(c, hw.mu);
+    set_friction<kRot>(c);
+    for (;;) {
+      m.binv_of = s.rebuilds;
+      const Norms nb = assemble<kFric, kRot>(c, true);
+      std::copy(m.sx.begin(), m.sx.end(), m.vpx.begin());
+      std::copy(m.sy.begin(), m.sy.end(), m.vpy.begin());
+      if constexpr (kRot) std::copy(m.su.begin(), m.su.end(), m.vpu.begin());
+      const int it = solve<kFric, kRot>(c, nb, res, rz_ref);
+      cg += it;
+      ++outer;
+      tally.unconverged = tally.unconverged || it >= kMaxCg;
+      const double a = line_search<kRot>(c, dt_full);
+      const double spec_changed = speculate();
+      const double fric_changed = set_friction<kRot>(c);
+      const bool conv = a == 0.0 || (a >= 1.0 && spec_changed == 0.0 && fric_changed == 0.0);
+      if (conv || outer >= kMaxOuter) {
+        if (!conv) {
+          // Unsettled at the bound: the friction at the last iterate, capped, becomes a fixed force
+          // and one more solve makes v* the very velocity the kick's forces give, so that the
+          // drift moves the grains as the normal dashpots were solved with (docs/implicit.md,
+          // "The turning wall": the overdamped dashpot turns any difference into a normal force).
+          fixed = true;
+          fix_friction<kRot>(c);
+          const Norms nbf = assemble<kFric, kRot>(c, true);
+          const int itf = solve<kFric, kRot>(c, nbf, res, rz_ref);
+          cg += itf;
+          ++outer;
+          tally.unconverged = tally.unconverged || itf >= kMaxCg;
         }
-      m.part[b] = changed;
-    });
-    const bool settled = ordered_sum(m.part) == 0.0;
-    if (settled && spec_changed == 0.0) break;
-    if (!settled) std::swap(m.ct, m.ctn);
+        break;
+      }
+    }
+  } else {
+    for (;;) {
+      // The grain blocks of the preconditioner are inverted once a step, in the first solve, and
+      // kept for the step's later solves while the list is the same (same slots and grains): the
+      // positions move by v dt between the two half kicks and a preconditioner need not be of the
+      // very matrix it preconditions (CG stays exact with any fixed SPD one). The inversion was
+      // 18 % of a step's CPU on the paper drum.
+      const bool factor = (!last && outer == 0) || m.binv_of != s.rebuilds;
+      if (factor) m.binv_of = s.rebuilds;
+      const Norms nb = assemble<kFric, kRot>(c, factor);
+      const int it = solve<kFric, kRot>(c, nb, res, rz_ref);
+      cg += it;
+      ++outer;
+      tally.unconverged = tally.unconverged || it >= kMaxCg;
+      if (outer >= kMaxOuter || speculate() == 0.0) break;
+    }
   }
   tally.cg += cg;
   tally.outer = std::max(tally.outer, outer);
@@ -244,12 +262,11 @@ void half_kick(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw, boo
         const bool spec = m.spec[k] != 0;
         double fn = m.fel[k] - m.cn[k] * (rn - m.wn[k]);
         if (spec) fn = std::max(fn, 0.0);  // never attracts (a bounded active set may end unsettled)
-        // The friction the last solve had, its secant force: the law at v* to kCapTol where the
-        // fixed point settled. Not the law itself: where the outer bound ends the fixed point the
-        // two differ, the kick's v_1/2 would then differ from the v* the normal dashpots were
-        // solved with, and the overdamped dashpot turns that into a normal force error gamma h
-        // times the friction's (docs/implicit.md, "The turning wall").
-        const double ft = kFric && m.ct0[k] > 0.0 ? -m.ct[k] * (rt - m.wt[k]) : 0.0;
+        // Haff-Werner's law at v* with the half kick's fixed cap: |F_t| <= cap whether or not the
+        // Newton iteration ended at its bound.
+        const double ft = !kFric || !(m.ct0[k] > 0.0) ? 0.0
+                          : fixed ? m.fts[k]
+                                  : capped_friction(m.ct0[k], m.cap[k], rt - m.wt[k]);
         s.pfx[k] = fn * m.nx[k] - ft * m.ny[k];
         s.pfy[k] = fn * m.ny[k] + ft * m.nx[k];
         if constexpr (kFric) s.pft[k] = ft;

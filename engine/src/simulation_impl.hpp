@@ -105,6 +105,8 @@ class SimulationImpl {
   struct ImplicitScratch {
     std::vector<double> nx, ny, cn, ct, ctn, ct0, fel, wn, wt, fdx, fdy, fdt, gap, cspec;  // per pair slot
     std::vector<std::uint8_t> spec;  // per pair slot: apart at x in the first half kick (speculative dashpot)
+    std::vector<double> cap, fts;    // per pair slot: Haff-Werner's fixed cap; a sliding contact's force at it
+    std::vector<double> vpx, vpy, vpu;  // per sphere: the previous Newton iterate (implicit_coulomb.hpp)
     std::vector<double> ox, oy, ou, sx, sy, su, bx, by, bu, rx, ry, ru, zx, zy, zu, px, py, pu, qx, qy,
         qu;                                                             // per sphere
     std::vector<double> snx, sny, sc, sfel;                             // per spring (8 per grain)

@@ -131,7 +131,8 @@ TEST(ImplicitDamping, MomentumConservedToRoundOffInACollisionalGas) {
       return std::array<double, 3>{px, py, scale};
     };
     const auto p0 = momentum();
-    ASSERT_TRUE(s.advance(1500).ok);
+    const auto st = s.advance(1500);
+    ASSERT_TRUE(st.ok) << st.reason;
     const auto p1 = momentum();
     EXPECT_GT(s.solver_stats().cg_iterations, 0u);
     EXPECT_NEAR(p1[0], p0[0], 1e-13 * p0[2]) << friction_name(fr);
@@ -250,9 +251,9 @@ TEST(ImplicitDamping, CoulombCapHoldsOnASlidingDisk) {
   // the viscous force gamma_s m |v_t| would be ~1e4 times the weight: the cap mu m g must hold
   // exactly. Sliding decelerates the centre by mu g and spins it up by 2 mu g / R until
   // v_t = 0 at u = 2 u0/3 (physics.md), reached at t* = u0/(3 mu g). Without rotation the
-  // disk slides to rest at t = u0/(mu g). Tolerances: 1 % (the capped fixed point is
-  // converged to kCapTol = 1e-3 per step and the overdamped normal contact settles by
-  // O(gamma dt) of the overlap).
+  // disk slides to rest at t = u0/(mu g). Tolerances: 1 % (the cap is held exactly at the
+  // normal force of the half kick's start, which the overdamped normal contact keeps within
+  // O(gamma dt) of the overlap's of the weight).
   constexpr double kR = 1e4, kMu = 0.5, kG = 9.81, kU0 = 1.0;
   for (bool rot : {true, false}) {
     SimulationConfig c;
@@ -278,6 +279,57 @@ TEST(ImplicitDamping, CoulombCapHoldsOnASlidingDisk) {
     }
     EXPECT_LE(s.solver_stats().unconverged_solves, 0u);
   }
+}
+
+TEST(ImplicitDamping, SlidingFrictionOnAnInclineIsTheCoulombForce) {
+  // A disk (R = 1, rho = 1) on a floor (a wall disk of radius 1e5, so the floor is flat to 1e-4
+  // over the run) under gravity tilted by theta: an incline. Started at rest at the static overlap
+  // of the normal load m g cos(theta), it slides once tan(theta) exceeds mu (3 mu with rotation:
+  // a rolling disk needs m g sin(theta) / 3 of friction) and then accelerates at
+  // g (sin(theta) - mu cos(theta)): Haff-Werner's cap mu |F_n| with the paper's gamma_s = 3e4,
+  // whose viscous branch would hold the disk at a creep of g sin(theta) / gamma_s. Below mu it
+  // sticks: it creeps at that speed. Tolerance on the acceleration: 1 % of the friction mu g
+  // cos(theta); the cap is the normal force of the half kick's start, which differs from the
+  // static load by the normal contact's creep, and the floor's curvature (v^2 / R = 5e-4 of g at
+  // the end) is below it. At 0.5 of the limit too, where the bounded secant fixed point of before
+  // held the disk at tan(theta) = 0.6 and put the friction 33 % over the cap at 2 with rotation.
+  constexpr double kR = 1e5, kMu = 0.5, kG = 9.81;
+  struct Case {
+    double tan_theta;
+    bool rot;
+  };
+  for (const Case cs : {Case{0.6, false}, Case{2.0, false}, Case{2.0, true}, Case{0.4, false}})
+    for (double safety : {0.075, 0.5}) {
+      const double th = std::atan(cs.tan_theta), gn = kG * std::cos(th), gt = kG * std::sin(th);
+      SimulationConfig c;
+      c.effects.friction = FrictionModel::haff_werner;
+      c.effects.rotation = cs.rot;
+      c.contact.mu = kMu;
+      c.gravity = {gt, -gn};
+      c.integrator.scheme = kImp;
+      c.integrator.safety = safety;
+      Simulation s(c);
+      s.add_wall_sphere({0.0, -kR}, kR);
+      const double m = std::numbers::pi;
+      s.add_sphere_grain({0.0, 1.0 - m * gn / c.contact.Y}, {0.0, 0.0}, 1.0, 1.0);
+      ASSERT_FALSE(s.prepare().has_value());
+      const auto steps = [&](double t) { return static_cast<std::uint64_t>(t / s.dt()); };
+      ASSERT_TRUE(s.advance(steps(0.2)).ok);
+      const double t1 = s.time(), v1 = s.vx()[0];
+      ASSERT_TRUE(s.advance(steps(0.8)).ok);
+      const double a = (s.vx()[0] - v1) / (s.time() - t1);
+      const std::string what = "tan(theta) " + std::to_string(cs.tan_theta) + (cs.rot ? " rotating" : "") +
+                               ", safety " + std::to_string(safety);
+      if (cs.tan_theta > (cs.rot ? 3.0 : 1.0) * kMu) {
+        EXPECT_NEAR(a, gt - kMu * gn, 1e-2 * kMu * gn) << what;
+        if (cs.rot) {
+          EXPECT_NEAR(-s.omega()[0] / s.time(), 2.0 * kMu * gn, 2e-2 * kMu * gn) << what;
+        }
+      } else {
+        EXPECT_NEAR(s.vx()[0], gt / c.contact.gamma_s, 0.1 * gt / c.contact.gamma_s) << what;  // creep
+      }
+      EXPECT_LE(s.solver_stats().unconverged_solves, 0u) << what;
+    }
 }
 
 TEST(ImplicitDamping, LighterGrainAddedLaterLowersDtToTheSafetysFraction) {
