@@ -164,6 +164,17 @@ std::unique_ptr<SimulationImpl> SimulationImpl::load(std::span<const std::uint8_
             p.grain_L.size() == p.grains.size();
   for (int k = 0; k < p.nd; ++k) ok = ok && p.dx[k].size() == N && p.dy[k].size() == N;
   if (!ok) rd.fail("inconsistent array sizes");
+  // The grain table as the builders make it: contiguous grains of 1 sphere (round) or
+  // GrainInfo::kMaxSpheres (composite), covering every sphere. The per-grain arrays of the
+  // steps (the implicit solve's blocks, the force gathers) are sized by that bound.
+  std::size_t next = 0;
+  for (std::size_t q = 0; q < p.grains.size() && ok; ++q) {
+    const GrainInfo& g = p.grains[q];
+    ok = g.sphere_count == (g.composite ? GrainInfo::kMaxSpheres : 1u) && g.first_sphere == next;
+    next += g.sphere_count;
+    for (std::size_t i = g.first_sphere; ok && i < next && i < N; ++i) ok = p.grain_index[i] == q;
+  }
+  if (!ok || next != N) rd.fail("inconsistent grain table (a grain has 1 or 5 contiguous spheres)");
   p.derive_inverses();
   return s;
 }

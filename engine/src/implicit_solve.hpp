@@ -245,8 +245,9 @@ int solve(const Ctx& c, const Norms& nb, double& rel_res, double& rz_ref) {
 // inverse, not the factor, is what precondition() applies: a dense product, where the factor's
 // two triangular sweeps are a chain of dependent rows (measured 1.32x slower a step).
 // The largest grain block: a composite grain's 5 spheres x (x, y, r omega). The scratch arrays
-// of the inversion and of precondition() are sized by it.
-inline constexpr int kMaxGrainBlock = 15;
+// of the inversion and of precondition() are sized by it; no grain has more spheres (the
+// builders make 1 or 5, a checkpoint with any other count is refused at load).
+inline constexpr int kMaxGrainBlock = static_cast<int>(GrainInfo::kMaxSpheres) * 3;
 
 inline void invert_spd_in_place(double* a, int n) {
   double w[kMaxGrainBlock * kMaxGrainBlock];

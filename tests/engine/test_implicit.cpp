@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cstddef>
 #include <cstdio>
 #include <cstring>
 #include <cmath>
@@ -425,6 +426,43 @@ TEST(ImplicitDamping, SameResultOnOneTwoAndThreeThreads) {
   EXPECT_EQ(a.energy().dissipated, b.energy().dissipated);
   EXPECT_EQ(a.energy().dissipated, c.energy().dissipated);
   EXPECT_EQ(a.solver_stats().cg_iterations, b.solver_stats().cg_iterations);
+}
+
+TEST(ImplicitDamping, CheckpointWithAGrainLargerThanTheSolvesBlockIsRefused) {
+  // The grain blocks (kMaxGrainBlock = 5 spheres x 3) and the per-grain force arrays hold at
+  // most GrainInfo::kMaxSpheres spheres. The builders make 1 or 5; the one other way a grain
+  // table reaches the step is a checkpoint, which load() checks: a grain's count rewritten in
+  // the blob (6 for a composite grain, 5 or 0 for a round one) is refused, not stepped.
+  SimulationConfig c;
+  c.integrator.scheme = kImp;
+  Simulation s(c);
+  s.add_sphere_grain({0.0, 0.0}, {0.0, 0.0}, 1.0, 1.0);
+  s.add_composite_grain({5.0, 0.0}, {0.0, 0.0}, 2.0, 0.5, 0.0, 1.0);
+  s.add_sphere_grain({10.0, 0.0}, {0.0, 0.0}, 1.0, 1.0);
+  ASSERT_FALSE(s.prepare().has_value());
+  const std::vector<std::uint8_t> blob = s.save();
+  EXPECT_NO_THROW(Simulation::load(blob));
+  // The image put_grains writes: the fields at their offsets, padding zero.
+  auto image = [](const GrainInfo& g) {
+    std::array<std::uint8_t, sizeof(GrainInfo)> im{};
+    std::memcpy(im.data() + offsetof(GrainInfo, id), &g.id, sizeof g.id);
+    std::memcpy(im.data() + offsetof(GrainInfo, composite), &g.composite, sizeof g.composite);
+    std::memcpy(im.data() + offsetof(GrainInfo, first_sphere), &g.first_sphere, sizeof g.first_sphere);
+    std::memcpy(im.data() + offsetof(GrainInfo, sphere_count), &g.sphere_count, sizeof g.sphere_count);
+    return im;
+  };
+  struct Edit {
+    GrainInfo grain;
+    std::uint32_t count;
+  };
+  for (const Edit e : {Edit{{1, true, 1, 5}, 6}, Edit{{1, true, 1, 5}, 4}, Edit{{2, false, 6, 1}, 5}, Edit{{0, false, 0, 1}, 0}}) {
+    const auto im = image(e.grain);
+    const auto at = std::search(blob.begin(), blob.end(), im.begin(), im.end());
+    ASSERT_NE(at, blob.end()) << "grain " << e.grain.id;
+    std::vector<std::uint8_t> bad = blob;
+    std::memcpy(bad.data() + (at - blob.begin()) + offsetof(GrainInfo, sphere_count), &e.count, sizeof e.count);
+    EXPECT_THROW(Simulation::load(bad), std::runtime_error) << "grain " << e.grain.id << " with " << e.count << " spheres";
+  }
 }
 
 TEST(ImplicitDamping, RefusesWhatItsSolveDoesNotCover) {

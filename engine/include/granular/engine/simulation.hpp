@@ -149,6 +149,9 @@ struct StabilityInfo {
 };
 
 struct GrainInfo {
+  /// Spheres of a composite grain (a round grain has one): the most any grain has. The
+  /// implicit solve's grain blocks and the per-grain force arrays are sized by it.
+  static constexpr std::uint32_t kMaxSpheres = 5;
   std::int64_t id = 0;         ///< stable id, never reused in a run
   bool composite = false;
   std::uint32_t first_sphere = 0;  ///< spheres of a grain are contiguous
