@@ -320,6 +320,15 @@ void SimulationImpl::book_step(bool spring_diss) {
   last_max_intra_ovl = max_intra;
   books.dissipated += diss;
   books.wall_work += work;
+  if (ramping()) {
+    // While g grows, the potential -m g(t).x gains -m x.dg a step: booked with the trapezoid
+    // of sum m x over the step (ramp_moment: its start, held by step()), so the energy check
+    // sees a source (two O(N) sums a step, paid only during the ramp). time_ is still the start.
+    const Vec2 g0 = g(), g1 = g_at(time_ + dt_), S = mass_moment();
+    books.gravity_work -= 0.5 * ((g1.x - g0.x) * (ramp_moment.x + S.x) + (g1.y - g0.y) * (ramp_moment.y + S.y));
+    ramp_moment = S;
+    ramp_moment_step = step_ + 1;
+  }
   last_contacts = nc;
   last_mean_ovl = nc ? ovl / static_cast<double>(nc) : 0.0;
   time_ += dt_;
@@ -336,20 +345,14 @@ Vec2 SimulationImpl::mass_moment() const {
 }
 
 void SimulationImpl::step() {
-  if (cfg.integrator.scheme == Scheme::implicit_damping) return implicit_step();
-  // While g grows, the potential -m g(t).x gains -m x.dg a step: booked with the trapezoid
-  // of sum m x over the step, so the energy check sees a source (two O(N) sums a step, paid
-  // only during the ramp).
-  const bool ramp = ramping();
-  if (ramp && ramp_moment_step != step_) ramp_moment = mass_moment();
-  const Vec2 g0 = g();
-  with_scheme(cfg.integrator.scheme, [&](auto integrator) { step_with<decltype(integrator)>(*this); });
-  if (ramp) {
-    const Vec2 g1 = g(), S = mass_moment();
-    books.gravity_work -= 0.5 * ((g1.x - g0.x) * (ramp_moment.x + S.x) + (g1.y - g0.y) * (ramp_moment.y + S.y));
-    ramp_moment = S;
+  // The ramp's work (book_step) needs sum m x of the step's start; it is that of the last
+  // step's end unless bodies changed or a run was loaded since.
+  if (ramping() && ramp_moment_step != step_) {
+    ramp_moment = mass_moment();
     ramp_moment_step = step_;
   }
+  if (cfg.integrator.scheme == Scheme::implicit_damping) return implicit_step();
+  with_scheme(cfg.integrator.scheme, [&](auto integrator) { step_with<decltype(integrator)>(*this); });
 }
 
 // The pair forces alone (the setup force pass of prepare()): slots and max overlap.
