@@ -4,7 +4,8 @@
 // Versions: 1; 2 added integrator.tolerance and the intra-grain overlap; 3 the renumbering
 // interval; 4 the normal law's keyword and own parameters (older blobs: "linear"); 5 the implicit
 // solver's tolerance (older blobs: 0, the relative criterion they ran with); 6 the gravity ramp
-// and its work (older blobs: none). Every older version still loads (tests/engine/fixtures holds blobs of engine 1.3.0).
+// and its work (older blobs: none); 7 the literal damping's two books, written only for a run
+// of that law (older blobs: zero, their runs' net alone). Every older version still loads (tests/engine/fixtures holds blobs of engine 1.3.0).
 #include <cmath>
 #include <cstddef>
 #include <cstring>
@@ -126,6 +127,10 @@ std::vector<std::uint8_t> SimulationImpl::save() const {
   w.put(last_max_ovl); w.put(last_mean_ovl); w.put<std::uint64_t>(last_contacts);
   w.put(last_max_intra_ovl);
   w.put(books.gravity_work);
+  if (injects) {
+    w.put(books.literal_dissipated);
+    w.put(books.literal_injected);
+  }
   w.vec(user_data);
   return std::move(w).take();
 }
@@ -157,6 +162,10 @@ std::unique_ptr<SimulationImpl> SimulationImpl::load(std::span<const std::uint8_
   s->last_contacts = static_cast<std::size_t>(rd.get<std::uint64_t>());
   if (rd.version() >= 2) s->last_max_intra_ovl = rd.get<double>();
   if (rd.version() >= 6) b.gravity_work = rd.get<double>();
+  if (rd.version() >= 7 && s->injects) {
+    b.literal_dissipated = rd.get<double>();
+    b.literal_injected = rd.get<double>();
+  }
   rd.vec(s->user_data);
   const std::size_t N = p.x.size();
   bool ok = p.y.size() == N && p.vx.size() == N && p.vy.size() == N && p.r.size() == N && p.m.size() == N &&

@@ -94,6 +94,8 @@ EnergyLedger SimulationImpl::energy_now() {
   e.inserted = b.inserted;
   e.removed = b.removed;
   e.gravity_work = b.gravity_work;
+  e.literal_dissipated = b.literal_dissipated;
+  e.literal_injected = b.literal_injected;
   const double E = e.kinetic + e.rotational + e.elastic_contact + e.elastic_spring + e.gravitational;
   if (prepared) {
     e.residual = (E + b.dissipated + b.removed) - (b.E_start + b.wall_work + b.inserted + b.gravity_work);

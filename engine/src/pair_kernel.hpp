@@ -41,6 +41,7 @@ struct PairPtrs {
 struct ContactOut {
   double fx, fy, ft, s, diss, xi_ov, nx, ny, fn;
   bool touch;
+  double ndiss = 0.0;  // law::kInjects laws: the normal dashpot's part of diss (signed)
 };
 template <class Fr, class Nrm, bool kWall>
 [[gnu::always_inline]] inline ContactOut contact_law(const Fr& fr, const Nrm& nrm, double dt,
@@ -59,6 +60,7 @@ template <class Fr, class Nrm, bool kWall>
   const double vn = (rvx * ex + rvy * ey) * inv_d;
   const double fn = nrm.force(xi_ov, vn, meff);
   double diss = nrm.dissipation_rate(xi_ov, vn, fn) * dt;
+  [[maybe_unused]] const double ndiss = diss;
   double ft = 0.0, s = 0.0;
   if constexpr (Fr::kActive) {
     // Walls: (v.t - r_i w_i) - r_w Omega, the association the separate wall loop had.
@@ -83,7 +85,14 @@ template <class Fr, class Nrm, bool kWall>
     if constexpr (Fr::kHistory) lost = fr.energy(s_old);
     return {0.0, 0.0, 0.0, 0.0, lost, xi_ov, nx, ny, 0.0, false};
   }
+  if constexpr (law::kInjects<Nrm>) return {fn * nx - ft * ny, fn * ny + ft * nx, ft, s, diss, xi_ov, nx, ny, fn, true, ndiss};
   return {fn * nx - ft * ny, fn * ny + ft * nx, ft, s, diss, xi_ov, nx, ny, fn, true};
+}
+
+// A law::kInjects law's dashpot work of a touching pair, split into what it took and gave.
+[[gnu::always_inline]] inline void book_injection(RowSums& acc, double ndiss) {
+  acc.lit_diss += std::max(ndiss, 0.0);
+  acc.lit_inj += std::max(-ndiss, 0.0);
 }
 
 #if defined(__SSE2__)
@@ -102,7 +111,7 @@ template <class Fr, class Nrm>
                                                        __m128d ey, __m128d rsum, __m128d rvx, __m128d rvy,
                                                        __m128d spin_i, __m128d spin_j, __m128d meff, __m128d fric,
                                                        __m128d s_old) {
-  static_assert(Fr::kLanes && Nrm::kLanes);
+  static_assert(Fr::kLanes && Nrm::kLanes && !law::kInjects<Nrm>);  // no lane books an injection
   const __m128d sign = _mm_set1_pd(-0.0), zero = _mm_setzero_pd(), vdt = _mm_set1_pd(dt);
   const __m128d d2 = _mm_add_pd(_mm_mul_pd(ex, ex), _mm_mul_pd(ey, ey));
   const __m128d touch = _mm_cmplt_pd(d2, _mm_mul_pd(rsum, rsum));
@@ -189,6 +198,8 @@ void pair_rows(const PairPtrs& p, const Fr& fr_in, const Nrm& nrm_in, double dt,
                                                 ME[k], other, Fr::kHistory ? hs[k] : 0.0);
     store(k, c);
     grain_diag(i, j, other, c.touch, c.diss, c.xi_ov);
+    if constexpr (law::kInjects<Nrm>)
+      if (c.touch) book_injection(acc, c.ndiss);
   };
   [[maybe_unused]] std::uint32_t held_k = 0, held_i = 0;
   [[maybe_unused]] bool held = false;  // a grain pair waiting for a second lane
@@ -252,6 +263,7 @@ void pair_rows(const PairPtrs& p, const Fr& fr_in, const Nrm& nrm_in, double dt,
       store(k, c);
       wall_acc.diss += c.diss;
       if (!c.touch) continue;
+      if constexpr (law::kInjects<Nrm>) book_injection(wall_acc, c.ndiss);
       if constexpr (kMoving) {
         // Power of the wall on the grain: F . (velocity of the wall's surface point,
         // v_w + Omega z x (r_w n) = v_w + Omega r_w t).
@@ -267,6 +279,10 @@ void pair_rows(const PairPtrs& p, const Fr& fr_in, const Nrm& nrm_in, double dt,
   if (held) grain_pair(held_k, held_i);
   acc.diss += wall_acc.diss;
   acc.work += wall_acc.work;
+  if constexpr (law::kInjects<Nrm>) {
+    acc.lit_diss += wall_acc.lit_diss;
+    acc.lit_inj += wall_acc.lit_inj;
+  }
   acc.ovl += wall_acc.ovl;
   acc.ovl_max = std::max(acc.ovl_max, wall_acc.ovl_max);
   acc.nc += wall_acc.nc;

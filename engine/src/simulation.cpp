@@ -17,6 +17,7 @@ constexpr std::uint64_t kHealthInterval = 64;  // steps between energy/finite ch
 }  // namespace
 
 SimulationImpl::SimulationImpl(const SimulationConfig& c) : cfg(c), normal(resolve_normal_law(c.contact)) {
+  law::NormalLaws::with(normal.index, [&](auto tag) { injects = law::kInjects<typename decltype(tag)::type>; });
   if (cfg.threads < 1) cfg.threads = 1;
   if (cfg.effects.friction == FrictionModel::cundall_strack && !(cfg.contact.k_t > 0))
     throw std::invalid_argument("cundall_strack friction needs k_t > 0");

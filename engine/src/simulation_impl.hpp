@@ -37,6 +37,7 @@ namespace granular::engine {
 /// Diagnostics of a range of owner rows, summed in pair_rows' fixed order.
 struct RowSums {
   double diss = 0.0, work = 0.0, ovl = 0.0, ovl_max = 0.0, intra_max = 0.0;
+  double lit_diss = 0.0, lit_inj = 0.0;  // the literal dashpot's work, split (law::kInjects laws only)
   std::uint64_t nc = 0;
   /// A touching pair with overlap / smaller radius frac: between bodies (other), or inside a
   /// grain, where it is a shape strain the springs hold, not bodies passing through each other.
@@ -54,6 +55,7 @@ struct RowSums {
 /// The energy books (unit: M L^2/T^2): cumulative flows and the energy at prepare().
 struct EnergyBooks {
   double dissipated = 0.0, wall_work = 0.0, inserted = 0.0, removed = 0.0, gravity_work = 0.0;
+  double literal_dissipated = 0.0, literal_injected = 0.0;  // only a law::kInjects normal law books these
   double E_start = 0.0, E_grav_start = 0.0, E_free_start = 0.0;
 };
 
@@ -63,6 +65,7 @@ class SimulationImpl {
 
   SimulationConfig cfg;
   NormalLawChoice normal;  // cfg.contact's normal law, resolved once
+  bool injects = false;    // that law's dashpot can inject energy (law::kInjects): books split
   Particles ps;
   Walls walls;
 

@@ -316,6 +316,11 @@ void SimulationImpl::book_step(bool spring_diss) {
   }
   if (spring_diss)
     for (double v : grain_diss) diss += v;
+  if (injects)
+    for (const RowSums& b : blocks) {
+      books.literal_dissipated += b.lit_diss;
+      books.literal_injected += b.lit_inj;
+    }
   last_max_ovl = max_ovl;
   last_max_intra_ovl = max_intra;
   books.dissipated += diss;

@@ -224,6 +224,23 @@ TEST(Run, TinyHeapDropsEveryGrainAndCountsLosses) {
   EXPECT_EQ(lost, value(s, "grains_removed"));
 }
 
+// A run of the literal damping reports its dashpot's two books (the drops load and unload
+// contacts: both parts > 0); a run of the default law has neither field.
+TEST(Run, LiteralDampingRunReportsWhatItsDashpotInjected) {
+  auto p = tiny_heap();
+  p.material.normal_law = "linear_literal_damping";
+  auto r = must_build(p);
+  run_to_end(r, 5'000'000);
+  ASSERT_TRUE(r.finished());
+  const auto s = r.summary();
+  EXPECT_EQ(value(s, "failed"), 0.0);
+  EXPECT_GT(value(s, "energy_literal_dissipated"), 0.0);
+  EXPECT_GT(value(s, "energy_literal_injected"), 0.0);
+  auto q = must_build(tiny_heap());
+  run_to_end(q, 5'000'000);
+  EXPECT_TRUE(std::isnan(value(q.summary(), "energy_literal_injected")));
+}
+
 // The window mean of Phi over the last fifth of the growth is a mean of recorded samples:
 // inside their range, and equal to the last one when it is the only one.
 TEST(Run, HeapPhiWindowMeanIsAMeanOfItsSamples) {

@@ -270,6 +270,11 @@ Summary ScenarioRun::summary() const {
   out.emplace_back("sim_time", sim.time());
   out.emplace_back("energy_residual", e.residual);
   out.emplace_back("energy_residual_relative", e.moved > 0 ? e.residual / e.moved : 0.0);
+  if (c.params.material.normal_law == "linear_literal_damping") {
+    // Its dashpot injects while contacts unload: the two parts of its net (issue 15.6).
+    out.emplace_back("energy_literal_dissipated", e.literal_dissipated);
+    out.emplace_back("energy_literal_injected", e.literal_injected);
+  }
   out.emplace_back("max_overlap", std::max(c.max_overlap, sim.max_overlap_fraction()));
   out.emplace_back("mean_overlap", sim.mean_overlap_fraction());
   if (c.params.grains.model == GrainModel::composite)

@@ -134,6 +134,11 @@ struct EnergyLedger {   ///< all in M L^2/T^2
   /// Cumulative energy the growth of g adds to the potential -m g(t).x (gravity_ramp):
   /// -sum_i m_i x_i . dg, zero without a ramp.
   double gravity_work = 0.0;
+  /// The normal law linear_literal_damping's dashpot, booked apart (zero under every other law;
+  /// its net, literal_dissipated - literal_injected, is inside `dissipated`): the energy it took
+  /// while contacts loaded, and the energy it gave while they unloaded (>= 0 both).
+  double literal_dissipated = 0.0;
+  double literal_injected = 0.0;
   /// (E_now + dissipated + removed) - (E_start + wall_work + inserted + gravity_work)
   double residual = 0.0;
   /// Scale for relative residuals: the larger of |E| moved through the books.
@@ -296,7 +301,7 @@ struct SchemeLimits {
 SchemeLimits scheme_limits(Scheme scheme, Corrector corrector);
 
 /// Version of the checkpoint layout the engine writes (checkpoint.cpp lists what each added).
-inline constexpr std::uint32_t kCheckpointVersion = 6;
+inline constexpr std::uint32_t kCheckpointVersion = 7;
 /// Engine version string stored with every run; names kCheckpointVersion as "blob vN".
 std::string_view engine_version();
 

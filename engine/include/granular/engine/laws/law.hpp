@@ -36,6 +36,15 @@ std::span<const LawInfo> tangential_laws();
 /// The normal law of that keyword, or nullptr.
 const LawInfo* find_normal_law(std::string_view name);
 
+/// A normal law whose dashpot can push with the motion (and so inject energy) declares
+/// `static constexpr bool kInjects = true`; the pair kernel then books its dashpot's work apart,
+/// dissipated and injected (EnergyLedger::literal_dissipated, literal_injected). Other laws
+/// declare nothing and pay nothing.
+namespace law {
+template <class Law>
+inline constexpr bool kInjects = requires { requires Law::kInjects; };
+}  // namespace law
+
 /// Rates of a law that bound the explicit time step of a pair of effective mass m_eff:
 /// a stiffness dF/dxi (unit: M/T^2; omega = sqrt(k/m_eff)) and a damping rate (unit: 1/T).
 struct LawRates {

@@ -34,10 +34,12 @@ struct LiteralDamping {
   double damping(double /*xi*/, double m_eff) const { return gamma * m_eff; }
   /// (F_elastic - F) d(xi)/dt with d(xi)/dt = -v_n: -gamma m_eff |v_n| v_n, positive while the
   /// contact loads (v_n < 0), negative - energy injected - while it unloads. The run's
-  /// `dissipated` book is therefore the net of the two.
+  /// `dissipated` book is therefore the net of the two; kInjects books the two apart
+  /// (EnergyLedger::literal_dissipated and literal_injected).
   double dissipation_rate(double xi, double v_n, double f_n) const { return (Y * xi - f_n) * v_n; }
   LawRates rates(double /*m_eff*/) const { return {Y, gamma}; }
   static constexpr bool kLanes = false;
+  static constexpr bool kInjects = true;
 };
 
 }  // namespace granular::engine::law
