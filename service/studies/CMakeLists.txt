@@ -17,6 +17,7 @@ add_library(granular_studies
   src/report_drum.cpp
   src/report_heap.cpp
   src/report_results.cpp
+  src/report_verdicts.cpp
   src/report_partial.cpp
   src/run_files.cpp
   src/reproduce.cpp

@@ -247,11 +247,13 @@ TEST(Reproduce, StandardPlanChecksTheDrumsStiffnessAndSaysWhatItCosts) {
   std::ostringstream log;
   EXPECT_EQ(reproduce(o, log), 0);
   const auto s = log.str();
-  // 3 models x 2 factors (x 16, x 64; theta_omega's own runs are x 4) x seeds 1-3.
-  EXPECT_NE(s.find("preset standard, 5 seed(s), 18 runs"), std::string::npos) << s;
+  // 3 models x 2 factors (x 16, x 64; theta_omega's own runs are x 4) x seeds 1-3, and the
+  // two sphere laws at x 256 (their slope had not converged by x 64).
+  EXPECT_NE(s.find("preset standard, 5 seed(s), 24 runs"), std::string::npos) << s;
   for (const char* m : {"composite", "sphere_haff_werner", "sphere_cundall_strack"})
-    for (const char* y : {" Y x16: 3 runs", " Y x64: 3 runs"})
-      EXPECT_NE(s.find("  theta_stiffness/" + std::string(m) + y), std::string::npos) << m << y << "\n" << s;
+    for (const char* y : {" Y x16: 3 runs", " Y x64: 3 runs", " Y x256: 3 runs"})
+      EXPECT_EQ(s.find("  theta_stiffness/" + std::string(m) + y) != std::string::npos, std::string(m) != "composite" || std::string(y) != " Y x256: 3 runs")
+          << m << y << "\n" << s;
 }
 
 TEST(Reproduce, StiffnessJobsAreTheOmega0DrumsStiffenedAndStartAfterItsSeedsOneToThree) {
@@ -276,7 +278,7 @@ TEST(Reproduce, StiffnessJobsAreTheOmega0DrumsStiffenedAndStartAfterItsSeedsOneT
     if (j.tag == "theta_stiffness") stiff.push_back(&j);
     if (j.tag == "theta_omega" && scenes::drum_spec(j.params).omega == om0) omega0.push_back(&j);
   }
-  ASSERT_EQ(stiff.size(), 18u);
+  ASSERT_EQ(stiff.size(), 24u);
   ASSERT_EQ(omega0.size(), 15u);
   std::map<std::pair<std::string, double>, int> per_factor;
   for (const auto* j : stiff) {
@@ -289,7 +291,8 @@ TEST(Reproduce, StiffnessJobsAreTheOmega0DrumsStiffenedAndStartAfterItsSeedsOneT
     ASSERT_NE(twin, nullptr);
     const auto &p = j->params, &q = twin->params;
     const double extra = p.material.Y / q.material.Y;
-    EXPECT_TRUE(extra == 4.0 || extra == 16.0) << extra;  // x 16 and x 64 over x 4
+    // x 16 and x 64 over x 4; the spheres also x 256
+    EXPECT_TRUE(extra == 4.0 || extra == 16.0 || (extra == 64.0 && p.grains.model == scenes::GrainModel::sphere)) << extra;
     EXPECT_EQ(p.material.alpha, q.material.alpha * extra);
     EXPECT_EQ(p.material.k_t, q.material.k_t * extra);
     EXPECT_EQ(p.material.gamma, q.material.gamma);
@@ -318,7 +321,7 @@ TEST(Reproduce, StiffnessJobsAreTheOmega0DrumsStiffenedAndStartAfterItsSeedsOneT
       }
     }
   }
-  EXPECT_EQ(per_factor.size(), 6u);
+  EXPECT_EQ(per_factor.size(), 8u);
   std::filesystem::remove_all(dir);
 }
 
@@ -363,8 +366,17 @@ TEST(Reproduce, StandardPlanStillReadsEveryCommittedRunOfTheStandardStudy) {
   std::ostringstream log;
   const int status = reproduce(o, log);
   EXPECT_TRUE(status == 0 || status == 3) << log.str();
-  EXPECT_NE(log.str().find("reused " + std::to_string(files) + " of 248 runs"), std::string::npos) << log.str();
+  // 248 runs of these parts before the spheres' x 256 stiffness (6 new keys, not run yet).
+  EXPECT_NE(log.str().find("reused " + std::to_string(files) + " of 254 runs"), std::string::npos) << log.str();
   EXPECT_EQ(log.str().find("ignored"), std::string::npos) << log.str();
+  // The Verdicts read the complete parts and say which are pending: the composite drums at
+  // Omega_0 slip 21-26 times each (issue 15: at least 5), Phi(S) has no run, the spheres'
+  // x 256 is not run, and no Haff-Werner cell of the Xi map reaches 19/7 (largest 1.98).
+  const auto md = slurp_file(dir / "results.md");
+  for (const char* want : {"## Verdicts", "**holds**: every composite run at Omega_0 has at least 5 slip events",
+                           "pending: part phi_shape not complete", "pending: part theta_stiffness not complete (x 256: 0 of 3 seeds)",
+                           "the paper's ratio 2.71 **appears nowhere** on the map"})
+    EXPECT_NE(md.find(want), std::string::npos) << want << "\n" << md;
   std::filesystem::remove_all(dir);
 }
 
@@ -379,15 +391,15 @@ TEST(Reproduce, AMeanOfOneSeedHasNoErrorAndNoRatioError) {
   o.report_only = true;
   std::ostringstream log;
   EXPECT_EQ(reproduce(o, log), 3) << log.str();
-  EXPECT_NE(log.str().find("reused 3 of 108 runs"), std::string::npos) << log.str();
+  EXPECT_NE(log.str().find("reused 3 of 114 runs"), std::string::npos) << log.str();
   const auto md = slurp_file(dir / "results.md");
   EXPECT_EQ(md.find("± 0.0"), std::string::npos) << md;
   // The slopes and ratio at Omega_0, then the stiffness table's x 4 points (no verdict while
   // the part is partial).
   for (const char* want : {"| 19 | about 27 | 28.6 (n = 1) (partial", "| 7 | | 26.0 ± 0.3 (n = 2) (partial",
                            "| 2.7 (19/7) | | 1.10 (n = 1 composite, 2 spheres: no error)",
-                           "| composite | 28.64 (n = 1) | - (not run or no result) |", "| sphere_haff_werner | 25.96 ± 0.27 (n = 2) |",
-                           "not determined (part theta_stiffness partial: 0 of 18 runs; not final)"})
+                           "| composite | 28.64 (n = 1) | pending (0 of 3 seeds) |", "| sphere_haff_werner | 25.96 ± 0.27 (n = 2) |",
+                           "pending: part theta_stiffness not complete (x 4: 1 of 3 seeds)"})
     EXPECT_NE(md.find(want), std::string::npos) << want << "\n" << md;
   const auto csv = slurp_file(dir / "theta_stiffness.csv");
   EXPECT_NE(csv.find("\ncomposite,4,28.645,,,1\n"), std::string::npos) << csv;

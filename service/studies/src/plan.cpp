@@ -94,6 +94,12 @@ std::vector<std::string> experiment_tags() {
   return {"theta_omega", "theta_stiffness", "xi_map", "heap_growth", "heap_platform", "phi_shape", "phi_shape_paper_y", "lammps", "units"};
 }
 
+std::vector<double> stiffness_factors(GrainModel model) {
+  std::vector<double> f(std::begin(kStiffnessFactors), std::end(kStiffnessFactors));
+  if (model == GrainModel::sphere) f.insert(f.end(), std::begin(kSphereStiffnessFactors), std::end(kSphereStiffnessFactors));
+  return f;
+}
+
 double drum_stiffening(const ScenarioParams& p) { return p.material.Y / preset("drum", "quick")->material.Y; }
 
 std::string material_preset(const std::string& preset) { return preset == "standard" ? "quick" : preset; }
@@ -142,9 +148,10 @@ Plan make_plan(const ReproduceOptions& o) {
   // the quick material; theta_omega's own runs are the x 4 point), seeds 1-3: the spheres'
   // slope fell with Y at 16 Omega_0 (docs/scenes.md, "Stiffness of the reproduction's
   // drums"), so the study's x 4 must be shown converged before a ratio is quoted.
+  // The spheres go on to kSphereStiffnessFactors: by x 64 their slope had not converged.
   if (standard)
-    for (const auto& m : drum_models)
-      for (double factor : kStiffnessFactors) {
+    for (const auto& m : drum_models) {
+      for (double factor : stiffness_factors(m.grains.model)) {
         ScenarioParams p = steady_drum(m, max_revolutions);
         const double extra = factor / kDrumStiffening;
         p.material.Y *= extra, p.material.alpha *= extra, p.material.k_t *= extra;
@@ -152,6 +159,7 @@ Plan make_plan(const ReproduceOptions& o) {
         for (auto& j : jobs) j.tag = "theta_stiffness";
         plan.jobs.insert(plan.jobs.end(), jobs.begin(), jobs.end());
       }
+    }
   // The Xi map (standard): spheres of both friction laws over 3.5 decades of Xi = 4 mu g /
   // (gamma_s Omega D), varying gamma_s (x 0.01, 0.1, 1), mu (0.25, 1) and Omega (2 and 16
   // Omega_0); the composite grains have no tangential law, so their Theta(Omega) runs are

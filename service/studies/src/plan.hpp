@@ -26,6 +26,13 @@ inline constexpr double kDrumStiffening = 4.0;
 /// seeds 1 to kStiffnessSeeds.
 inline constexpr double kStiffnessFactors[] = {16.0, 64.0};
 inline constexpr int kStiffnessSeeds = 3;
+/// The spheres' further factors: their slope still fell by ~1.1 deg per factor 4 at x 64
+/// (composite grains were flat from x 4), so their stiff limit needs x 256 (new keys only).
+inline constexpr double kSphereStiffnessFactors[] = {256.0};
+
+/// The stiffness check's factors of a grain model beyond theta_omega's kDrumStiffening:
+/// kStiffnessFactors, and for spheres kSphereStiffnessFactors after them.
+std::vector<double> stiffness_factors(scenes::GrainModel model);
 
 /// A drum's Y over the quick material's (the factor theta_stiffness varies; 4 for
 /// theta_omega's drums).

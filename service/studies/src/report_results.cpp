@@ -7,38 +7,13 @@
 
 #include "drum/drum.hpp"
 #include "plan.hpp"
-#include "report.hpp"
+#include "verdicts.hpp"
 
 namespace granular::studies {
 
 using namespace scenes;
 
 namespace {
-
-struct SlopeRatio {
-  double value = 0.0, error = 0.0;  ///< error NaN when a model has one seed (no error to propagate)
-  std::size_t n_composite = 0, n_sphere = 0;
-};
-
-/// Composite over sphere drum slope at Omega_0, its error from the two standard errors
-/// (first order).
-SlopeRatio composite_over_sphere(const DrumFindings& d, bool cundall_strack = false) {
-  const auto& Tc = d.theta_composite;
-  const auto& Ts = cundall_strack ? d.theta_sphere_cs : d.theta_sphere;
-  SlopeRatio r;
-  r.n_composite = Tc.n, r.n_sphere = Ts.n;
-  r.value = Tc.n > 0 && Ts.n > 0 && Ts.mean != 0 ? Tc.mean / Ts.mean : std::nan("");
-  r.error = Tc.n < 2 || Ts.n < 2 ? std::nan("")
-                                 : std::fabs(r.value) * std::hypot(Tc.mean != 0 ? Tc.sem / Tc.mean : 0, Ts.mean != 0 ? Ts.sem / Ts.mean : 0);
-  return r;
-}
-
-std::string ratio_text(const SlopeRatio& r) {
-  if (!std::isfinite(r.value)) return "- (a model not measured)";
-  if (!std::isfinite(r.error))
-    return f3(r.value, 2) + " (n = " + std::to_string(r.n_composite) + " composite, " + std::to_string(r.n_sphere) + " spheres: no error)";
-  return f3(r.value, 2) + " ± " + f3(r.error, 2);
-}
 
 /// The bootstrap's verdict on m (sweeps.hpp), with the number of Omega values; a fit of a
 /// partial part is said to be one.
@@ -47,119 +22,35 @@ std::string fit_text(const ThetaOmegaSweep& sw, const Completeness& c) {
          std::to_string(sw.points.size()) + " Omega]" + c.mark("theta_omega");
 }
 
-/// A check's verdict from its number and error (issue 15, item 9): the claim holds when the
-/// number's 2-sigma interval lies wholly on the claim's side of the bound, does not hold when
-/// it lies wholly on the other side, and is not determined otherwise, or without an error
-/// (fewer than 2 seeds), or while its part of the plan is partial.
-struct Verdict {
-  std::string text;
-};
-Verdict not_determined(const std::string& why) { return {"not determined (" + why + ")"}; }
-/// The claim lo_claim <= x (at_least) or x <= bound, x = mean, err = its standard error.
-Verdict verdict_bound(double x, double err, double bound, bool at_least) {
-  if (!std::isfinite(x)) return not_determined("not measured");
-  if (!(err > 0) || !std::isfinite(err)) return not_determined("no error: fewer than 2 seeds");
-  const double lo = x - 2 * err, hi = x + 2 * err;
-  if (at_least ? lo >= bound : hi <= bound) return {"holds"};
-  if (at_least ? hi < bound : lo > bound) return {"does not hold"};
-  return not_determined("the 2-sigma interval " + f3(lo, 2) + " to " + f3(hi, 2) + " contains " + f3(bound, 2));
-}
-std::string verdict_text(const Verdict& v, const Completeness& c, std::initializer_list<const char*> parts) {
-  for (const char* tag : parts)
-    if (c.partial(tag)) return "not determined (part " + std::string(tag) + " partial: " + c.mark(tag).substr(11);
-  return v.text;
-}
-
-/// "Phi(S) highest near S_m": the steepest heap at L/r in [6, 14] (the S_m grain or one of
-/// its neighbours in L/r) and its Phi above every heap outside that window by more than
-/// twice their combined standard error; does not hold when a heap outside the window is so
-/// far above every heap inside it.
-Verdict phi_max_verdict(const PhiShapeSweep& ps) {
-  struct P { double ratio; MeanSd y; };
-  std::vector<P> in, out;
-  std::vector<double> seen;
-  for (const auto* side : {&ps.below, &ps.above})
-    for (const auto& p : *side) {
-      const double ratio = ratio_from_shape(p.x, side == &ps.above);
-      bool dup = false;
-      for (double r : seen) dup = dup || std::fabs(r - ratio) < 1e-6;
-      if (dup) continue;
-      seen.push_back(ratio);
-      (ratio >= 6.0 - 1e-6 && ratio <= 14.0 + 1e-6 ? in : out).push_back({ratio, p.y});
-    }
-  if (in.empty() || out.empty()) return not_determined("not measured on both sides of the window");
-  for (const auto* v : {&in, &out})
-    for (const auto& p : *v)
-      if (p.y.n < 2) return not_determined("fewer than 2 seeds at L/r = " + f3(p.ratio, 2));
-  const auto above = [](const MeanSd& a, const MeanSd& b) { return a.mean - b.mean > 2 * std::hypot(a.sem, b.sem); };
-  const P* best = &in.front();
-  for (const auto& p : in)
-    if (p.y.mean > best->y.mean) best = &p;
-  bool all = true;
-  for (const auto& q : out) all = all && above(best->y, q.y);
-  if (all) return {"holds"};
-  for (const auto& q : out) {
-    bool over = true;
-    for (const auto& p : in) over = over && above(q.y, p.y);
-    if (over) return {"does not hold"};
-  }
-  return not_determined("the steepest heap in the window is not 2 sigma above every heap outside it");
-}
-
-/// Whether a model's Theta at the study's stiffness (x kDrumStiffening) is within 2 standard
-/// errors of the difference (hypot of the two seed s.e.) of its Theta at the stiffest factor:
-/// the stiffness check's question (theta_stiffness). "yes" says the x 4 slope is not shown to
-/// differ; "no" that it moves with Y beyond its errors.
-struct Convergence {
-  std::string verdict;  ///< "yes ...", "no ..." or "not determined (...)"
-  bool converged = false;
-};
-Convergence stiffness_convergence(const DrumFindings& d, const std::string& label, const Completeness& c) {
-  const double stiffest = std::end(kStiffnessFactors)[-1];
-  const auto it = d.stiffness.find(label);
-  const auto at = [&](double factor) {
-    if (it == d.stiffness.end()) return MeanSd{};
-    const auto p = it->second.find(factor);
-    return p == it->second.end() ? MeanSd{} : p->second;
-  };
-  const auto a = at(kDrumStiffening), b = at(stiffest);
-  const std::string x4 = "x " + f3(kDrumStiffening, 0), x64 = "x " + f3(stiffest, 0);
-  if (c.partial("theta_stiffness")) return {"not determined (part theta_stiffness partial: " + c.mark("theta_stiffness").substr(11), false};
-  if (a.n < static_cast<std::size_t>(kStiffnessSeeds))
-    return {"not determined (" + x4 + ": " + std::to_string(a.n) + " of " + std::to_string(kStiffnessSeeds) + " seeds)", false};
-  if (b.n < 2) return {"not determined (" + x64 + ": fewer than 2 seeds)", false};
-  const double diff = a.mean - b.mean, err = std::hypot(a.sem, b.sem);
-  const std::string d_text = x4 + " - " + x64 + " = " + f3(diff, 2) + " ± " + f3(err, 2) + " deg";
-  if (std::fabs(diff) <= 2 * err) return {"yes: " + d_text + ", within 2 s.e.", true};
-  return {"no: " + d_text + ", beyond 2 s.e. (not converged at " + x4 + ")", false};
-}
-
-/// The stiffness check: Theta at Omega_0 per model at every factor, and its verdict.
+/// The stiffness check: Theta at Omega_0 per model at every factor, and its verdicts.
 std::string stiffness_table(const DrumFindings& d, const Completeness& c, double om0) {
   if (!c.parts.contains("theta_stiffness")) return {};  // not in the plan (quick, paper, --only without it)
   std::ostringstream md;
-  md << "## Stiffness convergence at Omega_0 (theta_stiffness)\n\n"
+  md << "## Stiffness convergence at Omega_0 (theta_stiffness)" << c.mark("theta_stiffness") << "\n\n"
         "Theta at Omega = " << f3(om0, 5) << " 1/T, mean ± seed-to-seed standard deviation over seeds 1-"
      << kStiffnessSeeds << " (the x " << f3(kDrumStiffening, 0) << " runs are theta_omega's own), with Y, alpha and k_t "
-        "times the factor over the quick material's; the question is whether the study's x "
-     << f3(kDrumStiffening, 0) << " slope is within 2 standard errors of the stiffest one (theta_stiffness.svg, .csv).\n\n"
+        "times the factor over the quick material's. Two questions: is the study's x "
+     << f3(kDrumStiffening, 0) << " slope within 2 standard errors of the stiffest one measured (is it the model's), and "
+        "are the two stiffest factors planned within 2 standard errors of each other (is the stiff limit reached)? The "
+        "spheres have one factor more (x " << f3(std::end(kSphereStiffnessFactors)[-1], 0) << "): at x 64 they had not "
+        "converged (theta_stiffness.svg, .csv).\n\n"
         "| model |";
-  std::vector<double> factors{kDrumStiffening};
-  factors.insert(factors.end(), std::begin(kStiffnessFactors), std::end(kStiffnessFactors));
-  for (double x : factors) md << " Y x " << f3(x, 0) << " (deg) |";
-  md << " x " << f3(kDrumStiffening, 0) << " within 2 s.e. of x " << f3(factors.back(), 0) << " |\n|---|";
-  for (std::size_t i = 0; i <= factors.size(); ++i) md << "---|";
+  std::vector<double> all = factors_of("sphere_haff_werner");
+  for (double x : all) md << " Y x " << f3(x, 0) << " (deg) |";
+  md << " x " << f3(kDrumStiffening, 0) << " within 2 s.e. of the stiffest measured | the two stiffest within 2 s.e. |\n|---|";
+  for (std::size_t i = 0; i < all.size() + 2; ++i) md << "---|";
   md << "\n";
   for (const char* label : {"composite", "sphere_haff_werner", "sphere_cundall_strack"}) {
     md << "| " << label << " |";
-    const auto it = d.stiffness.find(label);
-    for (double x : factors) {
-      MeanSd m;
-      if (it != d.stiffness.end())
-        if (const auto p = it->second.find(x); p != it->second.end()) m = p->second;
-      md << " " << pm(m, 2) << " |";
+    const auto planned = factors_of(label);
+    for (double x : all) {
+      const bool in_plan = std::find(planned.begin(), planned.end(), x) != planned.end();
+      const auto m = stiffness_at(d, label, x);
+      md << " " << (!in_plan ? std::string("not planned") : m.n == 0 ? std::string("pending (0 of ") + std::to_string(kStiffnessSeeds) + " seeds)" : pm(m, 2)) << " |";
     }
-    md << " " << stiffness_convergence(d, label, c).verdict << " |\n";
+    const auto n = planned.size();
+    md << " " << stiffness_convergence(d, label).verdict << " | "
+       << stiffness_convergence(d, label, planned[n - 2], planned[n - 1]).verdict << " |\n";
   }
   md << "\n";
   return md.str();
@@ -170,10 +61,10 @@ std::string sem_text(const MeanSd& m) { return m.n > 1 ? " (sem " + f3(m.sem, 1)
 
 /// The ratio rows' note while the stiffness check has not shown the slopes converged in Y
 /// (the ratio at x kDrumStiffening is that material's, not the model's).
-std::string convergence_note(const DrumFindings& d, const Completeness& c, const char* sphere_label) {
+std::string convergence_note(const DrumFindings& d, const char* sphere_label) {
   std::string unshown;
   for (const char* label : {"composite", sphere_label})
-    if (!stiffness_convergence(d, label, c).converged) unshown += std::string(unshown.empty() ? "" : ", ") + label;
+    if (!stiffness_convergence(d, label).converged) unshown += std::string(unshown.empty() ? "" : ", ") + label;
   return unshown.empty() ? "" : " (slope not shown converged in Y: " + unshown + "; see Stiffness convergence)";
 }
 
@@ -242,9 +133,9 @@ std::string paper_table(const ReproduceOptions& o, const Runs& runs, const RunTo
      << "| mean drum slope, spheres with Coulomb friction (Haff-Werner) (deg) | 7 | | " << pm(f.drum.theta_sphere) << d0 << " |\n"
      << "| mean drum slope, spheres with static friction (Cundall-Strack) (deg) | not tried | | " << pm(f.drum.theta_sphere_cs) << d0 << " |\n"
      << "| ratio composite / spheres (Haff-Werner) | 2.7 (19/7) | | " << ratio_text(ratio) << d0
-     << convergence_note(f.drum, c, "sphere_haff_werner") << " |\n"
+     << convergence_note(f.drum, "sphere_haff_werner") << " |\n"
      << "| ratio composite / spheres (Cundall-Strack) | not tried | | " << ratio_text(ratio_cs) << d0
-     << convergence_note(f.drum, c, "sphere_cundall_strack") << " |\n"
+     << convergence_note(f.drum, "sphere_cundall_strack") << " |\n"
      << "| exponent m in Omega ~ (Theta - Theta_c)^m, composite | about 1.25 (stick-slip) | 0.5 ± 0.1 (continuous) | "
      << fit_text(f.drum.composite, c) << " |\n"
      << "| exponent m, spheres (Haff-Werner) | | | " << fit_text(f.drum.sphere, c) << " |\n"
@@ -283,7 +174,7 @@ std::string issue_checks(const Findings& f, const Completeness& c) {
   const auto dec_c = mean_sd(values_of(f.avalanches.decades, GrainModel::composite));
   const auto& ps = f.phi_shape.stiffened;
   // The ratio is the models' only where both slopes are shown converged in Y.
-  const auto v1 = !convergence_note(f.drum, c, "sphere_haff_werner").empty()
+  const auto v1 = !convergence_note(f.drum, "sphere_haff_werner").empty()
                       ? not_determined("a slope not shown converged in Y: see Stiffness convergence")
                       : verdict_bound(ratio.value, ratio.error, 1.5, true);
   // |change| <= 2: the interval of |mean| (|mean| +- 2 sem) against 2.
@@ -343,7 +234,7 @@ std::string cost_table(const Runs& runs) {
 std::string results_markdown(const ReproduceOptions& o, const Runs& runs, const RunTotals& totals, double omega0,
                              const Findings& f) {
   return paper_table(o, runs, totals, omega0, f) + partial_markdown(totals.completeness) +
-         stiffness_table(f.drum, totals.completeness, omega0) + drum_runs_table(f.drum) +
+         verdicts_markdown(runs, f, totals.completeness, omega0) + stiffness_table(f.drum, totals.completeness, omega0) + drum_runs_table(f.drum) +
          issue_checks(f, totals.completeness) + cost_table(runs);
 }
 

@@ -52,7 +52,7 @@ std::string units_markdown(const Runs& runs, const std::vector<UnitPoint>& point
   std::map<std::string, std::map<std::string, std::vector<double>>> dissipated_per_work;
   std::ostringstream csv;
   csv << "hypothesis,config,seed,theta_mean_deg,theta_sem_deg,steady_state,revolutions_measured,max_overlap,dt,scheme,"
-         "energy_dissipated,energy_wall_work,error\n";
+         "energy_dissipated,energy_wall_work,energy_literal_dissipated,energy_literal_injected,error\n";
   for (const auto* r : runs.select("units")) {
     const auto* h = hypothesis_of(r->params);
     if (!h) continue;
@@ -60,7 +60,8 @@ std::string units_markdown(const Runs& runs, const std::vector<UnitPoint>& point
     csv << h->name << ',' << cfg << ',' << r->params.seed << ',' << r->get("theta_mean_deg") << ',' << r->get("theta_sem_deg") << ','
         << r->get("steady_state") << ',' << r->get("revolutions_measured") << ',' << r->get("max_overlap") << ',' << r->get("dt")
         << ',' << engine::scheme_name(r->params.integrator.scheme) << ',' << r->get("energy_dissipated", std::nan("")) << ','
-        << r->get("energy_wall_work", std::nan("")) << ",\"" << r->error << "\"\n";
+        << r->get("energy_wall_work", std::nan("")) << ',' << r->get("energy_literal_dissipated", std::nan("")) << ','
+        << r->get("energy_literal_injected", std::nan("")) << ",\"" << r->error << "\"\n";
     if (!r->error.empty()) continue;
     theta[h->name][cfg].push_back(r->get("theta_mean_deg"));
     const double w = r->get("energy_wall_work", std::nan(""));
