@@ -21,7 +21,7 @@ struct HeapSpec {
 
 /// The heap's assumed final shape, for what a finite platform holds (the estimate) and the
 /// height at its base (heap_overlap.hpp): slope 30 deg (rad; the quick heaps measure 25-40
-/// deg, docs/reproduction.md), and a packing fraction of 0.85 (area per grain = its own
+/// deg, docs/reproduction/quick_transient.md), and a packing fraction of 0.85 (area per grain = its own
 /// area / kHeapPacking).
 inline constexpr double kHeapSlope = 30.0 * std::numbers::pi / 180.0;
 inline constexpr double kHeapPacking = 0.85;

@@ -213,7 +213,7 @@ void HeapState::summarize(const RunCore& core, Summary& out) const {
       if (std::fabs(phi_n[i] - half) < std::fabs(phi_n[best] - half)) best = i;
     out.emplace_back("phi_half_deg", phi_deg[best]);
     out.emplace_back("phi_half_grains", phi_n[best]);
-    // One heap's slope jumps by several degrees from drop to drop (docs/reproduction.md):
+    // One heap's slope jumps by several degrees from drop to drop (docs/reproduction/quick_transient.md):
     // means over a window of the growth, at (0.8 .. 1] and (0.4 .. 0.5] of the final count.
     const auto window_mean = [&](double lo, double hi, const char* name) {
       std::vector<double> in_window;

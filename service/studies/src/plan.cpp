@@ -214,7 +214,7 @@ Plan make_plan(const ReproduceOptions& o) {
     heap.grains.count = quick ? 80 : 1000;
     // A thin corner (r = L/x) carries the same grain weight and impacts as a fat one: its
     // overlap relative to r grows like x / sqrt(Y). At the paper's Y the heaps with
-    // L/r >= 9.657 end on the 0.8 r overlap limit (docs/reproduction.md), so the series
+    // L/r >= 9.657 end on the 0.8 r overlap limit (docs/reproduction/quick_transient.md), so the series
     // uses one stiffer material for every ratio, the thinnest corner's stiffening...
     auto jobs = phi_shape_jobs(heap, plan.ratios, S, phi_shape_stiffening(kThinnestCornerRatio));
     plan.jobs.insert(plan.jobs.end(), jobs.begin(), jobs.end());
