@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <type_traits>
 
 #if defined(__SSE2__)
 #include <emmintrin.h>
@@ -41,10 +42,14 @@ struct PairPtrs {
 struct ContactOut {
   double fx, fy, ft, s, diss, xi_ov, nx, ny, fn;
   bool touch;
-  double ndiss = 0.0;  // law::kInjects laws: the normal dashpot's part of diss (signed)
+};
+/// Under a law::kInjects law also the normal dashpot's part of diss (signed): a type of its
+/// own, so that the other laws' kernel is the one without it.
+struct ContactOutSplit : ContactOut {
+  double ndiss;
 };
 template <class Fr, class Nrm, bool kWall>
-[[gnu::always_inline]] inline ContactOut contact_law(const Fr& fr, const Nrm& nrm, double dt,
+[[gnu::always_inline]] inline auto contact_law(const Fr& fr, const Nrm& nrm, double dt,
                                                              double ex, double ey, double rsum, double rvx, double rvy,
                                                              double spin_i, double spin_j, double meff, bool fric,
                                                              double s_old) {
@@ -61,6 +66,11 @@ template <class Fr, class Nrm, bool kWall>
   const double fn = nrm.force(xi_ov, vn, meff);
   double diss = nrm.dissipation_rate(xi_ov, vn, fn) * dt;
   [[maybe_unused]] const double ndiss = diss;
+  using Out = std::conditional_t<law::kInjects<Nrm>, ContactOutSplit, ContactOut>;
+  const auto out = [&](const ContactOut& c) -> Out {
+    if constexpr (law::kInjects<Nrm>) return {c, ndiss};
+    else return c;
+  };
   double ft = 0.0, s = 0.0;
   if constexpr (Fr::kActive) {
     // Walls: (v.t - r_i w_i) - r_w Omega, the association the separate wall loop had.
@@ -83,16 +93,16 @@ template <class Fr, class Nrm, bool kWall>
   if (!touch) {
     double lost = 0.0;
     if constexpr (Fr::kHistory) lost = fr.energy(s_old);
-    return {0.0, 0.0, 0.0, 0.0, lost, xi_ov, nx, ny, 0.0, false};
+    return out({0.0, 0.0, 0.0, 0.0, lost, xi_ov, nx, ny, 0.0, false});
   }
-  if constexpr (law::kInjects<Nrm>) return {fn * nx - ft * ny, fn * ny + ft * nx, ft, s, diss, xi_ov, nx, ny, fn, true, ndiss};
-  return {fn * nx - ft * ny, fn * ny + ft * nx, ft, s, diss, xi_ov, nx, ny, fn, true};
+  return out({fn * nx - ft * ny, fn * ny + ft * nx, ft, s, diss, xi_ov, nx, ny, fn, true});
 }
 
-// A law::kInjects law's dashpot work of a touching pair, split into what it took and gave.
-[[gnu::always_inline]] inline void book_injection(RowSums& acc, double ndiss) {
-  acc.lit_diss += std::max(ndiss, 0.0);
-  acc.lit_inj += std::max(-ndiss, 0.0);
+// A law::kInjects law's dashpot work of a touching pair, split into what it took (lit[0]) and
+// gave (lit[1]).
+[[gnu::always_inline]] inline void book_injection(double* lit, double ndiss) {
+  lit[0] += std::max(ndiss, 0.0);
+  lit[1] += std::max(-ndiss, 0.0);
 }
 
 #if defined(__SSE2__)
@@ -156,10 +166,11 @@ inline constexpr bool kPairLanes = false;
 // `sums` in slot order, the grain pairs' first, then the walls': so the sums do not
 // depend on which pairs that do not touch are listed (a restored run rebuilds its list
 // at another step).
-// kRound: every grain is one sphere, so no pair lies inside a grain.
+// kRound: every grain is one sphere, so no pair lies inside a grain. `split`: law::kInjects
+// laws, where the dashpot's work taken and given is added (two doubles; else unused).
 template <class Fr, class Nrm, bool kRot, bool kMoving, bool kRound = false>
 void pair_rows(const PairPtrs& p, const Fr& fr_in, const Nrm& nrm_in, double dt, std::uint32_t i0, std::uint32_t i1,
-               RowSums& sums) {
+               RowSums& sums, [[maybe_unused]] double* split = nullptr) {
   // Local copies: stores through the slot pointers could alias the laws' doubles.
   const Fr fr = fr_in;
   const Nrm nrm = nrm_in;
@@ -183,6 +194,7 @@ void pair_rows(const PairPtrs& p, const Fr& fr_in, const Nrm& nrm_in, double dt,
     if constexpr (Fr::kHistory) hs[k] = c.s;
   };
   RowSums acc = sums, wall_acc;
+  [[maybe_unused]] double lit[2] = {0.0, 0.0}, wall_lit[2] = {0.0, 0.0};  // law::kInjects laws only
   // Diagnostics of one grain-grain pair.
   auto grain_diag = [&acc, IR](std::uint32_t i, std::uint32_t j, bool other, bool touch, double diss, double xi_ov) {
     acc.diss += diss;
@@ -193,13 +205,13 @@ void pair_rows(const PairPtrs& p, const Fr& fr_in, const Nrm& nrm_in, double dt,
   auto grain_pair = [&](std::uint32_t k, std::uint32_t i) {
     const std::uint32_t j = pj[k];
     const bool other = kRound || GI[j] != GI[i];  // no friction inside a grain
-    const ContactOut c = contact_law<Fr, Nrm, false>(fr, nrm, dt, X[i] - X[j], Yp[i] - Yp[j], R[i] + R[j], VX[i] - VX[j],
+    const auto c = contact_law<Fr, Nrm, false>(fr, nrm, dt, X[i] - X[j], Yp[i] - Yp[j], R[i] + R[j], VX[i] - VX[j],
                                                 VY[i] - VY[j], kRot ? R[i] * OM[i] : 0.0, kRot ? R[j] * OM[j] : 0.0,
                                                 ME[k], other, Fr::kHistory ? hs[k] : 0.0);
     store(k, c);
     grain_diag(i, j, other, c.touch, c.diss, c.xi_ov);
     if constexpr (law::kInjects<Nrm>)
-      if (c.touch) book_injection(acc, c.ndiss);
+      if (c.touch) book_injection(lit, c.ndiss);
   };
   [[maybe_unused]] std::uint32_t held_k = 0, held_i = 0;
   [[maybe_unused]] bool held = false;  // a grain pair waiting for a second lane
@@ -257,13 +269,13 @@ void pair_rows(const PairPtrs& p, const Fr& fr_in, const Nrm& nrm_in, double dt,
         rvy -= WVY[w];
         wspin_w = WS[w];
       }
-      const ContactOut c = contact_law<Fr, Nrm, true>(fr, nrm, dt, xi - WX[w], yi - WY[w], ri + WR[w], rvx, rvy, spin_i,
+      const auto c = contact_law<Fr, Nrm, true>(fr, nrm, dt, xi - WX[w], yi - WY[w], ri + WR[w], rvx, rvy, spin_i,
                                                  kMoving ? WR[w] * wspin_w : 0.0,  // wall spin = Omega
                                                  ME[k], true, Fr::kHistory ? hs[k] : 0.0);
       store(k, c);
       wall_acc.diss += c.diss;
       if (!c.touch) continue;
-      if constexpr (law::kInjects<Nrm>) book_injection(wall_acc, c.ndiss);
+      if constexpr (law::kInjects<Nrm>) book_injection(wall_lit, c.ndiss);
       if constexpr (kMoving) {
         // Power of the wall on the grain: F . (velocity of the wall's surface point,
         // v_w + Omega z x (r_w n) = v_w + Omega r_w t).
@@ -279,10 +291,11 @@ void pair_rows(const PairPtrs& p, const Fr& fr_in, const Nrm& nrm_in, double dt,
   if (held) grain_pair(held_k, held_i);
   acc.diss += wall_acc.diss;
   acc.work += wall_acc.work;
-  if constexpr (law::kInjects<Nrm>) {
-    acc.lit_diss += wall_acc.lit_diss;
-    acc.lit_inj += wall_acc.lit_inj;
-  }
+  if constexpr (law::kInjects<Nrm>)
+    if (split) {
+      split[0] += lit[0] + wall_lit[0];
+      split[1] += lit[1] + wall_lit[1];
+    }
   acc.ovl += wall_acc.ovl;
   acc.ovl_max = std::max(acc.ovl_max, wall_acc.ovl_max);
   acc.nc += wall_acc.nc;

@@ -37,7 +37,6 @@ namespace granular::engine {
 /// Diagnostics of a range of owner rows, summed in pair_rows' fixed order.
 struct RowSums {
   double diss = 0.0, work = 0.0, ovl = 0.0, ovl_max = 0.0, intra_max = 0.0;
-  double lit_diss = 0.0, lit_inj = 0.0;  // the literal dashpot's work, split (law::kInjects laws only)
   std::uint64_t nc = 0;
   /// A touching pair with overlap / smaller radius frac: between bodies (other), or inside a
   /// grain, where it is a shape strain the springs hold, not bodies passing through each other.
@@ -122,6 +121,10 @@ class SimulationImpl {
 
   // ---- scratch of the fused step ----
   std::vector<RowSums> blocks;
+  // law::kInjects laws only: per block of `blocks`, the dashpot's work taken and given (two
+  // doubles a block, apart from RowSums: two more fields there cost the other laws' pair loop
+  // 0.3 % more instructions on the composite lattice).
+  std::vector<double> split_blocks;
   std::vector<std::vector<std::uint32_t>> deferred, tile_list;
   // Per thread t: 1 + the largest sphere listed as a partner in the rows of threads before t
   // (grains from there on never wait), for the list build and team size `wait_end_of`.

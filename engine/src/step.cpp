@@ -159,6 +159,7 @@ void fused_step(SimulationImpl& s, const Fr& fr, const Nrm& nrm) {
   const std::size_t G = s.ps.grains.size();
   const std::size_t NB = (G + kBlockGrains - 1) / kBlockGrains;
   s.blocks.assign(NB, RowSums{});
+  if constexpr (law::kInjects<Nrm>) s.split_blocks.assign(2 * NB, 0.0);
   const int T = s.n() > 2000 ? std::max(1, std::min(s.threads(), static_cast<int>(NB))) : 1;
   s.deferred.resize(static_cast<std::size_t>(T));
   s.tile_list.resize(static_cast<std::size_t>(T));
@@ -206,7 +207,10 @@ void fused_step(SimulationImpl& s, const Fr& fr, const Nrm& nrm) {
           const std::size_t g0 = b * kBlockGrains, g1 = std::min(G, g0 + kBlockGrains);
           const std::uint32_t i0 = GR[g0].first_sphere;
           const std::uint32_t i1 = g1 < G ? GR[g1].first_sphere : N;
-          pair_rows<Fr, Nrm, kRot, kMoving, kRound>(pp, fr, nrm, dt, i0, i1, BS[b]);
+          if constexpr (law::kInjects<Nrm>)
+            pair_rows<Fr, Nrm, kRot, kMoving, kRound>(pp, fr, nrm, dt, i0, i1, BS[b], s.split_blocks.data() + 2 * b);
+          else
+            pair_rows<Fr, Nrm, kRot, kMoving, kRound>(pp, fr, nrm, dt, i0, i1, BS[b]);
         }
         const std::size_t ga = bt * kBlockGrains, ge = std::min(G, bt1 * kBlockGrains);
         if (t == 0) {  // no earlier rows: nothing waits
@@ -317,9 +321,9 @@ void SimulationImpl::book_step(bool spring_diss) {
   if (spring_diss)
     for (double v : grain_diss) diss += v;
   if (injects)
-    for (const RowSums& b : blocks) {
-      books.literal_dissipated += b.lit_diss;
-      books.literal_injected += b.lit_inj;
+    for (std::size_t b = 0; b + 1 < split_blocks.size(); b += 2) {
+      books.literal_dissipated += split_blocks[b];
+      books.literal_injected += split_blocks[b + 1];
     }
   last_max_ovl = max_ovl;
   last_max_intra_ovl = max_intra;
