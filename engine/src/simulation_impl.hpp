@@ -54,6 +54,7 @@ struct RowSums {
 /// The energy books (unit: M L^2/T^2): cumulative flows and the energy at prepare().
 struct EnergyBooks {
   double dissipated = 0.0, wall_work = 0.0, inserted = 0.0, removed = 0.0, gravity_work = 0.0;
+  double literal_dissipated = 0.0, literal_injected = 0.0;  // only a law::kInjects normal law books these
   double E_start = 0.0, E_grav_start = 0.0, E_free_start = 0.0;
 };
 
@@ -63,6 +64,7 @@ class SimulationImpl {
 
   SimulationConfig cfg;
   NormalLawChoice normal;  // cfg.contact's normal law, resolved once
+  bool injects = false;    // that law's dashpot can inject energy (law::kInjects): books split
   Particles ps;
   Walls walls;
 
@@ -121,6 +123,10 @@ class SimulationImpl {
 
   // ---- scratch of the fused step ----
   std::vector<RowSums> blocks;
+  // law::kInjects laws only: per block of `blocks`, the dashpot's work taken and given (two
+  // doubles a block, apart from RowSums: two more fields there cost the other laws' pair loop
+  // 0.3 % more instructions on the composite lattice).
+  std::vector<double> split_blocks;
   std::vector<std::vector<std::uint32_t>> deferred, tile_list;
   // Per thread t: 1 + the largest sphere listed as a partner in the rows of threads before t
   // (grains from there on never wait), for the list build and team size `wait_end_of`.

@@ -159,6 +159,7 @@ void fused_step(SimulationImpl& s, const Fr& fr, const Nrm& nrm) {
   const std::size_t G = s.ps.grains.size();
   const std::size_t NB = (G + kBlockGrains - 1) / kBlockGrains;
   s.blocks.assign(NB, RowSums{});
+  if constexpr (law::kInjects<Nrm>) s.split_blocks.assign(2 * NB, 0.0);
   const int T = s.n() > 2000 ? std::max(1, std::min(s.threads(), static_cast<int>(NB))) : 1;
   s.deferred.resize(static_cast<std::size_t>(T));
   s.tile_list.resize(static_cast<std::size_t>(T));
@@ -207,7 +208,10 @@ void fused_step(SimulationImpl& s, const Fr& fr, const Nrm& nrm) {
           const std::size_t g0 = b * kBlockGrains, g1 = std::min(G, g0 + kBlockGrains);
           const std::uint32_t i0 = GR[g0].first_sphere;
           const std::uint32_t i1 = g1 < G ? GR[g1].first_sphere : N;
-          pair_rows<Fr, Nrm, kRot, kMoving, kRound>(pp, fr, nrm, dt, i0, i1, BS[b]);
+          if constexpr (law::kInjects<Nrm>)
+            pair_rows<Fr, Nrm, kRot, kMoving, kRound>(pp, fr, nrm, dt, i0, i1, BS[b], s.split_blocks.data() + 2 * b);
+          else
+            pair_rows<Fr, Nrm, kRot, kMoving, kRound>(pp, fr, nrm, dt, i0, i1, BS[b]);
         }
         if (bt1 == b1) rows_done.set(team_t);  // before the last tile's corrections
         const std::size_t ga = bt * kBlockGrains, ge = std::min(G, bt1 * kBlockGrains);
@@ -325,10 +329,24 @@ void SimulationImpl::book_step(bool spring_diss) {
   }
   if (spring_diss)
     for (double v : grain_diss) diss += v;
+  if (injects)
+    for (std::size_t b = 0; b + 1 < split_blocks.size(); b += 2) {
+      books.literal_dissipated += split_blocks[b];
+      books.literal_injected += split_blocks[b + 1];
+    }
   last_max_ovl = max_ovl;
   last_max_intra_ovl = max_intra;
   books.dissipated += diss;
   books.wall_work += work;
+  if (ramping()) {
+    // While g grows, the potential -m g(t).x gains -m x.dg a step: booked with the trapezoid
+    // of sum m x over the step (ramp_moment: its start, held by step()), so the energy check
+    // sees a source (two O(N) sums a step, paid only during the ramp). time_ is still the start.
+    const Vec2 g0 = g(), g1 = g_at(time_ + dt_), S = mass_moment();
+    books.gravity_work -= 0.5 * ((g1.x - g0.x) * (ramp_moment.x + S.x) + (g1.y - g0.y) * (ramp_moment.y + S.y));
+    ramp_moment = S;
+    ramp_moment_step = step_ + 1;
+  }
   last_contacts = nc;
   last_mean_ovl = nc ? ovl / static_cast<double>(nc) : 0.0;
   time_ += dt_;
@@ -345,20 +363,14 @@ Vec2 SimulationImpl::mass_moment() const {
 }
 
 void SimulationImpl::step() {
-  if (cfg.integrator.scheme == Scheme::implicit_damping) return implicit_step();
-  // While g grows, the potential -m g(t).x gains -m x.dg a step: booked with the trapezoid
-  // of sum m x over the step, so the energy check sees a source (two O(N) sums a step, paid
-  // only during the ramp).
-  const bool ramp = ramping();
-  if (ramp && ramp_moment_step != step_) ramp_moment = mass_moment();
-  const Vec2 g0 = g();
-  with_scheme(cfg.integrator.scheme, [&](auto integrator) { step_with<decltype(integrator)>(*this); });
-  if (ramp) {
-    const Vec2 g1 = g(), S = mass_moment();
-    books.gravity_work -= 0.5 * ((g1.x - g0.x) * (ramp_moment.x + S.x) + (g1.y - g0.y) * (ramp_moment.y + S.y));
-    ramp_moment = S;
+  // The ramp's work (book_step) needs sum m x of the step's start; it is that of the last
+  // step's end unless bodies changed or a run was loaded since.
+  if (ramping() && ramp_moment_step != step_) {
+    ramp_moment = mass_moment();
     ramp_moment_step = step_;
   }
+  if (cfg.integrator.scheme == Scheme::implicit_damping) return implicit_step();
+  with_scheme(cfg.integrator.scheme, [&](auto integrator) { step_with<decltype(integrator)>(*this); });
 }
 
 // The pair forces alone (the setup force pass of prepare()): slots and max overlap.
