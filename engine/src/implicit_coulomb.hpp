@@ -77,7 +77,7 @@ double set_friction(const Ctx& c) {
 }
 
 // Every frictional contact's force fixed at the law's at the iterate m.s* (ct = 0, fts = the
-// capped force): the system of the last solve where the Newton iteration ends unsettled.
+// capped force): the system of the last solve where the secant iteration ends unsettled.
 template <bool kRot>
 void fix_friction(const Ctx& c) {
   auto& m = c.s.imp;

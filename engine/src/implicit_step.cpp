@@ -10,7 +10,7 @@
 // F_el/C (an explicit last half kick would leave h F_el/m in it). The kick applies the solved
 // forces pairwise, so momentum is conserved to round-off however far the solve converged;
 // v_1/2 = v* when it converged. Haff-Werner's cap is fixed for the half kick from the normal
-// force at its start velocity, so v* minimises a convex function (implicit_coulomb.hpp: Newton
+// force at its start velocity, so v* minimises a convex function (implicit_coulomb.hpp: secant
 // steps with a line search, at most kMaxOuter a half kick) and the kick applies the law at v*
 // with that cap: |F_t| <= cap by construction. Dissipation is
 // booked as the work of the damping forces on each half kick's mean velocity. Every loop runs
@@ -35,7 +35,6 @@ namespace granular::engine {
 namespace {
 
 using namespace implicit;
-
 
 // The solver work of a step's two half kicks.
 struct SolveTally {
@@ -263,7 +262,7 @@ void half_kick(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw, boo
         double fn = m.fel[k] - m.cn[k] * (rn - m.wn[k]);
         if (spec) fn = std::max(fn, 0.0);  // never attracts (a bounded active set may end unsettled)
         // Haff-Werner's law at v* with the half kick's fixed cap: |F_t| <= cap whether or not the
-        // Newton iteration ended at its bound.
+        // secant iteration ended at its bound.
         const double ft = !kFric || !(m.ct0[k] > 0.0) ? 0.0
                           : fixed ? m.fts[k]
                                   : capped_friction(m.ct0[k], m.cap[k], rt - m.wt[k]);
