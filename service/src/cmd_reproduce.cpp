@@ -1,5 +1,5 @@
 // granulard reproduce [--preset quick|standard|paper|smoke] [--seeds N] [--workers N | --url URL [--token T]]
-//                    [--only TAGS] [--budget-minutes M | --report-only] [--dry-run] --out DIR
+//                    [--only TAGS] [--budget-minutes M | --report-only] [--checkpoint-minutes M] [--dry-run] --out DIR
 // Thin: parses options and calls granular::studies::reproduce (service/studies), with the
 // daemon runner (reproduce_dispatch.cpp) when --url names a daemon.
 #include <cstdio>
@@ -19,7 +19,8 @@ int usage(FILE* out) {
   std::fprintf(out,
                "usage: granulard reproduce [--preset quick|standard|paper|smoke] [--seeds N]\n"
                "                          [--workers N | --url URL [--token T]]\n"
-               "                          [--only TAGS] [--budget-minutes M | --report-only] [--dry-run] --out DIR\n"
+               "                          [--only TAGS] [--budget-minutes M | --report-only] [--checkpoint-minutes M]\n"
+               "                          [--dry-run] --out DIR\n"
                "  Runs the paper's experiments (drum Theta(t), Theta(Omega), heap growth, heap on a platform with\n"
                "  avalanches, Phi(S) at constant mass, LAMMPS cross-check) and writes SVG figures 2-6, CSV data\n"
                "  and results.md (the paper's numbers beside ours) into DIR. Each finished run is kept at once in\n"
@@ -43,7 +44,12 @@ int usage(FILE* out) {
                "             the runs done and says which parts are partial (exit status 3); rerun to go on\n"
                "  --report-only  write the report from DIR/runs/ and start no run (missing runs are listed as\n"
                "             for a budget, exit status 3)\n"
-               "  --dry-run  print the plan and the time estimate only\n");
+               "  --checkpoint-minutes M  local runs: every run in progress writes its checkpoint to\n"
+               "             DIR/runs/<key>.partial every M minutes of wall time (default 5; 0: none), and a later\n"
+               "             reproduce with the same --out resumes it from there (\"resumed <key> at t = ...\"), so a\n"
+               "             run longer than a session finishes over several; a partial that does not match (other\n"
+               "             run, other engine, corrupt) is reported and the run starts again\n"
+               "  --dry-run  print the plan, the order the runs start in and the time estimate only\n");
   return out == stderr ? 2 : 0;
 }
 }  // namespace
@@ -75,6 +81,16 @@ int cmd_reproduce(int argc, char** argv) {
         return 2;
       }
       o.budget_minutes = m;
+    } else if (a == "--checkpoint-minutes") {
+      const char* v = value(argv[i]);
+      if (!v) return 2;
+      char* end = nullptr;
+      const double m = std::strtod(v, &end);
+      if (!end || *end || !(m >= 0) || m > 1e6) {
+        std::fprintf(stderr, "granulard reproduce: --checkpoint-minutes must be a number of minutes in [0, 1e6], got '%s'\n", v);
+        return 2;
+      }
+      o.checkpoint_minutes = m;
     } else if (a == "--preset" || a == "--seeds" || a == "--out" || a == "--workers" || a == "--only" ||
                a == "--url" || a == "--token") {
       const char* v = value(argv[i]);

@@ -20,6 +20,7 @@ add_library(granular_studies
   src/report_verdicts.cpp
   src/report_partial.cpp
   src/run_files.cpp
+  src/partial_run.cpp
   src/reproduce.cpp
   src/units.cpp
   src/report_units.cpp

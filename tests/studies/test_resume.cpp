@@ -10,6 +10,8 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "granular/studies/pool.hpp"
 #include "granular/studies/reproduce.hpp"
 
@@ -212,4 +214,98 @@ TEST(Resume, OneSeedIsReportedAsNEqualsOneWithoutAnError) {
   }
   EXPECT_EQ(rows, 2);  // the smoke plan's two Omega
   fs::remove_all(a);
+}
+
+namespace {
+
+/// A run file without what differs between any two runs of it: its wall and CPU times (the
+/// file's and the summary's, and the rate derived from them). Everything else must be equal.
+nlohmann::json without_times(const fs::path& file) {
+  auto doc = nlohmann::json::parse(slurp(file));
+  doc.erase("wall_seconds"), doc.erase("cpu_seconds");
+  auto& summary = doc.at("summary");
+  for (auto it = summary.begin(); it != summary.end();) {
+    const auto k = it->at(0).get<std::string>();
+    it = (k == "wall_seconds" || k == "sphere_steps_per_second") ? summary.erase(it) : it + 1;
+  }
+  return doc;
+}
+
+int count_of(const std::string& text, const std::string& what) {
+  int n = 0;
+  for (auto i = text.find(what); i != std::string::npos; i = text.find(what, i + 1)) ++n;
+  return n;
+}
+
+}  // namespace
+
+TEST(Resume, ARunInterruptedAndResumedFromItsCheckpointWritesTheSameRunFile) {
+  // The smoke plan with one seed (2 drums, 1 heap) run through, then again in another folder
+  // with every run stopped after kInterrupt steps of each reproduce (the test hook writes the
+  // checkpoint there, as a kill just after it leaves the run): reproduce is called until it
+  // finishes, each call resuming the runs from their partials. A run restarted from scratch
+  // would never finish (the loop is bounded); a sample or event lost or doubled, or a resume
+  // that is not bit-identical, changes the run file.
+  constexpr std::uint64_t kInterrupt = 7919;
+  const auto whole = fresh_dir("whole"), cut = fresh_dir("cut");
+  ReproduceOptions o;
+  o.preset = "smoke";
+  o.seeds = 1;
+  o.workers = 1;
+  o.out_dir = whole.string();
+  std::ostringstream first;
+  ASSERT_EQ(reproduce(o, first), 0) << first.str();
+  const auto files = run_files(whole);
+  ASSERT_EQ(files.size(), 3u);
+  for (const auto& f : files) {  // every run is interrupted at least twice
+    const auto doc = nlohmann::json::parse(slurp(f));
+    double steps = 0;
+    for (const auto& kv : doc.at("summary"))
+      if (kv.at(0) == "steps") steps = kv.at(1).get<double>();
+    EXPECT_GT(steps, 2.0 * kInterrupt) << f;
+  }
+  o.out_dir = cut.string();
+  o.interrupt_after_steps = kInterrupt;
+  std::string logs;
+  int calls = 0, status = -1;
+  while (status != 0 && calls < 60) {
+    std::ostringstream log;
+    status = reproduce(o, log);
+    logs += log.str();
+    ++calls;
+    if (calls == 1) {
+      // Every run left its partial; one is damaged (a byte flipped) and one replaced by
+      // another run's: both are reported and run from the start, never resumed.
+      ASSERT_EQ(status, 3) << log.str();
+      std::vector<fs::path> partials;
+      for (const auto& e : fs::directory_iterator(cut / "runs"))
+        if (e.path().extension() == ".partial") partials.push_back(e.path());
+      std::sort(partials.begin(), partials.end());
+      ASSERT_EQ(partials.size(), 3u) << log.str();
+      EXPECT_EQ(count_of(log.str(), "  interrupted "), 3) << log.str();
+      std::string bytes = slurp(partials[0]);
+      bytes[bytes.size() / 2] ^= 0x20;
+      std::ofstream(partials[0], std::ios::binary | std::ios::trunc) << bytes;
+      fs::copy_file(partials[2], partials[1], fs::copy_options::overwrite_existing);
+    }
+    if (calls == 2) {
+      EXPECT_NE(log.str().find("it is cut short or corrupt (its checksum does not match); run from the start"), std::string::npos)
+          << log.str();
+      EXPECT_NE(log.str().find("it holds another run (other experiment or parameters); run from the start"), std::string::npos)
+          << log.str();
+      EXPECT_EQ(count_of(log.str(), "  resumed "), 1) << log.str();
+    }
+  }
+  ASSERT_EQ(status, 0) << logs;
+  EXPECT_GT(calls, 3);
+  EXPECT_GE(count_of(logs, "  resumed "), 3) << logs;
+  // The finished runs' partials are gone; their files are the uninterrupted ones.
+  const auto resumed = run_files(cut);
+  ASSERT_EQ(resumed.size(), files.size()) << logs;
+  for (std::size_t i = 0; i < files.size(); ++i) {
+    EXPECT_EQ(resumed[i].filename(), files[i].filename());
+    EXPECT_EQ(without_times(resumed[i]), without_times(files[i])) << files[i].filename();
+  }
+  fs::remove_all(whole);
+  fs::remove_all(cut);
 }

@@ -8,7 +8,12 @@
 #include <ctime>
 #include <cstdint>
 #include <mutex>
+#include <optional>
 #include <thread>
+
+#include "granular/engine/simulation.hpp"
+#include "partial_run.hpp"
+#include "run_files.hpp"
 
 namespace granular::studies {
 
@@ -29,33 +34,103 @@ double thread_cpu_seconds() {
 }
 }  // namespace
 
-RunOutput run_to_completion(const ScenarioParams& params, const std::string& tag) {
+namespace {
+
+std::string label(const ScenarioParams& p, const std::string& tag) {
+  return tag + " " + std::string(p.grains.model == GrainModel::composite ? "composite" : "sphere") + " seed " +
+         std::to_string(p.seed);
+}
+
+/// The run's partial read back and restored, or nothing (with a log line when one was there
+/// but could not be used: the run then starts from scratch).
+std::optional<ScenarioRun> resume(const ScenarioParams& params, const std::string& tag, const Checkpoints& cp,
+                                  const std::filesystem::path& path, const std::string& key, RunOutput& out,
+                                  double& wall_before, double& cpu_before) {
+  std::string why;
+  auto p = load_partial(path, run_identity(Job{params, tag}), &why);
+  if (p) {
+    try {
+      std::optional<ScenarioRun> run(ScenarioRun::restore(params, p->blob));
+      out.samples = std::move(p->so_far.samples), out.events = std::move(p->so_far.events);
+      wall_before = p->so_far.wall_seconds, cpu_before = p->so_far.cpu_seconds;
+      if (cp.log)
+        cp.log("  resumed " + key + " (" + label(params, tag) + ") at t = " + std::to_string(p->sim_time) + " T, step " +
+               std::to_string(p->step) + ", from runs/" + key + ".partial (written by " + p->build + ")");
+      return run;
+    } catch (const std::exception& e) {
+      why = std::string("does not restore: ") + e.what();
+    }
+  }
+  if (!why.empty() && cp.log) cp.log("  ignored runs/" + key + ".partial (" + label(params, tag) + "): it " + why + "; run from the start");
+  return std::nullopt;
+}
+
+void drain(ScenarioRun& run, RunOutput& out) {
+  auto s = run.drain_samples();
+  out.samples.insert(out.samples.end(), s.begin(), s.end());
+  auto e = run.drain_events();
+  out.events.insert(out.events.end(), e.begin(), e.end());
+}
+
+}  // namespace
+
+RunOutput run_to_completion(const ScenarioParams& params, const std::string& tag, const Checkpoints* cp) {
   RunOutput out;
   out.params = params;
   out.tag = tag;
   const auto t0 = std::chrono::steady_clock::now();
   const double cpu0 = thread_cpu_seconds();
-  auto built = ScenarioRun::build(params);
-  if (auto* e = std::get_if<BuildError>(&built)) {
-    out.error = e->pointer + ": " + e->message;
-    return out;
+  const auto since = [](std::chrono::steady_clock::time_point t) {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+  };
+  const std::string key = cp ? run_key(Job{params, tag}) : std::string();
+  const auto partial = cp ? cp->dir / (key + ".partial") : std::filesystem::path();
+  double wall_before = 0.0, cpu_before = 0.0;  // of the sessions before this one (from the partial)
+  std::optional<ScenarioRun> resumed = cp ? resume(params, tag, *cp, partial, key, out, wall_before, cpu_before) : std::nullopt;
+  if (!resumed) {
+    auto built = ScenarioRun::build(params);
+    if (auto* e = std::get_if<BuildError>(&built)) {
+      out.error = e->pointer + ": " + e->message;
+      return out;
+    }
+    resumed.emplace(std::move(std::get<ScenarioRun>(built)));
   }
-  auto& run = std::get<ScenarioRun>(built);
+  auto& run = *resumed;
+  const auto cpu_now = [&] { return params.threads > 1 ? std::nan("") : cpu_before + thread_cpu_seconds() - cpu0; };
+  auto last_checkpoint = std::chrono::steady_clock::now();
+  const std::uint64_t interrupt = cp ? cp->interrupt_after_steps : 0;
+  std::uint64_t steps_here = 0;
   while (!run.finished()) {
-    const auto st = run.advance(50000);
-    auto s = run.drain_samples();
-    out.samples.insert(out.samples.end(), s.begin(), s.end());
-    auto e = run.drain_events();
-    out.events.insert(out.events.end(), e.begin(), e.end());
+    const std::uint64_t before = run.simulation().step_count();
+    const auto st = run.advance(interrupt > 0 ? std::min<std::uint64_t>(50000, interrupt - steps_here) : 50000);
+    steps_here += run.simulation().step_count() - before;
+    drain(run, out);
     if (!st.ok) {
       out.error = st.reason;
       break;
     }
+    if (!cp || run.finished()) continue;
+    const bool stop = interrupt > 0 && steps_here >= interrupt;
+    if (stop || (cp->period_seconds > 0 && since(last_checkpoint) >= cp->period_seconds)) {
+      // Samples and events drained above go into the partial beside the blob, which then
+      // holds none: resumed, the run adds to them exactly what it would have.
+      PartialRun p{run_identity(Job{params, tag}), std::string(engine::engine_version()), std::string(build_id()),
+                   run.simulation().time(), run.simulation().step_count(), {}, run.checkpoint()};
+      std::swap(p.so_far.samples, out.samples), std::swap(p.so_far.events, out.events);
+      p.so_far.wall_seconds = wall_before + since(t0), p.so_far.cpu_seconds = cpu_now();
+      const bool saved = save_partial(partial, p);
+      std::swap(p.so_far.samples, out.samples), std::swap(p.so_far.events, out.events);
+      if (!saved && cp->log) cp->log("  could not write runs/" + key + ".partial (" + label(params, tag) + "); the run goes on");
+      last_checkpoint = std::chrono::steady_clock::now();
+    }
+    if (stop) {
+      out.interrupted = true;
+      if (cp->log) cp->log("  interrupted " + key + " (" + label(params, tag) + ") at t = " + std::to_string(run.simulation().time()) +
+                           " T (test hook: after " + std::to_string(steps_here) + " steps)");
+      return out;
+    }
   }
-  auto s = run.drain_samples();
-  out.samples.insert(out.samples.end(), s.begin(), s.end());
-  auto e = run.drain_events();
-  out.events.insert(out.events.end(), e.begin(), e.end());
+  drain(run, out);
   out.summary = run.summary();
   // The energy books' totals (M L^2/T^2), beside the residual the summary has: what the
   // literal damping's net dissipation is against the walls' work (issue 15, item 6).
@@ -63,8 +138,8 @@ RunOutput run_to_completion(const ScenarioParams& params, const std::string& tag
   out.summary.emplace_back("energy_dissipated", books.dissipated);
   out.summary.emplace_back("energy_wall_work", books.wall_work);
   out.final_frame = run.frame();
-  out.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  out.cpu_seconds = params.threads > 1 ? std::nan("") : thread_cpu_seconds() - cpu0;  // more threads: not this thread's alone
+  out.wall_seconds = wall_before + since(t0);
+  out.cpu_seconds = cpu_now();  // more threads: not this thread's alone
   return out;
 }
 
@@ -74,7 +149,8 @@ Job seeded_job(ScenarioParams params, int seed, std::string tag, double cost) {
 }
 
 std::vector<RunOutput> run_pool(const std::vector<Job>& jobs, int workers,
-                                const std::function<void(std::size_t, const RunOutput&)>& on_done, double budget_seconds) {
+                                const std::function<void(std::size_t, const RunOutput&)>& on_done, double budget_seconds,
+                                const Checkpoints* checkpoints) {
   const auto t0 = std::chrono::steady_clock::now();
   std::vector<RunOutput> out(jobs.size());
   for (auto& r : out) r.not_started = true;
@@ -93,10 +169,14 @@ std::vector<RunOutput> run_pool(const std::vector<Job>& jobs, int workers,
   auto work = [&] {
     for (std::size_t k; !over_budget() && (k = next.fetch_add(1)) < order.size();) {
       const std::size_t i = order[k];
-      RunOutput r = run_to_completion(jobs[i].params, jobs[i].tag);
+      RunOutput r = run_to_completion(jobs[i].params, jobs[i].tag, checkpoints);
       std::lock_guard lock(mu);
       out[i] = std::move(r);
+      if (out[i].interrupted) continue;
       if (on_done) on_done(i, out[i]);
+      // Only once its result is kept: a kill before this leaves the partial to resume from.
+      std::error_code ec;
+      if (checkpoints) std::filesystem::remove(checkpoints->dir / (run_key(jobs[i]) + ".partial"), ec);
     }
   };
   std::vector<std::thread> pool;

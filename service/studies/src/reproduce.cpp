@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cmath>
 #include <map>
+#include <mutex>
 
 #include "drum/drum.hpp"
 #include "plan.hpp"
@@ -25,6 +26,7 @@ std::string bad_options(const ReproduceOptions& o) {
     return "unknown preset '" + o.preset + "' (quick, standard, paper or smoke)";
   if (o.seeds < 1 || o.out_dir.empty()) return "need --seeds >= 1 and --out DIR";
   if (!(o.budget_minutes >= 0)) return "--budget-minutes must be >= 0";
+  if (!(o.checkpoint_minutes >= 0) || o.checkpoint_minutes > 1e6) return "--checkpoint-minutes must be in [0, 1e6]";
   if (o.budget_minutes > 0 && o.runner) return "--budget-minutes bounds the runs of this process; with --url the daemon runs them";
   if (o.report_only && (o.dry_run || o.budget_minutes > 0 || o.runner))
     return "--report-only starts no run: it takes none of --dry-run, --budget-minutes, --url";
@@ -91,11 +93,24 @@ void print_estimate(const Plan& plan, const ReproduceOptions& o, std::ostream& l
 
 /// Runs `jobs` on the pool (or o.runner), one progress line per finished run; `on_done`
 /// gets each finished run with its index in `jobs`.
-std::vector<RunOutput> run_plan(const std::vector<Job>& jobs, const ReproduceOptions& o, std::ostream& log, RunTotals& totals,
-                                const std::function<void(std::size_t, RunOutput&)>& keep) {
+std::vector<RunOutput> run_plan(const std::vector<Job>& jobs, const ReproduceOptions& o, const std::filesystem::path& runs_dir,
+                                std::ostream& log, RunTotals& totals, const std::function<void(std::size_t, RunOutput&)>& keep) {
   const auto t0 = std::chrono::steady_clock::now();
   std::size_t finished = 0;
+  std::mutex log_mu;  // the pool's workers log resumes and interruptions while others finish
+  Checkpoints cp;
+  cp.dir = runs_dir;
+  cp.period_seconds = o.checkpoint_minutes * 60.0;
+  cp.interrupt_after_steps = o.interrupt_after_steps;
+  cp.log = [&](const std::string& line) {
+    std::lock_guard lock(log_mu);
+    log << line << "\n";
+    log.flush();
+  };
+  const bool checkpointing = !o.runner && (o.checkpoint_minutes > 0 || o.interrupt_after_steps > 0);
+  if (checkpointing) std::filesystem::create_directories(runs_dir);
   const auto on_done = [&](std::size_t i, const RunOutput& r) {
+    std::lock_guard lock(log_mu);
     ++finished;
     const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     log << "  [" << finished << "/" << jobs.size() << " " << f3(el / 60.0, 1) << " min] " << r.tag << " "
@@ -111,7 +126,8 @@ std::vector<RunOutput> run_plan(const std::vector<Job>& jobs, const ReproduceOpt
     RunOutput kept = r;
     keep(i, kept);
   };
-  auto results = o.runner ? o.runner(jobs, on_done) : run_pool(jobs, o.workers, on_done, o.budget_minutes * 60.0);
+  auto results = o.runner ? o.runner(jobs, on_done)
+                          : run_pool(jobs, o.workers, on_done, o.budget_minutes * 60.0, checkpointing ? &cp : nullptr);
   totals.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return results;
 }
@@ -167,7 +183,7 @@ int reproduce(const ReproduceOptions& o, std::ostream& log) {
   RunTotals totals;
   totals.reused = static_cast<int>(plan.jobs.size() - todo.size());
   if (!o.report_only)
-    run_plan(todo, o, log, totals, [&](std::size_t k, RunOutput& r) {
+    run_plan(todo, o, runs_dir, log, totals, [&](std::size_t k, RunOutput& r) {
       trim(todo[k], r);
       r.built_by = built_here() + (o.runner ? " (through a daemon)" : "");
       save_run(runs_dir, todo[k], r);

@@ -43,9 +43,9 @@ std::string canonical_params(const Job& job) { return api::params_to_json(job.pa
 
 }  // namespace
 
-std::string run_key(const Job& job) {
-  return api::sha256_hex(job.tag + "\n" + canonical_params(job)).substr(0, 16);
-}
+std::string run_identity(const Job& job) { return job.tag + "\n" + canonical_params(job); }
+
+std::string run_key(const Job& job) { return api::sha256_hex(run_identity(job)).substr(0, 16); }
 
 std::string built_here() { return std::string(build_id()) + ", " + std::string(engine::engine_version()); }
 

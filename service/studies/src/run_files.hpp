@@ -21,6 +21,9 @@ std::string built_here();
 /// params_to_json: preset, seed and every scene parameter): the run file's name.
 std::string run_key(const Job& job);
 
+/// The run's tag and canonical parameters, what its key hashes (a partial's identity).
+std::string run_identity(const Job& job);
+
 /// Keeps of `r` what the report reads: the summary, the series of the report when
 /// `keep_series` (every k-th sample, at most 2000 a series), the avalanche events, and the
 /// final frame's t, x, y, radius and grain when `keep_frame` (the snapshots). Every value

@@ -3,6 +3,8 @@
 #pragma once
 
 #include <cstddef>
+#include <cstdint>
+#include <filesystem>
 #include <functional>
 #include <limits>
 #include <string>
@@ -24,12 +26,29 @@ struct RunOutput {
   double wall_seconds = 0.0;
   double cpu_seconds = std::numeric_limits<double>::quiet_NaN();  ///< CPU time of the thread that ran it (the engine's one thread); NaN when not known
   bool not_started = false;  ///< run_pool's budget ran out before this job could start
+  bool interrupted = false;  ///< stopped by Checkpoints::interrupt_after_steps: left in its partial, unfinished
   std::string built_by;      ///< reproduce: the commit and engine version that ran it (its run file's)
   double get(const std::string& key, double fallback = 0.0) const;
 };
 
-/// Runs one scene to the end.
-RunOutput run_to_completion(const scenes::ScenarioParams& params, const std::string& tag = {});
+/// Checkpoints of the runs in progress (reproduce's local runner): a run writes
+/// dir/<run_key>.partial (partial_run.hpp) every `period_seconds` of wall time, and a run
+/// that finds its partial there resumes from it instead of starting again.
+struct Checkpoints {
+  std::filesystem::path dir;
+  double period_seconds = 300.0;
+  /// Test hook: a run stops after this many steps taken in this call (0: never), writing its
+  /// checkpoint there first, as a kill right after that checkpoint leaves it.
+  std::uint64_t interrupt_after_steps = 0;
+  /// "resumed <key> at t = ...", a partial ignored and why, an interruption; called
+  /// from the worker threads (the callee serialises).
+  std::function<void(const std::string&)> log;
+};
+
+/// Runs one scene to the end; with `checkpoints`, resumed from its partial and checkpointed
+/// while it runs.
+RunOutput run_to_completion(const scenes::ScenarioParams& params, const std::string& tag = {},
+                            const Checkpoints* checkpoints = nullptr);
 
 struct Job {
   scenes::ScenarioParams params;
@@ -44,9 +63,12 @@ Job seeded_job(scenes::ScenarioParams params, int seed, std::string tag, double 
 
 /// Runs `jobs` on `workers` threads (one engine thread each); results in job order.
 /// `on_done` is called (serialised) after each job. With `budget_seconds` > 0 no job starts
-/// later than that after the call: the rest come back with `not_started`.
+/// later than that after the call: the rest come back with `not_started`. With `checkpoints`
+/// every run is checkpointed and resumed as run_to_completion says, and a finished run's
+/// partial is removed after `on_done` (which keeps its result); an interrupted run gets no
+/// `on_done`.
 std::vector<RunOutput> run_pool(const std::vector<Job>& jobs, int workers,
                                 const std::function<void(std::size_t, const RunOutput&)>& on_done = {},
-                                double budget_seconds = 0.0);
+                                double budget_seconds = 0.0, const Checkpoints* checkpoints = nullptr);
 
 }  // namespace granular::studies

@@ -2,6 +2,7 @@
 // runs the experiments on a worker pool and writes SVG figures, CSV data and results.md.
 #pragma once
 
+#include <cstdint>
 #include <functional>
 #include <ostream>
 #include <string>
@@ -34,6 +35,12 @@ struct ReproduceOptions {
   /// report leaves the others empty.
   std::vector<std::string> only;
   PlanRunner runner;             ///< empty: run_pool on `workers` threads in this process
+  /// Local runs: every run in progress writes OUT/runs/<key>.partial this often (minutes of
+  /// wall time) and a later reproduce resumes it from there (0: no checkpoints).
+  double checkpoint_minutes = 5.0;
+  /// Test hook (no command-line option): each run stops after this many steps in this
+  /// process, checkpointed there, as a kill just after a checkpoint would leave it.
+  std::uint64_t interrupt_after_steps = 0;
 };
 /// The experiment tags of a reproduction, in plan order.
 std::vector<std::string> experiment_tags();
