@@ -178,6 +178,40 @@ std::vector<SweepPoint> critical_points(double theta_c, double B, double m, doub
 
 }  // namespace
 
+TEST(Reproduce, TheDryRunListsTheStartOrderCheapestFirstWithinAPriority) {
+  // heap_growth (one priority): its 40 runs start by their estimate, rising, so that a session
+  // ends with as many heaps finished as it could; the dearest, the 2000-grain composite heaps
+  // (whose first run a stop once killed), last.
+  ReproduceOptions o;
+  o.preset = "standard";
+  o.dry_run = true;
+  o.out_dir = "unused";
+  o.only = {"heap_growth"};
+  std::ostringstream log;
+  ASSERT_EQ(reproduce(o, log), 0);
+  const std::string text = log.str();
+  const auto from = text.find("start order (local runs: by the plan's priority, then cheapest first by the estimate");
+  ASSERT_NE(from, std::string::npos) << text;
+  std::istringstream lines(text.substr(from));
+  std::string line;
+  std::getline(lines, line);
+  std::vector<std::string> rows;
+  while (std::getline(lines, line) && line.rfind("  ", 0) == 0) rows.push_back(line);
+  ASSERT_EQ(rows.size(), 40u) << text;
+  EXPECT_NE(rows.front().find("heap_growth sphere_haff_werner N 250 seed 1: ~"), std::string::npos) << rows.front();
+  EXPECT_NE(rows.back().find("heap_growth composite N 2000 seed"), std::string::npos) << rows.back();
+  // Rising estimates: each row's cumulated time (in parentheses) grows by its own, so the
+  // rows' own estimates, in minutes or hours, never fall.
+  const auto minutes = [](const std::string& r) {
+    const auto a = r.find(": ~") + 3;
+    const double v = std::stod(r.substr(a));
+    const auto unit = r.substr(r.find(' ', a) + 1, 1);
+    return unit == "h" ? 60 * v : unit == "m" ? v : v / 60;
+  };
+  for (std::size_t k = 1; k < rows.size(); ++k) EXPECT_LE(minutes(rows[k - 1]), minutes(rows[k]) + 0.06) << rows[k - 1] << "\n" << rows[k];
+  EXPECT_FALSE(std::filesystem::exists("unused"));
+}
+
 TEST(Sweeps, ThetaOmegaBootstrapRecoversAKnownExponent) {
   // m = 2, Theta_c = 25 deg, B = 40: Theta from 27.4 to 38.6 deg, noise 0.3 deg per run.
   // The 95 % interval should cover the truth for most data sets; three fixed sets must

@@ -107,6 +107,9 @@ struct Completeness {
   /// Whether the part is in the plan and not complete.
   bool partial(const std::string& tag) const;
 };
+/// The point of the plan a job measures, without its seed: what "missing" lists, and the
+/// dry run's start order.
+std::string point_of(const Job& j);
 /// Counts, per part, the plan's runs done (`have`, in plan order).
 Completeness completeness(const Plan& plan, const std::vector<char>& have);
 /// results.md's section naming every partial part and its missing runs; empty when complete.

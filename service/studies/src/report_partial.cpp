@@ -12,9 +12,6 @@ namespace granular::studies {
 
 using namespace scenes;
 
-namespace {
-
-/// The point of the plan a job measures, without its seed: what "missing" lists.
 std::string point_of(const Job& j) {
   const auto& p = j.params;
   std::string s = model_label(p);
@@ -32,8 +29,6 @@ std::string point_of(const Job& j) {
   }
   return s;
 }
-
-}  // namespace
 
 bool Completeness::complete() const {
   for (const auto& [tag, p] : parts)

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <map>
 #include <mutex>
 
@@ -36,6 +37,13 @@ std::string bad_options(const ReproduceOptions& o) {
   return {};
 }
 
+std::string readable(double secs) {
+  if (!std::isfinite(secs)) return "no estimate";
+  if (secs < 120) return f3(secs, 0) + " s";
+  if (secs < 7200) return f3(secs / 60.0, 1) + " min";
+  return f3(secs / 3600.0, 1) + " h";
+}
+
 /// Estimates every run: steps from its own parameters, the cost per step measured once per
 /// experiment and model; prints them grouped so, and the total on `o.workers` workers.
 void print_estimate(const Plan& plan, const ReproduceOptions& o, std::ostream& log) {
@@ -60,11 +68,6 @@ void print_estimate(const Plan& plan, const ReproduceOptions& o, std::ostream& l
       log << "  " << key << ": build error " << std::get<BuildError>(e).pointer << "\n";
     }
   }
-  const auto readable = [](double secs) {
-    if (secs < 120) return f3(secs, 0) + " s";
-    if (secs < 7200) return f3(secs / 60.0, 1) + " min";
-    return f3(secs / 3600.0, 1) + " h";
-  };
   double total = 0;
   std::map<std::string, std::pair<int, double>> per_part;  // experiment tag: runs, CPU seconds
   for (const auto& [key, k] : per_key) {
@@ -89,6 +92,41 @@ void print_estimate(const Plan& plan, const ReproduceOptions& o, std::ostream& l
   log << "estimated time: " << f3(total / 3600.0 / std::max(1, o.workers), 1) << " h on " << o.workers
       << " worker(s) (" << f3(total / 86400.0 / 365.0 / std::max(1, o.workers), 2) << " years)\n";
   log.flush();
+}
+
+/// Local runs start by priority (the standard plan's wanted-first order: its drums at Omega_0
+/// seed by seed, ...; every heap part shares one priority), then cheapest first by the dry-run
+/// estimate, then in plan order: a session that a stop ends has finished as many runs as it
+/// could, and a run longer than a session goes on from its partial in the next. Sets each
+/// job's priority to its rank (priorities are not in the keys: every run file is still read)
+/// and returns the estimates (one core, s) in job order.
+std::vector<double> order_cheapest_first(std::vector<Job>& jobs) {
+  std::vector<double> seconds(jobs.size(), std::numeric_limits<double>::infinity());
+  for (std::size_t i = 0; i < jobs.size(); ++i)
+    if (const auto e = estimate(jobs[i].params); const auto* est = std::get_if<Estimate>(&e)) seconds[i] = est->wall_seconds;
+  std::vector<std::size_t> order(jobs.size());
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::stable_sort(order.begin(), order.end(), [&](auto a, auto b) {
+    return jobs[a].priority != jobs[b].priority ? jobs[a].priority < jobs[b].priority : seconds[a] < seconds[b];
+  });
+  for (std::size_t k = 0; k < order.size(); ++k) jobs[order[k]].priority = static_cast<int>(k);
+  return seconds;
+}
+
+/// The dry run's start order of the local runs (order_cheapest_first), with the cumulated
+/// one-core time: how far a session of so many hours gets.
+void print_order(const std::vector<Job>& jobs, const std::vector<double>& seconds, std::ostream& log) {
+  std::vector<std::size_t> order(jobs.size());
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::sort(order.begin(), order.end(), [&](auto a, auto b) { return jobs[a].priority < jobs[b].priority; });
+  log << "start order (local runs: by the plan's priority, then cheapest first by the estimate; one core, cumulated):\n";
+  double sum = 0;
+  for (std::size_t k = 0; k < order.size(); ++k) {
+    const auto& j = jobs[order[k]];
+    sum += seconds[order[k]];
+    log << "  " << k + 1 << ". " << run_key(j) << " " << j.tag << " " << point_of(j) << " seed " << j.params.seed << ": ~"
+        << readable(seconds[order[k]]) << " (" << readable(sum) << ")\n";
+  }
 }
 
 /// Runs `jobs` on the pool (or o.runner), one progress line per finished run; `on_done`
@@ -144,8 +182,10 @@ int reproduce(const ReproduceOptions& o, std::ostream& log) {
     std::erase_if(plan.jobs, [&](const Job& j) { return std::find(o.only.begin(), o.only.end(), j.tag) == o.only.end(); });
   log << "reproduce: preset " << o.preset << ", " << plan.seeds << " seed(s), " << plan.jobs.size() << " runs "
       << (o.runner ? "on the daemon's executor (--url)" : "on " + std::to_string(o.workers) + " worker(s)") << "\n";
+  const auto seconds = o.runner ? std::vector<double>{} : order_cheapest_first(plan.jobs);
   if (o.preset == "paper" || o.dry_run) {
     print_estimate(plan, o, log);
+    if (o.dry_run && !o.runner) print_order(plan.jobs, seconds, log);
     if (o.dry_run) return 0;
   }
   std::filesystem::create_directories(o.out_dir);
