@@ -56,27 +56,28 @@ TEST(Units, PlanRunsEveryHealthyHypothesisAndListsTheOneOverTheOverlapLimit) {
   std::string report;
   const auto jobs = standard_jobs({"units"}, &report);
   // Healthy: m_rho1 (g = 9.81, rho = 1), mm_glass (9810, 5e-6), g1 (1, 1); composite and
-  // Haff-Werner spheres, each plain, clip_attractive and literal damping, seeds 1-3.
+  // Haff-Werner spheres, each plain, clip_attractive and literal damping, seeds 1-2 (the cut
+  // that fits: units.hpp).
   std::map<std::pair<double, double>, int> per_hypothesis;
   std::set<std::string> configs;
   for (const auto& j : jobs) {
     ASSERT_EQ(j.tag, "units");
     ++per_hypothesis[{j.params.material.g, j.params.grains.density}];
-    // The paper's material at the study's drum and Omega_0 (fig. 2's Omega sqrt(D/g)).
+    // The paper's material at the study's drum and 4 Omega_0 (Omega_0: fig. 2's Omega sqrt(D/g)).
     EXPECT_EQ(j.params.material.Y, 1e4);
     EXPECT_EQ(j.params.material.gamma, 1.5e4);
     EXPECT_EQ(j.params.material.gamma_s, 3e4);
     EXPECT_EQ(scenes::drum_spec(j.params).diameter, 80.0);
     EXPECT_EQ(j.params.grains.count, 100);
-    EXPECT_NEAR(scenes::drum_spec(j.params).omega, 0.002 * std::sqrt(260.0 / 80.0), 1e-12);
+    EXPECT_NEAR(scenes::drum_spec(j.params).omega, 4 * 0.002 * std::sqrt(260.0 / 80.0), 1e-12);
     EXPECT_GE(j.params.seed, 1u);
-    EXPECT_LE(j.params.seed, 3u);
+    EXPECT_LE(j.params.seed, 2u);
     configs.insert(std::string(j.params.grains.model == scenes::GrainModel::composite ? "c" : "s") +
                    (j.params.material.clip_attractive ? "+clip" : "") + "/" + j.params.material.normal_law);
   }
-  EXPECT_EQ(jobs.size(), 54u);
+  EXPECT_EQ(jobs.size(), 36u);
   EXPECT_EQ(per_hypothesis.size(), 3u);
-  for (const auto& [h, n] : per_hypothesis) EXPECT_EQ(n, 18) << h.first << " " << h.second;
+  for (const auto& [h, n] : per_hypothesis) EXPECT_EQ(n, 12) << h.first << " " << h.second;
   EXPECT_EQ(configs, (std::set<std::string>{"c/linear", "c+clip/linear", "c/linear_literal_damping", "s/linear",
                                             "s+clip/linear", "s/linear_literal_damping"}));
   // m_glass (glass disks of metre size: 5000 kg/m^2) crushes the bed: listed, not run.
@@ -94,17 +95,17 @@ TEST(Units, PartStartsAfterEveryOtherPartAndTheDryRunSaysWhatItCosts) {
   std::ostringstream dry;
   EXPECT_EQ(reproduce({.preset = "standard", .out_dir = "unused", .dry_run = true, .only = {"units"}, .runner = {}}, dry), 0);
   const auto s = dry.str();
-  EXPECT_NE(s.find("part units: 54 runs"), std::string::npos) << s;
+  EXPECT_NE(s.find("part units: 36 runs"), std::string::npos) << s;
   EXPECT_NE(s.find("units m_glass: "), std::string::npos) << s;
   EXPECT_NE(s.find("OVER THE LIMIT"), std::string::npos) << s;
-  for (const char* k : {"units/mm_glass composite: 3 runs", "units/g1 spheres_haff_werner literal_damping: 3 runs",
-                        "units/m_rho1 composite clip_attractive: 3 runs"})
+  for (const char* k : {"units/mm_glass composite: 2 runs", "units/g1 spheres_haff_werner literal_damping: 2 runs",
+                        "units/m_rho1 composite clip_attractive: 2 runs"})
     EXPECT_NE(s.find(k), std::string::npos) << k << "\n" << s;
 }
 
 TEST(Units, ReportNamesTheHypothesisWhoseSlopesReadAsThePapers) {
   // The report's reading, on made-up slopes (no engine run): at mm_glass the plain composite
-  // grains stand at 19 +- 0.5 deg and the spheres at 7 +- 0.5 over the seeds, everywhere
+  // grains stand at 19 -+ 0.25 deg and the spheres at 7 -+ 0.25 (seeds 1, 2), everywhere
   // else both at 27; the line names mm_glass plain and nothing else, and the table gives
   // the ratio 19/7 = 2.71 with its error.
   const auto made_up = [](const std::vector<Job>& jobs, const std::function<void(std::size_t, const RunOutput&)>& on_done) {
@@ -114,7 +115,7 @@ TEST(Units, ReportNamesTheHypothesisWhoseSlopesReadAsThePapers) {
       const bool paper_point = p.material.g == 9810.0 && !p.material.clip_attractive && p.material.normal_law == "linear";
       const double base = !paper_point ? 27.0 : p.grains.model == scenes::GrainModel::composite ? 19.0 : 7.0;
       out[i].params = p, out[i].tag = jobs[i].tag;
-      out[i].summary = {{"theta_mean_deg", base + 0.5 * (static_cast<double>(p.seed) - 2.0)}, {"steady_state", 1.0}};
+      out[i].summary = {{"theta_mean_deg", base + 0.5 * (static_cast<double>(p.seed) - 1.5)}, {"steady_state", 1.0}};
       on_done(i, out[i]);
     }
     return out;
@@ -122,5 +123,5 @@ TEST(Units, ReportNamesTheHypothesisWhoseSlopesReadAsThePapers) {
   std::string s;
   EXPECT_EQ(reproduce_standard({"units"}, made_up, s, [](const auto& dir) { EXPECT_TRUE(std::filesystem::exists(dir / "units.csv")); }), 0) << s;
   EXPECT_NE(s.find("2 deg of them, n >= 2): mm_glass plain.\n"), std::string::npos) << s;
-  EXPECT_NE(s.find("| plain (linear, no clipping) | 19.0 ± 0.3 (n = 3) | 7.0 ± 0.3 (n = 3) | 2.71 ± 0.12 |"), std::string::npos) << s;
+  EXPECT_NE(s.find("| plain (linear, no clipping) | 19.0 ± 0.2 (n = 2) | 7.0 ± 0.2 (n = 2) | 2.71 ± 0.10 |"), std::string::npos) << s;
 }

@@ -227,16 +227,17 @@ Plan make_plan(const ReproduceOptions& o) {
     for (auto& j : paper_y) j.tag = "phi_shape_paper_y";
     plan.jobs.insert(plan.jobs.end(), paper_y.begin(), paper_y.end());
   }
-  // The unit hypotheses (standard; issue 15, item 6): the study's own drum at Omega_0 at each
-  // hypothesis' dimensionless point, composite against Haff-Werner spheres, plain, with
-  // clip_attractive and with the literal damping; fig. 2's drum only estimated (units.hpp).
+  // The unit hypotheses (standard; issue 15, item 6): the study's own drum at kUnitsOmegaFactor
+  // x Omega_0 (the cut that fits, units.hpp) at each hypothesis' dimensionless point, composite
+  // against Haff-Werner spheres, plain, with clip_attractive and with the literal damping;
+  // fig. 2's drum only estimated.
   if (standard) {
-    auto at_om0 = [&](const ScenarioParams& m) {
+    auto at_units_omega = [&](const ScenarioParams& m) {
       ScenarioParams p = steady_drum(m, max_revolutions);
-      drum_spec(p).omega = om0;
+      drum_spec(p).omega = kUnitsOmegaFactor * om0;
       return p;
     };
-    auto jobs = units_jobs(at_om0(drum_models[0]), at_om0(drum_models[1]), preset_of("drum", "paper", GrainModel::composite),
+    auto jobs = units_jobs(at_units_omega(drum_models[0]), at_units_omega(drum_models[1]), preset_of("drum", "paper", GrainModel::composite),
                            kUnitsSeeds, plan.units);
     plan.jobs.insert(plan.jobs.end(), jobs.begin(), jobs.end());
   }

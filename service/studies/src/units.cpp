@@ -111,7 +111,8 @@ std::vector<Job> units_jobs(const ScenarioParams& composite_drum, const Scenario
     pt.hypothesis = h;
     ScenarioParams comp = at_hypothesis(composite_drum, h), sph = at_hypothesis(sphere_drum, h);
     // The study's drums end their transient within 0.125 revolution at Omega_0 (all 28 runs
-    // at Y x 4, 16, 64): a cap of 2.5 leaves room for 2 after it and costs 0.6 of 4.
+    // at Y x 4, 16, 64) and within 0.125-0.25 at 4 Omega_0 (theta_omega's 15): a cap of 2.5
+    // leaves room for more than 1 after it and costs 0.6 of 4.
     drum_spec(comp).max_revolutions = drum_spec(sph).max_revolutions = kUnitsMaxRevolutions;
     pt.study = unit_groups(comp);
     pt.study.base_overlap = std::max(pt.study.base_overlap, drum_base_overlap(sph));

@@ -76,8 +76,18 @@ std::vector<Job> units_jobs(const scenes::ScenarioParams& composite_drum, const 
 inline constexpr double kUnitsRunCap = 6.0 * 3600.0;
 /// The units drums' cap on revolutions (the protocol ends them at transient + 1).
 inline constexpr double kUnitsMaxRevolutions = 2.5;
-/// Seeds per configuration.
-inline constexpr int kUnitsSeeds = 3;
+/// The cut that fits (issue 15, item 8: "state their cost, run what fits ... or cut it, and
+/// say which"): the units drums turn at kUnitsOmegaFactor x Omega_0 with kUnitsSeeds seeds.
+/// At Omega_0 (fig. 2's Fr) with 3 seeds the part was 54 runs, 173.3 h of one core by the dry
+/// run (the paper's material needs dt ~5e-6 T: 0.8-1.6e9 steps a run); Omega x 4 and 2 seeds
+/// give 36 runs, 28.9 h by the dry run (about 10 h of CPU at the study's drums' measured 0.34
+/// of it). Fr is then 4x fig. 2's and Xi 0.45x (1.8/4), a factor small beside the factors of
+/// 10-10^4 by which the hypotheses' damping ratio, strain and Xi differ from each other, so
+/// which reading stands near 19/7 is still told apart; and the study's own material has its
+/// Theta(Omega) drums at 4 Omega_0 (theta_omega), the baseline on the same drum and Omega.
+inline constexpr double kUnitsOmegaFactor = 4.0;
+/// Seeds per configuration (was 3 before the cut).
+inline constexpr int kUnitsSeeds = 2;
 
 /// The configuration of a units run: "composite" or "spheres_haff_werner", then
 /// " clip_attractive" or " literal_damping" when set.
