@@ -56,28 +56,28 @@ TEST(Units, PlanRunsEveryHealthyHypothesisAndListsTheOneOverTheOverlapLimit) {
   std::string report;
   const auto jobs = standard_jobs({"units"}, &report);
   // Healthy: m_rho1 (g = 9.81, rho = 1), mm_glass (9810, 5e-6), g1 (1, 1); composite and
-  // Haff-Werner spheres, each plain, clip_attractive and literal damping, seeds 1-2 (the cut
-  // that fits: units.hpp).
+  // Haff-Werner spheres, plain with seeds 1-2, clip_attractive and literal damping seed 1 (the
+  // cut that fits: units.hpp).
   std::map<std::pair<double, double>, int> per_hypothesis;
   std::set<std::string> configs;
   for (const auto& j : jobs) {
     ASSERT_EQ(j.tag, "units");
     ++per_hypothesis[{j.params.material.g, j.params.grains.density}];
-    // The paper's material at the study's drum and 4 Omega_0 (Omega_0: fig. 2's Omega sqrt(D/g)).
+    // The paper's material at the study's drum and fig. 2's Omega x 260/80: fig. 2's Xi.
     EXPECT_EQ(j.params.material.Y, 1e4);
     EXPECT_EQ(j.params.material.gamma, 1.5e4);
     EXPECT_EQ(j.params.material.gamma_s, 3e4);
     EXPECT_EQ(scenes::drum_spec(j.params).diameter, 80.0);
     EXPECT_EQ(j.params.grains.count, 100);
-    EXPECT_NEAR(scenes::drum_spec(j.params).omega, 4 * 0.002 * std::sqrt(260.0 / 80.0), 1e-12);
+    EXPECT_NEAR(scenes::drum_spec(j.params).omega, 0.002 * 260.0 / 80.0, 1e-12);
     EXPECT_GE(j.params.seed, 1u);
-    EXPECT_LE(j.params.seed, 2u);
+    EXPECT_LE(j.params.seed, j.params.material.clip_attractive || j.params.material.normal_law != "linear" ? 1u : 2u);
     configs.insert(std::string(j.params.grains.model == scenes::GrainModel::composite ? "c" : "s") +
                    (j.params.material.clip_attractive ? "+clip" : "") + "/" + j.params.material.normal_law);
   }
-  EXPECT_EQ(jobs.size(), 36u);
+  EXPECT_EQ(jobs.size(), 24u);
   EXPECT_EQ(per_hypothesis.size(), 3u);
-  for (const auto& [h, n] : per_hypothesis) EXPECT_EQ(n, 12) << h.first << " " << h.second;
+  for (const auto& [h, n] : per_hypothesis) EXPECT_EQ(n, 8) << h.first << " " << h.second;
   EXPECT_EQ(configs, (std::set<std::string>{"c/linear", "c+clip/linear", "c/linear_literal_damping", "s/linear",
                                             "s+clip/linear", "s/linear_literal_damping"}));
   // m_glass (glass disks of metre size: 5000 kg/m^2) crushes the bed: listed, not run.
@@ -95,11 +95,11 @@ TEST(Units, PartStartsAfterEveryOtherPartAndTheDryRunSaysWhatItCosts) {
   std::ostringstream dry;
   EXPECT_EQ(reproduce({.preset = "standard", .out_dir = "unused", .dry_run = true, .only = {"units"}, .runner = {}}, dry), 0);
   const auto s = dry.str();
-  EXPECT_NE(s.find("part units: 36 runs"), std::string::npos) << s;
+  EXPECT_NE(s.find("part units: 24 runs"), std::string::npos) << s;
   EXPECT_NE(s.find("units m_glass: "), std::string::npos) << s;
   EXPECT_NE(s.find("OVER THE LIMIT"), std::string::npos) << s;
-  for (const char* k : {"units/mm_glass composite: 2 runs", "units/g1 spheres_haff_werner literal_damping: 2 runs",
-                        "units/m_rho1 composite clip_attractive: 2 runs"})
+  for (const char* k : {"units/mm_glass composite: 2 runs", "units/g1 spheres_haff_werner literal_damping: 1 runs",
+                        "units/m_rho1 composite clip_attractive: 1 runs"})
     EXPECT_NE(s.find(k), std::string::npos) << k << "\n" << s;
 }
 

@@ -238,7 +238,7 @@ Plan make_plan(const ReproduceOptions& o) {
       return p;
     };
     auto jobs = units_jobs(at_units_omega(drum_models[0]), at_units_omega(drum_models[1]), preset_of("drum", "paper", GrainModel::composite),
-                           kUnitsSeeds, plan.units);
+                           kUnitsSeeds, kUnitsVariantSeeds, plan.units);
     plan.jobs.insert(plan.jobs.end(), jobs.begin(), jobs.end());
   }
   // Cross-check against LAMMPS (same scene in both presets: it is cheap).

@@ -74,13 +74,12 @@ std::string units_markdown(const Runs& runs, const std::vector<UnitPoint>& point
         "was fixed before any run (service/studies/src/units.cpp). The drum depends only on dimensionless groups: "
         "Fr = Omega sqrt(D/g), the static strain m g / (Y R) of a sphere of R = 1 L, the damping ratio "
         "gamma / (2 sqrt(Y/m_eff)) of two such spheres, mu, and Xi = 4 mu g / (gamma_s Omega D). The runs are the study's "
-        "own drum (D = 80, 100 grains) at " << f3(kUnitsOmegaFactor, 0) << " Omega_0, with the paper's material and the "
-        "hypothesis' g and rho, seeds 1-" << kUnitsSeeds << ". **Cut to fit** (issue 15, item 8): at Omega_0 (fig. 2's "
-        "Omega sqrt(D/g)) with 3 seeds the part was 173 h of one core by the dry run; at " << f3(kUnitsOmegaFactor, 0)
-     << " Omega_0 with " << kUnitsSeeds << " seeds, about a sixth of it. Fr is then " << f3(kUnitsOmegaFactor, 0)
-     << " times fig. 2's and Xi " << f3(std::sqrt(260.0 / 80.0) / kUnitsOmegaFactor, 2) << " times (a smaller drum cannot "
-        "keep both), small beside the factors by which the hypotheses' groups differ; the study's own material has its "
-        "drums at the same Omega in theta_omega. A hypothesis whose predicted static overlap at "
+        "own drum (D = 80, 100 grains) at Omega = " << f3(kUnitsOmegaFactor, 2) << " Omega_0 = fig. 2's Omega x 260/80, "
+        "with the paper's material and the hypothesis' g and rho; the plain law seeds 1-" << kUnitsSeeds
+     << ", clip_attractive and the literal damping seed 1-" << kUnitsVariantSeeds << ". **Cut to fit** (issue 15, item 8): "
+        "at Omega_0 (fig. 2's Omega sqrt(D/g)) with seeds 1-3 everywhere the part was 54 runs, 173 h of one core by the "
+        "dry run. At this Omega Xi is fig. 2's at every hypothesis and Omega sqrt(D/g) is sqrt(260/80) = 1.8 times fig. "
+        "2's (a smaller drum cannot keep both). A hypothesis whose predicted static overlap at "
         "the bed's base reaches the health limit is reported as such and not run. Theta: mean ± standard error over "
         "seeds (deg).\n\n";
   for (const auto& pt : points) {

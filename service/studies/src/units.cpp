@@ -104,7 +104,7 @@ std::string hours(double s) { return std::isfinite(s) ? f3(s / 3600.0, 1) + " h"
 }  // namespace
 
 std::vector<Job> units_jobs(const ScenarioParams& composite_drum, const ScenarioParams& sphere_drum, const ScenarioParams& paper_drum,
-                            int seeds, std::vector<UnitPoint>& points) {
+                            int seeds, int variant_seeds, std::vector<UnitPoint>& points) {
   std::vector<Job> jobs;
   for (const auto& h : unit_hypotheses()) {
     UnitPoint pt;
@@ -140,7 +140,7 @@ std::vector<Job> units_jobs(const ScenarioParams& composite_drum, const Scenario
         // estimate is per seed (a stiffness-bound dt follows the smallest grain drawn).
         std::vector<Job> runs;
         double dearest = 0;
-        for (int s = 1; s <= seeds; ++s) {
+        for (int s = 1; s <= (variant == 0 ? seeds : variant_seeds); ++s) {
           runs.push_back(seeded_job(p, s, "units", 0.0));
           runs.back().cost = estimated_seconds(runs.back().params);
           dearest = std::max(dearest, runs.back().cost);

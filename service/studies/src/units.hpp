@@ -66,28 +66,32 @@ struct UnitPoint {
   bool planned = false;          ///< its comparison's runs are in the plan
   std::string why_not;           ///< unhealthy or too costly: what the report says instead
 };
-/// The part's jobs (tag "units", seeds 1..seeds per configuration) and its points, one per
+/// The part's jobs (tag "units", seeds 1..seeds for the plain law, 1..variant_seeds for
+/// clip_attractive and the literal damping) and its points, one per
 /// hypothesis: theta_omega's composite and Haff-Werner drums at Omega_0 (the study's own
 /// drum) at each healthy hypothesis, plain, with clip_attractive and with the literal
 /// damping; `paper_drum` is fig. 2's (the paper preset's drum), only estimated.
 std::vector<Job> units_jobs(const scenes::ScenarioParams& composite_drum, const scenes::ScenarioParams& sphere_drum,
-                            const scenes::ScenarioParams& paper_drum, int seeds, std::vector<UnitPoint>& points);
+                            const scenes::ScenarioParams& paper_drum, int seeds, int variant_seeds,
+                            std::vector<UnitPoint>& points);
 /// The largest estimated one-core time of one run that the part plans (unit: s).
 inline constexpr double kUnitsRunCap = 6.0 * 3600.0;
 /// The units drums' cap on revolutions (the protocol ends them at transient + 1).
 inline constexpr double kUnitsMaxRevolutions = 2.5;
 /// The cut that fits (issue 15, item 8: "state their cost, run what fits ... or cut it, and
-/// say which"): the units drums turn at kUnitsOmegaFactor x Omega_0 with kUnitsSeeds seeds.
-/// At Omega_0 (fig. 2's Fr) with 3 seeds the part was 54 runs, 173.3 h of one core by the dry
-/// run (the paper's material needs dt ~5e-6 T: 0.8-1.6e9 steps a run); Omega x 4 and 2 seeds
-/// give 36 runs, 28.9 h by the dry run (about 10 h of CPU at the study's drums' measured 0.34
-/// of it). Fr is then 4x fig. 2's and Xi 0.45x (1.8/4), a factor small beside the factors of
-/// 10-10^4 by which the hypotheses' damping ratio, strain and Xi differ from each other, so
-/// which reading stands near 19/7 is still told apart; and the study's own material has its
-/// Theta(Omega) drums at 4 Omega_0 (theta_omega), the baseline on the same drum and Omega.
-inline constexpr double kUnitsOmegaFactor = 4.0;
-/// Seeds per configuration (was 3 before the cut).
+/// say which"). At Omega_0 (fig. 2's Fr) with seeds 1-3 for every configuration the part was
+/// 54 runs, 173.3 h of one core by the dry run (the paper's material needs dt ~5e-6 T:
+/// 0.8-1.6e9 steps a run). Cut: the drums turn at kUnitsOmegaFactor x Omega_0 = fig. 2's
+/// Omega x 260/80, where Xi = 4 mu g / (gamma_s Omega D), the number the issue says decides
+/// the claim, is fig. 2's at every hypothesis (mm_glass 1.26, on the viscous side, as the
+/// paper's drum) and Fr is sqrt(260/80) = 1.8 x fig. 2's (0.019 at g = 9.81: still the
+/// rolling regime), where a smaller drum cannot keep both; the plain law with seeds 1-2
+/// (kUnitsSeeds), clip_attractive and the literal damping seed 1 (kUnitsVariantSeeds): their
+/// question is whether a reading moves the slopes by degrees, not a fraction of one.
+inline constexpr double kUnitsOmegaFactor = 1.8027756377319946;  // sqrt(260 / 80)
+/// Seeds of the plain law and of each variant (clip_attractive, literal damping).
 inline constexpr int kUnitsSeeds = 2;
+inline constexpr int kUnitsVariantSeeds = 1;
 
 /// The configuration of a units run: "composite" or "spheres_haff_werner", then
 /// " clip_attractive" or " literal_damping" when set.
