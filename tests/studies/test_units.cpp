@@ -96,6 +96,7 @@ TEST(Units, PartStartsAfterEveryOtherPartAndTheDryRunSaysWhatItCosts) {
   EXPECT_EQ(reproduce({.preset = "standard", .out_dir = "unused", .dry_run = true, .only = {"units"}, .runner = {}}, dry), 0);
   const auto s = dry.str();
   EXPECT_NE(s.find("part units: 24 runs"), std::string::npos) << s;
+  EXPECT_NE(s.find(" of one core; CUT to fit (was 54 runs, 173.3 h at Omega_0 with seeds 1-3)"), std::string::npos) << s;
   EXPECT_NE(s.find("units m_glass: "), std::string::npos) << s;
   EXPECT_NE(s.find("OVER THE LIMIT"), std::string::npos) << s;
   for (const char* k : {"units/mm_glass composite: 2 runs", "units/g1 spheres_haff_werner literal_damping: 1 runs",

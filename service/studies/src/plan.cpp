@@ -3,6 +3,7 @@
 #include "plan.hpp"
 
 #include <algorithm>
+#include <map>
 
 #include "drum/drum.hpp"
 #include "heap/heap.hpp"
@@ -101,6 +102,26 @@ std::vector<double> stiffness_factors(GrainModel model) {
 }
 
 double drum_stiffening(const ScenarioParams& p) { return p.material.Y / preset("drum", "quick")->material.Y; }
+
+std::string part_scope(const std::string& preset, const std::string& tag) {
+  if (preset != "standard") return {};
+  static const std::map<std::string, std::string> scope = {
+      {"theta_omega", "6 Omega over 1.5 decades (Omega_0 .. 32 Omega_0), composite, Haff-Werner and Cundall-Strack, 5 seeds: the issue's size, not cut"},
+      {"theta_stiffness", "Omega_0 at Y x 16 and 64 (spheres also x 256), seeds 1-3: not cut"},
+      {"xi_map", "both sphere laws at gamma_s x 0.01, 0.1, 1, mu 0.25, 1, 2 and 16 Omega_0, 5 seeds: not cut"},
+      {"heap_growth", "N = 250, 500, 1000, 2000, both models, 5 seeds: the issue's sizes, not cut; a run longer than a session "
+                      "(the 2000-grain heaps) goes on across sessions from its checkpoint (--checkpoint-minutes)"},
+      {"heap_platform", "1200 drops a seed, both models, 5 seeds: not cut"},
+      {"phi_shape", "7 L/r over both branches, 1000 grains, 5 seeds: the issue's sizes, not cut; across sessions by the checkpoints"},
+      {"phi_shape_paper_y", "the paper's Y only where the predicted base overlap is under half the limit: none at 1000 grains"},
+      {"lammps", "300 disks, both friction laws, 5 seeds: not cut"},
+      {"units", "CUT to fit (was 54 runs, 173.3 h at Omega_0 with seeds 1-3): the study's drum at fig. 2's Omega x 260/80, so "
+                "that Xi is fig. 2's (Fr 1.8x fig. 2's), the plain law seeds 1-2, clip_attractive and the literal damping "
+                "seed 1; every hypothesis kept, m_glass refused by its overlap"},
+  };
+  const auto it = scope.find(tag);
+  return it == scope.end() ? std::string() : it->second;
+}
 
 std::string material_preset(const std::string& preset) { return preset == "standard" ? "quick" : preset; }
 

@@ -49,6 +49,9 @@ struct Plan {
 /// Every experiment of `o.preset` with `o.seeds` seeds (the LAMMPS check has at least 3;
 /// standard at least 5 everywhere).
 Plan make_plan(const ReproduceOptions& o);
+/// What the standard preset runs of part `tag` and what it cuts and why (the dry run's
+/// line per part; issue 15, item 8); empty for other presets and tags.
+std::string part_scope(const std::string& preset, const std::string& tag);
 /// The scene preset whose material a reproduction preset uses: standard runs on quick's.
 std::string material_preset(const std::string& preset);
 /// The smoke preset's plan (plan_smoke.cpp): a few runs of seconds, for tests.

@@ -68,6 +68,7 @@ std::string units_markdown(const Runs& runs, const std::vector<UnitPoint>& point
     if (std::isfinite(w) && w > 0) dissipated_per_work[h->name][cfg].push_back(r->get("energy_dissipated", std::nan("")) / w);
   }
   write_file(out / "units.csv", csv.str());
+  const auto seeds_text = [](int n) { return n == 1 ? std::string("seed 1") : "seeds 1-" + std::to_string(n); };
   std::ostringstream md;
   md << "\n## Unit hypotheses (issue 15, item 6)" << c.mark("units") << "\n\n"
      << "The paper gives Y = 1e4 kg/s^2 and gamma = 1.5e4 1/s but no length unit, density or g. Each hypothesis below "
@@ -75,8 +76,8 @@ std::string units_markdown(const Runs& runs, const std::vector<UnitPoint>& point
         "Fr = Omega sqrt(D/g), the static strain m g / (Y R) of a sphere of R = 1 L, the damping ratio "
         "gamma / (2 sqrt(Y/m_eff)) of two such spheres, mu, and Xi = 4 mu g / (gamma_s Omega D). The runs are the study's "
         "own drum (D = 80, 100 grains) at Omega = " << f3(kUnitsOmegaFactor, 2) << " Omega_0 = fig. 2's Omega x 260/80, "
-        "with the paper's material and the hypothesis' g and rho; the plain law seeds 1-" << kUnitsSeeds
-     << ", clip_attractive and the literal damping seed 1-" << kUnitsVariantSeeds << ". **Cut to fit** (issue 15, item 8): "
+        "with the paper's material and the hypothesis' g and rho; the plain law " << seeds_text(kUnitsSeeds)
+     << ", clip_attractive and the literal damping " << seeds_text(kUnitsVariantSeeds) << ". **Cut to fit** (issue 15, item 8): "
         "at Omega_0 (fig. 2's Omega sqrt(D/g)) with seeds 1-3 everywhere the part was 54 runs, 173 h of one core by the "
         "dry run. At this Omega Xi is fig. 2's at every hypothesis and Omega sqrt(D/g) is sqrt(260/80) = 1.8 times fig. "
         "2's (a smaller drum cannot keep both). A hypothesis whose predicted static overlap at "

@@ -79,7 +79,11 @@ void print_estimate(const Plan& plan, const ReproduceOptions& o, std::ostream& l
     part.first += k.runs, part.second += k.seconds;
   }
   for (const auto& [tag, part] : per_part)
-    log << "  part " << tag << ": " << part.first << " runs, " << readable(part.second) << " of one core\n";
+  {
+    const auto scope = part_scope(o.preset, tag);
+    log << "  part " << tag << ": " << part.first << " runs, " << readable(part.second) << " of one core" << (scope.empty() ? "" : "; " + scope)
+        << "\n";
+  }
   for (const auto& u : plan.units)  // every hypothesis, run or not (units.hpp)
     log << "  units " << u.hypothesis.name << ": Fr " << f3(u.study.froude, 5) << ", strain " << u.study.strain << ", damping ratio "
         << u.study.damping_ratio << ", Xi " << u.study.xi << " (fig. 2's drum: " << u.paper.xi << "), base overlap "
