@@ -182,13 +182,8 @@ TEST(Reproduce, TheDryRunListsTheStartOrderCheapestFirstWithinAPriority) {
   // heap_growth (one priority): its 40 runs start by their estimate, rising, so that a session
   // ends with as many heaps finished as it could; the dearest, the 2000-grain composite heaps
   // (whose first run a stop once killed), last.
-  ReproduceOptions o;
-  o.preset = "standard";
-  o.dry_run = true;
-  o.out_dir = "unused";
-  o.only = {"heap_growth"};
   std::ostringstream log;
-  ASSERT_EQ(reproduce(o, log), 0);
+  ASSERT_EQ(reproduce({.preset = "standard", .out_dir = "unused", .dry_run = true, .only = {"heap_growth"}, .runner = {}}, log), 0);
   const std::string text = log.str();
   const auto from = text.find("start order (local runs: by the plan's priority, then cheapest first by the estimate");
   ASSERT_NE(from, std::string::npos) << text;
