@@ -107,13 +107,16 @@ TEST(Units, PartStartsAfterEveryOtherPartAndTheDryRunSaysWhatItCosts) {
 TEST(Units, ReportNamesTheHypothesisWhoseSlopesReadAsThePapers) {
   // The report's reading, on made-up slopes (no engine run): at mm_glass the plain composite
   // grains stand at 19 -+ 0.25 deg and the spheres at 7 -+ 0.25 (seeds 1, 2), everywhere
-  // else both at 27; the line names mm_glass plain and nothing else, and the table gives
+  // else both at 27 but for g1's literal damping (19 and 7 at its one seed); the line names
+  // mm_glass plain and g1 literal_damping and nothing else, and the table gives
   // the ratio 19/7 = 2.71 with its error.
   const auto made_up = [](const std::vector<Job>& jobs, const std::function<void(std::size_t, const RunOutput&)>& on_done) {
     std::vector<RunOutput> out(jobs.size());
     for (std::size_t i = 0; i < jobs.size(); ++i) {
       const auto& p = jobs[i].params;
-      const bool paper_point = p.material.g == 9810.0 && !p.material.clip_attractive && p.material.normal_law == "linear";
+      // ...and g1 with the literal damping, whose one seed (kUnitsVariantSeeds) is enough.
+      const bool paper_point = (p.material.g == 9810.0 && !p.material.clip_attractive && p.material.normal_law == "linear") ||
+                               (p.material.g == 1.0 && p.material.normal_law == "linear_literal_damping");
       const double base = !paper_point ? 27.0 : p.grains.model == scenes::GrainModel::composite ? 19.0 : 7.0;
       out[i].params = p, out[i].tag = jobs[i].tag;
       out[i].summary = {{"theta_mean_deg", base + 0.5 * (static_cast<double>(p.seed) - 1.5)}, {"steady_state", 1.0}};
@@ -123,6 +126,6 @@ TEST(Units, ReportNamesTheHypothesisWhoseSlopesReadAsThePapers) {
   };
   std::string s;
   EXPECT_EQ(reproduce_standard({"units"}, made_up, s, [](const auto& dir) { EXPECT_TRUE(std::filesystem::exists(dir / "units.csv")); }), 0) << s;
-  EXPECT_NE(s.find("2 deg of them, n >= 2): mm_glass plain.\n"), std::string::npos) << s;
+  EXPECT_NE(s.find("2 deg of them, n >= 1): mm_glass plain, g1 literal_damping.\n"), std::string::npos) << s;
   EXPECT_NE(s.find("| plain (linear, no clipping) | 19.0 ± 0.2 (n = 2) | 7.0 ± 0.2 (n = 2) | 2.71 ± 0.10 |"), std::string::npos) << s;
 }

@@ -37,9 +37,11 @@ std::string ratio_text(const MeanSd& c, const MeanSd& s) {
 }
 
 /// Whether a mean reads as the paper's value: within 2 standard errors or 2 deg, the larger
-/// (the paper's 19 and 7 deg are read from its figure, to about a degree, with no error).
+/// (the paper's 19 and 7 deg are read from its figure, to about a degree, with no error). One
+/// run is enough (the variants have seed 1 alone, kUnitsVariantSeeds): the 2 deg floor is
+/// above a run's own block-averaged error (0.7-0.9 deg at Omega_0 in theta_omega).
 bool reads_as(const MeanSd& m, double paper) {
-  return m.n >= 2 && std::fabs(m.mean - paper) <= std::max(2.0 * m.sem, 2.0);
+  return m.n >= 1 && std::fabs(m.mean - paper) <= std::max(2.0 * m.sem, 2.0);
 }
 
 }  // namespace
@@ -130,7 +132,7 @@ std::string units_markdown(const Runs& runs, const std::vector<UnitPoint>& point
     }
   }
   md << "**Which hypothesis gives the paper's 19 and 7 deg** (composite and spheres each within 2 standard errors or "
-        "2 deg of them, n >= 2): "
+        "2 deg of them, n >= 1): "
      << (!c.parts.count("units") ? std::string("not measured (the part is not in this reproduce's --only)")
          : c.partial("units")     ? "not determined (the part is partial)" + std::string(gives.empty() ? "" : "; so far: " + gives)
          : gives.empty()          ? std::string("none")
