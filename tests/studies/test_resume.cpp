@@ -219,10 +219,11 @@ TEST(Resume, OneSeedIsReportedAsNEqualsOneWithoutAnError) {
 namespace {
 
 /// A run file without what differs between any two runs of it: its wall and CPU times (the
-/// file's and the summary's, and the rate derived from them). Everything else must be equal.
+/// file's and the summary's, and the rate derived from them), and the resumes it records.
+/// Everything else must be equal.
 nlohmann::json without_times(const fs::path& file) {
   auto doc = nlohmann::json::parse(slurp(file));
-  doc.erase("wall_seconds"), doc.erase("cpu_seconds");
+  doc.erase("wall_seconds"), doc.erase("cpu_seconds"), doc.erase("resumed_from");
   auto& summary = doc.at("summary");
   for (auto it = summary.begin(); it != summary.end();) {
     const auto k = it->at(0).get<std::string>();
@@ -305,6 +306,12 @@ TEST(Resume, ARunInterruptedAndResumedFromItsCheckpointWritesTheSameRunFile) {
   for (std::size_t i = 0; i < files.size(); ++i) {
     EXPECT_EQ(resumed[i].filename(), files[i].filename());
     EXPECT_EQ(without_times(resumed[i]), without_times(files[i])) << files[i].filename();
+    // Each run records the sessions it was resumed in: "<build> at t = ... T", at least one.
+    const auto doc = nlohmann::json::parse(slurp(resumed[i]));
+    ASSERT_TRUE(doc.contains("resumed_from")) << resumed[i];
+    EXPECT_GE(doc["resumed_from"].size(), 1u);
+    EXPECT_NE(doc["resumed_from"][0].get<std::string>().find(" at t = "), std::string::npos);
+    EXPECT_FALSE(nlohmann::json::parse(slurp(files[i])).contains("resumed_from"));
   }
   fs::remove_all(whole);
   fs::remove_all(cut);

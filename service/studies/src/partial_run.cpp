@@ -38,6 +38,8 @@ bool save_partial(const std::filesystem::path& path, const PartialRun& p) {
     w.put<std::uint64_t>(e.fields.size());
     for (const auto& [k, v] : e.fields) w.str(k), w.put(v);
   }
+  w.put<std::uint64_t>(p.so_far.resumed_from.size());
+  for (const auto& r : p.so_far.resumed_from) w.str(r);
   w.bytes(p.blob);
   const auto body = std::move(w).take();
   const std::string_view view(reinterpret_cast<const char*>(body.data()), body.size());
@@ -98,6 +100,8 @@ std::optional<PartialRun> load_partial(const std::filesystem::path& path, const 
       e.fields.resize(count(16));
       for (auto& [k, v] : e.fields) k = r.str(), v = r.get<double>();
     }
+    p.so_far.resumed_from.resize(count(8));
+    for (auto& f : p.so_far.resumed_from) f = r.str();
     const auto blob = r.bytes();
     p.blob.assign(blob.begin(), blob.end());
     if (r.remaining() != 0) r.fail("trailing bytes");

@@ -21,7 +21,7 @@ struct PartialRun {
   std::string build;     ///< build_id() of that binary
   double sim_time = 0.0;  ///< of the blob (unit: T)
   std::uint64_t step = 0;
-  RunOutput so_far;  ///< samples, events, wall_seconds and cpu_seconds drained before the blob
+  RunOutput so_far;  ///< samples, events, wall_seconds, cpu_seconds and resumed_from before the blob
   std::vector<std::uint8_t> blob;
 };
 

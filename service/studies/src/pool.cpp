@@ -53,6 +53,8 @@ std::optional<ScenarioRun> resume(const ScenarioParams& params, const std::strin
       std::optional<ScenarioRun> run(ScenarioRun::restore(params, p->blob));
       out.samples = std::move(p->so_far.samples), out.events = std::move(p->so_far.events);
       wall_before = p->so_far.wall_seconds, cpu_before = p->so_far.cpu_seconds;
+      out.resumed_from = std::move(p->so_far.resumed_from);
+      out.resumed_from.push_back(p->build + " at t = " + std::to_string(p->sim_time) + " T");
       if (cp.log)
         cp.log("  resumed " + key + " (" + label(params, tag) + ") at t = " + std::to_string(p->sim_time) + " T, step " +
                std::to_string(p->step) + ", from runs/" + key + ".partial (written by " + p->build + ")");
@@ -117,6 +119,7 @@ RunOutput run_to_completion(const ScenarioParams& params, const std::string& tag
       PartialRun p{run_identity(Job{params, tag}), std::string(engine::engine_version()), std::string(build_id()),
                    run.simulation().time(), run.simulation().step_count(), {}, run.checkpoint()};
       std::swap(p.so_far.samples, out.samples), std::swap(p.so_far.events, out.events);
+      p.so_far.resumed_from = out.resumed_from;
       p.so_far.wall_seconds = wall_before + since(t0), p.so_far.cpu_seconds = cpu_now();
       const bool saved = save_partial(partial, p);
       std::swap(p.so_far.samples, out.samples), std::swap(p.so_far.events, out.events);

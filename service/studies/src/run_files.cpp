@@ -104,7 +104,7 @@ void save_run(const std::filesystem::path& runs_dir, const Job& job, const RunOu
     const auto& f = r.final_frame;
     frame = {{"t", f.t}, {"step", f.step}, {"x", f.x}, {"y", f.y}, {"radius", f.radius}, {"grain", f.grain}};
   }
-  const json doc = {{"format", kFormat},
+  json doc = {{"format", kFormat},
                     {"key", run_key(job)},
                     {"tag", job.tag},
                     {"params", api::params_to_json(job.params)},
@@ -117,6 +117,7 @@ void save_run(const std::filesystem::path& runs_dir, const Job& job, const RunOu
                     {"series", series},
                     {"events", events},
                     {"final_frame", frame}};
+  if (!r.resumed_from.empty()) doc["resumed_from"] = r.resumed_from;  // only a run resumed from a partial has it
   std::filesystem::create_directories(runs_dir);
   const auto path = runs_dir / (run_key(job) + ".json");
   const auto tmp = runs_dir / (run_key(job) + ".json.tmp");

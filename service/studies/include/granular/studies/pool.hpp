@@ -28,6 +28,9 @@ struct RunOutput {
   bool not_started = false;  ///< run_pool's budget ran out before this job could start
   bool interrupted = false;  ///< stopped by Checkpoints::interrupt_after_steps: left in its partial, unfinished
   std::string built_by;      ///< reproduce: the commit and engine version that ran it (its run file's)
+  /// Each resume from a partial, in order: "<build that wrote it> at t = <sim time> T" (a run
+  /// finished over several sessions, perhaps by several builds of one engine version).
+  std::vector<std::string> resumed_from;
   double get(const std::string& key, double fallback = 0.0) const;
 };
 
