@@ -14,7 +14,7 @@ namespace granular::studies {
 
 namespace {
 constexpr std::uint32_t kMagic = 0x50525247;  // "GRRP"
-constexpr std::uint32_t kVersion = 1;
+constexpr std::uint32_t kVersion = 2;  // 2: resumed_from
 constexpr std::size_t kDigest = 64;
 }  // namespace
 
