@@ -395,15 +395,16 @@ TEST(Reproduce, StandardPlanStillReadsEveryCommittedRunOfTheStandardStudy) {
   std::ostringstream log;
   const int status = reproduce(o, log);
   EXPECT_TRUE(status == 0 || status == 3) << log.str();
-  // 248 runs of these parts before the spheres' x 256 stiffness (6 new keys, not run yet).
+  // These parts plan 254 runs; all of them are committed since the spheres' x 256 stiffness ran.
   EXPECT_NE(log.str().find("reused " + std::to_string(files) + " of 254 runs"), std::string::npos) << log.str();
   EXPECT_EQ(log.str().find("ignored"), std::string::npos) << log.str();
   // The Verdicts read the complete parts and say which are pending: the composite drums at
-  // Omega_0 slip 21-26 times each (issue 15: at least 5), Phi(S) has no run, the spheres'
-  // x 256 is not run, and no Haff-Werner cell of the Xi map reaches 19/7 (largest 1.98).
+  // Omega_0 slip 21-26 times each (issue 15: at least 5), Phi(S) has no run, the Haff-Werner
+  // spheres' slope is converged by x 256 (x 64 - x 256 = 0.12 +- 0.32 deg) at a ratio of 1.17,
+  // and no Haff-Werner cell of the Xi map reaches 19/7 (largest 1.98).
   const auto md = slurp_file(dir / "results.md");
   for (const char* want : {"## Verdicts", "**holds**: every composite run at Omega_0 has at least 5 slip events",
-                           "pending: part phi_shape not complete", "pending: part theta_stiffness not complete (x 256: 0 of 3 seeds)",
+                           "pending: part phi_shape not complete", "**does not hold**: composite / Haff-Werner 1.17",
                            "the paper's ratio 2.71 **appears nowhere** on the map"})
     EXPECT_NE(md.find(want), std::string::npos) << want << "\n" << md;
   std::filesystem::remove_all(dir);

@@ -205,7 +205,9 @@ std::string slope_ratio_claim(const DrumFindings& d, const Completeness& c) {
      << " (Cundall-Strack).\n";
   const double xc = stiffest_measured(d, "composite");
   const auto Tc = stiffness_at(d, "composite", xc);
-  bool all_converged = true, all_below = true;
+  // The paper's claim is about its Coulomb (Haff-Werner) spheres; Cundall-Strack's stiff limit
+  // is reported beside it but does not hold the claim's verdict back.
+  bool hw_converged = false, cs_converged = false, all_below = true;
   std::string open_parts;
   double largest = 0.0;
   // Below the paper's ratio beyond 2 s.e. at x kDrumStiffening and at the stiffest measured.
@@ -219,7 +221,7 @@ std::string slope_ratio_claim(const DrumFindings& d, const Completeness& c) {
     const auto Ts = stiffness_at(d, label, xs);
     const auto f = factors_of(label);
     const auto conv = stiffness_convergence(d, label, f[f.size() - 2], f.back());
-    all_converged = all_converged && conv.converged;
+    (std::string(label) == "sphere_haff_werner" ? hw_converged : cs_converged) = conv.converged;
     all_below = below(slope_ratio(Tc, Ts)) && all_below;
     md << "- " << label << " at its stiffest factor measured (x " << f3(xs, 0) << ", seeds 1-" << kStiffnessSeeds << "): "
        << se(Ts) << " deg; composite at x " << f3(xc, 0) << " " << se(Tc) << "; ratio " << ratio_text(slope_ratio(Tc, Ts))
@@ -248,12 +250,15 @@ std::string slope_ratio_claim(const DrumFindings& d, const Completeness& c) {
        << (all_below ? "lies below " + f3(kPaperRatio, 2) + " beyond 2 s.e. for both sphere laws (largest " + f3(largest, 2) + ")"
                      : "does not lie below " + f3(kPaperRatio, 2) + " beyond 2 s.e. everywhere")
        << ", and it grows with the stiffness.";
-  else if (!all_converged) md << "not determined (the spheres' slope is not converged in Y at the stiffest factor planned).";
+  else if (!hw_converged) md << "not determined (the Haff-Werner spheres' slope is not converged in Y at the stiffest factor planned).";
   else {
     const auto r = slope_ratio(Tc, stiffness_at(d, "sphere_haff_werner", stiffest_measured(d, "sphere_haff_werner")));
     const double lo = r.value - 2 * r.error, hi = r.value + 2 * r.error;
     md << (lo <= kPaperRatio && kPaperRatio <= hi ? "**holds**" : "**does not hold**") << ": composite / Haff-Werner "
        << ratio_text(r) << " in the stiff limit against " << f3(kPaperRatio, 2) << ".";
+    if (!cs_converged)
+      md << " The Cundall-Strack spheres (not tried by the paper) are not converged in Y at the stiffest factor planned: their"
+            " ratio there is not their stiff limit.";
   }
   md << "\n\n";
   return md.str();
