@@ -1,13 +1,17 @@
 // Resumable reproduce (issue 15's standard study runs over several sessions): the smoke plan
 // (6 runs of a fraction of a second) run, rerun, damaged, and cut by a budget. The runner
 // wraps run_pool to count the runs each reproduce starts.
+#include <fcntl.h>
 #include <gtest/gtest.h>
+#include <sys/file.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -312,7 +316,142 @@ TEST(Resume, ARunInterruptedAndResumedFromItsCheckpointWritesTheSameRunFile) {
     EXPECT_GE(doc["resumed_from"].size(), 1u);
     EXPECT_NE(doc["resumed_from"][0].get<std::string>().find(" at t = "), std::string::npos);
     EXPECT_FALSE(nlohmann::json::parse(slurp(files[i])).contains("resumed_from"));
+    // The times are carried from session to session. The engine's own stepping time (the
+    // summary's wall_seconds) is in the checkpoint blob and sums every session; the file's
+    // wall time adds the runner's around it, so it is never below. Each session here ran at
+    // most 1/16 of a run's steps (the drums are interrupted ~16 times, the heap ~36), so a
+    // file that kept the last session's time alone would be far below it. CPU: at least a
+    // quarter of that wall time, unless this thread got under a quarter of a core all along
+    // (the dropped carry-over gives at most ~1/16).
+    double engine_wall = -1;
+    for (const auto& kv : doc.at("summary"))
+      if (kv.at(0) == "wall_seconds") engine_wall = kv.at(1).get<double>();
+    ASSERT_GT(engine_wall, 0.0) << resumed[i];
+    EXPECT_GE(doc.at("wall_seconds").get<double>(), engine_wall) << resumed[i];
+    EXPECT_GE(doc.at("cpu_seconds").get<double>(), 0.25 * engine_wall) << resumed[i];
   }
   fs::remove_all(whole);
   fs::remove_all(cut);
+}
+
+namespace {
+
+/// The smoke plan's heap_platform run alone (seed 1, one run) in `out`.
+ReproduceOptions one_heap(const fs::path& out) {
+  ReproduceOptions o;
+  o.preset = "smoke";
+  o.seeds = 1;
+  o.workers = 1;
+  o.only = {"heap_platform"};
+  o.out_dir = out.string();
+  return o;
+}
+
+/// Runs `o` and returns its status with the log.
+std::pair<int, std::string> run(const ReproduceOptions& o) {
+  std::ostringstream log;
+  const int status = reproduce(o, log);
+  return {status, log.str()};
+}
+
+/// The heap run stopped once by the test hook: its partial is left in out/runs.
+fs::path interrupted_heap(const fs::path& out) {
+  auto o = one_heap(out);
+  o.interrupt_after_steps = 7919;
+  const auto [status, log] = run(o);
+  EXPECT_EQ(status, 3) << log;
+  fs::path partial;
+  for (const auto& e : fs::directory_iterator(out / "runs"))
+    if (e.path().extension() == ".partial") partial = e.path();
+  EXPECT_FALSE(partial.empty()) << log;
+  return partial;
+}
+
+}  // namespace
+
+TEST(Resume, APartialIsRemovedOnlyOnceItsRunFileIsWritten) {
+  const auto a = fresh_dir("kept");
+  const auto partial = interrupted_heap(a);
+  ASSERT_FALSE(partial.empty());
+  // The run file's temp name taken by a folder that is not empty: the run ends, its file
+  // cannot be written (as on a full disk), and its partial must stay.
+  auto json_tmp = partial;
+  json_tmp.replace_extension(".json.tmp");
+  fs::create_directories(json_tmp / "x");
+  auto [status, log] = run(one_heap(a));
+  EXPECT_NE(log.find("could not write runs/" + partial.stem().string() + ".json"), std::string::npos) << log;
+  EXPECT_TRUE(fs::exists(partial)) << log;
+  fs::remove_all(json_tmp);
+  std::tie(status, log) = run(one_heap(a));
+  EXPECT_EQ(status, 0) << log;
+  EXPECT_EQ(count_of(log, "  resumed "), 1) << log;
+  EXPECT_FALSE(fs::exists(partial)) << log;
+  EXPECT_EQ(run_files(a).size(), 1u) << log;  // the run file alone
+  fs::remove_all(a);
+}
+
+TEST(Resume, CheckpointMinutesZeroWritesNoneButResumesAPartial) {
+  const auto a = fresh_dir("zero");
+  const auto partial = interrupted_heap(a);
+  ASSERT_FALSE(partial.empty());
+  auto o = one_heap(a);
+  o.checkpoint_minutes = 0;
+  const auto [status, log] = run(o);
+  EXPECT_EQ(status, 0) << log;
+  EXPECT_EQ(count_of(log, "  resumed "), 1) << log;
+  EXPECT_FALSE(fs::exists(partial)) << log;
+  EXPECT_TRUE(nlohmann::json::parse(slurp(fs::path(partial).replace_extension(".json"))).contains("resumed_from"));
+  fs::remove_all(a);
+}
+
+TEST(Resume, APartialOverTheSizeCapIsRefusedUnread) {
+  const auto a = fresh_dir("large");
+  const auto partial = interrupted_heap(a);
+  ASSERT_FALSE(partial.empty());
+  // A sparse file of 1 GiB + 1 byte: refused by its size (reading it would take 1 GiB).
+  fs::resize_file(partial, (std::uintmax_t{1} << 30) + 1);
+  const auto [status, log] = run(one_heap(a));
+  EXPECT_EQ(status, 0) << log;
+  EXPECT_NE(log.find("it is too large (1073741825 bytes, at most 1073741824); run from the start"), std::string::npos) << log;
+  EXPECT_EQ(count_of(log, "  resumed "), 0) << log;
+  EXPECT_FALSE(fs::exists(partial)) << log;
+  fs::remove_all(a);
+}
+
+TEST(Resume, ASecondReproduceOnOneFolderIsRefused) {
+  const auto a = fresh_dir("lock");
+  fs::create_directories(a / "runs");
+  // Another process's lock, as a second reproduce sees it (flock locks conflict between two
+  // opens of the folder, in one process as in two).
+  const int fd = ::open((a / "runs").c_str(), O_RDONLY | O_DIRECTORY);
+  ASSERT_GE(fd, 0);
+  ASSERT_EQ(::flock(fd, LOCK_EX | LOCK_NB), 0);
+  auto [status, log] = run(one_heap(a));
+  EXPECT_EQ(status, 2) << log;
+  EXPECT_NE(log.find("another reproduce is using " + (a / "runs").string()), std::string::npos) << log;
+  EXPECT_TRUE(run_files(a).empty()) << log;
+  auto only_report = one_heap(a);
+  only_report.report_only = true;  // reads only: not refused
+  EXPECT_EQ(run(only_report).first, 3);
+  ::close(fd);
+  std::tie(status, log) = run(one_heap(a));
+  EXPECT_EQ(status, 0) << log;
+  fs::remove_all(a);
+}
+
+TEST(Resume, StaleTempFilesAndAFinishedRunsPartialAreCleaned) {
+  const auto a = fresh_dir("stale");
+  const auto partial = interrupted_heap(a);
+  ASSERT_FALSE(partial.empty());
+  const std::string kept = slurp(partial);
+  ASSERT_EQ(run(one_heap(a)).first, 0);
+  // A kill between the run file's rename and the partial's removal, and two writes cut short.
+  std::ofstream(partial, std::ios::binary) << kept;
+  std::ofstream(fs::path(partial) += ".tmp") << "cut";
+  std::ofstream(a / "runs" / "0123456789abcdef.json.tmp") << "cut";
+  const auto [status, log] = run(one_heap(a));
+  EXPECT_EQ(status, 0) << log;
+  EXPECT_NE(log.find("reused 1 of 1 runs"), std::string::npos) << log;
+  EXPECT_EQ(run_files(a).size(), 1u) << log;  // the run file alone
+  fs::remove_all(a);
 }

@@ -2,13 +2,12 @@
 // SHA-256 of what precedes them.
 #include "partial_run.hpp"
 
-#include <fstream>
 #include <map>
-#include <sstream>
 
 #include "granular/api/request.hpp"
 #include "granular/engine/codec.hpp"
 #include "granular/engine/simulation.hpp"
+#include "run_files.hpp"
 
 namespace granular::studies {
 
@@ -44,18 +43,7 @@ bool save_partial(const std::filesystem::path& path, const PartialRun& p) {
   const auto body = std::move(w).take();
   const std::string_view view(reinterpret_cast<const char*>(body.data()), body.size());
   const std::string digest = api::sha256_hex(view);
-  auto tmp = path;
-  tmp += ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    out.write(view.data(), static_cast<std::streamsize>(view.size()));
-    out << digest;
-    out.flush();
-    if (!out) return false;
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  return !ec;
+  return replace_file(path, {view, digest});
 }
 
 std::optional<PartialRun> load_partial(const std::filesystem::path& path, const std::string& identity, std::string* why) {
@@ -63,12 +51,10 @@ std::optional<PartialRun> load_partial(const std::filesystem::path& path, const 
     if (why) *why = std::move(s);
     return std::nullopt;
   };
-  if (why) why->clear();
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return std::nullopt;
-  std::stringstream text;
-  text << in.rdbuf();
-  const std::string all = text.str();
+  // Its size is checked before it is read (one copy), its counts before anything is allocated.
+  const auto read = read_file(path, kMaxStudyFileBytes, why);
+  if (!read) return std::nullopt;
+  const std::string& all = *read;
   if (all.size() < kDigest || api::sha256_hex(std::string_view(all).substr(0, all.size() - kDigest)) != all.substr(all.size() - kDigest))
     return say("is cut short or corrupt (its checksum does not match)");
   const std::span<const std::uint8_t> body(reinterpret_cast<const std::uint8_t*>(all.data()), all.size() - kDigest);

@@ -25,14 +25,14 @@ struct PartialRun {
   std::vector<std::uint8_t> blob;
 };
 
-/// Writes `p` to `path` through `path`.tmp and a rename: a kill while writing leaves the
+/// Writes `p` to `path` by replace_file (temp file, fsync, rename): a kill while writing leaves the
 /// previous checkpoint whole. A SHA-256 of the contents closes the file. False when the
 /// disk refused (the run goes on without a new checkpoint).
 bool save_partial(const std::filesystem::path& path, const PartialRun& p);
 
 /// The partial at `path` if it is one of `identity` written by this engine version: nothing
-/// when there is no file (`why` empty) or when it is cut short, corrupt (checksum), of
-/// another run or of another engine (`why` says which; the caller restarts the run).
+/// when there is no file (`why` empty) or when it is too large (kMaxStudyFileBytes), cut
+/// short, corrupt (checksum), of another run or of another engine (`why` says which; the caller restarts the run).
 std::optional<PartialRun> load_partial(const std::filesystem::path& path, const std::string& identity, std::string* why);
 
 }  // namespace granular::studies

@@ -70,7 +70,8 @@ ScenarioParams steady_drum(ScenarioParams p, double max_revolutions) {
 /// the ratio with as many seeds as it afforded. After seeds 1-3 the stiffness check at
 /// Omega_0, seed by seed in the same model order (no ratio can be quoted before the spheres'
 /// slope is shown converged in Y), then seeds 4 and 5 at Omega_0; then the Xi map, seed by
-/// seed; then the rest of Theta(Omega); then every other part, dearest first as before.
+/// seed; then the rest of Theta(Omega); then every other part (reproduce's local
+/// runner then starts each priority's runs cheapest first: order_cheapest_first).
 /// Priorities are not part of a run's key: reordering keeps every run file.
 void prioritise(Plan& plan) {
   const double om0 = plan.omegas.front();

@@ -1,4 +1,4 @@
-// Runs of scenes to their end and the worker pool that runs many of them (dearest first).
+// Runs of scenes to their end and the worker pool that runs many of them (by priority, then dearest first).
 #include "granular/studies/pool.hpp"
 
 #include <algorithm>
@@ -159,7 +159,8 @@ std::vector<RunOutput> run_pool(const std::vector<Job>& jobs, int workers,
   for (auto& r : out) r.not_started = true;
   std::vector<std::size_t> order(jobs.size());
   for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
-  // By priority, then dearest first, so the pool does not end on one long job.
+  // By priority, then dearest first, so the pool does not end on one long job (reproduce's
+  // local runs come with unique priorities, their rank cheapest first: the cost is then unused).
   std::stable_sort(order.begin(), order.end(), [&](auto a, auto b) {
     return jobs[a].priority != jobs[b].priority ? jobs[a].priority < jobs[b].priority : jobs[a].cost > jobs[b].cost;
   });
@@ -177,9 +178,13 @@ std::vector<RunOutput> run_pool(const std::vector<Job>& jobs, int workers,
       out[i] = std::move(r);
       if (out[i].interrupted) continue;
       if (on_done) on_done(i, out[i]);
-      // Only once its result is kept: a kill before this leaves the partial to resume from.
+      // Only once its result is kept: a kill before this, or a run file the disk refused,
+      // leaves the partial to resume from.
+      if (!checkpoints || (checkpoints->kept && !checkpoints->kept(i))) continue;
+      const auto partial = checkpoints->dir / (run_key(jobs[i]) + ".partial");
       std::error_code ec;
-      if (checkpoints) std::filesystem::remove(checkpoints->dir / (run_key(jobs[i]) + ".partial"), ec);
+      std::filesystem::remove(partial, ec);
+      std::filesystem::remove(std::filesystem::path(partial) += ".tmp", ec);
     }
   };
   std::vector<std::thread> pool;

@@ -9,6 +9,7 @@
 #include <limits>
 #include <map>
 #include <mutex>
+#include <optional>
 
 #include "drum/drum.hpp"
 #include "plan.hpp"
@@ -136,7 +137,7 @@ void print_order(const std::vector<Job>& jobs, const std::vector<double>& second
 /// Runs `jobs` on the pool (or o.runner), one progress line per finished run; `on_done`
 /// gets each finished run with its index in `jobs`.
 std::vector<RunOutput> run_plan(const std::vector<Job>& jobs, const ReproduceOptions& o, const std::filesystem::path& runs_dir,
-                                std::ostream& log, RunTotals& totals, const std::function<void(std::size_t, RunOutput&)>& keep) {
+                                std::ostream& log, RunTotals& totals, const std::function<bool(std::size_t, RunOutput&)>& keep) {
   const auto t0 = std::chrono::steady_clock::now();
   std::size_t finished = 0;
   std::mutex log_mu;  // the pool's workers log resumes and interruptions while others finish
@@ -149,8 +150,10 @@ std::vector<RunOutput> run_plan(const std::vector<Job>& jobs, const ReproduceOpt
     log << line << "\n";
     log.flush();
   };
-  const bool checkpointing = !o.runner && (o.checkpoint_minutes > 0 || o.interrupt_after_steps > 0);
-  if (checkpointing) std::filesystem::create_directories(runs_dir);
+  // Every local run looks for its partial, also with --checkpoint-minutes 0 (which writes none).
+  const bool checkpointing = !o.runner;
+  std::vector<char> written(jobs.size(), 0);
+  cp.kept = [&](std::size_t i) { return written[i] != 0; };
   const auto on_done = [&](std::size_t i, const RunOutput& r) {
     std::lock_guard lock(log_mu);
     ++finished;
@@ -166,7 +169,9 @@ std::vector<RunOutput> run_plan(const std::vector<Job>& jobs, const ReproduceOpt
     log << "\n";
     log.flush();
     RunOutput kept = r;
-    keep(i, kept);
+    written[i] = keep(i, kept);
+    if (!written[i])
+      log << "  could not write runs/" << run_key(jobs[i]) << ".json; its partial (if any) is kept to resume from\n";
   };
   auto results = o.runner ? o.runner(jobs, on_done)
                           : run_pool(jobs, o.workers, on_done, o.budget_minutes * 60.0, checkpointing ? &cp : nullptr);
@@ -195,6 +200,13 @@ int reproduce(const ReproduceOptions& o, std::ostream& log) {
   std::filesystem::create_directories(o.out_dir);
   const std::filesystem::path out(o.out_dir);
   const auto runs_dir = out / "runs";
+  std::filesystem::create_directories(runs_dir);
+  // One reproduce at a time on a folder that it writes (not --report-only, which only reads).
+  std::optional<RunsLock> lock;
+  if (!o.report_only && !lock.emplace(runs_dir).held()) {
+    log << "reproduce: another reproduce is using " << runs_dir.string() << " (its lock is held); one reproduce per --out\n";
+    return 2;
+  }
   const double om0 = plan.omegas.front();
   // What the report reads of each run (run_files.hpp): fig. 2's series only at Omega_0,
   // every heap's series, the final frame where a snapshot is drawn.
@@ -210,10 +222,16 @@ int reproduce(const ReproduceOptions& o, std::ostream& log) {
   std::vector<char> have(plan.jobs.size(), 0);
   std::vector<Job> todo;
   std::vector<std::size_t> todo_index;
+  std::error_code ec;
+  if (lock)  // a temp file now is a write a kill cut short: no process of ours is writing it
+    for (const auto& e : std::filesystem::directory_iterator(runs_dir, ec))
+      if (e.path().extension() == ".tmp") std::filesystem::remove(e.path(), ec);
   for (std::size_t i = 0; i < plan.jobs.size(); ++i) {
     std::string why;
     if (auto r = load_run(runs_dir, plan.jobs[i], &why)) {
       results[i] = std::move(*r), have[i] = 1;
+      // A kill between the run file's rename and the partial's removal left both.
+      if (lock) std::filesystem::remove(runs_dir / (run_key(plan.jobs[i]) + ".partial"), ec);
       continue;
     }
     if (!why.empty()) log << "  ignored runs/" << run_key(plan.jobs[i]) << ".json (" << plan.jobs[i].tag << "): it " << why << "; run again\n";
@@ -230,8 +248,9 @@ int reproduce(const ReproduceOptions& o, std::ostream& log) {
     run_plan(todo, o, runs_dir, log, totals, [&](std::size_t k, RunOutput& r) {
       trim(todo[k], r);
       r.built_by = built_here() + (o.runner ? " (through a daemon)" : "");
-      save_run(runs_dir, todo[k], r);
+      const bool saved = save_run(runs_dir, todo[k], r);
       results[todo_index[k]] = std::move(r), have[todo_index[k]] = 1;
+      return saved;
     });
   std::vector<RunOutput> done;
   for (std::size_t i = 0; i < plan.jobs.size(); ++i)

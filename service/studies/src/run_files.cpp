@@ -2,6 +2,11 @@
 // parameters, so that a study split over several sessions resumes where it stopped.
 #include "run_files.hpp"
 
+#include <fcntl.h>
+#include <sys/file.h>
+#include <unistd.h>
+
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -83,7 +88,54 @@ void trim_for_report(RunOutput& r, bool keep_series, bool keep_frame) {
   r.cpu_seconds = round9(r.cpu_seconds);
 }
 
-void save_run(const std::filesystem::path& runs_dir, const Job& job, const RunOutput& r) {
+bool replace_file(const std::filesystem::path& path, std::initializer_list<std::string_view> parts) {
+  auto tmp = path;
+  tmp += ".tmp";
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) return false;
+  bool ok = true;
+  for (auto part : parts)
+    while (ok && !part.empty()) {
+      const auto n = ::write(fd, part.data(), part.size());
+      if (n < 0 && errno == EINTR) continue;
+      ok = n > 0;
+      if (ok) part.remove_prefix(static_cast<std::size_t>(n));
+    }
+  // On the disk before the rename: a power cut then leaves the old file, not an empty new one.
+  ok = ::fsync(fd) == 0 && ok;
+  ok = ::close(fd) == 0 && ok;
+  std::error_code ec;
+  if (ok) std::filesystem::rename(tmp, path, ec);
+  if (!ok || ec) std::filesystem::remove(tmp, ec);  // a full disk keeps no half temp file
+  return ok && !ec;
+}
+
+std::optional<std::string> read_file(const std::filesystem::path& path, std::uintmax_t max_bytes, std::string* why) {
+  if (why) why->clear();
+  std::error_code ec;
+  const auto size = std::filesystem::file_size(path, ec);
+  if (ec) return std::nullopt;  // no file
+  if (size > max_bytes) {
+    if (why) *why = "is too large (" + std::to_string(size) + " bytes, at most " + std::to_string(max_bytes) + ")";
+    return std::nullopt;
+  }
+  std::ifstream in(path, std::ios::binary);
+  std::string all(static_cast<std::size_t>(size), '\0');
+  if (!in.read(all.data(), static_cast<std::streamsize>(size))) {
+    if (why) *why = "does not read";
+    return std::nullopt;
+  }
+  return all;
+}
+
+RunsLock::RunsLock(const std::filesystem::path& dir) : fd_(::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC)) {
+  if (fd_ >= 0 && ::flock(fd_, LOCK_EX | LOCK_NB) != 0) ::close(fd_), fd_ = -1;
+}
+RunsLock::~RunsLock() {
+  if (fd_ >= 0) ::close(fd_);  // closing drops the lock (a kill drops it too)
+}
+
+bool save_run(const std::filesystem::path& runs_dir, const Job& job, const RunOutput& r) {
   json summary = json::array();
   for (const auto& [k, v] : r.summary) summary.push_back({k, number(v)});
   // Series by name, in time order: the report reads them by name (samples_of).
@@ -119,15 +171,7 @@ void save_run(const std::filesystem::path& runs_dir, const Job& job, const RunOu
                     {"final_frame", frame}};
   if (!r.resumed_from.empty()) doc["resumed_from"] = r.resumed_from;  // only a run resumed from a partial has it
   std::filesystem::create_directories(runs_dir);
-  const auto path = runs_dir / (run_key(job) + ".json");
-  const auto tmp = runs_dir / (run_key(job) + ".json.tmp");
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    out << doc.dump() << '\n';
-    if (!out) return;  // a full disk costs the run's file, never the study
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
+  return replace_file(runs_dir / (run_key(job) + ".json"), {doc.dump(), "\n"});  // false: a full disk, the run's file lost
 }
 
 std::optional<RunOutput> load_run(const std::filesystem::path& runs_dir, const Job& job, std::string* why) {
@@ -136,12 +180,9 @@ std::optional<RunOutput> load_run(const std::filesystem::path& runs_dir, const J
     if (why) *why = std::move(s);
     return std::nullopt;
   };
-  if (why) why->clear();
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return std::nullopt;  // not run yet: nothing to say
-  std::stringstream text;
-  text << in.rdbuf();
-  const json doc = json::parse(text.str(), nullptr, false);
+  const auto text = read_file(path, kMaxStudyFileBytes, why);
+  if (!text) return std::nullopt;  // not run yet (nothing to say), or too large
+  const json doc = json::parse(*text, nullptr, false);
   if (doc.is_discarded() || !doc.is_object()) return say("does not parse as JSON");
   try {
     if (doc.value("format", "") != kFormat) return say("is not a run file of format " + std::string(kFormat));

@@ -2,7 +2,9 @@
 // reproduce with the same plan reads back every run whose file matches and runs the rest.
 #pragma once
 
+#include <cstdint>
 #include <filesystem>
+#include <initializer_list>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -31,9 +33,36 @@ std::string run_identity(const Job& job);
 /// resumed report is the one an uninterrupted run writes.
 void trim_for_report(RunOutput& r, bool keep_series, bool keep_frame);
 
-/// Writes OUT/runs/<key>.json (through a temporary file and a rename: a run killed while
-/// writing leaves no half file under the key's name).
-void save_run(const std::filesystem::path& runs_dir, const Job& job, const RunOutput& r);
+/// Writes `parts` one after the other to `path` through `path`.tmp, flushed to the disk
+/// (fsync), and a rename: a kill while writing leaves the previous file whole. False when
+/// the disk refused; the temp file is then removed.
+bool replace_file(const std::filesystem::path& path, std::initializer_list<std::string_view> parts);
+
+/// What a run file or a partial may weigh: far above any (a trimmed run file is a few MB, a
+/// partial holds ~20 bytes a sample), so a junk file of that name is refused before it is read.
+inline constexpr std::uintmax_t kMaxStudyFileBytes = std::uintmax_t{1} << 30;
+
+/// The whole file, or nothing: no file (`why` empty), or over `max_bytes` or unreadable
+/// (`why` says which, "is too large (N bytes, at most M)").
+std::optional<std::string> read_file(const std::filesystem::path& path, std::uintmax_t max_bytes, std::string* why);
+
+/// An exclusive advisory lock (flock) on OUT/runs itself, held while the object lives: two
+/// reproduce processes on one --out would run every run twice and write the same temp files.
+class RunsLock {
+ public:
+  explicit RunsLock(const std::filesystem::path& dir);
+  ~RunsLock();
+  RunsLock(const RunsLock&) = delete;
+  RunsLock& operator=(const RunsLock&) = delete;
+  bool held() const { return fd_ >= 0; }
+
+ private:
+  int fd_ = -1;
+};
+
+/// Writes OUT/runs/<key>.json (replace_file: a run killed while writing leaves no half file
+/// under the key's name). False when it could not be written.
+bool save_run(const std::filesystem::path& runs_dir, const Job& job, const RunOutput& r);
 
 /// The run of `job` read back from its file, or nothing: no file, or a file that does not
 /// parse, is of another format, or whose tag or parameters are not the job's (then `why`

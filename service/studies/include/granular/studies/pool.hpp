@@ -39,13 +39,16 @@ struct RunOutput {
 /// that finds its partial there resumes from it instead of starting again.
 struct Checkpoints {
   std::filesystem::path dir;
-  double period_seconds = 300.0;
+  double period_seconds = 300.0;  ///< 0: none written (an existing partial is still resumed)
   /// Test hook: a run stops after this many steps taken in this call (0: never), writing its
   /// checkpoint there first, as a kill right after that checkpoint leaves it.
   std::uint64_t interrupt_after_steps = 0;
   /// "resumed <key> at t = ...", a partial ignored and why, an interruption; called
   /// from the worker threads (the callee serialises).
   std::function<void(const std::string&)> log;
+  /// run_pool: whether job i's result was kept by `on_done` (its run file written); its
+  /// partial is removed only then. Empty: always.
+  std::function<bool(std::size_t)> kept;
 };
 
 /// Runs one scene to the end; with `checkpoints`, resumed from its partial and checkpointed
@@ -68,7 +71,7 @@ Job seeded_job(scenes::ScenarioParams params, int seed, std::string tag, double 
 /// `on_done` is called (serialised) after each job. With `budget_seconds` > 0 no job starts
 /// later than that after the call: the rest come back with `not_started`. With `checkpoints`
 /// every run is checkpointed and resumed as run_to_completion says, and a finished run's
-/// partial is removed after `on_done` (which keeps its result); an interrupted run gets no
+/// partial is removed after `on_done` if Checkpoints::kept says so; an interrupted run gets no
 /// `on_done`.
 std::vector<RunOutput> run_pool(const std::vector<Job>& jobs, int workers,
                                 const std::function<void(std::size_t, const RunOutput&)>& on_done = {},
