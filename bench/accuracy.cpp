@@ -70,6 +70,7 @@ std::string g6(double v) {
 struct Options {
   bool quick = false, json_out = false, effects = false, stiff = false, no_drum = false, implicit = false;
   bool no_reference = false;
+  double reference_fraction = 0.25;
   int seeds = 0;
   double revolutions = 0.0, g = 0.0, pour_cap = 600.0;
   int grains = 0, threads = 2;
@@ -132,7 +133,8 @@ int bench_accuracy(int argc, char** argv) {
              drum, 150 Haff-Werner spheres in a drum and a 200-grain heap; --scenes
              drum,spheres,heap chooses, --seeds N, --fractions F1,F2,... (of its limit),
              --revolutions R (after the drums' transient; default 6 and 1),
-             --no-reference (no Verlet runs)
+             --no-reference (no Verlet runs), --reference-fraction F (Verlet's
+             fraction of its own limit, 0 < F <= 0.99, default 0.25)
   --paper-cost  only the cost of fig. 2's drum with implicit_damping: pour, then time
              --steps N (default 300) steps; --grains N, --threads N (default 2), --g G,
              --pour-cap S (wall seconds, default 600), safety = --fractions' first (0.25)
@@ -156,6 +158,7 @@ int bench_accuracy(int argc, char** argv) {
                             {flag_option("--quick", o.quick), flag_option("--json", o.json_out),
                              flag_option("--effects", o.effects), flag_option("--stiff", o.stiff),
                              flag_option("--implicit", o.implicit), flag_option("--no-reference", o.no_reference),
+                             number_option("--reference-fraction", o.reference_fraction),
                              number_option("--seeds", o.seeds), fractions, scenes,
                              number_option("--revolutions", o.revolutions), flag_option("--paper-cost", o.paper_cost),
                              number_option("--grains", o.grains), number_option("--threads", o.threads),
@@ -192,6 +195,12 @@ int bench_accuracy(int argc, char** argv) {
     io.fractions = !o.fractions.empty() ? o.fractions : o.quick ? std::vector<double>{0.5} : std::vector<double>{0.1, 0.25, 0.5};
     io.seeds = o.seeds > 0 ? o.seeds : o.quick ? 2 : 5;
     io.reference = !o.no_reference;
+    // Verlet's enforced limit is a stability bound: above 0.99 of it nothing is a reference.
+    if (!(o.reference_fraction > 0.0 && o.reference_fraction <= 0.99)) {
+      std::fprintf(stderr, "granulard bench accuracy: --reference-fraction must be in (0, 0.99]\n");
+      return 2;
+    }
+    io.reference_fraction = o.reference_fraction;
     io.revolutions = o.revolutions;
     if (!o.scenes.empty()) io.scenes = o.scenes;
     const json j = accuracy::implicit_study(io, log);

@@ -1,6 +1,7 @@
 // `granulard bench accuracy --implicit`: issue 14's accuracy check of implicit_damping on the
 // paper's material where an explicit reference is affordable, per seed implicit_damping at
-// fractions of its limit against velocity Verlet at a quarter of its own:
+// fractions of its limit against velocity Verlet at a fraction of its own (a quarter unless
+// --reference-fraction says otherwise):
 // - "drum": the stiff case's drum (12 composite grains, D = 34, Omega = 0.2);
 // - "spheres": 150 Haff-Werner spheres of R ~ N(1, 1) on [0.5, 2] in D = 48 (the smallest
 //   diameter the drum's row placement fits them into), Omega = 0.2;
@@ -137,7 +138,7 @@ json implicit_study(const ImplicitOptions& o, const Log& log) {
       double f;
     };
     std::vector<Case> cases;
-    if (o.reference) cases.push_back({engine::Scheme::velocity_verlet, "velocity_verlet", 0.25});
+    if (o.reference) cases.push_back({engine::Scheme::velocity_verlet, "velocity_verlet", o.reference_fraction});
     for (double f : o.fractions) cases.push_back({engine::Scheme::implicit_damping, "implicit_damping", f});
     json rows = json::array();
     for (const auto& c : cases) {
@@ -163,7 +164,7 @@ json implicit_study(const ImplicitOptions& o, const Log& log) {
     // Against the reference (the first row when it ran): the difference, its standard error
     // (the two SEMs in quadrature: independent seeds' runs), the criterion (|difference| <=
     // 0.5 deg, each SEM <= 0.5 deg) and the CPU speed-up; against Verlet at its limit the
-    // same steps cost 0.25/0.99 of the reference's.
+    // same steps cost reference_fraction/0.99 of the reference's.
     if (o.reference && !rows.empty()) {
       const json ref = rows[0];
       for (auto& r : rows) {
@@ -178,14 +179,15 @@ json implicit_study(const ImplicitOptions& o, const Log& log) {
           r["meets_criterion"] = r["ok"].get<bool>() && ref["ok"].get<bool>() && std::fabs(d) <= 0.5 && a <= 0.5 && b <= 0.5;
         }
         r["speedup_vs_reference"] = ref["cpu_seconds"].get<double>() / r["cpu_seconds"].get<double>();
-        r["speedup_vs_verlet_at_limit"] = ref["cpu_seconds"].get<double>() * 0.25 / 0.99 / r["cpu_seconds"].get<double>();
+        r["speedup_vs_verlet_at_limit"] = ref["cpu_seconds"].get<double>() * o.reference_fraction / 0.99 / r["cpu_seconds"].get<double>();
       }
     }
     scenes_out.push_back({{"scene", name}, {"description", sc.description}, {"observable", sc.observable},
                           {"rows", rows}});
   }
   return {{"material", "paper (Y = 1e4, gamma = 1.5e4, alpha = 1e4, gamma_sp = gamma_s = 3e4, mu = 0.5, g = 9.81)"},
-          {"reference", o.reference ? "velocity_verlet at 0.25 of its limit" : "none"},
+          {"reference", o.reference ? "velocity_verlet at " + g3(o.reference_fraction) + " of its limit" : "none"},
+          {"reference_fraction", o.reference ? json(o.reference_fraction) : json(nullptr)},
           {"criterion", "|mean - reference mean| <= 0.5 deg, the SEM (over seeds) of each mean <= 0.5 deg"},
           {"seeds", o.seeds},
           {"scenes", scenes_out}};
