@@ -390,13 +390,14 @@ TEST(Reproduce, StandardPlanStillReadsEveryCommittedRunOfTheStandardStudy) {
   o.out_dir = dir.string();
   // Every part the study has committed runs of; the study grows session by session, so the
   // report is complete (0) or partial (3), and every committed file must be among the reused.
-  o.only = {"theta_omega", "theta_stiffness", "xi_map", "heap_platform", "lammps"};
+  o.only = {"theta_omega", "theta_stiffness", "xi_map", "heap_platform", "lammps", "heap_growth"};
   o.report_only = true;
   std::ostringstream log;
   const int status = reproduce(o, log);
   EXPECT_TRUE(status == 0 || status == 3) << log.str();
-  // These parts plan 254 runs; all of them are committed since the spheres' x 256 stiffness ran.
-  EXPECT_NE(log.str().find("reused " + std::to_string(files) + " of 254 runs"), std::string::npos) << log.str();
+  // These parts plan 294 runs: 254 committed for the drum parts, heap_platform and lammps, and
+  // heap_growth's 40, committed as they finish, cheapest first, session by session.
+  EXPECT_NE(log.str().find("reused " + std::to_string(files) + " of 294 runs"), std::string::npos) << log.str();
   EXPECT_EQ(log.str().find("ignored"), std::string::npos) << log.str();
   // The Verdicts read the complete parts and say which are pending: the composite drums at
   // Omega_0 slip 21-26 times each (issue 15: at least 5), Phi(S) has no run, the Haff-Werner
@@ -407,6 +408,9 @@ TEST(Reproduce, StandardPlanStillReadsEveryCommittedRunOfTheStandardStudy) {
                            "pending: part phi_shape not complete", "**does not hold**: composite / Haff-Werner 1.17",
                            "the paper's ratio 2.71 **appears nowhere** on the map"})
     EXPECT_NE(md.find(want), std::string::npos) << want << "\n" << md;
+  // Fig. 6's sphere line compares heaps of the Phi(S) heaps' grain count (heap_growth's N = 2000
+  // at half its count); the N = 250 and 500 heaps committed so far are not that, so no line.
+  EXPECT_EQ(slurp_file(dir / "fig6_phi_shape.svg").find("same grain count"), std::string::npos);
   std::filesystem::remove_all(dir);
 }
 

@@ -62,6 +62,8 @@ struct HeapGrowthFindings {
   /// Per run, by grain model: Phi over (0.4, 0.5] and (0.8, 1] of the final count, and
   /// their difference (deg).
   std::map<scenes::GrainModel, std::vector<double>> phi_half, phi_full, phi_change;
+  /// Phi over (0.4, 0.5] of the final count, per (grain model, final count N).
+  std::map<std::pair<scenes::GrainModel, int>, std::vector<double>> phi_half_by_n;
 };
 /// Heap slope against the grain count on an unbounded plane (heap_growth.svg, .csv).
 HeapGrowthFindings report_heap_growth(const Runs& runs, const std::filesystem::path& out);

@@ -42,6 +42,7 @@ HeapGrowthFindings report_heap_growth(const Runs& runs, const std::filesystem::p
       // single samples jump by several degrees from drop to drop.
       const double half = r->get("phi_half_mean_deg", r->get("phi_half_deg")), full = r->get("phi_mean_deg", r->get("phi_deg"));
       f.phi_half[m].push_back(half);
+      f.phi_half_by_n[{m, r->params.grains.count}].push_back(half);
       f.phi_full[m].push_back(full);
       f.phi_change[m].push_back(full - half);
     }
@@ -166,7 +167,13 @@ PhiShapeFindings report_phi_shape(const Runs& runs, const HeapGrowthFindings& gr
           << ',' << r->params.seed << ',' << r->get("phi_mean_deg", std::nan("")) << ',' << r->get("phi_mean_sd_deg", std::nan(""))
           << ',' << r->get("phi_deg", std::nan("")) << ",\"" << r->error << "\"\n";
   write_file(out / "phi_shape.csv", psc.str());
-  const auto sphere_phi = mean_sd(values_of(growth.phi_half, GrainModel::sphere));
+  // Fig. 6's sphere line: the heap_growth spheres whose half-count window holds the Phi(S)
+  // heaps' grain count (N = 2 x that count; the plans keep it so). Heaps of other N would not
+  // be "the same grain count", and without Phi(S) runs there is no count to match.
+  int shape_count = 0;
+  for (const auto* r : runs.select("phi_shape")) shape_count = r->params.grains.count;
+  const auto same = growth.phi_half_by_n.find({GrainModel::sphere, 2 * shape_count});
+  const auto sphere_phi = same == growth.phi_half_by_n.end() ? MeanSd{} : mean_sd(same->second);
   f.paper_y = phi_shape_analyse(runs.select("phi_shape_paper_y"));
   PlotSpec fig6{"Fig. 6: Phi(S) at constant grain mass, mean ± s.e. over seeds (no bar: n = 1)",
                 "shape value S (dimensionless)", "Phi (deg)", {}, false, false, 760, 460};
@@ -180,7 +187,9 @@ PhiShapeFindings report_phi_shape(const Runs& runs, const HeapGrowthFindings& gr
   for (const auto& p : f.paper_y.below) py.x.push_back(p.x), py.y.push_back(p.y.mean), py.y_err.push_back(seed_error(p.y));
   if (!py.x.empty()) fig6.series.push_back(py);
   if (sphere_phi.n > 0)
-    fig6.series.push_back({"spheres (Haff-Werner), same grain count", {0.0, kShapeMax}, {sphere_phi.mean, sphere_phi.mean}, {}, false});
+    fig6.series.push_back({"spheres (Haff-Werner), same grain count (Phi at N/2 of N = " + std::to_string(2 * shape_count) +
+                               " heaps, n = " + std::to_string(sphere_phi.n) + ")",
+                           {0.0, kShapeMax}, {sphere_phi.mean, sphere_phi.mean}, {}, false});
   write_file(out / "fig6_phi_shape.svg", plot::render_plot(fig6));
   return f;
 }
