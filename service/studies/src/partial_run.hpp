@@ -25,6 +25,11 @@ struct PartialRun {
   std::vector<std::uint8_t> blob;
 };
 
+/// Where the partial of the run of key `key` lives in OUT/runs: `runs_dir`/<key>.partial.
+inline std::filesystem::path partial_path(const std::filesystem::path& runs_dir, const std::string& key) {
+  return runs_dir / (key + ".partial");
+}
+
 /// Writes `p` to `path` by replace_file (temp file, fsync, rename): a kill while writing leaves the
 /// previous checkpoint whole. A SHA-256 of the contents closes the file. False when the
 /// disk refused (the run goes on without a new checkpoint).

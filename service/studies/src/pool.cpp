@@ -44,10 +44,10 @@ std::string label(const ScenarioParams& p, const std::string& tag) {
 /// The run's partial read back and restored, or nothing (with a log line when one was there
 /// but could not be used: the run then starts from scratch).
 std::optional<ScenarioRun> resume(const ScenarioParams& params, const std::string& tag, const Checkpoints& cp,
-                                  const std::filesystem::path& path, const std::string& key, RunOutput& out,
-                                  double& wall_before, double& cpu_before) {
+                                  const std::filesystem::path& path, const std::string& identity, const std::string& key,
+                                  RunOutput& out, double& wall_before, double& cpu_before) {
   std::string why;
-  auto p = load_partial(path, run_identity(Job{params, tag}), &why);
+  auto p = load_partial(path, identity, &why);
   if (p) {
     try {
       std::optional<ScenarioRun> run(ScenarioRun::restore(params, p->blob));
@@ -85,10 +85,13 @@ RunOutput run_to_completion(const ScenarioParams& params, const std::string& tag
   const auto since = [](std::chrono::steady_clock::time_point t) {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
   };
+  // The run's identity (what its key hashes) once: every checkpoint writes it.
+  const std::string identity = cp ? run_identity(Job{params, tag}) : std::string();
   const std::string key = cp ? run_key(Job{params, tag}) : std::string();
-  const auto partial = cp ? cp->dir / (key + ".partial") : std::filesystem::path();
+  const auto partial = cp ? partial_path(cp->dir, key) : std::filesystem::path();
   double wall_before = 0.0, cpu_before = 0.0;  // of the sessions before this one (from the partial)
-  std::optional<ScenarioRun> resumed = cp ? resume(params, tag, *cp, partial, key, out, wall_before, cpu_before) : std::nullopt;
+  std::optional<ScenarioRun> resumed =
+      cp ? resume(params, tag, *cp, partial, identity, key, out, wall_before, cpu_before) : std::nullopt;
   if (!resumed) {
     auto built = ScenarioRun::build(params);
     if (auto* e = std::get_if<BuildError>(&built)) {
@@ -116,7 +119,7 @@ RunOutput run_to_completion(const ScenarioParams& params, const std::string& tag
     if (stop || (cp->period_seconds > 0 && since(last_checkpoint) >= cp->period_seconds)) {
       // Samples and events drained above go into the partial beside the blob, which then
       // holds none: resumed, the run adds to them exactly what it would have.
-      PartialRun p{run_identity(Job{params, tag}), std::string(engine::engine_version()), std::string(build_id()),
+      PartialRun p{identity, std::string(engine::engine_version()), std::string(build_id()),
                    run.simulation().time(), run.simulation().step_count(), {}, run.checkpoint()};
       std::swap(p.so_far.samples, out.samples), std::swap(p.so_far.events, out.events);
       p.so_far.resumed_from = out.resumed_from;
@@ -181,7 +184,7 @@ std::vector<RunOutput> run_pool(const std::vector<Job>& jobs, int workers,
       // Only once its result is kept: a kill before this, or a run file the disk refused,
       // leaves the partial to resume from.
       if (!checkpoints || (checkpoints->kept && !checkpoints->kept(i))) continue;
-      const auto partial = checkpoints->dir / (run_key(jobs[i]) + ".partial");
+      const auto partial = partial_path(checkpoints->dir, run_key(jobs[i]));
       std::error_code ec;
       std::filesystem::remove(partial, ec);
       std::filesystem::remove(std::filesystem::path(partial) += ".tmp", ec);

@@ -12,6 +12,7 @@
 #include <optional>
 
 #include "drum/drum.hpp"
+#include "partial_run.hpp"
 #include "plan.hpp"
 #include "report.hpp"
 #include "run_files.hpp"
@@ -231,7 +232,7 @@ int reproduce(const ReproduceOptions& o, std::ostream& log) {
     if (auto r = load_run(runs_dir, plan.jobs[i], &why)) {
       results[i] = std::move(*r), have[i] = 1;
       // A kill between the run file's rename and the partial's removal left both.
-      if (lock) std::filesystem::remove(runs_dir / (run_key(plan.jobs[i]) + ".partial"), ec);
+      if (lock) std::filesystem::remove(partial_path(runs_dir, run_key(plan.jobs[i])), ec);
       continue;
     }
     if (!why.empty()) log << "  ignored runs/" << run_key(plan.jobs[i]) << ".json (" << plan.jobs[i].tag << "): it " << why << "; run again\n";
