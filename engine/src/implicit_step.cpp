@@ -36,6 +36,16 @@ namespace {
 
 using namespace implicit;
 
+// n . v minus the rate of change of the distance d = |e| over a straight drift of dt at the
+// relative velocity v: (n . v (d' - d) - dt v^2) / (d + d'), d' = |e + dt v|, written without
+// the cancellation of d' - d (about -dt v_t^2 / (2 d)); it is zero for a head-on approach.
+inline double drift_gap_rate(double ex, double ey, double d, double vx, double vy, double dt) {
+  const double ev = ex * vx + ey * vy, v2 = vx * vx + vy * vy;
+  const double fx = ex + dt * vx, fy = ey + dt * vy, d1 = std::sqrt(fx * fx + fy * fy);
+  const double grow = dt * (2.0 * ev + dt * v2) / (d + d1);  // d' - d
+  return (ev / d * grow - dt * v2) / (d + d1);
+}
+
 // The solver work of a step's two half kicks.
 struct SolveTally {
   int cg = 0, outer = 0;  // CG iterations of both; the larger count of solves of one
@@ -129,6 +139,15 @@ void half_kick(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw, boo
             m.wn[k] = ps.vx[i] * nx + ps.vy[i] * ny + (d - std::sqrt(px * px + py * py)) / s.dt_;
           }
           m.wt[k] = touch ? -w.wvx[wi] * ny + w.wvy[wi] * nx + w.wspin[wi] * w.wr[wi] : 0.0;
+        }
+        // Every other contact's first half kick damps the gap's change over the straight drift
+        // too, not v . n at x: two spheres sliding or rolling past each other (or one along a
+        // fixed wall) drift apart by v_t^2 dt^2 / (2 d) a step, which the overdamped dashpot
+        // turned into a pull gamma m_eff v_t^2 dt / (2 d) (docs/implicit.md, "The straight drift").
+        if (touch && !last && !(ahead && wall && w.wmotion[wi] >= 0)) {
+          const double vx = ps.vx[i] - (wall ? (mov ? w.wvx[wi] : 0.0) : ps.vx[j]);
+          const double vy = ps.vy[i] - (wall ? (mov ? w.wvy[wi] : 0.0) : ps.vy[j]);
+          m.wn[k] += drift_gap_rate(ex, ey, d, vx, vy, s.dt_);
         }
         // A pair apart at x in the first half kick: a speculative slot with its gap and its
         // dashpot, see speculate(). The dashpot is the law's at the overlap the drift at the

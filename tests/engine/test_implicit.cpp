@@ -294,6 +294,10 @@ TEST(ImplicitDamping, SlidingFrictionOnAnInclineIsTheCoulombForce) {
   // static load by the normal contact's creep, and the floor's curvature (v^2 / R = 5e-4 of g at
   // the end) is below it. At 0.5 of the limit too, where the bounded secant fixed point of before
   // held the disk at tan(theta) = 0.6 and put the friction 33 % over the cap at 2 with rotation.
+  // At 0.5 the solve runs to solver_tolerance 1e-4: at the default 1e-3 its residual moves the
+  // normal force, hence the cap, by up to 1.2 % at tan(theta) = 0.6 (measured: the acceleration
+  // 0.791 against 0.841, and 0.820 before the drift's gap rate of every contact; docs/implicit.md),
+  // which is the solve's error, not the law's.
   constexpr double kR = 1e5, kMu = 0.5, kG = 9.81;
   struct Case {
     double tan_theta;
@@ -309,6 +313,7 @@ TEST(ImplicitDamping, SlidingFrictionOnAnInclineIsTheCoulombForce) {
       c.gravity = {gt, -gn};
       c.integrator.scheme = kImp;
       c.integrator.safety = safety;
+      if (safety > 0.1) c.integrator.solver_tolerance = 1e-4;
       Simulation s(c);
       s.add_wall_sphere({0.0, -kR}, kR);
       const double m = std::numbers::pi;
@@ -550,6 +555,44 @@ TEST(ImplicitDamping, TurningWallCarriesADiskAtVelocityVerletsOverlap) {
   const double ref = overlap_on_turning_ring(Scheme::velocity_verlet, 0.25);
   const double imp = overlap_on_turning_ring(kImp, 0.25);
   EXPECT_NEAR(imp, ref, 0.1 * ref) << "implicit " << imp << " verlet " << ref;
+}
+
+// A frictionless unit disk (R = 1, rho = 1, the paper's material) sliding from rest at 30 deg
+// off the top of a fixed wall disk of R = 1 under g = 9.81; its overlap as it passes `at_deg`
+// (it leaves the wall near 54.7 deg, where cos = 2/3 cos 30).
+double overlap_sliding_over_a_disk(Scheme scheme, double safety, double at_deg) {
+  SimulationConfig c;
+  c.integrator.scheme = scheme;
+  c.integrator.safety = safety;
+  c.gravity = {0.0, -9.81};
+  Simulation s(c);
+  s.add_wall_sphere({0.0, 0.0}, 1.0);
+  const double th0 = std::numbers::pi / 6.0;
+  const double d0 = 2.0 - std::numbers::pi * 9.81 * std::cos(th0) / c.contact.Y;  // the static overlap
+  s.add_sphere_grain({d0 * std::sin(th0), d0 * std::cos(th0)}, {0.0, 0.0}, 1.0, 1.0);
+  EXPECT_FALSE(s.prepare().has_value());
+  const double at = at_deg * std::numbers::pi / 180.0;
+  while (std::atan2(s.x()[0], s.y()[0]) < at && s.time() < 10.0) EXPECT_TRUE(s.advance(1).ok);
+  return 2.0 - std::hypot(s.x()[0], s.y()[0]);
+}
+
+TEST(ImplicitDamping, DiskSlidingOverACurvedContactKeepsVerletsOverlap) {
+  // The straight drift of a disk sliding over another at v_t opens their gap by v_t^2 dt^2 /
+  // (2 d) a step. The first half kick's dashpot on n . v* did not see it, and the overdamped
+  // dashpot (gamma h = 27 at safety 0.25) turned it into a pull of gamma m v_t^2 dt / (2 d):
+  // measured at 46 and 50 deg, Verlet 0.00262, 0.00260; before 0.00119, 0.00059 at safety 0.25
+  // and apart (-0.00025, -0.00033) at 0.5. With the dashpot on the drift's gap change
+  // 0.00259, 0.00256 and 0.00250, 0.00244. Its speed was right before too (the error is in the
+  // contact's geometry, not its impulse). Tolerance 10 % of Verlet's: what is left is 1-6 %,
+  // first order in dt; the old error was 55-125 %.
+  for (const double at : {46.0, 50.0}) {
+    const double ref = overlap_sliding_over_a_disk(Scheme::velocity_verlet, 0.25, at);
+    for (const double safety : {0.25, 0.5}) {
+      const double imp = overlap_sliding_over_a_disk(kImp, safety, at);
+      EXPECT_NEAR(imp, ref, 0.1 * ref) << "at " << at << " deg, safety " << safety << ": implicit " << imp
+                                       << " verlet " << ref;
+    }
+  }
 }
 
 TEST(ImplicitDamping, ContactOnsetUnderHertzTakesTheDashpotOfTheOverlapItWouldReach) {
