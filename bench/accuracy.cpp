@@ -71,7 +71,7 @@ struct Options {
   bool quick = false, json_out = false, effects = false, stiff = false, no_drum = false, implicit = false;
   bool no_reference = false;
   double reference_fraction = 0.25;
-  int seeds = 0;
+  int seeds = 0, first_seed = 1;
   double revolutions = 0.0, g = 0.0, pour_cap = 600.0;
   int grains = 0, threads = 2;
   bool paper_cost = false;
@@ -131,7 +131,8 @@ int bench_accuracy(int argc, char** argv) {
   --implicit only issue 14's accuracy check: implicit_damping against velocity Verlet at
              0.25 of its limit, 5 seeds (--quick: 2 seeds, one fraction), on the stiff
              drum, 150 Haff-Werner spheres in a drum and a 200-grain heap; --scenes
-             drum,spheres,heap chooses, --seeds N, --fractions F1,F2,... (of its limit),
+             drum,spheres,heap chooses, --seeds N (seeds K..K+N-1 with --first-seed K,
+             default 1: a long study split into parts), --fractions F1,F2,... (of its limit),
              --revolutions R (after the drums' transient; default 6 and 1),
              --no-reference (no Verlet runs), --reference-fraction F (Verlet's
              fraction of its own limit, 0 < F <= 0.99, default 0.25)
@@ -159,7 +160,7 @@ int bench_accuracy(int argc, char** argv) {
                              flag_option("--effects", o.effects), flag_option("--stiff", o.stiff),
                              flag_option("--implicit", o.implicit), flag_option("--no-reference", o.no_reference),
                              number_option("--reference-fraction", o.reference_fraction),
-                             number_option("--seeds", o.seeds), fractions, scenes,
+                             number_option("--seeds", o.seeds), number_option("--first-seed", o.first_seed), fractions, scenes,
                              number_option("--revolutions", o.revolutions), flag_option("--paper-cost", o.paper_cost),
                              number_option("--grains", o.grains), number_option("--threads", o.threads),
                              number_option("--g", o.g), number_option("--pour-cap", o.pour_cap), flag_option("--no-drum", o.no_drum),
@@ -194,6 +195,11 @@ int bench_accuracy(int argc, char** argv) {
     accuracy::ImplicitOptions io;
     io.fractions = !o.fractions.empty() ? o.fractions : o.quick ? std::vector<double>{0.5} : std::vector<double>{0.1, 0.25, 0.5};
     io.seeds = o.seeds > 0 ? o.seeds : o.quick ? 2 : 5;
+    if (o.first_seed < 1) {
+      std::fprintf(stderr, "granulard bench accuracy: --first-seed must be at least 1\n");
+      return 2;
+    }
+    io.first_seed = o.first_seed;
     io.reference = !o.no_reference;
     // Verlet's enforced limit is a stability bound: above 0.99 of it nothing is a reference.
     if (!(o.reference_fraction > 0.0 && o.reference_fraction <= 0.99)) {

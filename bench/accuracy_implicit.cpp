@@ -145,7 +145,7 @@ json implicit_study(const ImplicitOptions& o, const Log& log) {
       std::vector<double> v;
       double cpu = 0.0, steps = 0.0;
       json per = json::array();
-      for (int s = 1; s <= o.seeds; ++s) {
+      for (int s = o.first_seed; s < o.first_seed + o.seeds; ++s) {
         json r = one_run(sc, c.scheme, c.f, static_cast<std::uint64_t>(s));
         if (r["ok"].get<bool>()) v.push_back(r["value"].get<double>());
         cpu += r.value("cpu_seconds", 0.0);
@@ -190,6 +190,7 @@ json implicit_study(const ImplicitOptions& o, const Log& log) {
           {"reference_fraction", o.reference ? json(o.reference_fraction) : json(nullptr)},
           {"criterion", "|mean - reference mean| <= 0.5 deg, the SEM (over seeds) of each mean <= 0.5 deg"},
           {"seeds", o.seeds},
+          {"first_seed", o.first_seed},
           {"scenes", scenes_out}};
 }
 
