@@ -79,6 +79,7 @@ TEST(Resume, ASecondReproduceStartsNoRunAndWritesTheSameReport) {
   const auto first = run_smoke(a);
   ASSERT_EQ(first.status, 0) << first.log;
   EXPECT_EQ(first.started, 6);
+  EXPECT_NE(first.log.find("preset smoke, 2 seed(s), 6 runs"), std::string::npos) << first.log;  // it said 0 seed(s)
   ASSERT_EQ(run_files(a).size(), 6u) << "one file per run";
   // The report as the first reproduce wrote it, then again from the files alone.
   std::map<std::string, std::string> before;

@@ -13,6 +13,7 @@ using namespace scenes;
 
 Plan smoke_plan(const ReproduceOptions& o) {
   Plan plan;
+  plan.seeds = o.seeds;
   // A drum of 20 composite grains (tests/service/harness.hpp's tiny_drum) turned 0.02
   // revolution at two Omegas: Theta(Omega) and fig. 2's series.
   ScenarioParams drum = *preset("drum", "quick");
