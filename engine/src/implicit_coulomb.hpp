@@ -26,9 +26,14 @@
 namespace granular::engine::implicit {
 
 // The cap of each frictional slot from the half kick's start velocity (m.o*) at the present
-// geometry: for the first half kick that is the last step's final normal force moved to x, for
-// the second the first half kick's at x'. It lags the normal force by one half kick: first order
-// in dt, as backward Euler's damping is. The speculative slots carry no friction (ct0 = 0).
+// geometry, with the normal rate m.wc sets (half_kick): for the first half kick the law's own
+// reading of the last step's final velocity at x (v . n against the wall's velocity); for the
+// second the overlap's change over the drift just made, not v_1/2 . n at x'. The normal turns by
+// v_t dt / d over a straight drift, so v_1/2 . n' reads a separation v_t^2 dt / d that the
+// overdamped dashpot (c_n dt / m ~ 2 gamma h) made into a cap of many weights: a disk sliding
+// over another was braked to a third of its speed (docs/implicit.md, "The cap's normal rate").
+// The cap lags the normal force by one half kick: first order in dt, as backward Euler's damping
+// is. The speculative slots carry no friction (ct0 = 0).
 template <bool kRot>
 void fix_caps(const Ctx& c, double mu) {
   auto& m = c.s.imp;
@@ -40,7 +45,7 @@ void fix_caps(const Ctx& c, double mu) {
         if (!(m.ct0[k] > 0.0)) continue;
         double rn, rt;
         rel<kRot>(c, m, i, k, m.ox.data(), m.oy.data(), m.ou.data(), rn, rt);
-        m.cap[k] = mu * std::abs(m.fel[k] - m.cn[k] * (rn - m.wn[k]));
+        m.cap[k] = mu * std::abs(m.fel[k] - m.cn[k] * (rn - m.wc[k]));
       }
   });
 }

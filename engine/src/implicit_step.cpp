@@ -78,6 +78,7 @@ void half_kick(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw, boo
   }
   const std::size_t P = s.nl.size();
   for (auto* v : {&m.nx, &m.ny, &m.cn, &m.ct, &m.ct0, &m.fel, &m.wn, &m.wt, &m.fdx, &m.fdy}) v->resize(P);
+  m.wc.resize(kFric ? P : 0);
   m.spec.resize(P);
   m.gap.resize(last ? 0 : P);
   m.cspec.resize(last ? 0 : P);
@@ -101,9 +102,11 @@ void half_kick(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw, boo
   // which the overdamped dashpot turns into a normal force error gamma m_eff Omega^2 r dt / 2.
   const bool ahead = mov && !last;
   std::vector<std::array<double, 2>>& turn = m.turn;  // cos, sin of each motion's angle at t + dt
-  turn.resize(ahead ? w.motions.size() : 0);
+  // The second half kick's caps read the overlap's change over the drift just made, so there
+  // each motion's angle at t.
+  turn.resize(mov && (ahead || kFric) ? w.motions.size() : 0);
   for (std::size_t q = 0; q < turn.size(); ++q) {
-    const double phi = w.motion_phi[q] + w.motions[q].omega * s.dt_;
+    const double phi = w.motion_phi[q] + (last ? -1.0 : 1.0) * w.motions[q].omega * s.dt_;
     turn[q] = {std::cos(phi), std::sin(phi)};
   }
   blocks(c, [&](std::size_t b) {
@@ -144,10 +147,25 @@ void half_kick(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw, boo
         // too, not v . n at x: two spheres sliding or rolling past each other (or one along a
         // fixed wall) drift apart by v_t^2 dt^2 / (2 d) a step, which the overdamped dashpot
         // turned into a pull gamma m_eff v_t^2 dt / (2 d) (docs/implicit.md, "The straight drift").
-        if (touch && !last && !(ahead && wall && w.wmotion[wi] >= 0)) {
-          const double vx = ps.vx[i] - (wall ? (mov ? w.wvx[wi] : 0.0) : ps.vx[j]);
-          const double vy = ps.vy[i] - (wall ? (mov ? w.wvy[wi] : 0.0) : ps.vy[j]);
-          m.wn[k] += drift_gap_rate(ex, ey, d, vx, vy, s.dt_);
+        const bool turning = wall && mov && w.wmotion[wi] >= 0;
+        const double vx = ps.vx[i] - (wall ? (mov ? w.wvx[wi] : 0.0) : ps.vx[j]);
+        const double vy = ps.vy[i] - (wall ? (mov ? w.wvy[wi] : 0.0) : ps.vy[j]);
+        if (touch && !last && !turning) m.wn[k] += drift_gap_rate(ex, ey, d, vx, vy, s.dt_);
+        if constexpr (kFric) {
+          // The cap's normal rate (fix_caps): the law's at x in the first half kick; in the
+          // second, v_1/2 . n' minus the overlap's change over the drift (the grain back at
+          // x' - dt v_1/2, a turning wall back at its angle at t).
+          m.wc[k] = wall && mov ? w.wvx[wi] * nx + w.wvy[wi] * ny : 0.0;
+          if (touch && last && !turning) m.wc[k] += drift_gap_rate(ex, ey, d, vx, vy, -s.dt_);
+          if (touch && last && turning) {
+            const auto q = static_cast<std::size_t>(w.wmotion[wi]);
+            const WallMotion& mo = w.motions[q];
+            const double ox = w.wx0[wi] - mo.centre.x, oy = w.wy0[wi] - mo.centre.y;
+            const double x0 = mo.centre.x + turn[q][0] * ox - turn[q][1] * oy;
+            const double y0 = mo.centre.y + turn[q][1] * ox + turn[q][0] * oy;
+            const double px = ps.x[i] - s.dt_ * ps.vx[i] - x0, py = ps.y[i] - s.dt_ * ps.vy[i] - y0;
+            m.wc[k] = ps.vx[i] * nx + ps.vy[i] * ny - (d - std::sqrt(px * px + py * py)) / s.dt_;
+          }
         }
         // A pair apart at x in the first half kick: a speculative slot with its gap and its
         // dashpot, see speculate(). The dashpot is the law's at the overlap the drift at the

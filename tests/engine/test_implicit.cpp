@@ -595,6 +595,41 @@ TEST(ImplicitDamping, DiskSlidingOverACurvedContactKeepsVerletsOverlap) {
   }
 }
 
+// The same disk with Haff-Werner friction (mu = 0.5, no rotation): its speed as it passes 60 deg.
+double speed_sliding_with_friction(Scheme scheme, double safety) {
+  SimulationConfig c;
+  c.integrator.scheme = scheme;
+  c.integrator.safety = safety;
+  c.gravity = {0.0, -9.81};
+  c.effects.friction = FrictionModel::haff_werner;
+  c.contact.mu = 0.5;
+  Simulation s(c);
+  s.add_wall_sphere({0.0, 0.0}, 1.0);
+  const double th0 = std::numbers::pi / 6.0;
+  const double d0 = 2.0 - std::numbers::pi * 9.81 * std::cos(th0) / c.contact.Y;
+  s.add_sphere_grain({d0 * std::sin(th0), d0 * std::cos(th0)}, {0.0, 0.0}, 1.0, 1.0);
+  EXPECT_FALSE(s.prepare().has_value());
+  const double at = std::numbers::pi / 3.0;
+  while (std::atan2(s.x()[0], s.y()[0]) < at && s.time() < 20.0) EXPECT_TRUE(s.advance(1).ok);
+  return std::hypot(s.vx()[0], s.vy()[0]);
+}
+
+TEST(ImplicitDamping, DiskSlidingWithFrictionOverACurvedContactKeepsVerletsSpeed) {
+  // The caps read the normal force from the start velocity. At x' that is v_1/2, the chord's
+  // velocity, whose component along the turned normal is a separation v^2 dt / d; the overdamped
+  // dashpot (c_n dt / m ~ 2 gamma h = 54 at safety 0.25) made it a cap of many weights, and the
+  // disk was braked to a terminal speed. Speed at 60 deg: Verlet 2.9625 (at 0.25 and 0.1 of its
+  // limit alike); before 0.834, 1.345, 2.494 at safety 0.25, 0.1, 0.025 (0.954, 1.482, 2.591 with
+  // the first half kick's dashpot on the drift's gap change); with the cap on the overlap's change
+  // over the drift 2.9465, 3.0523, 2.9797, 2.9669 at 0.5, 0.25, 0.1, 0.025. Tolerance 5 % of
+  // Verlet's: what is left is within 3.1 %, the error was 68-77 %.
+  const double ref = speed_sliding_with_friction(Scheme::velocity_verlet, 0.25);
+  for (const double safety : {0.5, 0.25, 0.1}) {
+    const double imp = speed_sliding_with_friction(kImp, safety);
+    EXPECT_NEAR(imp, ref, 0.05 * ref) << "safety " << safety << ": implicit " << imp << " verlet " << ref;
+  }
+}
+
 TEST(ImplicitDamping, ContactOnsetUnderHertzTakesTheDashpotOfTheOverlapItWouldReach) {
   // Hertz's damping sqrt(xi) gamma_n m_eff is zero at xi = 0, so a speculative dashpot taken at
   // the contact (xi = 0) was none: the drift took the pair v_n dt deep as before the speculative
@@ -626,11 +661,11 @@ TEST(ImplicitDamping, SpeculativeDashpotSameOnOneAndTwoThreads) {
 // Twelve frictional disks (R uniform on [0.6, 1.5], seed 5, the paper's material) let fall into
 // a ring of wall disks (R = 8, r_w = 0.4) turning at Omega = 0.5: the ring carries them up and
 // wedges them. Largest overlap over 5 T (fraction of the smaller radius).
-double wedged_in_turning_ring(Scheme scheme, double safety) {
+double wedged_in_turning_ring(Scheme scheme, double safety, unsigned seed = 5) {
   Simulation s(turning_wall_config(scheme, safety));
   const int motion = s.add_wall_motion({{0.0, 0.0}, 0.5});
   add_ring(s, {0.0, 0.0}, 8.0, 0.4, motion);
-  std::mt19937_64 rng(5);
+  std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> U(0.0, 1.0);
   for (int k = 0; k < 12; ++k)
     s.add_sphere_grain({-5.0 + 3.2 * (k % 4), -4.0 + 3.2 * (k / 4)}, {0.0, 0.0}, 0.6 + 0.9 * U(rng), 1.0);
@@ -649,13 +684,18 @@ TEST(ImplicitDamping, KickKeepsTheFrictionTheSolveHadOnWedgedDisks) {
   // at v* differs from the secant force the last solve had; applying the law made the drift's
   // v_1/2 differ from the v* the normal dashpots were solved with, and the overdamped dashpot
   // (gamma h = 27 at safety 0.25) turned that into normal forces that pressed wedged disks into
-  // the wall (docs/implicit.md, "The turning wall"). Measured: velocity Verlet 0.0139; the law
-  // applied 0.144; the solve's force 0.0174 (0.0154 at safety 0.08, over 10 T). Bound 1.5x
-  // Verlet's: a maximum over a chaotic run of frictional disks is a noisy measure (+25 % here),
-  // the error was 10x.
-  const double ref = wedged_in_turning_ring(Scheme::velocity_verlet, 0.25);
-  const double imp = wedged_in_turning_ring(kImp, 0.25);
-  EXPECT_LT(imp, 1.5 * ref) << "implicit " << imp << " verlet " << ref;
+  // the wall (docs/implicit.md, "The turning wall"). Measured on seed 5: velocity Verlet 0.0139;
+  // the law applied 0.144; the solve's force 0.0174. The maximum over a chaotic run of frictional
+  // disks is a noisy measure (seeds 1-6: Verlet 0.0139-0.0267, implicit_damping at 0.25 within
+  // -13 % to +53 % of it seed by seed), so the test takes the mean over seeds 1-4 (Verlet 0.0205,
+  // implicit_damping 0.0239 since the cap reads the drift's overlap change) and bounds it at 1.4x
+  // Verlet's: the error it guards against was 10x.
+  double ref = 0.0, imp = 0.0;
+  for (unsigned seed : {1u, 2u, 3u, 4u}) {
+    ref += wedged_in_turning_ring(Scheme::velocity_verlet, 0.25, seed) / 4.0;
+    imp += wedged_in_turning_ring(kImp, 0.25, seed) / 4.0;
+  }
+  EXPECT_LT(imp, 1.4 * ref) << "implicit " << imp << " verlet " << ref;
 }
 
 }  // namespace
