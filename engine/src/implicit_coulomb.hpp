@@ -25,17 +25,17 @@
 
 namespace granular::engine::implicit {
 
-// The cap of each frictional slot from the half kick's start velocity (m.o*) at the present
-// geometry, with the normal rate m.wc sets (half_kick): for the first half kick the law's own
-// reading of the last step's final velocity at x (v . n against the wall's velocity); for the
-// second the overlap's change over the drift just made, not v_1/2 . n at x'. The normal turns by
-// v_t dt / d over a straight drift, so v_1/2 . n' reads a separation v_t^2 dt / d that the
-// overdamped dashpot (c_n dt / m ~ 2 gamma h) made into a cap of many weights: a disk sliding
-// over another was braked to a third of its speed (docs/implicit.md, "The cap's normal rate").
-// The cap lags the normal force by one half kick: first order in dt, as backward Euler's damping
-// is. The speculative slots carry no friction (ct0 = 0).
+// The cap of each frictional slot. The first half kick reads the law at its start velocity
+// (the last step's final one) at x: F_el - c_n (v . n - the wall's v . n). The second takes the
+// normal force the first applied to the pair (m.fn1): the half kick's start velocity v_1/2 at x'
+// is the chord's, whose component along the turned normal reads a separation v_t^2 dt / d, and
+// at an impact an approach that the first half kick's dashpot already stopped; the overdamped
+// dashpot (c_n dt / m ~ 2 gamma h) made either a cap of many weights (a disk sliding over another
+// braked to a third of its speed; an impact that stopped all slip at once; docs/implicit.md,
+// "The caps"). Either lags the normal force by half a step: first order in dt, as backward
+// Euler's damping is. The speculative slots of the first half kick carry no friction (ct0 = 0).
 template <bool kRot>
-void fix_caps(const Ctx& c, double mu) {
+void fix_caps(const Ctx& c, double mu, bool last) {
   auto& m = c.s.imp;
   blocks(c, [&](std::size_t b) {
     for (std::uint32_t i = c.first(b); i < c.last(b); ++i)
@@ -43,6 +43,10 @@ void fix_caps(const Ctx& c, double mu) {
         m.cap[k] = 0.0;
         m.fts[k] = 0.0;
         if (!(m.ct0[k] > 0.0)) continue;
+        if (last) {
+          m.cap[k] = mu * std::abs(m.fn1[k]);
+          continue;
+        }
         double rn, rt;
         rel<kRot>(c, m, i, k, m.ox.data(), m.oy.data(), m.ou.data(), rn, rt);
         m.cap[k] = mu * std::abs(m.fel[k] - m.cn[k] * (rn - m.wc[k]));

@@ -102,11 +102,9 @@ void half_kick(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw, boo
   // which the overdamped dashpot turns into a normal force error gamma m_eff Omega^2 r dt / 2.
   const bool ahead = mov && !last;
   std::vector<std::array<double, 2>>& turn = m.turn;  // cos, sin of each motion's angle at t + dt
-  // The second half kick's caps read the overlap's change over the drift just made, so there
-  // each motion's angle at t.
-  turn.resize(mov && (ahead || kFric) ? w.motions.size() : 0);
+  turn.resize(ahead ? w.motions.size() : 0);
   for (std::size_t q = 0; q < turn.size(); ++q) {
-    const double phi = w.motion_phi[q] + (last ? -1.0 : 1.0) * w.motions[q].omega * s.dt_;
+    const double phi = w.motion_phi[q] + w.motions[q].omega * s.dt_;
     turn[q] = {std::cos(phi), std::sin(phi)};
   }
   blocks(c, [&](std::size_t b) {
@@ -147,26 +145,12 @@ void half_kick(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw, boo
         // too, not v . n at x: two spheres sliding or rolling past each other (or one along a
         // fixed wall) drift apart by v_t^2 dt^2 / (2 d) a step, which the overdamped dashpot
         // turned into a pull gamma m_eff v_t^2 dt / (2 d) (docs/implicit.md, "The straight drift").
-        const bool turning = wall && mov && w.wmotion[wi] >= 0;
-        const double vx = ps.vx[i] - (wall ? (mov ? w.wvx[wi] : 0.0) : ps.vx[j]);
-        const double vy = ps.vy[i] - (wall ? (mov ? w.wvy[wi] : 0.0) : ps.vy[j]);
-        if (touch && !last && !turning) m.wn[k] += drift_gap_rate(ex, ey, d, vx, vy, s.dt_);
-        if constexpr (kFric) {
-          // The cap's normal rate (fix_caps): the law's at x in the first half kick; in the
-          // second, v_1/2 . n' minus the overlap's change over the drift (the grain back at
-          // x' - dt v_1/2, a turning wall back at its angle at t).
-          m.wc[k] = wall && mov ? w.wvx[wi] * nx + w.wvy[wi] * ny : 0.0;
-          if (touch && last && !turning) m.wc[k] += drift_gap_rate(ex, ey, d, vx, vy, -s.dt_);
-          if (touch && last && turning) {
-            const auto q = static_cast<std::size_t>(w.wmotion[wi]);
-            const WallMotion& mo = w.motions[q];
-            const double ox = w.wx0[wi] - mo.centre.x, oy = w.wy0[wi] - mo.centre.y;
-            const double x0 = mo.centre.x + turn[q][0] * ox - turn[q][1] * oy;
-            const double y0 = mo.centre.y + turn[q][1] * ox + turn[q][0] * oy;
-            const double px = ps.x[i] - s.dt_ * ps.vx[i] - x0, py = ps.y[i] - s.dt_ * ps.vy[i] - y0;
-            m.wc[k] = ps.vx[i] * nx + ps.vy[i] * ny - (d - std::sqrt(px * px + py * py)) / s.dt_;
-          }
+        if (touch && !last && !(wall && mov && w.wmotion[wi] >= 0)) {
+          const double vx = ps.vx[i] - (wall ? (mov ? w.wvx[wi] : 0.0) : ps.vx[j]);
+          const double vy = ps.vy[i] - (wall ? (mov ? w.wvy[wi] : 0.0) : ps.vy[j]);
+          m.wn[k] += drift_gap_rate(ex, ey, d, vx, vy, s.dt_);
         }
+        if constexpr (kFric) m.wc[k] = wall && mov ? w.wvx[wi] * nx + w.wvy[wi] * ny : 0.0;  // the cap's law (fix_caps)
         // A pair apart at x in the first half kick: a speculative slot with its gap and its
         // dashpot, see speculate(). The dashpot is the law's at the overlap the drift at the
         // present velocity would reach: a damping that grows with the overlap (Hertz: sqrt(xi))
@@ -236,7 +220,7 @@ void half_kick(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw, boo
     m.ctn.resize(P);
     for (auto* v : {&m.vpx, &m.vpy}) v->resize(N);
     m.vpu.resize(kRot ? N : 0);
-    fix_caps<kRot>(c, hw.mu);
+    fix_caps<kRot>(c, hw.mu, last);
     set_friction<kRot>(c);
     for (;;) {
       m.binv_of = s.rebuilds;
@@ -290,6 +274,7 @@ void half_kick(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw, boo
   tally.outer = std::max(tally.outer, outer);
   tally.res = std::max(tally.res, res);
   // ---- the contact laws at v* into the pair slots; the kick ----
+  if (kFric && !last) m.fn1.resize(P);
   blocks(c, [&](std::size_t b) {
     for (std::uint32_t i = c.first(b); i < c.last(b); ++i)
       for (std::uint32_t k = c.rs[i]; k < c.rs[i + 1]; ++k) {
@@ -298,6 +283,7 @@ void half_kick(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw, boo
         const bool spec = m.spec[k] != 0;
         double fn = m.fel[k] - m.cn[k] * (rn - m.wn[k]);
         if (spec) fn = std::max(fn, 0.0);  // never attracts (a bounded active set may end unsettled)
+        if (kFric && !last) m.fn1[k] = fn;
         // Haff-Werner's law at v* with the half kick's fixed cap: |F_t| <= cap whether or not the
         // secant iteration ended at its bound.
         const double ft = !kFric || !(m.ct0[k] > 0.0) ? 0.0
@@ -357,6 +343,26 @@ void half_kick(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw, boo
   });
 }
 
+// The first half kick's normal forces (the second's caps) moved to the list the drift rebuilt:
+// a rebuild for motion keeps the spheres and their order, and every row is sorted by partner,
+// so one merge per row; a pair new to the list was beyond the skin at x and had no force. The
+// caps then do not depend on when the list is rebuilt (a resumed run rebuilds at its load).
+void carry_first_normal_forces(SimulationImpl& s) {
+  auto& m = s.imp;
+  std::vector<double> old;
+  old.swap(m.fn1);
+  m.fn1.assign(s.nl.size(), 0.0);
+  for (std::size_t i = 0; i + 1 < m.rs1.size() && i + 1 < s.nl.row_start.size(); ++i) {
+    std::uint32_t a = m.rs1[i];
+    const std::uint32_t ae = m.rs1[i + 1];
+    for (std::uint32_t k = s.nl.row_start[i]; k < s.nl.row_start[i + 1]; ++k) {
+      const std::uint32_t j = s.nl.partner[k];
+      while (a < ae && m.pj1[a] < j) ++a;
+      if (a < ae && m.pj1[a] == j) m.fn1[k] = old[a];
+    }
+  }
+}
+
 // The step: half kick at (x, t), drift x' = x + dt v_1/2 (walls to t + dt), half kick at (x', t + dt).
 template <class Nrm, bool kFric, bool kRot>
 void implicit_step_with(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw) {
@@ -402,7 +408,11 @@ void implicit_step_with(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner
   }
   s.pred_disp2 = track ? d2max : std::numeric_limits<double>::infinity();
   if (s.moving()) s.walls.advance(dt);
-  if (s.list_stale()) s.rebuild_list(), s.pred_disp2 = 0.0;
+  if (s.list_stale()) {
+    if constexpr (kFric) m.rs1 = s.nl.row_start, m.pj1 = s.nl.partner;
+    s.rebuild_list(), s.pred_disp2 = 0.0;
+    if constexpr (kFric) carry_first_normal_forces(s);
+  }
   half_kick<Nrm, kFric, kRot>(s, nrm, hw, true, tally);
 
   SolverStats& st = s.solver;

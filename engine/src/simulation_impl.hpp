@@ -106,7 +106,9 @@ class SimulationImpl {
   // ---- implicit_damping (implicit_step.cpp): scratch per listed pair, per sphere, per spring ----
   struct ImplicitScratch {
     std::vector<double> nx, ny, cn, ct, ctn, ct0, fel, wn, wt, fdx, fdy, fdt, gap, cspec;  // per pair slot
-    std::vector<double> wc;  // per pair slot: what the cap's normal velocity takes out (implicit_coulomb.hpp)
+    std::vector<double> wc;   // per pair slot: the wall's normal velocity the first half kick's cap reads
+    std::vector<double> fn1;  // per pair slot: the normal force the first half kick applied (the second's cap)
+    std::vector<std::uint32_t> rs1, pj1;  // the first half kick's list rows, where the drift rebuilds it
     std::vector<std::uint8_t> spec;  // per pair slot: apart at x in the first half kick (speculative dashpot)
     std::vector<double> cap, fts;    // per pair slot: Haff-Werner's fixed cap; a sliding contact's force at it
     std::vector<double> vpx, vpy, vpu;  // per sphere: the previous Newton iterate (implicit_coulomb.hpp)

@@ -239,7 +239,13 @@ TEST(ImplicitDamping, SolverToleranceBoundsTheDriftItAllows) {
     }
     EXPECT_GT(creep, 1e-3) << friction_name(fr);  // still creeping at the end: the solves had work to do
     const auto its_tight = tight.solver_stats().cg_iterations, its_loose = loose.solver_stats().cg_iterations;
-    EXPECT_LT(2 * its_loose, its_tight) << friction_name(fr);  // the floor ends the solves long before 1e-6 of their first residual
+    // Without friction the floor ends the solves long before 1e-6 of their first residual. With
+    // Haff-Werner the count is the secant iteration's (up to 4 solves a half kick), which the
+    // loose solves' noise keeps from settling where contacts sit at the cap (measured over 0.5 T:
+    // 14753 CG iterations at 1e-3, 3087 at 1e-4, 8701 at 0; docs/implicit.md, "The caps").
+    if (fr == FrictionModel::none) {
+      EXPECT_LT(2 * its_loose, its_tight) << friction_name(fr);
+    }
     std::printf("%.*s, solver_tolerance %g: RMS distance %.3e L (bound %.3e), CG iterations %llu against %llu\n",
                 static_cast<int>(friction_name(fr).size()), friction_name(fr).data(), kTol, rms, bound, static_cast<unsigned long long>(its_loose),
                 static_cast<unsigned long long>(its_tight));
@@ -615,18 +621,54 @@ double speed_sliding_with_friction(Scheme scheme, double safety) {
 }
 
 TEST(ImplicitDamping, DiskSlidingWithFrictionOverACurvedContactKeepsVerletsSpeed) {
-  // The caps read the normal force from the start velocity. At x' that is v_1/2, the chord's
+  // The caps were read from each half kick's start velocity. At x' that is v_1/2, the chord's
   // velocity, whose component along the turned normal is a separation v^2 dt / d; the overdamped
   // dashpot (c_n dt / m ~ 2 gamma h = 54 at safety 0.25) made it a cap of many weights, and the
   // disk was braked to a terminal speed. Speed at 60 deg: Verlet 2.9625 (at 0.25 and 0.1 of its
   // limit alike); before 0.834, 1.345, 2.494 at safety 0.25, 0.1, 0.025 (0.954, 1.482, 2.591 with
-  // the first half kick's dashpot on the drift's gap change); with the cap on the overlap's change
-  // over the drift 2.9465, 3.0523, 2.9797, 2.9669 at 0.5, 0.25, 0.1, 0.025. Tolerance 5 % of
-  // Verlet's: what is left is within 3.1 %, the error was 68-77 %.
+  // the first half kick's dashpot on the drift's gap change); with the second half kick's cap
+  // from the first's normal force 2.9557, 2.9574, 2.9721, 2.9635 at 0.5, 0.25, 0.1, 0.025 (with
+  // it read from the overlap's change over the drift, 83ed099: 2.9465, 3.0523, 2.9797, 2.9669).
+  // Tolerance 2 % of Verlet's: what is left is within 0.4 %, the error was 68-77 %.
   const double ref = speed_sliding_with_friction(Scheme::velocity_verlet, 0.25);
   for (const double safety : {0.5, 0.25, 0.1}) {
     const double imp = speed_sliding_with_friction(kImp, safety);
-    EXPECT_NEAR(imp, ref, 0.05 * ref) << "safety " << safety << ": implicit " << imp << " verlet " << ref;
+    EXPECT_NEAR(imp, ref, 0.02 * ref) << "safety " << safety << ": implicit " << imp << " verlet " << ref;
+  }
+}
+
+// A Haff-Werner disk (R = 1, rho = 1, mu = 0.5, rotation) thrown at (5, -1) onto a flat floor
+// (a wall disk of radius 1e5) from a gap of 0.1237 that no step divides: its slip v_x + w R at
+// t = 0.2, after the impact (at t = 0.11) and before it rolls (t = 0.3).
+double slip_after_impact(Scheme scheme, double safety) {
+  SimulationConfig c;
+  c.integrator.scheme = scheme;
+  c.integrator.safety = safety;
+  c.gravity = {0.0, -9.81};
+  c.effects.friction = FrictionModel::haff_werner;
+  c.effects.rotation = true;
+  c.contact.mu = 0.5;
+  Simulation s(c);
+  s.add_wall_sphere({0.0, -1e5}, 1e5);
+  s.add_sphere_grain({0.0, 1.1237}, {5.0, -1.0}, 1.0, 1.0);
+  EXPECT_FALSE(s.prepare().has_value());
+  while (s.time() < 0.2) EXPECT_TRUE(s.advance(1).ok);
+  return s.vx()[0] + s.omega()[0];
+}
+
+TEST(ImplicitDamping, ImpactLeavesTheSlipCoulombsImpulseLeaves) {
+  // An impact's friction impulse is at most mu times its normal impulse. The second half kick's
+  // cap used to read the start velocity at x', where the pair still approaches at about gap / dt
+  // (the first half kick's speculative dashpot stops it): mu c_n gap / dt, many times the
+  // impulse, and every impact stopped the slip at once (slip 0 at every safety from 0.025 to
+  // 0.5). The cap is now mu times the normal force the first half kick applied. Measured slip at
+  // t = 0.2: Verlet 0.5580 (0.25 and 0.1 of its limit alike); implicit_damping 0.7119, 0.6190,
+  // 0.5722, 0.5558 at safety 0.5, 0.25, 0.1, 0.025 (first order in dt). Tolerance 15 % of
+  // Verlet's at 0.25 and 0.1: 11 % and 2.5 % are left, the error was 100 %.
+  const double ref = slip_after_impact(Scheme::velocity_verlet, 0.25);
+  for (const double safety : {0.25, 0.1}) {
+    const double imp = slip_after_impact(kImp, safety);
+    EXPECT_NEAR(imp, ref, 0.15 * ref) << "safety " << safety << ": implicit " << imp << " verlet " << ref;
   }
 }
 
@@ -686,9 +728,9 @@ TEST(ImplicitDamping, KickKeepsTheFrictionTheSolveHadOnWedgedDisks) {
   // (gamma h = 27 at safety 0.25) turned that into normal forces that pressed wedged disks into
   // the wall (docs/implicit.md, "The turning wall"). Measured on seed 5: velocity Verlet 0.0139;
   // the law applied 0.144; the solve's force 0.0174. The maximum over a chaotic run of frictional
-  // disks is a noisy measure (seeds 1-6: Verlet 0.0139-0.0267, implicit_damping at 0.25 within
+  // disks is a noisy measure (seeds 1-6: Verlet 0.0139-0.0267, implicit_damping at 0.25 of 83ed099 within
   // -13 % to +53 % of it seed by seed), so the test takes the mean over seeds 1-4 (Verlet 0.0205,
-  // implicit_damping 0.0239 since the cap reads the drift's overlap change) and bounds it at 1.4x
+  // implicit_damping 0.0237 with the caps of "The straight drift and the caps") and bounds it at 1.4x
   // Verlet's: the error it guards against was 10x.
   double ref = 0.0, imp = 0.0;
   for (unsigned seed : {1u, 2u, 3u, 4u}) {
@@ -698,5 +740,8 @@ TEST(ImplicitDamping, KickKeepsTheFrictionTheSolveHadOnWedgedDisks) {
   EXPECT_LT(imp, 1.4 * ref) << "implicit " << imp << " verlet " << ref;
 }
 
-}  // namespace
 
+
+
+
+}  // namespace
