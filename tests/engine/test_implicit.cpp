@@ -563,14 +563,19 @@ TEST(ImplicitDamping, TurningWallCarriesADiskAtVelocityVerletsOverlap) {
   EXPECT_NEAR(imp, ref, 0.1 * ref) << "implicit " << imp << " verlet " << ref;
 }
 
-// A frictionless unit disk (R = 1, rho = 1, the paper's material) sliding from rest at 30 deg
-// off the top of a fixed wall disk of R = 1 under g = 9.81; its overlap as it passes `at_deg`
-// (it leaves the wall near 54.7 deg, where cos = 2/3 cos 30).
-double overlap_sliding_over_a_disk(Scheme scheme, double safety, double at_deg) {
+// A unit disk (R = 1, rho = 1, the paper's material, no rotation) sliding from rest at 30 deg off
+// the top of a fixed wall disk of R = 1 under g = 9.81, frictionless or with Haff-Werner friction
+// (mu = 0.5); its overlap and speed as it passes `at_deg` (frictionless it leaves the wall near
+// 54.7 deg, where cos = 2/3 cos 30).
+struct Slide {
+  double overlap, speed;
+};
+Slide sliding_over_a_disk(Scheme scheme, double safety, double at_deg, bool friction) {
   SimulationConfig c;
   c.integrator.scheme = scheme;
   c.integrator.safety = safety;
   c.gravity = {0.0, -9.81};
+  if (friction) c.effects.friction = FrictionModel::haff_werner, c.contact.mu = 0.5;
   Simulation s(c);
   s.add_wall_sphere({0.0, 0.0}, 1.0);
   const double th0 = std::numbers::pi / 6.0;
@@ -578,8 +583,8 @@ double overlap_sliding_over_a_disk(Scheme scheme, double safety, double at_deg) 
   s.add_sphere_grain({d0 * std::sin(th0), d0 * std::cos(th0)}, {0.0, 0.0}, 1.0, 1.0);
   EXPECT_FALSE(s.prepare().has_value());
   const double at = at_deg * std::numbers::pi / 180.0;
-  while (std::atan2(s.x()[0], s.y()[0]) < at && s.time() < 10.0) EXPECT_TRUE(s.advance(1).ok);
-  return 2.0 - std::hypot(s.x()[0], s.y()[0]);
+  while (std::atan2(s.x()[0], s.y()[0]) < at && s.time() < 20.0) EXPECT_TRUE(s.advance(1).ok);
+  return {2.0 - std::hypot(s.x()[0], s.y()[0]), std::hypot(s.vx()[0], s.vy()[0])};
 }
 
 TEST(ImplicitDamping, DiskSlidingOverACurvedContactKeepsVerletsOverlap) {
@@ -592,32 +597,13 @@ TEST(ImplicitDamping, DiskSlidingOverACurvedContactKeepsVerletsOverlap) {
   // contact's geometry, not its impulse). Tolerance 10 % of Verlet's: what is left is 1-6 %,
   // first order in dt; the old error was 55-125 %.
   for (const double at : {46.0, 50.0}) {
-    const double ref = overlap_sliding_over_a_disk(Scheme::velocity_verlet, 0.25, at);
+    const double ref = sliding_over_a_disk(Scheme::velocity_verlet, 0.25, at, false).overlap;
     for (const double safety : {0.25, 0.5}) {
-      const double imp = overlap_sliding_over_a_disk(kImp, safety, at);
+      const double imp = sliding_over_a_disk(kImp, safety, at, false).overlap;
       EXPECT_NEAR(imp, ref, 0.1 * ref) << "at " << at << " deg, safety " << safety << ": implicit " << imp
                                        << " verlet " << ref;
     }
   }
-}
-
-// The same disk with Haff-Werner friction (mu = 0.5, no rotation): its speed as it passes 60 deg.
-double speed_sliding_with_friction(Scheme scheme, double safety) {
-  SimulationConfig c;
-  c.integrator.scheme = scheme;
-  c.integrator.safety = safety;
-  c.gravity = {0.0, -9.81};
-  c.effects.friction = FrictionModel::haff_werner;
-  c.contact.mu = 0.5;
-  Simulation s(c);
-  s.add_wall_sphere({0.0, 0.0}, 1.0);
-  const double th0 = std::numbers::pi / 6.0;
-  const double d0 = 2.0 - std::numbers::pi * 9.81 * std::cos(th0) / c.contact.Y;
-  s.add_sphere_grain({d0 * std::sin(th0), d0 * std::cos(th0)}, {0.0, 0.0}, 1.0, 1.0);
-  EXPECT_FALSE(s.prepare().has_value());
-  const double at = std::numbers::pi / 3.0;
-  while (std::atan2(s.x()[0], s.y()[0]) < at && s.time() < 20.0) EXPECT_TRUE(s.advance(1).ok);
-  return std::hypot(s.vx()[0], s.vy()[0]);
 }
 
 TEST(ImplicitDamping, DiskSlidingWithFrictionOverACurvedContactKeepsVerletsSpeed) {
@@ -630,9 +616,9 @@ TEST(ImplicitDamping, DiskSlidingWithFrictionOverACurvedContactKeepsVerletsSpeed
   // from the first's normal force 2.9557, 2.9574, 2.9721, 2.9635 at 0.5, 0.25, 0.1, 0.025 (with
   // it read from the overlap's change over the drift, 83ed099: 2.9465, 3.0523, 2.9797, 2.9669).
   // Tolerance 2 % of Verlet's: what is left is within 0.4 %, the error was 68-77 %.
-  const double ref = speed_sliding_with_friction(Scheme::velocity_verlet, 0.25);
+  const double ref = sliding_over_a_disk(Scheme::velocity_verlet, 0.25, 60.0, true).speed;
   for (const double safety : {0.5, 0.25, 0.1}) {
-    const double imp = speed_sliding_with_friction(kImp, safety);
+    const double imp = sliding_over_a_disk(kImp, safety, 60.0, true).speed;
     EXPECT_NEAR(imp, ref, 0.02 * ref) << "safety " << safety << ": implicit " << imp << " verlet " << ref;
   }
 }
