@@ -44,7 +44,7 @@ int usage(FILE* out) {
                "             the runs done and says which parts are partial (exit status 3); rerun to go on\n"
                "  --report-only  write the report from DIR/runs/ and start no run (missing runs are listed as\n"
                "             for a budget, exit status 3)\n"
-               "  --checkpoint-minutes M  local runs: every run in progress writes its checkpoint to\n"
+               "  --checkpoint-minutes M  local runs (refused with --url): every run in progress writes its checkpoint to\n"
                "             DIR/runs/<key>.partial every M minutes of wall time (default 5; 0: none), and a later\n"
                "             reproduce with the same --out resumes it from there (\"resumed <key> at t = ...\"), so a\n"
                "             run longer than a session finishes over several; a partial that does not match (other\n"
@@ -57,6 +57,7 @@ int usage(FILE* out) {
 int cmd_reproduce(int argc, char** argv) {
   studies::ReproduceOptions o;
   std::string url, token = std::getenv("GRANULARD_TOKEN") ? std::getenv("GRANULARD_TOKEN") : "";
+  bool checkpoint_given = false;
   for (int i = 1; i < argc; ++i) {
     const std::string_view a = argv[i];
     auto value = [&](const char* name) -> const char* {
@@ -91,6 +92,7 @@ int cmd_reproduce(int argc, char** argv) {
         return 2;
       }
       o.checkpoint_minutes = m;
+      checkpoint_given = true;
     } else if (a == "--preset" || a == "--seeds" || a == "--out" || a == "--workers" || a == "--only" ||
                a == "--url" || a == "--token") {
       const char* v = value(argv[i]);
@@ -128,6 +130,13 @@ int cmd_reproduce(int argc, char** argv) {
   }
   if (o.out_dir.empty()) o.out_dir = ".";
   if (!url.empty()) {
+    // The daemon checkpoints the runs it holds itself (and resumes them after a restart); a
+    // period asked here would be silently ignored.
+    if (checkpoint_given) {
+      std::fprintf(stderr, "granulard reproduce: --checkpoint-minutes is for local runs; with --url the daemon "
+                           "checkpoints its runs itself (serve --checkpoint-seconds)\n");
+      return 2;
+    }
     if (url.rfind("http://", 0) != 0) {  // httplib is built without TLS here
       std::fprintf(stderr, "granulard reproduce: --url must start with http://, got '%s'\n", url.c_str());
       return 2;

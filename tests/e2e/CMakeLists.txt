@@ -18,5 +18,10 @@ add_test(NAME e2e_readme_walkthrough
   COMMAND ${BASH_PROGRAM} ${CMAKE_CURRENT_SOURCE_DIR}/readme_walkthrough.sh
           $<TARGET_FILE:granulard> ${PROJECT_SOURCE_DIR})
 
-set_tests_properties(e2e_shellcheck e2e_clients_offline PROPERTIES LABELS e2e TIMEOUT 60)
+# reproduce's command line: an option that would be ignored is refused (2), naming it.
+add_test(NAME e2e_reproduce_cli
+  COMMAND ${BASH_PROGRAM} -c "out=$(\"$0\" reproduce --preset smoke --url http://127.0.0.1:9 --checkpoint-minutes 1 --out \"$1\" 2>&1); s=$?; echo \"$out\"; [ $s -eq 2 ] && grep -q -- '--checkpoint-minutes is for local runs' <<< \"$out\""
+          $<TARGET_FILE:granulard> ${CMAKE_CURRENT_BINARY_DIR}/reproduce_cli_out)
+
+set_tests_properties(e2e_shellcheck e2e_clients_offline e2e_reproduce_cli PROPERTIES LABELS e2e TIMEOUT 60)
 set_tests_properties(e2e_readme_walkthrough PROPERTIES LABELS e2e TIMEOUT 90)
