@@ -9,8 +9,9 @@
 // Undamped it is velocity Verlet exactly; overdamped its end velocity is the creep velocity
 // F_el/C (an explicit last half kick would leave h F_el/m in it). The kick applies the solved
 // forces pairwise, so momentum is conserved to round-off however far the solve converged;
-// v_1/2 = v* when it converged. Haff-Werner's cap is fixed for the half kick from the normal
-// force at its start velocity, so v* minimises a convex function (implicit_coulomb.hpp: secant
+// v_1/2 = v* when it converged. Haff-Werner's cap is fixed for the half kick before its solve
+// (the first from the law at its start velocity, the second from the first's normal force), so
+// v* minimises a convex function (implicit_coulomb.hpp: secant
 // steps with a line search, at most kMaxOuter a half kick) and the kick applies the law at v*
 // with that cap: |F_t| <= cap by construction. Dissipation is
 // booked as the work of the damping forces on each half kick's mean velocity. Every loop runs
@@ -37,13 +38,15 @@ namespace {
 using namespace implicit;
 
 // n . v minus the rate of change of the distance d = |e| over a straight drift of dt at the
-// relative velocity v: (n . v (d' - d) - dt v^2) / (d + d'), d' = |e + dt v|, written without
-// the cancellation of d' - d (about -dt v_t^2 / (2 d)); it is zero for a head-on approach.
+// relative velocity v, d' = |e + dt v|: (n . v (d' - d) - dt v^2) / (d + d'), about
+// -dt v_t^2 / (2 d), with d' - d (about dt v_n + dt^2 v_t^2 / (2 d)) written without its
+// cancellation; zero to round-off for a head-on approach.
 inline double drift_gap_rate(double ex, double ey, double d, double vx, double vy, double dt) {
   const double ev = ex * vx + ey * vy, v2 = vx * vx + vy * vy;
   const double fx = ex + dt * vx, fy = ey + dt * vy, d1 = std::sqrt(fx * fx + fy * fy);
   const double grow = dt * (2.0 * ev + dt * v2) / (d + d1);  // d' - d
-  return (ev / d * grow - dt * v2) / (d + d1);
+  const double vn = d > 0.0 ? ev / d : 0.0;                  // coincident centres: no NaN here
+  return (vn * grow - dt * v2) / (d + d1);
 }
 
 // The solver work of a step's two half kicks.
@@ -77,7 +80,7 @@ void half_kick(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw, boo
     if constexpr (kRot) m.su[i] = last ? 2.0 * u - m.ou[i] : u, m.ou[i] = u;
   }
   const std::size_t P = s.nl.size();
-  for (auto* v : {&m.nx, &m.ny, &m.cn, &m.ct, &m.ct0, &m.fel, &m.wn, &m.wt, &m.fdx, &m.fdy}) v->resize(P);
+  for (auto* v : {&m.nx, &m.ny, &m.cn, &m.ct, &m.ct0, &m.fel, &m.wn, &m.wb, &m.wt, &m.fdx, &m.fdy}) v->resize(P);
   m.wc.resize(kFric ? P : 0);
   m.spec.resize(P);
   m.gap.resize(last ? 0 : P);
@@ -145,6 +148,7 @@ void half_kick(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw, boo
         // too, not v . n at x: two spheres sliding or rolling past each other (or one along a
         // fixed wall) drift apart by v_t^2 dt^2 / (2 d) a step, which the overdamped dashpot
         // turned into a pull gamma m_eff v_t^2 dt / (2 d) (docs/implicit.md, "The straight drift").
+        m.wb[k] = m.wn[k];
         if (touch && !last && !(wall && mov && w.wmotion[wi] >= 0)) {
           const double vx = ps.vx[i] - (wall ? (mov ? w.wvx[wi] : 0.0) : ps.vx[j]);
           const double vy = ps.vy[i] - (wall ? (mov ? w.wvy[wi] : 0.0) : ps.vy[j]);
@@ -330,8 +334,11 @@ void half_kick(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw, boo
         rel<kRot>(c, m, i, k, m.ox.data(), m.oy.data(), m.ou.data(), rn0, rt0);
         rel<kRot>(c, m, i, k, VX, VY, mu_new.data(), rn1, rt1);
         const double ft = kFric ? m.fdt[k] : 0.0;
-        diss -= h * (m.fdx[k] * (0.5 * (rn0 + rn1) - m.wn[k]) + ft * (0.5 * (rt0 + rt1) - m.wt[k]));
-        if (k >= c.rw[i]) work += h * ((m.fdx[k] + m.fel[k]) * m.wn[k] + ft * m.wt[k]);
+        // Against the wall's own normal velocity (m.wb), not the solve's target m.wn: the drift's
+        // gap rate is no body's velocity, and booked it made a fixed wall do work and a pair
+        // orbiting in contact dissipate.
+        diss -= h * (m.fdx[k] * (0.5 * (rn0 + rn1) - m.wb[k]) + ft * (0.5 * (rt0 + rt1) - m.wt[k]));
+        if (k >= c.rw[i]) work += h * ((m.fdx[k] + m.fel[k]) * m.wb[k] + ft * m.wt[k]);
       }
     if (springs)
       block_springs(c, b, [&](std::size_t, int, std::size_t e, std::uint32_t ia, std::uint32_t ib) {

@@ -106,6 +106,7 @@ class SimulationImpl {
   // ---- implicit_damping (implicit_step.cpp): scratch per listed pair, per sphere, per spring ----
   struct ImplicitScratch {
     std::vector<double> nx, ny, cn, ct, ctn, ct0, fel, wn, wt, fdx, fdy, fdt, gap, cspec;  // per pair slot
+    std::vector<double> wb;   // per pair slot: m.wn before the drift's gap rate (the books' wall velocity)
     std::vector<double> wc;   // per pair slot: the wall's normal velocity the first half kick's cap reads
     std::vector<double> fn1;  // per pair slot: the normal force the first half kick applied (the second's cap)
     std::vector<std::uint32_t> rs1, pj1;  // the first half kick's list rows, where the drift rebuilds it

@@ -180,6 +180,46 @@ TEST(ImplicitDamping, EnergyBooksCloseOnADampedCollisionalScene) {
   }
 }
 
+TEST(ImplicitDamping, EnergyBooksCloseWhereContactsSlideAndOrbit) {
+  // The first half kick's dashpot acts on the drift's gap change, a target that is no body's
+  // velocity: booked against it, a fixed wall did work and a frictionless pair orbiting in
+  // contact dissipated. Measured before the books used the wall's own normal velocity: the disk
+  // sliding over a fixed disk from 30 to 45 deg (sliding_over_a_disk's scene) wall_work -0.0121,
+  // residual 8.9e-4 of the energy moved; two disks orbiting in contact (no gravity, 1 T)
+  // dissipated 0.130, residual 7.8e-3 of the energy moved. After: wall_work 0, residuals 1.5e-5
+  // and 4.3e-6 (dissipated 5.7e-4 and 0.030). Bounds: no work by a fixed wall at all, and
+  // residuals below 2e-4 of the energy moved: no contact opens or closes here, so the midpoint
+  // rule's onset error (EnergyBooksCloseOnADampedCollisionalScene) is absent.
+  {
+    SimulationConfig c;
+    c.integrator.scheme = kImp;
+    c.integrator.safety = 0.25;
+    c.gravity = {0.0, -9.81};
+    Simulation s(c);
+    s.add_wall_sphere({0.0, 0.0}, 1.0);
+    const double th0 = std::numbers::pi / 6.0, d0 = 2.0 - std::numbers::pi * 9.81 * std::cos(th0) / c.contact.Y;
+    s.add_sphere_grain({d0 * std::sin(th0), d0 * std::cos(th0)}, {0.0, 0.0}, 1.0, 1.0);
+    ASSERT_FALSE(s.prepare().has_value());
+    while (std::atan2(s.x()[0], s.y()[0]) < std::numbers::pi / 4.0 && s.time() < 10.0) ASSERT_TRUE(s.advance(1).ok);
+    const EnergyLedger e = s.energy();
+    EXPECT_EQ(e.wall_work, 0.0) << "a fixed wall does no work";
+    EXPECT_LT(std::abs(e.residual), 2e-4 * e.moved) << "residual " << e.residual << " moved " << e.moved;
+  }
+  {
+    SimulationConfig c;
+    c.integrator.scheme = kImp;
+    c.gravity = {0.0, 0.0};
+    Simulation s(c);
+    s.add_sphere_grain({-0.999, 0.0}, {0.0, 2.0}, 1.0, 1.0);
+    s.add_sphere_grain({0.999, 0.0}, {0.0, -2.0}, 1.0, 1.0);
+    ASSERT_FALSE(s.prepare().has_value());
+    ASSERT_TRUE(s.advance(static_cast<std::uint64_t>(1.0 / s.dt())).ok);
+    const EnergyLedger e = s.energy();
+    EXPECT_LT(std::abs(e.residual), 2e-4 * e.moved) << "residual " << e.residual << " moved " << e.moved
+                                                    << " dissipated " << e.dissipated;
+  }
+}
+
 // A pyramid of equal disks (the paper's overdamped material) set down at zero overlap in the
 // hollows of a floor of wall disks of the same size, each disk on two below (rows of 12, 11,
 // ..., 5), neighbours in a row 2 % of a diameter apart: the pyramid creeps down to its static
@@ -245,6 +285,8 @@ TEST(ImplicitDamping, SolverToleranceBoundsTheDriftItAllows) {
     // 14753 CG iterations at 1e-3, 3087 at 1e-4, 8701 at 0; docs/implicit.md, "The caps").
     if (fr == FrictionModel::none) {
       EXPECT_LT(2 * its_loose, its_tight) << friction_name(fr);
+    } else {
+      EXPECT_LT(its_loose, 2 * its_tight) << friction_name(fr);  // measured 13022 against 7725: held to it
     }
     std::printf("%.*s, solver_tolerance %g: RMS distance %.3e L (bound %.3e), CG iterations %llu against %llu\n",
                 static_cast<int>(friction_name(fr).size()), friction_name(fr).data(), kTol, rms, bound, static_cast<unsigned long long>(its_loose),
@@ -725,9 +767,5 @@ TEST(ImplicitDamping, KickKeepsTheFrictionTheSolveHadOnWedgedDisks) {
   }
   EXPECT_LT(imp, 1.4 * ref) << "implicit " << imp << " verlet " << ref;
 }
-
-
-
-
 
 }  // namespace
