@@ -67,7 +67,7 @@ inline double capped_friction(double ct0, double cap, double s) { return std::cl
 template <bool kRot>
 double set_friction(const Ctx& c) {
   auto& m = c.s.imp;
-  blocks(c, [&](std::size_t b) {
+  return sum_blocks(c, [&](std::size_t b) {
     double changed = 0.0;
     for (std::uint32_t i = c.first(b); i < c.last(b); ++i)
       for (std::uint32_t k = c.rs[i]; k < c.rs[i + 1]; ++k) {
@@ -80,9 +80,8 @@ double set_friction(const Ctx& c) {
         const bool slide = m.ct0[k] * std::abs(sl) > m.cap[k];
         m.ct[k] = slide ? m.cap[k] / std::abs(sl) : m.ct0[k];
       }
-    m.part[b] = changed;
+    return changed;
   });
-  return ordered_sum(m.part);
 }
 
 // Every frictional contact's force fixed at the law's at the iterate m.s* (ct = 0, fts = the
@@ -119,10 +118,8 @@ double line_search(const Ctx& c, double dt_full) {
   std::vector<double>& rn0 = m.fdx;
   std::vector<double>& dn = m.fdy;
   std::vector<double>& rt0 = m.fdt;
-  std::vector<double>& dtn = m.ctn;
-  dtn.resize(rn0.size());
-  blocks(c, [&](std::size_t b) {
-    double lin = 0.0, quad = 0.0;
+  std::vector<double>& dtn = m.ctn;  // sized with the slots, before the half kick's team
+  const Sums2 lq = sum_blocks2(c, [&](std::size_t b, double& lin, double& quad) {
     for (std::uint32_t i = c.first(b); i < c.last(b); ++i) {
       const double mi = ps.m[i];
       m.px[i] = m.sx[i] - m.vpx[i];
@@ -135,10 +132,8 @@ double line_search(const Ctx& c, double dt_full) {
         quad += 0.5 * mi * m.pu[i] * m.pu[i];
       }
     }
-    m.part[b] = lin;
-    m.part_weight[b] = quad;
   });
-  const double lin = ordered_sum(m.part), quad = ordered_sum(m.part_weight);
+  const double lin = lq.a, quad = lq.w;
   blocks(c, [&](std::size_t b) {
     for (std::uint32_t i = c.first(b); i < c.last(b); ++i)
       for (std::uint32_t k = c.rs[i]; k < c.rs[i + 1]; ++k) {
@@ -147,7 +142,7 @@ double line_search(const Ctx& c, double dt_full) {
       }
   });
   auto slope = [&](double a) {
-    blocks(c, [&](std::size_t b) {
+    const double work = sum_blocks(c, [&](std::size_t b) {
       double w = 0.0;  // sum over the pair forces and springs of (J d) . f at vp + a d
       for (std::uint32_t i = c.first(b); i < c.last(b); ++i)
         for (std::uint32_t k = c.rs[i]; k < c.rs[i + 1]; ++k) {
@@ -164,9 +159,9 @@ double line_search(const Ctx& c, double dt_full) {
           const double ds = (m.px[ia] - m.px[ib]) * m.snx[e] + (m.py[ia] - m.py[ib]) * m.sny[e];
           w += ds * (m.sfel[e] - m.sc[e] * (r0 + a * ds));
         });
-      m.part[b] = w;
+      return w;
     });
-    return lin + a * quad - h * ordered_sum(m.part);
+    return lin + a * quad - h * work;
   };
   double a = 1.0;
   const double g0 = slope(0.0);

@@ -3,6 +3,8 @@
 // blocks of grains with ordered sums (results independent of the thread count).
 #pragma once
 
+#include <omp.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -38,6 +40,8 @@ struct Ctx {
   const GrainInfo* GR;
   const std::uint32_t *rs, *rw, *pj, *cs, *ce;
   std::uint32_t N;
+  int t = 0, nt = 1;  // this thread of the half kick's team and the team's size (team())
+  mutable unsigned sums = 0;  // reductions done so far: which of the two sum buffers is next
   // Sphere range of block b.
   std::uint32_t first(std::size_t b) const { return GR[b * kBlock].first_sphere; }
   std::uint32_t last(std::size_t b) const {
@@ -46,25 +50,65 @@ struct Ctx {
   }
 };
 
-// Calls f(b) for every block, on T threads; each block's work is the same on any thread.
-// One thread works without a region: a region of one still ends in libgomp's futex barrier
-// (team.hpp), and this runs several times per CG iteration.
+// A half kick runs as one team (SPMD): every thread runs all of its code, each block loop
+// gives each thread its static share of the blocks and ends in a barrier, and every thread
+// computes each sum itself in block order, so all follow the same control flow. One region a
+// half kick: a region per block loop (about 80 a step on fig. 2's drum) made two threads 1.16x
+// one. One thread works without a region: a region of one still ends in libgomp's futex
+// barrier (team.hpp). f(c) gets the thread's own copy of c.
 template <class F>
-void blocks(const Ctx& c, F&& f) {
-  const auto NB = static_cast<std::int64_t>(c.NB);
-  if (c.T <= 1) {
-    for (std::int64_t b = 0; b < NB; ++b) f(static_cast<std::size_t>(b));
+void team(const Ctx& c0, F&& f) {
+  if (c0.T <= 1) {
+    Ctx c = c0;
+    f(c);
     return;
   }
-#pragma omp parallel for num_threads(c.T) schedule(static)
-  for (std::int64_t b = 0; b < NB; ++b) f(static_cast<std::size_t>(b));
+#pragma omp parallel num_threads(c0.T)
+  {
+    Ctx c = c0;
+    c.t = omp_get_thread_num();
+    c.nt = omp_get_num_threads();
+    f(c);
+  }
 }
 
-// Sum of the per-block partials in block order.
-inline double ordered_sum(const std::vector<double>& part) {
-  double t = 0.0;
-  for (double v : part) t += v;
+// Calls f(b) for this thread's blocks (contiguous, as a static schedule), then waits for the
+// team: what any thread wrote in the loop is visible to all after it.
+template <class F>
+void blocks(const Ctx& c, F&& f) {
+  const std::size_t per = (c.NB + static_cast<std::size_t>(c.nt) - 1) / static_cast<std::size_t>(c.nt);
+  const std::size_t b0 = std::min(c.NB, per * static_cast<std::size_t>(c.t)), b1 = std::min(c.NB, b0 + per);
+  for (std::size_t b = b0; b < b1; ++b) f(b);
+  if (c.nt > 1) {
+#pragma omp barrier
+  }
+}
+
+// Sums over the blocks of the two values f(b, a, w) sets (both start at 0), in block order: the
+// same bits on every thread and for any team size. Two buffers taken in turn: a thread that
+// writes one again has passed the barrier of the sum between, which every thread reaches only
+// after reading this one.
+struct Sums2 {
+  double a = 0.0, w = 0.0;
+};
+template <class F>
+Sums2 sum_blocks2(const Ctx& c, F&& f) {
+  auto& buf = c.s.imp.part[c.sums++ & 1u];
+  blocks(c, [&](std::size_t b) {
+    double a = 0.0, w = 0.0;
+    f(b, a, w);
+    buf[2 * b] = a;
+    buf[2 * b + 1] = w;
+  });
+  Sums2 t;
+  for (std::size_t b = 0; b < c.NB; ++b) t.a += buf[2 * b], t.w += buf[2 * b + 1];
   return t;
+}
+
+// The sum over the blocks of f(b), in block order (sum_blocks2).
+template <class F>
+double sum_blocks(const Ctx& c, F&& f) {
+  return sum_blocks2(c, [&](std::size_t b, double& a, double&) { a = f(b); }).a;
 }
 
 // Calls f(q, sp, e, ia, ib) for the springs of the composite grains of block b: grain q, spring
@@ -133,7 +177,7 @@ double apply(const Ctx& c, const double* PX, const double* PY, const double* PU,
     fn = -m.cn[k] * rn;
     ft = kFric ? -m.ct[k] * rt : 0.0;
   });
-  blocks(c, [&](std::size_t b) {
+  return sum_blocks(c, [&](std::size_t b) {
     double pq = 0.0;
     const std::size_t g1 = std::min(c.G, (b + 1) * kBlock);
     for (std::size_t q = b * kBlock; q < g1; ++q) {
@@ -164,9 +208,8 @@ double apply(const Ctx& c, const double* PX, const double* PY, const double* PU,
         }
       }
     }
-    m.part[b] = pq;
+    return pq;
   });
-  return ordered_sum(m.part);
 }
 
 // Conjugate gradients with the grain-block preconditioner from the current m.s{x,y,u}; returns
@@ -345,7 +388,7 @@ template <bool kRot>
 double precondition(const Ctx& c) {
   constexpr int nd = kRot ? 3 : 2;
   auto& m = c.s.imp;
-  blocks(c, [&](std::size_t b) {
+  return sum_blocks(c, [&](std::size_t b) {
     double acc = 0.0;
     const std::size_t g1 = std::min(c.G, (b + 1) * kBlock);
     for (std::size_t q = b * kBlock; q < g1; ++q) {
@@ -371,9 +414,8 @@ double precondition(const Ctx& c) {
         if constexpr (kRot) m.zu[f + a] = z[a * nd + 2];
       }
     }
-    m.part[b] = acc;
+    return acc;
   });
-  return ordered_sum(m.part);
 }
 
 // Right-hand side b = M v + dt (F_el + M g + the walls' constant damping parts) and the grain
@@ -396,8 +438,7 @@ Norms assemble(const Ctx& c, bool factor) {
     fn = m.fel[k] + m.cn[k] * m.wn[k];
     ft = kFric ? m.ct[k] * m.wt[k] + m.fts[k] : 0.0;
   });
-  blocks(c, [&](std::size_t b) {
-    double floor = 0.0, weight = 0.0;
+  const Sums2 t = sum_blocks2(c, [&](std::size_t b, double& floor, double& weight) {
     const std::size_t g1 = std::min(c.G, (b + 1) * kBlock);
     for (std::size_t q = b * kBlock; q < g1; ++q) {
       double Fx[5], Fy[5], Tq[5], Dx[5] = {0, 0, 0, 0, 0}, Dy[5] = {0, 0, 0, 0, 0}, Du[5] = {0, 0, 0, 0, 0};
@@ -445,10 +486,8 @@ Norms assemble(const Ctx& c, bool factor) {
       }
       if (factor) grain_block<kFric, kRot>(c, q, m.binv.data() + m.boff[q]);
     }
-    m.part[b] = floor;
-    m.part_weight[b] = weight;
   });
-  return {ordered_sum(m.part), weigh ? ordered_sum(m.part_weight) : 0.0};
+  return {t.a, weigh ? t.w : 0.0};
 }
 
 }  // namespace granular::engine::implicit

@@ -68,17 +68,6 @@ void half_kick(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw, boo
   const auto N = static_cast<std::uint32_t>(s.n());
   const std::size_t G = ps.grains.size();
   const int T = s.n() > 2000 ? std::max(1, s.threads()) : 1;
-  // The old velocities, kept for the kick and the books. The first half kick's solve starts from
-  // them; the second from v_1/2 plus the first half kick's change (m.o* still hold the step's
-  // v): the acceleration at x' is the one at x to first order, so that is v' to O(dt^2).
-  for (std::uint32_t i = 0; i < N; ++i) {
-    const double u = kRot ? ps.r[i] * ps.om[i] : 0.0;
-    m.sx[i] = last ? 2.0 * ps.vx[i] - m.ox[i] : ps.vx[i];
-    m.sy[i] = last ? 2.0 * ps.vy[i] - m.oy[i] : ps.vy[i];
-    m.ox[i] = ps.vx[i];
-    m.oy[i] = ps.vy[i];
-    if constexpr (kRot) m.su[i] = last ? 2.0 * u - m.ou[i] : u, m.ou[i] = u;
-  }
   const std::size_t P = s.nl.size();
   for (auto* v : {&m.nx, &m.ny, &m.cn, &m.ct, &m.ct0, &m.fel, &m.wn, &m.wb, &m.wt, &m.fdx, &m.fdy}) v->resize(P);
   m.wc.resize(kFric ? P : 0);
@@ -89,10 +78,15 @@ void half_kick(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw, boo
   const bool springs = s.cfg.effects.springs;
   for (auto* v : {&m.snx, &m.sny, &m.sc, &m.sfel}) v->resize(springs ? 8 * G : 0);
   const std::size_t NB = (G + kBlock - 1) / kBlock;
-  m.part.resize(NB);
-  m.part_weight.resize(NB);
-  const Ctx c{s, G, NB, T, h, ps.grains.data(), s.nl.row_start.data(), s.nl.row_wall.data(), s.nl.partner.data(),
-              s.nl.col_start.data(), s.nl.col_entry.data(), N};
+  for (auto& v : m.part) v.resize(2 * NB);
+  if constexpr (kFric) {
+    for (auto* v : {&m.cap, &m.fts, &m.ctn}) v->resize(P);
+    for (auto* v : {&m.vpx, &m.vpy}) v->resize(N);
+    m.vpu.resize(kRot ? N : 0);
+    if (!last) m.fn1.resize(P);
+  }
+  const Ctx c0{s, G, NB, T, h, ps.grains.data(), s.nl.row_start.data(), s.nl.row_wall.data(), s.nl.partner.data(),
+               s.nl.col_start.data(), s.nl.col_entry.data(), N};
 
   // ---- geometry and coefficients at x (and, in the last half kick, the step's diagnostics) ----
   const Walls& w = s.walls;
@@ -110,244 +104,264 @@ void half_kick(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw, boo
     const double phi = w.motion_phi[q] + w.motions[q].omega * s.dt_;
     turn[q] = {std::cos(phi), std::sin(phi)};
   }
-  blocks(c, [&](std::size_t b) {
-    RowSums acc;
-    for (std::uint32_t i = c.first(b); i < c.last(b); ++i)
-      for (std::uint32_t k = c.rs[i]; k < c.rs[i + 1]; ++k) {
-        const bool wall = k >= c.rw[i];
-        const std::uint32_t j = c.pj[k], wi = j - N;
-        const double xj = wall ? w.wx[wi] : ps.x[j], yj = wall ? w.wy[wi] : ps.y[j];
-        const double rsum = ps.r[i] + (wall ? w.wr[wi] : ps.r[j]);
-        const double ex = ps.x[i] - xj, ey = ps.y[i] - yj, d2 = ex * ex + ey * ey;
-        const bool touch = d2 < rsum * rsum;
-        const double d = std::sqrt(d2), inv_d = d * (1.0 / std::max(d2, 1e-300));
-        const double nx = ex * inv_d, ny = ey * inv_d, xi = rsum - d, meff = s.pair_meff[k];
-        const bool other = wall || ps.grain_index[j] != ps.grain_index[i];
-        m.nx[k] = nx;
-        m.ny[k] = ny;
-        m.fel[k] = touch ? nrm.force(xi, 0.0, meff) : 0.0;
-        m.cn[k] = touch ? nrm.damping(xi, meff) : 0.0;
-        m.ct[k] = m.ct0[k] = touch && other && kFric ? hw.gamma_s * meff : 0.0;
-        m.wn[k] = m.wt[k] = 0.0;
-        if (wall && mov) {
-          m.wn[k] = w.wvx[wi] * nx + w.wvy[wi] * ny;
-          if (ahead && w.wmotion[wi] >= 0) {
-            // (xi(t + dt) - xi(t)) / dt = -(n . v* - wn) to first order in v* - v, with
-            // wn = n . v + (d - |x + dt v - x_w(t + dt)|) / dt.
-            const auto q = static_cast<std::size_t>(w.wmotion[wi]);
-            const WallMotion& mo = w.motions[q];
-            const double ox = w.wx0[wi] - mo.centre.x, oy = w.wy0[wi] - mo.centre.y;
-            const double x1 = mo.centre.x + turn[q][0] * ox - turn[q][1] * oy;
-            const double y1 = mo.centre.y + turn[q][1] * ox + turn[q][0] * oy;
-            const double px = ps.x[i] + s.dt_ * ps.vx[i] - x1, py = ps.y[i] + s.dt_ * ps.vy[i] - y1;
-            m.wn[k] = ps.vx[i] * nx + ps.vy[i] * ny + (d - std::sqrt(px * px + py * py)) / s.dt_;
-          }
-          m.wt[k] = touch ? -w.wvx[wi] * ny + w.wvy[wi] * nx + w.wspin[wi] * w.wr[wi] : 0.0;
-        }
-        // Every other contact's first half kick damps the gap's change over the straight drift
-        // too, not v . n at x: two spheres sliding or rolling past each other (or one along a
-        // fixed wall) drift apart by v_t^2 dt^2 / (2 d) a step, which the overdamped dashpot
-        // turned into a pull gamma m_eff v_t^2 dt / (2 d) (docs/implicit.md, "The straight drift").
-        m.wb[k] = m.wn[k];
-        if (touch && !last && !(wall && mov && w.wmotion[wi] >= 0)) {
-          const double vx = ps.vx[i] - (wall ? (mov ? w.wvx[wi] : 0.0) : ps.vx[j]);
-          const double vy = ps.vy[i] - (wall ? (mov ? w.wvy[wi] : 0.0) : ps.vy[j]);
-          m.wn[k] += drift_gap_rate(ex, ey, d, vx, vy, s.dt_);
-        }
-        if constexpr (kFric) m.wc[k] = wall && mov ? w.wvx[wi] * nx + w.wvy[wi] * ny : 0.0;  // the cap's law (fix_caps)
-        // A pair apart at x in the first half kick: a speculative slot with its gap and its
-        // dashpot, see speculate(). The dashpot is the law's at the overlap the drift at the
-        // present velocity would reach: a damping that grows with the overlap (Hertz: sqrt(xi))
-        // has none at xi = 0.
-        m.spec[k] = !touch && !last;
-        if (!last) {
-          m.gap[k] = touch ? 0.0 : d - rsum;
-          double rn0 = 0.0, rt0;
-          if (!touch) rel<kRot>(c, m, i, k, m.ox.data(), m.oy.data(), m.ou.data(), rn0, rt0);
-          m.cspec[k] = touch ? 0.0 : nrm.damping(std::max(-(m.gap[k] + s.dt_ * (rn0 - m.wn[k])), 0.0), meff);
-        }
-        if (!touch || !last) continue;
-        acc.touching(other, xi * std::max(ps.inv_r[i], wall ? 1.0 / w.wr[wi] : ps.inv_r[j]));
-      }
-    if (springs)
-      block_springs(c, b, [&](std::size_t q, int sp, std::size_t e, std::uint32_t ia, std::uint32_t ib) {
-        const double ex = ps.x[ia] - ps.x[ib], ey = ps.y[ia] - ps.y[ib], d = std::sqrt(ex * ex + ey * ey);
-        const double inv_d = d > 0.0 ? 1.0 / d : 0.0;
-        m.snx[e] = ex * inv_d;
-        m.sny[e] = ey * inv_d;
-        m.sfel[e] = s.cfg.spring.alpha * (spring_rest_length(sp, ps.grain_L[q]) - d);
-        m.sc[e] = s.cfg.spring.gamma_sp / (ps.inv_m[ia] + ps.inv_m[ib]);
-      });
-    if (last) {
-      acc.diss = s.blocks[b].diss;
-      acc.work = s.blocks[b].work;
-      s.blocks[b] = acc;
-    }
-  });
-
-  // ---- the solve: v*, outer fixed point on the capped Haff-Werner contacts and the speculative set ----
-  // A contact that begins inside the drift would get its dashpot only at the next half kick,
-  // after the drift took it v_n dt deep; the paper's overdamped dashpot then holds that overlap
-  // for gamma m_eff / Y (several T), and friction on the excess normal force locks it in
-  // (docs/implicit.md "Contact onset"). So the first half kick puts the dashpot
-  // -c_n (v_n + gap / dt) on every pair its v* would close within the drift: the pair meets
-  // at rest relative to the dashpot, as an explicit step at small dt would have it.
-  const double dt_full = s.dt_;
-  auto speculate = [&] {
-    if (last) return 0.0;
+  const bool blocks_of_this_list = m.binv_of == s.rebuilds;  // read before the team writes binv
+  SolveTally team_tally;                                     // thread 0's, for the step's
+  team(c0, [&](const Ctx& c) {
+    // The old velocities, kept for the kick and the books. The first half kick's solve starts from
+    // them; the second from v_1/2 plus the first half kick's change (m.o* still hold the step's
+    // v): the acceleration at x' is the one at x to first order, so that is v' to O(dt^2).
     blocks(c, [&](std::size_t b) {
-      double changed = 0.0;
+      for (std::uint32_t i = c.first(b); i < c.last(b); ++i) {
+        const double u = kRot ? ps.r[i] * ps.om[i] : 0.0;
+        m.sx[i] = last ? 2.0 * ps.vx[i] - m.ox[i] : ps.vx[i];
+        m.sy[i] = last ? 2.0 * ps.vy[i] - m.oy[i] : ps.vy[i];
+        m.ox[i] = ps.vx[i];
+        m.oy[i] = ps.vy[i];
+        if constexpr (kRot) m.su[i] = last ? 2.0 * u - m.ou[i] : u, m.ou[i] = u;
+      }
+    });
+    blocks(c, [&](std::size_t b) {
+      RowSums acc;
       for (std::uint32_t i = c.first(b); i < c.last(b); ++i)
         for (std::uint32_t k = c.rs[i]; k < c.rs[i + 1]; ++k) {
-          if (!m.spec[k]) continue;
+          const bool wall = k >= c.rw[i];
+          const std::uint32_t j = c.pj[k], wi = j - N;
+          const double xj = wall ? w.wx[wi] : ps.x[j], yj = wall ? w.wy[wi] : ps.y[j];
+          const double rsum = ps.r[i] + (wall ? w.wr[wi] : ps.r[j]);
+          const double ex = ps.x[i] - xj, ey = ps.y[i] - yj, d2 = ex * ex + ey * ey;
+          const bool touch = d2 < rsum * rsum;
+          const double d = std::sqrt(d2), inv_d = d * (1.0 / std::max(d2, 1e-300));
+          const double nx = ex * inv_d, ny = ey * inv_d, xi = rsum - d, meff = s.pair_meff[k];
+          const bool other = wall || ps.grain_index[j] != ps.grain_index[i];
+          m.nx[k] = nx;
+          m.ny[k] = ny;
+          m.fel[k] = touch ? nrm.force(xi, 0.0, meff) : 0.0;
+          m.cn[k] = touch ? nrm.damping(xi, meff) : 0.0;
+          m.ct[k] = m.ct0[k] = touch && other && kFric ? hw.gamma_s * meff : 0.0;
+          m.wn[k] = m.wt[k] = 0.0;
+          if (wall && mov) {
+            m.wn[k] = w.wvx[wi] * nx + w.wvy[wi] * ny;
+            if (ahead && w.wmotion[wi] >= 0) {
+              // (xi(t + dt) - xi(t)) / dt = -(n . v* - wn) to first order in v* - v, with
+              // wn = n . v + (d - |x + dt v - x_w(t + dt)|) / dt.
+              const auto q = static_cast<std::size_t>(w.wmotion[wi]);
+              const WallMotion& mo = w.motions[q];
+              const double ox = w.wx0[wi] - mo.centre.x, oy = w.wy0[wi] - mo.centre.y;
+              const double x1 = mo.centre.x + turn[q][0] * ox - turn[q][1] * oy;
+              const double y1 = mo.centre.y + turn[q][1] * ox + turn[q][0] * oy;
+              const double px = ps.x[i] + s.dt_ * ps.vx[i] - x1, py = ps.y[i] + s.dt_ * ps.vy[i] - y1;
+              m.wn[k] = ps.vx[i] * nx + ps.vy[i] * ny + (d - std::sqrt(px * px + py * py)) / s.dt_;
+            }
+            m.wt[k] = touch ? -w.wvx[wi] * ny + w.wvy[wi] * nx + w.wspin[wi] * w.wr[wi] : 0.0;
+          }
+          // Every other contact's first half kick damps the gap's change over the straight drift
+          // too, not v . n at x: two spheres sliding or rolling past each other (or one along a
+          // fixed wall) drift apart by v_t^2 dt^2 / (2 d) a step, which the overdamped dashpot
+          // turned into a pull gamma m_eff v_t^2 dt / (2 d) (docs/implicit.md, "The straight drift").
+          m.wb[k] = m.wn[k];
+          if (touch && !last && !(wall && mov && w.wmotion[wi] >= 0)) {
+            const double vx = ps.vx[i] - (wall ? (mov ? w.wvx[wi] : 0.0) : ps.vx[j]);
+            const double vy = ps.vy[i] - (wall ? (mov ? w.wvy[wi] : 0.0) : ps.vy[j]);
+            m.wn[k] += drift_gap_rate(ex, ey, d, vx, vy, s.dt_);
+          }
+          if constexpr (kFric) m.wc[k] = wall && mov ? w.wvx[wi] * nx + w.wvy[wi] * ny : 0.0;  // the cap's law (fix_caps)
+          // A pair apart at x in the first half kick: a speculative slot with its gap and its
+          // dashpot, see speculate(). The dashpot is the law's at the overlap the drift at the
+          // present velocity would reach: a damping that grows with the overlap (Hertz: sqrt(xi))
+          // has none at xi = 0.
+          m.spec[k] = !touch && !last;
+          if (!last) {
+            m.gap[k] = touch ? 0.0 : d - rsum;
+            double rn0 = 0.0, rt0;
+            if (!touch) rel<kRot>(c, m, i, k, m.ox.data(), m.oy.data(), m.ou.data(), rn0, rt0);
+            m.cspec[k] = touch ? 0.0 : nrm.damping(std::max(-(m.gap[k] + s.dt_ * (rn0 - m.wn[k])), 0.0), meff);
+          }
+          if (!touch || !last) continue;
+          acc.touching(other, xi * std::max(ps.inv_r[i], wall ? 1.0 / w.wr[wi] : ps.inv_r[j]));
+        }
+      if (springs)
+        block_springs(c, b, [&](std::size_t q, int sp, std::size_t e, std::uint32_t ia, std::uint32_t ib) {
+          const double ex = ps.x[ia] - ps.x[ib], ey = ps.y[ia] - ps.y[ib], d = std::sqrt(ex * ex + ey * ey);
+          const double inv_d = d > 0.0 ? 1.0 / d : 0.0;
+          m.snx[e] = ex * inv_d;
+          m.sny[e] = ey * inv_d;
+          m.sfel[e] = s.cfg.spring.alpha * (spring_rest_length(sp, ps.grain_L[q]) - d);
+          m.sc[e] = s.cfg.spring.gamma_sp / (ps.inv_m[ia] + ps.inv_m[ib]);
+        });
+      if (last) {
+        acc.diss = s.blocks[b].diss;
+        acc.work = s.blocks[b].work;
+        s.blocks[b] = acc;
+      }
+    });
+
+    // ---- the solve: v*, outer fixed point on the capped Haff-Werner contacts and the speculative set ----
+    // A contact that begins inside the drift would get its dashpot only at the next half kick,
+    // after the drift took it v_n dt deep; the paper's overdamped dashpot then holds that overlap
+    // for gamma m_eff / Y (several T), and friction on the excess normal force locks it in
+    // (docs/implicit.md "Contact onset"). So the first half kick puts the dashpot
+    // -c_n (v_n + gap / dt) on every pair its v* would close within the drift: the pair meets
+    // at rest relative to the dashpot, as an explicit step at small dt would have it.
+    const double dt_full = s.dt_;
+    auto speculate = [&] {
+      if (last) return 0.0;
+      return sum_blocks(c, [&](std::size_t b) {
+        double changed = 0.0;
+        for (std::uint32_t i = c.first(b); i < c.last(b); ++i)
+          for (std::uint32_t k = c.rs[i]; k < c.rs[i + 1]; ++k) {
+            if (!m.spec[k]) continue;
+            double rn, rt;
+            rel<kRot>(c, m, i, k, m.sx.data(), m.sy.data(), m.su.data(), rn, rt);
+            const bool on = rn - m.wn[k] + m.gap[k] / dt_full < 0.0 && m.cspec[k] > 0.0;
+            if (on != (m.cn[k] > 0.0)) changed = 1.0;
+            m.cn[k] = on ? m.cspec[k] : 0.0;
+            m.fel[k] = -m.cn[k] * m.gap[k] / dt_full;
+          }
+        return changed;
+      });
+    };
+    int cg = 0, outer = 0;
+    double res = 0.0, rz_ref = 0.0;  // rz_ref: the half kick's first residual
+    bool unconverged = false;
+    speculate();
+    bool fixed = false;  // the kick applies the fixed friction m.fts (the iteration ended unsettled)
+    if constexpr (kFric) {
+      // Haff-Werner: the caps fixed from the start velocity, then the convex Phi minimised by
+      // secant (majorising) steps with an exact line search (implicit_coulomb.hpp); the grain
+      // blocks inverted for every system (the secant coefficients change the matrix).
+      fix_caps<kRot>(c, hw.mu, last);
+      set_friction<kRot>(c);
+      for (;;) {
+        const Norms nb = assemble<kFric, kRot>(c, true);
+        blocks(c, [&](std::size_t b) {
+          for (std::uint32_t i = c.first(b); i < c.last(b); ++i) {
+            m.vpx[i] = m.sx[i];
+            m.vpy[i] = m.sy[i];
+            if constexpr (kRot) m.vpu[i] = m.su[i];
+          }
+        });
+        const int it = solve<kFric, kRot>(c, nb, res, rz_ref);
+        cg += it;
+        ++outer;
+        unconverged = unconverged || it >= kMaxCg;
+        const double a = line_search<kRot>(c, dt_full);
+        const double spec_changed = speculate();
+        const double fric_changed = set_friction<kRot>(c);
+        const bool conv = a == 0.0 || (a >= 1.0 && spec_changed == 0.0 && fric_changed == 0.0);
+        if (conv || outer >= kMaxOuter) {
+          if (!conv) {
+            // Unsettled at the bound: the friction at the last iterate, capped, becomes a fixed force
+            // and one more solve makes v* the very velocity the kick's forces give, so that the
+            // drift moves the grains as the normal dashpots were solved with (docs/implicit.md,
+            // "The turning wall": the overdamped dashpot turns any difference into a normal force).
+            fixed = true;
+            fix_friction<kRot>(c);
+            const Norms nbf = assemble<kFric, kRot>(c, true);
+            const int itf = solve<kFric, kRot>(c, nbf, res, rz_ref);
+            cg += itf;
+            ++outer;
+            unconverged = unconverged || itf >= kMaxCg;
+          }
+          break;
+        }
+      }
+    } else {
+      bool have_blocks = blocks_of_this_list;
+      for (;;) {
+        // The grain blocks of the preconditioner are inverted once a step, in the first solve, and
+        // kept for the step's later solves while the list is the same (same slots and grains): the
+        // positions move by v dt between the two half kicks and a preconditioner need not be of the
+        // very matrix it preconditions (CG stays exact with any fixed SPD one). The inversion was
+        // 18 % of a step's CPU on the paper drum.
+        const bool factor = (!last && outer == 0) || !have_blocks;
+        have_blocks = true;
+        const Norms nb = assemble<kFric, kRot>(c, factor);
+        const int it = solve<kFric, kRot>(c, nb, res, rz_ref);
+        cg += it;
+        ++outer;
+        unconverged = unconverged || it >= kMaxCg;
+        if (outer >= kMaxOuter || speculate() == 0.0) break;
+      }
+    }
+    if (c.t == 0) team_tally = {cg, outer, res, unconverged};
+    // ---- the contact laws at v* into the pair slots; the kick ----
+    blocks(c, [&](std::size_t b) {
+      for (std::uint32_t i = c.first(b); i < c.last(b); ++i)
+        for (std::uint32_t k = c.rs[i]; k < c.rs[i + 1]; ++k) {
           double rn, rt;
           rel<kRot>(c, m, i, k, m.sx.data(), m.sy.data(), m.su.data(), rn, rt);
-          const bool on = rn - m.wn[k] + m.gap[k] / dt_full < 0.0 && m.cspec[k] > 0.0;
-          if (on != (m.cn[k] > 0.0)) changed = 1.0;
-          m.cn[k] = on ? m.cspec[k] : 0.0;
-          m.fel[k] = -m.cn[k] * m.gap[k] / dt_full;
+          const bool spec = m.spec[k] != 0;
+          double fn = m.fel[k] - m.cn[k] * (rn - m.wn[k]);
+          if (spec) fn = std::max(fn, 0.0);  // never attracts (a bounded active set may end unsettled)
+          if (kFric && !last) m.fn1[k] = fn;
+          // Haff-Werner's law at v* with the half kick's fixed cap: |F_t| <= cap whether or not the
+          // secant iteration ended at its bound.
+          const double ft = !kFric || !(m.ct0[k] > 0.0) ? 0.0
+                            : fixed ? m.fts[k]
+                                    : capped_friction(m.ct0[k], m.cap[k], rt - m.wt[k]);
+          s.pfx[k] = fn * m.nx[k] - ft * m.ny[k];
+          s.pfy[k] = fn * m.ny[k] + ft * m.nx[k];
+          if constexpr (kFric) s.pft[k] = ft;
+          if (spec) m.fel[k] = 0.0, m.cn[k] = fn > 0.0 ? m.cn[k] : 0.0;  // all of it is dashpot, for the books
+          m.fdx[k] = fn - m.fel[k];  // the normal damping force, for the books
+          if constexpr (kFric) m.fdt[k] = ft;
         }
-      m.part[b] = changed;
     });
-    return ordered_sum(m.part);
-  };
-  int cg = 0, outer = 0;
-  double res = 0.0, rz_ref = 0.0;  // rz_ref: the half kick's first residual
-  speculate();
-  bool fixed = false;  // the kick applies the fixed friction m.fts (the iteration ended unsettled)
-  if constexpr (kFric) {
-    // Haff-Werner: the caps fixed from the start velocity, then the convex Phi minimised by
-    // secant (majorising) steps with an exact line search (implicit_coulomb.hpp); the grain
-    // blocks inverted for every system (the secant coefficients change the matrix).
-    m.cap.resize(P);
-    m.fts.resize(P);
-    m.ctn.resize(P);
-    for (auto* v : {&m.vpx, &m.vpy}) v->resize(N);
-    m.vpu.resize(kRot ? N : 0);
-    fix_caps<kRot>(c, hw.mu, last);
-    set_friction<kRot>(c);
-    for (;;) {
-      m.binv_of = s.rebuilds;
-      const Norms nb = assemble<kFric, kRot>(c, true);
-      std::copy(m.sx.begin(), m.sx.end(), m.vpx.begin());
-      std::copy(m.sy.begin(), m.sy.end(), m.vpy.begin());
-      if constexpr (kRot) std::copy(m.su.begin(), m.su.end(), m.vpu.begin());
-      const int it = solve<kFric, kRot>(c, nb, res, rz_ref);
-      cg += it;
-      ++outer;
-      tally.unconverged = tally.unconverged || it >= kMaxCg;
-      const double a = line_search<kRot>(c, dt_full);
-      const double spec_changed = speculate();
-      const double fric_changed = set_friction<kRot>(c);
-      const bool conv = a == 0.0 || (a >= 1.0 && spec_changed == 0.0 && fric_changed == 0.0);
-      if (conv || outer >= kMaxOuter) {
-        if (!conv) {
-          // Unsettled at the bound: the friction at the last iterate, capped, becomes a fixed force
-          // and one more solve makes v* the very velocity the kick's forces give, so that the
-          // drift moves the grains as the normal dashpots were solved with (docs/implicit.md,
-          // "The turning wall": the overdamped dashpot turns any difference into a normal force).
-          fixed = true;
-          fix_friction<kRot>(c);
-          const Norms nbf = assemble<kFric, kRot>(c, true);
-          const int itf = solve<kFric, kRot>(c, nbf, res, rz_ref);
-          cg += itf;
-          ++outer;
-          tally.unconverged = tally.unconverged || itf >= kMaxCg;
+    const GatherPtrs gp = slot_gather(c, s.pfx.data(), s.pfy.data(), kFric ? s.pft.data() : nullptr);
+    const Vec2 gg = s.g();
+    blocks(c, [&](std::size_t b) {
+      const std::size_t g1 = std::min(G, (b + 1) * kBlock);
+      for (std::size_t q = b * kBlock; q < g1; ++q) {
+        double Fx[5], Fy[5], Tq[5];
+        // The springs at (x_m, v*): alpha (C - d) - gamma_sp m_eff v_n.
+        grain_forces<kFric, true, false>(gp, q, ps.x.data(), ps.y.data(), m.sx.data(), m.sy.data(), ps.inv_m.data(), h, Fx,
+                                        Fy, Tq);
+        const GrainInfo& gi = ps.grains[q];
+        for (std::uint32_t a = 0; a < gi.sphere_count; ++a) {
+          const std::uint32_t i = gi.first_sphere + a;
+          ps.vx[i] += (Fx[a] * ps.inv_m[i] + gg.x) * h;
+          ps.vy[i] += (Fy[a] * ps.inv_m[i] + gg.y) * h;
+          if constexpr (kRot) ps.om[i] += (kFric ? -2.0 * Tq[a] * ps.inv_m[i] / ps.r[i] : 0.0) * h;
         }
-        break;
       }
-    }
-  } else {
-    for (;;) {
-      // The grain blocks of the preconditioner are inverted once a step, in the first solve, and
-      // kept for the step's later solves while the list is the same (same slots and grains): the
-      // positions move by v dt between the two half kicks and a preconditioner need not be of the
-      // very matrix it preconditions (CG stays exact with any fixed SPD one). The inversion was
-      // 18 % of a step's CPU on the paper drum.
-      const bool factor = (!last && outer == 0) || m.binv_of != s.rebuilds;
-      if (factor) m.binv_of = s.rebuilds;
-      const Norms nb = assemble<kFric, kRot>(c, factor);
-      const int it = solve<kFric, kRot>(c, nb, res, rz_ref);
-      cg += it;
-      ++outer;
-      tally.unconverged = tally.unconverged || it >= kMaxCg;
-      if (outer >= kMaxOuter || speculate() == 0.0) break;
-    }
-  }
-  tally.cg += cg;
-  tally.outer = std::max(tally.outer, outer);
-  tally.res = std::max(tally.res, res);
-  // ---- the contact laws at v* into the pair slots; the kick ----
-  if (kFric && !last) m.fn1.resize(P);
-  blocks(c, [&](std::size_t b) {
-    for (std::uint32_t i = c.first(b); i < c.last(b); ++i)
-      for (std::uint32_t k = c.rs[i]; k < c.rs[i + 1]; ++k) {
-        double rn, rt;
-        rel<kRot>(c, m, i, k, m.sx.data(), m.sy.data(), m.su.data(), rn, rt);
-        const bool spec = m.spec[k] != 0;
-        double fn = m.fel[k] - m.cn[k] * (rn - m.wn[k]);
-        if (spec) fn = std::max(fn, 0.0);  // never attracts (a bounded active set may end unsettled)
-        if (kFric && !last) m.fn1[k] = fn;
-        // Haff-Werner's law at v* with the half kick's fixed cap: |F_t| <= cap whether or not the
-        // secant iteration ended at its bound.
-        const double ft = !kFric || !(m.ct0[k] > 0.0) ? 0.0
-                          : fixed ? m.fts[k]
-                                  : capped_friction(m.ct0[k], m.cap[k], rt - m.wt[k]);
-        s.pfx[k] = fn * m.nx[k] - ft * m.ny[k];
-        s.pfy[k] = fn * m.ny[k] + ft * m.nx[k];
-        if constexpr (kFric) s.pft[k] = ft;
-        if (spec) m.fel[k] = 0.0, m.cn[k] = fn > 0.0 ? m.cn[k] : 0.0;  // all of it is dashpot, for the books
-        m.fdx[k] = fn - m.fel[k];  // the normal damping force, for the books
-        if constexpr (kFric) m.fdt[k] = ft;
-      }
-  });
-  const GatherPtrs gp = slot_gather(c, s.pfx.data(), s.pfy.data(), kFric ? s.pft.data() : nullptr);
-  const Vec2 gg = s.g();
-  blocks(c, [&](std::size_t b) {
-    const std::size_t g1 = std::min(G, (b + 1) * kBlock);
-    for (std::size_t q = b * kBlock; q < g1; ++q) {
-      double Fx[5], Fy[5], Tq[5];
-      // The springs at (x_m, v*): alpha (C - d) - gamma_sp m_eff v_n.
-      grain_forces<kFric, true, false>(gp, q, ps.x.data(), ps.y.data(), m.sx.data(), m.sy.data(), ps.inv_m.data(), h, Fx,
-                                      Fy, Tq);
-      const GrainInfo& gi = ps.grains[q];
-      for (std::uint32_t a = 0; a < gi.sphere_count; ++a) {
-        const std::uint32_t i = gi.first_sphere + a;
-        ps.vx[i] += (Fx[a] * ps.inv_m[i] + gg.x) * h;
-        ps.vy[i] += (Fy[a] * ps.inv_m[i] + gg.y) * h;
-        if constexpr (kRot) ps.om[i] += (kFric ? -2.0 * Tq[a] * ps.inv_m[i] / ps.r[i] : 0.0) * h;
-      }
-    }
-  });
-  // ---- books: the damping forces' work on the half kick's mean velocity; the walls' work ----
-  const double* VX = ps.vx.data();
-  const double* VY = ps.vy.data();
-  std::vector<double>& mu_new = m.qu;  // r w' per sphere (the CG's scratch is free now)
-  if constexpr (kRot)
-    for (std::uint32_t i = 0; i < N; ++i) mu_new[i] = ps.r[i] * ps.om[i];
-  blocks(c, [&](std::size_t b) {
-    double diss = 0.0, work = 0.0;
-    for (std::uint32_t i = c.first(b); i < c.last(b); ++i)
-      for (std::uint32_t k = c.rs[i]; k < c.rs[i + 1]; ++k) {
-        if (!(m.cn[k] > 0.0) && !(m.fel[k] != 0.0)) continue;
-        double rn0, rt0, rn1, rt1;
-        rel<kRot>(c, m, i, k, m.ox.data(), m.oy.data(), m.ou.data(), rn0, rt0);
-        rel<kRot>(c, m, i, k, VX, VY, mu_new.data(), rn1, rt1);
-        const double ft = kFric ? m.fdt[k] : 0.0;
-        // Against the wall's own normal velocity (m.wb), not the solve's target m.wn: the drift's
-        // gap rate is no body's velocity, and booked it made a fixed wall do work and a pair
-        // orbiting in contact dissipate.
-        diss -= h * (m.fdx[k] * (0.5 * (rn0 + rn1) - m.wb[k]) + ft * (0.5 * (rt0 + rt1) - m.wt[k]));
-        if (k >= c.rw[i]) work += h * ((m.fdx[k] + m.fel[k]) * m.wb[k] + ft * m.wt[k]);
-      }
-    if (springs)
-      block_springs(c, b, [&](std::size_t, int, std::size_t e, std::uint32_t ia, std::uint32_t ib) {
-        auto rn = [&](const double* X, const double* Y) { return (X[ia] - X[ib]) * m.snx[e] + (Y[ia] - Y[ib]) * m.sny[e]; };
-        diss += h * m.sc[e] * rn(m.sx.data(), m.sy.data()) * 0.5 * (rn(m.ox.data(), m.oy.data()) + rn(VX, VY));
+    });
+    // ---- books: the damping forces' work on the half kick's mean velocity; the walls' work ----
+    const double* VX = ps.vx.data();
+    const double* VY = ps.vy.data();
+    std::vector<double>& mu_new = m.qu;  // r w' per sphere (the CG's scratch is free now)
+    if constexpr (kRot)
+      blocks(c, [&](std::size_t b) {
+        for (std::uint32_t i = c.first(b); i < c.last(b); ++i) mu_new[i] = ps.r[i] * ps.om[i];
       });
-    s.blocks[b].diss += diss;
-    s.blocks[b].work += work;
+    blocks(c, [&](std::size_t b) {
+      double diss = 0.0, work = 0.0;
+      for (std::uint32_t i = c.first(b); i < c.last(b); ++i)
+        for (std::uint32_t k = c.rs[i]; k < c.rs[i + 1]; ++k) {
+          if (!(m.cn[k] > 0.0) && !(m.fel[k] != 0.0)) continue;
+          double rn0, rt0, rn1, rt1;
+          rel<kRot>(c, m, i, k, m.ox.data(), m.oy.data(), m.ou.data(), rn0, rt0);
+          rel<kRot>(c, m, i, k, VX, VY, mu_new.data(), rn1, rt1);
+          const double ft = kFric ? m.fdt[k] : 0.0;
+          // Against the wall's own normal velocity (m.wb), not the solve's target m.wn: the drift's
+          // gap rate is no body's velocity, and booked it made a fixed wall do work and a pair
+          // orbiting in contact dissipate.
+          diss -= h * (m.fdx[k] * (0.5 * (rn0 + rn1) - m.wb[k]) + ft * (0.5 * (rt0 + rt1) - m.wt[k]));
+          if (k >= c.rw[i]) work += h * ((m.fdx[k] + m.fel[k]) * m.wb[k] + ft * m.wt[k]);
+        }
+      if (springs)
+        block_springs(c, b, [&](std::size_t, int, std::size_t e, std::uint32_t ia, std::uint32_t ib) {
+          auto rn = [&](const double* X, const double* Y) { return (X[ia] - X[ib]) * m.snx[e] + (Y[ia] - Y[ib]) * m.sny[e]; };
+          diss += h * m.sc[e] * rn(m.sx.data(), m.sy.data()) * 0.5 * (rn(m.ox.data(), m.oy.data()) + rn(VX, VY));
+        });
+      s.blocks[b].diss += diss;
+      s.blocks[b].work += work;
+    });
   });
+  m.binv_of = s.rebuilds;  // every path through the solve inverted the blocks of this list or had them
+  tally.cg += team_tally.cg;
+  tally.outer = std::max(tally.outer, team_tally.outer);
+  tally.res = std::max(tally.res, team_tally.res);
+  tally.unconverged = tally.unconverged || team_tally.unconverged;
 }
 
 // The first half kick's normal forces (the second's caps) moved to the list the drift rebuilt:

@@ -116,7 +116,7 @@ class SimulationImpl {
     std::vector<double> ox, oy, ou, sx, sy, su, bx, by, bu, rx, ry, ru, zx, zy, zu, px, py, pu, qx, qy,
         qu;                                                             // per sphere
     std::vector<double> snx, sny, sc, sfel;                             // per spring (8 per grain)
-    std::vector<double> part, part_weight;                              // per block of grains
+    std::array<std::vector<double>, 2> part;  // two sums per block of grains, two buffers (implicit_solve.hpp's sum_blocks2)
     std::vector<double> binv;                                           // per grain: inverse of its block of A
     std::vector<std::size_t> boff;                                      // offset of each grain's block in binv
     std::vector<std::array<double, 2>> turn;                            // per wall motion: cos, sin at t + dt
