@@ -58,12 +58,17 @@ struct Result {
 // The timed scenes' engine: the kernel a drum uses (moving walls, at rest unless the scene
 // turns them), damping 20, and either frictional disks (Haff-Werner, rotating) or
 // composite grains (springs).
+// --implicit: every packing with implicit_damping at its default safety and the paper's
+// damping (gamma = 1.5e4, gamma_sp = gamma_s = 3e4, overdamped), the regime it is for.
+bool implicit_scheme = false;
+
 SimulationConfig timed_config(Scheme scheme, bool composite) {
   SimulationConfig c;
-  c.integrator.scheme = scheme;
+  c.integrator.scheme = implicit_scheme ? Scheme::implicit_damping : scheme;
   c.effects.moving_walls = true;
   c.effects.springs = composite;
   if (!composite) c.effects.friction = FrictionModel::haff_werner, c.effects.rotation = true;
+  if (implicit_scheme) return c;  // the defaults are the paper's damping
   c.contact.gamma = 20.0;
   (composite ? c.spring.gamma_sp : c.contact.gamma_s) = 20.0;
   return c;
@@ -125,7 +130,7 @@ constexpr double kG = 9.81;
 // overlap under the weight above: ~3 contacts per sphere at every size.
 Simulation sphere_packing(std::size_t n, std::uint64_t settle_steps, bool shuffled) {
   SimulationConfig c = timed_config(Scheme::velocity_verlet, false);
-  c.integrator.dt = 4e-4;  // as the LAMMPS reference
+  if (!implicit_scheme) c.integrator.dt = 4e-4;  // as the LAMMPS reference
   c.health.max_overlap_fraction = 1.0;  // a timing run
   c.reorder_interval = reorder_interval;
   const double r_lo = 0.999, r_mean = 0.9995, m = std::numbers::pi * r_mean * r_mean;
@@ -283,7 +288,9 @@ int bench_throughput(int argc, char** argv) {
                  "  --scene lammps_drum_300 | frictional_spheres | composite_grains runs only that scene.\n"
                  "  --order shuffled numbers the grains in random order (same sites): the memory order a\n"
                  "  well-mixed drum tends to, against the lattice order of the default (--order lattice).\n"
-                 "  --reorder K renumbers the grains by cell every K steps (engine reorder_interval).\n");
+                 "  --reorder K renumbers the grains by cell every K steps (engine reorder_interval).\n"
+                 "  --implicit: both packings with implicit_damping and the paper's damping instead\n"
+                 "  (gamma = 1.5e4, gamma_sp = gamma_s = 3e4), at its default safety.\n");
   };
   auto count = [](std::uint64_t& into) {
     return [&into](const char* v) { return into = static_cast<std::uint64_t>(std::max(0.0, std::atof(v))), true; };
@@ -303,7 +310,8 @@ int bench_throughput(int argc, char** argv) {
                                 shuffled = std::strcmp(v, "shuffled") == 0;
                                 return shuffled || std::strcmp(v, "lattice") == 0;
                               }},
-                             {"--reorder", count(reorder_interval)}},
+                             {"--reorder", count(reorder_interval)},
+                             {"--implicit", [&](const char*) { return implicit_scheme = true; }, true}},
                             usage))
     return *stop;
   if (!only_scene.empty() && only_scene != "lammps_drum_300" && only_scene != "frictional_spheres" &&

@@ -72,12 +72,19 @@ void team(const Ctx& c0, F&& f) {
   }
 }
 
-// Calls f(b) for this thread's blocks (contiguous, as a static schedule), then waits for the
-// team: what any thread wrote in the loop is visible to all after it.
+// The first block of thread t's share: contiguous shares of about G / nt grains each, not of
+// NB / nt blocks (the last block is partial: 600 grains in blocks of 256 went 512 | 88 and the
+// second thread waited). Which thread does a block does not change a bit of the results.
+inline std::size_t share_start(const Ctx& c, int t) {
+  const std::size_t nt = static_cast<std::size_t>(c.nt), tt = static_cast<std::size_t>(t);
+  return std::min(c.NB, (c.G * tt / nt + kBlock / 2) / kBlock);
+}
+
+// Calls f(b) for this thread's blocks, then waits for the team: what any thread wrote in the
+// loop is visible to all after it.
 template <class F>
 void blocks(const Ctx& c, F&& f) {
-  const std::size_t per = (c.NB + static_cast<std::size_t>(c.nt) - 1) / static_cast<std::size_t>(c.nt);
-  const std::size_t b0 = std::min(c.NB, per * static_cast<std::size_t>(c.t)), b1 = std::min(c.NB, b0 + per);
+  const std::size_t b0 = c.t == 0 ? 0 : share_start(c, c.t), b1 = c.t + 1 == c.nt ? c.NB : share_start(c, c.t + 1);
   for (std::size_t b = b0; b < b1; ++b) f(b);
   if (c.nt > 1) {
 #pragma omp barrier
@@ -221,14 +228,13 @@ template <bool kFric, bool kRot>
 int solve(const Ctx& c, const Norms& nb, double& rel_res, double& rz_ref) {
   auto& m = c.s.imp;
   apply<kFric, kRot>(c, m.sx.data(), m.sy.data(), m.su.data(), m.qx.data(), m.qy.data(), m.qu.data());
-  blocks(c, [&](std::size_t b) {
+  double rz = precondition<kRot>(c, [&](std::size_t b) {
     for (std::uint32_t i = c.first(b); i < c.last(b); ++i) {
       m.rx[i] = m.bx[i] - m.qx[i];
       m.ry[i] = m.by[i] - m.qy[i];
       if constexpr (kRot) m.ru[i] = m.bu[i] - m.qu[i];
     }
   });
-  double rz = precondition<kRot>(c);
   blocks(c, [&](std::size_t b) {
     for (std::uint32_t i = c.first(b); i < c.last(b); ++i) {
       m.px[i] = m.zx[i];
@@ -246,7 +252,7 @@ int solve(const Ctx& c, const Norms& nb, double& rel_res, double& rz_ref) {
     const double pq = apply<kFric, kRot>(c, m.px.data(), m.py.data(), m.pu.data(), m.qx.data(), m.qy.data(), m.qu.data());
     if (!(pq > 0.0)) break;
     const double alpha = rz / pq;
-    blocks(c, [&](std::size_t b) {
+    const double rz_new = precondition<kRot>(c, [&](std::size_t b) {
       for (std::uint32_t i = c.first(b); i < c.last(b); ++i) {
         m.sx[i] += alpha * m.px[i];
         m.sy[i] += alpha * m.py[i];
@@ -258,7 +264,6 @@ int solve(const Ctx& c, const Norms& nb, double& rel_res, double& rz_ref) {
         }
       }
     });
-    const double rz_new = precondition<kRot>(c);
     const double beta = rz_new / rz;
     rz = rz_new;
     ++it;
@@ -292,7 +297,11 @@ int solve(const Ctx& c, const Norms& nb, double& rel_res, double& rz_ref) {
 // builders make 1 or 5, a checkpoint with any other count is refused at load).
 inline constexpr int kMaxGrainBlock = static_cast<int>(GrainInfo::kMaxSpheres) * 3;
 
-inline void invert_spd_in_place(double* a, int n) {
+// kN > 0: the size as a constant (a composite grain's 10 or 15), so that the loops unroll; the
+// same operations in the same order as for a size given at run time (kN = 0), so the same bits.
+template <int kN>
+void invert_spd_in_place(double* a, int n_run) {
+  const int n = kN > 0 ? kN : n_run;
   double w[kMaxGrainBlock * kMaxGrainBlock];
   for (int j = 0; j < n; ++j) {  // L, its diagonal stored inverted, in a's lower triangle
     double d = a[j * n + j];
@@ -319,6 +328,24 @@ inline void invert_spd_in_place(double* a, int n) {
       for (int k = j; k < n; ++k) v += w[k * n + i] * w[k * n + j];
       a[i * n + j] = a[j * n + i] = v;
     }
+}
+
+inline void invert_spd_in_place(double* a, int n) {
+  if (n == 10) return invert_spd_in_place<10>(a, n);
+  if (n == 15) return invert_spd_in_place<15>(a, n);
+  invert_spd_in_place<0>(a, n);
+}
+
+// z = B r for one grain's n x n inverse block B, r . z added to acc (rows and sums in index order).
+template <int kN>
+void block_product(const double* B, const double* r, double* z, int n_run, double& acc) {
+  const int n = kN > 0 ? kN : n_run;
+  for (int i = 0; i < n; ++i) {
+    double v = 0.0;
+    for (int j = 0; j < n; ++j) v += B[i * n + j] * r[j];
+    z[i] = v;
+    acc += r[i] * v;
+  }
 }
 
 // The grain's block of A into A (n x n, row-major), inverted.
@@ -383,12 +410,14 @@ void grain_block(const Ctx& c, std::size_t q, double* A) {
   invert_spd_in_place(A, n);
 }
 
-// z = B^-1 r per grain; returns r.z (ordered block sums).
-template <bool kRot>
-double precondition(const Ctx& c) {
+// z = B^-1 r per grain; returns r.z (ordered block sums). before(b) runs on each block first
+// (the CG's update of s and r: one pass and one barrier fewer an iteration).
+template <bool kRot, class Before>
+double precondition(const Ctx& c, Before&& before) {
   constexpr int nd = kRot ? 3 : 2;
   auto& m = c.s.imp;
   return sum_blocks(c, [&](std::size_t b) {
+    before(b);
     double acc = 0.0;
     const std::size_t g1 = std::min(c.G, (b + 1) * kBlock);
     for (std::size_t q = b * kBlock; q < g1; ++q) {
@@ -402,12 +431,8 @@ double precondition(const Ctx& c) {
         if constexpr (kRot) r[a * nd + 2] = m.ru[f + a];
       }
       const double* B = m.binv.data() + m.boff[q];
-      for (int i = 0; i < n; ++i) {
-        double v = 0.0;
-        for (int j = 0; j < n; ++j) v += B[i * n + j] * r[j];
-        z[i] = v;
-        acc += r[i] * v;
-      }
+      if (n == 5 * nd) block_product<5 * nd>(B, r, z, n, acc);
+      else block_product<0>(B, r, z, n, acc);
       for (std::uint32_t a = 0; a < gi.sphere_count; ++a) {
         m.zx[f + a] = z[a * nd];
         m.zy[f + a] = z[a * nd + 1];

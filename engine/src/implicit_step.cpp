@@ -67,7 +67,6 @@ void half_kick(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw, boo
   const double h = 0.5 * s.dt_;
   const auto N = static_cast<std::uint32_t>(s.n());
   const std::size_t G = ps.grains.size();
-  const int T = s.n() > 2000 ? std::max(1, s.threads()) : 1;
   const std::size_t P = s.nl.size();
   for (auto* v : {&m.nx, &m.ny, &m.cn, &m.ct, &m.ct0, &m.fel, &m.wn, &m.wb, &m.wt, &m.fdx, &m.fdy}) v->resize(P);
   m.wc.resize(kFric ? P : 0);
@@ -78,6 +77,10 @@ void half_kick(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw, boo
   const bool springs = s.cfg.effects.springs;
   for (auto* v : {&m.snx, &m.sny, &m.sc, &m.sfel}) v->resize(springs ? 8 * G : 0);
   const std::size_t NB = (G + kBlock - 1) / kBlock;
+  // A team only where the blocks split into shares well below the whole (from 1.5 blocks of
+  // grains: 256 | 128 and up) and a share is worth a barrier a loop: a drum of 300 composite
+  // grains (256 | 44) ran 6 % slower on two threads than on one.
+  const int T = G >= 3 * kBlock / 2 && s.n() > 1000 ? std::max(1, s.threads()) : 1;
   for (auto& v : m.part) v.resize(2 * NB);
   if constexpr (kFric) {
     for (auto* v : {&m.cap, &m.fts, &m.ctn}) v->resize(P);
