@@ -66,6 +66,10 @@ int cmd_run(int argc, char** argv) {
       auto store = storage::Store::open(db, store_options());
       SchedulerOptions so;
       so.probe_cost = false;  // nothing here is estimated
+      // The scheduler grants a run at most threads_per_run (the daemon's flag, default 1): the
+      // request's own threads, already bounded by the cores, or it ran on one thread while its
+      // stored params said more.
+      so.threads_per_run = limits.max_threads;
       Scheduler sched(*store, so);
       sched.start();
       const auto id = sched.submit(request);

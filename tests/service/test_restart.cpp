@@ -233,5 +233,33 @@ TEST(Offline, RunAcceptsTwoThreadsOnTwoCores) {
   EXPECT_EQ(j["params"].value("threads", 0), 2) << out;
 }
 
+TEST(Offline, RunWithADatabaseRunsOnTheThreadsItAsked) {
+  // granulard run --db drives the run through a scheduler, whose grant was the daemon's
+  // default of one thread: a request for two ran on one while its stored params said two.
+  if (std::thread::hardware_concurrency() < 2) GTEST_SKIP() << "needs two cores";
+  TempDir dir;
+  auto body = tiny_drum(0.05);
+  body["threads"] = 2;
+  const auto file = dir.file("two.json"), db = dir.file("two.db");
+  { std::ofstream(file) << body.dump(); }
+  FILE* p = popen((std::string(GRANULARD_BIN) + " run " + file + " --db " + db + " 2>&1").c_str(), "r");
+  ASSERT_NE(p, nullptr);
+  std::string out;
+  char buf[4096];
+  while (const auto n = fread(buf, 1, sizeof buf, p)) out.append(buf, n);
+  const int status = pclose(p);
+  ASSERT_EQ(WEXITSTATUS(status), 0) << out;
+  const auto j = json::parse(out, nullptr, false);
+  ASSERT_EQ(j.value("status", ""), "succeeded") << out;
+  auto store = storage::Store::open(db);
+  int started = 0;
+  for (const auto& e : store->events(j.value("id", ""), 0, 0))
+    if (e.type == "started") {
+      ++started;
+      EXPECT_EQ(json::parse(e.payload).value("threads", 0), 2) << e.payload;
+    }
+  EXPECT_EQ(started, 1);
+}
+
 }  // namespace
 }  // namespace granular::testing
