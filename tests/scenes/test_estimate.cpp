@@ -106,6 +106,26 @@ TEST(EstimateDt, IsTheDtTheRunEndsWithAlongTheSeedsGrains) {
       }
 }
 
+// implicit_damping's half kicks run as a team only from 384 grains and 1000 spheres
+// (implicit_solve.hpp): the estimate counts the second thread there (1.8x on the sphere-steps,
+// measured 1.6-2.1x) and nowhere else, and not for the explicit schemes, whose rates are one
+// thread's.
+TEST(EstimateWall, CountsImplicitDampingsSecondThreadWhereItsHalfKicksSplit) {
+  auto sphere_seconds = [](int grains, granular::engine::Scheme scheme, int threads) {
+    auto p = *preset("drum", "paper");
+    p.grains.count = grains;
+    p.integrator.scheme = scheme;
+    p.threads = threads;
+    const auto e = must_estimate(p);
+    return e.wall_seconds - static_cast<double>(e.steps) * e.step_seconds;
+  };
+  using granular::engine::Scheme;
+  const double big1 = sphere_seconds(1000, Scheme::implicit_damping, 1), big2 = sphere_seconds(1000, Scheme::implicit_damping, 2);
+  EXPECT_NEAR(big1 / big2, 1.8, 1e-9);
+  EXPECT_EQ(sphere_seconds(300, Scheme::implicit_damping, 1), sphere_seconds(300, Scheme::implicit_damping, 2));
+  EXPECT_EQ(sphere_seconds(1000, Scheme::velocity_verlet, 1), sphere_seconds(1000, Scheme::velocity_verlet, 2));
+}
+
 // The area bound refuses only what cannot fit: for a count one above the largest it accepts,
 // the build's exact placement (the same draws for the first grains) holds fewer grains still.
 TEST(GrainsFit, AreaBoundRefusesNothingThatFits) {

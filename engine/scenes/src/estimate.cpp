@@ -204,6 +204,12 @@ std::variant<Estimate, BuildError> estimate_validated(const ScenarioParams& para
   if (params.integrator.scheme == engine::Scheme::implicit_damping) {
     const double f = est.dt_limit > 0.0 ? est.dt / est.dt_limit : 0.25;
     rate.sphere_step_seconds *= std::clamp(std::pow(f / 0.25, 0.25) * std::pow(params.material.gamma / kPaperGamma, 0.1), 0.1, 10.0);
+    // Its half kicks run as a team from 384 grains and 1000 spheres (implicit_solve.hpp): two
+    // threads measured 1.6x one (a lattice of 1000 composite grains, `bench throughput
+    // --implicit`) to 2.1x (fig. 2's full bed, `bench accuracy --paper-cost`); 1.8x is taken,
+    // and each further thread as worth as much (not measured: this machine has two cores).
+    if (params.threads > 1 && phases.max_spheres > 1000.0 && phases.max_spheres >= 384.0 * (params.grains.model == GrainModel::composite ? 5.0 : 1.0))
+      rate.sphere_step_seconds /= 1.0 + 0.8 * static_cast<double>(params.threads - 1);
   }
   est.sim_time = phases.sim_time;
   est.static_overlap = phases.static_overlap;
