@@ -212,22 +212,32 @@ TEST(Restart, SigtermDuringALongSceneBuildEndsTheDaemonInSeconds) {
   EXPECT_LT(took, 3.0);
 }
 
+// `granulard run FILE ARGS` of a tiny drum asking for two threads: its exit status and output.
+struct OfflineRun {
+  int exit_status = -1;
+  std::string out;
+};
+OfflineRun run_two_thread_drum(const TempDir& dir, const std::string& args) {
+  auto body = tiny_drum(0.05);
+  body["threads"] = 2;
+  const auto file = dir.file("two.json");
+  { std::ofstream(file) << body.dump(); }
+  OfflineRun r;
+  FILE* p = popen((std::string(GRANULARD_BIN) + " run " + file + args + " 2>&1").c_str(), "r");
+  if (!p) return r;
+  char buf[4096];
+  while (const auto n = fread(buf, 1, sizeof buf, p)) r.out.append(buf, n);
+  r.exit_status = WEXITSTATUS(pclose(p));
+  return r;
+}
+
 TEST(Offline, RunAcceptsTwoThreadsOnTwoCores) {
   // Issue 18.9: granulard run refused "threads": 2 naming the daemon's --threads-per-run,
   // a flag run does not take; its bound is this machine's cores.
   if (std::thread::hardware_concurrency() < 2) GTEST_SKIP() << "needs two cores";
   TempDir dir;
-  auto body = tiny_drum(0.05);
-  body["threads"] = 2;
-  const auto file = dir.file("two.json");
-  { std::ofstream(file) << body.dump(); }
-  FILE* p = popen((std::string(GRANULARD_BIN) + " run " + file + " 2>&1").c_str(), "r");
-  ASSERT_NE(p, nullptr);
-  std::string out;
-  char buf[4096];
-  while (const auto n = fread(buf, 1, sizeof buf, p)) out.append(buf, n);
-  const int status = pclose(p);
-  EXPECT_EQ(WEXITSTATUS(status), 0) << out;
+  const auto [status, out] = run_two_thread_drum(dir, "");
+  EXPECT_EQ(status, 0) << out;
   const auto j = json::parse(out, nullptr, false);
   EXPECT_EQ(j.value("status", ""), "succeeded") << out;
   EXPECT_EQ(j["params"].value("threads", 0), 2) << out;
@@ -238,17 +248,9 @@ TEST(Offline, RunWithADatabaseRunsOnTheThreadsItAsked) {
   // default of one thread: a request for two ran on one while its stored params said two.
   if (std::thread::hardware_concurrency() < 2) GTEST_SKIP() << "needs two cores";
   TempDir dir;
-  auto body = tiny_drum(0.05);
-  body["threads"] = 2;
-  const auto file = dir.file("two.json"), db = dir.file("two.db");
-  { std::ofstream(file) << body.dump(); }
-  FILE* p = popen((std::string(GRANULARD_BIN) + " run " + file + " --db " + db + " 2>&1").c_str(), "r");
-  ASSERT_NE(p, nullptr);
-  std::string out;
-  char buf[4096];
-  while (const auto n = fread(buf, 1, sizeof buf, p)) out.append(buf, n);
-  const int status = pclose(p);
-  ASSERT_EQ(WEXITSTATUS(status), 0) << out;
+  const auto db = dir.file("two.db");
+  const auto [status, out] = run_two_thread_drum(dir, " --db " + db);
+  ASSERT_EQ(status, 0) << out;
   const auto j = json::parse(out, nullptr, false);
   ASSERT_EQ(j.value("status", ""), "succeeded") << out;
   auto store = storage::Store::open(db);
