@@ -41,7 +41,9 @@ struct Ctx {
   const std::uint32_t *rs, *rw, *pj, *cs, *ce;
   std::uint32_t N;
   int t = 0, nt = 1;  // this thread of the half kick's team and the team's size (team())
-  mutable unsigned sums = 0;  // reductions done so far: which of the two sum buffers is next
+  // This thread's count of reductions so far (which of the two sum buffers is next), set by
+  // team(): held by pointer, so that a copy of the Ctx counts on with it.
+  unsigned* sums = nullptr;
   // Sphere range of block b.
   std::uint32_t first(std::size_t b) const { return GR[b * kBlock].first_sphere; }
   std::uint32_t last(std::size_t b) const {
@@ -59,15 +61,19 @@ struct Ctx {
 template <class F>
 void team(const Ctx& c0, F&& f) {
   if (c0.T <= 1) {
+    unsigned sums = 0;
     Ctx c = c0;
+    c.sums = &sums;
     f(c);
     return;
   }
 #pragma omp parallel num_threads(c0.T)
   {
+    unsigned sums = 0;
     Ctx c = c0;
     c.t = omp_get_thread_num();
     c.nt = omp_get_num_threads();
+    c.sums = &sums;
     f(c);
   }
 }
@@ -100,7 +106,7 @@ struct Sums2 {
 };
 template <class F>
 Sums2 sum_blocks2(const Ctx& c, F&& f) {
-  auto& buf = c.s.imp.part[c.sums++ & 1u];
+  auto& buf = c.s.imp.part[(*c.sums)++ & 1u];
   blocks(c, [&](std::size_t b) {
     double a = 0.0, w = 0.0;
     f(b, a, w);

@@ -420,13 +420,13 @@ TEST(ImplicitDamping, LighterGrainAddedLaterLowersDtToTheSafetysFraction) {
 
 // Composite and round grains with Haff-Werner friction and rotation in a rotating drum,
 // insertion and removal: everything the scheme supports at once.
-Simulation busy(int threads, int grains_side) {
+Simulation busy(int threads, int grains_side, bool friction = true) {
   SimulationConfig c;
   c.integrator.scheme = kImp;
   c.threads = threads;
   c.effects.springs = true;
-  c.effects.friction = FrictionModel::haff_werner;
-  c.effects.rotation = true;
+  c.effects.friction = friction ? FrictionModel::haff_werner : FrictionModel::none;
+  c.effects.rotation = friction;
   c.effects.moving_walls = true;
   c.integrator.safety = 0.5;  // the paper's material (the defaults) at a large step
   Simulation s(c);
@@ -466,8 +466,8 @@ TEST(ImplicitDamping, CheckpointAndResumeBitForBit) {
 }
 
 TEST(ImplicitDamping, SameResultOnOneTwoAndThreeThreads) {
-  // Above 2000 spheres, where every loop of the step and the solver goes parallel; CG's
-  // dot products are summed per block of grains in block order.
+  // Above 2000 spheres, where every loop of the step and the solver goes parallel (from 384
+  // grains and 1000 spheres); CG's dot products are summed per block of grains in block order.
   Simulation a = busy(1, 30), b = busy(2, 30), c = busy(3, 30);
   ASSERT_GT(a.sphere_count(), 2000u);
   for (Simulation* s : {&a, &b, &c}) ASSERT_TRUE(s->advance(120).ok);
@@ -717,8 +717,23 @@ TEST(ImplicitDamping, ContactOnsetUnderHertzTakesTheDashpotOfTheOverlapItWouldRe
   }
 }
 
+// The frictionless, non-rotating path (fig. 2's): the grain blocks kept across the step's solves,
+// the speculative set's loop, the composite grain's unrolled 10 x 10 block; with 384-700 grains,
+// where the team's shares are a block and a partial one (implicit_solve.hpp, share_start).
+TEST(ImplicitDamping, FrictionlessCompositeGrainsSameOnOneAndTwoThreads) {
+  Simulation a = busy(1, 24, false), b = busy(2, 24, false);
+  ASSERT_GE(a.grains().size(), 384u);
+  ASSERT_LE(a.grains().size(), 700u);
+  ASSERT_GT(a.sphere_count(), 1000u);
+  for (Simulation* s : {&a, &b}) ASSERT_TRUE(s->advance(120).ok);
+  EXPECT_GT(a.contact_count(), 300u);
+  EXPECT_TRUE(same_state(a, b));
+  EXPECT_EQ(a.energy().dissipated, b.energy().dissipated);
+  EXPECT_EQ(a.solver_stats().cg_iterations, b.solver_stats().cg_iterations);
+}
+
 // The speculative set is settled in blocks of grains like the rest of the step: the same bits on
-// 1 and 2 threads where the blocks run in parallel (above 2000 spheres), with contacts beginning.
+// 1 and 2 threads where the blocks run in parallel (above 2000 spheres here), with contacts beginning.
 TEST(ImplicitDamping, SpeculativeDashpotSameOnOneAndTwoThreads) {
   Simulation a = cloud(1, 1.5e4, FrictionModel::haff_werner, 48), b = cloud(2, 1.5e4, FrictionModel::haff_werner, 48);
   ASSERT_GT(a.sphere_count(), 2000u);
