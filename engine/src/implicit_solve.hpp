@@ -3,8 +3,6 @@
 // blocks of grains with ordered sums (results independent of the thread count).
 #pragma once
 
-#include <omp.h>
-
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -12,6 +10,7 @@
 
 #include "grain_forces.hpp"
 #include "simulation_impl.hpp"
+#include "team.hpp"
 
 namespace granular::engine::implicit {
 
@@ -55,27 +54,18 @@ struct Ctx {
 // A half kick runs as one team (SPMD): every thread runs all of its code, each block loop
 // gives each thread its static share of the blocks and ends in a barrier, and every thread
 // computes each sum itself in block order, so all follow the same control flow. One region a
-// half kick: a region per block loop (about 80 a step on fig. 2's drum) made two threads 1.16x
-// one. One thread works without a region: a region of one still ends in libgomp's futex
-// barrier (team.hpp). f(c) gets the thread's own copy of c.
+// half kick (team.hpp's on_team): a region per block loop (about 80 a step on fig. 2's drum)
+// made two threads 1.16x one. f(c) gets the thread's own copy of c.
 template <class F>
 void team(const Ctx& c0, F&& f) {
-  if (c0.T <= 1) {
+  on_team(c0.T, [&](int t, int nt) {
     unsigned sums = 0;
     Ctx c = c0;
+    c.t = t;
+    c.nt = nt;
     c.sums = &sums;
     f(c);
-    return;
-  }
-#pragma omp parallel num_threads(c0.T)
-  {
-    unsigned sums = 0;
-    Ctx c = c0;
-    c.t = omp_get_thread_num();
-    c.nt = omp_get_num_threads();
-    c.sums = &sums;
-    f(c);
-  }
+  });
 }
 
 // The first block of thread t's share: contiguous shares of about G / nt grains each, not of
