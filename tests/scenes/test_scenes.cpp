@@ -333,6 +333,19 @@ TEST(Run, CheckpointContinuationIsBitIdentical) {
   }
 }
 
+// A resumed run runs on the threads its request grants now, not on those of the run that
+// saved it (a daemon that grants fewer than before must not be exceeded).
+TEST(Run, RestoredRunTakesTheThreadsOfItsParams) {
+  auto p = tiny_drum();
+  p.threads = 2;
+  auto a = must_build(p);
+  ASSERT_TRUE(a.advance(50).ok);
+  EXPECT_EQ(a.simulation().config().threads, 2);
+  p.threads = 1;
+  auto b = ScenarioRun::restore(p, a.checkpoint());
+  EXPECT_EQ(b.simulation().config().threads, 1);
+}
+
 /// Steps and mean sphere count (over the steps) of a run to its end.
 struct Ran {
   double steps = 0, spheres = 0;

@@ -170,6 +170,9 @@ ScenarioRun ScenarioRun::restore(const ScenarioParams& params, std::span<const s
   CheckpointReader r(blob, kMagic, 2, kVersion, "scenes checkpoint");
   const auto version = r.version();
   auto core = std::make_unique<RunCore>(params, engine::Simulation::load(r.bytes()));
+  // The threads are the request's (a daemon's grant), not the saving run's: the engine's
+  // checkpoint keeps its own count, and a run resumed where fewer are granted ran on it.
+  core->sim.set_threads(params.threads);
   std::unique_ptr<SceneState> state;
   if (version == 2) {
     LegacyCheckpointV2 legacy;
