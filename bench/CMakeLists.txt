@@ -12,6 +12,7 @@ add_library(granular_bench
   accuracy_effects.cpp
   stability.cpp
   peers.cpp
+  stored.cpp
 )
 add_library(granular::bench ALIAS granular_bench)
 target_include_directories(granular_bench PUBLIC include PRIVATE .)

@@ -28,6 +28,7 @@ constexpr Command kCommands[] = {
     {"accuracy", granular::bench::bench_accuracy, "integrator error against cost", true},
     {"stability", granular::bench::bench_stability, "stable regions of the integrators", true},
     {"peers", granular::bench::bench_peers, "granulard against LAMMPS on the same drum", true},
+    {"stored", granular::bench::bench_stored, "N steps of a stored run from its checkpoint", true},
 };
 
 void list(FILE* out, bool bench) {

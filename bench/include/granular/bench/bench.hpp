@@ -9,5 +9,6 @@ int bench_api(int argc, char** argv);
 int bench_accuracy(int argc, char** argv);
 int bench_stability(int argc, char** argv);
 int bench_peers(int argc, char** argv);
+int bench_stored(int argc, char** argv);
 
 }  // namespace granular::bench
