@@ -8,7 +8,9 @@
 // and for A/B comparisons of two builds. Nothing is written to the database.
 #include <algorithm>
 #include <chrono>
+#include <cstdint>
 #include <cstdio>
+#include <cstring>
 #include <ctime>
 #include <exception>
 #include <filesystem>
@@ -41,6 +43,19 @@ std::optional<std::string> newest_run_with_checkpoint(storage::Store& store) {
   }
 }
 
+// FNV-1a over the bytes of the grain spheres' positions and velocities at the end: two
+// builds that print the same hash ran the same bits (a change meant to keep them, checked).
+std::uint64_t state_hash(const engine::Simulation& sim) {
+  std::uint64_t h = 1469598103934665603ull;
+  for (auto span : {sim.x(), sim.y(), sim.vx(), sim.vy()})
+    for (const double v : span) {
+      unsigned char bytes[sizeof(double)];
+      std::memcpy(bytes, &v, sizeof v);
+      for (unsigned char b : bytes) h = (h ^ b) * 1099511628211ull;
+    }
+  return h;
+}
+
 }  // namespace
 
 int bench_stored(int argc, char** argv) {
@@ -55,7 +70,8 @@ int bench_stored(int argc, char** argv) {
                  "  restores a stored run from its newest checkpoint (or K before it) and times N steps of\n"
                  "  it as its scene runs them: the cost a step of that very state (e.g. a turning bed),\n"
                  "  with implicit_damping's CG iterations. Without --run: the newest run with a\n"
-                 "  checkpoint. The database is only read.\n");
+                 "  checkpoint. The database is only read. The state hash (FNV-1a of the grain spheres'\n"
+                 "  positions and velocities at the end) tells whether two builds ran the same bits.\n");
   };
   if (auto stop = parse_cli(argc, argv, "stored",
                             {text_option("--db", db), text_option("--run", run_id), number_option("--back", back),
@@ -131,16 +147,21 @@ int bench_stored(int argc, char** argv) {
                           {"contacts_per_sphere",
                            static_cast<double>(sim.contact_count()) / std::max<double>(1.0, static_cast<double>(sim.sphere_count()))},
                           {"neighbor_rebuilds", sim.neighbor_rebuilds() - rebuilds0},
+                          {"state_hash", [&] {
+                             char hex[17];
+                             std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(state_hash(sim)));
+                             return std::string(hex);
+                           }()},
                           {"stopped", stopped}};
     if (json) {
       std::printf("%s\n", out.dump(2).c_str());
     } else {
       std::printf("run %s (%s) from step %lld, t = %.6g: %llu steps of %s on %d thread(s), %zu spheres\n"
-                  "  %.3f ms a step (CPU %.3f ms), %.2f CG iterations a step, %.2f contacts a sphere\n",
+                  "  %.3f ms a step (CPU %.3f ms), %.2f CG iterations a step, %.2f contacts a sphere, state %s\n",
                   run_id.c_str(), row->scenario.c_str(), static_cast<long long>(cp->step), cp->sim_time,
                   static_cast<unsigned long long>(ran), out["scheme"].get<std::string>().c_str(), params.threads,
                   sim.sphere_count(), 1e3 * per_step, out["cpu_ms_per_step"].get<double>(), cg,
-                  out["contacts_per_sphere"].get<double>());
+                  out["contacts_per_sphere"].get<double>(), out["state_hash"].get<std::string>().c_str());
       if (!stopped.empty()) std::printf("  stopped: %s\n", stopped.c_str());
     }
     return stopped.empty() ? 0 : 1;
