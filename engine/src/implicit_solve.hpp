@@ -31,6 +31,8 @@ struct Norms {
   double rhs = 0.0, weight = 0.0;
 };
 
+using Coupling = SimulationImpl::ImplicitCoupling;
+
 struct Ctx {
   SimulationImpl& s;
   std::size_t G, NB;
@@ -168,48 +170,139 @@ inline void rel(const Ctx& c, const SimulationImpl::ImplicitScratch& m, std::uin
   rt = -dx * ny + dy * nx - u;
 }
 
+// The grain-block preconditioner: A restricted to one grain's degrees of freedom (x, y and, with
+// rotation, u = r w of each sphere), i.e. the masses, every contact's own-sphere terms, the
+// contacts and springs inside the grain with their couplings, inverted per grain. It takes the
+// stiff intra-grain dashpots (gamma_sp) and the translation-rotation coupling of friction out of
+// the CG's spectrum; what is left is the coupling between grains.
+//
+// In place: the row-major n x n block A (symmetric positive definite: M + dt J^T C J, C >= 0)
+// becomes its inverse, by a Cholesky factor L, W = L^-1 and A^-1 = W^T W: about n^3/2
+// multiply-adds. Eigen's LLT and solve(Identity) on a dynamic-size block took n^3/6 + n^3 with
+// its overhead, a third of the CPU of a pour of the paper drum (perf, 1500 spheres). The
+// inverse, not the factor, is what precondition() applies: a dense product, where the factor's
+// two triangular sweeps are a chain of dependent rows (measured 1.32x slower a step).
+// The largest grain block: a composite grain's 5 spheres x (x, y, r omega). The scratch arrays
+// of the inversion and of precondition() are sized by it; no grain has more spheres (the
+// builders make 1 or 5, a checkpoint with any other count is refused at load).
+inline constexpr int kMaxGrainBlock = static_cast<int>(GrainInfo::kMaxSpheres) * 3;
+
+// kN > 0: the size as a constant (a composite grain's 10 or 15), so that the loops unroll; the
+// same operations in the same order as for a size given at run time (kN = 0), so the same bits.
+template <int kN>
+void invert_spd_in_place(double* a, int n_run) {
+  const int n = kN > 0 ? kN : n_run;
+  double w[kMaxGrainBlock * kMaxGrainBlock];
+  for (int j = 0; j < n; ++j) {  // L, its diagonal stored inverted, in a's lower triangle
+    double d = a[j * n + j];
+    for (int k = 0; k < j; ++k) d -= a[j * n + k] * a[j * n + k];
+    const double inv = 1.0 / std::sqrt(d);
+    a[j * n + j] = inv;
+    for (int i = j + 1; i < n; ++i) {
+      double v = a[i * n + j];
+      for (int k = 0; k < j; ++k) v -= a[i * n + k] * a[j * n + k];
+      a[i * n + j] = v * inv;
+    }
+  }
+  for (int j = 0; j < n; ++j) {  // W = L^-1, lower triangular
+    w[j * n + j] = a[j * n + j];
+    for (int i = j + 1; i < n; ++i) {
+      double v = 0.0;
+      for (int k = j; k < i; ++k) v += a[i * n + k] * w[k * n + j];
+      w[i * n + j] = -v * a[i * n + i];
+    }
+  }
+  for (int i = 0; i < n; ++i)  // A^-1 = W^T W
+    for (int j = i; j < n; ++j) {
+      double v = 0.0;
+      for (int k = j; k < n; ++k) v += w[k * n + i] * w[k * n + j];
+      a[i * n + j] = a[j * n + i] = v;
+    }
+}
+
+inline void invert_spd_in_place(double* a, int n) {
+  if (n == 10) return invert_spd_in_place<10>(a, n);
+  if (n == 15) return invert_spd_in_place<15>(a, n);
+  invert_spd_in_place<0>(a, n);
+}
+
+// z = B r for one grain's n x n block B, r . z added to acc. B is symmetric bit for bit
+// (grain_block and invert_spd_in_place make it so), so column j is row j and z is taken as a
+// sum of rows r_j B[j, :]: every z_i sums its products in j order, as a row's dot product
+// would, with the same bits, but in vector lanes (a row's dot product is a chain of dependent
+// adds the compiler may not reorder).
+template <int kN>
+[[gnu::always_inline]] inline void block_product(const double* __restrict B, const double* __restrict r,
+                                                 double* __restrict z, int n_run, double& acc) {
+  const int n = kN > 0 ? kN : n_run;
+  double v[kMaxGrainBlock];  // local, so that the lanes stay in registers (z and acc may alias nothing)
+  for (int i = 0; i < n; ++i) v[i] = 0.0;
+  for (int j = 0; j < n; ++j) {
+    const double rj = r[j];
+    const double* __restrict row = B + j * n;
+    for (int i = 0; i < n; ++i) v[i] += row[i] * rj;
+  }
+  double a = acc;
+  for (int i = 0; i < n; ++i) {
+    z[i] = v[i];
+    a += r[i] * v[i];
+  }
+  acc = a;
+}
+
 // ---- A p = M p - dt F_damp(p) and p.A p (per-block partials) ----
+// A's grain blocks (m.bmat, what the preconditioner inverts: the masses, every slot's
+// own-sphere terms, the contacts and springs inside the grain) times p, plus the couplings
+// between grains (m.cpl, assemble's list of the contacts that damp). A pass over every pair
+// slot of the list and a gather over its rows took 42 % of fig. 2's turning bed; the list's
+// slots are mostly apart (cn = 0) or inside a grain, where the dense block is one pass.
 template <bool kFric, bool kRot>
 double apply(const Ctx& c, const double* PX, const double* PY, const double* PU, double* QX, double* QY, double* QU) {
-  auto& m = c.s.imp;
+  constexpr int nd = kRot ? 3 : 2;
+  const auto& m = c.s.imp;
   const double dt = c.dt;
-  const double* IM = c.s.ps.inv_m.data();
-  const GatherPtrs gp = slot_forces<kFric>(c, [&](std::uint32_t i, std::uint32_t k, double& fn, double& ft) {
-    double rn, rt;
-    rel<kRot>(c, m, i, k, PX, PY, PU, rn, rt);
-    fn = -m.cn[k] * rn;
-    ft = kFric ? -m.ct[k] * rt : 0.0;
-  });
   return sum_blocks(c, [&](std::size_t b) {
-    double pq = 0.0;
     const std::size_t g1 = std::min(c.G, (b + 1) * kBlock);
     for (std::size_t q = b * kBlock; q < g1; ++q) {
-      double Fx[5], Fy[5], Tq[5];
-      grain_forces<kFric, false, false>(gp, q, nullptr, nullptr, nullptr, nullptr, nullptr, dt, Fx, Fy, Tq);
       const GrainInfo& gi = c.GR[q];
       const std::uint32_t f = gi.first_sphere;
-      if (gi.composite && c.s.cfg.effects.springs)
-        for (int sp = 0; sp < 8; ++sp) {
-          const std::size_t e = 8 * q + static_cast<std::size_t>(sp);
-          const std::uint32_t a = static_cast<std::uint32_t>(kSpringPairs[sp][0]), bb = static_cast<std::uint32_t>(kSpringPairs[sp][1]);
-          const double rn = (PX[f + a] - PX[f + bb]) * m.snx[e] + (PY[f + a] - PY[f + bb]) * m.sny[e];
-          const double fs = -m.sc[e] * rn;
-          Fx[a] += fs * m.snx[e];
-          Fy[a] += fs * m.sny[e];
-          Fx[bb] -= fs * m.snx[e];
-          Fy[bb] -= fs * m.sny[e];
-        }
+      const int n = static_cast<int>(gi.sphere_count) * nd;
+      double r[kMaxGrainBlock], z[kMaxGrainBlock], unused = 0.0;
       for (std::uint32_t a = 0; a < gi.sphere_count; ++a) {
-        const std::uint32_t i = f + a;
-        const double mi = 1.0 / IM[i];
-        QX[i] = mi * PX[i] - dt * Fx[a];
-        QY[i] = mi * PY[i] - dt * Fy[a];
-        pq += PX[i] * QX[i] + PY[i] * QY[i];
-        if constexpr (kRot) {
-          QU[i] = 0.5 * mi * PU[i] + dt * (kFric ? Tq[a] : 0.0);  // torque -r F_t on u = r w, "mass" m/2
-          pq += PU[i] * QU[i];
-        }
+        r[a * nd] = PX[f + a];
+        r[a * nd + 1] = PY[f + a];
+        if constexpr (kRot) r[a * nd + 2] = PU[f + a];
       }
+      const double* B = m.bmat.data() + m.boff[q];
+      if (n == 5 * nd) block_product<5 * nd>(B, r, z, n, unused);
+      else block_product<0>(B, r, z, n, unused);
+      for (std::uint32_t a = 0; a < gi.sphere_count; ++a) {
+        QX[f + a] = z[a * nd];
+        QY[f + a] = z[a * nd + 1];
+        if constexpr (kRot) QU[f + a] = z[a * nd + 2];
+      }
+    }
+    // Sphere i's row, column j: dt (c_n Jn_i^T Jn_j + c_t Jt_i^T Jt_j), with Jn = sg (n, 0) and
+    // Jt = (-sg n_y, sg n_x, -1), sg = +1 for the slot's owner and -1 for its partner.
+    for (const Coupling& e : m.cpl[b]) {
+      const std::uint32_t i = e.i, j = e.j, k = e.k;
+      const double nx = m.nx[k], ny = m.ny[k], sg = e.owner ? 1.0 : -1.0;
+      const double pn = -sg * (nx * PX[j] + ny * PY[j]);  // Jn_j . p_j
+      const double fn = dt * m.cn[k] * pn * sg;
+      QX[i] += fn * nx;
+      QY[i] += fn * ny;
+      if constexpr (kFric) {
+        const double pt = -sg * (-ny * PX[j] + nx * PY[j]) - (kRot ? PU[j] : 0.0);  // Jt_j . p_j
+        const double ft = dt * m.ct[k] * pt;
+        QX[i] -= ft * sg * ny;
+        QY[i] += ft * sg * nx;
+        if constexpr (kRot) QU[i] -= ft;
+      }
+    }
+    double pq = 0.0;
+    for (std::uint32_t i = c.first(b); i < c.last(b); ++i) {
+      pq += PX[i] * QX[i] + PY[i] * QY[i];
+      if constexpr (kRot) pq += PU[i] * QU[i];
     }
     return pq;
   });
@@ -276,77 +369,9 @@ int solve(const Ctx& c, const Norms& nb, double& rel_res, double& rz_ref) {
   return it;
 }
 
-// The grain-block preconditioner: A restricted to one grain's degrees of freedom (x, y and, with
-// rotation, u = r w of each sphere), i.e. the masses, every contact's own-sphere terms, the
-// contacts and springs inside the grain with their couplings, inverted per grain. It takes the
-// stiff intra-grain dashpots (gamma_sp) and the translation-rotation coupling of friction out of
-// the CG's spectrum; what is left is the coupling between grains.
-//
-// In place: the row-major n x n block A (symmetric positive definite: M + dt J^T C J, C >= 0)
-// becomes its inverse, by a Cholesky factor L, W = L^-1 and A^-1 = W^T W: about n^3/2
-// multiply-adds. Eigen's LLT and solve(Identity) on a dynamic-size block took n^3/6 + n^3 with
-// its overhead, a third of the CPU of a pour of the paper drum (perf, 1500 spheres). The
-// inverse, not the factor, is what precondition() applies: a dense product, where the factor's
-// two triangular sweeps are a chain of dependent rows (measured 1.32x slower a step).
-// The largest grain block: a composite grain's 5 spheres x (x, y, r omega). The scratch arrays
-// of the inversion and of precondition() are sized by it; no grain has more spheres (the
-// builders make 1 or 5, a checkpoint with any other count is refused at load).
-inline constexpr int kMaxGrainBlock = static_cast<int>(GrainInfo::kMaxSpheres) * 3;
-
-// kN > 0: the size as a constant (a composite grain's 10 or 15), so that the loops unroll; the
-// same operations in the same order as for a size given at run time (kN = 0), so the same bits.
-template <int kN>
-void invert_spd_in_place(double* a, int n_run) {
-  const int n = kN > 0 ? kN : n_run;
-  double w[kMaxGrainBlock * kMaxGrainBlock];
-  for (int j = 0; j < n; ++j) {  // L, its diagonal stored inverted, in a's lower triangle
-    double d = a[j * n + j];
-    for (int k = 0; k < j; ++k) d -= a[j * n + k] * a[j * n + k];
-    const double inv = 1.0 / std::sqrt(d);
-    a[j * n + j] = inv;
-    for (int i = j + 1; i < n; ++i) {
-      double v = a[i * n + j];
-      for (int k = 0; k < j; ++k) v -= a[i * n + k] * a[j * n + k];
-      a[i * n + j] = v * inv;
-    }
-  }
-  for (int j = 0; j < n; ++j) {  // W = L^-1, lower triangular
-    w[j * n + j] = a[j * n + j];
-    for (int i = j + 1; i < n; ++i) {
-      double v = 0.0;
-      for (int k = j; k < i; ++k) v += a[i * n + k] * w[k * n + j];
-      w[i * n + j] = -v * a[i * n + i];
-    }
-  }
-  for (int i = 0; i < n; ++i)  // A^-1 = W^T W
-    for (int j = i; j < n; ++j) {
-      double v = 0.0;
-      for (int k = j; k < n; ++k) v += w[k * n + i] * w[k * n + j];
-      a[i * n + j] = a[j * n + i] = v;
-    }
-}
-
-inline void invert_spd_in_place(double* a, int n) {
-  if (n == 10) return invert_spd_in_place<10>(a, n);
-  if (n == 15) return invert_spd_in_place<15>(a, n);
-  invert_spd_in_place<0>(a, n);
-}
-
-// z = B r for one grain's n x n inverse block B, r . z added to acc (rows and sums in index order).
-template <int kN>
-void block_product(const double* B, const double* r, double* z, int n_run, double& acc) {
-  const int n = kN > 0 ? kN : n_run;
-  for (int i = 0; i < n; ++i) {
-    double v = 0.0;
-    for (int j = 0; j < n; ++j) v += B[i * n + j] * r[j];
-    z[i] = v;
-    acc += r[i] * v;
-  }
-}
-
-// The grain's block of A into A (n x n, row-major), inverted.
+// The grain's block of A into A (n x n, row-major); returns n.
 template <bool kFric, bool kRot>
-void grain_block(const Ctx& c, std::size_t q, double* A) {
+int grain_block(const Ctx& c, std::size_t q, double* A) {
   constexpr int nd = kRot ? 3 : 2;
   const auto& m = c.s.imp;
   const Particles& ps = c.s.ps;
@@ -367,12 +392,15 @@ void grain_block(const Ctx& c, std::size_t q, double* A) {
     Jn[0] = sg * m.nx[k], Jn[1] = sg * m.ny[k], Jn[2] = 0.0;
     Jt[0] = -sg * m.ny[k], Jt[1] = sg * m.nx[k], Jt[2] = -1.0;
   };
+  // The upper triangle only (sphere ra <= rb; on the diagonal block r <= cc), mirrored below at
+  // the end: symmetric bit for bit, as block_product needs, and half the work.
   auto add = [&](int ra, int rb, std::uint32_t k, double sa, double sb) {
+    if (!(m.cn[k] > 0.0) && !(kFric && m.ct[k] > 0.0)) return;  // apart: nothing (most of the list's slots)
     double Na[3], Ta[3], Nb[3], Tb[3];
     jac(k, sa, Na, Ta);
     jac(k, sb, Nb, Tb);
     for (int r = 0; r < nd; ++r)
-      for (int cc = 0; cc < nd; ++cc)
+      for (int cc = ra == rb ? r : 0; cc < nd; ++cc)
         at(ra * nd + r, rb * nd + cc) += dt * (m.cn[k] * Na[r] * Nb[cc] + (kFric ? m.ct[k] * Ta[r] * Tb[cc] : 0.0));
   };
   for (std::uint32_t a = 0; a < cnt; ++a) {
@@ -382,10 +410,10 @@ void grain_block(const Ctx& c, std::size_t q, double* A) {
     for (std::uint32_t k = c.rs[i]; k < c.rs[i + 1]; ++k) {
       add(ia, ia, k, 1.0, 1.0);
       const std::uint32_t j = c.pj[k];
-      if (k < c.rw[i] && j >= f && j < f + cnt) {  // a contact inside the grain: its couplings
+      if (k < c.rw[i] && j >= f && j < f + cnt) {  // a contact inside the grain: its coupling
         const int jb = static_cast<int>(j - f);
-        add(ia, jb, k, 1.0, -1.0);
-        add(jb, ia, k, -1.0, 1.0);
+        if (ia < jb) add(ia, jb, k, 1.0, -1.0);
+        else add(jb, ia, k, -1.0, 1.0);
       }
     }
   }
@@ -394,16 +422,20 @@ void grain_block(const Ctx& c, std::size_t q, double* A) {
       const std::size_t e = 8 * q + static_cast<std::size_t>(sp);
       const int a = kSpringPairs[sp][0], b = kSpringPairs[sp][1];
       const double nn[2] = {m.snx[e], m.sny[e]};
+      const int lo = std::min(a, b), hi = std::max(a, b);
       for (int r = 0; r < 2; ++r)
         for (int cc = 0; cc < 2; ++cc) {
           const double v = dt * m.sc[e] * nn[r] * nn[cc];
-          at(a * nd + r, a * nd + cc) += v;
-          at(b * nd + r, b * nd + cc) += v;
-          at(a * nd + r, b * nd + cc) -= v;
-          at(b * nd + r, a * nd + cc) -= v;
+          if (r <= cc) {
+            at(a * nd + r, a * nd + cc) += v;
+            at(b * nd + r, b * nd + cc) += v;
+          }
+          at(lo * nd + r, hi * nd + cc) -= v;
         }
     }
-  invert_spd_in_place(A, n);
+  for (int r = 0; r < n; ++r)
+    for (int cc = r + 1; cc < n; ++cc) at(cc, r) = at(r, cc);
+  return n;
 }
 
 // z = B^-1 r per grain; returns r.z (ordered block sums). before(b) runs on each block first
@@ -462,21 +494,10 @@ Norms assemble(const Ctx& c, bool factor) {
   const Sums2 t = sum_blocks2(c, [&](std::size_t b, double& floor, double& weight) {
     const std::size_t g1 = std::min(c.G, (b + 1) * kBlock);
     for (std::size_t q = b * kBlock; q < g1; ++q) {
-      double Fx[5], Fy[5], Tq[5], Dx[5] = {0, 0, 0, 0, 0}, Dy[5] = {0, 0, 0, 0, 0}, Du[5] = {0, 0, 0, 0, 0};
+      double Fx[5], Fy[5], Tq[5];
       grain_forces<kFric, false, false>(gp, q, nullptr, nullptr, nullptr, nullptr, nullptr, dt, Fx, Fy, Tq);
       const GrainInfo& gi = c.GR[q];
       const std::uint32_t f = gi.first_sphere;
-      for (std::uint32_t a = 0; a < gi.sphere_count; ++a) {  // diagonal: every slot of the sphere counts with +
-        const std::uint32_t i = f + a;
-        auto add = [&](std::uint32_t k) {
-          const double nx2 = m.nx[k] * m.nx[k], ny2 = m.ny[k] * m.ny[k];
-          Dx[a] += m.cn[k] * nx2 + (kFric ? m.ct[k] * ny2 : 0.0);
-          Dy[a] += m.cn[k] * ny2 + (kFric ? m.ct[k] * nx2 : 0.0);
-          if constexpr (kFric) Du[a] += m.ct[k];
-        };
-        for (std::uint32_t e = c.cs[i]; e < c.cs[i + 1]; ++e) add(c.ce[e]);
-        for (std::uint32_t k = c.rs[i]; k < c.rs[i + 1]; ++k) add(k);
-      }
       if (gi.composite && c.s.cfg.effects.springs)
         for (int sp = 0; sp < 8; ++sp) {
           const std::size_t e = 8 * q + static_cast<std::size_t>(sp);
@@ -486,26 +507,47 @@ Norms assemble(const Ctx& c, bool factor) {
           Fy[a] += m.sfel[e] * ny;
           Fx[bb] -= m.sfel[e] * nx;
           Fy[bb] -= m.sfel[e] * ny;
-          Dx[a] += m.sc[e] * nx * nx;
-          Dy[a] += m.sc[e] * ny * ny;
-          Dx[bb] += m.sc[e] * nx * nx;
-          Dy[bb] += m.sc[e] * ny * ny;
         }
+      // A's block; its diagonal is the Jacobi norm's.
+      double* B = m.bmat.data() + m.boff[q];
+      const int n = grain_block<kFric, kRot>(c, q, B);
+      constexpr int nd = kRot ? 3 : 2;
       for (std::uint32_t a = 0; a < gi.sphere_count; ++a) {
         const std::uint32_t i = f + a;
         const double mi = ps.m[i];
+        const double* diag = B + (a * nd) * (n + 1);  // row and column a nd
         m.bx[i] = mi * m.ox[i] + dt * (Fx[a] + mi * gg.x);
         m.by[i] = mi * m.oy[i] + dt * (Fy[a] + mi * gg.y);
-        const double jx = 1.0 / (mi + dt * Dx[a]), jy = 1.0 / (mi + dt * Dy[a]);
+        const double jx = 1.0 / diag[0], jy = 1.0 / diag[n + 1];
         double v = m.bx[i] * m.bx[i] * jx + m.by[i] * m.by[i] * jy;
         if (weigh) weight += (dt * mi) * (dt * mi) * g2 * 0.5 * (jx + jy);
         if constexpr (kRot) {
           m.bu[i] = 0.5 * mi * m.ou[i] - dt * (kFric ? Tq[a] : 0.0);
-          v += m.bu[i] * m.bu[i] * (1.0 / (0.5 * mi + dt * Du[a]));
+          v += m.bu[i] * m.bu[i] * (1.0 / diag[2 * (n + 1)]);
         }
         floor += v;
       }
-      if (factor) grain_block<kFric, kRot>(c, q, m.binv.data() + m.boff[q]);
+      if (factor) {
+        double* Binv = m.binv.data() + m.boff[q];
+        std::copy(B, B + n * n, Binv);
+        invert_spd_in_place(Binv, n);
+      }
+    }
+    // The contacts between grains that damp (apply's couplings), per sphere of the block: the
+    // slots where it is the partner, then its own row (walls are constant parts, in b).
+    auto& cpl = m.cpl[b];
+    cpl.clear();
+    for (std::uint32_t i = c.first(b); i < c.last(b); ++i) {
+      const std::uint32_t gi = ps.grain_index[i];
+      auto damps = [&](std::uint32_t k) { return m.cn[k] > 0.0 || (kFric && m.ct[k] > 0.0); };
+      for (std::uint32_t e = c.cs[i]; e < c.cs[i + 1]; ++e) {
+        const std::uint32_t k = c.ce[e], o = m.owner[k];
+        if (ps.grain_index[o] != gi && damps(k)) cpl.push_back({i, o, k, false});
+      }
+      for (std::uint32_t k = c.rs[i]; k < c.rw[i]; ++k) {
+        const std::uint32_t j = c.pj[k];
+        if (ps.grain_index[j] != gi && damps(k)) cpl.push_back({i, j, k, true});
+      }
     }
   });
   return {t.a, weigh ? t.w : 0.0};

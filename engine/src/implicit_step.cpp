@@ -82,6 +82,13 @@ void half_kick(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw, boo
   // grains (256 | 44) ran 6 % slower on two threads than on one.
   const int T = G >= 3 * kBlock / 2 && s.n() > 1000 ? std::max(1, s.threads()) : 1;
   for (auto& v : m.part) v.resize(2 * NB);
+  m.cpl.resize(NB);
+  if (m.owner_of != s.rebuilds || m.owner.size() != P) {
+    m.owner.resize(P);
+    for (std::uint32_t i = 0; i < N; ++i)
+      std::fill(m.owner.begin() + s.nl.row_start[i], m.owner.begin() + s.nl.row_start[i + 1], i);
+    m.owner_of = s.rebuilds;
+  }
   if constexpr (kFric) {
     for (auto* v : {&m.cap, &m.fts, &m.ctn}) v->resize(P);
     for (auto* v : {&m.vpx, &m.vpy}) v->resize(N);
@@ -414,6 +421,7 @@ void implicit_step_with(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner
       m.boff[q + 1] = m.boff[q] + nq * nq;
     }
     m.binv.resize(m.boff[G]);
+    m.bmat.resize(m.boff[G]);
     m.boff_list = s.rebuilds;
   }
   SolveTally tally;

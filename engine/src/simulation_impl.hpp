@@ -104,6 +104,12 @@ class SimulationImpl {
   std::vector<std::uint8_t> user_data;
 
   // ---- implicit_damping (implicit_step.cpp): scratch per listed pair, per sphere, per spring ----
+  // A contact between two grains in implicit_damping's matrix: sphere i's row, sphere j's
+  // column, pair slot k, and whether i is the slot's owner (implicit_solve.hpp's apply).
+  struct ImplicitCoupling {
+    std::uint32_t i, j, k;
+    bool owner;
+  };
   struct ImplicitScratch {
     std::vector<double> nx, ny, cn, ct, ctn, ct0, fel, wn, wt, fdx, fdy, fdt, gap, cspec;  // per pair slot
     std::vector<double> wb;   // per pair slot: m.wn before the drift's gap rate (the books' wall velocity)
@@ -118,6 +124,10 @@ class SimulationImpl {
     std::vector<double> snx, sny, sc, sfel;                             // per spring (8 per grain)
     std::array<std::vector<double>, 2> part;  // two sums per block of grains, two buffers (implicit_solve.hpp's sum_blocks2)
     std::vector<double> binv;                                           // per grain: inverse of its block of A
+    std::vector<double> bmat;                                           // per grain: its block of A (layout of binv)
+    std::vector<std::vector<ImplicitCoupling>> cpl;                     // per block of grains: A's couplings between grains
+    std::vector<std::uint32_t> owner;                                   // per pair slot: its owner sphere (the list's row)
+    std::uint64_t owner_of = ~std::uint64_t{0};                         // the list build (rebuilds) owner is of
     std::vector<std::size_t> boff;                                      // offset of each grain's block in binv
     std::vector<std::array<double, 2>> turn;                            // per wall motion: cos, sin at t + dt
     std::uint64_t boff_list = ~std::uint64_t{0};                        // the list build (rebuilds) boff is of
