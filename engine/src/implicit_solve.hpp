@@ -1,4 +1,4 @@
-// implicit_damping's solve (implicit_step.cpp): the matrix-free A = M + dt J^T C J, its
+// implicit_damping's solve (implicit_step.cpp): A = M + dt J^T C J by grain blocks and couplings, its
 // right-hand side, the grain-block preconditioner and the conjugate gradients, over fixed
 // blocks of grains with ordered sums (results independent of the thread count).
 #pragma once
@@ -471,11 +471,12 @@ double precondition(const Ctx& c, Before&& before) {
   });
 }
 
-// Right-hand side b = M v + dt (F_el + M g + the walls' constant damping parts) and the grain
-// blocks of the preconditioner, for the current coefficients; returns b's size in the Jacobi
+// Right-hand side b = M v + dt (F_el + M g + the walls' constant damping parts), A's grain
+// blocks and couplings (apply's), for the current coefficients; returns b's size in the Jacobi
 // norm, sum b_i^2 / A_ii (solve()'s round-off floor), and the weights' dt m g in the same norm
-// (its absolute floor), both as ordered block sums. The blocks only when `factor` (see the
-// half kick: a preconditioner need not be of this very matrix).
+// (its absolute floor), both as ordered block sums. The blocks are inverted for the
+// preconditioner only when `factor` (see the half kick: a preconditioner need not be of this
+// very matrix).
 template <bool kFric, bool kRot>
 Norms assemble(const Ctx& c, bool factor) {
   auto& m = c.s.imp;

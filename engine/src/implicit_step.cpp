@@ -410,7 +410,7 @@ void implicit_step_with(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner
   // The list is valid at x unless this is the first step or the scene changed: the last step's
   // drift checked these very positions (and a rebuild there made them the build positions).
   if (s.list_stale()) s.rebuild_list(), s.pred_disp2 = 0.0;
-  // The offsets of the grain blocks in binv: every change of the grains (added, removed,
+  // The offsets of the grain blocks in binv and bmat: every change of the grains (added, removed,
   // reordered) invalidates the list, so they are rebuilt with it (the drift's rebuild below
   // keeps the grains).
   if (m.boff_list != s.rebuilds || m.boff.size() != G + 1) {

@@ -128,7 +128,7 @@ class SimulationImpl {
     std::vector<std::vector<ImplicitCoupling>> cpl;                     // per block of grains: A's couplings between grains
     std::vector<std::uint32_t> owner;                                   // per pair slot: its owner sphere (the list's row)
     std::uint64_t owner_of = ~std::uint64_t{0};                         // the list build (rebuilds) owner is of
-    std::vector<std::size_t> boff;                                      // offset of each grain's block in binv
+    std::vector<std::size_t> boff;                                      // offset of each grain's block in binv and bmat
     std::vector<std::array<double, 2>> turn;                            // per wall motion: cos, sin at t + dt
     std::uint64_t boff_list = ~std::uint64_t{0};                        // the list build (rebuilds) boff is of
     std::uint64_t binv_of = ~std::uint64_t{0};                          // the list build (rebuilds) binv was inverted at
