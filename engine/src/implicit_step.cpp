@@ -114,7 +114,6 @@ void half_kick(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw, boo
     const double phi = w.motion_phi[q] + w.motions[q].omega * s.dt_;
     turn[q] = {std::cos(phi), std::sin(phi)};
   }
-  const bool blocks_of_this_list = m.binv_of == s.rebuilds;  // read before the team writes binv
   SolveTally team_tally;                                     // thread 0's, for the step's
   team(c0, [&](const Ctx& c) {
     // The old velocities, kept for the kick and the books. The first half kick's solve starts from
@@ -276,15 +275,15 @@ void half_kick(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw, boo
         }
       }
     } else {
-      bool have_blocks = blocks_of_this_list;
       for (;;) {
         // The grain blocks of the preconditioner are inverted once a step, in the first solve, and
-        // kept for the step's later solves while the list is the same (same slots and grains): the
-        // positions move by v dt between the two half kicks and a preconditioner need not be of the
-        // very matrix it preconditions (CG stays exact with any fixed SPD one). The inversion was
-        // 18 % of a step's CPU on the paper drum.
-        const bool factor = (!last && outer == 0) || !have_blocks;
-        have_blocks = true;
+        // kept for the step's later solves: the positions move by v dt between the two half kicks
+        // and a preconditioner need not be of the very matrix it preconditions (CG stays exact
+        // with any fixed SPD one). The inversion was 18 % of a step's CPU on the paper drum. Kept
+        // whether or not the drift rebuilt the list (the blocks are the grains', and the drift
+        // changes no grain): inverted again after a rebuild, a resumed run, whose list is built at
+        // its load and so rebuilt at other steps, parted from the run it resumed.
+        const bool factor = !last && outer == 0;
         const Norms nb = assemble<kFric, kRot>(c, factor);
         const int it = solve<kFric, kRot>(c, nb, res, rz_ref);
         cg += it;
@@ -367,7 +366,6 @@ void half_kick(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw, boo
       s.blocks[b].work += work;
     });
   });
-  m.binv_of = s.rebuilds;  // every path through the solve inverted the blocks of this list or had them
   tally.cg += team_tally.cg;
   tally.outer = std::max(tally.outer, team_tally.outer);
   tally.res = std::max(tally.res, team_tally.res);

@@ -131,7 +131,6 @@ class SimulationImpl {
     std::vector<std::size_t> boff;                                      // offset of each grain's block in binv and bmat
     std::vector<std::array<double, 2>> turn;                            // per wall motion: cos, sin at t + dt
     std::uint64_t boff_list = ~std::uint64_t{0};                        // the list build (rebuilds) boff is of
-    std::uint64_t binv_of = ~std::uint64_t{0};                          // the list build (rebuilds) binv was inverted at
   } imp;
   SolverStats solver;
 

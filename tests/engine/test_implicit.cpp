@@ -450,18 +450,24 @@ Simulation busy(int threads, int grains_side, bool friction = true) {
 void run_events(Simulation& s, std::uint64_t from, std::uint64_t to) { run_with_events(s, from, to, {0.3, 2.0}); }
 
 TEST(ImplicitDamping, CheckpointAndResumeBitForBit) {
+  // With and without friction: the frictionless step keeps the first solve's grain blocks for
+  // the second, and a resumed run, whose list is built at its load, rebuilds it at other steps
+  // than the run it resumed (k = 50 and 300 parted when a rebuild made the second solve invert
+  // them again).
   const std::uint64_t N = 400;
-  Simulation a = busy(1, 6);
-  run_events(a, 0, N);
-  for (std::uint64_t k : {std::uint64_t{50}, std::uint64_t{120}, std::uint64_t{300}}) {
-    Simulation b = busy(1, 6);
-    run_events(b, 0, k);
-    Simulation c = Simulation::load(b.save());
-    run_events(c, k, N);
-    EXPECT_TRUE(same_state(a, c)) << "k = " << k;
-    const EnergyLedger ea = a.energy(), ec = c.energy();
-    EXPECT_EQ(std::memcmp(&ea, &ec, sizeof(EnergyLedger)), 0) << "k = " << k;
-    EXPECT_TRUE(a.save() == c.save()) << "k = " << k;
+  for (bool friction : {true, false}) {
+    Simulation a = busy(1, 6, friction);
+    run_events(a, 0, N);
+    for (std::uint64_t k : {std::uint64_t{50}, std::uint64_t{120}, std::uint64_t{300}}) {
+      Simulation b = busy(1, 6, friction);
+      run_events(b, 0, k);
+      Simulation c = Simulation::load(b.save());
+      run_events(c, k, N);
+      EXPECT_TRUE(same_state(a, c)) << "k = " << k << " friction " << friction;
+      const EnergyLedger ea = a.energy(), ec = c.energy();
+      EXPECT_EQ(std::memcmp(&ea, &ec, sizeof(EnergyLedger)), 0) << "k = " << k << " friction " << friction;
+      EXPECT_TRUE(a.save() == c.save()) << "k = " << k << " friction " << friction;
+    }
   }
 }
 
