@@ -5,7 +5,8 @@
 // interval; 4 the normal law's keyword and own parameters (older blobs: "linear"); 5 the implicit
 // solver's tolerance (older blobs: 0, the relative criterion they ran with); 6 the gravity ramp
 // and its work (older blobs: none); 7 the literal damping's two books, written only for a run
-// of that law (older blobs: zero, their runs' net alone). Every older version still loads (tests/engine/fixtures holds blobs of engine 1.3.0).
+// of that law (older blobs: zero, their runs' net alone); 8 implicit_damping's last v_1/2, from
+// which the next step's first solve starts (older blobs: a cold start). Every older version still loads (tests/engine/fixtures holds blobs of engine 1.3.0).
 #include <cmath>
 #include <cstddef>
 #include <cstring>
@@ -132,6 +133,14 @@ std::vector<std::uint8_t> SimulationImpl::save() const {
     w.put(books.literal_injected);
   }
   w.vec(user_data);
+  // Only where the next step reads it (implicit_step.cpp: frictionless or without Haff-Werner).
+  const bool vhalf = cfg.integrator.scheme == Scheme::implicit_damping && cfg.effects.friction != FrictionModel::haff_werner &&
+                     imp.vhalf_uid == ps.uid && imp.ox.size() == ps.n();
+  w.put<std::uint8_t>(vhalf);
+  if (vhalf) {
+    w.vec(imp.ox); w.vec(imp.oy);
+    if (rotation()) w.vec(imp.ou);
+  }
   return std::move(w).take();
 }
 
@@ -168,6 +177,13 @@ std::unique_ptr<SimulationImpl> SimulationImpl::load(std::span<const std::uint8_
   }
   rd.vec(s->user_data);
   const std::size_t N = p.x.size();
+  if (rd.version() >= 8 && rd.get<std::uint8_t>() != 0) {
+    auto& m = s->imp;
+    rd.vec(m.ox); rd.vec(m.oy);
+    if (s->rotation()) rd.vec(m.ou);
+    if (m.ox.size() != N || m.oy.size() != N || m.ou.size() != (s->rotation() ? N : 0)) rd.fail("inconsistent v_1/2 sizes");
+    m.vhalf_uid = p.uid;
+  }
   bool ok = p.y.size() == N && p.vx.size() == N && p.vy.size() == N && p.r.size() == N && p.m.size() == N &&
             p.grain_id.size() == N && p.grain_index.size() == N && p.uid.size() == N &&
             p.grain_L.size() == p.grains.size();

@@ -61,7 +61,7 @@ struct SolveTally {
 // Its books (dissipation, walls' work) are added to s.blocks; the last one of the step also
 // writes the step's overlap diagnostics there.
 template <class Nrm, bool kFric, bool kRot>
-void half_kick(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw, bool last, SolveTally& tally) {
+void half_kick(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw, bool last, bool warm, SolveTally& tally) {
   Particles& ps = s.ps;
   auto& m = s.imp;
   const double h = 0.5 * s.dt_;
@@ -116,17 +116,20 @@ void half_kick(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw, boo
   }
   SolveTally team_tally;                                     // thread 0's, for the step's
   team(c0, [&](const Ctx& c) {
-    // The old velocities, kept for the kick and the books. The first half kick's solve starts from
-    // them; the second from v_1/2 plus the first half kick's change (m.o* still hold the step's
-    // v): the acceleration at x' is the one at x to first order, so that is v' to O(dt^2).
+    // The old velocities, kept for the kick and the books. Each solve starts from them plus the
+    // change of the half kick before (m.o* hold its start velocity): the second from v_1/2 plus
+    // the first half kick's change (the acceleration at x' is the one at x to first order, so
+    // that is v' to O(dt^2)); the first, where `warm`, from v plus the last step's second half
+    // kick's change (18.2 -> 15.1 CG iterations a step on fig. 2's turning bed), else from v.
+    const bool extrapolate = last || warm;
     blocks(c, [&](std::size_t b) {
       for (std::uint32_t i = c.first(b); i < c.last(b); ++i) {
         const double u = kRot ? ps.r[i] * ps.om[i] : 0.0;
-        m.sx[i] = last ? 2.0 * ps.vx[i] - m.ox[i] : ps.vx[i];
-        m.sy[i] = last ? 2.0 * ps.vy[i] - m.oy[i] : ps.vy[i];
+        m.sx[i] = extrapolate ? 2.0 * ps.vx[i] - m.ox[i] : ps.vx[i];
+        m.sy[i] = extrapolate ? 2.0 * ps.vy[i] - m.oy[i] : ps.vy[i];
         m.ox[i] = ps.vx[i];
         m.oy[i] = ps.vy[i];
-        if constexpr (kRot) m.su[i] = last ? 2.0 * u - m.ou[i] : u, m.ou[i] = u;
+        if constexpr (kRot) m.su[i] = extrapolate ? 2.0 * u - m.ou[i] : u, m.ou[i] = u;
       }
     });
     blocks(c, [&](std::size_t b) {
@@ -399,6 +402,13 @@ void implicit_step_with(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner
   auto& m = s.imp;
   const double dt = s.dt_;
   const auto N = static_cast<std::uint32_t>(s.n());
+  // The last step's v_1/2 is of these very spheres (none added, removed or renumbered since).
+  // Not with Haff-Werner friction: its secant iteration's set of sliding contacts and the
+  // speculative set start from the first iterate, and from the extrapolated one the disk the
+  // turning wall carries (ImplicitDamping.TurningWallCarriesADiskAtVelocityVerletsOverlap) ended
+  // at 0.76 of Verlet's overlap, not within 2 %.
+  const bool warm = !kFric && m.vhalf_uid == ps.uid && m.ox.size() == N && m.oy.size() == N &&
+                    m.ou.size() == (kRot ? N : 0);
   m.ox.resize(N), m.oy.resize(N), m.ou.resize(kRot ? N : 0);
   for (auto* v : {&m.sx, &m.sy, &m.bx, &m.by, &m.rx, &m.ry, &m.zx, &m.zy, &m.px, &m.py, &m.qx, &m.qy})
     v->resize(N);
@@ -423,7 +433,7 @@ void implicit_step_with(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner
     m.boff_list = s.rebuilds;
   }
   SolveTally tally;
-  half_kick<Nrm, kFric, kRot>(s, nrm, hw, false, tally);
+  half_kick<Nrm, kFric, kRot>(s, nrm, hw, false, warm, tally);
 
   const bool track = s.nl_valid && s.bx.size() == s.n();
   double d2max = 0.0;
@@ -443,7 +453,8 @@ void implicit_step_with(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner
     s.rebuild_list(), s.pred_disp2 = 0.0;
     if constexpr (kFric) carry_first_normal_forces(s);
   }
-  half_kick<Nrm, kFric, kRot>(s, nrm, hw, true, tally);
+  half_kick<Nrm, kFric, kRot>(s, nrm, hw, true, false, tally);
+  m.vhalf_uid = ps.uid;  // m.o* now hold this step's v_1/2
 
   SolverStats& st = s.solver;
   ++st.steps;

@@ -127,6 +127,9 @@ class SimulationImpl {
     std::vector<double> bmat;                                           // per grain: its block of A (layout of binv)
     std::vector<std::vector<ImplicitCoupling>> cpl;                     // per block of grains: A's couplings between grains
     std::vector<std::uint32_t> owner;                                   // per pair slot: its owner sphere (the list's row)
+    // The spheres (uids, in order) whose m.o{x,y,u} hold the last step's v_1/2, from which the
+    // next first half kick's solve starts (checkpointed, version 8); any other: a cold start.
+    std::vector<std::uint32_t> vhalf_uid;
     std::uint64_t owner_of = ~std::uint64_t{0};                         // the list build (rebuilds) owner is of
     std::vector<std::size_t> boff;                                      // offset of each grain's block in binv and bmat
     std::vector<std::array<double, 2>> turn;                            // per wall motion: cos, sin at t + dt

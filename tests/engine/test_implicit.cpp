@@ -453,12 +453,13 @@ TEST(ImplicitDamping, CheckpointAndResumeBitForBit) {
   // With and without friction: the frictionless step keeps the first solve's grain blocks for
   // the second, and a resumed run, whose list is built at its load, rebuilds it at other steps
   // than the run it resumed (k = 50 and 300 parted when a rebuild made the second solve invert
-  // them again).
+  // them again); and its first solve starts from the last step's v_1/2, which the checkpoint
+  // carries (version 8; a grain removed at step 100 or added at 150 starts it cold).
   const std::uint64_t N = 400;
   for (bool friction : {true, false}) {
     Simulation a = busy(1, 6, friction);
     run_events(a, 0, N);
-    for (std::uint64_t k : {std::uint64_t{50}, std::uint64_t{120}, std::uint64_t{300}}) {
+    for (std::uint64_t k : {std::uint64_t{50}, std::uint64_t{100}, std::uint64_t{120}, std::uint64_t{300}}) {
       Simulation b = busy(1, 6, friction);
       run_events(b, 0, k);
       Simulation c = Simulation::load(b.save());

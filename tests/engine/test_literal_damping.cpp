@@ -154,10 +154,12 @@ TEST(LiteralDamping, SplitBooksAreCheckpointedAndOnlyTheLiteralLawHasThem) {
   EXPECT_EQ(a.energy().dissipated, b.energy().dissipated);
 
   // v6: the same bytes without the two books, which sit just before the user data (an empty
-  // vector: its 8-byte count ends the blob).
+  // vector: its 8-byte count) and version 8's flag byte (0: no implicit v_1/2), which end the blob.
   std::vector<std::uint8_t> v6 = blob;
   const std::uint32_t six = 6;
   std::memcpy(v6.data() + 4, &six, sizeof six);
+  ASSERT_EQ(v6.back(), 0);
+  v6.pop_back();
   v6.erase(v6.end() - 8 - 16, v6.end() - 8);
   Simulation c = Simulation::load(v6);
   EXPECT_EQ(c.energy().literal_dissipated, 0.0);

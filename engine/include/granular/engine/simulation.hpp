@@ -304,7 +304,7 @@ struct SchemeLimits {
 SchemeLimits scheme_limits(Scheme scheme, Corrector corrector);
 
 /// Version of the checkpoint layout the engine writes (checkpoint.cpp lists what each added).
-inline constexpr std::uint32_t kCheckpointVersion = 7;
+inline constexpr std::uint32_t kCheckpointVersion = 8;
 /// Engine version string stored with every run; names kCheckpointVersion as "blob vN".
 std::string_view engine_version();
 
