@@ -16,8 +16,9 @@
 // with that cap: |F_t| <= cap by construction. Dissipation is
 // booked as the work of the damping forces on each half kick's mean velocity. Every loop runs
 // over fixed blocks of grains and every sum is ordered by
-// block, so results do not depend on the thread count; nothing is stored across steps (the
-// geometry at x is recomputed by the next step's first half kick).
+// block, so results do not depend on the thread count. Across steps only the last v_1/2 is kept
+// (frictionless runs: the next first solve's start; checkpointed); the geometry at x is
+// recomputed by the next step's first half kick.
 #include <algorithm>
 #include <array>
 #include <cmath>
