@@ -84,10 +84,10 @@ int bench_stored(int argc, char** argv) {
     return 2;
   };
   if (db.empty()) return fail("--db FILE is required");
-  if (!std::filesystem::exists(db)) return fail("no database at '" + db + "'");
   if (back < 0) return fail("--back must be >= 0");
   if (threads < 0 || threads > 256) return fail("--threads must be in [1, 256]");
   if (steps == 0 || steps > 100000000) return fail("--steps must be in [1, 1e8]");
+  if (!std::filesystem::exists(db)) return fail("no database at '" + db + "'");
   try {
     auto store = storage::Store::open(db);
     if (run_id.empty()) {
