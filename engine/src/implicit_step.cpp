@@ -404,8 +404,9 @@ void implicit_step_with(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner
   const double dt = s.dt_;
   const auto N = static_cast<std::uint32_t>(s.n());
   // The last step's v_1/2 is of these very spheres (none added, removed or renumbered since).
-  // Not with Haff-Werner friction: its secant iteration's set of sliding contacts and the
-  // speculative set start from the first iterate, and from the extrapolated one the disk the
+  // The start is more than a count of iterations where an outer loop ends at its bound: the
+  // speculative set (and with friction, the secant iteration's sliding set) is first taken at
+  // the start iterate. Not with Haff-Werner friction: from the extrapolated start the disk the
   // turning wall carries (ImplicitDamping.TurningWallCarriesADiskAtVelocityVerletsOverlap) ended
   // at 0.76 of Verlet's overlap, not within 2 %.
   const bool warm = !kFric && m.vhalf_uid == ps.uid && m.ox.size() == N && m.oy.size() == N &&
