@@ -420,13 +420,14 @@ TEST(ImplicitDamping, LighterGrainAddedLaterLowersDtToTheSafetysFraction) {
 
 // Composite and round grains with Haff-Werner friction and rotation in a rotating drum,
 // insertion and removal: everything the scheme supports at once.
-Simulation busy(int threads, int grains_side, bool friction = true) {
+// rotation: -1 = with the friction (the default), 0 or 1 = off or on.
+Simulation busy(int threads, int grains_side, bool friction = true, int rotation = -1) {
   SimulationConfig c;
   c.integrator.scheme = kImp;
   c.threads = threads;
   c.effects.springs = true;
   c.effects.friction = friction ? FrictionModel::haff_werner : FrictionModel::none;
-  c.effects.rotation = friction;
+  c.effects.rotation = rotation < 0 ? friction : rotation == 1;
   c.effects.moving_walls = true;
   c.integrator.safety = 0.5;  // the paper's material (the defaults) at a large step
   Simulation s(c);
@@ -456,18 +457,19 @@ TEST(ImplicitDamping, CheckpointAndResumeBitForBit) {
   // them again); and its first solve starts from the last step's v_1/2, which the checkpoint
   // carries (version 8; a grain removed at step 100 or added at 150 starts it cold).
   const std::uint64_t N = 400;
-  for (bool friction : {true, false}) {
-    Simulation a = busy(1, 6, friction);
+  // Rotation without friction too: the checkpoint's v_1/2 then carries u = r omega.
+  for (auto [friction, rotation] : {std::pair{true, -1}, std::pair{false, -1}, std::pair{false, 1}}) {
+    Simulation a = busy(1, 6, friction, rotation);
     run_events(a, 0, N);
     for (std::uint64_t k : {std::uint64_t{50}, std::uint64_t{100}, std::uint64_t{120}, std::uint64_t{300}}) {
-      Simulation b = busy(1, 6, friction);
+      Simulation b = busy(1, 6, friction, rotation);
       run_events(b, 0, k);
       Simulation c = Simulation::load(b.save());
       run_events(c, k, N);
-      EXPECT_TRUE(same_state(a, c)) << "k = " << k << " friction " << friction;
+      EXPECT_TRUE(same_state(a, c)) << "k = " << k << " friction " << friction << " rotation " << rotation;
       const EnergyLedger ea = a.energy(), ec = c.energy();
       EXPECT_EQ(std::memcmp(&ea, &ec, sizeof(EnergyLedger)), 0) << "k = " << k << " friction " << friction;
-      EXPECT_TRUE(a.save() == c.save()) << "k = " << k << " friction " << friction;
+      EXPECT_TRUE(a.save() == c.save()) << "k = " << k << " friction " << friction << " rotation " << rotation;
     }
   }
 }
