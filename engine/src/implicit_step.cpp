@@ -396,6 +396,29 @@ void carry_first_normal_forces(SimulationImpl& s) {
   }
 }
 
+// Whether the list holds every pair the drift at the present velocities can close: the first
+// half kick's speculative set looks for those pairs in the list, so a list built some steps
+// ago that lacked one gave another step than a list built now (a run resumed from a checkpoint
+// builds its list at its load: ImplicitDamping.FastApproachResumedAtAnyStepIsTheSameBits). A
+// pair outside the list was more than the skin apart at its build; it cannot close while each
+// body's displacement since then plus its drift at its present speed stays within the
+// bound list_stale() puts on the displacement alone.
+bool drift_within_list(const SimulationImpl& s) {
+  const Particles& ps = s.ps;
+  double v2 = 0.0;
+  for (std::size_t i = 0; i < ps.n(); ++i) v2 = std::max(v2, ps.vx[i] * ps.vx[i] + ps.vy[i] * ps.vy[i]);
+  const Walls& w = s.walls;
+  double wd2 = 0.0, wv2 = 0.0;
+  for (std::size_t k = 0; k < w.size(); ++k) {
+    const double ex = w.wx[k] - s.bwx[k], ey = w.wy[k] - s.bwy[k];
+    wd2 = std::max(wd2, ex * ex + ey * ey);
+    if (s.moving()) wv2 = std::max(wv2, w.wvx[k] * w.wvx[k] + w.wvy[k] * w.wvy[k]);
+  }
+  const double reach = std::sqrt(s.pred_disp2) + s.dt_ * std::sqrt(v2);
+  const double wall_reach = std::sqrt(wd2) + s.dt_ * std::sqrt(wv2);
+  return reach + std::max(reach, wall_reach) < s.skin;
+}
+
 // The step: half kick at (x, t), drift x' = x + dt v_1/2 (walls to t + dt), half kick at (x', t + dt).
 template <class Nrm, bool kFric, bool kRot>
 void implicit_step_with(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw) {
@@ -418,8 +441,9 @@ void implicit_step_with(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner
   const std::size_t G = ps.grains.size();
   s.blocks.assign((G + kBlock - 1) / kBlock, RowSums{});
   // The list is valid at x unless this is the first step or the scene changed: the last step's
-  // drift checked these very positions (and a rebuild there made them the build positions).
-  if (s.list_stale()) s.rebuild_list(), s.pred_disp2 = 0.0;
+  // drift checked these very positions (and a rebuild there made them the build positions). It
+  // must also reach as far as this step's drift (drift_within_list).
+  if (s.list_stale() || !drift_within_list(s)) s.rebuild_list(), s.pred_disp2 = 0.0;
   // The offsets of the grain blocks in binv and bmat: every change of the grains (added, removed,
   // reordered) invalidates the list, so they are rebuilt with it (the drift's rebuild below
   // keeps the grains).

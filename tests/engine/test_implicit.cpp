@@ -793,3 +793,35 @@ TEST(ImplicitDamping, KickKeepsTheFrictionTheSolveHadOnWedgedDisks) {
 }
 
 }  // namespace
+
+// Two disks approaching head on (no gravity, the paper's material, frictionless), each 3 dt
+// of the gap a step: the list (skin 0.2) is rebuilt every few steps, and a list built a step or
+// two ago can lack the pair that this step's drift closes, which a list built now holds. The
+// first half kick's speculative dashpot looks for such pairs in the list, so a run resumed from
+// a checkpoint (its list built at its load) at any step of the approach must still give the
+// same bits. Before the list was rebuilt for the drift's reach, 6 of these resume points parted.
+TEST(ImplicitDamping, FastApproachResumedAtAnyStepIsTheSameBits) {
+  auto make = [] {
+    SimulationConfig c;
+    c.effects.gravity = false;
+    c.integrator.scheme = kImp;
+    c.integrator.safety = 0.5;
+    Simulation s(c);
+    s.add_sphere_grain({0.0, 0.0}, {3.0, 0.0}, 1.0, 1.0);
+    s.add_sphere_grain({2.66, 0.0}, {-3.0, 0.0}, 1.0, 1.0);
+    EXPECT_FALSE(s.prepare().has_value());
+    return s;
+  };
+  Simulation a = make();
+  const std::uint64_t N = 120;
+  const StepStatus st = a.advance(N);
+  ASSERT_TRUE(st.ok) << st.reason;
+  EXPECT_GT(a.vx()[1], 0.0);  // they met and bounced within the run
+  for (std::uint64_t k = 1; k < 60; ++k) {
+    Simulation b = make();
+    ASSERT_TRUE(b.advance(k).ok);
+    Simulation c = Simulation::load(b.save());
+    ASSERT_TRUE(c.advance(N - k).ok);
+    EXPECT_TRUE(same_state(a, c)) << "resumed at step " << k;
+  }
+}
