@@ -431,7 +431,7 @@ void implicit_step_with(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner
   // speculative set (and with friction, the secant iteration's sliding set) is first taken at
   // the start iterate. Not with Haff-Werner friction: from the extrapolated start the disk the
   // turning wall carries (ImplicitDamping.TurningWallCarriesADiskAtVelocityVerletsOverlap) ended
-  // at 0.76 of Verlet's overlap, not within 2 %.
+  // at 0.76 of Verlet's overlap, outside the test's 10 %.
   const bool warm = !kFric && m.vhalf_uid == ps.uid && m.ox.size() == N && m.oy.size() == N &&
                     m.ou.size() == (kRot ? N : 0);
   m.ox.resize(N), m.oy.resize(N), m.ou.resize(kRot ? N : 0);
@@ -480,7 +480,7 @@ void implicit_step_with(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner
     if constexpr (kFric) carry_first_normal_forces(s);
   }
   half_kick<Nrm, kFric, kRot>(s, nrm, hw, true, false, tally);
-  m.vhalf_uid = ps.uid;  // m.o* now hold this step's v_1/2
+  if constexpr (!kFric) m.vhalf_uid = ps.uid;  // m.o* now hold this step's v_1/2 (read where warm)
 
   SolverStats& st = s.solver;
   ++st.steps;
