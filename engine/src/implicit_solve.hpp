@@ -231,7 +231,7 @@ inline void invert_spd_in_place(double* a, int n) {
 // sum of rows r_j B[j, :]: every z_i sums its products in j order, as a row's dot product
 // would, with the same bits, but in vector lanes (a row's dot product is a chain of dependent
 // adds the compiler may not reorder).
-template <int kN>
+template <int kN, bool kDot>
 [[gnu::always_inline]] inline void block_product(const double* __restrict B, const double* __restrict r,
                                                  double* __restrict z, int n_run, double& acc) {
   const int n = kN > 0 ? kN : n_run;
@@ -245,9 +245,43 @@ template <int kN>
   double a = acc;
   for (int i = 0; i < n; ++i) {
     z[i] = v[i];
-    a += r[i] * v[i];
+    if constexpr (kDot) a += r[i] * v[i];
   }
   acc = a;
+}
+
+// Z = B X per grain of block b for the grains' blocks `blocks` (A's, or their inverses),
+// adding X . Z to acc when kDot.
+template <bool kRot, bool kDot>
+void grain_products(const Ctx& c, std::size_t b, const std::vector<double>& blocks, const double* X, const double* Y,
+                    const double* U, double* ZX, double* ZY, double* ZU, double& acc) {
+  constexpr int nd = kRot ? 3 : 2;
+  const std::size_t g1 = std::min(c.G, (b + 1) * kBlock);
+  for (std::size_t q = b * kBlock; q < g1; ++q) {
+    const GrainInfo& gi = c.GR[q];
+    const std::uint32_t f = gi.first_sphere;
+    const int n = static_cast<int>(gi.sphere_count) * nd;
+    double r[kMaxGrainBlock], z[kMaxGrainBlock];
+    for (std::uint32_t a = 0; a < gi.sphere_count; ++a) {
+      r[a * nd] = X[f + a];
+      r[a * nd + 1] = Y[f + a];
+      if constexpr (kRot) r[a * nd + 2] = U[f + a];
+    }
+    const double* B = blocks.data() + c.s.imp.boff[q];
+    if (n == 5 * nd) block_product<5 * nd, kDot>(B, r, z, n, acc);
+    else block_product<0, kDot>(B, r, z, n, acc);
+    for (std::uint32_t a = 0; a < gi.sphere_count; ++a) {
+      ZX[f + a] = z[a * nd];
+      ZY[f + a] = z[a * nd + 1];
+      if constexpr (kRot) ZU[f + a] = z[a * nd + 2];
+    }
+  }
+}
+
+// Whether pair slot k's dashpot or friction acts (a slot apart has neither).
+template <bool kFric>
+inline bool damps(const SimulationImpl::ImplicitScratch& m, std::uint32_t k) {
+  return m.cn[k] > 0.0 || (kFric && m.ct[k] > 0.0);
 }
 
 // ---- A p = M p - dt F_damp(p) and p.A p (per-block partials) ----
@@ -258,30 +292,11 @@ template <int kN>
 // slots are mostly apart (cn = 0) or inside a grain, where the dense block is one pass.
 template <bool kFric, bool kRot>
 double apply(const Ctx& c, const double* PX, const double* PY, const double* PU, double* QX, double* QY, double* QU) {
-  constexpr int nd = kRot ? 3 : 2;
   const auto& m = c.s.imp;
   const double dt = c.dt;
   return sum_blocks(c, [&](std::size_t b) {
-    const std::size_t g1 = std::min(c.G, (b + 1) * kBlock);
-    for (std::size_t q = b * kBlock; q < g1; ++q) {
-      const GrainInfo& gi = c.GR[q];
-      const std::uint32_t f = gi.first_sphere;
-      const int n = static_cast<int>(gi.sphere_count) * nd;
-      double r[kMaxGrainBlock], z[kMaxGrainBlock], unused = 0.0;
-      for (std::uint32_t a = 0; a < gi.sphere_count; ++a) {
-        r[a * nd] = PX[f + a];
-        r[a * nd + 1] = PY[f + a];
-        if constexpr (kRot) r[a * nd + 2] = PU[f + a];
-      }
-      const double* B = m.bmat.data() + m.boff[q];
-      if (n == 5 * nd) block_product<5 * nd>(B, r, z, n, unused);
-      else block_product<0>(B, r, z, n, unused);
-      for (std::uint32_t a = 0; a < gi.sphere_count; ++a) {
-        QX[f + a] = z[a * nd];
-        QY[f + a] = z[a * nd + 1];
-        if constexpr (kRot) QU[f + a] = z[a * nd + 2];
-      }
-    }
+    double unused = 0.0;
+    grain_products<kRot, false>(c, b, m.bmat, PX, PY, PU, QX, QY, QU, unused);
     // Sphere i's row, column j: dt (c_n Jn_i^T Jn_j + c_t Jt_i^T Jt_j), with Jn = sg (n, 0) and
     // Jt = (-sg n_y, sg n_x, -1), sg = +1 for the slot's owner and -1 for its partner.
     for (const Coupling& e : m.cpl[b]) {
@@ -395,7 +410,7 @@ int grain_block(const Ctx& c, std::size_t q, double* A) {
   // The upper triangle only (sphere ra <= rb; on the diagonal block r <= cc), mirrored below at
   // the end: symmetric bit for bit, as block_product needs, and half the work.
   auto add = [&](int ra, int rb, std::uint32_t k, double sa, double sb) {
-    if (!(m.cn[k] > 0.0) && !(kFric && m.ct[k] > 0.0)) return;  // apart: nothing (most of the list's slots)
+    if (!damps<kFric>(m, k)) return;  // apart: nothing (most of the list's slots)
     double Na[3], Ta[3], Nb[3], Tb[3];
     jac(k, sa, Na, Ta);
     jac(k, sb, Nb, Tb);
@@ -442,31 +457,12 @@ int grain_block(const Ctx& c, std::size_t q, double* A) {
 // (the CG's update of s and r: one pass and one barrier fewer an iteration).
 template <bool kRot, class Before>
 double precondition(const Ctx& c, Before&& before) {
-  constexpr int nd = kRot ? 3 : 2;
   auto& m = c.s.imp;
   return sum_blocks(c, [&](std::size_t b) {
     before(b);
     double acc = 0.0;
-    const std::size_t g1 = std::min(c.G, (b + 1) * kBlock);
-    for (std::size_t q = b * kBlock; q < g1; ++q) {
-      const GrainInfo& gi = c.GR[q];
-      const std::uint32_t f = gi.first_sphere;
-      const int n = static_cast<int>(gi.sphere_count) * nd;
-      double r[kMaxGrainBlock], z[kMaxGrainBlock];
-      for (std::uint32_t a = 0; a < gi.sphere_count; ++a) {
-        r[a * nd] = m.rx[f + a];
-        r[a * nd + 1] = m.ry[f + a];
-        if constexpr (kRot) r[a * nd + 2] = m.ru[f + a];
-      }
-      const double* B = m.binv.data() + m.boff[q];
-      if (n == 5 * nd) block_product<5 * nd>(B, r, z, n, acc);
-      else block_product<0>(B, r, z, n, acc);
-      for (std::uint32_t a = 0; a < gi.sphere_count; ++a) {
-        m.zx[f + a] = z[a * nd];
-        m.zy[f + a] = z[a * nd + 1];
-        if constexpr (kRot) m.zu[f + a] = z[a * nd + 2];
-      }
-    }
+    grain_products<kRot, true>(c, b, m.binv, m.rx.data(), m.ry.data(), m.ru.data(), m.zx.data(), m.zy.data(), m.zu.data(),
+                               acc);
     return acc;
   });
 }
@@ -540,14 +536,13 @@ Norms assemble(const Ctx& c, bool factor) {
     cpl.clear();
     for (std::uint32_t i = c.first(b); i < c.last(b); ++i) {
       const std::uint32_t gi = ps.grain_index[i];
-      auto damps = [&](std::uint32_t k) { return m.cn[k] > 0.0 || (kFric && m.ct[k] > 0.0); };
       for (std::uint32_t e = c.cs[i]; e < c.cs[i + 1]; ++e) {
         const std::uint32_t k = c.ce[e], o = m.owner[k];
-        if (ps.grain_index[o] != gi && damps(k)) cpl.push_back({i, o, k, false});
+        if (ps.grain_index[o] != gi && damps<kFric>(m, k)) cpl.push_back({i, o, k, false});
       }
       for (std::uint32_t k = c.rs[i]; k < c.rw[i]; ++k) {
         const std::uint32_t j = c.pj[k];
-        if (ps.grain_index[j] != gi && damps(k)) cpl.push_back({i, j, k, true});
+        if (ps.grain_index[j] != gi && damps<kFric>(m, k)) cpl.push_back({i, j, k, true});
       }
     }
   });

@@ -396,27 +396,20 @@ void carry_first_normal_forces(SimulationImpl& s) {
   }
 }
 
-// Whether the list holds every pair the drift at the present velocities can close: the first
-// half kick's speculative set looks for those pairs in the list, so a list built some steps
-// ago that lacked one gave another step than a list built now (a run resumed from a checkpoint
-// builds its list at its load: ImplicitDamping.FastApproachResumedAtAnyStepIsTheSameBits). A
-// pair outside the list was more than the skin apart at its build; it cannot close while each
-// body's displacement since then plus its drift at its present speed stays within the
-// bound list_stale() puts on the displacement alone.
-bool drift_within_list(const SimulationImpl& s) {
+// Whether the list may lack a pair the drift at the present velocities closes: the first half
+// kick's speculative set looks for those pairs in the list, so a list built some steps ago that
+// lacked one gave another step than a list built now (a run resumed from a checkpoint builds
+// its list at its load: ImplicitDamping.FastApproachResumedAtAnyStepIsTheSameBits). So each
+// body's drift at its present speed is added to its displacement since the build.
+bool stale_for_the_drift(const SimulationImpl& s) {
   const Particles& ps = s.ps;
   double v2 = 0.0;
   for (std::size_t i = 0; i < ps.n(); ++i) v2 = std::max(v2, ps.vx[i] * ps.vx[i] + ps.vy[i] * ps.vy[i]);
   const Walls& w = s.walls;
-  double wd2 = 0.0, wv2 = 0.0;
-  for (std::size_t k = 0; k < w.size(); ++k) {
-    const double ex = w.wx[k] - s.bwx[k], ey = w.wy[k] - s.bwy[k];
-    wd2 = std::max(wd2, ex * ex + ey * ey);
-    if (s.moving()) wv2 = std::max(wv2, w.wvx[k] * w.wvx[k] + w.wvy[k] * w.wvy[k]);
-  }
-  const double reach = std::sqrt(s.pred_disp2) + s.dt_ * std::sqrt(v2);
-  const double wall_reach = std::sqrt(wd2) + s.dt_ * std::sqrt(wv2);
-  return reach + std::max(reach, wall_reach) < s.skin;
+  double wv2 = 0.0;
+  if (s.moving())
+    for (std::size_t k = 0; k < w.size(); ++k) wv2 = std::max(wv2, w.wvx[k] * w.wvx[k] + w.wvy[k] * w.wvy[k]);
+  return s.list_stale(s.dt_ * std::sqrt(v2), s.dt_ * std::sqrt(wv2));
 }
 
 // The step: half kick at (x, t), drift x' = x + dt v_1/2 (walls to t + dt), half kick at (x', t + dt).
@@ -442,8 +435,8 @@ void implicit_step_with(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner
   s.blocks.assign((G + kBlock - 1) / kBlock, RowSums{});
   // The list is valid at x unless this is the first step or the scene changed: the last step's
   // drift checked these very positions (and a rebuild there made them the build positions). It
-  // must also reach as far as this step's drift (drift_within_list).
-  if (s.list_stale() || !drift_within_list(s)) s.rebuild_list(), s.pred_disp2 = 0.0;
+  // must also reach as far as this step's drift (stale_for_the_drift).
+  if (stale_for_the_drift(s)) s.rebuild_list(), s.pred_disp2 = 0.0;
   // The offsets of the grain blocks in binv and bmat: every change of the grains (added, removed,
   // reordered) invalidates the list, so they are rebuilt with it (the drift's rebuild below
   // keeps the grains).

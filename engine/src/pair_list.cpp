@@ -69,7 +69,7 @@ void SimulationImpl::rebuild_list() {
 }
 
 // Largest displacement since the last build (grains, walls): max is order-independent.
-bool SimulationImpl::list_stale() const {
+bool SimulationImpl::list_stale(double sphere_reach, double wall_reach) const {
   if (!nl_valid || bx.size() != n() || bwx.size() != walls.size()) return true;
   double w2 = 0.0;
   for (std::size_t w = 0; w < walls.size(); ++w) {
@@ -77,8 +77,8 @@ bool SimulationImpl::list_stale() const {
     w2 = std::max(w2, ex * ex + ey * ey);
   }
   // Two partners approach by at most the sum of their displacements.
-  const double dg = std::sqrt(pred_disp2);
-  return !(dg + std::max(dg, std::sqrt(w2)) < skin);
+  const double dg = std::sqrt(pred_disp2) + sphere_reach;
+  return !(dg + std::max(dg, std::sqrt(w2) + wall_reach) < skin);
 }
 
 }  // namespace granular::engine

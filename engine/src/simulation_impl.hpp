@@ -184,7 +184,9 @@ class SimulationImpl {
   void ensure_list() {
     if (!nl_valid) rebuild_list();
   }
-  bool list_stale() const;
+  // True when the list may lack a pair that touches now or, with the reaches (each body's largest
+  // further displacement: implicit_damping's drift at its present speed), after that motion.
+  bool list_stale(double sphere_reach = 0.0, double wall_reach = 0.0) const;
 
   // ---- forces and the step (step.cpp) ----
   void forces();  // pair forces alone (the setup pass)
