@@ -290,36 +290,66 @@ inline bool damps(const SimulationImpl::ImplicitScratch& m, std::uint32_t k) {
 // between grains (m.cpl, assemble's list of the contacts that damp). A pass over every pair
 // slot of the list and a gather over its rows took 42 % of fig. 2's turning bed; the list's
 // slots are mostly apart (cn = 0) or inside a grain, where the dense block is one pass.
+// apply() makes the blocks' product; apply_known_blocks() takes it from solve()'s recursion.
+//
+// Q = (the blocks' product, set by `blocks_into_q`) + the couplings' P, per block b; returns P.Q.
+template <bool kFric, bool kRot, class BlocksIntoQ>
+double coupled_product(const Ctx& c, std::size_t b, const double* PX, const double* PY, const double* PU, double* QX,
+                       double* QY, double* QU, BlocksIntoQ&& blocks_into_q) {
+  const auto& m = c.s.imp;
+  const double dt = c.dt;
+  blocks_into_q();
+  // Sphere i's row, column j: dt (c_n Jn_i^T Jn_j + c_t Jt_i^T Jt_j), with Jn = sg (n, 0) and
+  // Jt = (-sg n_y, sg n_x, -1), sg = +1 for the slot's owner and -1 for its partner.
+  for (const Coupling& e : m.cpl[b]) {
+    const std::uint32_t i = e.i, j = e.j, k = e.k;
+    const double nx = m.nx[k], ny = m.ny[k], sg = e.owner ? 1.0 : -1.0;
+    const double pn = -sg * (nx * PX[j] + ny * PY[j]);  // Jn_j . p_j
+    const double fn = dt * m.cn[k] * pn * sg;
+    QX[i] += fn * nx;
+    QY[i] += fn * ny;
+    if constexpr (kFric) {
+      const double pt = -sg * (-ny * PX[j] + nx * PY[j]) - (kRot ? PU[j] : 0.0);  // Jt_j . p_j
+      const double ft = dt * m.ct[k] * pt;
+      QX[i] -= ft * sg * ny;
+      QY[i] += ft * sg * nx;
+      if constexpr (kRot) QU[i] -= ft;
+    }
+  }
+  double pq = 0.0;
+  for (std::uint32_t i = c.first(b); i < c.last(b); ++i) {
+    pq += PX[i] * QX[i] + PY[i] * QY[i];
+    if constexpr (kRot) pq += PU[i] * QU[i];
+  }
+  return pq;
+}
+
 template <bool kFric, bool kRot>
 double apply(const Ctx& c, const double* PX, const double* PY, const double* PU, double* QX, double* QY, double* QU) {
   const auto& m = c.s.imp;
-  const double dt = c.dt;
   return sum_blocks(c, [&](std::size_t b) {
-    double unused = 0.0;
-    grain_products<kRot, false>(c, b, m.bmat, PX, PY, PU, QX, QY, QU, unused);
-    // Sphere i's row, column j: dt (c_n Jn_i^T Jn_j + c_t Jt_i^T Jt_j), with Jn = sg (n, 0) and
-    // Jt = (-sg n_y, sg n_x, -1), sg = +1 for the slot's owner and -1 for its partner.
-    for (const Coupling& e : m.cpl[b]) {
-      const std::uint32_t i = e.i, j = e.j, k = e.k;
-      const double nx = m.nx[k], ny = m.ny[k], sg = e.owner ? 1.0 : -1.0;
-      const double pn = -sg * (nx * PX[j] + ny * PY[j]);  // Jn_j . p_j
-      const double fn = dt * m.cn[k] * pn * sg;
-      QX[i] += fn * nx;
-      QY[i] += fn * ny;
-      if constexpr (kFric) {
-        const double pt = -sg * (-ny * PX[j] + nx * PY[j]) - (kRot ? PU[j] : 0.0);  // Jt_j . p_j
-        const double ft = dt * m.ct[k] * pt;
-        QX[i] -= ft * sg * ny;
-        QY[i] += ft * sg * nx;
-        if constexpr (kRot) QU[i] -= ft;
+    return coupled_product<kFric, kRot>(c, b, PX, PY, PU, QX, QY, QU, [&] {
+      double unused = 0.0;
+      grain_products<kRot, false>(c, b, m.bmat, PX, PY, PU, QX, QY, QU, unused);
+    });
+  });
+}
+
+// A p where the blocks' part B p is already known (m.bp{x,y,u}, the CG's recursion where the
+// preconditioner is B's very inverse: see solve()).
+template <bool kFric, bool kRot>
+double apply_known_blocks(const Ctx& c) {
+  auto& m = c.s.imp;
+  return sum_blocks(c, [&](std::size_t b) {
+    const auto known_into_q = [&] {
+      for (std::uint32_t i = c.first(b); i < c.last(b); ++i) {
+        m.qx[i] = m.bpx[i];
+        m.qy[i] = m.bpy[i];
+        if constexpr (kRot) m.qu[i] = m.bpu[i];
       }
-    }
-    double pq = 0.0;
-    for (std::uint32_t i = c.first(b); i < c.last(b); ++i) {
-      pq += PX[i] * QX[i] + PY[i] * QY[i];
-      if constexpr (kRot) pq += PU[i] * QU[i];
-    }
-    return pq;
+    };
+    return coupled_product<kFric, kRot>(c, b, m.px.data(), m.py.data(), m.pu.data(), m.qx.data(), m.qy.data(),
+                                        m.qu.data(), known_into_q);
   });
 }
 
@@ -328,8 +358,14 @@ double apply(const Ctx& c, const double* PX, const double* PY, const double* PU,
 // nb: assemble's norms (the right-hand side's, the round-off floor; the weight's, the absolute one).
 // rz_ref: the step's first residual (set by the first solve, 0 on entry), which the later
 // solves of the outer fixed point are measured against.
+// fresh_inverse: m.binv was inverted from this very m.bmat (assemble called with `factor`, as
+// every Haff-Werner solve and each step's first frictionless one are). Then B z = r, so the
+// blocks' part of A p follows p's own recursion, B p = r + beta B p, and an iteration makes one
+// dense product per grain, the preconditioner's, not two (measured 7 % of a step of fig. 2's
+// turning bed). The CG then solves with binv^-1 in place of B: apart by the inverse's round-off,
+// about cond(B) eps, far below the CG's tolerance.
 template <bool kFric, bool kRot>
-int solve(const Ctx& c, const Norms& nb, double& rel_res, double& rz_ref) {
+int solve(const Ctx& c, const Norms& nb, double& rel_res, double& rz_ref, bool fresh_inverse) {
   auto& m = c.s.imp;
   apply<kFric, kRot>(c, m.sx.data(), m.sy.data(), m.su.data(), m.qx.data(), m.qy.data(), m.qu.data());
   double rz = precondition<kRot>(c, [&](std::size_t b) {
@@ -344,6 +380,11 @@ int solve(const Ctx& c, const Norms& nb, double& rel_res, double& rz_ref) {
       m.px[i] = m.zx[i];
       m.py[i] = m.zy[i];
       if constexpr (kRot) m.pu[i] = m.zu[i];
+      if (fresh_inverse) {
+        m.bpx[i] = m.rx[i];
+        m.bpy[i] = m.ry[i];
+        if constexpr (kRot) m.bpu[i] = m.ru[i];
+      }
     }
   });
   if (!(rz_ref > 0.0)) rz_ref = rz;
@@ -353,7 +394,9 @@ int solve(const Ctx& c, const Norms& nb, double& rel_res, double& rz_ref) {
   const double rz0 = rz_ref, stop = std::max({kCgTol * kCgTol * rz0, 1e-30 * nb.rhs, tol_g * tol_g * nb.weight});
   int it = 0;
   while (rz > stop && it < kMaxCg) {
-    const double pq = apply<kFric, kRot>(c, m.px.data(), m.py.data(), m.pu.data(), m.qx.data(), m.qy.data(), m.qu.data());
+    const double pq =
+        fresh_inverse ? apply_known_blocks<kFric, kRot>(c)
+                      : apply<kFric, kRot>(c, m.px.data(), m.py.data(), m.pu.data(), m.qx.data(), m.qy.data(), m.qu.data());
     if (!(pq > 0.0)) break;
     const double alpha = rz / pq;
     const double rz_new = precondition<kRot>(c, [&](std::size_t b) {
@@ -377,6 +420,11 @@ int solve(const Ctx& c, const Norms& nb, double& rel_res, double& rz_ref) {
         m.px[i] = m.zx[i] + beta * m.px[i];
         m.py[i] = m.zy[i] + beta * m.py[i];
         if constexpr (kRot) m.pu[i] = m.zu[i] + beta * m.pu[i];
+        if (fresh_inverse) {
+          m.bpx[i] = m.rx[i] + beta * m.bpx[i];
+          m.bpy[i] = m.ry[i] + beta * m.bpy[i];
+          if constexpr (kRot) m.bpu[i] = m.ru[i] + beta * m.bpu[i];
+        }
       }
     });
   }

@@ -253,7 +253,7 @@ void half_kick(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw, boo
             if constexpr (kRot) m.vpu[i] = m.su[i];
           }
         });
-        const int it = solve<kFric, kRot>(c, nb, res, rz_ref);
+        const int it = solve<kFric, kRot>(c, nb, res, rz_ref, true);
         cg += it;
         ++outer;
         unconverged = unconverged || it >= kMaxCg;
@@ -270,7 +270,7 @@ void half_kick(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw, boo
             fixed = true;
             fix_friction<kRot>(c);
             const Norms nbf = assemble<kFric, kRot>(c, true);
-            const int itf = solve<kFric, kRot>(c, nbf, res, rz_ref);
+            const int itf = solve<kFric, kRot>(c, nbf, res, rz_ref, true);
             cg += itf;
             ++outer;
             unconverged = unconverged || itf >= kMaxCg;
@@ -289,7 +289,7 @@ void half_kick(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw, boo
         // its load and so rebuilt at other steps, parted from the run it resumed.
         const bool factor = !last && outer == 0;
         const Norms nb = assemble<kFric, kRot>(c, factor);
-        const int it = solve<kFric, kRot>(c, nb, res, rz_ref);
+        const int it = solve<kFric, kRot>(c, nb, res, rz_ref, factor);
         cg += it;
         ++outer;
         unconverged = unconverged || it >= kMaxCg;
@@ -428,9 +428,9 @@ void implicit_step_with(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner
   const bool warm = !kFric && m.vhalf_uid == ps.uid && m.ox.size() == N && m.oy.size() == N &&
                     m.ou.size() == (kRot ? N : 0);
   m.ox.resize(N), m.oy.resize(N), m.ou.resize(kRot ? N : 0);
-  for (auto* v : {&m.sx, &m.sy, &m.bx, &m.by, &m.rx, &m.ry, &m.zx, &m.zy, &m.px, &m.py, &m.qx, &m.qy})
+  for (auto* v : {&m.sx, &m.sy, &m.bx, &m.by, &m.rx, &m.ry, &m.zx, &m.zy, &m.px, &m.py, &m.qx, &m.qy, &m.bpx, &m.bpy})
     v->resize(N);
-  for (auto* v : {&m.su, &m.bu, &m.ru, &m.zu, &m.pu, &m.qu}) v->resize(kRot ? N : 0);
+  for (auto* v : {&m.su, &m.bu, &m.ru, &m.zu, &m.pu, &m.qu, &m.bpu}) v->resize(kRot ? N : 0);
   const std::size_t G = ps.grains.size();
   s.blocks.assign((G + kBlock - 1) / kBlock, RowSums{});
   // The list is valid at x unless this is the first step or the scene changed: the last step's

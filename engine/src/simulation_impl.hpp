@@ -121,6 +121,7 @@ class SimulationImpl {
     std::vector<double> vpx, vpy, vpu;  // per sphere: the previous Newton iterate (implicit_coulomb.hpp)
     std::vector<double> ox, oy, ou, sx, sy, su, bx, by, bu, rx, ry, ru, zx, zy, zu, px, py, pu, qx, qy,
         qu;                                                             // per sphere
+    std::vector<double> bpx, bpy, bpu;  // per sphere: the grain blocks' part of A p (solve()'s recursion)
     std::vector<double> snx, sny, sc, sfel;                             // per spring (8 per grain)
     std::array<std::vector<double>, 2> part;  // two sums per block of grains, two buffers (implicit_solve.hpp's sum_blocks2)
     std::vector<double> binv;                                           // per grain: inverse of its block of A
