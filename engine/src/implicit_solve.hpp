@@ -361,9 +361,10 @@ double apply_known_blocks(const Ctx& c) {
 // fresh_inverse: m.binv was inverted from this very m.bmat (assemble called with `factor`, as
 // every Haff-Werner solve and each step's first frictionless one are). Then B z = r, so the
 // blocks' part of A p follows p's own recursion, B p = r + beta B p, and an iteration makes one
-// dense product per grain, the preconditioner's, not two (measured 7 % of a step of fig. 2's
-// turning bed). The CG then solves with binv^-1 in place of B: apart by the inverse's round-off,
-// about cond(B) eps, far below the CG's tolerance.
+// dense product per grain, the preconditioner's, not two (on fig. 2's frictionless turning bed,
+// where only a step's first solve has it: 3.7 % fewer instructions, 1 % of the wall time). The
+// CG then solves with binv^-1 in place of B: apart by the inverse's round-off, about cond(B)
+// eps, far below the CG's tolerance.
 template <bool kFric, bool kRot>
 int solve(const Ctx& c, const Norms& nb, double& rel_res, double& rz_ref, bool fresh_inverse) {
   auto& m = c.s.imp;
