@@ -84,10 +84,17 @@ double set_friction(const Ctx& c) {
   });
 }
 
-// Every frictional contact's force fixed at the law's at the iterate m.s* (ct = 0, fts = the
-// capped force): the system of the last solve where the secant iteration ends unsettled.
+// The last system of a half kick whose secant iteration ended unsettled: a contact that slides
+// at the iterate m.s* takes the law's force there, the cap against its slip, as a fixed force
+// (ct = 0, fts = the cap); one that sticks there keeps its viscous branch in the matrix (ct =
+// gamma_s m_eff, fts = 0). A sticking contact's force at an unconverged iterate is -gamma_s
+// m_eff s of a slip the solve has not settled; fixed, it was an explicit viscous force, and with
+// gamma_s dt about 73 it fed the spin of a sphere wedged between two wall spheres 1.7x a step
+// (docs/implicit.md, "The fallback"). The secant coefficient cap/|s| in the matrix instead (a
+// viscous force for every contact) under-applies the cap wherever the slip falls in the solve:
+// an impact left 18 % more slip than Verlet (ImpactLeavesTheSlipCoulombsImpulseLeaves).
 template <bool kRot>
-void fix_friction(const Ctx& c) {
+void fix_sliding(const Ctx& c) {
   auto& m = c.s.imp;
   blocks(c, [&](std::size_t b) {
     for (std::uint32_t i = c.first(b); i < c.last(b); ++i)
@@ -95,8 +102,10 @@ void fix_friction(const Ctx& c) {
         if (!(m.ct0[k] > 0.0)) continue;
         double rn, rt;
         rel<kRot>(c, m, i, k, m.sx.data(), m.sy.data(), m.su.data(), rn, rt);
-        m.fts[k] = capped_friction(m.ct0[k], m.cap[k], rt - m.wt[k]);
-        m.ct[k] = 0.0;
+        const double sl = rt - m.wt[k];
+        const bool slide = m.ct0[k] * std::abs(sl) >= m.cap[k];  // a zero cap slides: no force either way
+        m.fts[k] = slide ? capped_friction(m.ct0[k], m.cap[k], sl) : 0.0;
+        m.ct[k] = slide ? 0.0 : m.ct0[k];
       }
   });
 }

@@ -237,7 +237,7 @@ void half_kick(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw, boo
     double res = 0.0, rz_ref = 0.0;  // rz_ref: the half kick's first residual
     bool unconverged = false;
     speculate();
-    bool fixed = false;  // the kick applies the fixed friction m.fts (the iteration ended unsettled)
+    bool fixed = false;  // the last system fixed the sliding contacts' caps (the iteration ended unsettled)
     if constexpr (kFric) {
       // Haff-Werner: the caps fixed from the start velocity, then the convex Phi minimised by
       // secant (majorising) steps with an exact line search (implicit_coulomb.hpp); the grain
@@ -257,25 +257,18 @@ void half_kick(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw, boo
         cg += it;
         ++outer;
         unconverged = unconverged || it >= kMaxCg;
+        if (fixed) break;
         const double a = line_search<kRot>(c, dt_full);
         const double spec_changed = speculate();
         const double fric_changed = set_friction<kRot>(c);
-        const bool conv = a == 0.0 || (a >= 1.0 && spec_changed == 0.0 && fric_changed == 0.0);
-        if (conv || outer >= kMaxOuter) {
-          if (!conv) {
-            // Unsettled at the bound: the friction at the last iterate, capped, becomes a fixed force
-            // and one more solve makes v* the very velocity the kick's forces give, so that the
-            // drift moves the grains as the normal dashpots were solved with (docs/implicit.md,
-            // "The turning wall": the overdamped dashpot turns any difference into a normal force).
-            fixed = true;
-            fix_friction<kRot>(c);
-            const Norms nbf = assemble<kFric, kRot>(c, true);
-            const int itf = solve<kFric, kRot>(c, nbf, res, rz_ref, true);
-            cg += itf;
-            ++outer;
-            unconverged = unconverged || itf >= kMaxCg;
-          }
-          break;
+        if (a == 0.0 || (a >= 1.0 && spec_changed == 0.0 && fric_changed == 0.0)) break;
+        // Unsettled at the bound: one more system, the sliding contacts' caps fixed and the
+        // sticking ones viscous (fix_sliding), taken whole; the kick applies the friction it was
+        // solved with, so v* is the very velocity the kick's forces give and the drift moves the
+        // grains as the normal dashpots were solved with (docs/implicit.md, "The turning wall").
+        if (outer >= kMaxOuter) {
+          fixed = true;
+          fix_sliding<kRot>(c);
         }
       }
     } else {
@@ -307,11 +300,12 @@ void half_kick(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw, boo
           double fn = m.fel[k] - m.cn[k] * (rn - m.wn[k]);
           if (spec) fn = std::max(fn, 0.0);  // never attracts (a bounded active set may end unsettled)
           if (kFric && !last) m.fn1[k] = fn;
-          // Haff-Werner's law at v* with the half kick's fixed cap: |F_t| <= cap whether or not the
-          // secant iteration ended at its bound.
+          // Haff-Werner's law at v* with the half kick's fixed cap, or the fixed cap of a contact
+          // the last system took as sliding: |F_t| <= cap whether or not the secant iteration
+          // ended at its bound.
           const double ft = !kFric || !(m.ct0[k] > 0.0) ? 0.0
-                            : fixed ? m.fts[k]
-                                    : capped_friction(m.ct0[k], m.cap[k], rt - m.wt[k]);
+                            : fixed && m.ct[k] == 0.0 ? m.fts[k]
+                                                      : capped_friction(m.ct0[k], m.cap[k], rt - m.wt[k]);
           s.pfx[k] = fn * m.nx[k] - ft * m.ny[k];
           s.pfy[k] = fn * m.ny[k] + ft * m.nx[k];
           if constexpr (kFric) s.pft[k] = ft;
