@@ -14,6 +14,7 @@
 // along the step keeps it a descent. The cap is a constant of the half kick: no iteration
 // through the neighbours' caps, whose loop gain mu gamma h (~13) kept the earlier fixed point on
 // mu |F_n(v*)| from settling. The kick applies the law at v* with the fixed cap, |F_t| <= cap.
+// Unsettled at the bound, the half kick's last system is fix_sliding's.
 #pragma once
 
 #include <algorithm>
@@ -63,7 +64,8 @@ inline double capped_friction(double ct0, double cap, double s) { return std::cl
 // friction differs from the law's by more than kCapTol of a cap (another solve is needed). A
 // semismooth Newton step (ct = 0 and the cap as a force for a sliding contact) was measured
 // too: it overshoots where the slip turns, the line search then cuts every step short, and the
-// 150 Haff-Werner spheres failed while pouring even with 16 steps (docs/implicit.md).
+// 150 Haff-Werner spheres failed while pouring even with 16 steps (docs/implicit.md); taken
+// once, unsearched, from the last iterate, it is the unsettled half kick's fallback (fix_sliding).
 template <bool kRot>
 double set_friction(const Ctx& c) {
   auto& m = c.s.imp;

@@ -533,7 +533,8 @@ Norms assemble(const Ctx& c, bool factor) {
   const double g2 = gg.x * gg.x + gg.y * gg.y;
   const GatherPtrs gp = slot_forces<kFric>(c, [&](std::uint32_t, std::uint32_t k, double& fn, double& ft) {
     // The explicit force on the owner: elastic, plus c (v_wall . n) n + c_t (v_wall . t) t at a wall,
-    // plus the fixed friction of a half kick that ended unsettled (implicit_coulomb.hpp).
+    // plus the fixed cap of a contact the unsettled half kick's last system takes as sliding
+    // (implicit_coulomb.hpp, fix_sliding).
     fn = m.fel[k] + m.cn[k] * m.wn[k];
     ft = kFric ? m.ct[k] * m.wt[k] + m.fts[k] : 0.0;
   });

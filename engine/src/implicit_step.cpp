@@ -12,7 +12,8 @@
 // v_1/2 = v* when it converged. Haff-Werner's cap is fixed for the half kick before its solve
 // (the first from the law at its start velocity, the second from the first's normal force), so
 // v* minimises a convex function (implicit_coulomb.hpp: secant
-// steps with a line search, at most kMaxOuter a half kick) and the kick applies the law at v*
+// steps with a line search, at most kMaxOuter a half kick; where they end unsettled, one more
+// system with the sliding contacts' caps fixed, fix_sliding) and the kick applies the law at v*
 // with that cap: |F_t| <= cap by construction. Dissipation is
 // booked as the work of the damping forces on each half kick's mean velocity. Every loop runs
 // over fixed blocks of grains and every sum is ordered by
@@ -264,7 +265,8 @@ void half_kick(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw, boo
         if (a == 0.0 || (a >= 1.0 && spec_changed == 0.0 && fric_changed == 0.0)) break;
         // Unsettled at the bound: one more system, the sliding contacts' caps fixed and the
         // sticking ones viscous (fix_sliding), taken whole; the kick applies the friction it was
-        // solved with, so v* is the very velocity the kick's forces give and the drift moves the
+        // solved with, so v* is the velocity the kick's forces give (but where a sticking
+        // contact's solved force exceeds its cap, which the kick clamps) and the drift moves the
         // grains as the normal dashpots were solved with (docs/implicit.md, "The turning wall").
         if (outer >= kMaxOuter) {
           fixed = true;
