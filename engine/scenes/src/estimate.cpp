@@ -111,11 +111,12 @@ const CostModel& builtin_cost_model() {
   // at 1e3-1e4 spheres on one thread (docs/engine.md), the other integrator 1.3x apart (the
   // probe's ratio); ~2 us a step of fixed cost (neighbour-list checks, the scene's rules).
   // implicit_damping on the paper's material at a quarter of its limit (two solves a step,
-  // stopped against the weight: docs/implicit.md, "The estimate"): 1.0e-6 s of CPU per
-  // composite sphere-step (drums of 12 and 100 grains, heaps of 60), 1.1e-5 per Haff-Werner
-  // sphere-step (a drum of 150, a heap of 60: ~10x the CG iterations). estimate_validated()
-  // scales them with dt/limit and the damping.
-  static const CostModel m{{2e-6, 2.8e-8}, {2e-6, 3.6e-8}, {2e-6, 3.6e-8}, {2e-6, 4.7e-8}, {2e-6, 1.0e-6}, {2e-6, 1.1e-5}};
+  // stopped against the weight: docs/implicit.md, "The estimate"): 4.9e-7 s of CPU per
+  // composite sphere-step (drums of 12 grains, heaps of 60; refitted 2026-12-25 after the
+  // product by blocks, the warm start and the CG's recursion made them 2x cheaper), 1.1e-5
+  // per Haff-Werner sphere-step (a drum of 150, a heap of 60: ~10x the CG iterations).
+  // estimate_validated() scales them with dt/limit, the damping and the scene's size.
+  static const CostModel m{{2e-6, 2.8e-8}, {2e-6, 3.6e-8}, {2e-6, 3.6e-8}, {2e-6, 4.7e-8}, {2e-6, 4.9e-7}, {2e-6, 1.1e-5}};
   return m;
 }
 
@@ -204,6 +205,12 @@ std::variant<Estimate, BuildError> estimate_validated(const ScenarioParams& para
   if (params.integrator.scheme == engine::Scheme::implicit_damping) {
     const double f = est.dt_limit > 0.0 ? est.dt / est.dt_limit : 0.25;
     rate.sphere_step_seconds *= std::clamp(std::pow(f / 0.25, 0.25) * std::pow(params.material.gamma / kPaperGamma, 0.1), 0.1, 10.0);
+    // Beyond about 1000 spheres a sphere-step costs more: the solve's vectors and grain blocks
+    // (about 1 kB a sphere) no longer fit the caches. (N / 1000)^0.3 takes fig. 2's bed of
+    // 5000 composite spheres (7.9e-7 s a sphere-step on one thread at a quarter of the limit,
+    // from its measured revolution) from the small scenes' 4.9e-7 (docs/implicit.md, "The
+    // estimate"); Haff-Werner spheres were not measured beyond 150 and take the same factor.
+    rate.sphere_step_seconds *= std::pow(std::max(1.0, phases.max_spheres / 1000.0), 0.3);
     // Its half kicks run as a team from 384 grains and 1000 spheres (implicit_solve.hpp): two
     // threads measured 1.6x one (a lattice of 1000 composite grains, `bench throughput
     // --implicit`) to 2.1x (fig. 2's full bed, `bench accuracy --paper-cost`); 1.8x is taken,
