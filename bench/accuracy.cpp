@@ -131,7 +131,8 @@ int bench_accuracy(int argc, char** argv) {
   --implicit only issue 14's accuracy check: implicit_damping against velocity Verlet at
              0.25 of its limit, 5 seeds (--quick: 2 seeds, one fraction), on the stiff
              drum, 150 Haff-Werner spheres in a drum and a 200-grain heap; --scenes
-             drum,spheres,heap chooses, --seeds N (seeds K..K+N-1 with --first-seed K,
+             drum,spheres,heap,sphere_heap chooses (sphere_heap: 200 Haff-Werner
+             spheres; not in the default set), --seeds N (seeds K..K+N-1 with --first-seed K,
              default 1: a long study split into parts), --fractions F1,F2,... (of its limit),
              --revolutions R (after the drums' transient; default 6 and 1),
              --no-reference (no Verlet runs), --reference-fraction F (Verlet's
@@ -150,7 +151,7 @@ int bench_accuracy(int argc, char** argv) {
   const CliOption scenes{"--scenes", [&o](const char* v) {
                            std::stringstream f(v);
                            for (std::string x; std::getline(f, x, ',');) {
-                             if (x != "drum" && x != "spheres" && x != "heap") return false;
+                             if (x != "drum" && x != "spheres" && x != "heap" && x != "sphere_heap") return false;
                              o.scenes.push_back(x);
                            }
                            return !o.scenes.empty();

@@ -60,7 +60,7 @@ nlohmann::json stiff_study(bool quick, const Log& log);
 /// Issue 14's accuracy check (accuracy_implicit.cpp): implicit_damping at `fractions` of its
 /// limit against velocity Verlet at `reference_fraction` of its own (default 0.25; reference =
 /// false skips the Verlet runs),
-/// `seeds` seeds from `first_seed` on each of `scenes` ("drum", "spheres", "heap"); `revolutions` after the
+/// `seeds` seeds from `first_seed` on each of `scenes` ("drum", "spheres", "heap", "sphere_heap"); `revolutions` after the
 /// drums' transient (0: 6 for the 12-grain drum, 1 for the spheres).
 struct ImplicitOptions {
   int seeds = 5, first_seed = 1;

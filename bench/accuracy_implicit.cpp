@@ -5,7 +5,9 @@
 // - "drum": the stiff case's drum (12 composite grains, D = 34, Omega = 0.2);
 // - "spheres": 150 Haff-Werner spheres of R ~ N(1, 1) on [0.5, 2] in D = 48 (the smallest
 //   diameter the drum's row placement fits them into), Omega = 0.2;
-// - "heap": 200 composite grains dropped onto a platform that holds them, quick-preset drops.
+// - "heap": 200 composite grains dropped onto a platform that holds them, quick-preset drops;
+// - "sphere_heap": the same heap of 200 Haff-Werner spheres of R ~ N(1, 1) on [0.5, 2] (at the
+//   paper's Y the composite heap presses its base to the overlap limit; docs/accuracy.md).
 // The drums run the scene's steady-state protocol (turn until Theta's transient is over,
 // then `revolutions` more, Theta over those); the heap's Phi is its mean over the last fifth
 // of the growth (phi_mean_deg). Per scheme: the mean over the seeds, the standard error of
@@ -56,15 +58,19 @@ SceneCase scene_case(const std::string& name, double revolutions) {
   SceneCase c;
   c.name = name;
   auto& p = c.params;
-  if (name == "heap") {
+  if (name == "heap" || name == "sphere_heap") {
     p = *scenes::preset("heap", "quick");
+    const bool spheres = name == "sphere_heap";
+    if (spheres) scenes::use_model(p, scenes::GrainModel::sphere);
     p.grains.count = 200;
     // 200 grains of L ~ N(3, 1) at 30 deg and packing 0.85 (kHeapSlope, kHeapPacking) need a
-    // base of about 130 L: the platform holds all of them.
+    // base of about 130 L: the platform holds all of them (and the spheres, smaller, too).
     scenes::heap_spec(p).platform_length = 130.0;
     c.observable = "phi_mean_deg";
-    c.description = "heap: 200 composite grains onto P = 130, dropped from 0.5 L when slower than 0.5 L/T (at most "
-                    "every 2 T); Phi = phi_mean_deg, its mean over the last fifth of the growth";
+    c.description = std::string("heap: 200 ") +
+                    (spheres ? "Haff-Werner spheres R ~ N(1, 1) on [0.5, 2]" : "composite grains L ~ N(3, 1) on [1, 5]") +
+                    " onto P = 130, dropped from 0.5 L when slower than 0.5 L/T (at most every 2 T); Phi = "
+                    "phi_mean_deg, its mean over the last fifth of the growth";
   } else {
     p = *scenes::preset("drum", "quick");
     const bool spheres = name == "spheres";
