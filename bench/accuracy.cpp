@@ -69,8 +69,8 @@ std::string g6(double v) {
 
 struct Options {
   bool quick = false, json_out = false, effects = false, stiff = false, no_drum = false, implicit = false;
-  bool no_reference = false;
-  double reference_fraction = 0.25;
+  bool no_reference = false, forks = false;
+  double reference_fraction = 0.25, fork_every = 2.0, fork_span = 1.5;
   int seeds = 0, first_seed = 1;
   double revolutions = 0.0, g = 0.0, pour_cap = 600.0;
   int grains = 0, threads = 2;
@@ -136,7 +136,10 @@ int bench_accuracy(int argc, char** argv) {
              default 1: a long study split into parts), --fractions F1,F2,... (of its limit),
              --revolutions R (after the drums' transient; default 6 and 1),
              --no-reference (no Verlet runs), --reference-fraction F (Verlet's
-             fraction of its own limit, 0 < F <= 0.99, default 0.25)
+             fraction of its own limit, 0 < F <= 0.99, default 0.25); --forks: by forks
+             of one run at the largest fraction, every --fork-every T (default 2) from
+             the start of rotation, each fork turned --fork-span T (default 1.5) under
+             Verlet and each fraction: largest overlaps paired by window (JSON)
   --paper-cost  only the cost of fig. 2's drum with implicit_damping: pour, then time
              --steps N (default 300) steps; --grains N, --threads N (default 2), --g G,
              --pour-cap S (wall seconds, default 600), safety = --fractions' first (0.25)
@@ -160,7 +163,8 @@ int bench_accuracy(int argc, char** argv) {
                             {flag_option("--quick", o.quick), flag_option("--json", o.json_out),
                              flag_option("--effects", o.effects), flag_option("--stiff", o.stiff),
                              flag_option("--implicit", o.implicit), flag_option("--no-reference", o.no_reference),
-                             number_option("--reference-fraction", o.reference_fraction),
+                             number_option("--reference-fraction", o.reference_fraction), flag_option("--forks", o.forks),
+                             number_option("--fork-every", o.fork_every), number_option("--fork-span", o.fork_span),
                              number_option("--seeds", o.seeds), number_option("--first-seed", o.first_seed), fractions, scenes,
                              number_option("--revolutions", o.revolutions), flag_option("--paper-cost", o.paper_cost),
                              number_option("--grains", o.grains), number_option("--threads", o.threads),
@@ -210,6 +214,31 @@ int bench_accuracy(int argc, char** argv) {
     io.reference_fraction = o.reference_fraction;
     io.revolutions = o.revolutions;
     if (!o.scenes.empty()) io.scenes = o.scenes;
+    if (o.forks) {
+      // Forks compare turning drums from the same state; a heap has no rotation to fork from.
+      if (o.scenes.empty()) io.scenes = {"drum"};
+      for (const auto& sc : io.scenes)
+        if (sc != "drum" && sc != "spheres") {
+          std::fprintf(stderr, "granulard bench accuracy: --forks takes the drums only (--scenes drum,spheres)\n");
+          return 2;
+        }
+      if (!(o.fork_span > 0.0 && o.fork_every >= o.fork_span)) {
+        std::fprintf(stderr, "granulard bench accuracy: --fork-span must be > 0 and at most --fork-every\n");
+        return 2;
+      }
+      if (o.no_reference) {
+        std::fprintf(stderr, "granulard bench accuracy: --forks compares against the reference; drop --no-reference\n");
+        return 2;
+      }
+      const accuracy::ForkOptions fo{io, o.fork_every, o.fork_span};
+      const json j = accuracy::fork_study(fo, log);
+      if (!o.out.empty()) {
+        std::filesystem::create_directories(o.out);
+        write_file(std::filesystem::path(o.out) / "forks.json", j.dump(2));
+      }
+      std::printf("%s\n", j.dump(2).c_str());
+      return 0;
+    }
     const json j = accuracy::implicit_study(io, log);
     if (!o.out.empty()) {
       std::filesystem::create_directories(o.out);

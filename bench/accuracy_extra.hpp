@@ -71,6 +71,18 @@ struct ImplicitOptions {
   double revolutions = 0.0;
 };
 nlohmann::json implicit_study(const ImplicitOptions& o, const Log& log);
+/// The same check by forks (`--implicit --forks`): per seed one run of implicit_damping at the
+/// largest of `fractions`; from the drum's start of rotation on, every `fork_every` T its engine
+/// state is forked (Simulation::set_integrator) into velocity Verlet at `reference_fraction`
+/// of its limit and implicit_damping at each fraction, each turned `fork_span` T; per window
+/// and scheme the largest overlap (of the smaller radius, every step) and whether the health
+/// check stopped it. Paired by window, the schemes are compared from the same state, before
+/// the chaos of the pile separates their trajectories.
+struct ForkOptions {
+  ImplicitOptions base;
+  double fork_every = 2.0, fork_span = 1.5;  // unit: T
+};
+nlohmann::json fork_study(const ForkOptions& o, const Log& log);
 /// The cost of fig. 2's drum with implicit_damping (the paper preset, `grains` if > 0, g if
 /// > 0): pour for at most `pour_wall_cap` s of wall time, then time `steps_after` steps.
 struct PaperCostOptions {

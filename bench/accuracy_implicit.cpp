@@ -200,6 +200,107 @@ json implicit_study(const ImplicitOptions& o, const Log& log) {
           {"scenes", scenes_out}};
 }
 
+json fork_study(const ForkOptions& o, const Log& log) {
+  const ImplicitOptions& io = o.base;
+  const double base_f = *std::max_element(io.fractions.begin(), io.fractions.end());
+  struct Branch {
+    engine::IntegratorConfig ic;
+    std::string name;
+    std::vector<double> peak;  // per window
+    int failed = 0;
+  };
+  json scenes_out = json::array();
+  for (const auto& name : io.scenes) {
+    const double revs = io.revolutions > 0 ? io.revolutions : name == "drum" ? 6.0 : 1.0;
+    const SceneCase sc = scene_case(name, revs);
+    std::vector<Branch> br;
+    const auto branch = [&](engine::Scheme scheme, double f, const std::string& label) {
+      Branch b;
+      b.ic = sc.params.integrator;
+      b.ic.scheme = scheme;
+      b.ic.safety = f;
+      b.ic.dt = 0.0;
+      b.name = label + " " + g3(f);
+      br.push_back(std::move(b));
+    };
+    branch(engine::Scheme::velocity_verlet, io.reference_fraction, "velocity_verlet");
+    for (double f : io.fractions) branch(engine::Scheme::implicit_damping, f, "implicit_damping");
+    json per_seed = json::array();
+    double cpu = 0.0;
+    for (int seed = io.first_seed; seed < io.first_seed + io.seeds; ++seed) {
+      auto p = sc.params;
+      p.seed = static_cast<std::uint64_t>(seed);
+      p.integrator.scheme = engine::Scheme::implicit_damping;
+      p.integrator.safety = base_f;
+      auto built = scenes::ScenarioRun::build(p);
+      if (auto* e = std::get_if<scenes::BuildError>(&built)) {
+        per_seed.push_back({{"seed", seed}, {"failure", e->pointer + ": " + e->message}});
+        continue;
+      }
+      auto& run = std::get<scenes::ScenarioRun>(built);
+      const std::clock_t c0 = std::clock();
+      std::string failure = advance_while(run, 100, [&] { return !run.finished() && run.progress().phase != "rotating"; });
+      json windows = json::array();
+      while (failure.empty() && !run.finished()) {
+        const double t0 = run.simulation().time();
+        const std::vector<std::uint8_t> state = run.simulation().save();
+        json w = {{"t", t0}};
+        for (auto& b : br) {
+          engine::Simulation f = engine::Simulation::load(state);
+          f.set_integrator(b.ic);
+          double peak = 0.0;
+          bool ok = true;
+          while (f.time() < t0 + o.fork_span && ok) {
+            ok = f.advance(1).ok;
+            peak = std::max(peak, f.max_overlap_fraction());
+          }
+          b.peak.push_back(peak);
+          b.failed += ok ? 0 : 1;
+          w[b.name] = {{"peak_overlap", peak}, {"stopped", !ok}};
+        }
+        windows.push_back(std::move(w));
+        failure = advance_while(run, 100, [&] { return !run.finished() && run.simulation().time() < t0 + o.fork_every; });
+      }
+      const double c = static_cast<double>(std::clock() - c0) / CLOCKS_PER_SEC;
+      cpu += c;
+      log("forks " + name + ": seed " + std::to_string(seed) + ", " + std::to_string(windows.size()) + " windows, " +
+          g3(c) + " s CPU" + (failure.empty() ? "" : " (the base run stopped: " + failure + ")"));
+      json js = {{"seed", seed}, {"windows", std::move(windows)}, {"cpu_seconds", c}};
+      if (!failure.empty()) js["base_failure"] = failure;
+      per_seed.push_back(std::move(js));
+    }
+    // Each implicit branch against Verlet's, paired by window: the mean difference of the peaks
+    // and its standard error, the largest |difference|, the windows whose Verlet peak exceeds 0.35
+    // (the squeezes) and the relative difference there, and the windows the health check stopped.
+    json rows = json::array();
+    const Branch& ref = br[0];
+    for (const auto& b : br) {
+      std::vector<double> d, rel;
+      double worst = 0.0;
+      for (std::size_t k = 0; k < b.peak.size(); ++k) {
+        d.push_back(b.peak[k] - ref.peak[k]);
+        worst = std::max(worst, std::fabs(d.back()));
+        if (ref.peak[k] > 0.35) rel.push_back(d.back() / ref.peak[k]);
+      }
+      const scenes::MeanSd md = scenes::mean_sd(d), mr = scenes::mean_sd(rel);
+      int above = 0;
+      for (double v : b.peak) above += v > 0.6 ? 1 : 0;
+      rows.push_back({{"branch", b.name}, {"windows", b.peak.size()}, {"stopped", b.failed}, {"peaks_above_0_6", above},
+                      {"peak_minus_reference", md.n > 0 ? json(md.mean) : json(nullptr)},
+                      {"peak_minus_reference_sem", md.n > 1 ? json(md.sem) : json(nullptr)},
+                      {"largest_abs_difference", worst}, {"squeeze_windows", mr.n},
+                      {"squeeze_relative_difference", mr.n > 0 ? json(mr.mean) : json(nullptr)}});
+    }
+    scenes_out.push_back({{"scene", name}, {"description", sc.description}, {"rows", rows}, {"seeds", per_seed},
+                          {"cpu_seconds", cpu}});
+  }
+  return {{"material", "paper (Y = 1e4, gamma = 1.5e4, alpha = 1e4, gamma_sp = gamma_s = 3e4, mu = 0.5, g = 9.81)"},
+          {"base", "implicit_damping at " + g3(base_f) + " of its limit"},
+          {"reference", "velocity_verlet at " + g3(io.reference_fraction) + " of its limit"},
+          {"fork_every", o.fork_every}, {"fork_span", o.fork_span}, {"seeds", io.seeds}, {"first_seed", io.first_seed},
+          {"scenes", scenes_out}};
+}
+
 json paper_drum_cost(const PaperCostOptions& o, const Log& log) {
   // Fig. 2's drum (the paper preset: D = 260, 1000 composite grains, Omega = 0.002) with
   // implicit_damping: pour until every grain is in or the pour's wall-time cap is reached,

@@ -16,13 +16,9 @@ namespace {
 constexpr std::uint64_t kHealthInterval = 64;  // steps between energy/finite checks
 }  // namespace
 
-SimulationImpl::SimulationImpl(const SimulationConfig& c) : cfg(c), normal(resolve_normal_law(c.contact)) {
-  law::NormalLaws::with(normal.index, [&](auto tag) { injects = law::kInjects<typename decltype(tag)::type>; });
-  if (cfg.threads < 1) cfg.threads = 1;
-  if (cfg.effects.friction == FrictionModel::cundall_strack && !(cfg.contact.k_t > 0))
-    throw std::invalid_argument("cundall_strack friction needs k_t > 0");
-  if (!(cfg.gravity_ramp >= 0.0) || !std::isfinite(cfg.gravity_ramp))
-    throw std::invalid_argument("gravity_ramp must be a finite time >= 0 (unit: T)");
+namespace {
+// The schemes' limits on a run's effects (the constructor's and set_integrator's).
+void check_integrator(const SimulationConfig& cfg) {
   if (cfg.integrator.scheme == Scheme::implicit_damping) {
     // Its half kicks read g at the step's start; a growing g would lag there by a step.
     if (cfg.gravity_ramp > 0.0) throw std::invalid_argument("implicit_damping does not support gravity_ramp yet");
@@ -36,6 +32,17 @@ SimulationImpl::SimulationImpl(const SimulationConfig& c) : cfg(c), normal(resol
     if (cfg.contact.normal_law == "linear_literal_damping")
       throw std::invalid_argument("implicit_damping does not support the linear_literal_damping normal law");
   }
+}
+}  // namespace
+
+SimulationImpl::SimulationImpl(const SimulationConfig& c) : cfg(c), normal(resolve_normal_law(c.contact)) {
+  law::NormalLaws::with(normal.index, [&](auto tag) { injects = law::kInjects<typename decltype(tag)::type>; });
+  if (cfg.threads < 1) cfg.threads = 1;
+  if (cfg.effects.friction == FrictionModel::cundall_strack && !(cfg.contact.k_t > 0))
+    throw std::invalid_argument("cundall_strack friction needs k_t > 0");
+  if (!(cfg.gravity_ramp >= 0.0) || !std::isfinite(cfg.gravity_ramp))
+    throw std::invalid_argument("gravity_ramp must be a finite time >= 0 (unit: T)");
+  check_integrator(cfg);
   ps.nd = scheme_values(cfg.integrator.scheme) - 2;
   ps.rotation = cfg.effects.rotation;
   walls.moving = cfg.effects.moving_walls;
@@ -63,6 +70,27 @@ void SimulationImpl::grain_added(std::size_t first) {
   }
   prepared_dirty = prepared;
   ramp_moment_step = ~std::uint64_t{0};  // the masses changed
+}
+
+void SimulationImpl::set_integrator(const IntegratorConfig& ic) {
+  SimulationConfig next = cfg;
+  next.integrator = ic;
+  check_integrator(next);
+  // implicit_damping's kept v_1/2 is its own last step's: another scheme's state has none.
+  if (ic.scheme != cfg.integrator.scheme) imp.vhalf_uid.clear();
+  cfg.integrator = ic;
+  ps.nd = scheme_values(ic.scheme) - 2;
+  for (int k = 0; k < 4; ++k) {
+    const std::size_t len = k < ps.nd ? n() : 0;
+    ps.dx[k].assign(len, 0.0);
+    ps.dy[k].assign(len, 0.0);
+    ps.dth[k].assign(rotation() ? len : 0, 0.0);
+  }
+  // The derivatives start again from the forces at this state (prepare(): set_dt, then
+  // init_from_forces); the books carry on, as prepared is kept.
+  derivs_ready = false;
+  if (prepared)
+    if (auto err = prepare()) throw std::invalid_argument(*err);
 }
 
 std::int64_t SimulationImpl::add_sphere_grain(Vec2 c, Vec2 v, double R, double rho) {
@@ -240,6 +268,7 @@ std::vector<std::string> Simulation::active_effects() const {
   return out;
 }
 const SimulationConfig& Simulation::config() const { return impl_->cfg; }
+void Simulation::set_integrator(const IntegratorConfig& integrator) { impl_->set_integrator(integrator); }
 void Simulation::set_threads(int threads) { impl_->cfg.threads = std::max(1, threads); }
 
 void Simulation::set_user_data(std::span<const std::uint8_t> data) {

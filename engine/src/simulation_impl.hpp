@@ -201,6 +201,7 @@ class SimulationImpl {
   void set_dt(double dt_new);
   void init_from_forces();
   std::optional<std::string> prepare();
+  void set_integrator(const IntegratorConfig& ic);
   double predicted_error_now() const;
   bool tolerance_missed() const;
 

@@ -10,6 +10,7 @@
 #include <cmath>
 #include <numbers>
 #include <random>
+#include <stdexcept>
 #include <vector>
 
 #include "granular/engine/simulation.hpp"
@@ -78,6 +79,89 @@ TEST(ImplicitDamping, DampedPairFollowsTheAnalyticSolutionAtEveryDampingRatio) {
     else EXPECT_LT(std::max(e1, e2), 0.25 / (zeta * zeta)) << "zeta " << zeta;
     std::printf("zeta %-4g max |x - exact|/u0: %.3e (omega dt 0.04), %.3e (0.02)\n", zeta, e1, e2);
   }
+}
+
+// The damped pair of pair_error at zeta = 0.1, stepped by implicit_damping to t = 5/omega, then
+// forked (save, load) and the fork continued under another scheme by set_integrator to
+// 20/omega: largest |x - exact| / u0 over the fork, exact from the fork's state.
+double forked_pair_error(Scheme to, double omega_dt, Simulation* keep = nullptr) {
+  constexpr double kY = 1e4, kXi0 = 0.01, kU0 = 0.5 * kXi0;
+  const double m = std::numbers::pi, w = std::sqrt(2.0 * kY / m), G = 2.0 * 0.1 * w;
+  SimulationConfig c;
+  c.effects.gravity = false;
+  c.contact.Y = kY;
+  c.contact.gamma = 0.5 * G;
+  c.integrator.scheme = kImp;
+  c.integrator.dt = 0.0025 / w;
+  Simulation s(c);
+  s.add_wall_sphere({-(2.0 - kXi0), 0.0}, 1.0);
+  s.add_wall_sphere({2.0 - kXi0, 0.0}, 1.0);
+  s.add_sphere_grain({kU0, 0.0}, {0.0, 0.0}, 1.0, 1.0);
+  EXPECT_TRUE(s.advance(2000).ok);
+  Simulation f = Simulation::load(s.save());
+  IntegratorConfig ic;
+  ic.scheme = to;
+  ic.dt = omega_dt / w;
+  f.set_integrator(ic);
+  EXPECT_EQ(f.dt(), ic.dt);
+  EXPECT_EQ(f.config().integrator.scheme, to);
+  // The exact motion from the fork's own state (x1, v1) at t1: the base's error is not the fork's.
+  const double t1 = f.time(), x1 = f.x()[0], v1 = f.vx()[0], wd = w * std::sqrt(1.0 - 0.01);
+  const auto from_fork = [&](double t) {
+    const double u = t - t1;
+    return std::exp(-0.5 * G * u) * (x1 * std::cos(wd * u) + (v1 + 0.5 * G * x1) / wd * std::sin(wd * u));
+  };
+  double worst = 0.0;
+  while (f.time() < 20.0 / w) {
+    EXPECT_TRUE(f.advance(1).ok);
+    worst = std::max(worst, std::abs(f.x()[0] - from_fork(f.time())) / kU0);
+  }
+  const EnergyLedger e = f.energy();
+  EXPECT_LT(std::abs(e.residual), 1e-3 * e.moved) << scheme_name(to);  // the books carried on across the switch
+  if (keep) *keep = std::move(f);
+  return worst;
+}
+
+TEST(SetIntegrator, AForkedStateFollowsTheAnalyticSolutionUnderEachScheme) {
+  // The fork continues from the state under the new scheme, with that scheme's own error: below
+  // 1e-2 of u0 at omega dt = 0.02 (as in DampedPair...), and shrinking with dt at least at
+  // first order (>= 1.8x for half the step), so the switch adds no error of its own that a
+  // smaller step would not remove. Measured e(0.02)/e(0.01): Verlet 4.02 and Gear 6 4.00 (second
+  // order: their stored derivatives start again from the forces at the switch, a consistent
+  // start), implicit_damping 1.97 (first, its backward-Euler damping).
+  for (Scheme to : {Scheme::velocity_verlet, Scheme::gear6, kImp}) {
+    const double e1 = forked_pair_error(to, 0.02), e2 = forked_pair_error(to, 0.01);
+    std::printf("%s: fork error %.3e at omega dt 0.02, %.3e at 0.01\n", scheme_name(to).data(), e1, e2);
+    EXPECT_LT(e1, 1e-2) << scheme_name(to);
+    EXPECT_GT(e1 / e2, 1.8) << scheme_name(to) << ": " << e1 << " " << e2;
+  }
+}
+
+TEST(SetIntegrator, AnAutoDtIsTheNewSchemesAndAnUnsupportedSchemeIsRefused) {
+  Simulation f(SimulationConfig{});
+  forked_pair_error(Scheme::velocity_verlet, 0.02, &f);
+  IntegratorConfig ic;
+  ic.scheme = Scheme::velocity_verlet;
+  ic.safety = 0.25;
+  f.set_integrator(ic);
+  EXPECT_EQ(f.dt(), 0.25 * f.stability().dt_limit);
+  EXPECT_EQ(f.dt_source(), "default");
+  // A run with Cundall-Strack friction cannot go to implicit_damping: refused, state untouched.
+  SimulationConfig c;
+  c.integrator.scheme = Scheme::velocity_verlet;
+  c.effects.friction = FrictionModel::cundall_strack;
+  c.effects.rotation = true;
+  Simulation s(c);
+  s.add_wall_sphere({0.0, -1e5}, 1e5);
+  s.add_sphere_grain({0.0, 1.0}, {1.0, 0.0}, 1.0, 1.0);
+  ASSERT_TRUE(s.advance(10).ok);
+  const double dt = s.dt();
+  IntegratorConfig imp;
+  imp.scheme = kImp;
+  EXPECT_THROW(s.set_integrator(imp), std::invalid_argument);
+  EXPECT_EQ(s.config().integrator.scheme, Scheme::velocity_verlet);
+  EXPECT_EQ(s.dt(), dt);
+  EXPECT_TRUE(s.advance(10).ok);
 }
 
 TEST(ImplicitDamping, LimitIsTheSpringsAloneAtAnyDamping) {

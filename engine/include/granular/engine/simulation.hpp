@@ -212,6 +212,14 @@ class Simulation {
   /// calls it when it was not). After adding grains an explicit dt is re-validated and an
   /// automatic dt re-derived only if the new bodies lowered the limit below it.
   std::optional<std::string> prepare();
+  /// Continues the present state under another integrator (scheme, dt rule), e.g. one state
+  /// forked into several schemes to compare them from the same positions and velocities
+  /// (`bench accuracy --implicit --forks`). Positions, velocities, spins, walls, friction
+  /// history and the energy books carry on; the stored derivatives (Gear's, Verlet's a) start
+  /// again from the forces at this state, as at the first prepare(), and dt is re-derived (or
+  /// re-validated). Throws std::invalid_argument where the scheme does not support the run's
+  /// effects (as the constructor does) or the explicit dt exceeds its limit.
+  void set_integrator(const IntegratorConfig& integrator);
   double dt() const;
   /// How dt was chosen: "explicit" (integrator.dt), "tolerance" (integrator.tolerance) or
   /// "default" (safety x the stability limit).
