@@ -909,3 +909,17 @@ TEST(ImplicitDamping, FastApproachResumedAtAnyStepIsTheSameBits) {
     EXPECT_TRUE(same_state(a, c)) << "resumed at step " << k;
   }
 }
+
+TEST(SetIntegrator, ImplicitDampingUnderItsOwnConfigurationContinuesBitForBit) {
+  // The forks of `bench accuracy --implicit --forks` include the base's own scheme and fraction:
+  // that branch must be the base run itself, so its differences from the others are theirs. With
+  // dt unchanged nothing is restarted (no stored derivatives; the kept v_1/2 stays).
+  Simulation a = busy(1, 24, false);
+  ASSERT_TRUE(a.advance(40).ok);
+  Simulation b = Simulation::load(a.save());
+  b.set_integrator(a.config().integrator);
+  ASSERT_EQ(b.dt(), a.dt());
+  for (Simulation* s : {&a, &b}) ASSERT_TRUE(s->advance(60).ok);
+  EXPECT_TRUE(same_state(a, b));
+  EXPECT_EQ(a.energy().dissipated, b.energy().dissipated);
+}
