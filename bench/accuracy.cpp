@@ -196,6 +196,11 @@ int bench_accuracy(int argc, char** argv) {
     std::printf("%s\n", accuracy::paper_drum_cost(pc, log).dump(2).c_str());
     return 0;
   }
+  // Options that would otherwise be ignored without a word (the defaults are 2 and 1.5).
+  if ((o.forks && !o.implicit) || ((o.fork_every != 2.0 || o.fork_span != 1.5) && !o.forks)) {
+    std::fprintf(stderr, "granulard bench accuracy: --forks goes with --implicit, --fork-every and --fork-span with --forks\n");
+    return 2;
+  }
   if (o.implicit) {
     accuracy::ImplicitOptions io;
     io.fractions = !o.fractions.empty() ? o.fractions : o.quick ? std::vector<double>{0.5} : std::vector<double>{0.1, 0.25, 0.5};
@@ -222,12 +227,19 @@ int bench_accuracy(int argc, char** argv) {
           std::fprintf(stderr, "granulard bench accuracy: --forks takes the drums only (--scenes drum,spheres)\n");
           return 2;
         }
-      if (!(o.fork_span > 0.0 && o.fork_every >= o.fork_span)) {
-        std::fprintf(stderr, "granulard bench accuracy: --fork-span must be > 0 and at most --fork-every\n");
+      if (!(o.fork_span > 0.0 && o.fork_every >= o.fork_span && std::isfinite(o.fork_every))) {
+        std::fprintf(stderr, "granulard bench accuracy: --fork-span must be > 0 and at most --fork-every, a finite time\n");
         return 2;
       }
       if (o.no_reference) {
         std::fprintf(stderr, "granulard bench accuracy: --forks compares against the reference; drop --no-reference\n");
+        return 2;
+      }
+      // Each branch is a JSON key per window: two equal fractions would be one.
+      std::vector<double> fs = io.fractions;
+      std::sort(fs.begin(), fs.end());
+      if (std::adjacent_find(fs.begin(), fs.end()) != fs.end() || !(fs.front() > 0.0) || fs.back() > 1.0) {
+        std::fprintf(stderr, "granulard bench accuracy: --forks needs distinct --fractions in (0, 1]\n");
         return 2;
       }
       const accuracy::ForkOptions fo{io, o.fork_every, o.fork_span};

@@ -206,7 +206,8 @@ json fork_study(const ForkOptions& o, const Log& log) {
   struct Branch {
     engine::IntegratorConfig ic;
     std::string name;
-    std::vector<double> peak;  // per window
+    std::vector<double> peak;   // per window
+    std::vector<bool> stopped;  // per window: the health check ended the fork early
     int failed = 0;
   };
   json scenes_out = json::array();
@@ -246,17 +247,27 @@ json fork_study(const ForkOptions& o, const Log& log) {
         const std::vector<std::uint8_t> state = run.simulation().save();
         json w = {{"t", t0}};
         for (auto& b : br) {
-          engine::Simulation f = engine::Simulation::load(state);
-          f.set_integrator(b.ic);
           double peak = 0.0;
           bool ok = true;
-          while (f.time() < t0 + o.fork_span && ok) {
-            ok = f.advance(1).ok;
-            peak = std::max(peak, f.max_overlap_fraction());
+          std::string why;
+          try {
+            engine::Simulation f = engine::Simulation::load(state);
+            f.set_integrator(b.ic);
+            while (f.time() < t0 + o.fork_span && ok) {
+              const engine::StepStatus st = f.advance(1);  // the peak of every step
+              ok = st.ok;
+              if (!ok) why = st.reason;
+              peak = std::max(peak, f.max_overlap_fraction());
+            }
+          } catch (const std::exception& e) {  // a fork that cannot be made is this window's, not the study's
+            ok = false;
+            why = e.what();
           }
           b.peak.push_back(peak);
+          b.stopped.push_back(!ok);
           b.failed += ok ? 0 : 1;
           w[b.name] = {{"peak_overlap", peak}, {"stopped", !ok}};
+          if (!ok) w[b.name]["reason"] = why;
         }
         windows.push_back(std::move(w));
         failure = advance_while(run, 100, [&] { return !run.finished() && run.simulation().time() < t0 + o.fork_every; });
@@ -270,14 +281,17 @@ json fork_study(const ForkOptions& o, const Log& log) {
       per_seed.push_back(std::move(js));
     }
     // Each implicit branch against Verlet's, paired by window: the mean difference of the peaks
-    // and its standard error, the largest |difference|, the windows whose Verlet peak exceeds 0.35
-    // (the squeezes) and the relative difference there, and the windows the health check stopped.
+    // and its standard error (windows taken as independent: fork_every >= fork_span), the
+    // largest |difference|, the windows whose Verlet peak exceeds 0.35 (the squeezes) and the
+    // relative difference there, over the windows where neither fork stopped (a stopped fork's
+    // peak covers part of its window); and the windows the health check stopped.
     json rows = json::array();
     const Branch& ref = br[0];
     for (const auto& b : br) {
       std::vector<double> d, rel;
       double worst = 0.0;
       for (std::size_t k = 0; k < b.peak.size(); ++k) {
+        if (b.stopped[k] || ref.stopped[k]) continue;
         d.push_back(b.peak[k] - ref.peak[k]);
         worst = std::max(worst, std::fabs(d.back()));
         if (ref.peak[k] > 0.35) rel.push_back(d.back() / ref.peak[k]);
@@ -285,7 +299,8 @@ json fork_study(const ForkOptions& o, const Log& log) {
       const scenes::MeanSd md = scenes::mean_sd(d), mr = scenes::mean_sd(rel);
       int above = 0;
       for (double v : b.peak) above += v > 0.6 ? 1 : 0;
-      rows.push_back({{"branch", b.name}, {"windows", b.peak.size()}, {"stopped", b.failed}, {"peaks_above_0_6", above},
+      rows.push_back({{"branch", b.name}, {"windows", b.peak.size()}, {"paired_windows", md.n}, {"stopped", b.failed},
+                      {"peaks_above_0_6", above},
                       {"peak_minus_reference", md.n > 0 ? json(md.mean) : json(nullptr)},
                       {"peak_minus_reference_sem", md.n > 1 ? json(md.sem) : json(nullptr)},
                       {"largest_abs_difference", worst}, {"squeeze_windows", mr.n},

@@ -76,8 +76,14 @@ void SimulationImpl::set_integrator(const IntegratorConfig& ic) {
   SimulationConfig next = cfg;
   next.integrator = ic;
   check_integrator(next);
-  // implicit_damping's kept v_1/2 is its own last step's: another scheme's state has none.
-  if (ic.scheme != cfg.integrator.scheme) imp.vhalf_uid.clear();
+  // What changes, kept to put back if prepare() refuses the new dt rule: a refused switch
+  // leaves the run as it was.
+  const IntegratorConfig old_ic = cfg.integrator;
+  const int old_nd = ps.nd;
+  const bool old_ready = derivs_ready;
+  const double old_dt = dt_;
+  auto old_dx = std::move(ps.dx), old_dy = std::move(ps.dy), old_dth = std::move(ps.dth);
+  auto old_vhalf = imp.vhalf_uid;
   cfg.integrator = ic;
   ps.nd = scheme_values(ic.scheme) - 2;
   for (int k = 0; k < 4; ++k) {
@@ -89,8 +95,21 @@ void SimulationImpl::set_integrator(const IntegratorConfig& ic) {
   // The derivatives start again from the forces at this state (prepare(): set_dt, then
   // init_from_forces); the books carry on, as prepared is kept.
   derivs_ready = false;
-  if (prepared)
-    if (auto err = prepare()) throw std::invalid_argument(*err);
+  if (!prepared) return;
+  const std::optional<std::string> err = prepare();
+  if (!err) {
+    // implicit_damping's kept v_1/2 is its own last step's at its dt: a start for the next
+    // solve only under the same scheme and dt.
+    if (ic.scheme != old_ic.scheme || dt_ != old_dt) imp.vhalf_uid.clear();
+    return;
+  }
+  cfg.integrator = old_ic;
+  ps.nd = old_nd;
+  derivs_ready = old_ready;
+  dt_ = old_dt;
+  ps.dx = std::move(old_dx), ps.dy = std::move(old_dy), ps.dth = std::move(old_dth);
+  imp.vhalf_uid = std::move(old_vhalf);
+  throw std::invalid_argument(*err);
 }
 
 std::int64_t SimulationImpl::add_sphere_grain(Vec2 c, Vec2 v, double R, double rho) {

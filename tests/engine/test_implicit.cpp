@@ -134,6 +134,12 @@ TEST(SetIntegrator, AForkedStateFollowsTheAnalyticSolutionUnderEachScheme) {
     std::printf("%s: fork error %.3e at omega dt 0.02, %.3e at 0.01\n", scheme_name(to).data(), e1, e2);
     EXPECT_LT(e1, 1e-2) << scheme_name(to);
     EXPECT_GT(e1 / e2, 1.8) << scheme_name(to) << ": " << e1 << " " << e2;
+    if (to != kImp) {
+      // Second order needs the consistent start: with the derivatives left at zero the fork was
+      // first order (Verlet 1.87e-3 / 9.34e-4), 45x the error at 0.02.
+      EXPECT_GT(e1 / e2, 3.5) << scheme_name(to) << ": " << e1 << " " << e2;
+      EXPECT_LT(e1, 1e-4) << scheme_name(to);
+    }
   }
 }
 
@@ -908,6 +914,26 @@ TEST(ImplicitDamping, FastApproachResumedAtAnyStepIsTheSameBits) {
     ASSERT_TRUE(c.advance(N - k).ok);
     EXPECT_TRUE(same_state(a, c)) << "resumed at step " << k;
   }
+}
+
+TEST(SetIntegrator, ARefusedSwitchLeavesTheRunAsItWas) {
+  // velocity Verlet at implicit_damping's dt is far above Verlet's limit on the paper's damping:
+  // prepare() refuses it after the arrays were resized; the run must go on as before, bit for bit.
+  Simulation a = busy(1, 24, false);
+  ASSERT_TRUE(a.advance(40).ok);
+  Simulation b = Simulation::load(a.save());
+  IntegratorConfig verlet;
+  verlet.scheme = Scheme::velocity_verlet;
+  verlet.dt = a.dt();
+  EXPECT_THROW(b.set_integrator(verlet), std::invalid_argument);
+  EXPECT_EQ(b.config().integrator.scheme, kImp);
+  EXPECT_EQ(b.dt(), a.dt());
+  for (Simulation* s : {&a, &b}) ASSERT_TRUE(s->advance(60).ok);
+  EXPECT_TRUE(same_state(a, b));
+  const std::vector<std::uint8_t> blob = b.save();  // and what it saves loads and runs
+  Simulation c = Simulation::load(blob);
+  EXPECT_EQ(c.config().integrator.scheme, kImp);
+  EXPECT_TRUE(c.advance(10).ok);
 }
 
 TEST(SetIntegrator, ImplicitDampingUnderItsOwnConfigurationContinuesBitForBit) {
