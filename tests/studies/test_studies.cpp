@@ -390,17 +390,17 @@ TEST(Reproduce, StandardPlanStillReadsEveryCommittedRunOfTheStandardStudy) {
   o.out_dir = dir.string();
   // Every part the study has committed runs of; the study grows session by session, so the
   // report is complete (0) or partial (3), and every committed file must be among the reused.
-  o.only = {"theta_omega", "theta_stiffness", "xi_map", "heap_platform", "lammps", "heap_growth"};
+  o.only = {"theta_omega", "theta_stiffness", "xi_map", "heap_platform", "lammps", "heap_growth", "phi_shape"};
   o.report_only = true;
   std::ostringstream log;
   const int status = reproduce(o, log);
   EXPECT_TRUE(status == 0 || status == 3) << log.str();
-  // These parts plan 294 runs: 254 committed for the drum parts, heap_platform and lammps, and
-  // heap_growth's 40, committed as they finish, cheapest first, session by session.
-  EXPECT_NE(log.str().find("reused " + std::to_string(files) + " of 294 runs"), std::string::npos) << log.str();
+  // These parts plan 329 runs: 254 committed for the drum parts, heap_platform and lammps, and
+  // heap_growth's 40 and phi_shape's 35, committed as they finish, session by session.
+  EXPECT_NE(log.str().find("reused " + std::to_string(files) + " of 329 runs"), std::string::npos) << log.str();
   EXPECT_EQ(log.str().find("ignored"), std::string::npos) << log.str();
   // The Verdicts read the complete parts and say which are pending: the composite drums at
-  // Omega_0 slip 21-26 times each (issue 15: at least 5), Phi(S) has no run, the Haff-Werner
+  // Omega_0 slip 21-26 times each (issue 15: at least 5), Phi(S) is partial, the Haff-Werner
   // spheres' slope is converged by x 256 (x 64 - x 256 = 0.12 +- 0.32 deg) at a ratio of 1.17,
   // and no Haff-Werner cell of the Xi map reaches 19/7 (largest 1.98).
   const auto md = slurp_file(dir / "results.md");
