@@ -196,8 +196,9 @@ int bench_accuracy(int argc, char** argv) {
     std::printf("%s\n", accuracy::paper_drum_cost(pc, log).dump(2).c_str());
     return 0;
   }
-  // Options that would otherwise be ignored without a word (the defaults are 2 and 1.5).
-  if ((o.forks && !o.implicit) || ((o.fork_every != 2.0 || o.fork_span != 1.5) && !o.forks)) {
+  // Options that would otherwise be ignored without a word (a fork option off its default).
+  const Options defaults;
+  if ((o.forks && !o.implicit) || ((o.fork_every != defaults.fork_every || o.fork_span != defaults.fork_span) && !o.forks)) {
     std::fprintf(stderr, "granulard bench accuracy: --forks goes with --implicit, --fork-every and --fork-span with --forks\n");
     return 2;
   }

@@ -98,6 +98,11 @@ SceneCase scene_case(const std::string& name, double revolutions) {
   return c;
 }
 
+// Revolutions after the transient: the option's, else 6 for the 12-grain drum, 1 for the spheres.
+double revolutions_of(const ImplicitOptions& o, const std::string& name) {
+  return o.revolutions > 0 ? o.revolutions : name == "drum" ? 6.0 : 1.0;
+}
+
 json one_run(const SceneCase& sc, engine::Scheme scheme, double safety, std::uint64_t seed) {
   auto p = sc.params;
   p.seed = seed;
@@ -136,8 +141,7 @@ json one_run(const SceneCase& sc, engine::Scheme scheme, double safety, std::uin
 json implicit_study(const ImplicitOptions& o, const Log& log) {
   json scenes_out = json::array();
   for (const auto& name : o.scenes) {
-    const double revs = o.revolutions > 0 ? o.revolutions : name == "drum" ? 6.0 : 1.0;
-    const SceneCase sc = scene_case(name, revs);
+    const SceneCase sc = scene_case(name, revolutions_of(o, name));
     struct Case {
       engine::Scheme scheme;
       std::string variant;
@@ -208,12 +212,10 @@ json fork_study(const ForkOptions& o, const Log& log) {
     std::string name;
     std::vector<double> peak;   // per window
     std::vector<bool> stopped;  // per window: the health check ended the fork early
-    int failed = 0;
   };
   json scenes_out = json::array();
   for (const auto& name : io.scenes) {
-    const double revs = io.revolutions > 0 ? io.revolutions : name == "drum" ? 6.0 : 1.0;
-    const SceneCase sc = scene_case(name, revs);
+    const SceneCase sc = scene_case(name, revolutions_of(io, name));
     std::vector<Branch> br;
     const auto branch = [&](engine::Scheme scheme, double f, const std::string& label) {
       Branch b;
@@ -265,7 +267,6 @@ json fork_study(const ForkOptions& o, const Log& log) {
           }
           b.peak.push_back(peak);
           b.stopped.push_back(!ok);
-          b.failed += ok ? 0 : 1;
           w[b.name] = {{"peak_overlap", peak}, {"stopped", !ok}};
           if (!ok) w[b.name]["reason"] = why;
         }
@@ -299,7 +300,7 @@ json fork_study(const ForkOptions& o, const Log& log) {
       const scenes::MeanSd md = scenes::mean_sd(d), mr = scenes::mean_sd(rel);
       int above = 0;
       for (double v : b.peak) above += v > 0.6 ? 1 : 0;
-      rows.push_back({{"branch", b.name}, {"windows", b.peak.size()}, {"paired_windows", md.n}, {"stopped", b.failed},
+      rows.push_back({{"branch", b.name}, {"windows", b.peak.size()}, {"paired_windows", md.n}, {"stopped", std::count(b.stopped.begin(), b.stopped.end(), true)},
                       {"peaks_above_0_6", above},
                       {"peak_minus_reference", md.n > 0 ? json(md.mean) : json(nullptr)},
                       {"peak_minus_reference_sem", md.n > 1 ? json(md.sem) : json(nullptr)},
