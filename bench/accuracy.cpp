@@ -71,6 +71,7 @@ struct Options {
   bool quick = false, json_out = false, effects = false, stiff = false, no_drum = false, implicit = false;
   bool no_reference = false, forks = false;
   double reference_fraction = 0.25, fork_every = 2.0, fork_span = 1.5;
+  double solver_tolerance = engine::IntegratorConfig{}.solver_tolerance;
   int seeds = 0, first_seed = 1;
   double revolutions = 0.0, g = 0.0, pour_cap = 600.0;
   int grains = 0, threads = 2;
@@ -136,7 +137,8 @@ int bench_accuracy(int argc, char** argv) {
              default 1: a long study split into parts), --fractions F1,F2,... (of its limit),
              --revolutions R (after the drums' transient; default 6 and 1),
              --no-reference (no Verlet runs), --reference-fraction F (Verlet's
-             fraction of its own limit, 0 < F <= 0.99, default 0.25); --forks: by forks
+             fraction of its own limit, 0 < F <= 0.99, default 0.25), --solver-tolerance X
+             (implicit_damping's /integrator/solver_tolerance, default 1e-3); --forks: by forks
              of one run at the largest fraction, every --fork-every T (default 2) from
              the start of rotation, each fork turned --fork-span T (default 1.5) under
              Verlet and each fraction: largest overlaps paired by window (JSON)
@@ -164,6 +166,7 @@ int bench_accuracy(int argc, char** argv) {
                              flag_option("--effects", o.effects), flag_option("--stiff", o.stiff),
                              flag_option("--implicit", o.implicit), flag_option("--no-reference", o.no_reference),
                              number_option("--reference-fraction", o.reference_fraction), flag_option("--forks", o.forks),
+                             number_option("--solver-tolerance", o.solver_tolerance),
                              number_option("--fork-every", o.fork_every), number_option("--fork-span", o.fork_span),
                              number_option("--seeds", o.seeds), number_option("--first-seed", o.first_seed), fractions, scenes,
                              number_option("--revolutions", o.revolutions), flag_option("--paper-cost", o.paper_cost),
@@ -198,8 +201,8 @@ int bench_accuracy(int argc, char** argv) {
   }
   // Options that would otherwise be ignored without a word (a fork option off its default).
   const Options defaults;
-  if ((o.forks && !o.implicit) || ((o.fork_every != defaults.fork_every || o.fork_span != defaults.fork_span) && !o.forks)) {
-    std::fprintf(stderr, "granulard bench accuracy: --forks goes with --implicit, --fork-every and --fork-span with --forks\n");
+  if (((o.forks || o.solver_tolerance != defaults.solver_tolerance) && !o.implicit) || ((o.fork_every != defaults.fork_every || o.fork_span != defaults.fork_span) && !o.forks)) {
+    std::fprintf(stderr, "granulard bench accuracy: --forks and --solver-tolerance go with --implicit, --fork-every and --fork-span with --forks\n");
     return 2;
   }
   if (o.implicit) {
@@ -218,6 +221,12 @@ int bench_accuracy(int argc, char** argv) {
       return 2;
     }
     io.reference_fraction = o.reference_fraction;
+    // The run request's bounds (/integrator/solver_tolerance).
+    if (!(o.solver_tolerance >= 0.0 && o.solver_tolerance <= 0.1)) {
+      std::fprintf(stderr, "granulard bench accuracy: --solver-tolerance must be in [0, 0.1]\n");
+      return 2;
+    }
+    io.solver_tolerance = o.solver_tolerance;
     io.revolutions = o.revolutions;
     if (!o.scenes.empty()) io.scenes = o.scenes;
     if (o.forks) {

@@ -10,6 +10,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "granular/engine/simulation.hpp"
+
 namespace granular::bench::accuracy {
 
 using Log = std::function<void(const std::string&)>;
@@ -61,7 +63,8 @@ nlohmann::json stiff_study(bool quick, const Log& log);
 /// limit against velocity Verlet at `reference_fraction` of its own (default 0.25; reference =
 /// false skips the Verlet runs),
 /// `seeds` seeds from `first_seed` on each of `scenes` ("drum", "spheres", "heap", "sphere_heap"); `revolutions` after the
-/// drums' transient (0: 6 for the 12-grain drum, 1 for the spheres).
+/// drums' transient (0: 6 for the 12-grain drum, 1 for the spheres); `solver_tolerance` is
+/// implicit_damping's /integrator/solver_tolerance (the run request's default unless given).
 struct ImplicitOptions {
   int seeds = 5, first_seed = 1;
   std::vector<double> fractions;
@@ -69,6 +72,7 @@ struct ImplicitOptions {
   double reference_fraction = 0.25;
   std::vector<std::string> scenes{"drum", "spheres", "heap"};
   double revolutions = 0.0;
+  double solver_tolerance = engine::IntegratorConfig{}.solver_tolerance;
 };
 nlohmann::json implicit_study(const ImplicitOptions& o, const Log& log);
 /// The same check by forks (`--implicit --forks`): per seed one run of implicit_damping at the

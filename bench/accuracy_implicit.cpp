@@ -103,11 +103,12 @@ double revolutions_of(const ImplicitOptions& o, const std::string& name) {
   return o.revolutions > 0 ? o.revolutions : name == "drum" ? 6.0 : 1.0;
 }
 
-json one_run(const SceneCase& sc, engine::Scheme scheme, double safety, std::uint64_t seed) {
+json one_run(const SceneCase& sc, engine::Scheme scheme, double safety, std::uint64_t seed, double solver_tolerance) {
   auto p = sc.params;
   p.seed = seed;
   p.integrator.scheme = scheme;
   p.integrator.safety = safety;
+  p.integrator.solver_tolerance = solver_tolerance;  // read by implicit_damping alone
   json r = {{"seed", seed}, {"ok", false}};
   auto built = scenes::ScenarioRun::build(p);
   if (auto* e = std::get_if<scenes::BuildError>(&built)) {
@@ -156,7 +157,7 @@ json implicit_study(const ImplicitOptions& o, const Log& log) {
       double cpu = 0.0, steps = 0.0;
       json per = json::array();
       for (int s = o.first_seed; s < o.first_seed + o.seeds; ++s) {
-        json r = one_run(sc, c.scheme, c.f, static_cast<std::uint64_t>(s));
+        json r = one_run(sc, c.scheme, c.f, static_cast<std::uint64_t>(s), o.solver_tolerance);
         if (r["ok"].get<bool>()) v.push_back(r["value"].get<double>());
         cpu += r.value("cpu_seconds", 0.0);
         steps += r.value("steps", 0.0);
@@ -201,6 +202,7 @@ json implicit_study(const ImplicitOptions& o, const Log& log) {
           {"criterion", "|mean - reference mean| <= 0.5 deg, the SEM (over seeds) of each mean <= 0.5 deg"},
           {"seeds", o.seeds},
           {"first_seed", o.first_seed},
+          {"solver_tolerance", o.solver_tolerance},
           {"scenes", scenes_out}};
 }
 
@@ -223,6 +225,7 @@ json fork_study(const ForkOptions& o, const Log& log) {
       b.ic.scheme = scheme;
       b.ic.safety = f;
       b.ic.dt = 0.0;
+      b.ic.solver_tolerance = io.solver_tolerance;
       b.name = label + " " + g3(f);
       br.push_back(std::move(b));
     };
@@ -235,6 +238,7 @@ json fork_study(const ForkOptions& o, const Log& log) {
       p.seed = static_cast<std::uint64_t>(seed);
       p.integrator.scheme = engine::Scheme::implicit_damping;
       p.integrator.safety = base_f;
+      p.integrator.solver_tolerance = io.solver_tolerance;
       auto built = scenes::ScenarioRun::build(p);
       if (auto* e = std::get_if<scenes::BuildError>(&built)) {
         per_seed.push_back({{"seed", seed}, {"failure", e->pointer + ": " + e->message}});
@@ -314,7 +318,7 @@ json fork_study(const ForkOptions& o, const Log& log) {
           {"base", "implicit_damping at " + g3(base_f) + " of its limit"},
           {"reference", "velocity_verlet at " + g3(io.reference_fraction) + " of its limit"},
           {"fork_every", o.fork_every}, {"fork_span", o.fork_span}, {"seeds", io.seeds}, {"first_seed", io.first_seed},
-          {"scenes", scenes_out}};
+          {"solver_tolerance", io.solver_tolerance}, {"scenes", scenes_out}};
 }
 
 json paper_drum_cost(const PaperCostOptions& o, const Log& log) {
@@ -391,7 +395,8 @@ std::string implicit_markdown(const json& j) {
   m << "## implicit_damping against " << j["reference"].get<std::string>() << ", paper's material\n\n"
     << j["seeds"].get<int>() << " seeds each; criterion: " << j["criterion"].get<std::string>()
     << ". dt/limit is the run's at its end (safety = the fraction asked; a lighter grain poured later can lower "
-       "it). CPU seconds summed over the seeds.\n";
+       "it). CPU seconds summed over the seeds. implicit_damping's solver_tolerance: "
+    << (j.contains("solver_tolerance") ? g3(j["solver_tolerance"]) : std::string("1e-3")) << ".\n";
   for (const auto& sc : j["scenes"]) {
     m << "\n### " << sc["scene"].get<std::string>() << ": " << sc["description"].get<std::string>() << "\n\n"
       << "| scheme | safety | dt | dt/limit | ok | mean (deg) | SEM (deg) | minus reference (deg) | its SEM | meets | "

@@ -9,3 +9,7 @@ gtest_discover_tests(accuracy_tests PROPERTIES LABELS "physics" DISCOVERY_TIMEOU
 add_test(NAME accuracy_quick_smoke
          COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/check_quick.sh $<TARGET_FILE:granulard>)
 set_tests_properties(accuracy_quick_smoke PROPERTIES LABELS "accuracy;no_sanitize" TIMEOUT 300)
+
+add_test(NAME accuracy_pool_and_tolerance_option
+         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/check_pool.sh $<TARGET_FILE:granulard> ${PROJECT_SOURCE_DIR}/scripts/accuracy-pool)
+set_tests_properties(accuracy_pool_and_tolerance_option PROPERTIES LABELS "accuracy" TIMEOUT 60)

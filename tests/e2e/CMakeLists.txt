@@ -5,7 +5,7 @@ find_program(BASH_PROGRAM bash REQUIRED)
 # Every client script and test script passes shellcheck (clients/.shellcheckrc lets it follow
 # the sourced clients/lib.sh).
 add_test(NAME e2e_shellcheck
-  COMMAND ${BASH_PROGRAM} -c "shellcheck -- clients/* tests/e2e/*.sh tests/slurm/*.sh scripts/study-partials scripts/estimate-check scripts/forks-pool"
+  COMMAND ${BASH_PROGRAM} -c "shellcheck -- clients/* tests/e2e/*.sh tests/accuracy/*.sh tests/slurm/*.sh scripts/study-partials scripts/estimate-check scripts/forks-pool scripts/accuracy-pool"
   WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 
 # The clients without a daemon: --help, bad command lines (2), unreachable daemon (4).
