@@ -172,8 +172,10 @@ void half_kick(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw, boo
           // too, not v . n at x: two spheres sliding or rolling past each other (or one along a
           // fixed wall) drift apart by v_t^2 dt^2 / (2 d) a step, which the overdamped dashpot
           // turned into a pull gamma m_eff v_t^2 dt / (2 d) (docs/implicit.md, "The straight drift").
+          // A speculative slot too: on n . v* + gap / dt it left a sphere landing while sliding
+          // apart at x' every step, carried by its frictionless dashpot ("Landing while sliding").
           m.wb[k] = m.wn[k];
-          if (touch && !last && !(wall && mov && w.wmotion[wi] >= 0)) {
+          if (!last && !(wall && mov && w.wmotion[wi] >= 0)) {
             const double vx = ps.vx[i] - (wall ? (mov ? w.wvx[wi] : 0.0) : ps.vx[j]);
             const double vy = ps.vy[i] - (wall ? (mov ? w.wvy[wi] : 0.0) : ps.vy[j]);
             m.wn[k] += drift_gap_rate(ex, ey, d, vx, vy, s.dt_);
