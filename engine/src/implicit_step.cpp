@@ -46,9 +46,11 @@ using namespace implicit;
 inline double drift_gap_rate(double ex, double ey, double d, double vx, double vy, double dt) {
   const double ev = ex * vx + ey * vy, v2 = vx * vx + vy * vy;
   const double fx = ex + dt * vx, fy = ey + dt * vy, d1 = std::sqrt(fx * fx + fy * fy);
-  const double grow = dt * (2.0 * ev + dt * v2) / (d + d1);  // d' - d
-  const double vn = d > 0.0 ? ev / d : 0.0;                  // coincident centres: no NaN here
-  return (vn * grow - dt * v2) / (d + d1);
+  const double sum = d + d1;
+  if (!(sum > 0.0)) return 0.0;  // coincident centres at rest relative to each other: no drift
+  const double grow = dt * (2.0 * ev + dt * v2) / sum;  // d' - d
+  const double vn = d > 0.0 ? ev / d : 0.0;             // coincident centres: no NaN here
+  return (vn * grow - dt * v2) / sum;
 }
 
 // The solver work of a step's two half kicks.
@@ -174,6 +176,9 @@ void half_kick(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw, boo
           // turned into a pull gamma m_eff v_t^2 dt / (2 d) (docs/implicit.md, "The straight drift").
           // A speculative slot too: on n . v* + gap / dt it left a sphere landing while sliding
           // apart at x' every step, carried by its frictionless dashpot ("Landing while sliding").
+          // The books' wall velocity: the pairs' drift rate left out, the turning wall's end-position
+          // form kept (its arc is the wall's motion; with v_wall . n alone a disk pair in a turning
+          // ring closed its books to 4.1e-4 of the energy moved over 20 T, with it to 2.8e-4).
           m.wb[k] = m.wn[k];
           if (!last && !(wall && mov && w.wmotion[wi] >= 0)) {
             const double vx = ps.vx[i] - (wall ? (mov ? w.wvx[wi] : 0.0) : ps.vx[j]);
@@ -216,8 +221,9 @@ void half_kick(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw, boo
     // after the drift took it v_n dt deep; the paper's overdamped dashpot then holds that overlap
     // for gamma m_eff / Y (several T), and friction on the excess normal force locks it in
     // (docs/implicit.md "Contact onset"). So the first half kick puts the dashpot
-    // -c_n (v_n + gap / dt) on every pair its v* would close within the drift: the pair meets
-    // at rest relative to the dashpot, as an explicit step at small dt would have it.
+    // -c_n (v_n - w_n + gap / dt) (w_n: the straight drift's gap rate) on every pair its v* would
+    // close within the drift: the pair meets at rest relative to the dashpot, as an explicit
+    // step at small dt would have it.
     const double dt_full = s.dt_;
     auto speculate = [&] {
       if (last) return 0.0;

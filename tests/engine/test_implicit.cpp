@@ -765,9 +765,10 @@ TEST(ImplicitDamping, DiskSlidingWithFrictionOverACurvedContactKeepsVerletsSpeed
 }
 
 // A Haff-Werner disk (R = 1, rho = 1, mu = 0.5, rotation) set down at v_t on the top of a fixed
-// wall disk of R = 1, `gap` above it, under g = 9.81: its spin and speed at t.
+// wall disk of R = 1, `gap` above it, under g = 9.81: its spin, speed and overlap at the first
+// step's end at or past t, and that time.
 struct Landing {
-  double spin, speed, overlap;  // overlap < 0: a gap
+  double spin, speed, overlap, t;  // overlap < 0: a gap
 };
 Landing landing_on_a_disk(Scheme scheme, double safety, double vt, double gap, double t) {
   SimulationConfig c;
@@ -782,7 +783,7 @@ Landing landing_on_a_disk(Scheme scheme, double safety, double vt, double gap, d
   s.add_sphere_grain({0.0, 2.0 + gap}, {vt, 0.0}, 1.0, 1.0);
   EXPECT_FALSE(s.prepare().has_value());
   while (s.time() < t) EXPECT_TRUE(s.advance(1).ok);
-  return {s.omega()[0], std::hypot(s.vx()[0], s.vy()[0]), 2.0 - std::hypot(s.x()[0], s.y()[0])};
+  return {s.omega()[0], std::hypot(s.vx()[0], s.vy()[0]), 2.0 - std::hypot(s.x()[0], s.y()[0]), s.time()};
 }
 
 TEST(ImplicitDamping, DiskLandingWhileSlidingTakesItsFriction) {
@@ -798,17 +799,17 @@ TEST(ImplicitDamping, DiskLandingWhileSlidingTakesItsFriction) {
   // -0.5188 (gap 1e-3). Tolerance 15 % of Verlet's spin: what is left is 3.5-7 %, first order in
   // dt (the slot's first half kick carries no friction); the error was 100 %. The speed within 2 %
   // (0.4-0.7 % left; it was 10 % off).
-  for (const double gap : {1e-9, 1e-3}) {
-    const Landing ref = landing_on_a_disk(Scheme::velocity_verlet, 0.25, 3.0, gap, 0.1);
+  for (const double gap : {1e-9, 1e-3})
     for (const double safety : {0.25, 0.5}) {
       const Landing imp = landing_on_a_disk(kImp, safety, 3.0, gap, 0.1);
+      // Verlet to the implicit run's end (its step overshoots 0.1 by up to a step, 0.3 % here).
+      const Landing ref = landing_on_a_disk(Scheme::velocity_verlet, 0.25, 3.0, gap, imp.t);
       EXPECT_NEAR(imp.spin, ref.spin, 0.15 * std::abs(ref.spin))
           << "gap " << gap << ", safety " << safety << ": implicit " << imp.spin << " verlet " << ref.spin;
       EXPECT_NEAR(imp.speed, ref.speed, 0.02 * ref.speed)
           << "gap " << gap << ", safety " << safety << ": implicit " << imp.speed << " verlet " << ref.speed;
       EXPECT_GT(imp.overlap, 0.0) << "gap " << gap << ", safety " << safety << ": the disk hovers";
     }
-  }
 }
 
 // A Haff-Werner disk (R = 1, rho = 1, mu = 0.5, rotation) thrown at (5, -1) onto a flat floor
