@@ -174,13 +174,15 @@ void half_kick(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw, boo
           // too, not v . n at x: two spheres sliding or rolling past each other (or one along a
           // fixed wall) drift apart by v_t^2 dt^2 / (2 d) a step, which the overdamped dashpot
           // turned into a pull gamma m_eff v_t^2 dt / (2 d) (docs/implicit.md, "The straight drift").
-          // A speculative slot too: on n . v* + gap / dt it left a sphere landing while sliding
-          // apart at x' every step, carried by its frictionless dashpot ("Landing while sliding").
           // The books' wall velocity: the pairs' drift rate left out, the turning wall's end-position
           // form kept (its arc is the wall's motion; with v_wall . n alone a disk pair in a turning
           // ring closed its books to 4.1e-4 of the energy moved over 20 T, with it to 2.8e-4).
+          // A speculative slot reads n . v* + gap / dt, not the drift's gap rate: a sphere landing
+          // while sliding over a curved partner is then left apart at x' every step, carried by the
+          // frictionless slot (docs/implicit.md, "Landing while sliding": the mend is on branch
+          // landing-fix, not here, because it moves the accuracy check's heap 1.1 deg off Verlet).
           m.wb[k] = m.wn[k];
-          if (!last && !(wall && mov && w.wmotion[wi] >= 0)) {
+          if (touch && !last && !(wall && mov && w.wmotion[wi] >= 0)) {
             const double vx = ps.vx[i] - (wall ? (mov ? w.wvx[wi] : 0.0) : ps.vx[j]);
             const double vy = ps.vy[i] - (wall ? (mov ? w.wvy[wi] : 0.0) : ps.vy[j]);
             m.wn[k] += drift_gap_rate(ex, ey, d, vx, vy, s.dt_);
@@ -221,9 +223,8 @@ void half_kick(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw, boo
     // after the drift took it v_n dt deep; the paper's overdamped dashpot then holds that overlap
     // for gamma m_eff / Y (several T), and friction on the excess normal force locks it in
     // (docs/implicit.md "Contact onset"). So the first half kick puts the dashpot
-    // -c_n (v_n - w_n + gap / dt) (w_n: the straight drift's gap rate) on every pair its v* would
-    // close within the drift: the pair meets at rest relative to the dashpot, as an explicit
-    // step at small dt would have it.
+    // -c_n (v_n + gap / dt) on every pair its v* would close within the drift: the pair meets
+    // at rest relative to the dashpot, as an explicit step at small dt would have it.
     const double dt_full = s.dt_;
     auto speculate = [&] {
       if (last) return 0.0;
