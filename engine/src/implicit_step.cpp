@@ -180,7 +180,7 @@ void half_kick(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw, boo
           // A speculative slot reads n . v* + gap / dt, not the drift's gap rate: a sphere landing
           // while sliding over a curved partner is then left apart at x' every step, carried by the
           // frictionless slot (docs/implicit.md, "Landing while sliding": the mend is on branch
-          // landing-fix, not here, because it moves the accuracy check's heap 1.1 deg off Verlet).
+          // landing-fix, not here: it moves the accuracy check's heap 1.1 deg lower, 1.4 off Verlet).
           m.wb[k] = m.wn[k];
           if (touch && !last && !(wall && mov && w.wmotion[wi] >= 0)) {
             const double vx = ps.vx[i] - (wall ? (mov ? w.wvx[wi] : 0.0) : ps.vx[j]);
