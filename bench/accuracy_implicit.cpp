@@ -54,7 +54,7 @@ struct SceneCase {
   scenes::ScenarioParams params;
 };
 
-SceneCase scene_case(const std::string& name, double revolutions) {
+SceneCase scene_case(const std::string& name, double revolutions, double solver_tolerance) {
   SceneCase c;
   c.name = name;
   auto& p = c.params;
@@ -95,6 +95,7 @@ SceneCase scene_case(const std::string& name, double revolutions) {
     c.description = s.str();
   }
   p.material = scenes::MaterialSpec{};  // the paper's: Y = 1e4, gamma = 1.5e4, alpha = 1e4, gamma_sp = gamma_s = 3e4
+  p.integrator.solver_tolerance = solver_tolerance;  // read by implicit_damping alone
   return c;
 }
 
@@ -103,12 +104,11 @@ double revolutions_of(const ImplicitOptions& o, const std::string& name) {
   return o.revolutions > 0 ? o.revolutions : name == "drum" ? 6.0 : 1.0;
 }
 
-json one_run(const SceneCase& sc, engine::Scheme scheme, double safety, std::uint64_t seed, double solver_tolerance) {
+json one_run(const SceneCase& sc, engine::Scheme scheme, double safety, std::uint64_t seed) {
   auto p = sc.params;
   p.seed = seed;
   p.integrator.scheme = scheme;
   p.integrator.safety = safety;
-  p.integrator.solver_tolerance = solver_tolerance;  // read by implicit_damping alone
   json r = {{"seed", seed}, {"ok", false}};
   auto built = scenes::ScenarioRun::build(p);
   if (auto* e = std::get_if<scenes::BuildError>(&built)) {
@@ -142,7 +142,7 @@ json one_run(const SceneCase& sc, engine::Scheme scheme, double safety, std::uin
 json implicit_study(const ImplicitOptions& o, const Log& log) {
   json scenes_out = json::array();
   for (const auto& name : o.scenes) {
-    const SceneCase sc = scene_case(name, revolutions_of(o, name));
+    const SceneCase sc = scene_case(name, revolutions_of(o, name), o.solver_tolerance);
     struct Case {
       engine::Scheme scheme;
       std::string variant;
@@ -157,7 +157,7 @@ json implicit_study(const ImplicitOptions& o, const Log& log) {
       double cpu = 0.0, steps = 0.0;
       json per = json::array();
       for (int s = o.first_seed; s < o.first_seed + o.seeds; ++s) {
-        json r = one_run(sc, c.scheme, c.f, static_cast<std::uint64_t>(s), o.solver_tolerance);
+        json r = one_run(sc, c.scheme, c.f, static_cast<std::uint64_t>(s));
         if (r["ok"].get<bool>()) v.push_back(r["value"].get<double>());
         cpu += r.value("cpu_seconds", 0.0);
         steps += r.value("steps", 0.0);
@@ -217,7 +217,7 @@ json fork_study(const ForkOptions& o, const Log& log) {
   };
   json scenes_out = json::array();
   for (const auto& name : io.scenes) {
-    const SceneCase sc = scene_case(name, revolutions_of(io, name));
+    const SceneCase sc = scene_case(name, revolutions_of(io, name), io.solver_tolerance);
     std::vector<Branch> br;
     const auto branch = [&](engine::Scheme scheme, double f, const std::string& label) {
       Branch b;
@@ -225,7 +225,6 @@ json fork_study(const ForkOptions& o, const Log& log) {
       b.ic.scheme = scheme;
       b.ic.safety = f;
       b.ic.dt = 0.0;
-      b.ic.solver_tolerance = io.solver_tolerance;
       b.name = label + " " + g3(f);
       br.push_back(std::move(b));
     };
@@ -238,7 +237,6 @@ json fork_study(const ForkOptions& o, const Log& log) {
       p.seed = static_cast<std::uint64_t>(seed);
       p.integrator.scheme = engine::Scheme::implicit_damping;
       p.integrator.safety = base_f;
-      p.integrator.solver_tolerance = io.solver_tolerance;
       auto built = scenes::ScenarioRun::build(p);
       if (auto* e = std::get_if<scenes::BuildError>(&built)) {
         per_seed.push_back({{"seed", seed}, {"failure", e->pointer + ": " + e->message}});

@@ -170,18 +170,18 @@ void half_kick(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw, boo
             }
             m.wt[k] = touch ? -w.wvx[wi] * ny + w.wvy[wi] * nx + w.wspin[wi] * w.wr[wi] : 0.0;
           }
+          // The books' wall velocity: the pairs' drift rate left out, the turning wall's end-position
+          // form kept (its arc is the wall's motion; with v_wall . n alone a disk pair in a turning
+          // ring closed its books to 4.1e-4 of the energy moved over 20 T, with it to 2.8e-4).
+          m.wb[k] = m.wn[k];
           // Every other contact's first half kick damps the gap's change over the straight drift
           // too, not v . n at x: two spheres sliding or rolling past each other (or one along a
           // fixed wall) drift apart by v_t^2 dt^2 / (2 d) a step, which the overdamped dashpot
           // turned into a pull gamma m_eff v_t^2 dt / (2 d) (docs/implicit.md, "The straight drift").
-          // The books' wall velocity: the pairs' drift rate left out, the turning wall's end-position
-          // form kept (its arc is the wall's motion; with v_wall . n alone a disk pair in a turning
-          // ring closed its books to 4.1e-4 of the energy moved over 20 T, with it to 2.8e-4).
           // A speculative slot reads n . v* + gap / dt, not the drift's gap rate: a sphere landing
           // while sliding over a curved partner is then left apart at x' every step, carried by the
           // frictionless slot (docs/implicit.md, "Landing while sliding": the mend is on branch
           // landing-fix, not here: it moves the accuracy check's heap 1.1 deg lower, 1.4 off Verlet).
-          m.wb[k] = m.wn[k];
           if (touch && !last && !(wall && mov && w.wmotion[wi] >= 0)) {
             const double vx = ps.vx[i] - (wall ? (mov ? w.wvx[wi] : 0.0) : ps.vx[j]);
             const double vy = ps.vy[i] - (wall ? (mov ? w.wvy[wi] : 0.0) : ps.vy[j]);
