@@ -23,6 +23,7 @@ add_library(granular_studies
   src/partial_run.cpp
   src/reproduce.cpp
   src/units.cpp
+  src/report_paper_drum.cpp
   src/report_units.cpp
   ${build_id_cpp}
 )

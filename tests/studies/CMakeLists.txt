@@ -1,5 +1,5 @@
 # Studies tests: the pool, the sweeps, reproduce's options and dry run, and its resume from run files and budget (smoke plan, ~10 s).
-add_executable(studies_test test_studies.cpp test_resume.cpp test_units.cpp)
+add_executable(studies_test test_studies.cpp test_resume.cpp test_units.cpp test_paper_drum.cpp)
 target_link_libraries(studies_test PRIVATE granular::studies granular::options nlohmann_json::nlohmann_json GTest::gtest_main)
 # The standard study's committed run files: the plan must keep reading them (their keys).
 target_compile_definitions(studies_test PRIVATE STANDARD_RUNS_DIR="${PROJECT_SOURCE_DIR}/docs/reproduction/standard/runs")

@@ -70,8 +70,9 @@ ScenarioParams steady_drum(ScenarioParams p, double max_revolutions) {
 /// the ratio with as many seeds as it afforded. After seeds 1-3 the stiffness check at
 /// Omega_0, seed by seed in the same model order (no ratio can be quoted before the spheres'
 /// slope is shown converged in Y), then seeds 4 and 5 at Omega_0; then the Xi map, seed by
-/// seed; then the rest of Theta(Omega); then every other part (reproduce's local
-/// runner then starts each priority's runs cheapest first: order_cheapest_first).
+/// seed; then the rest of Theta(Omega); then fig. 2 on the paper's material; then every
+/// other part (reproduce's local runner then starts each priority's runs cheapest first:
+/// order_cheapest_first).
 /// Priorities are not part of a run's key: reordering keeps every run file.
 void prioritise(Plan& plan) {
   const double om0 = plan.omegas.front();
@@ -83,6 +84,7 @@ void prioritise(Plan& plan) {
     else if (j.tag == "theta_stiffness") j.priority = 20 + 2 * seed + composite_last;
     else if (j.tag == "xi_map") j.priority = 100 + seed;
     else if (j.tag == "theta_omega") j.priority = 200 + seed;
+    else if (j.tag == "paper_drum") j.priority = 500 + seed;  // the paper's own numbers, before the heaps
     else if (j.tag == "units")  // after every existing part: the plain law before its variants, seed by seed, by rank
       j.priority = 2000 + (j.params.material.clip_attractive || j.params.material.normal_law != "linear" ? 100 : 0) + 10 * seed +
                    hypothesis_of(j.params)->rank;
@@ -93,7 +95,13 @@ void prioritise(Plan& plan) {
 }  // namespace
 
 std::vector<std::string> experiment_tags() {
-  return {"theta_omega", "theta_stiffness", "xi_map", "heap_growth", "heap_platform", "phi_shape", "phi_shape_paper_y", "lammps", "units"};
+  return {"theta_omega", "theta_stiffness", "xi_map", "heap_growth", "heap_platform", "phi_shape", "phi_shape_paper_y", "lammps", "units",
+          "paper_drum"};
+}
+
+void on_validated_implicit_damping(ScenarioParams& p) {
+  p.integrator.scheme = engine::Scheme::implicit_damping;
+  p.integrator.safety = p.grains.model == GrainModel::composite ? kPaperDrumSafetyComposite : kPaperDrumSafetySphere;
 }
 
 std::vector<double> stiffness_factors(GrainModel model) {
@@ -116,6 +124,8 @@ std::string part_scope(const std::string& preset, const std::string& tag) {
       {"phi_shape", "7 L/r over both branches, 1000 grains, 5 seeds: the issue's sizes, not cut; across sessions by the checkpoints"},
       {"phi_shape_paper_y", "the paper's Y only where the predicted base overlap is under half the limit: none at 1000 grains"},
       {"lammps", "300 disks, both friction laws, 5 seeds: not cut"},
+      {"paper_drum", "fig. 2 on the paper's material (D = 260, 1000 grains, Omega = 0.002) on implicit_damping, composite "
+                     "and Haff-Werner spheres, seed 1 each: CUT to one seed (each run costs hours)"},
       {"units", "CUT to fit (was 54 runs, 173.3 h at Omega_0 with seeds 1-3): the study's drum at fig. 2's Omega x 260/80, so "
                 "that Xi is fig. 2's (Fr 1.8x fig. 2's), the plain law seeds 1-2, clip_attractive and the literal damping "
                 "seed 1; every hypothesis kept, m_glass refused by its overlap"},
@@ -148,6 +158,11 @@ Plan make_plan(const ReproduceOptions& o) {
   const double max_revolutions = quick ? 2.5 : 4.0;
   std::vector<ScenarioParams> drum_models;
   for (auto model : {GrainModel::composite, GrainModel::sphere}) drum_models.push_back(preset_of("drum", base, model));
+  // paper: the drums on implicit_damping, hours a run where the explicit schemes' dt, held
+  // by the overdamped dashpots, made them years (issue 15, item 5); the heaps stay explicit
+  // (the implicit heap is validated on Haff-Werner spheres alone, docs/accuracy.md).
+  if (!quick && !standard)
+    for (auto& m : drum_models) on_validated_implicit_damping(m);
   if (standard) {  // and Cundall-Strack spheres, with true static friction (issue 15, item 4)
     ScenarioParams cs = preset_of("drum", base, GrainModel::sphere);
     cs.grains.friction = engine::FrictionModel::cundall_strack;
@@ -263,6 +278,16 @@ Plan make_plan(const ReproduceOptions& o) {
                            kUnitsSeeds, kUnitsVariantSeeds, plan.units);
     plan.jobs.insert(plan.jobs.end(), jobs.begin(), jobs.end());
   }
+  // Fig. 2 on the paper's own material (standard; issue 15, item 5): the paper preset's drum,
+  // both models, on implicit_damping at the validated fractions, by the steady-state protocol.
+  if (standard)
+    for (auto model : {GrainModel::composite, GrainModel::sphere}) {
+      ScenarioParams p = preset_of("drum", "paper", model);
+      on_validated_implicit_damping(p);
+      auto jobs = theta_omega_jobs(steady_drum(p, kPaperDrumMaxRevolutions), {drum_spec(p).omega}, kPaperDrumSeeds);
+      for (auto& j : jobs) j.tag = "paper_drum";
+      plan.jobs.insert(plan.jobs.end(), jobs.begin(), jobs.end());
+    }
   // Cross-check against LAMMPS (same scene in both presets: it is cheap).
   for (auto law : {engine::FrictionModel::haff_werner, engine::FrictionModel::cundall_strack})
     for (int s = 1; s <= std::max(3, S); ++s) plan.jobs.push_back(seeded_job(lammps_scene(law), s, "lammps", 3.0 * 300 * 80));

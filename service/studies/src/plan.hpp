@@ -30,6 +30,19 @@ inline constexpr int kStiffnessSeeds = 3;
 /// (composite grains were flat from x 4), so their stiff limit needs x 256 (new keys only).
 inline constexpr double kSphereStiffnessFactors[] = {256.0};
 
+/// Fig. 2 on the paper's own material (tag paper_drum; issue 15, item 5): the paper preset's
+/// drum on implicit_damping at the largest fraction of its limit that the accuracy check
+/// validated for the grain model (docs/accuracy.md): 0.75 on the 12-grain composite drum, 0.5
+/// on the 150 Haff-Werner spheres (0.75 there was not met on every build measured). One seed a
+/// model: a run costs hours (the dry run says how many), and Theta's error is the run's own
+/// block-averaged one; the protocol's cap is the scene's default of 3 revolutions.
+inline constexpr double kPaperDrumSafetyComposite = 0.75;
+inline constexpr double kPaperDrumSafetySphere = 0.5;
+inline constexpr int kPaperDrumSeeds = 1;
+inline constexpr double kPaperDrumMaxRevolutions = 3.0;
+/// The paper preset's drum set to implicit_damping at its model's validated fraction.
+void on_validated_implicit_damping(scenes::ScenarioParams& p);
+
 /// The stiffness check's factors of a grain model beyond theta_omega's kDrumStiffening:
 /// kStiffnessFactors, and for spheres kSphereStiffnessFactors after them.
 std::vector<double> stiffness_factors(scenes::GrainModel model);

@@ -4,9 +4,12 @@
 
 #include <filesystem>
 #include <map>
+#include <ostream>
+#include <utility>
 #include <string>
 #include <vector>
 
+#include "granular/plot/svg.hpp"
 #include "granular/scenes/analysis.hpp"
 #include "granular/studies/reproduce.hpp"
 #include "granular/studies/sweeps.hpp"
@@ -54,6 +57,11 @@ struct DrumFindings {
   /// (theta_omega's runs at 4, theta_stiffness's above).
   std::map<std::string, std::map<double, scenes::MeanSd>> stiffness;
 };
+/// Fig. 2's two panels, with these titles, for the runs of `tag` at Omega `om`: Theta(t) and
+/// v_bar(t) of seed 1 per model, the end of its transient dashed. Every seed's samples into
+/// `ts_csv` when given.
+std::pair<plot::PlotSpec, plot::PlotSpec> fig2_panels(const Runs& runs, const std::string& tag, double om, const std::string& theta_title,
+                                                      const std::string& vbar_title, std::ostream* ts_csv);
 /// Fig. 2 (Theta(t), v_bar(t) at Omega_0), fig. 3 (Theta(Omega) and the fit), the Xi map,
 /// the stiffness check (theta_stiffness.svg) and their CSV.
 DrumFindings report_drum(const Runs& runs, double omega0, const std::filesystem::path& out);
@@ -126,6 +134,16 @@ struct RunTotals {
   int reused = 0;
   Completeness completeness;
 };
+/// "mean ± sem (n = N)", or the single value with "(n = 1)", or "not run".
+std::string with_sem(const scenes::MeanSd& m);
+/// Whether a mean reads as the paper's value: within 2 standard errors or 2 deg, the larger
+/// (the paper's 19 and 7 deg are read from its figure, to about a degree, with no error).
+bool reads_as(const scenes::MeanSd& m, double paper);
+
+/// results.md's section on fig. 2 at the paper's own material (report_paper_drum.cpp),
+/// fig2_paper_theta_t.svg and fig2_paper_vbar_t.svg; empty when the plan has no paper_drum.
+std::string paper_drum_markdown(const Runs& runs, const Completeness& c, const std::filesystem::path& out);
+
 /// results.md's section on the unit hypotheses (report_units.cpp) and units.csv; empty when
 /// the plan has none.
 std::string units_markdown(const Runs& runs, const std::vector<UnitPoint>& points, const Completeness& c,

@@ -1,5 +1,6 @@
 // What every report section shares: the run lookup, number formatting, file output, and
 // the snapshots of the runs' final states.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -68,12 +69,25 @@ std::vector<double> samples_of(const RunOutput& r, const std::string& name, std:
   return v;
 }
 
+std::string with_sem(const MeanSd& m) {
+  if (m.n == 0) return "not run";
+  if (m.n == 1) return f3(m.mean, 1) + " (n = 1)";
+  return f3(m.mean, 1) + " ± " + f3(m.sem, 1) + " (n = " + std::to_string(m.n) + ")";
+}
+
+// One run is enough (the unit variants have seed 1 alone, kUnitsVariantSeeds; paper_drum one
+// seed a model): the 2 deg floor is above a run's own block-averaged error (0.7-0.9 deg at
+// Omega_0 in theta_omega).
+bool reads_as(const MeanSd& m, double paper) { return m.n >= 1 && std::fabs(m.mean - paper) <= std::max(2.0 * m.sem, 2.0); }
+
 void write_snapshots(const Runs& runs, double omega0, const std::filesystem::path& out) {
   for (const auto& r : runs.all) {
     if (r.params.seed != 1 || r.final_frame.x.empty()) continue;
     std::string name, what;  // the file, and its title: what the frame shows
     if (r.tag == "theta_omega" && drum_spec(r.params).omega == omega0)
       name = "snapshot_drum_", what = "drum, Omega = " + f3(omega0, 5) + " 1/T";
+    if (r.tag == "paper_drum")
+      name = "snapshot_paper_drum_", what = "fig. 2's drum on the paper's material, Omega = " + f3(drum_spec(r.params).omega, 5) + " 1/T";
     if (r.tag == "heap_growth") name = "snapshot_heap_", what = "heap on an unbounded plane";
     if (r.tag == "heap_platform") name = "snapshot_platform_", what = "heap on a platform";
     if (name.empty()) continue;

@@ -39,33 +39,16 @@ std::vector<const RunOutput*> select_label(const Runs& runs, const std::string& 
   return v;
 }
 
-/// drum_runs.csv (every run, with the protocol's transient and measured revolutions),
-/// drum_timeseries.csv and fig. 2 (seed 1 of each model at Omega_0, its transient's end
-/// marked by a dashed line in its colour).
-void drum_time_series(const Runs& runs, double om0, const std::filesystem::path& out) {
-  std::ostringstream drum_csv, ts_csv;
-  drum_csv << "tag,model,omega,stiffening,seed,steady_state,transient_time,transient_revolutions,revolutions_measured,theta_mean_deg,"
-              "theta_sem_deg,theta_sd_deg,slip_events,slip_size_mean_deg,v_bar_mean,creep_number,dt,steps,wall_seconds,"
-              "energy_residual_relative,max_overlap,error\n";
-  ts_csv << "model,seed,t_since_rotation,theta_rad,v_bar\n";
-  for (const char* tag : {"theta_omega", "theta_stiffness", "xi_map"})
-    for (const auto* r : runs.select(tag)) {
-      const double om = drum_spec(r->params).omega;
-      drum_csv << tag << ',' << model_label(r->params) << ',' << om << ',' << drum_stiffening(r->params) << ',' << r->params.seed << ',' << r->get("steady_state")
-               << ',' << r->get("transient_time") << ',' << r->get("transient_time") * om / (2 * std::numbers::pi) << ','
-               << r->get("revolutions_measured") << ',' << r->get("theta_mean_deg") << ',' << r->get("theta_sem_deg") << ','
-               << r->get("theta_sd_deg") << ',' << r->get("slip_events") << ',' << r->get("slip_size_mean_deg") << ','
-               << r->get("v_bar_mean") << ',' << r->get("creep_number") << ',' << r->get("dt") << ',' << r->get("steps") << ','
-               << r->wall_seconds << ',' << r->get("energy_residual_relative") << ',' << r->get("max_overlap") << ",\""
-               << r->error << "\"\n";
-    }
-  PlotSpec fig2a{"Fig. 2: slope Theta(t) at Omega = " + f3(om0, 5) + " 1/T (seed 1; dashed: end of the transient)",
-                 "t since rotation start (T)", "Theta (rad)", {}, false, false, 760, 440};
-  PlotSpec fig2b{"Fig. 2: mean surface speed v_bar(t) (seed 1)", "t since rotation start (T)", "v_bar (L/T)", {}, false, false, 760, 440};
+}  // namespace
+
+std::pair<PlotSpec, PlotSpec> fig2_panels(const Runs& runs, const std::string& tag, double om, const std::string& theta_title,
+                                          const std::string& vbar_title, std::ostream* ts_csv) {
+  PlotSpec theta{theta_title, "t since rotation start (T)", "Theta (rad)", {}, false, false, 760, 440};
+  PlotSpec vbar{vbar_title, "t since rotation start (T)", "v_bar (L/T)", {}, false, false, 760, 440};
   int colour = 0;
   for (const auto& dm : kDrumModels) {
-    for (const auto* r : select_label(runs, "theta_omega", dm.label)) {
-      if (drum_spec(r->params).omega != om0) continue;
+    for (const auto* r : select_label(runs, tag, dm.label)) {
+      if (drum_spec(r->params).omega != om) continue;
       std::vector<double> t;
       const auto th = samples_of(*r, "theta", &t);
       const auto vb = samples_of(*r, "v_bar");
@@ -76,8 +59,8 @@ void drum_time_series(const Runs& runs, double om0, const std::filesystem::path&
       double lo = 1e300, hi = -1e300;
       for (std::size_t i = 0; i < th.size() && i < vb.size(); ++i) {
         if (t[i] < t_rot) continue;
-        ts_csv << model_label(r->params) << ',' << r->params.seed << ',' << t[i] - t_rot << ',' << th[i] / kDeg << ','
-               << vb[i] << '\n';
+        if (ts_csv)
+          *ts_csv << model_label(r->params) << ',' << r->params.seed << ',' << t[i] - t_rot << ',' << th[i] / kDeg << ',' << vb[i] << '\n';
         if (r->params.seed == 1) {
           a.x.push_back(t[i] - t_rot), a.y.push_back(th[i] / kDeg);
           b.x.push_back(t[i] - t_rot), b.y.push_back(vb[i]);
@@ -85,16 +68,44 @@ void drum_time_series(const Runs& runs, double om0, const std::filesystem::path&
         }
       }
       if (a.x.empty()) continue;
-      fig2a.series.push_back(a), fig2b.series.push_back(b);
+      theta.series.push_back(a), vbar.series.push_back(b);
       if (r->get("steady_state") > 0) {
         const double ts = r->get("transient_time");
         Series mark{"", {ts, ts}, {lo, hi}, {}, false};
         mark.colour = colour, mark.dashed = true;
-        fig2a.series.push_back(mark);
+        theta.series.push_back(mark);
       }
     }
     ++colour;
   }
+  return {theta, vbar};
+}
+
+namespace {
+
+/// drum_runs.csv (every run, with the protocol's transient and measured revolutions),
+/// drum_timeseries.csv and fig. 2 (seed 1 of each model at Omega_0, its transient's end
+/// marked by a dashed line in its colour).
+void drum_time_series(const Runs& runs, double om0, const std::filesystem::path& out) {
+  std::ostringstream drum_csv, ts_csv;
+  drum_csv << "tag,model,omega,stiffening,seed,steady_state,transient_time,transient_revolutions,revolutions_measured,theta_mean_deg,"
+              "theta_sem_deg,theta_sd_deg,slip_events,slip_size_mean_deg,v_bar_mean,creep_number,dt,steps,wall_seconds,"
+              "energy_residual_relative,max_overlap,error\n";
+  ts_csv << "model,seed,t_since_rotation,theta_rad,v_bar\n";
+  for (const char* tag : {"theta_omega", "theta_stiffness", "xi_map", "paper_drum"})
+    for (const auto* r : runs.select(tag)) {
+      const double om = drum_spec(r->params).omega;
+      drum_csv << tag << ',' << model_label(r->params) << ',' << om << ',' << drum_stiffening(r->params) << ',' << r->params.seed << ',' << r->get("steady_state")
+               << ',' << r->get("transient_time") << ',' << r->get("transient_time") * om / (2 * std::numbers::pi) << ','
+               << r->get("revolutions_measured") << ',' << r->get("theta_mean_deg") << ',' << r->get("theta_sem_deg") << ','
+               << r->get("theta_sd_deg") << ',' << r->get("slip_events") << ',' << r->get("slip_size_mean_deg") << ','
+               << r->get("v_bar_mean") << ',' << r->get("creep_number") << ',' << r->get("dt") << ',' << r->get("steps") << ','
+               << r->wall_seconds << ',' << r->get("energy_residual_relative") << ',' << r->get("max_overlap") << ",\""
+               << r->error << "\"\n";
+    }
+  const auto [fig2a, fig2b] = fig2_panels(runs, "theta_omega", om0,
+                                          "Fig. 2: slope Theta(t) at Omega = " + f3(om0, 5) + " 1/T (seed 1; dashed: end of the transient)",
+                                          "Fig. 2: mean surface speed v_bar(t) (seed 1)", &ts_csv);
   write_file(out / "fig2_theta_t.svg", plot::render_plot(fig2a));
   write_file(out / "fig2_vbar_t.svg", plot::render_plot(fig2b));
   write_file(out / "drum_runs.csv", drum_csv.str());
@@ -301,7 +312,7 @@ DrumFindings report_drum(const Runs& runs, double omega0, const std::filesystem:
   f.theta_composite = mean_sd(values_of(at0, std::string("composite")));
   f.theta_sphere = mean_sd(values_of(at0, std::string("sphere_haff_werner")));
   f.theta_sphere_cs = mean_sd(values_of(at0, std::string("sphere_cundall_strack")));
-  for (const char* tag : {"theta_omega", "theta_stiffness", "xi_map"})
+  for (const char* tag : {"theta_omega", "theta_stiffness", "xi_map", "paper_drum"})
     for (const auto* r : runs.select(tag)) f.runs.push_back(r);
   return f;
 }

@@ -15,13 +15,6 @@ using namespace scenes;
 
 namespace {
 
-/// "mean ± sem (n = N)", or the single value with "(n = 1)", or "not run".
-std::string with_sem(const MeanSd& m) {
-  if (m.n == 0) return "not run";
-  if (m.n == 1) return f3(m.mean, 1) + " (n = 1)";
-  return f3(m.mean, 1) + " ± " + f3(m.sem, 1) + " (n = " + std::to_string(m.n) + ")";
-}
-
 std::string sci(double v) {
   char b[32];
   std::snprintf(b, sizeof b, "%.3g", v);
@@ -34,14 +27,6 @@ std::string ratio_text(const MeanSd& c, const MeanSd& s) {
   const double r = c.mean / s.mean;
   if (c.n < 2 || s.n < 2) return f3(r, 2) + " (no error: n = 1)";
   return f3(r, 2) + " ± " + f3(r * std::hypot(c.sem / c.mean, s.sem / s.mean), 2);
-}
-
-/// Whether a mean reads as the paper's value: within 2 standard errors or 2 deg, the larger
-/// (the paper's 19 and 7 deg are read from its figure, to about a degree, with no error). One
-/// run is enough (the variants have seed 1 alone, kUnitsVariantSeeds): the 2 deg floor is
-/// above a run's own block-averaged error (0.7-0.9 deg at Omega_0 in theta_omega).
-bool reads_as(const MeanSd& m, double paper) {
-  return m.n >= 1 && std::fabs(m.mean - paper) <= std::max(2.0 * m.sem, 2.0);
 }
 
 }  // namespace

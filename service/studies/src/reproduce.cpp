@@ -209,13 +209,13 @@ int reproduce(const ReproduceOptions& o, std::ostream& log) {
     return 2;
   }
   const double om0 = plan.omegas.front();
-  // What the report reads of each run (run_files.hpp): fig. 2's series only at Omega_0,
-  // every heap's series, the final frame where a snapshot is drawn.
+  // What the report reads of each run (run_files.hpp): fig. 2's series only at Omega_0 and on
+  // the paper's material, every heap's series, the final frame where a snapshot is drawn.
   const auto trim = [&](const Job& j, RunOutput& r) {
     const bool drum = j.tag == "theta_omega" || j.tag == "theta_stiffness" || j.tag == "xi_map" || j.tag == "lammps";
     const bool series = !drum || (j.tag == "theta_omega" && drum_spec(j.params).omega == om0);
     const bool frame = j.params.seed == 1 && (j.tag == "theta_omega" ? drum_spec(j.params).omega == om0
-                                                                      : j.tag == "heap_growth" || j.tag == "heap_platform");
+                                                                      : j.tag == "heap_growth" || j.tag == "heap_platform" || j.tag == "paper_drum");
     trim_for_report(r, series, frame);
   };
   // Resume: every run whose file matches the plan's run is read back, the rest is run.
@@ -269,7 +269,8 @@ int reproduce(const ReproduceOptions& o, std::ostream& log) {
   f.phi_shape = report_phi_shape(runs, f.growth, out);
   f.lammps = report_lammps(runs, out);
   write_snapshots(runs, om0, out);
-  const std::string md = results_markdown(o, runs, totals, om0, f) + units_markdown(runs, plan.units, totals.completeness, out);
+  const std::string md = results_markdown(o, runs, totals, om0, f) + paper_drum_markdown(runs, totals.completeness, out) +
+                         units_markdown(runs, plan.units, totals.completeness, out);
   write_file(out / "results.md", md);
   log << md;
   return totals.failures ? 1 : totals.completeness.complete() ? 0 : 3;

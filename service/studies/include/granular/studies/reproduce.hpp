@@ -31,7 +31,7 @@ struct ReproduceOptions {
   /// listed as for a budget; exit status 3 when some are missing).
   bool report_only = false;
   /// Experiments to run (experiment_tags(): theta_omega, theta_stiffness, xi_map,
-  /// heap_growth, heap_platform, phi_shape, phi_shape_paper_y, lammps); empty = all. The
+  /// heap_growth, heap_platform, phi_shape, phi_shape_paper_y, lammps, units, paper_drum); empty = all. The
   /// report leaves the others empty.
   std::vector<std::string> only;
   PlanRunner runner;             ///< empty: run_pool on `workers` threads in this process
