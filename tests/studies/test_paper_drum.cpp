@@ -49,11 +49,15 @@ TEST(PaperDrum, PlanTurnsFig2OnThePapersMaterialOnImplicitDampingAtTheValidatedF
   EXPECT_NE(jobs[0].params.grains.model, jobs[1].params.grains.model);
 }
 
-TEST(PaperDrum, StartsAfterTheStudysDrumsAndBeforeTheHeaps) {
+TEST(PaperDrum, StartsAfterTheStudysDrumsAndBeforeTheHeapsWhichKeepTheirSchemes) {
   // The paper's own numbers before the heap parts (hours a run, many runs) and the unit
   // hypotheses, after the study's own drums.
   int paper = -1, last_drum = -1, first_heap = 1 << 30;
   for (const auto& j : standard_jobs({})) {
+    // The study's own drums keep the quick material's explicit scheme (their stored runs' keys).
+    if (j.tag == "theta_omega") {
+      EXPECT_NE(j.params.integrator.scheme, engine::Scheme::implicit_damping);
+    }
     if (j.tag == "paper_drum") paper = std::max(paper, j.priority);
     else if (j.params.scenario == "drum" && j.tag != "units" && j.tag != "lammps") last_drum = std::max(last_drum, j.priority);
     else if (j.params.scenario == "heap") first_heap = std::min(first_heap, j.priority);
@@ -80,6 +84,7 @@ TEST(PaperDrum, ThePaperPresetsDrumsRunOnImplicitDampingAndItsHeapsStayExplicit)
     if (j.tag == "theta_omega") {
       ++drums;
       EXPECT_EQ(j.params.integrator.scheme, engine::Scheme::implicit_damping);
+      EXPECT_EQ(j.params.integrator.safety, j.params.grains.model == scenes::GrainModel::composite ? 0.75 : 0.5);
     } else if (j.params.scenario == "heap") {
       ++heaps;
       EXPECT_NE(j.params.integrator.scheme, engine::Scheme::implicit_damping);
@@ -92,8 +97,8 @@ TEST(PaperDrum, ThePaperPresetsDrumsRunOnImplicitDampingAndItsHeapsStayExplicit)
 TEST(PaperDrum, ReportGivesEachModelsSlopeAgainstThePapersAndTheRatioWithItsError) {
   // Made-up runs: composite grains at 19.5 +- 0.5 deg, spheres at 8 +- 0.4 (each its run's
   // block-averaged error), with Theta(t) series: the report reads 19.5 as the paper's 19 (within
-  // 2 deg) and 8 as its 7, and gives the ratio 2.44 +- 0.14 with the verdict from it (the
-  // 2-sigma interval 2.16 to 2.71 lies above 1.5: holds).
+  // 2 deg) and 8 as its 7, and gives the ratio 2.44 +- 0.14; with one seed a model the 2-sigma
+  // interval (2.16 to 2.71, above 1.5) is indicated, not read as a verdict.
   const auto made_up = [](const std::vector<Job>& jobs, const std::function<void(std::size_t, const RunOutput&)>& on_done) {
     std::vector<RunOutput> out(jobs.size());
     for (std::size_t i = 0; i < jobs.size(); ++i) {
@@ -104,7 +109,7 @@ TEST(PaperDrum, ReportGivesEachModelsSlopeAgainstThePapersAndTheRatioWithItsErro
                         {"rotation_start", 200.0}, {"dt_over_limit", jobs[i].params.integrator.safety}, {"max_overlap", 0.3}};
       for (int k = 0; k < 50; ++k)
         out[i].samples.push_back({"theta", 200.0 + 100.0 * k, composite ? 19.5 : 8.0}), out[i].samples.push_back({"v_bar", 200.0 + 100.0 * k, 0.1});
-      out[i].wall_seconds = 3600.0;
+      out[i].wall_seconds = 3600.0, out[i].cpu_seconds = 1800.0;
       on_done(i, out[i]);
     }
     return out;
@@ -123,9 +128,12 @@ TEST(PaperDrum, ReportGivesEachModelsSlopeAgainstThePapersAndTheRatioWithItsErro
   EXPECT_NE(s.find("| Theta_ns, composite grains (deg) | 19 | 19.5 ± 0.5 (n = 1; the run's block-averaged s.e.) | yes |"), std::string::npos) << s;
   EXPECT_NE(s.find("| Theta_sp, Haff-Werner spheres (deg) | 7 | 8.0 ± 0.4 (n = 1; the run's block-averaged s.e.) | yes |"), std::string::npos) << s;
   EXPECT_NE(s.find("| ratio composite / spheres | 2.7 (19/7) | 2.44 ± 0.14 | |"), std::string::npos) << s;
-  EXPECT_NE(s.find("Composite slope >= 1.5 x sphere slope on the paper's material: holds (its error from the runs' own"), std::string::npos) << s;
+  // One seed a model: no verdict, the interval from the runs' own errors only indicated.
+  EXPECT_NE(s.find("Composite slope >= 1.5 x sphere slope on the paper's material: not determined (one seed a model; from the "
+                   "runs' own block-averaged errors, which leave out the seed-to-seed spread, the 2-sigma interval is 2.16 to 2.71)."),
+            std::string::npos) << s;
   // Each run in the table, at its fraction of the limit.
-  EXPECT_NE(s.find("| composite | 1 | 0.750 | yes | 0.318 | 1.000 | 19.50 ± 0.50 | 9 | 0.300 | 1.00 |"), std::string::npos) << s;
+  EXPECT_NE(s.find("| composite | 1 | 0.750 | yes | 0.318 | 1.000 | 19.50 ± 0.50 | 9 | 0.300 | 1.00 | 0.50 |"), std::string::npos) << s;
   EXPECT_NE(s.find("| sphere_haff_werner | 1 | 0.500 | yes |"), std::string::npos) << s;
 }
 
@@ -143,6 +151,6 @@ TEST(PaperDrum, ARunOutsideSteadyStateIsListedAndNotCounted) {
   std::string s;
   EXPECT_EQ(reproduce_standard({"paper_drum"}, made_up, s), 0) << s;
   EXPECT_NE(s.find("| composite | 1 | 0.000 | NO |"), std::string::npos) << s;
-  EXPECT_NE(s.find("| Theta_ns, composite grains (deg) | 19 | not measured | - |"), std::string::npos) << s;
+  EXPECT_NE(s.find("| Theta_ns, composite grains (deg) | 19 | no run in steady state (listed above) | - |"), std::string::npos) << s;
   EXPECT_NE(s.find("on the paper's material: not determined (a model not measured)"), std::string::npos) << s;
 }

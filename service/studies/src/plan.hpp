@@ -33,9 +33,9 @@ inline constexpr double kSphereStiffnessFactors[] = {256.0};
 /// Fig. 2 on the paper's own material (tag paper_drum; issue 15, item 5): the paper preset's
 /// drum on implicit_damping at the largest fraction of its limit that the accuracy check
 /// validated for the grain model (docs/accuracy.md): 0.75 on the 12-grain composite drum, 0.5
-/// on the 150 Haff-Werner spheres (0.75 there was not met on every build measured). One seed a
-/// model: a run costs hours (the dry run says how many), and Theta's error is the run's own
-/// block-averaged one; the protocol's cap is the scene's default of 3 revolutions.
+/// on the 150 Haff-Werner spheres (0.75 there not met on main's bits). One seed a model: a run
+/// costs hours (the dry run says how many), and Theta's error is the run's own block-averaged
+/// one; the protocol's cap is the scene's default of 3 revolutions.
 inline constexpr double kPaperDrumSafetyComposite = 0.75;
 inline constexpr double kPaperDrumSafetySphere = 0.5;
 inline constexpr int kPaperDrumSeeds = 1;
