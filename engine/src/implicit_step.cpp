@@ -178,11 +178,13 @@ void half_kick(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw, boo
           // too, not v . n at x: two spheres sliding or rolling past each other (or one along a
           // fixed wall) drift apart by v_t^2 dt^2 / (2 d) a step, which the overdamped dashpot
           // turned into a pull gamma m_eff v_t^2 dt / (2 d) (docs/implicit.md, "The straight drift").
-          // A speculative slot reads n . v* + gap / dt, not the drift's gap rate: a sphere landing
-          // while sliding over a curved partner is then left apart at x' every step, carried by the
-          // frictionless slot (docs/implicit.md, "Landing while sliding": the mend is on branch
-          // landing-fix, not here: it moves the accuracy check's heap 1.1 deg lower, 1.4 off Verlet).
-          if (touch && !last && !(wall && mov && w.wmotion[wi] >= 0)) {
+          // With Haff-Werner friction a speculative slot too: on n . v* + gap / dt it left a sphere
+          // landing while sliding over a curved partner apart at x' every step, carried by its
+          // frictionless dashpot (docs/implicit.md, "Landing while sliding"). Not without friction
+          // (FrictionModel::none), where the slot loses no friction: on every slot it moved the
+          // frictionless 12-grain drum's Theta with dt (+0.31 +- 0.14 deg from 0.25 to 0.75 of the
+          // limit over 79 seeds; here none), for reasons not found.
+          if ((touch || kFric) && !last && !(wall && mov && w.wmotion[wi] >= 0)) {
             const double vx = ps.vx[i] - (wall ? (mov ? w.wvx[wi] : 0.0) : ps.vx[j]);
             const double vy = ps.vy[i] - (wall ? (mov ? w.wvy[wi] : 0.0) : ps.vy[j]);
             m.wn[k] += drift_gap_rate(ex, ey, d, vx, vy, s.dt_);
@@ -223,8 +225,10 @@ void half_kick(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw, boo
     // after the drift took it v_n dt deep; the paper's overdamped dashpot then holds that overlap
     // for gamma m_eff / Y (several T), and friction on the excess normal force locks it in
     // (docs/implicit.md "Contact onset"). So the first half kick puts the dashpot
-    // -c_n (v_n + gap / dt) on every pair its v* would close within the drift: the pair meets
-    // at rest relative to the dashpot, as an explicit step at small dt would have it.
+    // -c_n (v_n - w_n + gap / dt) on every pair its v* would close within the drift (w_n: a
+    // moving wall's normal velocity, and with Haff-Werner friction the straight drift's gap
+    // rate): the pair meets at rest relative to the dashpot, as an explicit step at small dt
+    // would have it.
     const double dt_full = s.dt_;
     auto speculate = [&] {
       if (last) return 0.0;

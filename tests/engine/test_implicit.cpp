@@ -764,6 +764,71 @@ TEST(ImplicitDamping, DiskSlidingWithFrictionOverACurvedContactKeepsVerletsSpeed
   }
 }
 
+// A Haff-Werner disk (R = 1, rho = 1, mu = 0.5, rotation) set down at v_t on the top of a fixed
+// wall disk of R = 1, `gap` above it, under g = 9.81: its spin, speed and overlap at the first
+// step's end at or past t, and that time.
+struct Landing {
+  double spin, speed, overlap, t;  // overlap < 0: a gap
+};
+Landing landing_on_a_disk(Scheme scheme, double safety, double vt, double gap, double t,
+                          FrictionModel friction = FrictionModel::haff_werner) {
+  SimulationConfig c;
+  c.integrator.scheme = scheme;
+  c.integrator.safety = safety;
+  c.gravity = {0.0, -9.81};
+  c.effects.friction = friction;
+  c.effects.rotation = friction != FrictionModel::none;
+  c.contact.mu = 0.5;
+  Simulation s(c);
+  s.add_wall_sphere({0.0, 0.0}, 1.0);
+  s.add_sphere_grain({0.0, 2.0 + gap}, {vt, 0.0}, 1.0, 1.0);
+  EXPECT_FALSE(s.prepare().has_value());
+  while (s.time() < t) EXPECT_TRUE(s.advance(1).ok);
+  return {c.effects.rotation ? s.omega()[0] : 0.0, std::hypot(s.vx()[0], s.vy()[0]), 2.0 - std::hypot(s.x()[0], s.y()[0]), s.time()};
+}
+
+TEST(ImplicitDamping, DiskLandingWhileSlidingTakesItsFriction) {
+  // A pair apart at x is a speculative slot of the first half kick: its dashpot stops the
+  // approach n . v* + gap / dt. Over the straight drift a disk sliding over a curved partner at
+  // v_t also opens the gap by v_t^2 dt^2 / (2 d), which the slot did not see: at v_t = 3 it was
+  // left apart at x' (a gap of 9e-5 at safety 0.25, 3.6e-4 at 0.5) every step, its weight
+  // carried by the speculative dashpot, which has no friction, so it slid on without spin (0
+  // against Verlet's -0.5605 at t = 0.1, speed 3.074 against 2.791): a sphere that lands while
+  // sliding stayed frictionless (docs/implicit.md, "Landing while sliding"). With Haff-Werner
+  // friction the slot now damps the drift's gap change, as a touching contact's does: spin
+  // -0.5412, -0.5205 at safety 0.25, 0.5 (gap 1e-9), -0.5387,
+  // -0.5188 (gap 1e-3). Tolerance 15 % of Verlet's spin: what is left is 3.5-7 %, first order in
+  // dt (the slot's first half kick carries no friction); the error was 100 %. The speed within 2 %
+  // (0.4-0.7 % left; it was 10 % off).
+  for (const double gap : {1e-9, 1e-3})
+    for (const double safety : {0.25, 0.5}) {
+      const Landing imp = landing_on_a_disk(kImp, safety, 3.0, gap, 0.1);
+      // Verlet to the implicit run's end (its step overshoots 0.1 by up to a step, 0.3 % here).
+      const Landing ref = landing_on_a_disk(Scheme::velocity_verlet, 0.25, 3.0, gap, imp.t);
+      EXPECT_NEAR(imp.spin, ref.spin, 0.15 * std::abs(ref.spin))
+          << "gap " << gap << ", safety " << safety << ": implicit " << imp.spin << " verlet " << ref.spin;
+      EXPECT_NEAR(imp.speed, ref.speed, 0.02 * ref.speed)
+          << "gap " << gap << ", safety " << safety << ": implicit " << imp.speed << " verlet " << ref.speed;
+      EXPECT_GT(imp.overlap, 0.0) << "gap " << gap << ", safety " << safety << ": the disk hovers";
+    }
+}
+
+TEST(ImplicitDamping, FrictionlessDiskLandingWhileSlidingKeepsTheLinearSlot) {
+  // The same landing without friction: the slot keeps n . v* + gap / dt (the drift's gap rate
+  // is added to slots with Haff-Werner friction only, implicit_step.cpp), so the disk stays
+  // apart at x' (-8.8e-5 and -3.6e-4 at safety 0.25 and 0.5), its weight carried by the slot's
+  // dashpot, and with no friction to lose its speed is Verlet's: 3.07403 and 3.07372 against
+  // 3.07419, within 1.5e-4. Tolerance 1e-3: 6x that, and a tenth of the frictional disk's 10 %
+  // error before the mend. The gap's sign pins the choice (the term on every slot, as on branch
+  // landing-fix, brings the disk into contact).
+  for (const double safety : {0.25, 0.5}) {
+    const Landing imp = landing_on_a_disk(kImp, safety, 3.0, 1e-9, 0.1, FrictionModel::none);
+    const Landing ref = landing_on_a_disk(Scheme::velocity_verlet, 0.25, 3.0, 1e-9, imp.t, FrictionModel::none);
+    EXPECT_NEAR(imp.speed, ref.speed, 1e-3 * ref.speed) << "safety " << safety << ": implicit " << imp.speed << " verlet " << ref.speed;
+    EXPECT_LT(imp.overlap, 0.0) << "safety " << safety << ": the frictionless slot took the drift's gap rate";
+  }
+}
+
 // A Haff-Werner disk (R = 1, rho = 1, mu = 0.5, rotation) thrown at (5, -1) onto a flat floor
 // (a wall disk of radius 1e5) from a gap of 0.1237 that no step divides: its slip v_x + w R at
 // t = 0.2, after the impact (at t = 0.11) and before it rolls (t = 0.3).
