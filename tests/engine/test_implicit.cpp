@@ -829,6 +829,41 @@ TEST(ImplicitDamping, FrictionlessDiskLandingWhileSlidingKeepsTheLinearSlot) {
   }
 }
 
+// A Haff-Werner disk (R = 1, rho = 1, mu = 0.5, rotation, the paper's material) thrown along a
+// row of fixed unit wall disks 2 apart (a heap's bumpy flank) tilted by alpha, from 0.3 above the
+// first valley at v0 = 8 down the row: the x of the valley it ends in at t = 6 (or beyond the
+// row's end at x = 40).
+double runout_on_a_bumpy_row(Scheme scheme, double safety, double alpha_deg) {
+  SimulationConfig c;
+  c.integrator.scheme = scheme;
+  c.integrator.safety = safety;
+  const double a = alpha_deg * std::numbers::pi / 180.0;
+  c.gravity = {9.81 * std::sin(a), -9.81 * std::cos(a)};
+  c.effects.friction = FrictionModel::haff_werner;
+  c.effects.rotation = true;
+  c.contact.mu = 0.5;
+  Simulation s(c);
+  for (int i = -2; i <= 20; ++i) s.add_wall_sphere({2.0 * i, 0.0}, 1.0);
+  s.add_sphere_grain({1.0, std::sqrt(3.0) + 0.3}, {8.0, 0.0}, 1.0, 1.0);
+  EXPECT_FALSE(s.prepare().has_value());
+  while (s.time() < 6.0 && s.x()[0] < 40.0) EXPECT_TRUE(s.advance(1).ok);
+  return s.x()[0];
+}
+
+TEST(ImplicitDamping, DiskThrownDownABumpyRowStopsWithinABumpOfVerlet) {
+  // Without the drift's gap rate in the frictional slot a disk that lands while sliding hovers
+  // frictionless over the bumps: at safety 0.25 it ended 2 and 3 bumps further than Verlet at 5
+  // and 15 deg and left the row at 25 deg (on a row 200 bumps long it flew at 245 L/T by t =
+  // 40); at 0.5 6 and 42 bumps further, and off the row. With it, 1 bump short at each alpha
+  // (at 0.5: 1, 1 and 2 short; at 0.02-0.1 of the limit both builds end within a bump of Verlet).
+  // The runout comes in bumps of 2 R, so the tolerance is one bump (2.5: valleys lie 2 apart).
+  for (const double alpha : {5.0, 15.0, 25.0}) {
+    const double ref = runout_on_a_bumpy_row(Scheme::velocity_verlet, 0.25, alpha);
+    const double imp = runout_on_a_bumpy_row(kImp, 0.25, alpha);
+    EXPECT_NEAR(imp, ref, 2.5) << "alpha " << alpha << ": implicit " << imp << ", verlet " << ref;
+  }
+}
+
 // A Haff-Werner disk (R = 1, rho = 1, mu = 0.5, rotation) thrown at (5, -1) onto a flat floor
 // (a wall disk of radius 1e5) from a gap of 0.1237 that no step divides: its slip v_x + w R at
 // t = 0.2, after the impact (at t = 0.11) and before it rolls (t = 0.3).
