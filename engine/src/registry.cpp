@@ -73,9 +73,10 @@ std::span<const ForceLawInfo> force_law_registry() {
 
 // Part of every run's parameter hash: bump it when the same request gives other numbers.
 std::string_view engine_version() {
-  static const std::string version = "granular-engine 1.4.0 (blob v" + std::to_string(kCheckpointVersion) +
+  static const std::string version = "granular-engine 1.5.0 (blob v" + std::to_string(kCheckpointVersion) +
                                      "; grains renumbered by cell in scenes; pair kernel with a shorter dependency "
-                                     "chain, diagnostics summed per block; contact laws as slots)";
+                                     "chain, diagnostics summed per block; contact laws as slots; implicit_damping's "
+                                     "frictional slots see the drift)";
   return version;
 }
 
