@@ -137,6 +137,17 @@ TEST(PaperDrum, ReportGivesEachModelsSlopeAgainstThePapersAndTheRatioWithItsErro
   EXPECT_NE(s.find("| sphere_haff_werner | 1 | 0.500 | yes |"), std::string::npos) << s;
 }
 
+TEST(PaperDrum, BeforeAnyRunTheSectionSaysSo) {
+  std::string s;
+  EXPECT_EQ(reproduce_standard({"paper_drum"}, [](const std::vector<Job>& jobs, const std::function<void(std::size_t, const RunOutput&)>&) {
+              return std::vector<RunOutput>(jobs.size());  // none run
+            }, s), 3) << s;
+  EXPECT_NE(s.find("## Fig. 2 on the paper's own material (issue 15, item 5) (partial: 0 of 2 runs; not final)"), std::string::npos) << s;
+  EXPECT_NE(s.find("| (no run done yet) |"), std::string::npos) << s;
+  EXPECT_NE(s.find("| Theta_ns, composite grains (deg) | 19 | not run | - |"), std::string::npos) << s;
+  EXPECT_NE(s.find("| Theta_sp, Haff-Werner spheres (deg) | 7 | not run | - |"), std::string::npos) << s;
+}
+
 TEST(PaperDrum, ARunOutsideSteadyStateIsListedAndNotCounted) {
   const auto made_up = [](const std::vector<Job>& jobs, const std::function<void(std::size_t, const RunOutput&)>& on_done) {
     std::vector<RunOutput> out(jobs.size());

@@ -41,9 +41,9 @@ void write_file(const std::filesystem::path& p, const std::string& s);
 /// The values of one observable in time order; their times into `t` if given.
 std::vector<double> samples_of(const RunOutput& r, const std::string& name, std::vector<double>* t = nullptr);
 /// The values kept under `key`, none if there are none.
-template <class Key>
-const std::vector<double>& values_of(const std::map<Key, std::vector<double>>& by, Key key) {
-  static const std::vector<double> none;
+template <class Key, class V = double>
+const std::vector<V>& values_of(const std::map<Key, std::vector<V>>& by, Key key) {
+  static const std::vector<V> none;
   const auto it = by.find(key);
   return it == by.end() ? none : it->second;
 }

@@ -92,9 +92,11 @@ std::string paper_drum_markdown(const Runs& runs, const Completeness& c, const s
        << " | " << f3(r->get("max_overlap"), 3) << " | " << f3(r->wall_seconds / 3600.0, 2) << " | "
        << (std::isfinite(r->cpu_seconds) ? f3(r->cpu_seconds / 3600.0, 2) : std::string("-")) << " |\n";
   }
+  if (all.empty()) md << "| (no run done yet) | | | | | | | | | | |\n";
   std::map<std::string, std::vector<const RunOutput*>> by;
   for (const auto* r : all) by[model_label(r->params)].push_back(r);
-  const ModelTheta tc = model_theta(by["composite"]), ts = model_theta(by["sphere_haff_werner"]);
+  const ModelTheta tc = model_theta(values_of(by, std::string("composite")));
+  const ModelTheta ts = model_theta(values_of(by, std::string("sphere_haff_werner")));
   md << "\n| quantity | paper | ours | reads as the paper's (within 2 s.e. or 2 deg) |\n|---|---|---|---|\n"
      << "| Theta_ns, composite grains (deg) | 19 | " << theta_text(tc, by.contains("composite")) << " | " << reads_text(tc, 19.0) << " |\n"
      << "| Theta_sp, Haff-Werner spheres (deg) | 7 | " << theta_text(ts, by.contains("sphere_haff_werner")) << " | "
