@@ -474,6 +474,20 @@ TEST(Estimate, CostFromAnotherRunKeepsItsCostModel) {
               0.01 * second.wall_seconds);
 }
 
+// The same for implicit_damping, whose rate takes the run's own factors (dt / limit, damping,
+// size, threads): a second estimate of the same run from the first's cost is the first, not
+// those factors twice (reproduce's dry run read the paper preset's implicit drums 2x over).
+TEST(Estimate, CostFromAnImplicitRunTakesItsFactorsOnce) {
+  auto p = tiny_drum();
+  p.integrator.scheme = granular::engine::Scheme::implicit_damping;
+  p.integrator.safety = 0.75;
+  const auto first = std::get<Estimate>(estimate(p));
+  const auto second = std::get<Estimate>(estimate(p, &first));
+  EXPECT_NE(first.sphere_step_seconds, first.model_sphere_step_seconds);  // the factors apply here
+  EXPECT_EQ(second.sphere_step_seconds, first.sphere_step_seconds);
+  EXPECT_EQ(second.wall_seconds, first.wall_seconds);
+}
+
 // A tolerance instead of a dt: the dt is the error model's choice for this scene's rates
 // (not above the default), the dry-run estimate and the run summary both say so, and a
 // tighter tolerance gives a smaller dt.

@@ -195,6 +195,7 @@ std::variant<Estimate, BuildError> estimate_validated(const ScenarioParams& para
   const EstimateClock clock{est.dt, steps_for(std::min(0.02, params.sampling.interval), est.dt)};
   const auto phases = scene.estimate(params, clock);
   CostRate rate = cost.rate(params.grains.model, params.integrator.scheme);
+  est.model_sphere_step_seconds = rate.sphere_step_seconds;
   // implicit_damping's rates are at a quarter of its limit on the paper's damping; a step's
   // CG iterations grow with dt/limit and, weakly, with the damping. Fitted to the CPU time of
   // eight short runs of drums and heaps of both models (docs/implicit.md, "The estimate"):
@@ -237,7 +238,7 @@ std::variant<Estimate, BuildError> estimate_validated(const ScenarioParams& para
 
 std::variant<Estimate, BuildError> estimate(const ScenarioParams& params, const Estimate* cost_from) {
   if (!cost_from) return estimate(params, builtin_cost_model());
-  const CostRate rate{cost_from->step_seconds, cost_from->sphere_step_seconds};
+  const CostRate rate{cost_from->step_seconds, cost_from->model_sphere_step_seconds};
   return estimate(params, CostModel{rate, rate, rate, rate, rate, rate});
 }
 

@@ -259,6 +259,10 @@ struct Estimate {
   /// step_seconds + sphere_step_seconds * spheres.
   double step_seconds = 0.0;
   double sphere_step_seconds = 0.0;
+  /// sphere_step_seconds before this run's own factors (implicit_damping's dt / limit, damping,
+  /// size and threads): what estimate(params, cost_from) takes over, so that a sweep's later
+  /// runs do not get those factors twice.
+  double model_sphere_step_seconds = 0.0;
   /// The scene's predicted static overlap over the smallest radius (a heap's base); 0 when
   /// the scene predicts none. A run with it at /health/max_overlap or above is refused.
   double static_overlap = 0.0;
