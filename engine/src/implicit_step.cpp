@@ -183,7 +183,7 @@ void half_kick(SimulationImpl& s, const Nrm& nrm, const law::HaffWerner& hw, boo
           // frictionless dashpot (docs/implicit.md, "Landing while sliding"). Not without friction
           // (FrictionModel::none), where the slot loses no friction: on every slot it moved the
           // frictionless 12-grain drum's Theta with dt (+0.31 +- 0.14 deg from 0.25 to 0.75 of the
-          // limit over 79 seeds; here none), for reasons not found.
+          // limit over 79 seeds; with the linear slot +0.02 +- 0.15 over 61), for reasons not found.
           if ((touch || kFric) && !last && !(wall && mov && w.wmotion[wi] >= 0)) {
             const double vx = ps.vx[i] - (wall ? (mov ? w.wvx[wi] : 0.0) : ps.vx[j]);
             const double vy = ps.vy[i] - (wall ? (mov ? w.wvy[wi] : 0.0) : ps.vy[j]);

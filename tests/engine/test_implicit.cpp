@@ -818,8 +818,8 @@ TEST(ImplicitDamping, FrictionlessDiskLandingWhileSlidingKeepsTheLinearSlot) {
   // is added to slots with Haff-Werner friction only, implicit_step.cpp), so the disk stays
   // apart at x' (-8.8e-5 and -3.6e-4 at safety 0.25 and 0.5), its weight carried by the slot's
   // dashpot, and with no friction to lose its speed is Verlet's: 3.07403 and 3.07372 against
-  // 3.07419, within 1.5e-4. Tolerance 1e-3: 6x that, and a tenth of the frictional disk's 10 %
-  // error before the mend. The gap's sign pins the choice (the term on every slot, as on branch
+  // 3.07419, within 1.5e-4. Tolerance 1e-3: 6x that, and a hundredth of the frictional disk's
+  // 10 % error before the mend. The gap's sign pins the choice (the term on every slot, as on branch
   // landing-fix, brings the disk into contact).
   for (const double safety : {0.25, 0.5}) {
     const Landing imp = landing_on_a_disk(kImp, safety, 3.0, 1e-9, 0.1, FrictionModel::none);
@@ -853,9 +853,10 @@ double runout_on_a_bumpy_row(Scheme scheme, double safety, double alpha_deg) {
 TEST(ImplicitDamping, DiskThrownDownABumpyRowStopsWithinABumpOfVerlet) {
   // Without the drift's gap rate in the frictional slot a disk that lands while sliding hovers
   // frictionless over the bumps: at safety 0.25 it ended 2 and 3 bumps further than Verlet at 5
-  // and 15 deg and left the row at 25 deg (on a row 200 bumps long it flew at 245 L/T by t =
-  // 40); at 0.5 6 and 42 bumps further, and off the row. With it, 1 bump short at each alpha
-  // (at 0.5: 1, 1 and 2 short; at 0.02-0.1 of the limit both builds end within a bump of Verlet).
+  // and 15 deg and left this row at 25 deg. With it, 1 bump short at each alpha. (A throwaway
+  // driver on a row 200 bumps long, to t = 40: without it at 0.25 the disk at 25 deg flew at
+  // 245 L/T, at 0.5 it ended 6 and 42 bumps further and flew; with it 1, 1 and 2 short at 0.5;
+  // at 0.02-0.1 of the limit both builds end within a bump of Verlet: docs/implicit.md.)
   // The runout comes in bumps of 2 R, so the tolerance is one bump (2.5: valleys lie 2 apart).
   for (const double alpha : {5.0, 15.0, 25.0}) {
     const double ref = runout_on_a_bumpy_row(Scheme::velocity_verlet, 0.25, alpha);

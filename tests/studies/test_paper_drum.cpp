@@ -52,18 +52,20 @@ TEST(PaperDrum, PlanTurnsFig2OnThePapersMaterialOnImplicitDampingAtTheValidatedF
 TEST(PaperDrum, StartsAfterTheStudysDrumsAndBeforeTheHeapsWhichKeepTheirSchemes) {
   // The paper's own numbers before the heap parts (hours a run, many runs) and the unit
   // hypotheses, after the study's own drums.
-  int paper = -1, last_drum = -1, first_heap = 1 << 30;
+  int paper = -1, last_drum = -1, first_heap = 1 << 30, first_units = 1 << 30;
   for (const auto& j : standard_jobs({})) {
-    // The study's own drums keep the quick material's explicit scheme (their stored runs' keys).
-    if (j.tag == "theta_omega") {
-      EXPECT_NE(j.params.integrator.scheme, engine::Scheme::implicit_damping);
+    // Every other part keeps its scheme (their stored runs' keys).
+    if (j.tag != "paper_drum") {
+      EXPECT_NE(j.params.integrator.scheme, engine::Scheme::implicit_damping) << j.tag;
     }
     if (j.tag == "paper_drum") paper = std::max(paper, j.priority);
-    else if (j.params.scenario == "drum" && j.tag != "units" && j.tag != "lammps") last_drum = std::max(last_drum, j.priority);
+    else if (j.tag == "units") first_units = std::min(first_units, j.priority);
+    else if (j.params.scenario == "drum" && j.tag != "lammps") last_drum = std::max(last_drum, j.priority);
     else if (j.params.scenario == "heap") first_heap = std::min(first_heap, j.priority);
   }
   EXPECT_GT(paper, last_drum);
   EXPECT_LT(paper, first_heap);
+  EXPECT_LT(paper, first_units);
 }
 
 TEST(PaperDrum, ThePaperPresetsDrumsRunOnImplicitDampingAndItsHeapsStayExplicit) {

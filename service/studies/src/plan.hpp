@@ -33,7 +33,8 @@ inline constexpr double kSphereStiffnessFactors[] = {256.0};
 /// Fig. 2 on the paper's own material (tag paper_drum; issue 15, item 5): the paper preset's
 /// drum on implicit_damping at the largest fraction of its limit that the accuracy check
 /// validated for the grain model (docs/accuracy.md): 0.75 on the 12-grain composite drum, 0.5
-/// on the 150 Haff-Werner spheres (0.75 there not met on main's bits). One seed a model: a run
+/// on the 150 Haff-Werner spheres (0.75 met there on engine 1.5.0 over 19 seeds only, and not
+/// before it; 0.5 over 38 and 47). One seed a model: a run
 /// costs hours (the dry run says how many), and Theta's error is the run's own block-averaged
 /// one; the protocol's cap is the scene's default of 3 revolutions.
 inline constexpr double kPaperDrumSafetyComposite = 0.75;

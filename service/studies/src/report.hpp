@@ -134,8 +134,6 @@ struct RunTotals {
   int reused = 0;
   Completeness completeness;
 };
-/// "mean ± sem (n = N)", or the single value with "(n = 1)", or "not run".
-std::string with_sem(const scenes::MeanSd& m);
 /// Whether a mean reads as the paper's value: within 2 standard errors or 2 deg, the larger
 /// (the paper's 19 and 7 deg are read from its figure, to about a degree, with no error).
 bool reads_as(const scenes::MeanSd& m, double paper);

@@ -69,12 +69,6 @@ std::vector<double> samples_of(const RunOutput& r, const std::string& name, std:
   return v;
 }
 
-std::string with_sem(const MeanSd& m) {
-  if (m.n == 0) return "not run";
-  if (m.n == 1) return f3(m.mean, 1) + " (n = 1)";
-  return f3(m.mean, 1) + " ± " + f3(m.sem, 1) + " (n = " + std::to_string(m.n) + ")";
-}
-
 // One run is enough (the unit variants have seed 1 alone, kUnitsVariantSeeds; paper_drum one
 // seed a model): the 2 deg floor is above a run's own block-averaged error (0.7-0.9 deg at
 // Omega_0 in theta_omega).

@@ -102,7 +102,8 @@ std::string paper_drum_markdown(const Runs& runs, const Completeness& c, const s
      << "| Theta_sp, Haff-Werner spheres (deg) | 7 | " << theta_text(ts, by.contains("sphere_haff_werner")) << " | "
      << reads_text(ts, 7.0) << " |\n";
   // A verdict needs the seed-to-seed spread (verdicts.hpp): with one seed a model the runs' own
-  // block-averaged errors give an indicative interval, not a verdict.
+  // block-averaged errors give an indicative interval, not a verdict. (slope_ratio gives a
+  // ratio of one seed no error at all, so the error is propagated here.)
   std::string ratio = "- (a model not measured)", verdict = not_determined("a model not measured").text;
   if (tc.m.n > 0 && ts.m.n > 0 && ts.m.mean != 0) {
     const double r = tc.m.mean / ts.m.mean, e = std::fabs(r) * std::hypot(tc.m.sem / tc.m.mean, ts.m.sem / ts.m.mean);

@@ -15,6 +15,13 @@ using namespace scenes;
 
 namespace {
 
+/// "mean ± sem (n = N)", or the single value with "(n = 1)", or "not run".
+std::string with_sem(const MeanSd& m) {
+  if (m.n == 0) return "not run";
+  if (m.n == 1) return f3(m.mean, 1) + " (n = 1)";
+  return f3(m.mean, 1) + " ± " + f3(m.sem, 1) + " (n = " + std::to_string(m.n) + ")";
+}
+
 std::string sci(double v) {
   char b[32];
   std::snprintf(b, sizeof b, "%.3g", v);

@@ -212,8 +212,8 @@ int reproduce(const ReproduceOptions& o, std::ostream& log) {
   // What the report reads of each run (run_files.hpp): fig. 2's series only at Omega_0 and on
   // the paper's material, every heap's series, the final frame where a snapshot is drawn.
   const auto trim = [&](const Job& j, RunOutput& r) {
-    const bool drum = j.tag == "theta_omega" || j.tag == "theta_stiffness" || j.tag == "xi_map" || j.tag == "lammps";
-    const bool series = !drum || (j.tag == "theta_omega" && drum_spec(j.params).omega == om0);
+    const bool sweep_drum = j.tag == "theta_omega" || j.tag == "theta_stiffness" || j.tag == "xi_map" || j.tag == "lammps";
+    const bool series = !sweep_drum || (j.tag == "theta_omega" && drum_spec(j.params).omega == om0);
     const bool frame = j.params.seed == 1 && (j.tag == "theta_omega" ? drum_spec(j.params).omega == om0
                                                                       : j.tag == "heap_growth" || j.tag == "heap_platform" || j.tag == "paper_drum");
     trim_for_report(r, series, frame);
