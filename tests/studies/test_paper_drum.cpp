@@ -30,6 +30,8 @@ TEST(PaperDrum, PlanTurnsFig2OnThePapersMaterialOnImplicitDampingAtTheValidatedF
     EXPECT_EQ(p.material.gamma, 1.5e4);
     EXPECT_EQ(p.material.gamma_sp, 3e4);
     EXPECT_EQ(p.material.gamma_s, 3e4);
+    EXPECT_EQ(p.material.g, 1.0);  // the unit hypothesis g1: at the preset's 9.81 the bed is over the overlap limit
+    EXPECT_EQ(p.grains.density, 1.0);
     EXPECT_EQ(p.integrator.scheme, engine::Scheme::implicit_damping);
     // By the steady-state protocol: no duration, one revolution after the transient, at most 3.
     EXPECT_EQ(p.duration.revolutions, 0.0);

@@ -283,6 +283,7 @@ Plan make_plan(const ReproduceOptions& o) {
   if (standard)
     for (auto model : {GrainModel::composite, GrainModel::sphere}) {
       ScenarioParams p = preset_of("drum", "paper", model);
+      p.material.g = kPaperDrumG;  // the preset's g = 9.81 crushes fig. 2's bed (plan.hpp)
       on_validated_implicit_damping(p);
       auto jobs = theta_omega_jobs(steady_drum(p, kPaperDrumMaxRevolutions), {drum_spec(p).omega}, kPaperDrumSeeds);
       for (auto& j : jobs) j.tag = "paper_drum";

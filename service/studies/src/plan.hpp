@@ -40,6 +40,12 @@ inline constexpr double kSphereStiffnessFactors[] = {256.0};
 inline constexpr double kPaperDrumSafetyComposite = 0.75;
 inline constexpr double kPaperDrumSafetySphere = 0.5;
 inline constexpr int kPaperDrumSeeds = 1;
+/// g of the paper_drum runs (unit L/T^2): the unit hypothesis g1 (units.cpp; its predicted
+/// static overlap at fig. 2's base 0.087 of the smallest radius, and fig. 2's revolution in
+/// docs/implicit.md was measured there). The paper preset's own g = 9.81 at rho = 1 (m_rho1)
+/// presses that base to 0.857, over the 0.8 limit: its composite run failed in pouring (overlap
+/// 0.800122 at t = 58.9 T).
+inline constexpr double kPaperDrumG = 1.0;
 inline constexpr double kPaperDrumMaxRevolutions = 3.0;
 /// The paper preset's drum set to implicit_damping at its model's validated fraction.
 void on_validated_implicit_damping(scenes::ScenarioParams& p);
