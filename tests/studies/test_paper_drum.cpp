@@ -148,6 +148,7 @@ TEST(PaperDrum, BeforeAnyRunTheSectionSaysSo) {
             }, s), 3) << s;
   EXPECT_NE(s.find("## Fig. 2 on the paper's own material (issue 15, item 5) (partial: 0 of 2 runs; not final)"), std::string::npos) << s;
   EXPECT_NE(s.find("| (no run done yet) |"), std::string::npos) << s;
+  EXPECT_NE(s.find("mu = 0.5, rho = 1, g = 1)"), std::string::npos) << s;  // the plan's g, not the preset's 9.81
   EXPECT_NE(s.find("| Theta_ns, composite grains (deg) | 19 | not run | - |"), std::string::npos) << s;
   EXPECT_NE(s.find("| Theta_sp, Haff-Werner spheres (deg) | 7 | not run | - |"), std::string::npos) << s;
 }

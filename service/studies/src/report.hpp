@@ -140,7 +140,7 @@ bool reads_as(const scenes::MeanSd& m, double paper);
 
 /// results.md's section on fig. 2 at the paper's own material (report_paper_drum.cpp),
 /// fig2_paper_theta_t.svg and fig2_paper_vbar_t.svg; empty when the plan has no paper_drum.
-std::string paper_drum_markdown(const Runs& runs, const Completeness& c, const std::filesystem::path& out);
+std::string paper_drum_markdown(const Runs& runs, const Plan& plan, const Completeness& c, const std::filesystem::path& out);
 
 /// results.md's section on the unit hypotheses (report_units.cpp) and units.csv; empty when
 /// the plan has none.

@@ -2,6 +2,7 @@
 // preset's drum (D = 260, 1000 grains, Omega = 0.002, Y = 1e4, gamma = 1.5e4) on
 // implicit_damping by the steady-state protocol, Theta per model against the paper's 19 and
 // 7 deg and their ratio against its 2.7, and fig. 2's panels for these runs.
+#include <algorithm>
 #include <cmath>
 #include <map>
 #include <numbers>
@@ -52,10 +53,11 @@ std::string reads_text(const ModelTheta& t, double paper) {
 
 }  // namespace
 
-std::string paper_drum_markdown(const Runs& runs, const Completeness& c, const std::filesystem::path& out) {
-  if (!c.parts.contains("paper_drum")) return {};
+std::string paper_drum_markdown(const Runs& runs, const Plan& plan, const Completeness& c, const std::filesystem::path& out) {
+  const auto job = std::find_if(plan.jobs.begin(), plan.jobs.end(), [](const Job& j) { return j.tag == "paper_drum"; });
+  if (job == plan.jobs.end()) return {};
   const auto all = runs.select("paper_drum");
-  const ScenarioParams p = all.empty() ? *preset("drum", "paper") : all.front()->params;
+  const ScenarioParams& p = job->params;  // the drum and material the part plans, run or not
   const double om = drum_spec(p).omega;
   const auto& mat = p.material;
   const auto [theta, vbar] = fig2_panels(runs, "paper_drum", om,

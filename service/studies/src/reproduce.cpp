@@ -269,7 +269,7 @@ int reproduce(const ReproduceOptions& o, std::ostream& log) {
   f.phi_shape = report_phi_shape(runs, f.growth, out);
   f.lammps = report_lammps(runs, out);
   write_snapshots(runs, om0, out);
-  const std::string md = results_markdown(o, runs, totals, om0, f) + paper_drum_markdown(runs, totals.completeness, out) +
+  const std::string md = results_markdown(o, runs, totals, om0, f) + paper_drum_markdown(runs, plan, totals.completeness, out) +
                          units_markdown(runs, plan.units, totals.completeness, out);
   write_file(out / "results.md", md);
   log << md;
