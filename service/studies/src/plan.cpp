@@ -124,7 +124,7 @@ std::string part_scope(const std::string& preset, const std::string& tag) {
       {"phi_shape", "7 L/r over both branches, 1000 grains, 5 seeds: the issue's sizes, not cut; across sessions by the checkpoints"},
       {"phi_shape_paper_y", "the paper's Y only where the predicted base overlap is under half the limit: none at 1000 grains"},
       {"lammps", "300 disks, both friction laws, 5 seeds: not cut"},
-      {"paper_drum", "fig. 2 on the paper's material (D = 260, 1000 grains, Omega = 0.002) on implicit_damping, composite "
+      {"paper_drum", "fig. 2 on the paper's material (D = 260, 1000 grains, Omega = 0.002, g = 1) on implicit_damping, composite "
                      "and Haff-Werner spheres, seed 1 each: CUT to one seed (each run costs hours)"},
       {"units", "CUT to fit (was 54 runs, 173.3 h at Omega_0 with seeds 1-3): the study's drum at fig. 2's Omega x 260/80, so "
                 "that Xi is fig. 2's (Fr 1.8x fig. 2's), the plain law seeds 1-2, clip_attractive and the literal damping "
@@ -160,7 +160,7 @@ Plan make_plan(const ReproduceOptions& o) {
   for (auto model : {GrainModel::composite, GrainModel::sphere}) drum_models.push_back(preset_of("drum", base, model));
   // paper: the drums on implicit_damping, hours a run where the explicit schemes' dt, held
   // by the overdamped dashpots, made them years (issue 15, item 5); the heaps stay explicit
-  // (the implicit heap is validated on Haff-Werner spheres alone, docs/accuracy.md).
+  // (no implicit heap meets the accuracy check on engine 1.5.0, docs/accuracy.md).
   if (!quick && !standard)
     for (auto& m : drum_models) on_validated_implicit_damping(m);
   if (standard) {  // and Cundall-Strack spheres, with true static friction (issue 15, item 4)
